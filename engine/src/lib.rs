@@ -1,0 +1,19 @@
+//! Loupe's engine: a Vulkan (ash) volume raycaster for focus+context
+//! visualization, checked against a double-precision CPU reference.
+//!
+//! Design rules:
+//! - `gpu` is the only module that calls Vulkan; `render` builds the passes on
+//!   it. `volume`, `mesh`, `scene` and `reference` are plain data and maths,
+//!   testable without a GPU, and import nothing from `gpu` or `render`.
+//! - Geometry is in patient millimetres, f64 on the CPU. What reaches the GPU
+//!   is made relative to the eye first, so far-from-origin scenes keep their
+//!   f32 precision.
+//! - Errors are `thiserror` enums that name the file, the field and what was
+//!   expected; nothing in the library panics on bad input.
+
+pub mod gpu;
+pub mod mesh;
+pub mod reference;
+pub mod render;
+pub mod scene;
+pub mod volume;

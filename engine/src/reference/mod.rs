@@ -1,0 +1,1 @@
+//! The double-precision CPU reference raycaster: the accuracy oracle.
