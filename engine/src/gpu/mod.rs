@@ -1,1 +1,19 @@
-//! The thin ash layer.
+//! The thin ash layer: instance and device (Vulkan 1.3, dynamic rendering,
+//! synchronization2), memory through gpu-allocator, buffers and images that
+//! are freed explicitly, one-shot command submission, timestamp queries, and
+//! the validation messages of a run.
+//!
+//! It owns every Vulkan object it creates and counts them: `Context` refuses
+//! to shut down quietly with objects alive (the validation layer then names
+//! them). Driver facts live in `Capabilities`, read by whoever needs them.
+
+mod context;
+mod error;
+pub mod pipeline;
+mod resources;
+mod timestamps;
+
+pub use context::{Capabilities, Context, ContextOptions};
+pub use error::{check, GpuError};
+pub use resources::{Buffer, Image, ImageDesc};
+pub use timestamps::{PassTime, Timestamps};

@@ -84,6 +84,18 @@ impl Volume {
         Volume { dims, voxels, index_to_patient: m, slope: 1.0, intercept: 0.0, source: String::new() }
     }
 
+    /// A copy of everything but the voxels (which are left empty).
+    pub fn clone_geometry(&self) -> Volume {
+        Volume {
+            dims: self.dims,
+            voxels: Voxels::U8(Vec::new()),
+            index_to_patient: self.index_to_patient,
+            slope: self.slope,
+            intercept: self.intercept,
+            source: self.source.clone(),
+        }
+    }
+
     pub fn voxel_count(&self) -> usize {
         self.dims.iter().map(|&d| d as usize).product()
     }

@@ -1,0 +1,201 @@
+//! The frame's uniforms, computed in f64 on the CPU and only then cast to
+//! f32: every matrix the GPU sees is relative to the eye, so a volume far
+//! from the patient-space origin keeps its precision.
+
+use glam::{DMat3, DMat4, DVec3, DVec4, Mat4};
+
+use crate::scene::{Camera, Mode, Projection, Quality, TransferFunction, LUT_SIZE};
+use crate::volume::Volume;
+
+/// How a texel's normalized value maps to the physical value:
+/// `physical = texel * scale + offset`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ValueMap {
+    pub scale: f64,
+    pub offset: f64,
+}
+
+/// std140 layout of `Frame` in glsl/common.glsl.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default)]
+pub struct FrameUniforms {
+    pub view_to_tex: [[f32; 4]; 4],
+    pub grad_to_view: [[f32; 4]; 4],
+    pub extent: [f32; 4],
+    pub march: [f32; 4],
+    pub value_map: [f32; 4],
+    pub light: [f32; 4],
+    pub texel: [f32; 4],
+    pub mip_map: [f32; 4],
+}
+
+impl FrameUniforms {
+    pub fn as_bytes(&self) -> &[u8] {
+        // SAFETY: plain f32 arrays, repr(C), no padding.
+        unsafe { std::slice::from_raw_parts(self as *const Self as *const u8, std::mem::size_of::<Self>()) }
+    }
+}
+
+/// Push constants of the pre-pass.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default)]
+pub struct PrepassPush {
+    pub index_to_clip: [[f32; 4]; 4],
+    pub index_to_view: [[f32; 4]; 4],
+}
+
+impl PrepassPush {
+    pub fn as_bytes(&self) -> &[u8] {
+        // SAFETY: plain f32 arrays, repr(C), no padding.
+        unsafe { std::slice::from_raw_parts(self as *const Self as *const u8, std::mem::size_of::<Self>()) }
+    }
+}
+
+fn f32m(m: DMat4) -> [[f32; 4]; 4] {
+    m.as_mat4().to_cols_array_2d()
+}
+
+/// Patient space to view space: x right, y up, z towards the eye.
+pub fn view_from_patient(camera: &Camera) -> DMat4 {
+    let b = camera.basis();
+    let r = DMat3::from_cols(b.right, b.up, -b.forward).transpose();
+    let t = -(r * camera.eye);
+    DMat4::from_cols(r.x_axis.extend(0.0), r.y_axis.extend(0.0), r.z_axis.extend(0.0), t.extend(1.0))
+}
+
+/// Index space to volume texture coordinates: voxel centre i at (i + 0.5) / n.
+pub fn tex_from_index(volume: &Volume) -> DMat4 {
+    let n = DVec3::new(volume.dims[0] as f64, volume.dims[1] as f64, volume.dims[2] as f64);
+    DMat4::from_scale(1.0 / n) * DMat4::from_translation(DVec3::splat(0.5))
+}
+
+/// The farthest distance from the eye to the volume's domain, plus a margin.
+pub fn far_distance(volume: &Volume, camera: &Camera) -> f64 {
+    let far = volume.corners().iter().map(|c| (*c - camera.eye).length()).fold(0.0, f64::max);
+    far * 1.01 + 1.0
+}
+
+/// View space to Vulkan clip space (y down, depth 0..1) for the pre-pass.
+pub fn clip_from_view(camera: &Camera, width: u32, height: u32, far: f64) -> DMat4 {
+    let (hx, hy) = camera.half_extents(width, height);
+    let near = camera.near.max(1e-6);
+    let far = far.max(near * 2.0);
+    match camera.projection {
+        Projection::Perspective { .. } => {
+            // w = -z = distance in front; depth = far (w - near) / (w (far - near)).
+            let a = far / (far - near);
+            let b = -far * near / (far - near);
+            DMat4::from_cols(
+                DVec4::new(1.0 / hx, 0.0, 0.0, 0.0),
+                DVec4::new(0.0, -1.0 / hy, 0.0, 0.0),
+                DVec4::new(0.0, 0.0, -a, -1.0),
+                DVec4::new(0.0, 0.0, b, 0.0),
+            )
+        }
+        Projection::Orthographic { .. } => DMat4::from_cols(
+            DVec4::new(1.0 / hx, 0.0, 0.0, 0.0),
+            DVec4::new(0.0, -1.0 / hy, 0.0, 0.0),
+            DVec4::new(0.0, 0.0, -1.0 / (far - near), 0.0),
+            DVec4::new(0.0, 0.0, -near / (far - near), 1.0),
+        ),
+    }
+}
+
+pub fn prepass_push(volume: &Volume, camera: &Camera, width: u32, height: u32) -> PrepassPush {
+    let view = view_from_patient(camera) * volume.index_to_patient;
+    let clip = clip_from_view(camera, width, height, far_distance(volume, camera)) * view;
+    PrepassPush { index_to_clip: f32m(clip), index_to_view: f32m(view) }
+}
+
+/// Everything the raycast needs to know about one frame.
+pub fn frame_uniforms(
+    volume: &Volume,
+    map: ValueMap,
+    tf: &TransferFunction,
+    camera: &Camera,
+    quality: &Quality,
+    width: u32,
+    height: u32,
+) -> FrameUniforms {
+    let view = view_from_patient(camera);
+    let patient_from_view = view.inverse();
+    let view_to_tex = tex_from_index(volume) * volume.patient_to_index() * patient_from_view;
+    // Gradient: texel differences (x+ - x-) are 2 voxels apart in index space,
+    // in texel units; to value units per mm in view space.
+    let d = DMat3::from_mat4(volume.index_to_patient);
+    let rot = DMat3::from_mat4(view);
+    let grad = rot * d.inverse().transpose() * (map.scale * 0.5);
+    let (lo, hi) = tf.domain();
+    let width_v = hi - lo;
+    let n = LUT_SIZE as f64;
+    // LUT coordinate of a physical value x: ((x - lo) / width * (n - 1) + 0.5) / n.
+    let lut_scale = map.scale / width_v * (n - 1.0) / n;
+    let lut_offset = (map.offset - lo) / width_v * (n - 1.0) / n + 0.5 / n;
+    let (hx, hy) = camera.half_extents(width, height);
+    let step = (quality.step_voxels * volume.min_spacing()).max(1e-9);
+    let light = quality.shading.unwrap_or_default();
+    FrameUniforms {
+        view_to_tex: f32m(view_to_tex),
+        grad_to_view: Mat4::from_mat3(grad.as_mat3()).to_cols_array_2d(),
+        extent: [hx as f32, hy as f32, 0.0, camera.near as f32],
+        march: [
+            step as f32,
+            quality.ert_threshold as f32,
+            if quality.jitter { 1.0 } else { 0.0 },
+            quality.opacity_unit_mm.max(1e-12) as f32,
+        ],
+        value_map: [lut_scale as f32, lut_offset as f32, (1e-3 * width_v) as f32, 0.0],
+        light: [light.ambient as f32, light.diffuse as f32, light.specular as f32, light.shininess as f32],
+        texel: [1.0 / volume.dims[0] as f32, 1.0 / volume.dims[1] as f32, 1.0 / volume.dims[2] as f32, 0.0],
+        mip_map: [map.scale as f32, map.offset as f32, lo as f32, (1.0 / width_v) as f32],
+    }
+}
+
+/// Shader variant flags (specialization constants 0, 1, 2 of raycast.frag).
+pub fn raycast_flags(camera: &Camera, quality: &Quality) -> [bool; 3] {
+    [
+        matches!(camera.projection, Projection::Orthographic { .. }),
+        quality.shading.is_some() && quality.mode == Mode::Composite,
+        quality.mode == Mode::Mip,
+    ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::volume::Voxels;
+
+    fn vol() -> Volume {
+        Volume::axis_aligned([4, 5, 6], [0.5, 0.5, 2.0], [1e5, -2e5, 3e5], Voxels::U8(vec![0; 120]))
+    }
+
+    #[test]
+    fn view_space_puts_eye_at_origin_and_target_down_minus_z() {
+        let v = vol();
+        let cam = Camera::looking_at(v.center(), DVec3::Y, DVec3::Z, 100.0, 30.0);
+        let m = view_from_patient(&cam);
+        assert!(m.transform_point3(cam.eye).length() < 1e-6);
+        let t = m.transform_point3(cam.target);
+        assert!((t - DVec3::new(0.0, 0.0, -100.0)).length() < 1e-6, "{t}");
+    }
+
+    #[test]
+    fn texture_coordinates_of_voxel_centres() {
+        let v = vol();
+        let m = tex_from_index(&v);
+        let p = m.transform_point3(DVec3::new(0.0, 0.0, 5.0));
+        assert!((p - DVec3::new(0.125, 0.1, 11.0 / 12.0)).length() < 1e-12);
+    }
+
+    #[test]
+    fn perspective_clip_maps_near_and_far_to_depth_range() {
+        let v = vol();
+        let cam = Camera::looking_at(v.center(), DVec3::Y, DVec3::Z, 100.0, 30.0);
+        let far = 500.0;
+        let c = clip_from_view(&cam, 64, 64, far);
+        let p = c * DVec4::new(0.0, 0.0, -cam.near, 1.0);
+        assert!((p.z / p.w).abs() < 1e-6);
+        let q = c * DVec4::new(0.0, 0.0, -far, 1.0);
+        assert!((q.z / q.w - 1.0).abs() < 1e-9);
+    }
+}

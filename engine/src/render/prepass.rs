@@ -1,0 +1,152 @@
+//! Pass 1, the pre-pass: rasterizes a region's proxy mesh into its layer of
+//! the interval image, keeping per pixel the nearest front-face t (R), the
+//! nearest back-face t (G) and the farthest t (A), with blending and no
+//! depth test.
+//!
+//! Reads: the mesh's vertex and index buffers, the push constants.
+//! Writes: `layers`, layer `layer`, left in COLOR_ATTACHMENT_OPTIMAL.
+
+use ash::vk;
+
+use crate::gpu::pipeline::{graphics_pipeline, image_barrier, set_viewport, Blend, GraphicsDesc};
+use crate::gpu::{check, Buffer, Context, GpuError, Image};
+
+use super::frame::PrepassPush;
+use super::shaders;
+
+pub const LAYER_FORMAT: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
+/// Clear value: no surface (matches FAR_T in glsl/common.glsl).
+const FAR_T: f32 = 3.0e38;
+
+/// A proxy mesh on the GPU.
+pub struct MeshBuffers {
+    pub vertices: Buffer,
+    pub indices: Buffer,
+    pub index_count: u32,
+}
+
+impl MeshBuffers {
+    pub fn new(ctx: &Context, name: &str, positions: &[[f32; 3]], indices: &[u32]) -> Result<Self, GpuError> {
+        let vb: Vec<u8> = positions.iter().flat_map(|p| p.iter().flat_map(|c| c.to_le_bytes())).collect();
+        let ib: Vec<u8> = indices.iter().flat_map(|i| i.to_le_bytes()).collect();
+        let vertices = Buffer::with_data(ctx, &format!("{name}.vertices"), &vb, vk::BufferUsageFlags::VERTEX_BUFFER)?;
+        let indices_buf = match Buffer::with_data(ctx, &format!("{name}.indices"), &ib, vk::BufferUsageFlags::INDEX_BUFFER) {
+            Ok(b) => b,
+            Err(e) => {
+                vertices.destroy(ctx);
+                return Err(e);
+            }
+        };
+        Ok(MeshBuffers { vertices, indices: indices_buf, index_count: indices.len() as u32 })
+    }
+
+    pub fn destroy(self, ctx: &Context) {
+        self.vertices.destroy(ctx);
+        self.indices.destroy(ctx);
+    }
+}
+
+/// Inputs and outputs of one pre-pass recording.
+pub struct PrepassIo<'a> {
+    pub mesh: &'a MeshBuffers,
+    pub push: PrepassPush,
+    pub orthographic: bool,
+    pub layers: &'a Image,
+    pub layer: u32,
+    pub layer_view: vk::ImageView,
+}
+
+pub struct PrePass {
+    layout: vk::PipelineLayout,
+    /// Indexed by `orthographic as usize`, built on first use.
+    pipelines: [vk::Pipeline; 2],
+}
+
+impl PrePass {
+    pub fn new(ctx: &Context) -> Result<Self, GpuError> {
+        let ranges = [vk::PushConstantRange::default()
+            .stage_flags(vk::ShaderStageFlags::VERTEX)
+            .size(std::mem::size_of::<PrepassPush>() as u32)];
+        let info = vk::PipelineLayoutCreateInfo::default().push_constant_ranges(&ranges);
+        let layout = check("vkCreatePipelineLayout", unsafe { ctx.device.create_pipeline_layout(&info, None) })?;
+        ctx.name(layout, "prepass.layout");
+        Ok(PrePass { layout, pipelines: [vk::Pipeline::null(); 2] })
+    }
+
+    fn pipeline(&mut self, ctx: &Context, ortho: bool) -> Result<vk::Pipeline, GpuError> {
+        let slot = &mut self.pipelines[ortho as usize];
+        if *slot == vk::Pipeline::null() {
+            *slot = graphics_pipeline(
+                ctx,
+                &GraphicsDesc {
+                    name: if ortho { "prepass.ortho" } else { "prepass.perspective" },
+                    vert: shaders::PREPASS_VERT,
+                    frag: shaders::PREPASS_FRAG,
+                    frag_flags: &[ortho],
+                    vert_flags: &[],
+                    layout: self.layout,
+                    color_format: LAYER_FORMAT,
+                    position_stride: Some(12),
+                    blend: Blend::MinColorMaxAlpha,
+                },
+            )?;
+        }
+        Ok(*slot)
+    }
+
+    /// Builds the pipeline this recording will need, before recording starts.
+    pub fn prepare(&mut self, ctx: &Context, orthographic: bool) -> Result<(), GpuError> {
+        self.pipeline(ctx, orthographic).map(|_| ())
+    }
+
+    pub fn record(&self, ctx: &Context, cmd: vk::CommandBuffer, io: &PrepassIo) {
+        let d = &ctx.device;
+        let e = io.layers.desc.extent;
+        // The previous frame's raycast read this layer.
+        image_barrier(
+            ctx,
+            cmd,
+            io.layers.raw,
+            io.layers.desc.layers,
+            (vk::PipelineStageFlags2::FRAGMENT_SHADER, vk::AccessFlags2::NONE, vk::ImageLayout::UNDEFINED),
+            (
+                vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT,
+                vk::AccessFlags2::COLOR_ATTACHMENT_WRITE | vk::AccessFlags2::COLOR_ATTACHMENT_READ,
+                vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
+            ),
+        );
+        let attachments = [vk::RenderingAttachmentInfo::default()
+            .image_view(io.layer_view)
+            .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
+            .load_op(vk::AttachmentLoadOp::CLEAR)
+            .store_op(vk::AttachmentStoreOp::STORE)
+            .clear_value(vk::ClearValue { color: vk::ClearColorValue { float32: [FAR_T, FAR_T, FAR_T, -FAR_T] } })];
+        let info = vk::RenderingInfo::default()
+            .render_area(vk::Rect2D { offset: vk::Offset2D::default(), extent: vk::Extent2D { width: e.width, height: e.height } })
+            .layer_count(1)
+            .color_attachments(&attachments);
+        unsafe {
+            d.cmd_begin_rendering(cmd, &info);
+            if io.mesh.index_count > 0 {
+                d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, self.pipelines[io.orthographic as usize]);
+                set_viewport(ctx, cmd, e.width, e.height);
+                d.cmd_push_constants(cmd, self.layout, vk::ShaderStageFlags::VERTEX, 0, io.push.as_bytes());
+                d.cmd_bind_vertex_buffers(cmd, 0, &[io.mesh.vertices.raw], &[0]);
+                d.cmd_bind_index_buffer(cmd, io.mesh.indices.raw, 0, vk::IndexType::UINT32);
+                d.cmd_draw_indexed(cmd, io.mesh.index_count, 1, 0, 0, 0);
+            }
+            d.cmd_end_rendering(cmd);
+        }
+    }
+
+    pub fn destroy(self, ctx: &Context) {
+        unsafe {
+            for p in self.pipelines {
+                if p != vk::Pipeline::null() {
+                    ctx.device.destroy_pipeline(p, None);
+                }
+            }
+            ctx.device.destroy_pipeline_layout(self.layout, None);
+        }
+    }
+}

@@ -1,0 +1,181 @@
+//! Uploads: a volume into a 3D texture at its native bit depth, and a
+//! transfer function into its lookup table. The value-to-physical mapping of
+//! each texture format is kept exact (`ValueMap`).
+
+use ash::vk;
+
+use crate::gpu::pipeline::image_barrier;
+use crate::gpu::{Buffer, Context, GpuError, Image, ImageDesc};
+use crate::scene::{TransferFunction, LUT_SIZE};
+use crate::volume::{Volume, Voxels};
+
+use super::frame::ValueMap;
+
+pub struct VolumeTexture {
+    pub image: Image,
+    pub map: ValueMap,
+}
+
+/// Texture format, texel bytes and value map for a volume's voxel type.
+/// i16 goes to R16_UNORM biased by 32768 rather than to R16_SNORM, whose
+/// -32768 and -32767 both read as -1.0: the bias keeps every value exact.
+fn format_for(volume: &Volume) -> (vk::Format, Vec<u8>, ValueMap) {
+    let (s, c) = (volume.slope, volume.intercept);
+    match &volume.voxels {
+        Voxels::U8(v) => (vk::Format::R8_UNORM, v.clone(), ValueMap { scale: 255.0 * s, offset: c }),
+        Voxels::U16(v) => (
+            vk::Format::R16_UNORM,
+            v.iter().flat_map(|x| x.to_le_bytes()).collect(),
+            ValueMap { scale: 65535.0 * s, offset: c },
+        ),
+        Voxels::I16(v) => (
+            vk::Format::R16_UNORM,
+            v.iter().flat_map(|&x| ((x as i32 + 32768) as u16).to_le_bytes()).collect(),
+            ValueMap { scale: 65535.0 * s, offset: c - 32768.0 * s },
+        ),
+        Voxels::F32(v) => (
+            vk::Format::R32_SFLOAT,
+            v.iter().flat_map(|x| x.to_le_bytes()).collect(),
+            ValueMap { scale: s, offset: c },
+        ),
+    }
+}
+
+/// Refuses a volume the device cannot hold, saying how to reduce it.
+pub fn check_fits(ctx: &Context, volume: &Volume) -> Result<(), GpuError> {
+    let caps = &ctx.caps;
+    let [x, y, z] = volume.dims;
+    let max = caps.max_image_dimension_3d;
+    if x > max || y > max || z > max {
+        return Err(GpuError::Limit(format!(
+            "volume {} is {x}×{y}×{z} voxels but {} allows at most {max} per axis for a 3D texture; \
+             crop it or downsample the longest axis by {}",
+            volume.source,
+            caps.device_name,
+            x.max(y).max(z).div_ceil(max)
+        )));
+    }
+    let bytes = volume.voxel_count() as u64 * volume.voxels.bytes_per_voxel() as u64;
+    // Texture and staging copy both live in memory during the upload.
+    let budget = caps.max_memory_allocation_size.min(caps.device_local_heap_bytes / 2);
+    if bytes > budget {
+        return Err(GpuError::Limit(format!(
+            "volume {} needs {} MiB as a texture but {} allows {} MiB; downsample it by {} per axis or crop it",
+            volume.source,
+            bytes >> 20,
+            caps.device_name,
+            budget >> 20,
+            ((bytes as f64 / budget as f64).cbrt().ceil()) as u32
+        )));
+    }
+    Ok(())
+}
+
+/// Copies `bytes` into all of `image` and leaves it ready for sampling in
+/// fragment shaders.
+pub fn upload(ctx: &Context, image: &Image, bytes: &[u8], name: &str) -> Result<(), GpuError> {
+    let staging = Buffer::with_data(ctx, &format!("{name}.staging"), bytes, vk::BufferUsageFlags::TRANSFER_SRC)?;
+    let e = image.desc.extent;
+    let layers = image.desc.layers;
+    let result = ctx.submit_and_wait(name, |cmd| {
+        image_barrier(
+            ctx,
+            cmd,
+            image.raw,
+            layers,
+            // Waits on earlier sampling, so re-uploading a table in use is safe.
+            (vk::PipelineStageFlags2::FRAGMENT_SHADER, vk::AccessFlags2::NONE, vk::ImageLayout::UNDEFINED),
+            (vk::PipelineStageFlags2::COPY, vk::AccessFlags2::TRANSFER_WRITE, vk::ImageLayout::TRANSFER_DST_OPTIMAL),
+        );
+        let region = vk::BufferImageCopy::default()
+            .image_subresource(
+                vk::ImageSubresourceLayers::default().aspect_mask(vk::ImageAspectFlags::COLOR).layer_count(layers),
+            )
+            .image_extent(e);
+        unsafe {
+            ctx.device.cmd_copy_buffer_to_image(
+                cmd,
+                staging.raw,
+                image.raw,
+                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                &[region],
+            )
+        };
+        image_barrier(
+            ctx,
+            cmd,
+            image.raw,
+            layers,
+            (vk::PipelineStageFlags2::COPY, vk::AccessFlags2::TRANSFER_WRITE, vk::ImageLayout::TRANSFER_DST_OPTIMAL),
+            (
+                vk::PipelineStageFlags2::FRAGMENT_SHADER,
+                vk::AccessFlags2::SHADER_SAMPLED_READ,
+                vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+            ),
+        );
+    });
+    staging.destroy(ctx);
+    result
+}
+
+pub fn upload_volume(ctx: &Context, volume: &Volume, name: &str) -> Result<VolumeTexture, GpuError> {
+    check_fits(ctx, volume)?;
+    let (format, bytes, map) = format_for(volume);
+    let linear_ok = match format {
+        vk::Format::R32_SFLOAT => ctx.caps.linear_filter_r32_sfloat,
+        vk::Format::R16_UNORM => ctx.caps.linear_filter_r16_unorm,
+        _ => true,
+    };
+    if !linear_ok {
+        return Err(GpuError::Unsupported(format!(
+            "{} cannot filter {format:?} textures linearly; convert {} to 8 or 16 bits",
+            ctx.caps.device_name, volume.source
+        )));
+    }
+    let [x, y, z] = volume.dims;
+    let image = Image::new(
+        ctx,
+        name,
+        ImageDesc {
+            kind: vk::ImageType::TYPE_3D,
+            view: vk::ImageViewType::TYPE_3D,
+            extent: vk::Extent3D { width: x, height: y, depth: z },
+            layers: 1,
+            format,
+            usage: vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST,
+        },
+    )?;
+    if let Err(e) = upload(ctx, &image, &bytes, name) {
+        image.destroy(ctx);
+        return Err(e);
+    }
+    Ok(VolumeTexture { image, map })
+}
+
+/// The transfer function's lookup table: LUT_SIZE × 1 RGBA32F.
+pub fn create_lut(ctx: &Context, tf: &TransferFunction, name: &str) -> Result<Image, GpuError> {
+    let image = Image::new(
+        ctx,
+        name,
+        ImageDesc {
+            kind: vk::ImageType::TYPE_2D,
+            view: vk::ImageViewType::TYPE_2D,
+            extent: vk::Extent3D { width: LUT_SIZE as u32, height: 1, depth: 1 },
+            layers: 1,
+            format: vk::Format::R32G32B32A32_SFLOAT,
+            usage: vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST,
+        },
+    )?;
+    if let Err(e) = write_lut(ctx, &image, tf, name) {
+        image.destroy(ctx);
+        return Err(e);
+    }
+    Ok(image)
+}
+
+/// Rewrites a lookup table in place: changing a transfer function needs no
+/// new pipeline or descriptor.
+pub fn write_lut(ctx: &Context, image: &Image, tf: &TransferFunction, name: &str) -> Result<(), GpuError> {
+    let bytes: Vec<u8> = tf.bake().iter().flat_map(|e| e.iter().flat_map(|c| c.to_le_bytes())).collect();
+    upload(ctx, image, &bytes, name)
+}

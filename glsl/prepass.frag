@@ -1,0 +1,13 @@
+#version 460
+// Pre-pass: each fragment's ray distance t. Blending keeps, per pixel,
+// R = nearest front face, G = nearest back face (MIN), A = farthest (MAX).
+// A back face nearer than every front face means the ray starts inside.
+#include "common.glsl"
+layout(constant_id = 0) const bool ORTHO = false;
+layout(location = 0) in vec3 p_view;
+layout(location = 0) out vec4 interval;
+
+void main() {
+    float t = ORTHO ? -p_view.z : length(p_view);
+    interval = gl_FrontFacing ? vec4(t, FAR_T, FAR_T, t) : vec4(FAR_T, t, FAR_T, t);
+}
