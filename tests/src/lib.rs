@@ -78,3 +78,71 @@ pub fn box_mesh(v: &Volume) -> (Vec<[f32; 3]>, Vec<u32>) {
     ];
     (p, idx)
 }
+
+use loupe_engine::mesh::{box_mesh as proxy_box, hull_for_vertex_target, Mesh};
+use loupe_engine::reference::{self, compare, ImageError};
+use loupe_engine::render::{Frame, Renderer};
+use loupe_engine::scene::{Camera, Quality, TransferFunction};
+
+/// Renders once on the GPU with the given proxy mesh.
+#[allow(clippy::too_many_arguments)]
+pub fn gpu_frame(
+    ctx: &Context,
+    vol: &Volume,
+    tf: &TransferFunction,
+    mesh: &Mesh,
+    cam: &Camera,
+    q: &Quality,
+    w: u32,
+    h: u32,
+) -> Frame {
+    let mut r = Renderer::new(ctx, vol, tf, &mesh.positions, &mesh.indices, w, h).expect("renderer");
+    let f = r.render(ctx, cam, q).expect("frame");
+    r.destroy(ctx);
+    f
+}
+
+/// The hull the renderer would use for this transfer function.
+pub fn hull(vol: &Volume, tf: &TransferFunction, vertices: usize) -> Mesh {
+    match tf.transparent_below() {
+        Some(iso) if iso.is_finite() => hull_for_vertex_target(vol, iso, vertices, &|_, _| {}).0,
+        _ => proxy_box(vol),
+    }
+}
+
+/// GPU frame against the f64 reference at `ref_step` voxels (grid offset 0,
+/// so the GPU must run without jitter for a like-for-like comparison).
+pub fn against_reference(frame: &Frame, vol: &Volume, tf: &TransferFunction, cam: &Camera, q: &Quality, ref_step: f64) -> ImageError {
+    let rq = Quality { step_voxels: ref_step, ..*q };
+    let img = reference::render(vol, tf, cam, &rq, frame.width, frame.height, 0.0);
+    compare(&frame.pixels, &img.pixels).expect("same size")
+}
+
+/// A sub-block of a volume (voxel ranges per axis), with its affine moved so
+/// it stays where it was in patient space.
+pub fn crop(v: &Volume, lo: [u32; 3], hi: [u32; 3]) -> Volume {
+    let d = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
+    let mut idx = Vec::with_capacity((d[0] * d[1] * d[2]) as usize);
+    for k in lo[2]..hi[2] {
+        for j in lo[1]..hi[1] {
+            for i in lo[0]..hi[0] {
+                idx.push(v.linear_index(i, j, k));
+            }
+        }
+    }
+    let voxels = match &v.voxels {
+        Voxels::U8(x) => Voxels::U8(idx.iter().map(|&i| x[i]).collect()),
+        Voxels::I16(x) => Voxels::I16(idx.iter().map(|&i| x[i]).collect()),
+        Voxels::U16(x) => Voxels::U16(idx.iter().map(|&i| x[i]).collect()),
+        Voxels::F32(x) => Voxels::F32(idx.iter().map(|&i| x[i]).collect()),
+    };
+    let shift = v.index_to_patient.transform_point3(glam::DVec3::new(lo[0] as f64, lo[1] as f64, lo[2] as f64));
+    let mut m = v.index_to_patient;
+    m.w_axis = shift.extend(1.0);
+    Volume { dims: d, voxels, index_to_patient: m, slope: v.slope, intercept: v.intercept, source: format!("{} (crop)", v.source) }
+}
+
+/// The repository's datasets/ folder (filled by datasets-scripts/fetch).
+pub fn dataset(name: &str) -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../datasets").join(name)
+}

@@ -1,1 +1,253 @@
-fn main() {}
+//! `loupe`: the command line of the Loupe engine (demo, render, info, mesh).
+//! Errors end here as anyhow reports; the engine's own errors name the file
+//! and field.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{bail, Context as _, Result};
+use clap::{Parser, Subcommand, ValueEnum};
+use indicatif::{ProgressBar, ProgressStyle};
+use loupe_engine::gpu::{Context, ContextOptions};
+use loupe_engine::mesh::{hull_for_vertex_target, write_obj};
+use loupe_engine::render::{Frame, Renderer};
+use loupe_engine::scene::{default_demo_scene, load_scene, Proxy, Scene};
+use loupe_engine::volume;
+
+#[derive(Parser)]
+#[command(name = "loupe", version, about = "Focus+context volume rendering on Vulkan")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum ProxyArg {
+    Hull,
+    Box,
+}
+
+#[derive(clap::Args)]
+struct Overrides {
+    /// Image width in pixels (overrides the scene).
+    #[arg(long)]
+    width: Option<u32>,
+    /// Image height in pixels (overrides the scene).
+    #[arg(long)]
+    height: Option<u32>,
+    /// Sample step in voxels (overrides the scene).
+    #[arg(long)]
+    step: Option<f64>,
+    /// Proxy geometry bounding the rays (overrides the scene).
+    #[arg(long, value_enum)]
+    proxy: Option<ProxyArg>,
+    /// Proxy hull vertex budget (overrides the scene).
+    #[arg(long)]
+    hull_vertices: Option<u32>,
+    /// Frames to render; times are reported for the last (the first builds pipelines).
+    #[arg(long, default_value_t = 2)]
+    frames: u32,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Render the built-in Shepp–Logan phantom to out/demo.png and print per-pass GPU times.
+    Demo {
+        #[arg(short, long, default_value = "out/demo.png")]
+        output: PathBuf,
+        #[command(flatten)]
+        overrides: Overrides,
+    },
+    /// Render a scene file to a PNG.
+    Render {
+        scene: PathBuf,
+        #[arg(short, long)]
+        output: PathBuf,
+        #[command(flatten)]
+        overrides: Overrides,
+    },
+    /// Print a volume's header, value range and histogram summary.
+    Info { file: PathBuf },
+    /// Build the proxy hull of a scene's volume (or of a volume file at --iso) and write it as OBJ in patient mm.
+    Mesh {
+        /// A scene file (.toml) or a volume file.
+        input: PathBuf,
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Target vertex count.
+        #[arg(long, default_value_t = 30000)]
+        vertices: usize,
+        /// Iso value (physical units); default: where the scene's transfer function becomes visible.
+        #[arg(long)]
+        iso: Option<f64>,
+    },
+}
+
+fn progress_bar(label: &str) -> ProgressBar {
+    let bar = ProgressBar::new(1);
+    bar.set_style(
+        ProgressStyle::with_template("{msg:>12} [{bar:40}] {percent:>3}% {elapsed}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    bar.set_message(label.to_string());
+    bar
+}
+
+fn apply(scene: &mut Scene, o: &Overrides) -> Result<()> {
+    if let Some(w) = o.width {
+        scene.width = w;
+    }
+    if let Some(h) = o.height {
+        scene.height = h;
+    }
+    if let Some(s) = o.step {
+        if !(s.is_finite() && s > 0.0) {
+            bail!("--step: expected a positive number of voxels, found {s}");
+        }
+        scene.quality.step_voxels = s;
+    }
+    match (o.proxy, o.hull_vertices) {
+        (Some(ProxyArg::Box), _) => scene.proxy = Proxy::Box,
+        (Some(ProxyArg::Hull), v) => {
+            let d = match scene.proxy {
+                Proxy::Hull { vertices } => vertices,
+                Proxy::Box => 30000,
+            };
+            scene.proxy = Proxy::Hull { vertices: v.unwrap_or(d) };
+        }
+        (None, Some(v)) => scene.proxy = Proxy::Hull { vertices: v },
+        (None, None) => {}
+    }
+    if o.frames == 0 {
+        bail!("--frames: expected at least 1");
+    }
+    Ok(())
+}
+
+fn render_scene(scene: &Scene, frames: u32, output: &Path) -> Result<Frame> {
+    let ctx = Context::new(&ContextOptions::from_env()).context("creating the Vulkan device")?;
+    let bar = progress_bar("proxy hull");
+    let t = Instant::now();
+    let mut renderer = Renderer::for_scene(&ctx, scene, &|done, total| {
+        bar.set_length(total.max(1));
+        bar.set_position(done);
+    })?;
+    bar.finish_and_clear();
+    let setup_ms = t.elapsed().as_secs_f64() * 1e3;
+    let mut last = None;
+    let mut err = None;
+    for _ in 0..frames {
+        match renderer.render(&ctx, &scene.camera, &scene.quality) {
+            Ok(f) => last = Some(f),
+            Err(e) => {
+                err = Some(e);
+                break;
+            }
+        }
+    }
+    renderer.destroy(&ctx);
+    let messages = ctx.messages();
+    drop(ctx);
+    if let Some(e) = err {
+        return Err(e.into());
+    }
+    let frame = last.expect("at least one frame");
+    if let Some(dir) = output.parent() {
+        if !dir.as_os_str().is_empty() {
+            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        }
+    }
+    frame.write_png(output).with_context(|| format!("writing {}", output.display()))?;
+    println!("setup (upload + proxy): {setup_ms:.1} ms");
+    for m in &messages {
+        eprintln!("validation: {m}");
+    }
+    Ok(frame)
+}
+
+fn report(scene: &Scene, frame: &Frame, output: &Path) {
+    let v = &scene.volume;
+    println!(
+        "{}: {}×{}×{} voxels, {}×{} pixels, step {} voxels, proxy {:?} -> {}",
+        scene.source,
+        v.dims[0],
+        v.dims[1],
+        v.dims[2],
+        frame.width,
+        frame.height,
+        scene.quality.step_voxels,
+        scene.proxy,
+        output.display()
+    );
+    for t in &frame.times {
+        println!("  {:<10} {:>9.3} ms (GPU)", t.pass, t.ms);
+    }
+    println!("  {:<10} {:>9.3} ms (CPU, whole frame)", "frame", frame.cpu_ms);
+    println!("  non-finite pixels: {}", frame.nonfinite_count());
+}
+
+fn run() -> Result<()> {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Demo { output, overrides } => {
+            let mut scene = default_demo_scene();
+            apply(&mut scene, &overrides)?;
+            let frame = render_scene(&scene, overrides.frames, &output)?;
+            report(&scene, &frame, &output);
+        }
+        Command::Render { scene, output, overrides } => {
+            let mut s = load_scene(&scene)?;
+            apply(&mut s, &overrides)?;
+            let frame = render_scene(&s, overrides.frames, &output)?;
+            report(&s, &frame, &output);
+        }
+        Command::Info { file } => {
+            let v = volume::load(&file)?;
+            println!("{}", volume::summary(&v));
+        }
+        Command::Mesh { input, output, vertices, iso } => {
+            let is_scene = input.extension().map(|e| e == "toml").unwrap_or(false);
+            let (vol, scene_iso) = if is_scene {
+                let s = load_scene(&input)?;
+                let iso = s.tf.transparent_below();
+                (s.volume, iso)
+            } else {
+                (volume::load(&input)?, None)
+            };
+            let iso = match (iso, scene_iso) {
+                (Some(i), _) => i,
+                (None, Some(i)) if i.is_finite() => i,
+                (None, Some(_)) => bail!("{}: the transfer function is visible everywhere; give --iso", input.display()),
+                (None, None) if is_scene => {
+                    bail!("{}: the transfer function is transparent everywhere; give --iso", input.display())
+                }
+                (None, None) => bail!("{}: a volume file needs --iso VALUE (physical units)", input.display()),
+            };
+            let bar = progress_bar("marching");
+            let t = Instant::now();
+            let (mesh, cell) = hull_for_vertex_target(&vol, iso, vertices, &|done, total| {
+                bar.set_length(total.max(1));
+                bar.set_position(done);
+            });
+            bar.finish_and_clear();
+            let ms = t.elapsed().as_secs_f64() * 1e3;
+            write_obj(&output, &mesh, vol.index_to_patient)?;
+            println!(
+                "{}: iso {iso}, cell {cell} voxels, {} vertices, {} triangles in {ms:.0} ms -> {}",
+                input.display(),
+                mesh.vertex_count(),
+                mesh.triangle_count(),
+                output.display()
+            );
+        }
+    }
+    Ok(())
+}
+
+fn main() {
+    if let Err(e) = run() {
+        eprintln!("loupe: {e:#}");
+        std::process::exit(1);
+    }
+}

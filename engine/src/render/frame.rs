@@ -75,28 +75,29 @@ pub fn far_distance(volume: &Volume, camera: &Camera) -> f64 {
     far * 1.01 + 1.0
 }
 
-/// View space to Vulkan clip space (y down, depth 0..1) for the pre-pass.
+/// View space to Vulkan clip space (y down) for the pre-pass. Depth is not
+/// tested, so it only has to keep the near plane and never clip far
+/// geometry: perspective depth is 0.5 (1 - near / distance), in [0, 0.5)
+/// for every distance past the near plane. A standard near/far projection
+/// with a near plane of micrometres would squeeze all depths against 1.0,
+/// where clipping loses whole triangles to cancellation.
 pub fn clip_from_view(camera: &Camera, width: u32, height: u32, far: f64) -> DMat4 {
     let (hx, hy) = camera.half_extents(width, height);
     let near = camera.near.max(1e-6);
     let far = far.max(near * 2.0);
     match camera.projection {
-        Projection::Perspective { .. } => {
-            // w = -z = distance in front; depth = far (w - near) / (w (far - near)).
-            let a = far / (far - near);
-            let b = -far * near / (far - near);
-            DMat4::from_cols(
-                DVec4::new(1.0 / hx, 0.0, 0.0, 0.0),
-                DVec4::new(0.0, -1.0 / hy, 0.0, 0.0),
-                DVec4::new(0.0, 0.0, -a, -1.0),
-                DVec4::new(0.0, 0.0, b, 0.0),
-            )
-        }
+        Projection::Perspective { .. } => DMat4::from_cols(
+            DVec4::new(1.0 / hx, 0.0, 0.0, 0.0),
+            DVec4::new(0.0, -1.0 / hy, 0.0, 0.0),
+            DVec4::new(0.0, 0.0, -0.5, -1.0),
+            DVec4::new(0.0, 0.0, -0.5 * near, 0.0),
+        ),
+        // Linear depth: well conditioned, so a real far plane is harmless.
         Projection::Orthographic { .. } => DMat4::from_cols(
             DVec4::new(1.0 / hx, 0.0, 0.0, 0.0),
             DVec4::new(0.0, -1.0 / hy, 0.0, 0.0),
-            DVec4::new(0.0, 0.0, -1.0 / (far - near), 0.0),
-            DVec4::new(0.0, 0.0, -near / (far - near), 1.0),
+            DVec4::new(0.0, 0.0, -0.5 / (far - near), 0.0),
+            DVec4::new(0.0, 0.0, -0.5 * near / (far - near), 1.0),
         ),
     }
 }
@@ -188,14 +189,16 @@ mod tests {
     }
 
     #[test]
-    fn perspective_clip_maps_near_and_far_to_depth_range() {
+    fn perspective_clip_keeps_the_near_plane_and_no_far_plane() {
         let v = vol();
         let cam = Camera::looking_at(v.center(), DVec3::Y, DVec3::Z, 100.0, 30.0);
-        let far = 500.0;
-        let c = clip_from_view(&cam, 64, 64, far);
+        let c = clip_from_view(&cam, 64, 64, 500.0);
         let p = c * DVec4::new(0.0, 0.0, -cam.near, 1.0);
         assert!((p.z / p.w).abs() < 1e-6);
-        let q = c * DVec4::new(0.0, 0.0, -far, 1.0);
-        assert!((q.z / q.w - 1.0).abs() < 1e-9);
+        // Nothing in front of the near plane is ever clipped as too far.
+        for d in [1.0, 1e3, 1e6, 1e9] {
+            let q = c * DVec4::new(0.0, 0.0, -d, 1.0);
+            assert!(q.z / q.w > 0.0 && q.z / q.w < 0.5, "{d}: {}", q.z / q.w);
+        }
     }
 }

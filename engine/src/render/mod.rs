@@ -4,9 +4,11 @@
 
 pub mod frame;
 pub mod prepass;
+pub mod proxy;
 pub mod raycast;
 mod renderer;
 pub mod shaders;
 pub mod textures;
 
+pub use proxy::proxy_mesh;
 pub use renderer::{write_png_rgb8, Frame, Renderer};
