@@ -4,10 +4,14 @@
 // A back face nearer than every front face means the ray starts inside.
 #include "common.glsl"
 layout(constant_id = 0) const bool ORTHO = false;
+// The index-to-patient affine is a reflection (e.g. InVesalius and many
+// NIfTI files): an outward mesh in index space is inward in patient space.
+layout(constant_id = 1) const bool REFLECTED = false;
 layout(location = 0) in vec3 p_view;
 layout(location = 0) out vec4 interval;
 
 void main() {
     float t = ORTHO ? -p_view.z : length(p_view);
-    interval = gl_FrontFacing ? vec4(t, FAR_T, FAR_T, t) : vec4(FAR_T, t, FAR_T, t);
+    bool front = gl_FrontFacing != REFLECTED;
+    interval = front ? vec4(t, FAR_T, FAR_T, t) : vec4(FAR_T, t, FAR_T, t);
 }

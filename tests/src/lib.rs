@@ -112,7 +112,14 @@ pub fn hull(vol: &Volume, tf: &TransferFunction, vertices: usize) -> Mesh {
 
 /// GPU frame against the f64 reference at `ref_step` voxels (grid offset 0,
 /// so the GPU must run without jitter for a like-for-like comparison).
-pub fn against_reference(frame: &Frame, vol: &Volume, tf: &TransferFunction, cam: &Camera, q: &Quality, ref_step: f64) -> ImageError {
+pub fn against_reference(
+    frame: &Frame,
+    vol: &Volume,
+    tf: &TransferFunction,
+    cam: &Camera,
+    q: &Quality,
+    ref_step: f64,
+) -> ImageError {
     let rq = Quality { step_voxels: ref_step, ..*q };
     let img = reference::render(vol, tf, cam, &rq, frame.width, frame.height, 0.0);
     compare(&frame.pixels, &img.pixels).expect("same size")
@@ -139,7 +146,14 @@ pub fn crop(v: &Volume, lo: [u32; 3], hi: [u32; 3]) -> Volume {
     let shift = v.index_to_patient.transform_point3(glam::DVec3::new(lo[0] as f64, lo[1] as f64, lo[2] as f64));
     let mut m = v.index_to_patient;
     m.w_axis = shift.extend(1.0);
-    Volume { dims: d, voxels, index_to_patient: m, slope: v.slope, intercept: v.intercept, source: format!("{} (crop)", v.source) }
+    Volume {
+        dims: d,
+        voxels,
+        index_to_patient: m,
+        slope: v.slope,
+        intercept: v.intercept,
+        source: format!("{} (crop)", v.source),
+    }
 }
 
 /// The repository's datasets/ folder (filled by datasets-scripts/fetch).

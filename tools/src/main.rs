@@ -218,7 +218,9 @@ fn run() -> Result<()> {
             let iso = match (iso, scene_iso) {
                 (Some(i), _) => i,
                 (None, Some(i)) if i.is_finite() => i,
-                (None, Some(_)) => bail!("{}: the transfer function is visible everywhere; give --iso", input.display()),
+                (None, Some(_)) => {
+                    bail!("{}: the transfer function is visible everywhere; give --iso", input.display())
+                }
                 (None, None) if is_scene => {
                     bail!("{}: the transfer function is transparent everywhere; give --iso", input.display())
                 }

@@ -118,7 +118,8 @@ impl Context {
             return Err(GpuError::NoValidationLayer);
         }
         let ext_avail = unsafe { entry.enumerate_instance_extension_properties(None) }.unwrap_or_default();
-        let has_ext = |name: &CStr| ext_avail.iter().any(|e| e.extension_name_as_c_str().map(|n| n == name).unwrap_or(false));
+        let has_ext =
+            |name: &CStr| ext_avail.iter().any(|e| e.extension_name_as_c_str().map(|n| n == name).unwrap_or(false));
         let debug_utils = has_ext(ext::debug_utils::NAME);
         let display_extension = has_ext(ash::khr::display::NAME);
 
@@ -281,8 +282,10 @@ impl Context {
                 "the device lacks dynamic rendering, synchronization2 or maintenance4 (Vulkan 1.3 features)".into(),
             ));
         }
-        let mut want13 =
-            vk::PhysicalDeviceVulkan13Features::default().dynamic_rendering(true).synchronization2(true).maintenance4(true);
+        let mut want13 = vk::PhysicalDeviceVulkan13Features::default()
+            .dynamic_rendering(true)
+            .synchronization2(true)
+            .maintenance4(true);
         let prio = [1.0f32];
         let queues = [vk::DeviceQueueCreateInfo::default().queue_family_index(qf).queue_priorities(&prio)];
         let info = vk::DeviceCreateInfo::default().queue_create_infos(&queues).push_next(&mut want13);
@@ -308,7 +311,8 @@ impl Context {
         let mut m3 = vk::PhysicalDeviceMaintenance3Properties::default();
         let mut p2 = vk::PhysicalDeviceProperties2::default().push_next(&mut m3);
         unsafe { instance.get_physical_device_properties2(pd, &mut p2) };
-        let fmt = |f: vk::Format| unsafe { instance.get_physical_device_format_properties(pd, f) }.optimal_tiling_features;
+        let fmt =
+            |f: vk::Format| unsafe { instance.get_physical_device_format_properties(pd, f) }.optimal_tiling_features;
         let families = unsafe { instance.get_physical_device_queue_family_properties(pd) };
         let v = props.api_version;
         Capabilities {
@@ -374,11 +378,7 @@ impl Context {
     }
 
     /// Records commands into a fresh command buffer, submits it, and waits.
-    pub fn submit_and_wait<R>(
-        &self,
-        name: &str,
-        record: impl FnOnce(vk::CommandBuffer) -> R,
-    ) -> Result<R, GpuError> {
+    pub fn submit_and_wait<R>(&self, name: &str, record: impl FnOnce(vk::CommandBuffer) -> R) -> Result<R, GpuError> {
         let d = &self.device;
         let alloc = vk::CommandBufferAllocateInfo::default()
             .command_pool(self.command_pool)

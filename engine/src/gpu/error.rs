@@ -4,7 +4,9 @@ use ash::vk;
 
 #[derive(Debug, thiserror::Error)]
 pub enum GpuError {
-    #[error("the Vulkan loader could not be loaded ({0}); install libvulkan1 and a driver (Debian: mesa-vulkan-drivers)")]
+    #[error(
+        "the Vulkan loader could not be loaded ({0}); install libvulkan1 and a driver (Debian: mesa-vulkan-drivers)"
+    )]
     Loader(String),
     #[error("no Vulkan 1.3 device with a graphics queue was found (Debian: install mesa-vulkan-drivers for lavapipe)")]
     NoDevice,

@@ -83,11 +83,14 @@ pub fn graphics_pipeline(ctx: &Context, desc: &GraphicsDesc) -> Result<vk::Pipel
         .collect();
     let attrs: Vec<vk::VertexInputAttributeDescription> = desc
         .position_stride
-        .map(|_| vk::VertexInputAttributeDescription::default().location(0).binding(0).format(vk::Format::R32G32B32_SFLOAT))
+        .map(|_| {
+            vk::VertexInputAttributeDescription::default().location(0).binding(0).format(vk::Format::R32G32B32_SFLOAT)
+        })
         .into_iter()
         .collect();
-    let vertex_input =
-        vk::PipelineVertexInputStateCreateInfo::default().vertex_binding_descriptions(&bindings).vertex_attribute_descriptions(&attrs);
+    let vertex_input = vk::PipelineVertexInputStateCreateInfo::default()
+        .vertex_binding_descriptions(&bindings)
+        .vertex_attribute_descriptions(&attrs);
     let assembly = vk::PipelineInputAssemblyStateCreateInfo::default().topology(vk::PrimitiveTopology::TRIANGLE_LIST);
     let viewport = vk::PipelineViewportStateCreateInfo::default().viewport_count(1).scissor_count(1);
     let raster = vk::PipelineRasterizationStateCreateInfo::default()
@@ -140,7 +143,8 @@ pub fn graphics_pipeline(ctx: &Context, desc: &GraphicsDesc) -> Result<vk::Pipel
 
 /// Sets a full-target viewport and scissor.
 pub fn set_viewport(ctx: &Context, cmd: vk::CommandBuffer, width: u32, height: u32) {
-    let vp = vk::Viewport { x: 0.0, y: 0.0, width: width as f32, height: height as f32, min_depth: 0.0, max_depth: 1.0 };
+    let vp =
+        vk::Viewport { x: 0.0, y: 0.0, width: width as f32, height: height as f32, min_depth: 0.0, max_depth: 1.0 };
     let sc = vk::Rect2D { offset: vk::Offset2D { x: 0, y: 0 }, extent: vk::Extent2D { width, height } };
     unsafe {
         ctx.device.cmd_set_viewport(cmd, 0, &[vp]);

@@ -40,9 +40,9 @@ impl Buffer {
                 return Err(GpuError::Alloc { name: name.into(), message: e.to_string() });
             }
         };
-        if let Err(e) = check("vkBindBufferMemory", unsafe {
-            d.bind_buffer_memory(raw, allocation.memory(), allocation.offset())
-        }) {
+        if let Err(e) =
+            check("vkBindBufferMemory", unsafe { d.bind_buffer_memory(raw, allocation.memory(), allocation.offset()) })
+        {
             let _ = ctx.allocator().free(allocation);
             unsafe { d.destroy_buffer(raw, None) };
             return Err(e);
@@ -72,7 +72,10 @@ impl Buffer {
             .and_then(|a| a.mapped_slice_mut())
             .ok_or_else(|| GpuError::Unsupported("write to a buffer that is not host-visible".into()))?;
         if offset + data.len() > size {
-            return Err(GpuError::Limit(format!("write of {} bytes at {offset} overflows a {size}-byte buffer", data.len())));
+            return Err(GpuError::Limit(format!(
+                "write of {} bytes at {offset} overflows a {size}-byte buffer",
+                data.len()
+            )));
         }
         slice[offset..offset + data.len()].copy_from_slice(data);
         Ok(())
@@ -134,7 +137,8 @@ impl Image {
                 return Err(GpuError::Alloc { name: name.into(), message: e.to_string() });
             }
         };
-        let bound = check("vkBindImageMemory", unsafe { d.bind_image_memory(raw, allocation.memory(), allocation.offset()) });
+        let bound =
+            check("vkBindImageMemory", unsafe { d.bind_image_memory(raw, allocation.memory(), allocation.offset()) });
         let view = bound.and_then(|_| {
             let vinfo = vk::ImageViewCreateInfo::default()
                 .image(raw)

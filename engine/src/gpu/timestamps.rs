@@ -59,7 +59,12 @@ impl Timestamps {
         }
         let mut data = vec![0u64; self.labels.len() * 2];
         check("vkGetQueryPoolResults", unsafe {
-            ctx.device.get_query_pool_results(self.pool, 0, &mut data, vk::QueryResultFlags::TYPE_64 | vk::QueryResultFlags::WAIT)
+            ctx.device.get_query_pool_results(
+                self.pool,
+                0,
+                &mut data,
+                vk::QueryResultFlags::TYPE_64 | vk::QueryResultFlags::WAIT,
+            )
         })?;
         let period = ctx.caps.timestamp_period_ns;
         Ok(self

@@ -1,1 +1,77 @@
-//! The double-precision CPU reference raycaster: the accuracy oracle.
+//! The double-precision CPU reference raycaster: the accuracy oracle for the
+//! GPU renderer, and the image comparison that measures against it. It shares
+//! no code with the shaders; both implement the image model below, which is
+//! the contract between them. Plain f64 maths; no GPU code here.
+//!
+//! # Image model
+//!
+//! - **Rays.** The image is `w × h` pixels, pixel `(px, py)`, row 0 at the
+//!   top. Its ray is `camera.ray(px, py, w, h)`: origin `o`, unit direction
+//!   `d`, in patient mm. `t` is the distance along the ray in mm (from the
+//!   eye plane for orthographic cameras).
+//! - **Domain.** The volume occupies the box `[-0.5, dims - 0.5]³` in index
+//!   space (voxel extents), mapped to patient space by
+//!   `volume.index_to_patient`. `[t0, t1]` = ray ∩ box, by a slab test in
+//!   index space: `o` and `d` are transformed by the inverse affine, and `t`
+//!   stays the patient-space parameter because the map is affine. Then
+//!   `t0 = max(t0, camera.near)`; the ray is empty if `t1 <= t0`. An axis
+//!   along which the ray does not move excludes it if the origin is outside
+//!   that slab (faces count as inside) and constrains nothing otherwise.
+//! - **Value.** At a point, transform to index space `q`, clamp `q` to
+//!   `[0, dims - 1]` per axis (GPU `CLAMP_TO_EDGE` with texel centres), and
+//!   interpolate the physical values `volume.value(i, j, k)`
+//!   (`raw · slope + intercept`) trilinearly.
+//! - **Samples.** Step `h = quality.step_voxels · volume.min_spacing()` mm.
+//!   The global sample grid is `s_k = (k + j) · h` for integer `k`, with the
+//!   grid offset `j ∈ [0, 1)` (0 unless given). Sample `k` owns the cell
+//!   `[s_k - h/2, s_k + h/2]`. The ray is cut into pieces = cells ∩ `[t0, t1]`;
+//!   each piece of length `L > 0` is represented by the sample at `s_k`,
+//!   which may lie up to `h/2` outside `[t0, t1]` (it is still sampled there,
+//!   with the clamping above). `k` runs from the cell holding `t0` to the cell
+//!   holding `t1`, front to back.
+//! - **Composite mode.** `(r, g, b, a) = tf.eval(value)`;
+//!   `α = corrected_opacity(a, L, quality.opacity_unit_mm)`; colour
+//!   `c = (r, g, b)`, shaded if `quality.shading` is `Some`:
+//!   - gradient by central differences of the (clamped, trilinear) value field
+//!     at ±1 voxel along each index axis, divided by 2 (value per voxel), then
+//!     `g = D^{-T} g_index` with `D` the 3×3 linear part of `index_to_patient`
+//!     (value per mm);
+//!   - if `|g| < 1e-3 · (hi - lo)` per mm, with `(lo, hi) = tf.domain()`, `c`
+//!     stays unshaded; otherwise `n = g / |g|`, `ndl = |n · d|` (two-sided
+//!     headlight: light and view along `-d`) and
+//!     `c = clamp(c · (ambient + diffuse · ndl) + specular · ndl^shininess, 0, 1)`
+//!     per channel (white specular).
+//!
+//!   Front to back, premultiplied: `C += (1 - A) · α · c`, `A += (1 - A) · α`.
+//!   Early ray termination: stop after the sample at which
+//!   `A >= quality.ert_threshold`. The pixel is `(C.r, C.g, C.b, A)`.
+//! - **MIP mode.** `m` = the largest value over the samples of the pieces;
+//!   the pixel is `(g, g, g, 1)` with `g = clamp((m - lo) / (hi - lo), 0, 1)`
+//!   if the ray has at least one piece, else `(0, 0, 0, 0)`.
+//! - **Background.** Rays that miss are `(0, 0, 0, 0)`.
+//!
+//! # Guarantees and limits
+//!
+//! - No NaN or Inf in any pixel, for any input: every pixel channel is in
+//!   [0, 1]. Voxel values that are NaN are looked up as the transfer
+//!   function's first point, ignored by MIP, and leave a sample unshaded.
+//! - `quality.step_voxels` is clamped to [`STEP_VOXELS_LIMITS`]
+//!   (1e-4 to 100 voxels, the scene file's range); a step that is not a
+//!   positive number becomes 1e-4. Shading parameters that are not finite
+//!   count as 0, and a negative shininess as 0.
+//! - A ray takes at most [`MAX_STEPS_PER_RAY`] (10⁷) samples; a longer ray
+//!   is cut there and counted in [`RefImage::truncated_rays`], so a caller
+//!   can tell the image is not the model's.
+//! - `quality.jitter` is not read: the GPU's per-pixel hash is no part of
+//!   the model. Comparisons turn jitter off on the GPU and give both sides
+//!   the same grid offset.
+//! - A volume whose voxel count does not match its dims, with a zero
+//!   dimension, or with a singular affine renders as background.
+//! - Rows are rendered in parallel on all available cores with
+//!   `std::thread::scope`; the result does not depend on the thread count.
+
+mod compare;
+mod raycast;
+
+pub use compare::{compare, percentile, percentile_of_sorted, Channel, CompareError, ImageError};
+pub use raycast::{render, RefImage, MAX_STEPS_PER_RAY, STEP_VOXELS_LIMITS};

@@ -30,13 +30,14 @@ impl MeshBuffers {
         let vb: Vec<u8> = positions.iter().flat_map(|p| p.iter().flat_map(|c| c.to_le_bytes())).collect();
         let ib: Vec<u8> = indices.iter().flat_map(|i| i.to_le_bytes()).collect();
         let vertices = Buffer::with_data(ctx, &format!("{name}.vertices"), &vb, vk::BufferUsageFlags::VERTEX_BUFFER)?;
-        let indices_buf = match Buffer::with_data(ctx, &format!("{name}.indices"), &ib, vk::BufferUsageFlags::INDEX_BUFFER) {
-            Ok(b) => b,
-            Err(e) => {
-                vertices.destroy(ctx);
-                return Err(e);
-            }
-        };
+        let indices_buf =
+            match Buffer::with_data(ctx, &format!("{name}.indices"), &ib, vk::BufferUsageFlags::INDEX_BUFFER) {
+                Ok(b) => b,
+                Err(e) => {
+                    vertices.destroy(ctx);
+                    return Err(e);
+                }
+            };
         Ok(MeshBuffers { vertices, indices: indices_buf, index_count: indices.len() as u32 })
     }
 
@@ -51,6 +52,8 @@ pub struct PrepassIo<'a> {
     pub mesh: &'a MeshBuffers,
     pub push: PrepassPush,
     pub orthographic: bool,
+    /// The volume's affine has a negative determinant.
+    pub reflected: bool,
     pub layers: &'a Image,
     pub layer: u32,
     pub layer_view: vk::ImageView,
@@ -58,8 +61,8 @@ pub struct PrepassIo<'a> {
 
 pub struct PrePass {
     layout: vk::PipelineLayout,
-    /// Indexed by `orthographic as usize`, built on first use.
-    pipelines: [vk::Pipeline; 2],
+    /// Indexed by `orthographic + 2 * reflected`, built on first use.
+    pipelines: [vk::Pipeline; 4],
 }
 
 impl PrePass {
@@ -70,19 +73,28 @@ impl PrePass {
         let info = vk::PipelineLayoutCreateInfo::default().push_constant_ranges(&ranges);
         let layout = check("vkCreatePipelineLayout", unsafe { ctx.device.create_pipeline_layout(&info, None) })?;
         ctx.name(layout, "prepass.layout");
-        Ok(PrePass { layout, pipelines: [vk::Pipeline::null(); 2] })
+        Ok(PrePass { layout, pipelines: [vk::Pipeline::null(); 4] })
     }
 
-    fn pipeline(&mut self, ctx: &Context, ortho: bool) -> Result<vk::Pipeline, GpuError> {
-        let slot = &mut self.pipelines[ortho as usize];
+    fn slot(ortho: bool, reflected: bool) -> usize {
+        ortho as usize + 2 * reflected as usize
+    }
+
+    fn pipeline(&mut self, ctx: &Context, ortho: bool, reflected: bool) -> Result<vk::Pipeline, GpuError> {
+        let slot = &mut self.pipelines[Self::slot(ortho, reflected)];
         if *slot == vk::Pipeline::null() {
             *slot = graphics_pipeline(
                 ctx,
                 &GraphicsDesc {
-                    name: if ortho { "prepass.ortho" } else { "prepass.perspective" },
+                    name: match (ortho, reflected) {
+                        (false, false) => "prepass.perspective",
+                        (true, false) => "prepass.ortho",
+                        (false, true) => "prepass.perspective.reflected",
+                        (true, true) => "prepass.ortho.reflected",
+                    },
                     vert: shaders::PREPASS_VERT,
                     frag: shaders::PREPASS_FRAG,
-                    frag_flags: &[ortho],
+                    frag_flags: &[ortho, reflected],
                     vert_flags: &[],
                     layout: self.layout,
                     color_format: LAYER_FORMAT,
@@ -95,20 +107,24 @@ impl PrePass {
     }
 
     /// Builds the pipeline this recording will need, before recording starts.
-    pub fn prepare(&mut self, ctx: &Context, orthographic: bool) -> Result<(), GpuError> {
-        self.pipeline(ctx, orthographic).map(|_| ())
+    pub fn prepare(&mut self, ctx: &Context, orthographic: bool, reflected: bool) -> Result<(), GpuError> {
+        self.pipeline(ctx, orthographic, reflected).map(|_| ())
     }
 
     pub fn record(&self, ctx: &Context, cmd: vk::CommandBuffer, io: &PrepassIo) {
         let d = &ctx.device;
         let e = io.layers.desc.extent;
-        // The previous frame's raycast read this layer.
+        // The previous frame's raycast (and perhaps a readback) read this layer.
         image_barrier(
             ctx,
             cmd,
             io.layers.raw,
             io.layers.desc.layers,
-            (vk::PipelineStageFlags2::FRAGMENT_SHADER, vk::AccessFlags2::NONE, vk::ImageLayout::UNDEFINED),
+            (
+                vk::PipelineStageFlags2::FRAGMENT_SHADER | vk::PipelineStageFlags2::COPY,
+                vk::AccessFlags2::NONE,
+                vk::ImageLayout::UNDEFINED,
+            ),
             (
                 vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT,
                 vk::AccessFlags2::COLOR_ATTACHMENT_WRITE | vk::AccessFlags2::COLOR_ATTACHMENT_READ,
@@ -122,13 +138,20 @@ impl PrePass {
             .store_op(vk::AttachmentStoreOp::STORE)
             .clear_value(vk::ClearValue { color: vk::ClearColorValue { float32: [FAR_T, FAR_T, FAR_T, -FAR_T] } })];
         let info = vk::RenderingInfo::default()
-            .render_area(vk::Rect2D { offset: vk::Offset2D::default(), extent: vk::Extent2D { width: e.width, height: e.height } })
+            .render_area(vk::Rect2D {
+                offset: vk::Offset2D::default(),
+                extent: vk::Extent2D { width: e.width, height: e.height },
+            })
             .layer_count(1)
             .color_attachments(&attachments);
         unsafe {
             d.cmd_begin_rendering(cmd, &info);
             if io.mesh.index_count > 0 {
-                d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, self.pipelines[io.orthographic as usize]);
+                d.cmd_bind_pipeline(
+                    cmd,
+                    vk::PipelineBindPoint::GRAPHICS,
+                    self.pipelines[Self::slot(io.orthographic, io.reflected)],
+                );
                 set_viewport(ctx, cmd, e.width, e.height);
                 d.cmd_push_constants(cmd, self.layout, vk::ShaderStageFlags::VERTEX, 0, io.push.as_bytes());
                 d.cmd_bind_vertex_buffers(cmd, 0, &[io.mesh.vertices.raw], &[0]);

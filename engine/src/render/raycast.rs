@@ -53,7 +53,11 @@ impl RaycastPass {
         let d = &ctx.device;
         let frag = vk::ShaderStageFlags::FRAGMENT;
         let binding = |b: u32, t: vk::DescriptorType| {
-            vk::DescriptorSetLayoutBinding::default().binding(b).descriptor_type(t).descriptor_count(1).stage_flags(frag)
+            vk::DescriptorSetLayoutBinding::default()
+                .binding(b)
+                .descriptor_type(t)
+                .descriptor_count(1)
+                .stage_flags(frag)
         };
         let bindings = [
             binding(0, vk::DescriptorType::UNIFORM_BUFFER),
@@ -177,7 +181,10 @@ impl RaycastPass {
             .load_op(vk::AttachmentLoadOp::DONT_CARE)
             .store_op(vk::AttachmentStoreOp::STORE)];
         let info = vk::RenderingInfo::default()
-            .render_area(vk::Rect2D { offset: vk::Offset2D::default(), extent: vk::Extent2D { width: e.width, height: e.height } })
+            .render_area(vk::Rect2D {
+                offset: vk::Offset2D::default(),
+                extent: vk::Extent2D { width: e.width, height: e.height },
+            })
             .layer_count(1)
             .color_attachments(&attachments);
         unsafe {

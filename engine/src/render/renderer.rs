@@ -77,6 +77,16 @@ pub fn write_png_rgb8(path: &Path, width: u32, height: u32, rgb: &[u8]) -> std::
     result
 }
 
+fn decode_rgba32f(bytes: &[u8]) -> Vec<[f32; 4]> {
+    bytes
+        .chunks_exact(16)
+        .map(|c| {
+            let f = |i: usize| f32::from_le_bytes([c[i], c[i + 1], c[i + 2], c[i + 3]]);
+            [f(0), f(4), f(8), f(12)]
+        })
+        .collect()
+}
+
 pub struct Renderer {
     /// The volume's geometry (dims, affine); its voxels live on the GPU only.
     geometry: Volume,
@@ -149,7 +159,9 @@ impl Renderer {
                 extent,
                 layers: 1,
                 format: LAYER_FORMAT,
-                usage: vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::SAMPLED,
+                usage: vk::ImageUsageFlags::COLOR_ATTACHMENT
+                    | vk::ImageUsageFlags::SAMPLED
+                    | vk::ImageUsageFlags::TRANSFER_SRC,
             },
         )?);
         partial.images.push(Image::new(
@@ -266,7 +278,8 @@ impl Renderer {
         let start = Instant::now();
         let ortho = matches!(camera.projection, Projection::Orthographic { .. });
         let flags = raycast_flags(camera, quality);
-        self.prepass.prepare(ctx, ortho)?;
+        let reflected = glam::DMat3::from_mat4(self.geometry.index_to_patient).determinant() < 0.0;
+        self.prepass.prepare(ctx, ortho, reflected)?;
         self.raycast.prepare(ctx, flags)?;
         let u = frame_uniforms(&self.geometry, self.volume.map, &self.tf, camera, quality, self.width, self.height);
         self.uniforms.write(0, u.as_bytes())?;
@@ -283,6 +296,7 @@ impl Renderer {
                     mesh: &this.proxy,
                     push,
                     orthographic: ortho,
+                    reflected,
                     layers: &this.layers,
                     layer: 0,
                     layer_view: this.layer_view,
@@ -335,14 +349,68 @@ impl Renderer {
         })?;
         let times = self.timestamps.read(ctx)?;
         let bytes = self.readback.mapped().ok_or_else(|| GpuError::Unsupported("readback is not mapped".into()))?;
-        let pixels = bytes
-            .chunks_exact(16)
-            .map(|c| {
-                let f = |i: usize| f32::from_le_bytes([c[i], c[i + 1], c[i + 2], c[i + 3]]);
-                [f(0), f(4), f(8), f(12)]
-            })
-            .collect();
+        let pixels = decode_rgba32f(bytes);
         Ok(Frame { width: w, height: h, pixels, times, cpu_ms: start.elapsed().as_secs_f64() * 1e3 })
+    }
+
+    /// The interval layer of the last frame (R nearest front face, G nearest
+    /// back face, A farthest; 3e38 / -3e38 where nothing was drawn), for
+    /// tests and diagnostics.
+    pub fn read_intervals(&self, ctx: &Context) -> Result<Vec<[f32; 4]>, GpuError> {
+        let (w, h) = (self.width, self.height);
+        let buf = Buffer::new(
+            ctx,
+            "raycast.layers.readback",
+            w as u64 * h as u64 * 16,
+            vk::BufferUsageFlags::TRANSFER_DST,
+            MemoryLocation::GpuToCpu,
+        )?;
+        let layers = &self.layers;
+        let result = ctx.submit_and_wait("read_intervals", |cmd| {
+            image_barrier(
+                ctx,
+                cmd,
+                layers.raw,
+                1,
+                (
+                    vk::PipelineStageFlags2::FRAGMENT_SHADER,
+                    vk::AccessFlags2::SHADER_SAMPLED_READ,
+                    vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+                ),
+                (vk::PipelineStageFlags2::COPY, vk::AccessFlags2::TRANSFER_READ, vk::ImageLayout::TRANSFER_SRC_OPTIMAL),
+            );
+            let region = vk::BufferImageCopy::default()
+                .image_subresource(
+                    vk::ImageSubresourceLayers::default().aspect_mask(vk::ImageAspectFlags::COLOR).layer_count(1),
+                )
+                .image_extent(vk::Extent3D { width: w, height: h, depth: 1 });
+            unsafe {
+                ctx.device.cmd_copy_image_to_buffer(
+                    cmd,
+                    layers.raw,
+                    vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                    buf.raw,
+                    &[region],
+                )
+            };
+            let bb = [vk::BufferMemoryBarrier2::default()
+                .src_stage_mask(vk::PipelineStageFlags2::COPY)
+                .src_access_mask(vk::AccessFlags2::TRANSFER_WRITE)
+                .dst_stage_mask(vk::PipelineStageFlags2::HOST)
+                .dst_access_mask(vk::AccessFlags2::HOST_READ)
+                .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+                .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+                .buffer(buf.raw)
+                .size(vk::WHOLE_SIZE)];
+            unsafe {
+                ctx.device.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().buffer_memory_barriers(&bb))
+            };
+        });
+        let pixels = result.and_then(|_| {
+            buf.mapped().map(decode_rgba32f).ok_or_else(|| GpuError::Unsupported("readback is not mapped".into()))
+        });
+        buf.destroy(ctx);
+        pixels
     }
 
     pub fn destroy(self, ctx: &Context) {

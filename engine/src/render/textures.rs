@@ -33,11 +33,9 @@ fn format_for(volume: &Volume) -> (vk::Format, Vec<u8>, ValueMap) {
             v.iter().flat_map(|&x| ((x as i32 + 32768) as u16).to_le_bytes()).collect(),
             ValueMap { scale: 65535.0 * s, offset: c - 32768.0 * s },
         ),
-        Voxels::F32(v) => (
-            vk::Format::R32_SFLOAT,
-            v.iter().flat_map(|x| x.to_le_bytes()).collect(),
-            ValueMap { scale: s, offset: c },
-        ),
+        Voxels::F32(v) => {
+            (vk::Format::R32_SFLOAT, v.iter().flat_map(|x| x.to_le_bytes()).collect(), ValueMap { scale: s, offset: c })
+        }
     }
 }
 

@@ -43,7 +43,7 @@ impl Camera {
     /// another axis instead of producing NaN.
     pub fn basis(&self) -> Basis {
         let mut forward = self.target - self.eye;
-        if !(forward.length_squared() > 0.0) || !forward.is_finite() {
+        if forward.length_squared().is_nan() || forward.length_squared() <= 0.0 || !forward.is_finite() {
             forward = DVec3::NEG_Z;
         }
         let forward = forward.normalize();

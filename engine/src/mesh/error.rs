@@ -1,0 +1,51 @@
+//! The mesh module's one error type: what went wrong, in which file or at
+//! which edge, and what was expected.
+
+use std::path::PathBuf;
+
+#[derive(Debug, thiserror::Error)]
+pub enum MeshError {
+    #[error("{}: {source}", path.display())]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+
+    #[error("{}: not a readable OBJ file: {source}", path.display())]
+    ObjParse {
+        path: PathBuf,
+        #[source]
+        source: tobj::LoadError,
+    },
+
+    #[error("{}: vertex {vertex} has a non-finite coordinate; expected finite x, y, z", path.display())]
+    ObjNonFinite { path: PathBuf, vertex: usize },
+
+    #[error("{}: face index {index} refers past the {vertex_count} vertices", path.display())]
+    ObjIndex { path: PathBuf, index: u64, vertex_count: usize },
+
+    #[error("{}: the mesh's {count} vertices do not fit 32-bit indices", path.display())]
+    ObjTooLarge { path: PathBuf, count: usize },
+
+    #[error("mesh indices: {len} entries, expected a multiple of 3 (triangles)")]
+    IndicesNotTriangles { len: usize },
+
+    #[error("mesh triangle {triangle}: index {index} is out of range; the mesh has {vertex_count} vertices")]
+    IndexOutOfRange { triangle: usize, index: u32, vertex_count: usize },
+
+    #[error("mesh triangle {triangle}: vertex {index} appears twice; expected three distinct vertices")]
+    RepeatedIndex { triangle: usize, index: u32 },
+
+    #[error(
+        "mesh edge ({a}, {b}) of triangle {triangle}: used {forward} time(s) as {a}->{b} and {backward} \
+         time(s) as {b}->{a}; a closed, consistently oriented mesh uses every edge exactly once each way"
+    )]
+    OpenEdge { triangle: usize, a: u32, b: u32, forward: u32, backward: u32 },
+
+    #[error("scalar grid: dims {dims:?} need {expected} values, got {got}")]
+    GridSize { dims: [usize; 3], expected: usize, got: usize },
+
+    #[error("scalar grid: {field} is {value:?}; expected finite values, cell sizes > 0")]
+    GridGeometry { field: &'static str, value: [f64; 3] },
+}
