@@ -25,8 +25,10 @@ use crate::volume::{Volume, Voxels};
 /// The proxy hull of `volume` at `iso` (physical units) with coarse cells of
 /// `cell_voxels` voxels (0 is taken as 1). Empty when no voxel is `>= iso`
 /// (or the voxel count does not match the dims). The hull stays within 1.5
-/// cells of the domain `[-0.5, dims - 0.5]`. `progress(done, total)` is called
-/// from the calling thread as the work advances.
+/// cells of the domain `[-0.5, dims - 0.5]`, and where it reaches the domain's
+/// faces it passes at least half a voxel outside them, so no point of the
+/// domain lies on it. `progress(done, total)` is called from the calling
+/// thread as the work advances and ends at `(total, total)`.
 pub fn proxy_hull(volume: &Volume, iso: f64, cell_voxels: u32, progress: &dyn Fn(u64, u64)) -> Mesh {
     let dims = volume.dims.map(|d| d as usize);
     if dims.contains(&0) || volume.voxels.len() != volume.voxel_count() || iso.is_nan() {
@@ -489,12 +491,15 @@ mod tests {
         flipped.slope = -2.0;
         flipped.intercept = 976.0;
         assert_conservative(&flipped, iso, 3);
-        // f32 voxels, physical = raw / 2.
         let mut f = vol.clone();
-        f.voxels = Voxels::F32(raw.iter().map(|&r| r as f32).collect());
+        // f32 voxels, physical = raw / 2, with NaN sprinkled over them.
+        let nan = |n: usize| n % 97 == 5;
+        f.voxels =
+            Voxels::F32(raw.iter().enumerate().map(|(n, &r)| if nan(n) { f32::NAN } else { r as f32 }).collect());
         f.slope = 0.5;
         f.intercept = 0.0;
-        assert_conservative(&f, 250.0, 2);
+        let mesh = assert_conservative(&f, 250.0, 2);
+        assert!(mesh.positions.iter().flatten().all(|c| c.is_finite()));
         // i16 with an offset, u8 with a scale.
         let mut i = vol.clone();
         i.voxels = Voxels::I16(raw.iter().map(|&r| (r - 1024.0) as i16).collect());
@@ -535,6 +540,17 @@ mod tests {
         }
         let (vol, iso) = two_balls();
         assert_conservative(&vol, iso, 64);
+        // A physical value that f32 cannot hold: exactly at iso counts,
+        // just below it does not, although both round to the same f32.
+        let voxels = Voxels::U16((0..27).map(|n| if n == 13 { 100 } else { 0 }).collect());
+        let mut odd = Volume::axis_aligned([3, 3, 3], [1.0; 3], [0.0; 3], voxels);
+        odd.intercept = 0.1;
+        let at = odd.value(1, 1, 1);
+        assert!((at as f32 as f64) < at);
+        let mesh = proxy_hull(&odd, at, 1, &|_, _| {});
+        mesh.check_closed().unwrap();
+        assert!(mesh.contains(DVec3::ONE) && mesh.contains(DVec3::new(1.9, 0.1, 1.0)));
+        assert!(proxy_hull(&odd, at.next_up(), 1, &|_, _| {}).positions.is_empty());
     }
 
     /// A head-like phantom: skin, skull shell, brain, ventricles; i16 HU-ish.

@@ -1,6 +1,6 @@
 //! The TOML scene file: what a `loupe` run renders (image size, dataset,
 //! transfer function, camera, quality), parsed strictly and resolved into
-//! the engine's types. docs/scene-file.md documents every key.
+//! the engine's types. README.md (Scene files) documents every key.
 //!
 //! Two steps: [`parse_scene_spec`] checks the text alone (every table denies
 //! unknown keys; every value is range-checked) and gives a [`SceneSpec`];
@@ -1221,7 +1221,7 @@ mod tests {
 
     #[test]
     fn examples_in_the_documentation_parse() {
-        let doc = include_str!("../../../docs/scene-file.md");
+        let doc = include_str!("../../../README.md");
         let blocks: Vec<&str> = doc.split("```toml\n").skip(1).map(|b| b.split("```").next().unwrap_or("")).collect();
         assert!(blocks.len() >= 3);
         for b in blocks {
