@@ -4,17 +4,25 @@
 
 // A "no surface" marker for the pre-pass layers: larger than any ray distance.
 const float FAR_T = 3.0e38;
+const int MAX_DATASETS = 4;
+const int MAX_REGIONS = 8;
 
 // View space: eye at the origin, x right, y up, looking down -z, millimetres.
+// Region k (0 = highest priority) reads interval layer k and LUT layer k.
 layout(std140, set = 0, binding = 0) uniform Frame {
-    mat4 view_to_tex;   // view space -> volume texture coordinates [0,1]^3
-    mat4 grad_to_view;  // texel differences (x+ - x-) -> view-space gradient, value units per mm
-    vec4 extent;        // xy: half extents (tangents or mm), z: unused, w: near (mm)
-    vec4 march;         // x: step (mm), y: ERT threshold, z: jitter on (1) / off (0), w: opacity unit (mm)
-    vec4 value_map;     // x, y: texel value -> LUT coordinate; z: gradient threshold (value/mm)
-    vec4 light;         // ambient, diffuse, specular, shininess
-    vec4 texel;         // xyz: one voxel in texture coordinates
-    vec4 mip_map;       // x, y: texel value -> physical value; z: TF domain low; w: 1 / domain width
+    mat4 view_to_tex[MAX_DATASETS];   // view space -> dataset texture coordinates [0,1]^3
+    mat4 grad_to_view[MAX_DATASETS];  // texel differences (x+ - x-) -> view-space gradient, value units per mm
+    vec4 texel[MAX_DATASETS];         // xyz: one voxel in texture coordinates
+    vec4 extent;                      // xy: half extents (tangents or mm), w: near (mm)
+    vec4 march;                       // x: step (mm), y: ERT threshold, z: jitter on (1) / off (0), w: opacity unit (mm)
+    vec4 region_lut[MAX_REGIONS];     // x, y: texel value -> LUT coordinate; z: gradient threshold (value/mm)
+    vec4 region_mip[MAX_REGIONS];     // x, y: texel value -> physical; z: TF domain low; w: 1 / domain width
+    vec4 region_light[MAX_REGIONS];   // ambient, diffuse, specular, shininess
+    ivec4 region_info[MAX_REGIONS];   // x: dataset, y: shaded (1) or not (0)
+    // Branching baseline only: view space -> region-local frame, and the shape.
+    mat4 region_view_to_local[MAX_REGIONS];
+    vec4 region_shape[MAX_REGIONS];   // x: kind (0 none/hull, 1 sphere, 2 box, 3 cylinder, 4 ellipsoid, 5 convex); yzw: sizes
+    ivec4 region_planes[MAX_REGIONS]; // x: first plane, y: plane count (convex)
 } frame;
 
 // Integer hash of a pixel (PCG-like) -> [0, 1).

@@ -1,20 +1,51 @@
 #version 460
-// Raycast: one ray per pixel through [entry, exit] from the pre-pass layer,
-// clipped to the volume box, marched front to back on a global grid of
-// samples s_k = (k + j) * h along the ray. Sample k stands for its cell
-// [s_k - h/2, s_k + h/2] cut to [t0, t1]; a partial cell's opacity is
-// corrected for its true length, so boundaries show neither seams nor gaps.
+// Raycast: per pixel, read every region's [entry, exit] from the pre-pass
+// layers, cut the ray into ordered segments (the highest-priority region
+// wins each), and march them front to back on one global grid of samples
+// s_k = (k + j) * h along the ray. Sample k stands for its cell
+// [s_k - h/2, s_k + h/2]; a cell cut by a segment boundary is shared by the
+// two segments, each piece composited with its own region and its true
+// length, so boundaries show neither seams nor gaps. The sample loop is the
+// same code for every segment: no per-sample inside/outside test.
+//
+// MODE 1 (branching) and MODE 2 (mask) are the baselines the benchmark
+// measures against: the plain march over the union of the intervals with a
+// per-sample region decision (analytic shape tests, or a label volume).
 #include "common.glsl"
 
 layout(constant_id = 0) const bool ORTHO = false;
-layout(constant_id = 1) const bool SHADING = false;
+layout(constant_id = 1) const bool SHADING = false;  // any region shaded
 layout(constant_id = 2) const bool MIP = false;
+layout(constant_id = 3) const int REGIONS = 1;       // 1..MAX_REGIONS
+layout(constant_id = 4) const int DATASETS = 1;      // 1..MAX_DATASETS
+layout(constant_id = 5) const int MODE = 0;          // 0 segmented, 1 branching, 2 mask
 
-layout(set = 0, binding = 1) uniform sampler3D volume_tex;
-layout(set = 0, binding = 2) uniform sampler2D lut_tex;
-layout(set = 0, binding = 3) uniform sampler2DArray layers;
+// lavapipe has no descriptor indexing, so the datasets are separate
+// bindings chosen by a branch on the (per-segment uniform) dataset index;
+// the transfer functions are layers of one array texture, indexed by a
+// coordinate, which needs no descriptor indexing at all.
+layout(set = 0, binding = 1) uniform sampler3D volume0;
+layout(set = 0, binding = 2) uniform sampler3D volume1;
+layout(set = 0, binding = 3) uniform sampler3D volume2;
+layout(set = 0, binding = 4) uniform sampler3D volume3;
+layout(set = 0, binding = 5) uniform sampler2DArray luts;
+layout(set = 0, binding = 6) uniform sampler2DArray layers;
+layout(set = 0, binding = 7) uniform usampler3D mask;
+layout(std430, set = 0, binding = 8) readonly buffer Planes { vec4 planes[]; };
 
 layout(location = 0) out vec4 color;
+
+vec3 ot[MAX_DATASETS];
+vec3 dt[MAX_DATASETS];
+vec3 ray_d;
+
+float fetch(int d, vec3 p) {
+    // Explicit LOD 0: the march is non-uniform control flow.
+    if (DATASETS == 1 || d == 0) return textureLod(volume0, p, 0.0).r;
+    if (DATASETS == 2 || d == 1) return textureLod(volume1, p, 0.0).r;
+    if (DATASETS == 3 || d == 2) return textureLod(volume2, p, 0.0).r;
+    return textureLod(volume3, p, 0.0).r;
+}
 
 // Ray/box in texture space; a zero direction component must not make NaN.
 vec2 box_interval(vec3 o, vec3 d) {
@@ -27,55 +58,50 @@ vec2 box_interval(vec3 o, vec3 d) {
     return vec2(max(max(lo.x, lo.y), lo.z), min(min(hi.x, hi.y), hi.z));
 }
 
-vec3 shade(vec3 c, vec3 p, vec3 d) {
-    vec3 tx = frame.texel.xyz;
-    vec3 g = vec3(
-        texture(volume_tex, p + vec3(tx.x, 0, 0)).r - texture(volume_tex, p - vec3(tx.x, 0, 0)).r,
-        texture(volume_tex, p + vec3(0, tx.y, 0)).r - texture(volume_tex, p - vec3(0, tx.y, 0)).r,
-        texture(volume_tex, p + vec3(0, 0, tx.z)).r - texture(volume_tex, p - vec3(0, 0, tx.z)).r);
-    vec3 gv = mat3(frame.grad_to_view) * g;
+vec3 shade(int d, int r, vec3 c, vec3 p) {
+    vec3 tx = frame.texel[d].xyz;
+    vec3 g = vec3(fetch(d, p + vec3(tx.x, 0, 0)) - fetch(d, p - vec3(tx.x, 0, 0)),
+                  fetch(d, p + vec3(0, tx.y, 0)) - fetch(d, p - vec3(0, tx.y, 0)),
+                  fetch(d, p + vec3(0, 0, tx.z)) - fetch(d, p - vec3(0, 0, tx.z)));
+    vec3 gv = mat3(frame.grad_to_view[d]) * g;
     float len = length(gv);
-    if (!(len >= frame.value_map.z)) {
+    if (!(len >= frame.region_lut[r].z)) {
         return c;
     }
-    float ndl = abs(dot(gv / len, d));
-    vec3 lit = c * (frame.light.x + frame.light.y * ndl) + frame.light.z * pow(ndl, frame.light.w);
-    return clamp(lit, 0.0, 1.0);
+    float ndl = abs(dot(gv / len, ray_d));
+    vec4 l = frame.region_light[r];
+    return clamp(c * (l.x + l.y * ndl) + l.z * pow(ndl, l.w), 0.0, 1.0);
 }
 
-void main() {
-    ivec2 px = ivec2(gl_FragCoord.xy);
-    vec2 size = vec2(textureSize(layers, 0).xy);
-    vec2 ndc = vec2(gl_FragCoord.x / size.x * 2.0 - 1.0, 1.0 - gl_FragCoord.y / size.y * 2.0);
-    vec3 o = ORTHO ? vec3(ndc * frame.extent.xy, 0.0) : vec3(0.0);
-    vec3 d = ORTHO ? vec3(0.0, 0.0, -1.0) : normalize(vec3(ndc * frame.extent.xy, -1.0));
-
-    vec4 iv = texelFetch(layers, ivec3(px, 0), 0);
-    color = vec4(0.0);
-    if (iv.a < 0.0) {
-        return;  // the proxy does not cover this pixel
+// One piece of length `len` of region r, sampled at ray distance s.
+// Returns true when the ray is finished (early termination).
+bool piece(int r, float s, float len, inout vec4 acc, inout float gmax) {
+    int d = frame.region_info[r].x;
+    vec3 p = ot[d] + s * dt[d];
+    float v = fetch(d, p);
+    if (MIP) {
+        vec4 m = frame.region_mip[r];
+        gmax = max(gmax, clamp((v * m.x + m.y - m.z) * m.w, 0.0, 1.0));
+        return false;
     }
-    float near = frame.extent.w;
-    float entry = iv.g < iv.r ? near : max(iv.r, near);
-    vec3 ot = (frame.view_to_tex * vec4(o, 1.0)).xyz;
-    vec3 dt = (frame.view_to_tex * vec4(d, 0.0)).xyz;
-    vec2 box = box_interval(ot, dt);
-    float t0 = max(entry, box.x);
-    float t1 = min(iv.a, box.y);
-    if (!(t1 > t0)) {
-        return;
+    vec4 tf = textureLod(luts, vec3(v * frame.region_lut[r].x + frame.region_lut[r].y, 0.5, float(r)), 0.0);
+    if (tf.a <= 0.0) {
+        return false;
     }
+    float transmit = 1.0 - tf.a;
+    float alpha = transmit <= 0.0 ? 1.0 : 1.0 - exp2(log2(transmit) * (len / frame.march.w));
+    vec3 c = (SHADING && frame.region_info[r].y != 0) ? shade(d, r, tf.rgb, p) : tf.rgb;
+    acc.rgb += (1.0 - acc.a) * alpha * c;
+    acc.a += (1.0 - acc.a) * alpha;
+    return acc.a >= frame.march.y;
+}
 
-    float h = frame.march.x;
-    float j = frame.march.z > 0.5 ? pixel_hash(uvec2(px)) : 0.0;
+// Marches [t0, t1] with region r on the global grid.
+bool march(int r, float t0, float t1, float h, float j, inout vec4 acc, inout float gmax) {
     float k0 = floor(t0 / h - j + 0.5);
     float k1 = floor(t1 / h - j + 0.5);
     // Bounded so an absurd step cannot hang the device.
     int n = int(clamp(k1 - k0, 0.0, 16777215.0));
-    float unit = frame.march.w;
-    float ert = frame.march.y;
-    vec4 acc = vec4(0.0);
-    float vmax = -FAR_T;
     for (int i = 0; i <= n; i++) {
         float s = (k0 + float(i) + j) * h;
         float len = h;
@@ -87,29 +113,145 @@ void main() {
                 continue;
             }
         }
-        vec3 p = ot + s * dt;
-        float v = texture(volume_tex, p).r;
-        if (MIP) {
-            vmax = max(vmax, v * frame.mip_map.x + frame.mip_map.y);
-            continue;
-        }
-        vec4 tf = texture(lut_tex, vec2(v * frame.value_map.x + frame.value_map.y, 0.5));
-        if (tf.a <= 0.0) {
-            continue;
-        }
-        float transmit = 1.0 - tf.a;
-        float alpha = transmit <= 0.0 ? 1.0 : 1.0 - exp2(log2(transmit) * (len / unit));
-        vec3 c = SHADING ? shade(tf.rgb, p, d) : tf.rgb;
-        acc.rgb += (1.0 - acc.a) * alpha * c;
-        acc.a += (1.0 - acc.a) * alpha;
-        if (acc.a >= ert) {
-            break;
+        if (piece(r, s, len, acc, gmax)) {
+            return true;
         }
     }
-    if (MIP) {
-        float g = clamp((vmax - frame.mip_map.z) * frame.mip_map.w, 0.0, 1.0);
-        color = vec4(g, g, g, 1.0);
+    return false;
+}
+
+// Branching baseline: is view-space point q inside region r's shape?
+bool inside(int r, vec3 q, float s, vec2 iv) {
+    vec4 shape = frame.region_shape[r];
+    int kind = int(shape.x);
+    if (kind == 0) {
+        return s >= iv.x && s <= iv.y;  // hull regions: their own interval
+    }
+    vec3 p = (frame.region_view_to_local[r] * vec4(q, 1.0)).xyz;
+    if (kind == 1) return dot(p, p) <= shape.y * shape.y;
+    if (kind == 2) return all(lessThanEqual(abs(p), shape.yzw));
+    if (kind == 3) return dot(p.xy, p.xy) <= shape.y * shape.y && abs(p.z) <= shape.z;
+    if (kind == 4) { vec3 e = p / shape.yzw; return dot(e, e) <= 1.0; }
+    ivec4 pl = frame.region_planes[r];
+    for (int i = 0; i < pl.y; i++) {
+        vec4 f = planes[pl.x + i];
+        if (dot(f.xyz, p) > f.w) return false;
+    }
+    return true;
+}
+
+void main() {
+    ivec2 px = ivec2(gl_FragCoord.xy);
+    vec2 size = vec2(textureSize(layers, 0).xy);
+    vec2 ndc = vec2(gl_FragCoord.x / size.x * 2.0 - 1.0, 1.0 - gl_FragCoord.y / size.y * 2.0);
+    vec3 o = ORTHO ? vec3(ndc * frame.extent.xy, 0.0) : vec3(0.0);
+    ray_d = ORTHO ? vec3(0.0, 0.0, -1.0) : normalize(vec3(ndc * frame.extent.xy, -1.0));
+    for (int d = 0; d < DATASETS; d++) {
+        ot[d] = (frame.view_to_tex[d] * vec4(o, 1.0)).xyz;
+        dt[d] = (frame.view_to_tex[d] * vec4(ray_d, 0.0)).xyz;
+    }
+
+    // Each region's interval, clipped to its dataset's box; empty: x > y.
+    float near = frame.extent.w;
+    vec2 iv[MAX_REGIONS];
+    float ends[2 * MAX_REGIONS];
+    int count = 0;
+    for (int r = 0; r < REGIONS; r++) {
+        vec4 l = texelFetch(layers, ivec3(px, r), 0);
+        iv[r] = vec2(1.0, 0.0);
+        if (l.a < 0.0) {
+            continue;  // this region's mesh does not cover the pixel
+        }
+        // A back face nearer than every front face: the ray starts inside.
+        float entry = l.g < l.r ? near : max(l.r, near);
+        int d = frame.region_info[r].x;
+        vec2 box = box_interval(ot[d], dt[d]);
+        vec2 t = vec2(max(entry, box.x), min(l.a, box.y));
+        if (!(t.y > t.x)) {
+            continue;
+        }
+        iv[r] = t;
+        // Insertion sort of the endpoints (at most 2 * REGIONS of them).
+        for (int e = 0; e < 2; e++) {
+            float v = t[e];
+            int i = count++;
+            while (i > 0 && ends[i - 1] > v) {
+                ends[i] = ends[i - 1];
+                i--;
+            }
+            ends[i] = v;
+        }
+    }
+
+    color = vec4(0.0);
+    if (count == 0) {
+        return;
+    }
+    float h = frame.march.x;
+    float j = frame.march.z > 0.5 ? pixel_hash(uvec2(px)) : 0.0;
+    vec4 acc = vec4(0.0);
+    float gmax = 0.0;
+    if (MODE == 0) {
+        // Segments between consecutive endpoints, each owned by the first
+        // region whose interval holds it.
+        for (int i = 0; i + 1 < count; i++) {
+            float a = ends[i];
+            float b = ends[i + 1];
+            if (!(b > a)) {
+                continue;
+            }
+            float mid = 0.5 * (a + b);
+            int owner = -1;
+            for (int r = 0; r < REGIONS; r++) {
+                if (iv[r].x <= mid && mid <= iv[r].y) {
+                    owner = r;
+                    break;
+                }
+            }
+            if (owner >= 0 && march(owner, a, b, h, j, acc, gmax)) {
+                break;
+            }
+        }
     } else {
-        color = acc;
+        // Baselines: one march over the union, region decided per sample.
+        float t0 = ends[0];
+        float t1 = ends[count - 1];
+        float k0 = floor(t0 / h - j + 0.5);
+        float k1 = floor(t1 / h - j + 0.5);
+        int n = int(clamp(k1 - k0, 0.0, 16777215.0));
+        for (int i = 0; i <= n; i++) {
+            float s = (k0 + float(i) + j) * h;
+            float lo = i == 0 ? t0 : s - 0.5 * h;
+            float hi = i == n ? t1 : s + 0.5 * h;
+            float len = hi - lo;
+            if (!(len > 0.0)) {
+                continue;
+            }
+            int owner = -1;
+            if (MODE == 1) {
+                vec3 q = o + s * ray_d;
+                for (int r = 0; r < REGIONS - 1; r++) {
+                    if (inside(r, q, s, iv[r])) {
+                        owner = r;
+                        break;
+                    }
+                }
+                if (owner < 0 && s >= iv[REGIONS - 1].x && s <= iv[REGIONS - 1].y) {
+                    owner = REGIONS - 1;
+                }
+            } else {
+                // The label volume spans the context dataset's box.
+                vec3 p = ot[frame.region_info[REGIONS - 1].x] + s * dt[frame.region_info[REGIONS - 1].x];
+                uint label = textureLod(mask, p, 0.0).r;
+                owner = label == 0u ? -1 : int(label) - 1;
+                if (owner >= 0 && iv[owner].x > iv[owner].y) {
+                    owner = -1;
+                }
+            }
+            if (owner >= 0 && piece(owner, s, len, acc, gmax)) {
+                break;
+            }
+        }
     }
+    color = MIP ? (count > 0 ? vec4(gmax, gmax, gmax, 1.0) : vec4(0.0)) : acc;
 }

@@ -12,6 +12,8 @@
 //!   expected; nothing in the library panics on bad input.
 
 pub mod gpu;
+pub mod input;
+pub mod kinect;
 pub mod mesh;
 pub mod reference;
 pub mod render;

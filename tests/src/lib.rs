@@ -160,3 +160,41 @@ pub fn crop(v: &Volume, lo: [u32; 3], hi: [u32; 3]) -> Volume {
 pub fn dataset(name: &str) -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../datasets").join(name)
 }
+
+use loupe_engine::render::Method;
+use loupe_engine::scene::{camera_for, CameraSpec, Proxy, Region, Scene};
+
+/// A scene around `volume` with the given regions (priority order) above
+/// the context.
+pub fn scene_of(volume: Volume, tf: TransferFunction, regions: Vec<Region>, datasets: Vec<Volume>, size: u32) -> Scene {
+    let camera_spec = CameraSpec::default();
+    let camera = camera_for(&volume, &camera_spec);
+    Scene {
+        volume,
+        tf,
+        camera,
+        camera_spec,
+        quality: Quality { jitter: false, ..Quality::default() },
+        width: size,
+        height: size,
+        proxy: Proxy::Hull { vertices: 8000 },
+        datasets,
+        regions,
+        source: "test".into(),
+    }
+}
+
+/// Renders a scene once on the GPU with a region method.
+pub fn gpu_scene(ctx: &Context, scene: &Scene, method: Method) -> Frame {
+    let mut r = Renderer::for_scene_with(ctx, scene, method, &|_, _| {}).expect("renderer");
+    let f = r.render(ctx, &scene.camera, &scene.quality).expect("frame");
+    r.destroy(ctx);
+    f
+}
+
+/// The scene's GPU frame against the reference at `ref_step` voxels.
+pub fn scene_vs_reference(frame: &Frame, scene: &Scene, ref_step: f64) -> ImageError {
+    let q = Quality { step_voxels: ref_step, ..scene.quality };
+    let img = reference::render_scene(scene, &q, frame.width, frame.height, 0.0);
+    compare(&frame.pixels, &img.pixels).expect("same size")
+}

@@ -2,6 +2,8 @@
 //! Errors end here as anyhow reports; the engine's own errors name the file
 //! and field.
 
+mod bench;
+
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -10,8 +12,11 @@ use clap::{Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use loupe_engine::gpu::{Context, ContextOptions};
 use loupe_engine::mesh::{hull_for_vertex_target, write_obj};
-use loupe_engine::render::{Frame, Renderer};
-use loupe_engine::scene::{default_demo_scene, load_scene, Proxy, Scene};
+use loupe_engine::render::{Frame, Method, Renderer};
+use loupe_engine::scene::{
+    default_demo_scene, load_scene, parse_lens_arg, preset, IntervalSource, Proxy, Region, Scene, MAX_REGIONS,
+    PRESET_NAMES,
+};
 use loupe_engine::volume;
 
 #[derive(Parser)]
@@ -47,6 +52,36 @@ struct Overrides {
     /// Frames to render; times are reported for the last (the first builds pipelines).
     #[arg(long, default_value_t = 2)]
     frames: u32,
+    /// Add a lens (repeatable, first = highest priority): sphere:R@X,Y,Z, box:SX,SY,SZ@X,Y,Z,
+    /// cylinder:R,H@X,Y,Z or ellipsoid:A,B,C@X,Y,Z (mm, patient space; without @X,Y,Z at the volume centre; /RX,RY,RZ rotates).
+    #[arg(long)]
+    lens: Vec<String>,
+    /// Transfer-function preset inside command-line lenses.
+    #[arg(long, default_value = "CT-Bone")]
+    lens_transfer: String,
+    /// How regions are found along the ray: Loupe's segments, or a baseline.
+    #[arg(long, value_enum, default_value = "segmented")]
+    method: MethodArg,
+    /// Label volume resolution (voxels along its longest side) for --method mask.
+    #[arg(long, default_value_t = 256)]
+    mask_resolution: u32,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum MethodArg {
+    Segmented,
+    Branching,
+    Mask,
+}
+
+impl Overrides {
+    fn method(&self) -> Method {
+        match self.method {
+            MethodArg::Segmented => Method::Segmented,
+            MethodArg::Branching => Method::Branching,
+            MethodArg::Mask => Method::Mask { resolution: self.mask_resolution.max(1) },
+        }
+    }
 }
 
 #[derive(Subcommand)]
@@ -81,6 +116,12 @@ enum Command {
         #[arg(long)]
         iso: Option<f64>,
     },
+    /// Benchmark named scenarios: per-pass GPU times, JSON (loupe-bench/1), Chrome trace.
+    Bench(bench::BenchArgs),
+    /// Compare two benchmark results (exit 1 if slower, 2 on bad input), or plot a folder of them.
+    Compare(bench::CompareArgs),
+    /// Sweep quality knobs: frame time against error versus the f64 reference, with a Pareto plot.
+    Sweep(bench::SweepArgs),
 }
 
 fn progress_bar(label: &str) -> ProgressBar {
@@ -122,14 +163,45 @@ fn apply(scene: &mut Scene, o: &Overrides) -> Result<()> {
     if o.frames == 0 {
         bail!("--frames: expected at least 1");
     }
+    if !o.lens.is_empty() {
+        let (tf, shading) = preset(&o.lens_transfer).ok_or_else(|| {
+            anyhow::anyhow!("--lens-transfer: expected one of {}, found {}", PRESET_NAMES.join(", "), o.lens_transfer)
+        })?;
+        let mut lenses = Vec::new();
+        for (i, text) in o.lens.iter().enumerate() {
+            // Without a centre, the volume's: it goes before any "/rotation".
+            let full = if text.contains('@') {
+                text.clone()
+            } else {
+                let c = scene.volume.center();
+                let (shape, rotation) =
+                    text.split_once('/').map(|(a, b)| (a, format!("/{b}"))).unwrap_or((text, String::new()));
+                format!("{shape}@{},{},{}{rotation}", c.x, c.y, c.z)
+            };
+            let lens = parse_lens_arg(&full).map_err(|e| anyhow::anyhow!("--lens {text}: {e}"))?;
+            lenses.push(Region {
+                name: format!("lens{i}"),
+                source: IntervalSource::Lens(lens),
+                dataset: 0,
+                tf: tf.clone(),
+                shading: scene.quality.shading.map(|_| shading),
+            });
+        }
+        // Command-line lenses go above the scene's own regions.
+        lenses.append(&mut scene.regions);
+        scene.regions = lenses;
+        if scene.regions.len() + 1 > MAX_REGIONS {
+            bail!("--lens: a scene holds at most {} regions besides the context", MAX_REGIONS - 1);
+        }
+    }
     Ok(())
 }
 
-fn render_scene(scene: &Scene, frames: u32, output: &Path) -> Result<Frame> {
+fn render_scene(scene: &Scene, frames: u32, method: Method, output: &Path) -> Result<Frame> {
     let ctx = Context::new(&ContextOptions::from_env()).context("creating the Vulkan device")?;
     let bar = progress_bar("proxy hull");
     let t = Instant::now();
-    let mut renderer = Renderer::for_scene(&ctx, scene, &|done, total| {
+    let mut renderer = Renderer::for_scene_with(&ctx, scene, method, &|done, total| {
         bar.set_length(total.max(1));
         bar.set_position(done);
     })?;
@@ -169,11 +241,12 @@ fn render_scene(scene: &Scene, frames: u32, output: &Path) -> Result<Frame> {
 fn report(scene: &Scene, frame: &Frame, output: &Path) {
     let v = &scene.volume;
     println!(
-        "{}: {}×{}×{} voxels, {}×{} pixels, step {} voxels, proxy {:?} -> {}",
+        "{}: {}×{}×{} voxels, {} region(s), {}×{} pixels, step {} voxels, proxy {:?} -> {}",
         scene.source,
         v.dims[0],
         v.dims[1],
         v.dims[2],
+        scene.regions.len() + 1,
         frame.width,
         frame.height,
         scene.quality.step_voxels,
@@ -193,13 +266,13 @@ fn run() -> Result<()> {
         Command::Demo { output, overrides } => {
             let mut scene = default_demo_scene();
             apply(&mut scene, &overrides)?;
-            let frame = render_scene(&scene, overrides.frames, &output)?;
+            let frame = render_scene(&scene, overrides.frames, overrides.method(), &output)?;
             report(&scene, &frame, &output);
         }
         Command::Render { scene, output, overrides } => {
             let mut s = load_scene(&scene)?;
             apply(&mut s, &overrides)?;
-            let frame = render_scene(&s, overrides.frames, &output)?;
+            let frame = render_scene(&s, overrides.frames, overrides.method(), &output)?;
             report(&s, &frame, &output);
         }
         Command::Info { file } => {
@@ -243,6 +316,9 @@ fn run() -> Result<()> {
                 output.display()
             );
         }
+        Command::Bench(args) => bench::bench(&args)?,
+        Command::Compare(args) => std::process::exit(bench::compare::run(&args)),
+        Command::Sweep(args) => bench::sweep::sweep(&args)?,
     }
     Ok(())
 }

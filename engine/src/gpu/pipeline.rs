@@ -30,10 +30,10 @@ pub struct GraphicsDesc<'a> {
     pub name: &'a str,
     pub vert: &'a [u8],
     pub frag: &'a [u8],
-    /// Boolean specialization constants of the fragment shader, by constant_id.
-    pub frag_flags: &'a [bool],
-    /// Vertex shader flags share the same ids.
-    pub vert_flags: &'a [bool],
+    /// Specialization constants of the fragment shader, by constant_id
+    /// (booleans as 0 / 1: both are 32-bit in SPIR-V).
+    pub frag_constants: &'a [u32],
+    pub vert_constants: &'a [u32],
     pub layout: vk::PipelineLayout,
     pub color_format: vk::Format,
     /// Stride in bytes of one vec3 position stream, or None for no vertex input.
@@ -51,15 +51,15 @@ pub fn graphics_pipeline(ctx: &Context, desc: &GraphicsDesc) -> Result<vk::Pipel
             return Err(e);
         }
     };
-    let spec_data = |flags: &[bool]| -> (Vec<u32>, Vec<vk::SpecializationMapEntry>) {
-        let data: Vec<u32> = flags.iter().map(|&b| b as u32).collect();
-        let entries = (0..flags.len() as u32)
+    let spec_data = |values: &[u32]| -> (Vec<u32>, Vec<vk::SpecializationMapEntry>) {
+        let data: Vec<u32> = values.to_vec();
+        let entries = (0..values.len() as u32)
             .map(|i| vk::SpecializationMapEntry::default().constant_id(i).offset(i * 4).size(4))
             .collect();
         (data, entries)
     };
-    let (vdata, ventries) = spec_data(desc.vert_flags);
-    let (fdata, fentries) = spec_data(desc.frag_flags);
+    let (vdata, ventries) = spec_data(desc.vert_constants);
+    let (fdata, fentries) = spec_data(desc.frag_constants);
     let vbytes: Vec<u8> = vdata.iter().flat_map(|w| w.to_ne_bytes()).collect();
     let fbytes: Vec<u8> = fdata.iter().flat_map(|w| w.to_ne_bytes()).collect();
     let vspec = vk::SpecializationInfo::default().map_entries(&ventries).data(&vbytes);

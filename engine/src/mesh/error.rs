@@ -48,4 +48,61 @@ pub enum MeshError {
 
     #[error("scalar grid: {field} is {value:?}; expected finite values, cell sizes > 0")]
     GridGeometry { field: &'static str, value: [f64; 3] },
+
+    #[error("lens shape: {field} is {value}; expected {expected}")]
+    LensShape { field: &'static str, value: String, expected: &'static str },
+
+    #[error("lens shape: tessellation {value} is above {max}, the most segments around this engine builds")]
+    LensTessellation { value: u32, max: u32 },
+
+    #[error("{file}: the lens planes do not bound a solid: {reason}")]
+    LensPlanes { file: String, reason: String },
+
+    #[error("{file}: lens convexity tolerance is {value} mm; expected a finite value >= 0")]
+    LensTolerance { file: String, value: f64 },
+
+    #[error("{file}: not a valid lens mesh: {cause}")]
+    LensInvalid {
+        file: String,
+        #[source]
+        cause: Box<MeshError>,
+    },
+
+    #[error("{file}: lens mesh is open: {cause}")]
+    LensOpen {
+        file: String,
+        #[source]
+        cause: Box<MeshError>,
+    },
+
+    #[error(
+        "{file}: lens mesh is inside-out: its signed volume is {} mm³, negative; reverse the winding of \
+         every triangle so that it runs counter-clockwise seen from outside",
+        as_f32(.volume)
+    )]
+    LensInsideOut { file: String, volume: f64 },
+
+    #[error("{file}: lens mesh is degenerate: {reason}; expected a solid with positive volume")]
+    LensDegenerate { file: String, reason: String },
+
+    #[error(
+        "{file}: lens mesh is not convex: vertex {vertex} at {position:?} lies {} mm outside the plane \
+         of the face through triangle {triangle} (outward normal {normal:?}), more than the tolerance {tolerance} mm",
+        as_f32(.distance)
+    )]
+    LensNotConvex {
+        file: String,
+        vertex: usize,
+        position: [f32; 3],
+        triangle: usize,
+        normal: [f32; 3],
+        distance: f64,
+        tolerance: f64,
+    },
+}
+
+/// Lengths measured on f32 vertices, printed without the f64 digits that
+/// the f32 rounding made up.
+fn as_f32(x: &f64) -> f32 {
+    *x as f32
 }

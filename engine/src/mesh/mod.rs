@@ -8,6 +8,7 @@
 
 mod error;
 pub mod hull;
+pub mod lens;
 pub mod marching_cubes;
 pub mod obj;
 
@@ -17,6 +18,9 @@ use glam::{DMat4, DVec3};
 
 pub use error::MeshError;
 pub use hull::{box_mesh, hull_for_vertex_target, proxy_hull};
+pub use lens::{
+    convex_lens, lens_mesh, lens_tessellation_error, lens_tessellation_for, load_convex_obj, try_lens_mesh,
+};
 pub use marching_cubes::{marching_cubes, ScalarGrid};
 pub use obj::{load_obj, write_obj};
 

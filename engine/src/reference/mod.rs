@@ -9,29 +9,54 @@
 //!   top. Its ray is `camera.ray(px, py, w, h)`: origin `o`, unit direction
 //!   `d`, in patient mm. `t` is the distance along the ray in mm (from the
 //!   eye plane for orthographic cameras).
-//! - **Domain.** The volume occupies the box `[-0.5, dims - 0.5]³` in index
-//!   space (voxel extents), mapped to patient space by
-//!   `volume.index_to_patient`. `[t0, t1]` = ray ∩ box, by a slab test in
-//!   index space: `o` and `d` are transformed by the inverse affine, and `t`
-//!   stays the patient-space parameter because the map is affine. Then
-//!   `t0 = max(t0, camera.near)`; the ray is empty if `t1 <= t0`. An axis
-//!   along which the ray does not move excludes it if the origin is outside
-//!   that slab (faces count as inside) and constrains nothing otherwise.
-//! - **Value.** At a point, transform to index space `q`, clamp `q` to
-//!   `[0, dims - 1]` per axis (GPU `CLAMP_TO_EDGE` with texel centres), and
-//!   interpolate the physical values `volume.value(i, j, k)`
+//! - **Datasets and regions.** A scene has up to four datasets, dataset 0
+//!   the context's volume, each with its own `index_to_patient` (any
+//!   registration already folded in), and regions in priority order, first
+//!   highest, each = a dataset, a transfer function, a shading (or none) and
+//!   an ownership test; the context (the scene's own volume, transfer
+//!   function and `quality.shading`) is the last, lowest-priority region.
+//!   A plain volume ([`render`]) is the context alone.
+//! - **Domain.** A dataset occupies the box `[-0.5, dims - 0.5]³` in its
+//!   index space (voxel extents), mapped to patient space by its
+//!   `index_to_patient`. Its interval `[t0, t1]` = ray ∩ box, by a slab test
+//!   in index space: `o` and `d` are transformed by the inverse affine, and
+//!   `t` stays the patient-space parameter because the map is affine. An
+//!   axis along which the ray does not move excludes it if the origin is
+//!   outside that slab (faces count as inside) and constrains nothing
+//!   otherwise. The ray's domain `U` is the union, over the regions'
+//!   datasets, of `[max(t0, camera.near), t1]`, dropping empty ones; the ray
+//!   is empty if `U` is.
+//! - **Value.** At a point, transform to the dataset's index space `q`,
+//!   clamp `q` to `[0, dims - 1]` per axis (GPU `CLAMP_TO_EDGE` with texel
+//!   centres), and interpolate the physical values `volume.value(i, j, k)`
 //!   (`raw · slope + intercept`) trilinearly.
-//! - **Samples.** Step `h = quality.step_voxels · volume.min_spacing()` mm.
-//!   The global sample grid is `s_k = (k + j) · h` for integer `k`, with the
-//!   grid offset `j ∈ [0, 1)` (0 unless given). Sample `k` owns the cell
-//!   `[s_k - h/2, s_k + h/2]`. The ray is cut into pieces = cells ∩ `[t0, t1]`;
-//!   each piece of length `L > 0` is represented by the sample at `s_k`,
-//!   which may lie up to `h/2` outside `[t0, t1]` (it is still sampled there,
-//!   with the clamping above). `k` runs from the cell holding `t0` to the cell
-//!   holding `t1`, front to back.
-//! - **Composite mode.** `(r, g, b, a) = tf.eval(value)`;
+//! - **Samples.** Step `h = quality.step_voxels · min_spacing` of the
+//!   context's volume, in mm, for every region. The global sample grid is
+//!   `s_k = (k + j) · h` for integer `k`, with the grid offset `j ∈ [0, 1)`
+//!   (0 unless given). Sample `k` owns the cell `[s_k - h/2, s_k + h/2]`.
+//!   The ray is cut into pieces = cells ∩ `U`; a piece of length `L > 0`
+//!   (summed over the parts of `U` the cell meets) is represented by the
+//!   sample at `s_k`, which may lie up to `h/2` outside `U` (it is still
+//!   sampled there, with the clamping above). `k` runs from the cell holding
+//!   the start of `U` to the cell holding its end, front to back.
+//! - **Ownership.** Each piece belongs to one region, decided in f64 at
+//!   `t_own`, the point of the piece nearest `s_k` (`s_k` itself except in
+//!   a cell that `U` cuts): the first region in priority order that owns
+//!   it, or none (the piece then adds nothing). A **lens** region owns it
+//!   if `lens.contains(o + t_own · d)` (the exact shape). A **hull** region
+//!   owns it if `t_own` is within its dataset's interval and `k` lies between
+//!   the first and the last cell of the ray, among those with a piece whose
+//!   `t_own` is within that interval, whose value in that dataset at `s_k`
+//!   is at least `tf.transparent_below()` (never, if that is `None`): the
+//!   span along the ray of the GPU's conservative proxy hull, shrunk onto
+//!   the iso-surface. The **context** owns it if `t_own` is within its
+//!   dataset's interval. A cell is not split at region boundaries: its
+//!   owner takes the whole piece; as the step shrinks this converges to the
+//!   GPU's exact split at the boundaries.
+//! - **Composite mode.** With the owner's dataset, transfer function and
+//!   shading: `(r, g, b, a) = tf.eval(value at s_k)`;
 //!   `α = corrected_opacity(a, L, quality.opacity_unit_mm)`; colour
-//!   `c = (r, g, b)`, shaded if `quality.shading` is `Some`:
+//!   `c = (r, g, b)`, shaded if the region's shading is `Some`:
 //!   - gradient by central differences of the (clamped, trilinear) value field
 //!     at ±1 voxel along each index axis, divided by 2 (value per voxel), then
 //!     `g = D^{-T} g_index` with `D` the 3×3 linear part of `index_to_patient`
@@ -45,9 +70,11 @@
 //!   Front to back, premultiplied: `C += (1 - A) · α · c`, `A += (1 - A) · α`.
 //!   Early ray termination: stop after the sample at which
 //!   `A >= quality.ert_threshold`. The pixel is `(C.r, C.g, C.b, A)`.
-//! - **MIP mode.** `m` = the largest value over the samples of the pieces;
-//!   the pixel is `(g, g, g, 1)` with `g = clamp((m - lo) / (hi - lo), 0, 1)`
-//!   if the ray has at least one piece, else `(0, 0, 0, 0)`.
+//! - **MIP mode.** Each owned piece's value is mapped by its owner's
+//!   transfer function domain `(lo, hi)` to `clamp((value - lo) / (hi - lo),
+//!   0, 1)`; `m` = the largest of these over the ray; the pixel is
+//!   `(m, m, m, 1)` if the ray has at least one owned piece, else
+//!   `(0, 0, 0, 0)`. With one region this is the largest value, mapped.
 //! - **Background.** Rays that miss are `(0, 0, 0, 0)`.
 //!
 //! # Guarantees and limits
@@ -66,12 +93,16 @@
 //!   the model. Comparisons turn jitter off on the GPU and give both sides
 //!   the same grid offset.
 //! - A volume whose voxel count does not match its dims, with a zero
-//!   dimension, or with a singular affine renders as background.
+//!   dimension, or with a singular affine renders as background, and so
+//!   does a scene where a region reads such a dataset or one that does not
+//!   exist.
 //! - Rows are rendered in parallel on all available cores with
 //!   `std::thread::scope`; the result does not depend on the thread count.
 
 mod compare;
 mod raycast;
+#[cfg(test)]
+mod scene_tests;
 
 pub use compare::{compare, percentile, percentile_of_sorted, Channel, CompareError, ImageError};
-pub use raycast::{render, RefImage, MAX_STEPS_PER_RAY, STEP_VOXELS_LIMITS};
+pub use raycast::{render, render_scene, RefImage, MAX_STEPS_PER_RAY, STEP_VOXELS_LIMITS};

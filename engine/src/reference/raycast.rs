@@ -1,13 +1,13 @@
 //! The f64 raycaster itself: one function per step of the image model in
-//! the module doc (slab test, sample grid, trilinear value, gradient,
-//! shading, compositing), written for clarity over speed.
+//! the module doc (slab test, sample grid, region ownership, trilinear
+//! value, gradient, shading, compositing), written for clarity over speed.
 
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Mutex;
 
 use glam::{DMat3, DMat4, DVec3};
 
-use crate::scene::{corrected_opacity, Camera, Mode, Quality, Shading, TransferFunction};
+use crate::scene::{corrected_opacity, Camera, IntervalSource, Lens, Mode, Quality, Scene, Shading, TransferFunction};
 use crate::volume::{Volume, Voxels};
 
 /// The most samples one ray takes; the rest of a longer ray is dropped and
@@ -44,13 +44,18 @@ impl RefImage {
     pub fn to_rgba8(&self) -> Vec<u8> {
         self.pixels.iter().flat_map(|p| p.map(|c| (clamp01(c) * 255.0).round() as u8)).collect()
     }
+
+    fn background(width: u32, height: u32) -> RefImage {
+        RefImage { width, height, pixels: vec![[0.0; 4]; width as usize * height as usize], truncated_rays: 0 }
+    }
 }
 
-/// Renders `volume` as the image model in the module doc says, in f64.
-/// `grid_offset` is the sample grid offset `j` of every ray (its fractional
-/// part is used; non-finite means 0). `quality.jitter` is not read: the
-/// GPU's per-pixel hash is not part of the model, so comparisons switch it
-/// off there and pass the same offset here.
+/// Renders `volume` as the image model in the module doc says, in f64: the
+/// scene with its context region only. `grid_offset` is the sample grid
+/// offset `j` of every ray (its fractional part is used; non-finite means
+/// 0). `quality.jitter` is not read: the GPU's per-pixel hash is not part
+/// of the model, so comparisons switch it off there and pass the same
+/// offset here.
 ///
 /// A volume whose voxel count does not match its dims, with a zero
 /// dimension, or with a non-invertible affine, and a transfer function
@@ -64,21 +69,83 @@ pub fn render(
     height: u32,
     grid_offset: f64,
 ) -> RefImage {
-    let mut image =
-        RefImage { width, height, pixels: vec![[0.0; 4]; width as usize * height as usize], truncated_rays: 0 };
+    let context = Layer { dataset: 0, tf, shading: quality.shading, owner: Owner::Context };
+    render_layers(&[volume], &[context], camera, quality, width, height, grid_offset)
+}
+
+/// Renders a scene with its regions and datasets as the image model in the
+/// module doc says, in f64, with `scene.camera`. `quality` replaces
+/// `scene.quality` (so a comparison can turn jitter off or change the
+/// step); its `shading` is the context's, each region has its own. The grid
+/// offset is as in [`render`].
+///
+/// Renders as background if the context volume, or the dataset of any
+/// region, is unusable (voxel count not matching the dims, a zero
+/// dimension, a non-invertible affine), if a region names a dataset the
+/// scene does not have, or if any transfer function has no colour or no
+/// opacity points.
+pub fn render_scene(scene: &Scene, quality: &Quality, width: u32, height: u32, grid_offset: f64) -> RefImage {
+    let mut volumes = vec![&scene.volume];
+    volumes.extend(scene.datasets.iter());
+    let mut layers: Vec<Layer> = scene
+        .regions
+        .iter()
+        .map(|r| Layer {
+            dataset: r.dataset,
+            tf: &r.tf,
+            shading: r.shading,
+            owner: match &r.source {
+                IntervalSource::Lens(lens) => Owner::Lens(lens),
+                IntervalSource::Hull { .. } => Owner::Hull,
+            },
+        })
+        .collect();
+    layers.push(Layer { dataset: 0, tf: &scene.tf, shading: quality.shading, owner: Owner::Context });
+    render_layers(&volumes, &layers, &scene.camera, quality, width, height, grid_offset)
+}
+
+/// A region as the reference sees it, in priority order, the context last.
+struct Layer<'a> {
+    /// Index into the datasets, 0 the context's.
+    dataset: usize,
+    tf: &'a TransferFunction,
+    shading: Option<Shading>,
+    owner: Owner<'a>,
+}
+
+/// Which samples a region owns (when no region before it does).
+#[derive(Clone, Copy)]
+enum Owner<'a> {
+    /// Those inside the lens (exact test).
+    Lens(&'a Lens),
+    /// Those inside its dataset's box, between the ray's first and last
+    /// sample where its dataset's value is at or above the iso value below
+    /// which its transfer function is transparent: the span the GPU's
+    /// conservative proxy hull gives, with the hull shrunk onto the
+    /// iso-surface.
+    Hull,
+    /// Those inside its dataset's box.
+    Context,
+}
+
+fn render_layers(
+    volumes: &[&Volume],
+    layers: &[Layer],
+    camera: &Camera,
+    quality: &Quality,
+    width: u32,
+    height: u32,
+    grid_offset: f64,
+) -> RefImage {
+    let mut image = RefImage::background(width, height);
     if width == 0 || height == 0 {
         return image;
     }
-    let Some(setup) = Setup::new(volume, tf, quality, camera.near, grid_offset) else {
+    let Some(setup) = Setup::new(volumes, layers, quality, camera.near, grid_offset) else {
         return image;
     };
     let view = View { camera, width, height };
-    image.truncated_rays = match &volume.voxels {
-        Voxels::U8(v) => render_rows(&Grid::new(volume, v), &setup, tf, &view, &mut image.pixels),
-        Voxels::I16(v) => render_rows(&Grid::new(volume, v), &setup, tf, &view, &mut image.pixels),
-        Voxels::U16(v) => render_rows(&Grid::new(volume, v), &setup, tf, &view, &mut image.pixels),
-        Voxels::F32(v) => render_rows(&Grid::new(volume, v), &setup, tf, &view, &mut image.pixels),
-    };
+    image.truncated_rays = render_rows(&setup, &view, &mut image.pixels);
     image
 }
 
@@ -89,11 +156,11 @@ struct View<'a> {
 }
 
 /// Everything per image that the rays share, already sanitized.
-struct Setup {
-    patient_to_index: DMat4,
-    /// D^{-T}: turns an index-space gradient into a patient-space one.
-    gradient_to_patient: DMat3,
-    box_hi: DVec3,
+struct Setup<'a> {
+    datasets: Vec<Sampler<'a>>,
+    layers: Vec<LayerSetup<'a>>,
+    /// Whether any layer is a hull, whose span needs a first pass per ray.
+    any_hull: bool,
     /// Step h in mm.
     step: f64,
     /// Grid offset j in [0, 1).
@@ -102,54 +169,84 @@ struct Setup {
     ert: f64,
     opacity_unit: f64,
     mode: Mode,
+}
+
+/// One dataset, ready to sample.
+struct Sampler<'a> {
+    grid: AnyGrid<'a>,
+    patient_to_index: DMat4,
+    /// D^{-T}: turns an index-space gradient into a patient-space one.
+    gradient_to_patient: DMat3,
+    box_hi: DVec3,
+}
+
+struct LayerSetup<'a> {
+    dataset: usize,
+    tf: &'a TransferFunction,
+    owner: Owner<'a>,
     shading: Option<Shading>,
     /// |g| (value per mm) below which a sample is left unshaded.
     gradient_floor: f64,
     domain: (f64, f64),
+    /// Hull layers: the value at or above which a sample is inside the
+    /// iso-surface; `None` when the function is transparent everywhere.
+    iso: Option<f64>,
 }
 
-impl Setup {
-    fn new(volume: &Volume, tf: &TransferFunction, quality: &Quality, near: f64, grid_offset: f64) -> Option<Self> {
-        // `eval` and `domain` need a point of each kind; the fields are
-        // public, so an empty function can reach us.
-        if tf.color.is_empty() || tf.opacity.is_empty() {
-            return None;
+impl<'a> Setup<'a> {
+    fn new(
+        volumes: &[&'a Volume],
+        layers: &[Layer<'a>],
+        quality: &Quality,
+        near: f64,
+        grid_offset: f64,
+    ) -> Option<Self> {
+        let context = volumes.first()?;
+        let mut datasets = Vec::with_capacity(volumes.len());
+        for (i, v) in volumes.iter().enumerate() {
+            match Sampler::new(v) {
+                Some(s) => datasets.push(s),
+                // Only the datasets that some layer reads must be usable.
+                None if layers.iter().any(|l| l.dataset == i) => return None,
+                None => datasets.push(Sampler::unused()),
+            }
         }
-        let dims = volume.dims;
-        let count = dims.iter().try_fold(1usize, |acc, &d| acc.checked_mul(d as usize))?;
-        if dims.contains(&0) || volume.voxels.len() != count {
-            return None;
+        let mut out_layers = Vec::with_capacity(layers.len());
+        for l in layers {
+            // `eval` and `domain` need a point of each kind; the fields are
+            // public, so an empty function can reach us.
+            if l.tf.color.is_empty() || l.tf.opacity.is_empty() || l.dataset >= volumes.len() {
+                return None;
+            }
+            let domain = l.tf.domain();
+            out_layers.push(LayerSetup {
+                dataset: l.dataset,
+                tf: l.tf,
+                owner: l.owner,
+                shading: l.shading.map(sanitize_shading),
+                gradient_floor: 1e-3 * (domain.1 - domain.0),
+                domain,
+                iso: l.tf.transparent_below(),
+            });
         }
-        let linear = DMat3::from_mat4(volume.index_to_patient);
-        let det = linear.determinant();
-        let patient_to_index = volume.index_to_patient.inverse();
-        if !det.is_finite() || det == 0.0 || !patient_to_index.is_finite() {
-            return None;
-        }
-        let gradient_to_patient = linear.inverse().transpose();
-        let min_spacing = volume.min_spacing();
         let step_voxels = if quality.step_voxels > 0.0 { quality.step_voxels } else { STEP_VOXELS_LIMITS.0 };
-        let step = step_voxels.clamp(STEP_VOXELS_LIMITS.0, STEP_VOXELS_LIMITS.1) * min_spacing;
+        let step = step_voxels.clamp(STEP_VOXELS_LIMITS.0, STEP_VOXELS_LIMITS.1) * context.min_spacing();
         if !step.is_finite() || step <= 0.0 {
             return None;
         }
         let offset = if grid_offset.is_finite() { grid_offset - grid_offset.floor() } else { 0.0 };
         // `fract` of a tiny negative number rounds up to exactly 1.0.
         let offset = if offset < 1.0 { offset } else { 0.0 };
-        let domain = tf.domain();
         Some(Setup {
-            patient_to_index,
-            gradient_to_patient,
-            box_hi: DVec3::new(dims[0] as f64 - 0.5, dims[1] as f64 - 0.5, dims[2] as f64 - 0.5),
+            datasets,
+            any_hull: out_layers.iter().any(|l| matches!(l.owner, Owner::Hull)),
+            layers: out_layers,
             step,
             offset,
             near: if near.is_finite() { near } else { 0.0 },
             ert: quality.ert_threshold,
             opacity_unit: quality.opacity_unit_mm,
             mode: quality.mode,
-            shading: quality.shading.map(sanitize_shading),
-            gradient_floor: 1e-3 * (domain.1 - domain.0),
-            domain,
         })
     }
 
@@ -169,6 +266,53 @@ impl Setup {
     #[inline]
     fn cell(&self, t: f64) -> f64 {
         (t / self.step - self.offset + 0.5).floor()
+    }
+}
+
+impl<'a> Sampler<'a> {
+    /// `None` for a volume the model renders as background.
+    fn new(volume: &'a Volume) -> Option<Self> {
+        let dims = volume.dims;
+        let count = dims.iter().try_fold(1usize, |acc, &d| acc.checked_mul(d as usize))?;
+        if dims.contains(&0) || volume.voxels.len() != count {
+            return None;
+        }
+        let linear = DMat3::from_mat4(volume.index_to_patient);
+        let det = linear.determinant();
+        let patient_to_index = volume.index_to_patient.inverse();
+        if !det.is_finite() || det == 0.0 || !patient_to_index.is_finite() {
+            return None;
+        }
+        let grid = match &volume.voxels {
+            Voxels::U8(v) => AnyGrid::U8(Grid::new(volume, v)),
+            Voxels::I16(v) => AnyGrid::I16(Grid::new(volume, v)),
+            Voxels::U16(v) => AnyGrid::U16(Grid::new(volume, v)),
+            Voxels::F32(v) => AnyGrid::F32(Grid::new(volume, v)),
+        };
+        Some(Sampler {
+            grid,
+            patient_to_index,
+            gradient_to_patient: linear.inverse().transpose(),
+            box_hi: DVec3::new(dims[0] as f64 - 0.5, dims[1] as f64 - 0.5, dims[2] as f64 - 0.5),
+        })
+    }
+
+    /// A placeholder for a dataset no layer reads: one voxel, never sampled.
+    fn unused() -> Self {
+        const ZERO: [u8; 1] = [0];
+        Sampler {
+            grid: AnyGrid::U8(Grid { data: &ZERO, n: [1, 1, 1], slope: 1.0, intercept: 0.0 }),
+            patient_to_index: DMat4::IDENTITY,
+            gradient_to_patient: DMat3::IDENTITY,
+            box_hi: DVec3::splat(-1.0),
+        }
+    }
+
+    /// Central differences at ±1 voxel along each index axis (value per
+    /// voxel), then D^{-T} to value per mm in patient space.
+    fn gradient(&self, q: DVec3) -> DVec3 {
+        let diff = |e: DVec3| (self.grid.value(q + e) - self.grid.value(q - e)) * 0.5;
+        self.gradient_to_patient * DVec3::new(diff(DVec3::X), diff(DVec3::Y), diff(DVec3::Z))
     }
 }
 
@@ -231,12 +375,26 @@ impl<'a, T: Copy + Into<f64>> Grid<'a, T> {
         let c11 = lerp(self.at(x0, y1, z1), self.at(x1, y1, z1), fx);
         lerp(lerp(c00, c10, fy), lerp(c01, c11, fy), fz)
     }
+}
 
-    /// Central differences at ±1 voxel along each index axis (value per
-    /// voxel), then D^{-T} to value per mm in patient space.
-    fn gradient(&self, q: DVec3, setup: &Setup) -> DVec3 {
-        let diff = |e: DVec3| (self.value(q + e) - self.value(q - e)) * 0.5;
-        setup.gradient_to_patient * DVec3::new(diff(DVec3::X), diff(DVec3::Y), diff(DVec3::Z))
+/// A grid of any voxel type: one match per sample keeps the trilinear
+/// fetch monomorphic while datasets of different types share a ray.
+enum AnyGrid<'a> {
+    U8(Grid<'a, u8>),
+    I16(Grid<'a, i16>),
+    U16(Grid<'a, u16>),
+    F32(Grid<'a, f32>),
+}
+
+impl AnyGrid<'_> {
+    #[inline]
+    fn value(&self, q: DVec3) -> f64 {
+        match self {
+            AnyGrid::U8(g) => g.value(q),
+            AnyGrid::I16(g) => g.value(q),
+            AnyGrid::U16(g) => g.value(q),
+            AnyGrid::F32(g) => g.value(q),
+        }
     }
 }
 
@@ -275,13 +433,7 @@ fn slab(oi: DVec3, di: DVec3, hi: DVec3) -> Option<(f64, f64)> {
     (t0.is_finite() && t1.is_finite()).then_some((t0, t1))
 }
 
-fn render_rows<T: Copy + Into<f64> + Sync>(
-    grid: &Grid<T>,
-    setup: &Setup,
-    tf: &TransferFunction,
-    view: &View,
-    pixels: &mut [[f64; 4]],
-) -> u64 {
+fn render_rows(setup: &Setup, view: &View, pixels: &mut [[f64; 4]]) -> u64 {
     let width = view.width as usize;
     let rows: Vec<(usize, &mut [[f64; 4]])> = pixels.chunks_mut(width).enumerate().collect();
     let threads = std::thread::available_parallelism().map_or(2, |n| n.get()).min(rows.len()).max(1);
@@ -296,7 +448,7 @@ fn render_rows<T: Copy + Into<f64> + Sync>(
                 let Some((y, row)) = next else { break };
                 for (x, px) in row.iter_mut().enumerate() {
                     let (o, d) = view.camera.ray(x as f64, y as f64, view.width, view.height);
-                    let (rgba, cut) = trace(grid, setup, tf, o, d);
+                    let (rgba, cut) = trace(setup, o, d);
                     *px = rgba;
                     if cut {
                         truncated.fetch_add(1, Ordering::Relaxed);
@@ -308,57 +460,155 @@ fn render_rows<T: Copy + Into<f64> + Sync>(
     truncated.into_inner()
 }
 
+/// One dataset along one ray: the ray in its index space and its box's
+/// interval (before the near clamp), `None` if the ray misses it.
+struct RayInDataset {
+    oi: DVec3,
+    di: DVec3,
+    span: Option<(f64, f64)>,
+}
+
+/// One cell's piece of the ray: its length inside the union of the
+/// datasets' intervals, and the point of it nearest the sample (where
+/// ownership is decided).
+struct Piece {
+    len: f64,
+    t_own: f64,
+}
+
+/// The cell `[e0, e1]` with sample `s` against the union `spans` (sorted,
+/// disjoint).
+fn piece(e0: f64, e1: f64, s: f64, spans: &[(f64, f64)]) -> Piece {
+    let mut len = 0.0;
+    let mut t_own = s;
+    let mut best = f64::INFINITY;
+    for &(a, b) in spans {
+        let (lo, hi) = (e0.max(a), e1.min(b));
+        let l = hi - lo;
+        if l > 0.0 {
+            len += l;
+            let c = s.clamp(lo, hi);
+            if (c - s).abs() < best {
+                best = (c - s).abs();
+                t_own = c;
+            }
+        }
+    }
+    Piece { len, t_own }
+}
+
+/// The sorted, disjoint union of the intervals (empty ones dropped).
+fn union(mut spans: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
+    spans.retain(|(a, b)| b > a);
+    spans.sort_by(|x, y| x.0.total_cmp(&y.0));
+    let mut out: Vec<(f64, f64)> = Vec::with_capacity(spans.len());
+    for (a, b) in spans {
+        match out.last_mut() {
+            Some(last) if a <= last.1 => last.1 = last.1.max(b),
+            _ => out.push((a, b)),
+        }
+    }
+    out
+}
+
+#[inline]
+fn within(t: f64, span: Option<(f64, f64)>) -> bool {
+    span.is_some_and(|(a, b)| t >= a && t <= b)
+}
+
 /// One ray: its colour and whether it was cut at [`MAX_STEPS_PER_RAY`].
-fn trace<T: Copy + Into<f64>>(
-    grid: &Grid<T>,
-    setup: &Setup,
-    tf: &TransferFunction,
-    o: DVec3,
-    d: DVec3,
-) -> ([f64; 4], bool) {
-    let oi = setup.patient_to_index.transform_point3(o);
-    let di = setup.patient_to_index.transform_vector3(d);
-    if !oi.is_finite() || !di.is_finite() || !d.is_finite() {
+fn trace(setup: &Setup, o: DVec3, d: DVec3) -> ([f64; 4], bool) {
+    if !o.is_finite() || !d.is_finite() {
         return ([0.0; 4], false);
     }
-    let Some((t0, t1)) = slab(oi, di, setup.box_hi) else {
+    let rays: Vec<RayInDataset> = setup
+        .datasets
+        .iter()
+        .map(|s| {
+            let oi = s.patient_to_index.transform_point3(o);
+            let di = s.patient_to_index.transform_vector3(d);
+            let span = if oi.is_finite() && di.is_finite() { slab(oi, di, s.box_hi) } else { None };
+            RayInDataset { oi, di, span }
+        })
+        .collect();
+    let spans = union(
+        setup.layers.iter().filter_map(|l| rays[l.dataset].span).map(|(t0, t1)| (t0.max(setup.near), t1)).collect(),
+    );
+    let (Some(&(t0, _)), Some(&(_, t1))) = (spans.first(), spans.last()) else {
         return ([0.0; 4], false);
     };
-    let t0 = t0.max(setup.near);
-    if t1.is_nan() || t1 <= t0 {
-        return ([0.0; 4], false);
-    }
     let k_first = setup.cell(t0);
     let k_last = setup.cell(t1);
     let cells = (k_last - k_first + 1.0).max(0.0);
     let truncated = cells > MAX_STEPS_PER_RAY as f64;
     let cells = cells.min(MAX_STEPS_PER_RAY as f64) as u64;
-
-    let (lo, hi) = setup.domain;
-    let mut color = [0.0f64; 3];
-    let mut alpha = 0.0f64;
-    let mut max_value = f64::NEG_INFINITY;
-    let mut any_piece = false;
-    for n in 0..cells {
-        let k = k_first + n as f64;
-        let len = setup.edge(k + 1.0).min(t1) - setup.edge(k).max(t0);
-        if len.is_nan() || len <= 0.0 {
-            continue;
+    let pieces = |f: &mut dyn FnMut(f64, Piece) -> bool| {
+        for n in 0..cells {
+            let k = k_first + n as f64;
+            let p = piece(setup.edge(k), setup.edge(k + 1.0), setup.sample_t(k), &spans);
+            if p.len.is_nan() || p.len <= 0.0 {
+                continue;
+            }
+            if !f(k, p) {
+                break;
+            }
         }
-        any_piece = true;
-        let q = oi + di * setup.sample_t(k);
-        let value = grid.value(q);
-        match setup.mode {
-            Mode::Mip => max_value = max_value.max(value),
-            Mode::Composite => {
-                let [r, g, b, a] = tf.eval(value);
-                let a_step = corrected_opacity(a, len, setup.opacity_unit);
-                if a_step.is_nan() || a_step <= 0.0 {
+    };
+
+    // Hull layers: the first and last cell at or above their iso value.
+    let mut hull_cells: Vec<Option<(f64, f64)>> = vec![None; setup.layers.len()];
+    if setup.any_hull {
+        pieces(&mut |k, p| {
+            for (l, cells) in setup.layers.iter().zip(hull_cells.iter_mut()) {
+                let (Owner::Hull, Some(iso)) = (l.owner, l.iso) else { continue };
+                let ray = &rays[l.dataset];
+                if !within(p.t_own, ray.span) {
                     continue;
                 }
+                let value = setup.datasets[l.dataset].grid.value(ray.oi + ray.di * setup.sample_t(k));
+                if value >= iso {
+                    *cells = Some(cells.map_or((k, k), |(first, _)| (first, k)));
+                }
+            }
+            true
+        });
+    }
+    let owner = |k: f64, t: f64| {
+        setup.layers.iter().enumerate().find_map(|(i, l)| {
+            let owns = match l.owner {
+                Owner::Lens(lens) => lens.contains(o + d * t),
+                Owner::Hull => within(t, rays[l.dataset].span) && hull_cells[i].is_some_and(|(a, b)| k >= a && k <= b),
+                Owner::Context => within(t, rays[l.dataset].span),
+            };
+            owns.then_some(l)
+        })
+    };
+
+    let mut color = [0.0f64; 3];
+    let mut alpha = 0.0f64;
+    let mut max_level = 0.0f64;
+    let mut any_piece = false;
+    pieces(&mut |k, p| {
+        let Some(layer) = owner(k, p.t_own) else { return true };
+        any_piece = true;
+        let ray = &rays[layer.dataset];
+        let sampler = &setup.datasets[layer.dataset];
+        let q = ray.oi + ray.di * setup.sample_t(k);
+        let value = sampler.grid.value(q);
+        match setup.mode {
+            Mode::Mip => {
+                let (lo, hi) = layer.domain;
+                max_level = max_level.max(clamp01((value - lo) / (hi - lo)));
+            }
+            Mode::Composite => {
+                let [r, g, b, a] = layer.tf.eval(value);
+                let a_step = corrected_opacity(a, p.len, setup.opacity_unit);
+                if a_step.is_nan() || a_step <= 0.0 {
+                    return true;
+                }
                 let mut rgb = [r, g, b];
-                if let Some(sh) = &setup.shading {
-                    rgb = shade(rgb, grid.gradient(q, setup), d, sh, setup.gradient_floor);
+                if let Some(sh) = &layer.shading {
+                    rgb = shade(rgb, sampler.gradient(q), d, sh, layer.gradient_floor);
                 }
                 let w = (1.0 - alpha) * a_step;
                 for (c, s) in color.iter_mut().zip(rgb) {
@@ -366,17 +616,15 @@ fn trace<T: Copy + Into<f64>>(
                 }
                 alpha += w;
                 if alpha >= setup.ert {
-                    break;
+                    return false;
                 }
             }
         }
-    }
+        true
+    });
     let rgba = match setup.mode {
         Mode::Composite => [color[0], color[1], color[2], alpha],
-        Mode::Mip if any_piece => {
-            let g = clamp01((max_value - lo) / (hi - lo));
-            [g, g, g, 1.0]
-        }
+        Mode::Mip if any_piece => [max_level, max_level, max_level, 1.0],
         Mode::Mip => [0.0; 4],
     };
     (rgba, truncated)

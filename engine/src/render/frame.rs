@@ -4,7 +4,10 @@
 
 use glam::{DMat3, DMat4, DVec3, DVec4, Mat4};
 
-use crate::scene::{Camera, Mode, Projection, Quality, TransferFunction, LUT_SIZE};
+use crate::scene::{
+    Camera, Lens, Mode, Projection, Quality, Shading, Shape, TransferFunction, LUT_SIZE, MAX_DATASETS, MAX_REGIONS,
+    STEP_LIMITS,
+};
 use crate::volume::Volume;
 
 /// How a texel's normalized value maps to the physical value:
@@ -19,19 +22,23 @@ pub struct ValueMap {
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default)]
 pub struct FrameUniforms {
-    pub view_to_tex: [[f32; 4]; 4],
-    pub grad_to_view: [[f32; 4]; 4],
+    pub view_to_tex: [[[f32; 4]; 4]; MAX_DATASETS],
+    pub grad_to_view: [[[f32; 4]; 4]; MAX_DATASETS],
+    pub texel: [[f32; 4]; MAX_DATASETS],
     pub extent: [f32; 4],
     pub march: [f32; 4],
-    pub value_map: [f32; 4],
-    pub light: [f32; 4],
-    pub texel: [f32; 4],
-    pub mip_map: [f32; 4],
+    pub region_lut: [[f32; 4]; MAX_REGIONS],
+    pub region_mip: [[f32; 4]; MAX_REGIONS],
+    pub region_light: [[f32; 4]; MAX_REGIONS],
+    pub region_info: [[i32; 4]; MAX_REGIONS],
+    pub region_view_to_local: [[[f32; 4]; 4]; MAX_REGIONS],
+    pub region_shape: [[f32; 4]; MAX_REGIONS],
+    pub region_planes: [[i32; 4]; MAX_REGIONS],
 }
 
 impl FrameUniforms {
     pub fn as_bytes(&self) -> &[u8] {
-        // SAFETY: plain f32 arrays, repr(C), no padding.
+        // SAFETY: plain 4-byte scalars, repr(C), no padding.
         unsafe { std::slice::from_raw_parts(self as *const Self as *const u8, std::mem::size_of::<Self>()) }
     }
 }
@@ -102,63 +109,135 @@ pub fn clip_from_view(camera: &Camera, width: u32, height: u32, far: f64) -> DMa
     }
 }
 
-pub fn prepass_push(volume: &Volume, camera: &Camera, width: u32, height: u32) -> PrepassPush {
-    let view = view_from_patient(camera) * volume.index_to_patient;
-    let clip = clip_from_view(camera, width, height, far_distance(volume, camera)) * view;
+/// Push constants to draw a mesh whose vertices `mesh_to_patient` places.
+pub fn prepass_push(mesh_to_patient: DMat4, camera: &Camera, width: u32, height: u32, far: f64) -> PrepassPush {
+    let view = view_from_patient(camera) * mesh_to_patient;
+    let clip = clip_from_view(camera, width, height, far) * view;
     PrepassPush { index_to_clip: f32m(clip), index_to_view: f32m(view) }
 }
 
-/// Everything the raycast needs to know about one frame.
+/// A dataset as the raycast sees it.
+pub struct DatasetParams<'a> {
+    /// Geometry only (dims, affine) is read.
+    pub volume: &'a Volume,
+    pub map: ValueMap,
+}
+
+/// A region as the raycast sees it (priority order, context last).
+pub struct RegionParams<'a> {
+    pub dataset: usize,
+    pub tf: &'a TransferFunction,
+    pub shading: Option<Shading>,
+    /// The lens, for the branching baseline's inside test.
+    pub lens: Option<&'a Lens>,
+    /// First plane and plane count in the planes buffer (convex lenses).
+    pub planes: (i32, i32),
+}
+
+/// Everything the raycast needs to know about one frame. The step is in
+/// voxels of the context dataset (the last region's).
 pub fn frame_uniforms(
-    volume: &Volume,
-    map: ValueMap,
-    tf: &TransferFunction,
+    datasets: &[DatasetParams],
+    regions: &[RegionParams],
     camera: &Camera,
     quality: &Quality,
     width: u32,
     height: u32,
 ) -> FrameUniforms {
+    let mut u = FrameUniforms::default();
     let view = view_from_patient(camera);
     let patient_from_view = view.inverse();
-    let view_to_tex = tex_from_index(volume) * volume.patient_to_index() * patient_from_view;
-    // Gradient: texel differences (x+ - x-) are 2 voxels apart in index space,
-    // in texel units; to value units per mm in view space.
-    let d = DMat3::from_mat4(volume.index_to_patient);
     let rot = DMat3::from_mat4(view);
-    let grad = rot * d.inverse().transpose() * (map.scale * 0.5);
-    let (lo, hi) = tf.domain();
-    let width_v = hi - lo;
+    for (i, ds) in datasets.iter().take(MAX_DATASETS).enumerate() {
+        let v = ds.volume;
+        u.view_to_tex[i] = f32m(tex_from_index(v) * v.patient_to_index() * patient_from_view);
+        // Texel differences (x+ - x-) are 2 voxels apart in index space, in
+        // texel units; to value units per mm in view space.
+        let d = DMat3::from_mat4(v.index_to_patient);
+        let grad = rot * d.inverse().transpose() * (ds.map.scale * 0.5);
+        u.grad_to_view[i] = Mat4::from_mat3(grad.as_mat3()).to_cols_array_2d();
+        u.texel[i] = [1.0 / v.dims[0] as f32, 1.0 / v.dims[1] as f32, 1.0 / v.dims[2] as f32, 0.0];
+    }
     let n = LUT_SIZE as f64;
-    // LUT coordinate of a physical value x: ((x - lo) / width * (n - 1) + 0.5) / n.
-    let lut_scale = map.scale / width_v * (n - 1.0) / n;
-    let lut_offset = (map.offset - lo) / width_v * (n - 1.0) / n + 0.5 / n;
+    for (r, reg) in regions.iter().take(MAX_REGIONS).enumerate() {
+        let map = datasets.get(reg.dataset).map(|d| d.map).unwrap_or(ValueMap { scale: 1.0, offset: 0.0 });
+        let (lo, hi) = reg.tf.domain();
+        let w = hi - lo;
+        // LUT coordinate of a physical value x: ((x - lo) / w * (n - 1) + 0.5) / n.
+        let lut_scale = map.scale / w * (n - 1.0) / n;
+        let lut_offset = (map.offset - lo) / w * (n - 1.0) / n + 0.5 / n;
+        u.region_lut[r] = [lut_scale as f32, lut_offset as f32, (1e-3 * w) as f32, 0.0];
+        u.region_mip[r] = [map.scale as f32, map.offset as f32, lo as f32, (1.0 / w) as f32];
+        let light = reg.shading.unwrap_or_default();
+        u.region_light[r] = [light.ambient as f32, light.diffuse as f32, light.specular as f32, light.shininess as f32];
+        u.region_info[r] = [reg.dataset as i32, reg.shading.is_some() as i32, 0, 0];
+        if let Some(lens) = reg.lens {
+            let local_from_view = lens.to_patient().inverse() * patient_from_view;
+            u.region_view_to_local[r] = f32m(local_from_view);
+            u.region_shape[r] = match &lens.shape {
+                Shape::Sphere { radius } => [1.0, *radius as f32, 0.0, 0.0],
+                Shape::Box { half_size } => [2.0, half_size.x as f32, half_size.y as f32, half_size.z as f32],
+                Shape::Cylinder { radius, half_height } => [3.0, *radius as f32, *half_height as f32, 0.0],
+                Shape::Ellipsoid { semi_axes } => [4.0, semi_axes.x as f32, semi_axes.y as f32, semi_axes.z as f32],
+                Shape::Convex { .. } => [5.0, 0.0, 0.0, 0.0],
+            };
+            u.region_planes[r] = [reg.planes.0, reg.planes.1, 0, 0];
+        }
+    }
     let (hx, hy) = camera.half_extents(width, height);
-    let step = (quality.step_voxels * volume.min_spacing()).max(1e-9);
-    let light = quality.shading.unwrap_or_default();
-    FrameUniforms {
-        view_to_tex: f32m(view_to_tex),
-        grad_to_view: Mat4::from_mat3(grad.as_mat3()).to_cols_array_2d(),
-        extent: [hx as f32, hy as f32, 0.0, camera.near as f32],
-        march: [
-            step as f32,
-            quality.ert_threshold as f32,
-            if quality.jitter { 1.0 } else { 0.0 },
-            quality.opacity_unit_mm.max(1e-12) as f32,
-        ],
-        value_map: [lut_scale as f32, lut_offset as f32, (1e-3 * width_v) as f32, 0.0],
-        light: [light.ambient as f32, light.diffuse as f32, light.specular as f32, light.shininess as f32],
-        texel: [1.0 / volume.dims[0] as f32, 1.0 / volume.dims[1] as f32, 1.0 / volume.dims[2] as f32, 0.0],
-        mip_map: [map.scale as f32, map.offset as f32, lo as f32, (1.0 / width_v) as f32],
+    let context = regions.last().and_then(|r| datasets.get(r.dataset)).or(datasets.first());
+    let spacing = context.map(|d| d.volume.min_spacing()).unwrap_or(1.0);
+    let step = quality.step_voxels.clamp(STEP_LIMITS.0, STEP_LIMITS.1) * spacing;
+    u.extent = [hx as f32, hy as f32, 0.0, camera.near as f32];
+    u.march = [
+        step.max(1e-9) as f32,
+        quality.ert_threshold as f32,
+        if quality.jitter { 1.0 } else { 0.0 },
+        quality.opacity_unit_mm.max(1e-12) as f32,
+    ];
+    u
+}
+
+/// Which raycast shader variant a frame needs (its specialization constants).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Variant {
+    pub ortho: bool,
+    pub shading: bool,
+    pub mip: bool,
+    pub regions: u32,
+    pub datasets: u32,
+    /// 0 segmented, 1 branching, 2 mask.
+    pub mode: u32,
+}
+
+impl Variant {
+    pub fn constants(&self) -> [u32; 6] {
+        [self.ortho as u32, self.shading as u32, self.mip as u32, self.regions, self.datasets, self.mode]
+    }
+
+    pub fn name(&self) -> String {
+        format!(
+            "raycast.{}{}{}.r{}.d{}.{}",
+            if self.ortho { "ortho" } else { "perspective" },
+            if self.shading { ".shaded" } else { "" },
+            if self.mip { ".mip" } else { "" },
+            self.regions,
+            self.datasets,
+            ["segmented", "branching", "mask"][self.mode.min(2) as usize]
+        )
     }
 }
 
-/// Shader variant flags (specialization constants 0, 1, 2 of raycast.frag).
-pub fn raycast_flags(camera: &Camera, quality: &Quality) -> [bool; 3] {
-    [
-        matches!(camera.projection, Projection::Orthographic { .. }),
-        quality.shading.is_some() && quality.mode == Mode::Composite,
-        quality.mode == Mode::Mip,
-    ]
+/// The variant for a camera, quality and region set.
+pub fn variant(camera: &Camera, quality: &Quality, regions: &[RegionParams], datasets: usize, mode: u32) -> Variant {
+    Variant {
+        ortho: matches!(camera.projection, Projection::Orthographic { .. }),
+        shading: quality.mode == Mode::Composite && regions.iter().any(|r| r.shading.is_some()),
+        mip: quality.mode == Mode::Mip,
+        regions: regions.len().clamp(1, MAX_REGIONS) as u32,
+        datasets: datasets.clamp(1, MAX_DATASETS) as u32,
+        mode,
+    }
 }
 
 #[cfg(test)]

@@ -3,6 +3,7 @@
 //! readback. Built on `gpu`; reads `scene`, `volume` and meshes.
 
 pub mod frame;
+mod mask;
 pub mod prepass;
 pub mod proxy;
 pub mod raycast;
@@ -10,5 +11,5 @@ mod renderer;
 pub mod shaders;
 pub mod textures;
 
-pub use proxy::proxy_mesh;
-pub use renderer::{write_png_rgb8, Frame, Renderer};
+pub use proxy::{hull_for, proxy_mesh, region_descs, scene_datasets, LENS_TESSELLATION};
+pub use renderer::{write_png_rgb8, Frame, Method, RegionDesc, RegionMemory, Renderer};

@@ -1,10 +1,10 @@
-//! Pass 1, the pre-pass: rasterizes a region's proxy mesh into its layer of
-//! the interval image, keeping per pixel the nearest front-face t (R), the
-//! nearest back-face t (G) and the farthest t (A), with blending and no
-//! depth test.
+//! Pass 1, the pre-pass: rasterizes each region's mesh into its own layer
+//! of the interval image, keeping per pixel the nearest front-face t (R),
+//! the nearest back-face t (G) and the farthest t (A), with blending and no
+//! depth test. One draw per region; the image has one layer per region.
 //!
-//! Reads: the mesh's vertex and index buffers, the push constants.
-//! Writes: `layers`, layer `layer`, left in COLOR_ATTACHMENT_OPTIMAL.
+//! Reads: each mesh's vertex and index buffers, its push constants.
+//! Writes: every layer of `layers`, left in COLOR_ATTACHMENT_OPTIMAL.
 
 use ash::vk;
 
@@ -47,16 +47,21 @@ impl MeshBuffers {
     }
 }
 
-/// Inputs and outputs of one pre-pass recording.
-pub struct PrepassIo<'a> {
+/// One region's draw.
+pub struct PrepassDraw<'a> {
     pub mesh: &'a MeshBuffers,
     pub push: PrepassPush,
-    pub orthographic: bool,
-    /// The volume's affine has a negative determinant.
+    /// The mesh-to-patient transform has a negative determinant.
     pub reflected: bool,
-    pub layers: &'a Image,
-    pub layer: u32,
+    /// A 2D view of this region's layer.
     pub layer_view: vk::ImageView,
+}
+
+/// Inputs and outputs of one pre-pass recording.
+pub struct PrepassIo<'a> {
+    pub draws: &'a [PrepassDraw<'a>],
+    pub orthographic: bool,
+    pub layers: &'a Image,
 }
 
 pub struct PrePass {
@@ -94,8 +99,8 @@ impl PrePass {
                     },
                     vert: shaders::PREPASS_VERT,
                     frag: shaders::PREPASS_FRAG,
-                    frag_flags: &[ortho, reflected],
-                    vert_flags: &[],
+                    frag_constants: &[ortho as u32, reflected as u32],
+                    vert_constants: &[],
                     layout: self.layout,
                     color_format: LAYER_FORMAT,
                     position_stride: Some(12),
@@ -131,34 +136,31 @@ impl PrePass {
                 vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
             ),
         );
-        let attachments = [vk::RenderingAttachmentInfo::default()
-            .image_view(io.layer_view)
-            .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
-            .load_op(vk::AttachmentLoadOp::CLEAR)
-            .store_op(vk::AttachmentStoreOp::STORE)
-            .clear_value(vk::ClearValue { color: vk::ClearColorValue { float32: [FAR_T, FAR_T, FAR_T, -FAR_T] } })];
-        let info = vk::RenderingInfo::default()
-            .render_area(vk::Rect2D {
+        for draw in io.draws {
+            let attachments = [vk::RenderingAttachmentInfo::default()
+                .image_view(draw.layer_view)
+                .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
+                .load_op(vk::AttachmentLoadOp::CLEAR)
+                .store_op(vk::AttachmentStoreOp::STORE)
+                .clear_value(vk::ClearValue { color: vk::ClearColorValue { float32: [FAR_T, FAR_T, FAR_T, -FAR_T] } })];
+            let area = vk::Rect2D {
                 offset: vk::Offset2D::default(),
                 extent: vk::Extent2D { width: e.width, height: e.height },
-            })
-            .layer_count(1)
-            .color_attachments(&attachments);
-        unsafe {
-            d.cmd_begin_rendering(cmd, &info);
-            if io.mesh.index_count > 0 {
-                d.cmd_bind_pipeline(
-                    cmd,
-                    vk::PipelineBindPoint::GRAPHICS,
-                    self.pipelines[Self::slot(io.orthographic, io.reflected)],
-                );
-                set_viewport(ctx, cmd, e.width, e.height);
-                d.cmd_push_constants(cmd, self.layout, vk::ShaderStageFlags::VERTEX, 0, io.push.as_bytes());
-                d.cmd_bind_vertex_buffers(cmd, 0, &[io.mesh.vertices.raw], &[0]);
-                d.cmd_bind_index_buffer(cmd, io.mesh.indices.raw, 0, vk::IndexType::UINT32);
-                d.cmd_draw_indexed(cmd, io.mesh.index_count, 1, 0, 0, 0);
+            };
+            let info = vk::RenderingInfo::default().render_area(area).layer_count(1).color_attachments(&attachments);
+            unsafe {
+                d.cmd_begin_rendering(cmd, &info);
+                if draw.mesh.index_count > 0 {
+                    let pipeline = self.pipelines[Self::slot(io.orthographic, draw.reflected)];
+                    d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, pipeline);
+                    set_viewport(ctx, cmd, e.width, e.height);
+                    d.cmd_push_constants(cmd, self.layout, vk::ShaderStageFlags::VERTEX, 0, draw.push.as_bytes());
+                    d.cmd_bind_vertex_buffers(cmd, 0, &[draw.mesh.vertices.raw], &[0]);
+                    d.cmd_bind_index_buffer(cmd, draw.mesh.indices.raw, 0, vk::IndexType::UINT32);
+                    d.cmd_draw_indexed(cmd, draw.mesh.index_count, 1, 0, 0, 0);
+                }
+                d.cmd_end_rendering(cmd);
             }
-            d.cmd_end_rendering(cmd);
         }
     }
 

@@ -1,31 +1,95 @@
-//! The proxy geometry a scene asks for, and a renderer built for a scene.
+//! The interval geometry a scene asks for, and a renderer built for a scene:
+//! lens meshes at their poses, hulls of region datasets, and the context's
+//! proxy hull (or bounding box) last.
 
 use crate::gpu::{Context, GpuError};
+use crate::mesh::lens::lens_mesh;
 use crate::mesh::{box_mesh, hull_for_vertex_target, Mesh};
-use crate::scene::{Proxy, Scene};
+use crate::scene::{IntervalSource, Proxy, Scene, TransferFunction};
+use crate::volume::Volume;
 
-use super::Renderer;
+use super::renderer::{Method, RegionDesc, Renderer};
 
-/// The scene's proxy mesh in the volume's index space: the conservative
-/// hull of the voxels the transfer function shows, or the bounding box.
-/// A transfer function that is opaque everywhere gets the box: every voxel
-/// is visible, so there is nothing to skip.
-pub fn proxy_mesh(scene: &Scene, progress: &dyn Fn(u64, u64)) -> Mesh {
-    match scene.proxy {
-        Proxy::Box => box_mesh(&scene.volume),
-        Proxy::Hull { vertices } => match scene.tf.transparent_below() {
-            Some(iso) if iso.is_finite() => hull_for_vertex_target(&scene.volume, iso, vertices as usize, progress).0,
-            Some(_) => box_mesh(&scene.volume),
-            // Transparent everywhere: nothing to draw.
-            None => Mesh { positions: Vec::new(), indices: Vec::new() },
-        },
+/// Segments around a lens mesh: an inscribed sphere of radius r is then
+/// within r·(1 - cos(π/96)) ≈ 5e-4 r of the true surface, far below a voxel.
+pub const LENS_TESSELLATION: u32 = 96;
+
+/// The hull of the voxels `tf` shows (index space), the box if it shows
+/// every value, nothing if it shows none.
+pub fn hull_for(volume: &Volume, tf: &TransferFunction, vertices: u32, progress: &dyn Fn(u64, u64)) -> Mesh {
+    match tf.transparent_below() {
+        Some(iso) if iso.is_finite() => hull_for_vertex_target(volume, iso, vertices as usize, progress).0,
+        Some(_) => box_mesh(volume),
+        None => Mesh { positions: Vec::new(), indices: Vec::new() },
     }
 }
 
+/// The scene's context proxy mesh in the volume's index space.
+pub fn proxy_mesh(scene: &Scene, progress: &dyn Fn(u64, u64)) -> Mesh {
+    match scene.proxy {
+        Proxy::Box => box_mesh(&scene.volume),
+        Proxy::Hull { vertices } => hull_for(&scene.volume, &scene.tf, vertices, progress),
+    }
+}
+
+/// The scene's regions in priority order, the context last.
+pub fn region_descs(scene: &Scene, progress: &dyn Fn(u64, u64)) -> Vec<RegionDesc> {
+    let datasets = scene_datasets(scene);
+    let mut out: Vec<RegionDesc> = scene
+        .regions
+        .iter()
+        .map(|r| {
+            let (mesh, mesh_to_patient, lens) = match &r.source {
+                IntervalSource::Lens(lens) => {
+                    (lens_mesh(&lens.shape, LENS_TESSELLATION), lens.to_patient(), Some(lens.clone()))
+                }
+                IntervalSource::Hull { vertices } => {
+                    let v = datasets[r.dataset.min(datasets.len() - 1)];
+                    (hull_for(v, &r.tf, *vertices, progress), v.index_to_patient, None)
+                }
+            };
+            RegionDesc {
+                name: r.name.clone(),
+                mesh,
+                mesh_to_patient,
+                dataset: r.dataset,
+                tf: r.tf.clone(),
+                shading: r.shading,
+                lens,
+            }
+        })
+        .collect();
+    out.push(RegionDesc {
+        name: "context".into(),
+        mesh: proxy_mesh(scene, progress),
+        mesh_to_patient: scene.volume.index_to_patient,
+        dataset: 0,
+        tf: scene.tf.clone(),
+        shading: scene.quality.shading,
+        lens: None,
+    });
+    out
+}
+
+/// Dataset 0 (the context's volume), then the scene's further datasets.
+pub fn scene_datasets(scene: &Scene) -> Vec<&Volume> {
+    std::iter::once(&scene.volume).chain(scene.datasets.iter()).collect()
+}
+
 impl Renderer {
-    /// Uploads the scene's volume, transfer function and proxy mesh.
+    /// Uploads the scene's datasets, transfer functions and meshes.
     pub fn for_scene(ctx: &Context, scene: &Scene, progress: &dyn Fn(u64, u64)) -> Result<Renderer, GpuError> {
-        let mesh = proxy_mesh(scene, progress);
-        Renderer::new(ctx, &scene.volume, &scene.tf, &mesh.positions, &mesh.indices, scene.width, scene.height)
+        Renderer::for_scene_with(ctx, scene, Method::Segmented, progress)
+    }
+
+    /// As `for_scene`, with a chosen region method (the baselines).
+    pub fn for_scene_with(
+        ctx: &Context,
+        scene: &Scene,
+        method: Method,
+        progress: &dyn Fn(u64, u64),
+    ) -> Result<Renderer, GpuError> {
+        let regions = region_descs(scene, progress);
+        Renderer::with_regions(ctx, &scene_datasets(scene), regions, scene.width, scene.height, method)
     }
 }

@@ -1,27 +1,34 @@
 //! Pass 2, the raycast: one fragment per pixel marches its ray through the
 //! interval the pre-pass found (glsl/raycast.frag).
 //!
-//! Reads: the frame uniforms, the volume texture, the transfer-function LUT,
-//! the interval layers (SHADER_READ_ONLY). Writes: `output` (RGBA32F,
-//! premultiplied colour and opacity), left in COLOR_ATTACHMENT_OPTIMAL.
-//! Shader variants (projection, shading, MIP) are specialization constants,
-//! so gradients cost nothing unless shading is on.
+//! Reads: the frame uniforms, up to four dataset textures, the transfer
+//! functions (one LUT layer per region), the interval layers
+//! (SHADER_READ_ONLY), and for the baselines a label volume or the convex
+//! lenses' planes. Writes: `output` (RGBA32F, premultiplied colour and
+//! opacity), left in COLOR_ATTACHMENT_OPTIMAL. Shader variants (projection,
+//! shading, MIP, region and dataset counts, method) are specialization
+//! constants, so gradients cost nothing unless shading is on and a
+//! one-region scene runs the one-region code.
 
 use ash::vk;
 
 use crate::gpu::pipeline::{graphics_pipeline, image_barrier, set_viewport, Blend, GraphicsDesc};
 use crate::gpu::{check, Buffer, Context, GpuError, Image};
 
+use super::frame::Variant;
 use super::shaders;
 
 pub const OUTPUT_FORMAT: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
 
 /// What the raycast samples; bound once, rebound only when one changes.
+/// Unused dataset slots point at a 1-voxel placeholder.
 pub struct RaycastInputs<'a> {
     pub uniforms: &'a Buffer,
-    pub volume: &'a Image,
-    pub lut: &'a Image,
+    pub volumes: [&'a Image; 4],
+    pub luts: &'a Image,
     pub layers: &'a Image,
+    pub mask: &'a Image,
+    pub planes: &'a Buffer,
 }
 
 pub struct RaycastPass {
@@ -31,7 +38,7 @@ pub struct RaycastPass {
     set: vk::DescriptorSet,
     linear: vk::Sampler,
     nearest: vk::Sampler,
-    pipelines: Vec<([bool; 3], vk::Pipeline)>,
+    pipelines: Vec<(Variant, vk::Pipeline)>,
 }
 
 fn sampler(ctx: &Context, name: &str, filter: vk::Filter) -> Result<vk::Sampler, GpuError> {
@@ -59,11 +66,17 @@ impl RaycastPass {
                 .descriptor_count(1)
                 .stage_flags(frag)
         };
+        let sampled = vk::DescriptorType::COMBINED_IMAGE_SAMPLER;
         let bindings = [
             binding(0, vk::DescriptorType::UNIFORM_BUFFER),
-            binding(1, vk::DescriptorType::COMBINED_IMAGE_SAMPLER),
-            binding(2, vk::DescriptorType::COMBINED_IMAGE_SAMPLER),
-            binding(3, vk::DescriptorType::COMBINED_IMAGE_SAMPLER),
+            binding(1, sampled),
+            binding(2, sampled),
+            binding(3, sampled),
+            binding(4, sampled),
+            binding(5, sampled),
+            binding(6, sampled),
+            binding(7, sampled),
+            binding(8, vk::DescriptorType::STORAGE_BUFFER),
         ];
         let info = vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings);
         let set_layout = check("vkCreateDescriptorSetLayout", unsafe { d.create_descriptor_set_layout(&info, None) })?;
@@ -74,7 +87,8 @@ impl RaycastPass {
         ctx.name(layout, "raycast.layout");
         let sizes = [
             vk::DescriptorPoolSize { ty: vk::DescriptorType::UNIFORM_BUFFER, descriptor_count: 1 },
-            vk::DescriptorPoolSize { ty: vk::DescriptorType::COMBINED_IMAGE_SAMPLER, descriptor_count: 3 },
+            vk::DescriptorPoolSize { ty: vk::DescriptorType::COMBINED_IMAGE_SAMPLER, descriptor_count: 7 },
+            vk::DescriptorPoolSize { ty: vk::DescriptorType::STORAGE_BUFFER, descriptor_count: 1 },
         ];
         let pinfo = vk::DescriptorPoolCreateInfo::default().max_sets(1).pool_sizes(&sizes);
         let pool = check("vkCreateDescriptorPool", unsafe { d.create_descriptor_pool(&pinfo, None) })?;
@@ -96,53 +110,55 @@ impl RaycastPass {
                 .sampler(sampler)
                 .image_layout(vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)]
         };
-        let vol = img(inputs.volume.view, self.linear);
-        let lut = img(inputs.lut.view, self.linear);
+        let vols = inputs.volumes.map(|v| img(v.view, self.linear));
+        let luts = img(inputs.luts.view, self.linear);
         let lay = img(inputs.layers.view, self.nearest);
+        let mask = img(inputs.mask.view, self.nearest);
+        let planes = [vk::DescriptorBufferInfo::default().buffer(inputs.planes.raw).range(vk::WHOLE_SIZE)];
         let write = |b: u32| vk::WriteDescriptorSet::default().dst_set(self.set).dst_binding(b).descriptor_count(1);
+        let sampled = vk::DescriptorType::COMBINED_IMAGE_SAMPLER;
         let writes = [
             write(0).descriptor_type(vk::DescriptorType::UNIFORM_BUFFER).buffer_info(&ubo),
-            write(1).descriptor_type(vk::DescriptorType::COMBINED_IMAGE_SAMPLER).image_info(&vol),
-            write(2).descriptor_type(vk::DescriptorType::COMBINED_IMAGE_SAMPLER).image_info(&lut),
-            write(3).descriptor_type(vk::DescriptorType::COMBINED_IMAGE_SAMPLER).image_info(&lay),
+            write(1).descriptor_type(sampled).image_info(&vols[0]),
+            write(2).descriptor_type(sampled).image_info(&vols[1]),
+            write(3).descriptor_type(sampled).image_info(&vols[2]),
+            write(4).descriptor_type(sampled).image_info(&vols[3]),
+            write(5).descriptor_type(sampled).image_info(&luts),
+            write(6).descriptor_type(sampled).image_info(&lay),
+            write(7).descriptor_type(sampled).image_info(&mask),
+            write(8).descriptor_type(vk::DescriptorType::STORAGE_BUFFER).buffer_info(&planes),
         ];
         unsafe { ctx.device.update_descriptor_sets(&writes, &[]) };
     }
 
-    /// Builds the variant for these flags (ortho, shading, MIP) if needed.
-    pub fn prepare(&mut self, ctx: &Context, flags: [bool; 3]) -> Result<(), GpuError> {
-        if self.pipelines.iter().any(|(f, _)| *f == flags) {
+    /// Builds the shader variant if needed.
+    pub fn prepare(&mut self, ctx: &Context, variant: Variant) -> Result<(), GpuError> {
+        if self.pipelines.iter().any(|(v, _)| *v == variant) {
             return Ok(());
         }
-        let name = format!(
-            "raycast.{}{}{}",
-            if flags[0] { "ortho" } else { "perspective" },
-            if flags[1] { ".shaded" } else { "" },
-            if flags[2] { ".mip" } else { "" }
-        );
         let p = graphics_pipeline(
             ctx,
             &GraphicsDesc {
-                name: &name,
+                name: &variant.name(),
                 vert: shaders::FULLSCREEN_VERT,
                 frag: shaders::RAYCAST_FRAG,
-                frag_flags: &flags,
-                vert_flags: &[],
+                frag_constants: &variant.constants(),
+                vert_constants: &[],
                 layout: self.layout,
                 color_format: OUTPUT_FORMAT,
                 position_stride: None,
                 blend: Blend::None,
             },
         )?;
-        self.pipelines.push((flags, p));
+        self.pipelines.push((variant, p));
         Ok(())
     }
 
     /// Records the march. `layers` must hold this frame's pre-pass result in
     /// COLOR_ATTACHMENT_OPTIMAL; it is moved to SHADER_READ_ONLY here.
-    pub fn record(&self, ctx: &Context, cmd: vk::CommandBuffer, flags: [bool; 3], layers: &Image, output: &Image) {
+    pub fn record(&self, ctx: &Context, cmd: vk::CommandBuffer, variant: Variant, layers: &Image, output: &Image) {
         let d = &ctx.device;
-        let Some(&(_, pipeline)) = self.pipelines.iter().find(|(f, _)| *f == flags) else {
+        let Some(&(_, pipeline)) = self.pipelines.iter().find(|(v, _)| *v == variant) else {
             return;
         };
         image_barrier(

@@ -10,13 +10,17 @@ use gpu_allocator::MemoryLocation;
 
 use crate::gpu::pipeline::image_barrier;
 use crate::gpu::{check, Buffer, Context, GpuError, Image, ImageDesc, PassTime, Timestamps};
-use crate::scene::{Camera, Projection, Quality, TransferFunction};
+use glam::{DMat3, DMat4, DVec3};
+
+use crate::mesh::Mesh;
+use crate::scene::{Camera, Lens, Quality, Shading, Shape, TransferFunction, MAX_DATASETS, MAX_REGIONS};
 use crate::volume::Volume;
 
-use super::frame::{frame_uniforms, prepass_push, raycast_flags, FrameUniforms};
-use super::prepass::{MeshBuffers, PrePass, PrepassIo, LAYER_FORMAT};
+use super::frame::{far_distance, frame_uniforms, prepass_push, variant, DatasetParams, FrameUniforms, RegionParams};
+use super::mask::build_mask;
+use super::prepass::{MeshBuffers, PrePass, PrepassDraw, PrepassIo, LAYER_FORMAT};
 use super::raycast::{RaycastInputs, RaycastPass, OUTPUT_FORMAT};
-use super::textures::{create_lut, upload_volume, write_lut, VolumeTexture};
+use super::textures::{create_3d, create_luts, upload_volume, write_lut, VolumeTexture};
 
 /// One rendered frame, read back to the host.
 pub struct Frame {
@@ -87,18 +91,77 @@ fn decode_rgba32f(bytes: &[u8]) -> Vec<[f32; 4]> {
         .collect()
 }
 
-pub struct Renderer {
-    /// The volume's geometry (dims, affine); its voxels live on the GPU only.
-    geometry: Volume,
-    volume: VolumeTexture,
-    lut: Image,
-    tf: TransferFunction,
-    proxy: MeshBuffers,
-    layers: Image,
+/// How the raycast decides which region owns each part of the ray.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Method {
+    /// Loupe's method: ordered segments from the interval layers.
+    Segmented,
+    /// Baseline: a per-sample inside test against each region's shape.
+    Branching,
+    /// Baseline: a label volume at this many voxels along its longest side,
+    /// looked up per sample.
+    Mask { resolution: u32 },
+}
+
+impl Method {
+    fn mode(self) -> u32 {
+        match self {
+            Method::Segmented => 0,
+            Method::Branching => 1,
+            Method::Mask { .. } => 2,
+        }
+    }
+}
+
+/// One region to render, in priority order (the context last).
+#[derive(Clone, Debug)]
+pub struct RegionDesc {
+    pub name: String,
+    /// The interval source's mesh, in its own space.
+    pub mesh: Mesh,
+    pub mesh_to_patient: DMat4,
+    pub dataset: usize,
+    pub tf: TransferFunction,
+    /// Ignored for the context region, whose shading is the frame's quality.
+    pub shading: Option<Shading>,
+    /// The lens, for the baselines' inside tests; `None` for hull regions.
+    pub lens: Option<Lens>,
+}
+
+struct RegionGpu {
+    desc: RegionDesc,
+    buffers: MeshBuffers,
     layer_view: vk::ImageView,
+    planes: (i32, i32),
+    /// Corners of the mesh's bounding box in mesh space.
+    corners: [DVec3; 8],
+}
+
+fn mesh_corners(mesh: &Mesh) -> [DVec3; 8] {
+    let (lo, hi) = mesh.bounds().unwrap_or((DVec3::ZERO, DVec3::ZERO));
+    std::array::from_fn(|c| {
+        DVec3::new(
+            if c & 1 == 0 { lo.x } else { hi.x },
+            if c & 2 == 0 { lo.y } else { hi.y },
+            if c & 4 == 0 { lo.z } else { hi.z },
+        )
+    })
+}
+
+pub struct Renderer {
+    /// Datasets' geometry (dims, affine); their voxels live on the GPU only.
+    datasets: Vec<(Volume, VolumeTexture)>,
+    placeholder: Image,
+    regions: Vec<RegionGpu>,
+    luts: Image,
+    layers: Image,
     output: Image,
     readback: Buffer,
     uniforms: Buffer,
+    planes: Buffer,
+    mask: Image,
+    mask_bytes: u64,
+    method: Method,
     prepass: PrePass,
     raycast: RaycastPass,
     timestamps: Timestamps,
@@ -106,26 +169,37 @@ pub struct Renderer {
     height: u32,
 }
 
-/// Frees what was built so far when a later step of `Renderer::new` fails.
-struct Partial<'a> {
-    ctx: &'a Context,
-    images: Vec<Image>,
-    buffers: Vec<Buffer>,
+/// GPU memory a renderer holds for its regions, for the benchmark.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RegionMemory {
+    pub mesh_bytes: u64,
+    pub layer_bytes: u64,
+    pub mask_bytes: u64,
 }
 
-impl Drop for Partial<'_> {
-    fn drop(&mut self) {
-        for i in self.images.drain(..) {
-            i.destroy(self.ctx);
+/// Frees what was built so far when a later step of construction fails.
+#[derive(Default)]
+struct Partial {
+    images: Vec<Image>,
+    buffers: Vec<Buffer>,
+    meshes: Vec<MeshBuffers>,
+    views: Vec<vk::ImageView>,
+}
+
+impl Partial {
+    fn free(self, ctx: &Context) {
+        for v in self.views {
+            unsafe { ctx.device.destroy_image_view(v, None) };
         }
-        for b in self.buffers.drain(..) {
-            b.destroy(self.ctx);
-        }
+        self.images.into_iter().for_each(|i| i.destroy(ctx));
+        self.buffers.into_iter().for_each(|b| b.destroy(ctx));
+        self.meshes.into_iter().for_each(|m| m.destroy(ctx));
     }
 }
 
 impl Renderer {
-    /// `positions` are the proxy mesh's vertices in the volume's index space.
+    /// One volume, one transfer function, one proxy mesh (`positions` in
+    /// the volume's index space): the plain raycaster.
     pub fn new(
         ctx: &Context,
         volume: &Volume,
@@ -135,6 +209,28 @@ impl Renderer {
         width: u32,
         height: u32,
     ) -> Result<Self, GpuError> {
+        let context = RegionDesc {
+            name: "context".into(),
+            mesh: Mesh { positions: positions.to_vec(), indices: indices.to_vec() },
+            mesh_to_patient: volume.index_to_patient,
+            dataset: 0,
+            tf: tf.clone(),
+            shading: None,
+            lens: None,
+        };
+        Renderer::with_regions(ctx, &[volume], vec![context], width, height, Method::Segmented)
+    }
+
+    /// Regions in priority order, the context last; `datasets[0]` is the
+    /// context's volume.
+    pub fn with_regions(
+        ctx: &Context,
+        datasets: &[&Volume],
+        regions: Vec<RegionDesc>,
+        width: u32,
+        height: u32,
+        method: Method,
+    ) -> Result<Self, GpuError> {
         let max2d = ctx.caps.max_image_dimension_2d;
         if width == 0 || height == 0 || width > max2d || height > max2d {
             return Err(GpuError::Limit(format!(
@@ -142,13 +238,50 @@ impl Renderer {
                 ctx.caps.device_name
             )));
         }
-        let mut partial = Partial { ctx, images: Vec::new(), buffers: Vec::new() };
-        let vt = upload_volume(ctx, volume, "volume.0")?;
-        partial.images.push(vt.image);
-        partial.images.push(create_lut(ctx, tf, "lut.0")?);
-        let proxy = MeshBuffers::new(ctx, "proxy.0", positions, indices)?;
-        partial.buffers.push(proxy.vertices);
-        partial.buffers.push(proxy.indices);
+        if datasets.is_empty() || datasets.len() > MAX_DATASETS {
+            return Err(GpuError::Limit(format!("a scene has 1 to {MAX_DATASETS} datasets, not {}", datasets.len())));
+        }
+        if regions.is_empty() || regions.len() > MAX_REGIONS {
+            return Err(GpuError::Limit(format!("a scene has 1 to {MAX_REGIONS} regions, not {}", regions.len())));
+        }
+        if let Some(r) = regions.iter().find(|r| r.dataset >= datasets.len()) {
+            return Err(GpuError::Limit(format!(
+                "region {} uses dataset {} but the scene has {}",
+                r.name,
+                r.dataset,
+                datasets.len()
+            )));
+        }
+        let mut partial = Partial::default();
+        match Self::build(ctx, datasets, regions, width, height, method, &mut partial) {
+            Ok(r) => Ok(r),
+            Err(e) => {
+                partial.free(ctx);
+                Err(e)
+            }
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn build(
+        ctx: &Context,
+        datasets: &[&Volume],
+        regions: Vec<RegionDesc>,
+        width: u32,
+        height: u32,
+        method: Method,
+        partial: &mut Partial,
+    ) -> Result<Self, GpuError> {
+        let mut textures = Vec::new();
+        for (i, v) in datasets.iter().enumerate() {
+            let t = upload_volume(ctx, v, &format!("volume.{i}"))?;
+            partial.images.push(t.image);
+            textures.push(t.map);
+        }
+        partial.images.push(create_3d(ctx, "volume.placeholder", [1, 1, 1], vk::Format::R8_UNORM, &[0])?);
+        let tfs: Vec<&TransferFunction> = regions.iter().map(|r| &r.tf).collect();
+        partial.images.push(create_luts(ctx, &tfs, "regions.luts")?);
+        let k = regions.len() as u32;
         let extent = vk::Extent3D { width, height, depth: 1 };
         partial.images.push(Image::new(
             ctx,
@@ -157,7 +290,7 @@ impl Renderer {
                 kind: vk::ImageType::TYPE_2D,
                 view: vk::ImageViewType::TYPE_2D_ARRAY,
                 extent,
-                layers: 1,
+                layers: k,
                 format: LAYER_FORMAT,
                 usage: vk::ImageUsageFlags::COLOR_ATTACHMENT
                     | vk::ImageUsageFlags::SAMPLED
@@ -176,6 +309,11 @@ impl Renderer {
                 usage: vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::TRANSFER_SRC,
             },
         )?);
+        let (mask_dims, mask_data) = match method {
+            Method::Mask { resolution } => build_mask(datasets, &regions, resolution),
+            _ => ([1, 1, 1], vec![0u8]),
+        };
+        partial.images.push(create_3d(ctx, "raycast.mask", mask_dims, vk::Format::R8_UINT, &mask_data)?);
         partial.buffers.push(Buffer::new(
             ctx,
             "readback",
@@ -190,6 +328,45 @@ impl Renderer {
             vk::BufferUsageFlags::UNIFORM_BUFFER,
             MemoryLocation::CpuToGpu,
         )?);
+        // Convex lenses' planes in their local frames, for the branching baseline.
+        let mut planes: Vec<[f32; 4]> = Vec::new();
+        let mut ranges = Vec::new();
+        for r in &regions {
+            let first = planes.len() as i32;
+            if let Some(Lens { shape: Shape::Convex { planes: p, .. }, .. }) = &r.lens {
+                planes.extend(p.iter().map(|(n, d)| [n.x as f32, n.y as f32, n.z as f32, *d as f32]));
+            }
+            ranges.push((first, planes.len() as i32 - first));
+        }
+        if planes.is_empty() {
+            planes.push([0.0; 4]);
+        }
+        let plane_bytes: Vec<u8> = planes.iter().flat_map(|p| p.iter().flat_map(|c| c.to_le_bytes())).collect();
+        partial.buffers.push(Buffer::with_data(
+            ctx,
+            "raycast.planes",
+            &plane_bytes,
+            vk::BufferUsageFlags::STORAGE_BUFFER,
+        )?);
+        for (i, r) in regions.iter().enumerate() {
+            partial.meshes.push(MeshBuffers::new(
+                ctx,
+                &format!("region.{i}.{}", r.name),
+                &r.mesh.positions,
+                &r.mesh.indices,
+            )?);
+        }
+        let layers_raw = partial.images[datasets.len() + 2].raw;
+        for i in 0..k {
+            let vinfo = vk::ImageViewCreateInfo::default()
+                .image(layers_raw)
+                .view_type(vk::ImageViewType::TYPE_2D)
+                .format(LAYER_FORMAT)
+                .subresource_range(Image::full_range(1).base_array_layer(i));
+            let view = check("vkCreateImageView", unsafe { ctx.device.create_image_view(&vinfo, None) })?;
+            ctx.name(view, &format!("raycast.layers.{i}"));
+            partial.views.push(view);
+        }
         let prepass = PrePass::new(ctx)?;
         let raycast = match RaycastPass::new(ctx) {
             Ok(r) => r,
@@ -198,8 +375,7 @@ impl Renderer {
                 return Err(e);
             }
         };
-        let timestamps = Timestamps::new(ctx, "frame.timestamps", 4);
-        let timestamps = match timestamps {
+        let timestamps = match Timestamps::new(ctx, "frame.timestamps", 4) {
             Ok(t) => t,
             Err(e) => {
                 prepass.destroy(ctx);
@@ -207,110 +383,186 @@ impl Renderer {
                 return Err(e);
             }
         };
-        let mut buffers = std::mem::take(&mut partial.buffers).into_iter();
+        // Everything exists: hand ownership from `partial` to the renderer.
         let mut images = std::mem::take(&mut partial.images).into_iter();
-        let (vol_img, lut, layers, output) = (
-            images.next().expect("pushed above"),
-            images.next().expect("pushed above"),
-            images.next().expect("pushed above"),
-            images.next().expect("pushed above"),
-        );
-        let (pv, pi, readback, uniforms) = (
-            buffers.next().expect("pushed above"),
-            buffers.next().expect("pushed above"),
-            buffers.next().expect("pushed above"),
-            buffers.next().expect("pushed above"),
-        );
-        let vinfo = vk::ImageViewCreateInfo::default()
-            .image(layers.raw)
-            .view_type(vk::ImageViewType::TYPE_2D)
-            .format(LAYER_FORMAT)
-            .subresource_range(Image::full_range(1));
-        let layer_view = check("vkCreateImageView", unsafe { ctx.device.create_image_view(&vinfo, None) });
-        let mut r = Renderer {
-            geometry: volume.clone_geometry(),
-            volume: VolumeTexture { image: vol_img, map: vt.map },
-            lut,
-            tf: tf.clone(),
-            proxy: MeshBuffers { vertices: pv, indices: pi, index_count: proxy.index_count },
+        let mut dsets = Vec::new();
+        for (v, map) in datasets.iter().zip(textures) {
+            let image = images.next().expect("uploaded above");
+            dsets.push((v.clone_geometry(), VolumeTexture { image, map }));
+        }
+        let mut next = || images.next().expect("created above");
+        let (placeholder, luts, layers, output, mask) = (next(), next(), next(), next(), next());
+        let mut buffers = std::mem::take(&mut partial.buffers).into_iter();
+        let mut nextb = || buffers.next().expect("created above");
+        let (readback, uniforms, planes_buf) = (nextb(), nextb(), nextb());
+        let regions = regions
+            .into_iter()
+            .zip(std::mem::take(&mut partial.meshes))
+            .zip(std::mem::take(&mut partial.views))
+            .zip(ranges)
+            .map(|(((desc, buffers), layer_view), planes)| {
+                let corners = mesh_corners(&desc.mesh);
+                RegionGpu { desc, buffers, layer_view, planes, corners }
+            })
+            .collect();
+        let r = Renderer {
+            datasets: dsets,
+            placeholder,
+            regions,
+            luts,
             layers,
-            layer_view: vk::ImageView::null(),
             output,
             readback,
             uniforms,
+            planes: planes_buf,
+            mask,
+            mask_bytes: mask_data.len() as u64,
+            method,
             prepass,
             raycast,
             timestamps,
             width,
             height,
         };
-        match layer_view {
-            Ok(v) => {
-                ctx.name(v, "raycast.layers.0");
-                r.layer_view = v;
-            }
-            Err(e) => {
-                r.destroy(ctx);
-                return Err(e);
-            }
-        }
-        r.raycast.bind(
-            ctx,
-            &RaycastInputs { uniforms: &r.uniforms, volume: &r.volume.image, lut: &r.lut, layers: &r.layers },
-        );
-        // The layers are sampled before the first pre-pass could have run if
-        // nothing is recorded; give them a defined layout now.
+        r.bind(ctx);
         Ok(r)
+    }
+
+    fn bind(&self, ctx: &Context) {
+        let vol = |i: usize| self.datasets.get(i).map(|d| &d.1.image).unwrap_or(&self.placeholder);
+        self.raycast.bind(
+            ctx,
+            &RaycastInputs {
+                uniforms: &self.uniforms,
+                volumes: [vol(0), vol(1), vol(2), vol(3)],
+                luts: &self.luts,
+                layers: &self.layers,
+                mask: &self.mask,
+                planes: &self.planes,
+            },
+        );
     }
 
     pub fn size(&self) -> (u32, u32) {
         (self.width, self.height)
     }
 
-    /// Changes the transfer function without rebuilding any pipeline.
+    pub fn region_count(&self) -> usize {
+        self.regions.len()
+    }
+
+    /// GPU memory the region machinery holds (meshes, interval layers, mask).
+    pub fn region_memory(&self) -> RegionMemory {
+        RegionMemory {
+            mesh_bytes: self.regions.iter().map(|r| r.buffers.vertices.size + r.buffers.indices.size).sum(),
+            layer_bytes: self.width as u64 * self.height as u64 * 16 * self.regions.len() as u64,
+            mask_bytes: if matches!(self.method, Method::Mask { .. }) { self.mask_bytes } else { 0 },
+        }
+    }
+
+    /// Changes the context's transfer function without rebuilding anything.
     pub fn set_transfer_function(&mut self, ctx: &Context, tf: &TransferFunction) -> Result<(), GpuError> {
-        write_lut(ctx, &self.lut, tf, "lut.0")?;
-        self.tf = tf.clone();
+        let last = self.regions.len() - 1;
+        self.set_region_transfer_function(ctx, last, tf)
+    }
+
+    /// Changes a region's transfer function: one LUT layer is rewritten; no
+    /// pipeline or descriptor changes.
+    pub fn set_region_transfer_function(
+        &mut self,
+        ctx: &Context,
+        region: usize,
+        tf: &TransferFunction,
+    ) -> Result<(), GpuError> {
+        let Some(r) = self.regions.get_mut(region) else {
+            return Err(GpuError::Limit(format!("no region {region}")));
+        };
+        write_lut(ctx, &self.luts, region as u32, tf, "regions.luts")?;
+        r.desc.tf = tf.clone();
         Ok(())
+    }
+
+    /// Shows another loaded dataset in a region: a uniform changes, nothing else.
+    pub fn set_region_dataset(&mut self, region: usize, dataset: usize) -> Result<(), GpuError> {
+        let n = self.datasets.len();
+        match self.regions.get_mut(region) {
+            Some(r) if dataset < n => {
+                r.desc.dataset = dataset;
+                Ok(())
+            }
+            _ => Err(GpuError::Limit(format!("no region {region} or no dataset {dataset} (the scene has {n})"))),
+        }
+    }
+
+    /// Moves a lens region: its mesh is redrawn at the new pose next frame.
+    pub fn set_lens(&mut self, region: usize, lens: &Lens) -> Result<(), GpuError> {
+        match self.regions.get_mut(region) {
+            Some(r) if r.desc.lens.is_some() => {
+                r.desc.mesh_to_patient = lens.to_patient();
+                r.desc.lens = Some(lens.clone());
+                Ok(())
+            }
+            _ => Err(GpuError::Limit(format!("region {region} is not a lens"))),
+        }
     }
 
     pub fn render(&mut self, ctx: &Context, camera: &Camera, quality: &Quality) -> Result<Frame, GpuError> {
         let start = Instant::now();
-        let ortho = matches!(camera.projection, Projection::Orthographic { .. });
-        let flags = raycast_flags(camera, quality);
-        let reflected = glam::DMat3::from_mat4(self.geometry.index_to_patient).determinant() < 0.0;
-        self.prepass.prepare(ctx, ortho, reflected)?;
-        self.raycast.prepare(ctx, flags)?;
-        let u = frame_uniforms(&self.geometry, self.volume.map, &self.tf, camera, quality, self.width, self.height);
-        self.uniforms.write(0, u.as_bytes())?;
-        let push = prepass_push(&self.geometry, camera, self.width, self.height);
+        let last = self.regions.len() - 1;
+        let params: Vec<RegionParams> = self
+            .regions
+            .iter()
+            .enumerate()
+            .map(|(i, r)| RegionParams {
+                dataset: r.desc.dataset,
+                tf: &r.desc.tf,
+                shading: if i == last { quality.shading } else { r.desc.shading },
+                lens: r.desc.lens.as_ref(),
+                planes: r.planes,
+            })
+            .collect();
+        let dparams: Vec<DatasetParams> =
+            self.datasets.iter().map(|(v, t)| DatasetParams { volume: v, map: t.map }).collect();
+        let variant = variant(camera, quality, &params, self.datasets.len(), self.method.mode());
+        let u = frame_uniforms(&dparams, &params, camera, quality, self.width, self.height);
+        drop(params);
+        let ortho = variant.ortho;
+        let far = self.far_distance(camera);
         let (w, h) = (self.width, self.height);
-        let this = &mut *self;
+        let mut reflections = Vec::new();
+        for r in &self.regions {
+            let reflected = DMat3::from_mat4(r.desc.mesh_to_patient).determinant() < 0.0;
+            self.prepass.prepare(ctx, ortho, reflected)?;
+            reflections.push(reflected);
+        }
+        self.raycast.prepare(ctx, variant)?;
+        self.uniforms.write(0, u.as_bytes())?;
+        let draws: Vec<PrepassDraw> = self
+            .regions
+            .iter()
+            .zip(reflections)
+            .map(|(r, reflected)| PrepassDraw {
+                mesh: &r.buffers,
+                push: prepass_push(r.desc.mesh_to_patient, camera, w, h, far),
+                reflected,
+                layer_view: r.layer_view,
+            })
+            .collect();
+        let (timestamps, prepass, raycast) = (&mut self.timestamps, &self.prepass, &self.raycast);
+        let (layers, output, readback) = (&self.layers, &self.output, &self.readback);
         ctx.submit_and_wait("frame", |cmd| {
-            this.timestamps.reset(ctx, cmd);
-            this.timestamps.begin(ctx, cmd, "prepass");
-            this.prepass.record(
-                ctx,
-                cmd,
-                &PrepassIo {
-                    mesh: &this.proxy,
-                    push,
-                    orthographic: ortho,
-                    reflected,
-                    layers: &this.layers,
-                    layer: 0,
-                    layer_view: this.layer_view,
-                },
-            );
-            this.timestamps.end(ctx, cmd);
-            this.timestamps.begin(ctx, cmd, "raycast");
-            this.raycast.record(ctx, cmd, flags, &this.layers, &this.output);
-            this.timestamps.end(ctx, cmd);
-            this.timestamps.begin(ctx, cmd, "readback");
+            timestamps.reset(ctx, cmd);
+            timestamps.begin(ctx, cmd, "prepass");
+            prepass.record(ctx, cmd, &PrepassIo { draws: &draws, orthographic: ortho, layers });
+            timestamps.end(ctx, cmd);
+            timestamps.begin(ctx, cmd, "raycast");
+            raycast.record(ctx, cmd, variant, layers, output);
+            timestamps.end(ctx, cmd);
+            timestamps.begin(ctx, cmd, "readback");
             image_barrier(
                 ctx,
                 cmd,
-                this.output.raw,
+                output.raw,
                 1,
                 (
                     vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT,
@@ -327,9 +579,9 @@ impl Renderer {
             unsafe {
                 ctx.device.cmd_copy_image_to_buffer(
                     cmd,
-                    this.output.raw,
+                    output.raw,
                     vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                    this.readback.raw,
+                    readback.raw,
                     &[region],
                 )
             };
@@ -340,12 +592,12 @@ impl Renderer {
                 .dst_access_mask(vk::AccessFlags2::HOST_READ)
                 .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
                 .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-                .buffer(this.readback.raw)
+                .buffer(readback.raw)
                 .size(vk::WHOLE_SIZE)];
             unsafe {
                 ctx.device.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().buffer_memory_barriers(&bb))
             };
-            this.timestamps.end(ctx, cmd);
+            timestamps.end(ctx, cmd);
         })?;
         let times = self.timestamps.read(ctx)?;
         let bytes = self.readback.mapped().ok_or_else(|| GpuError::Unsupported("readback is not mapped".into()))?;
@@ -353,15 +605,16 @@ impl Renderer {
         Ok(Frame { width: w, height: h, pixels, times, cpu_ms: start.elapsed().as_secs_f64() * 1e3 })
     }
 
-    /// The interval layer of the last frame (R nearest front face, G nearest
-    /// back face, A farthest; 3e38 / -3e38 where nothing was drawn), for
-    /// tests and diagnostics.
+    /// The interval layers of the last frame, layer after layer (R nearest
+    /// front face, G nearest back face, A farthest; 3e38 / -3e38 where
+    /// nothing was drawn), for tests and diagnostics.
     pub fn read_intervals(&self, ctx: &Context) -> Result<Vec<[f32; 4]>, GpuError> {
         let (w, h) = (self.width, self.height);
+        let n = self.layers.desc.layers;
         let buf = Buffer::new(
             ctx,
             "raycast.layers.readback",
-            w as u64 * h as u64 * 16,
+            w as u64 * h as u64 * 16 * n as u64,
             vk::BufferUsageFlags::TRANSFER_DST,
             MemoryLocation::GpuToCpu,
         )?;
@@ -371,7 +624,7 @@ impl Renderer {
                 ctx,
                 cmd,
                 layers.raw,
-                1,
+                n,
                 (
                     vk::PipelineStageFlags2::FRAGMENT_SHADER,
                     vk::AccessFlags2::SHADER_SAMPLED_READ,
@@ -381,7 +634,7 @@ impl Renderer {
             );
             let region = vk::BufferImageCopy::default()
                 .image_subresource(
-                    vk::ImageSubresourceLayers::default().aspect_mask(vk::ImageAspectFlags::COLOR).layer_count(1),
+                    vk::ImageSubresourceLayers::default().aspect_mask(vk::ImageAspectFlags::COLOR).layer_count(n),
                 )
                 .image_extent(vk::Extent3D { width: w, height: h, depth: 1 });
             unsafe {
@@ -413,22 +666,41 @@ impl Renderer {
         pixels
     }
 
+    /// Farthest distance the pre-pass must keep (orthographic depth range).
+    fn far_distance(&self, camera: &Camera) -> f64 {
+        let mut far: f64 = 1.0;
+        for (v, _) in &self.datasets {
+            far = far.max(far_distance(v, camera));
+        }
+        for r in &self.regions {
+            for c in r.corners {
+                far = far.max((r.desc.mesh_to_patient.transform_point3(c) - camera.eye).length());
+            }
+        }
+        far * 1.01 + 1.0
+    }
+
     pub fn destroy(self, ctx: &Context) {
         unsafe {
             let _ = ctx.device.device_wait_idle();
-            if self.layer_view != vk::ImageView::null() {
-                ctx.device.destroy_image_view(self.layer_view, None);
-            }
         }
         self.prepass.destroy(ctx);
         self.raycast.destroy(ctx);
         self.timestamps.destroy(ctx);
-        self.volume.image.destroy(ctx);
-        self.lut.destroy(ctx);
-        self.proxy.destroy(ctx);
+        for (_, t) in self.datasets {
+            t.image.destroy(ctx);
+        }
+        for r in self.regions {
+            unsafe { ctx.device.destroy_image_view(r.layer_view, None) };
+            r.buffers.destroy(ctx);
+        }
+        self.placeholder.destroy(ctx);
+        self.luts.destroy(ctx);
         self.layers.destroy(ctx);
         self.output.destroy(ctx);
+        self.mask.destroy(ctx);
         self.readback.destroy(ctx);
         self.uniforms.destroy(ctx);
+        self.planes.destroy(ctx);
     }
 }

@@ -72,22 +72,44 @@ pub fn check_fits(ctx: &Context, volume: &Volume) -> Result<(), GpuError> {
 /// Copies `bytes` into all of `image` and leaves it ready for sampling in
 /// fragment shaders.
 pub fn upload(ctx: &Context, image: &Image, bytes: &[u8], name: &str) -> Result<(), GpuError> {
+    upload_layers(ctx, image, 0, image.desc.layers, bytes, name)
+}
+
+/// Copies `bytes` into layers `first .. first + count` of `image`; the whole
+/// image is left ready for sampling (the other layers keep their contents).
+pub fn upload_layers(
+    ctx: &Context,
+    image: &Image,
+    first: u32,
+    count: u32,
+    bytes: &[u8],
+    name: &str,
+) -> Result<(), GpuError> {
     let staging = Buffer::with_data(ctx, &format!("{name}.staging"), bytes, vk::BufferUsageFlags::TRANSFER_SRC)?;
     let e = image.desc.extent;
     let layers = image.desc.layers;
+    let keep = first > 0 || count < layers;
     let result = ctx.submit_and_wait(name, |cmd| {
         image_barrier(
             ctx,
             cmd,
             image.raw,
             layers,
-            // Waits on earlier sampling, so re-uploading a table in use is safe.
-            (vk::PipelineStageFlags2::FRAGMENT_SHADER, vk::AccessFlags2::NONE, vk::ImageLayout::UNDEFINED),
+            // Waits on earlier sampling, so re-uploading a table in use is safe;
+            // a partial upload keeps the other layers.
+            (
+                vk::PipelineStageFlags2::FRAGMENT_SHADER,
+                vk::AccessFlags2::NONE,
+                if keep { vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL } else { vk::ImageLayout::UNDEFINED },
+            ),
             (vk::PipelineStageFlags2::COPY, vk::AccessFlags2::TRANSFER_WRITE, vk::ImageLayout::TRANSFER_DST_OPTIMAL),
         );
         let region = vk::BufferImageCopy::default()
             .image_subresource(
-                vk::ImageSubresourceLayers::default().aspect_mask(vk::ImageAspectFlags::COLOR).layer_count(layers),
+                vk::ImageSubresourceLayers::default()
+                    .aspect_mask(vk::ImageAspectFlags::COLOR)
+                    .base_array_layer(first)
+                    .layer_count(count),
             )
             .image_extent(e);
         unsafe {
@@ -150,30 +172,61 @@ pub fn upload_volume(ctx: &Context, volume: &Volume, name: &str) -> Result<Volum
     Ok(VolumeTexture { image, map })
 }
 
-/// The transfer function's lookup table: LUT_SIZE × 1 RGBA32F.
-pub fn create_lut(ctx: &Context, tf: &TransferFunction, name: &str) -> Result<Image, GpuError> {
+/// The regions' lookup tables: LUT_SIZE × 1 RGBA32F, one layer per region.
+pub fn create_luts(ctx: &Context, tfs: &[&TransferFunction], name: &str) -> Result<Image, GpuError> {
     let image = Image::new(
         ctx,
         name,
         ImageDesc {
             kind: vk::ImageType::TYPE_2D,
-            view: vk::ImageViewType::TYPE_2D,
+            view: vk::ImageViewType::TYPE_2D_ARRAY,
             extent: vk::Extent3D { width: LUT_SIZE as u32, height: 1, depth: 1 },
-            layers: 1,
+            layers: tfs.len().max(1) as u32,
             format: vk::Format::R32G32B32A32_SFLOAT,
             usage: vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST,
         },
     )?;
-    if let Err(e) = write_lut(ctx, &image, tf, name) {
+    let bytes: Vec<u8> = tfs.iter().flat_map(|tf| lut_bytes(tf)).collect();
+    if let Err(e) = upload(ctx, &image, &bytes, name) {
         image.destroy(ctx);
         return Err(e);
     }
     Ok(image)
 }
 
-/// Rewrites a lookup table in place: changing a transfer function needs no
-/// new pipeline or descriptor.
-pub fn write_lut(ctx: &Context, image: &Image, tf: &TransferFunction, name: &str) -> Result<(), GpuError> {
-    let bytes: Vec<u8> = tf.bake().iter().flat_map(|e| e.iter().flat_map(|c| c.to_le_bytes())).collect();
-    upload(ctx, image, &bytes, name)
+fn lut_bytes(tf: &TransferFunction) -> Vec<u8> {
+    tf.bake().iter().flat_map(|e| e.iter().flat_map(|c| c.to_le_bytes())).collect()
+}
+
+/// Rewrites one region's lookup table in place: changing a transfer function
+/// needs no new pipeline or descriptor.
+pub fn write_lut(ctx: &Context, image: &Image, layer: u32, tf: &TransferFunction, name: &str) -> Result<(), GpuError> {
+    upload_layers(ctx, image, layer, 1, &lut_bytes(tf), name)
+}
+
+/// A 3D texture of the given format and size filled with `bytes`.
+pub fn create_3d(
+    ctx: &Context,
+    name: &str,
+    dims: [u32; 3],
+    format: vk::Format,
+    bytes: &[u8],
+) -> Result<Image, GpuError> {
+    let image = Image::new(
+        ctx,
+        name,
+        ImageDesc {
+            kind: vk::ImageType::TYPE_3D,
+            view: vk::ImageViewType::TYPE_3D,
+            extent: vk::Extent3D { width: dims[0], height: dims[1], depth: dims[2] },
+            layers: 1,
+            format,
+            usage: vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST,
+        },
+    )?;
+    if let Err(e) = upload(ctx, &image, bytes, name) {
+        image.destroy(ctx);
+        return Err(e);
+    }
+    Ok(image)
 }

@@ -1,18 +1,20 @@
-//! The TOML scene file: what a `loupe` run renders (image size, dataset,
-//! transfer function, camera, quality), parsed strictly and resolved into
-//! the engine's types. README.md (Scene files) documents every key.
+//! The TOML scene file: what a `loupe` run renders (image size, datasets,
+//! transfer functions, regions and lenses, camera, quality), parsed strictly
+//! and resolved into the engine's types. README.md (Scene files) documents
+//! every key. Also the command line's lens syntax, [`parse_lens_arg`].
 //!
 //! Two steps: [`parse_scene_spec`] checks the text alone (every table denies
-//! unknown keys; every value is range-checked) and gives a [`SceneSpec`];
-//! [`SceneSpec::resolve`] loads the dataset and places the camera, whose
-//! defaults depend on the volume. Errors name the file, the line where it is
-//! known, the key path and what was expected.
+//! unknown keys; every value is range-checked; dataset names are resolved)
+//! and gives a [`SceneSpec`]; [`SceneSpec::resolve`] loads the datasets and
+//! lens meshes and places the camera and the lenses, whose defaults depend on
+//! the volume. Errors name the file, the line where it is known, the key path
+//! and what was expected.
 
 use std::fmt::Display;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
-use glam::DVec3;
+use glam::{DMat3, DMat4, DQuat, DVec3};
 use serde::de::{self, Deserializer, MapAccess, Visitor};
 use serde::Deserialize;
 use toml::Spanned;
@@ -20,6 +22,7 @@ use toml::Spanned;
 use super::camera::{Camera, Projection};
 use super::presets::{preset_info, PRESET_NAMES};
 use super::quality::{Mode, Quality, Shading};
+use super::region::{IntervalSource, Lens, Region, Shape, MAX_DATASETS, MAX_REGIONS};
 use super::transfer::{ColorPoint, OpacityPoint, TransferFunction};
 use crate::volume::{self, Volume, VolumeError};
 
@@ -54,11 +57,22 @@ pub enum SceneError {
     #[error("{file}{}: {key}: expected {expected}, found {found}", line_suffix(.line))]
     Invalid { file: String, line: Option<usize>, key: String, expected: String, found: String },
 
-    #[error("{file}: dataset.path: {source}")]
+    /// A dataset that does not load; `key` is `dataset.path` or `datasets[i].path`.
+    #[error("{file}: {key}: {source}")]
     Volume {
         file: String,
+        key: String,
         #[source]
         source: Box<VolumeError>,
+    },
+
+    /// A lens OBJ that does not load or is not a closed convex mesh.
+    #[error("{file}: {key}: {source}")]
+    LensMesh {
+        file: String,
+        key: String,
+        #[source]
+        source: Box<crate::mesh::MeshError>,
     },
 }
 
@@ -83,6 +97,59 @@ pub enum DatasetSpec {
     /// The built-in Shepp–Logan phantom.
     Phantom { dims: [u32; 3], spacing: [f64; 3] },
 }
+
+/// A further dataset of a scene (dataset 1, 2, …), before it is loaded.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DatasetEntry {
+    /// What regions call it by (`region.dataset`).
+    pub name: String,
+    pub source: DatasetSpec,
+    /// patient = registration × index_to_patient; `None`: the identity.
+    pub registration: Option<DMat4>,
+}
+
+/// The name the context's `[dataset]` goes by when it has no `name`.
+pub const CONTEXT_DATASET_NAME: &str = "context";
+
+/// Most `[[region]]` tables: the context is a region too.
+pub const MAX_REGION_TABLES: usize = MAX_REGIONS - 1;
+
+/// A region of the scene file, before its lens is placed.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RegionSpec {
+    pub name: String,
+    /// 0: the context's dataset; i ≥ 1: `SceneSpec::datasets[i - 1]`.
+    pub dataset: usize,
+    pub tf: TransferFunction,
+    pub shading: Option<Shading>,
+    pub source: RegionSourceSpec,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum RegionSourceSpec {
+    Lens {
+        shape: LensShapeSpec,
+        /// `None`: the context volume's centre (after its registration).
+        center: Option<DVec3>,
+        rotation: DQuat,
+    },
+    /// The region's dataset's proxy hull with about this many vertices.
+    Hull { vertices: u32 },
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum LensShapeSpec {
+    /// An analytic shape, already checked.
+    Shape(Shape),
+    /// A closed convex OBJ, as written in the scene (relative to the scene
+    /// file's folder), loaded with this convexity tolerance.
+    Obj { path: PathBuf, tolerance: f64 },
+}
+
+/// Default convexity tolerance of an OBJ lens (mm): how far a vertex may
+/// lie outside a face plane. OBJ files written with 6 decimals are exact to
+/// about 1e-6 of their size.
+pub const OBJ_TOLERANCE_MM: f64 = 1e-3;
 
 /// Named views in LPS patient space (+x left, +y posterior, +z superior).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -211,12 +278,21 @@ pub fn camera_for(volume: &Volume, spec: &CameraSpec) -> Camera {
     Camera { eye, target, up: spec.up.unwrap_or(view_up), projection, near: spec.near }
 }
 
-/// A checked scene file whose dataset is not loaded yet.
+/// A checked scene file whose datasets are not loaded yet.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SceneSpec {
     pub width: u32,
     pub height: u32,
+    /// The context's dataset (dataset 0).
     pub dataset: DatasetSpec,
+    /// Its name (`[dataset] name`, default [`CONTEXT_DATASET_NAME`]).
+    pub dataset_name: String,
+    /// Its registration (`[dataset] registration`); `None`: the identity.
+    pub registration: Option<DMat4>,
+    /// `[[datasets]]`, in file order: dataset 1, 2, …
+    pub datasets: Vec<DatasetEntry>,
+    /// `[[region]]`, in file order: highest priority first.
+    pub regions: Vec<RegionSpec>,
     pub tf: TransferFunction,
     pub camera: CameraSpec,
     pub quality: Quality,
@@ -237,6 +313,12 @@ pub struct Scene {
     pub width: u32,
     pub height: u32,
     pub proxy: Proxy,
+    /// Further co-registered datasets (dataset 1, 2, …; the context's
+    /// `volume` is dataset 0), each with its registration already folded
+    /// into its `index_to_patient`.
+    pub datasets: Vec<Volume>,
+    /// Regions above the context, highest priority first.
+    pub regions: Vec<Region>,
     /// The scene file's name, or "demo".
     pub source: String,
 }
@@ -257,13 +339,29 @@ pub fn parse_scene(text: &str, base_dir: &Path, name_for_errors: &str) -> Result
 }
 
 impl SceneSpec {
-    /// Loads the dataset and places the camera.
+    /// Loads the datasets (folding each registration into its
+    /// `index_to_patient`) and the lens meshes, and places the camera and
+    /// the lenses.
     pub fn resolve(self, base_dir: &Path) -> Result<Scene, SceneError> {
-        let volume = match &self.dataset {
-            DatasetSpec::Path(p) => volume::load(&base_dir.join(p))
-                .map_err(|e| SceneError::Volume { file: self.source.clone(), source: Box::new(e) })?,
-            DatasetSpec::Phantom { dims, spacing } => volume::shepp_logan(*dims, *spacing),
+        let load = |spec: &DatasetSpec, registration: Option<DMat4>, key: &str| {
+            let mut volume = match spec {
+                DatasetSpec::Path(p) => volume::load(&base_dir.join(p)).map_err(|e| SceneError::Volume {
+                    file: self.source.clone(),
+                    key: key.into(),
+                    source: Box::new(e),
+                })?,
+                DatasetSpec::Phantom { dims, spacing } => volume::shepp_logan(*dims, *spacing),
+            };
+            if let Some(r) = registration {
+                volume.index_to_patient = r * volume.index_to_patient;
+            }
+            Ok::<Volume, SceneError>(volume)
         };
+        let volume = load(&self.dataset, self.registration, "dataset.path")?;
+        let mut datasets = Vec::with_capacity(self.datasets.len());
+        for (i, d) in self.datasets.iter().enumerate() {
+            datasets.push(load(&d.source, d.registration, &format!("datasets[{i}].path"))?);
+        }
         let camera = camera_for(&volume, &self.camera);
         let invalid = |key: &str, expected: &str, found: String| SceneError::Invalid {
             file: self.source.clone(),
@@ -279,6 +377,25 @@ impl SceneSpec {
         if forward.normalize().cross(camera.up.normalize_or_zero()).length() < 1e-6 {
             return Err(invalid("camera.up", "a direction not parallel to the view direction", fmt_vec(camera.up)));
         }
+        let mut regions = Vec::with_capacity(self.regions.len());
+        for (i, r) in self.regions.into_iter().enumerate() {
+            let source = match r.source {
+                RegionSourceSpec::Hull { vertices } => IntervalSource::Hull { vertices },
+                RegionSourceSpec::Lens { shape, center, rotation } => {
+                    let shape = match shape {
+                        LensShapeSpec::Shape(s) => s,
+                        LensShapeSpec::Obj { path, tolerance } => load_obj_lens(&base_dir.join(path), tolerance)
+                            .map_err(|e| SceneError::LensMesh {
+                                file: self.source.clone(),
+                                key: format!("region[{i}].lens.path"),
+                                source: Box::new(e),
+                            })?,
+                    };
+                    IntervalSource::Lens(Lens { shape, center: center.unwrap_or_else(|| volume.center()), rotation })
+                }
+            };
+            regions.push(Region { name: r.name, source, dataset: r.dataset, tf: r.tf, shading: r.shading });
+        }
         Ok(Scene {
             volume,
             tf: self.tf,
@@ -288,9 +405,17 @@ impl SceneSpec {
             width: self.width,
             height: self.height,
             proxy: self.proxy,
+            datasets,
+            regions,
             source: self.source,
         })
     }
+}
+
+/// A convex OBJ lens as its face planes; `mesh::lens_mesh` rebuilds its
+/// mesh from them.
+fn load_obj_lens(path: &Path, tolerance: f64) -> Result<Shape, crate::mesh::MeshError> {
+    crate::mesh::load_convex_obj(path, tolerance).map(|(_, shape)| shape)
 }
 
 /// The built-in demo: the modified Shepp–Logan phantom (160³ voxels of
@@ -311,6 +436,8 @@ pub fn default_demo_scene() -> Scene {
         width: DEFAULT_SIZE,
         height: DEFAULT_SIZE,
         proxy: Proxy::Hull { vertices: DEFAULT_HULL_VERTICES },
+        datasets: Vec::new(),
+        regions: Vec::new(),
         source: "demo".into(),
     }
 }
@@ -362,7 +489,9 @@ type Field<T> = Option<Spanned<T>>;
 struct RawScene {
     image: Option<RawImage>,
     dataset: Option<Spanned<RawDataset>>,
+    datasets: Option<Vec<Spanned<RawDataset>>>,
     transfer: Option<Spanned<RawTransfer>>,
+    region: Option<Vec<Spanned<RawRegion>>>,
     camera: Option<RawCamera>,
     quality: Option<RawQuality>,
 }
@@ -377,8 +506,36 @@ struct RawImage {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawDataset {
+    name: Field<String>,
     path: Field<String>,
     phantom: Field<RawPhantom>,
+    registration: Field<Vec<Spanned<Vec<f64>>>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawRegion {
+    name: Field<String>,
+    dataset: Field<String>,
+    transfer: Option<Spanned<RawTransfer>>,
+    shading: Field<RawShading>,
+    lens: Option<Spanned<RawLens>>,
+    hull: Field<bool>,
+    hull_vertices: Field<i64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawLens {
+    shape: Field<String>,
+    radius: Field<f64>,
+    size: Field<Vec<f64>>,
+    height: Field<f64>,
+    semi_axes: Field<Vec<f64>>,
+    path: Field<String>,
+    tolerance: Field<f64>,
+    center: Field<Vec<f64>>,
+    rotation_deg: Field<Vec<f64>>,
 }
 
 #[derive(Deserialize)]
@@ -546,14 +703,17 @@ pub fn parse_scene_spec(text: &str, name_for_errors: &str) -> Result<SceneSpec, 
     let cx = Ctx { file: name_for_errors, text };
 
     let (width, height) = image(&cx, raw.image)?;
-    let dataset = match raw.dataset {
-        Some(d) => dataset(&cx, d)?,
+    let context = match raw.dataset {
+        Some(d) => dataset(&cx, d, "dataset")?,
         None => {
             return Err(cx.error(None, "dataset", "a [dataset] table with `path` or `phantom`", "no [dataset] table"))
         }
     };
+    let (dataset_name, dataset, registration) =
+        (context.name.unwrap_or_else(|| CONTEXT_DATASET_NAME.to_string()), context.source, context.registration);
+    let datasets = further_datasets(&cx, raw.datasets.unwrap_or_default(), &dataset_name)?;
     let (tf, preset_shading) = match raw.transfer {
-        Some(t) => transfer(&cx, t)?,
+        Some(t) => transfer(&cx, t, "transfer")?,
         None => {
             return Err(cx.error(
                 None,
@@ -565,7 +725,23 @@ pub fn parse_scene_spec(text: &str, name_for_errors: &str) -> Result<SceneSpec, 
     };
     let camera = camera(&cx, raw.camera)?;
     let (quality, proxy) = quality(&cx, raw.quality, preset_shading)?;
-    Ok(SceneSpec { width, height, dataset, tf, camera, quality, proxy, source: name_for_errors.to_string() })
+    let mut names = vec![dataset_name.as_str()];
+    names.extend(datasets.iter().map(|d| d.name.as_str()));
+    let regions = regions(&cx, raw.region.unwrap_or_default(), &names, quality.shading)?;
+    Ok(SceneSpec {
+        width,
+        height,
+        dataset,
+        dataset_name,
+        registration,
+        datasets,
+        regions,
+        tf,
+        camera,
+        quality,
+        proxy,
+        source: name_for_errors.to_string(),
+    })
 }
 
 fn image(cx: &Ctx, raw: Option<RawImage>) -> Result<(u32, u32), SceneError> {
@@ -585,23 +761,47 @@ fn image(cx: &Ctx, raw: Option<RawImage>) -> Result<(u32, u32), SceneError> {
     Ok((side(raw.width, "image.width")?, side(raw.height, "image.height")?))
 }
 
-fn dataset(cx: &Ctx, raw: Spanned<RawDataset>) -> Result<DatasetSpec, SceneError> {
+/// A `[dataset]` or `[[datasets]]` table, checked.
+struct CheckedDataset {
+    name: Option<String>,
+    source: DatasetSpec,
+    registration: Option<DMat4>,
+}
+
+/// `key` is how messages name the table (`dataset`, `datasets[1]`).
+fn dataset(cx: &Ctx, raw: Spanned<RawDataset>, key: &str) -> Result<CheckedDataset, SceneError> {
     let span = raw.span();
-    match raw.into_inner() {
-        RawDataset { path: Some(_), phantom: Some(p) } => {
-            Err(cx.at(&p, "dataset", "exactly one of `path` or `phantom`", "both"))
+    let RawDataset { name, path, phantom, registration: reg } = raw.into_inner();
+    let name = match name {
+        None => None,
+        Some(n) if n.get_ref().trim().is_empty() => {
+            return Err(cx.at(&n, &format!("{key}.name"), "a non-empty name", format!("{:?}", n.get_ref())))
         }
-        RawDataset { path: None, phantom: None } => {
-            Err(cx.error(Some(span), "dataset", "exactly one of `path` or `phantom`", "neither"))
-        }
-        RawDataset { path: Some(p), phantom: None } => {
+        Some(n) => Some(n.into_inner()),
+    };
+    let registration = reg.as_ref().map(|r| registration(cx, r, &format!("{key}.registration"))).transpose()?;
+    let source = dataset_source(cx, span, path, phantom, key)?;
+    Ok(CheckedDataset { name, source, registration })
+}
+
+fn dataset_source(
+    cx: &Ctx,
+    span: Range<usize>,
+    path: Field<String>,
+    phantom: Field<RawPhantom>,
+    key: &str,
+) -> Result<DatasetSpec, SceneError> {
+    match (path, phantom) {
+        (Some(_), Some(p)) => Err(cx.at(&p, key, "exactly one of `path` or `phantom`", "both")),
+        (None, None) => Err(cx.error(Some(span), key, "exactly one of `path` or `phantom`", "neither")),
+        (Some(p), None) => {
             if p.get_ref().is_empty() {
-                Err(cx.at(&p, "dataset.path", "a volume file name", "\"\""))
+                Err(cx.at(&p, &format!("{key}.path"), "a volume file name", "\"\""))
             } else {
                 Ok(DatasetSpec::Path(PathBuf::from(p.into_inner())))
             }
         }
-        RawDataset { path: None, phantom: Some(p) } => {
+        (None, Some(p)) => {
             let p = p.into_inner();
             let dims = match &p.dims {
                 None => [128; 3],
@@ -613,7 +813,7 @@ fn dataset(cx: &Ctx, raw: Spanned<RawDataset>) -> Result<DatasetSpec, SceneError
                         let found: Vec<String> = other.iter().map(i64::to_string).collect();
                         return Err(cx.at(
                             v,
-                            "dataset.phantom.dims",
+                            &format!("{key}.phantom.dims"),
                             format!("three integers in 1..={PHANTOM_SIDE_MAX}"),
                             format!("[{}]", found.join(", ")),
                         ));
@@ -625,7 +825,7 @@ fn dataset(cx: &Ctx, raw: Spanned<RawDataset>) -> Result<DatasetSpec, SceneError
                 if count > PHANTOM_VOXELS_MAX {
                     return Err(cx.at(
                         v,
-                        "dataset.phantom.dims",
+                        &format!("{key}.phantom.dims"),
                         format!("at most {PHANTOM_VOXELS_MAX} voxels in all"),
                         count,
                     ));
@@ -636,7 +836,12 @@ fn dataset(cx: &Ctx, raw: Spanned<RawDataset>) -> Result<DatasetSpec, SceneError
                 Some(v) => match v.get_ref().as_slice() {
                     &[x, y, z] if [x, y, z].iter().all(|s| s.is_finite() && *s > 0.0) => [x, y, z],
                     other => {
-                        return Err(cx.at(v, "dataset.phantom.spacing", "three positive numbers (mm)", fmt_list(other)))
+                        return Err(cx.at(
+                            v,
+                            &format!("{key}.phantom.spacing"),
+                            "three positive numbers (mm)",
+                            fmt_list(other),
+                        ))
                     }
                 },
             };
@@ -645,32 +850,105 @@ fn dataset(cx: &Ctx, raw: Spanned<RawDataset>) -> Result<DatasetSpec, SceneError
     }
 }
 
+/// `[[datasets]]`: at most `MAX_DATASETS - 1`, each named, no two names alike.
+fn further_datasets(
+    cx: &Ctx,
+    raw: Vec<Spanned<RawDataset>>,
+    context_name: &str,
+) -> Result<Vec<DatasetEntry>, SceneError> {
+    if let Some(extra) = raw.get(MAX_DATASETS - 1) {
+        return Err(cx.at(
+            extra,
+            "datasets",
+            format!("at most {} [[datasets]] tables ({MAX_DATASETS} datasets with [dataset])", MAX_DATASETS - 1),
+            raw.len(),
+        ));
+    }
+    let mut out: Vec<DatasetEntry> = Vec::with_capacity(raw.len());
+    for (i, d) in raw.into_iter().enumerate() {
+        let key = format!("datasets[{i}]");
+        let span = d.span();
+        let name_span = d.get_ref().name.as_ref().map(|n| n.span());
+        let checked = dataset(cx, d, &key)?;
+        let Some(name) = checked.name else {
+            return Err(cx.error(Some(span), &format!("{key}.name"), "a name for regions to use", "none"));
+        };
+        if name == context_name || out.iter().any(|o| o.name == name) {
+            return Err(cx.error(
+                name_span,
+                &format!("{key}.name"),
+                "a name no other dataset has",
+                format!("{name:?} again"),
+            ));
+        }
+        out.push(DatasetEntry { name, source: checked.source, registration: checked.registration });
+    }
+    Ok(out)
+}
+
+/// A 4 × 4 affine, row-major: four rows of four finite numbers, the last
+/// `[0, 0, 0, 1]`, invertible.
+fn registration(cx: &Ctx, v: &Spanned<Vec<Spanned<Vec<f64>>>>, key: &str) -> Result<DMat4, SceneError> {
+    let expected = "a 4 x 4 affine matrix, row-major: [[a, b, c, tx], [d, e, f, ty], [g, h, i, tz], [0, 0, 0, 1]]";
+    let rows = v.get_ref();
+    if rows.len() != 4 {
+        return Err(cx.at(v, key, expected, format!("{} rows", rows.len())));
+    }
+    let mut m = [[0.0; 4]; 4];
+    for (r, row) in rows.iter().enumerate() {
+        match row.get_ref().as_slice() {
+            &[a, b, c, d] if [a, b, c, d].iter().all(|x| x.is_finite()) => m[r] = [a, b, c, d],
+            other => return Err(cx.at(row, &format!("{key}[{r}]"), "four finite numbers", fmt_list(other))),
+        }
+    }
+    if m[3] != [0.0, 0.0, 0.0, 1.0] {
+        return Err(cx.at(&rows[3], &format!("{key}[3]"), "[0, 0, 0, 1] (an affine matrix)", fmt_list(&m[3])));
+    }
+    // Columns of the transpose are the rows as written.
+    let matrix = DMat4::from_cols_array_2d(&m).transpose();
+    let linear = DMat3::from_mat4(matrix);
+    let scale = linear.to_cols_array().iter().fold(0.0f64, |acc, x| acc.max(x.abs()));
+    let det = linear.determinant();
+    if det.is_nan() || det.abs() <= 1e-12 * scale.powi(3) || !matrix.inverse().is_finite() {
+        return Err(cx.at(v, key, "an invertible matrix", format!("determinant {det}")));
+    }
+    Ok(matrix)
+}
+
 /// The transfer function, and the preset's shading coefficients if a preset
-/// was named.
-fn transfer(cx: &Ctx, raw: Spanned<RawTransfer>) -> Result<(TransferFunction, Option<Shading>), SceneError> {
+/// was named. `key` names the table in messages (`transfer`,
+/// `region[0].transfer`).
+fn transfer(cx: &Ctx, raw: Spanned<RawTransfer>, key: &str) -> Result<(TransferFunction, Option<Shading>), SceneError> {
     let span = raw.span();
     let raw = raw.into_inner();
     let shift = match &raw.shift {
         None => 0.0,
-        Some(v) => cx.number(v, "transfer.shift", "a finite number", |_| true)?,
+        Some(v) => cx.number(v, &format!("{key}.shift"), "a finite number", |_| true)?,
     };
     let (mut tf, shading) = match (raw.preset, raw.color, raw.opacity) {
         (Some(p), None, None) => match preset_info(p.get_ref()) {
             Some(info) => (info.transfer_function(), Some(info.shading)),
-            None => return Err(cx.at(&p, "transfer.preset", one_of(&PRESET_NAMES), format!("{:?}", p.get_ref()))),
+            None => {
+                return Err(cx.at(&p, &format!("{key}.preset"), one_of(&PRESET_NAMES), format!("{:?}", p.get_ref())))
+            }
         },
-        (None, Some(color), Some(opacity)) => (points(cx, &color, &opacity)?, None),
+        (None, Some(color), Some(opacity)) => (points(cx, &color, &opacity, key)?, None),
         (None, None, None) => {
-            return Err(cx.error(Some(span), "transfer", "`preset` or `color` + `opacity`", "neither"));
+            return Err(cx.error(Some(span), key, "`preset` or `color` + `opacity`", "neither"));
         }
         (Some(p), _, _) => {
-            return Err(cx.at(&p, "transfer", "either `preset` or `color` + `opacity`", "both"));
+            return Err(cx.at(&p, key, "either `preset` or `color` + `opacity`", "both"));
         }
         (None, Some(_), None) => {
-            return Err(cx.error(Some(span), "transfer.opacity", "[[x, a], ...] to go with `color`", "nothing"));
+            return Err(cx.error(Some(span), &format!("{key}.opacity"), "[[x, a], ...] to go with `color`", "nothing"));
         }
         (None, None, Some(_)) => {
-            return Err(cx.error(Some(span), "transfer.color", "[[x, r, g, b], ...] to go with `opacity`", "nothing"));
+            return Err(cx.error(
+                Some(span),
+                &format!("{key}.color"),
+                "[[x, r, g, b], ...] to go with `opacity`",
+                "nothing",
+            ));
         }
     };
     for p in &mut tf.color {
@@ -686,6 +964,7 @@ fn points(
     cx: &Ctx,
     color: &Spanned<Vec<Spanned<Vec<f64>>>>,
     opacity: &Spanned<Vec<Spanned<Vec<f64>>>>,
+    key: &str,
 ) -> Result<TransferFunction, SceneError> {
     let in01 = |c: &f64| (0.0..=1.0).contains(c);
     let mut cs = Vec::new();
@@ -695,7 +974,7 @@ fn points(
             other => {
                 return Err(cx.at(
                     p,
-                    &format!("transfer.color[{i}]"),
+                    &format!("{key}.color[{i}]"),
                     "[x, r, g, b] with x finite and r, g, b in [0, 1]",
                     fmt_list(other),
                 ))
@@ -709,7 +988,7 @@ fn points(
             other => {
                 return Err(cx.at(
                     p,
-                    &format!("transfer.opacity[{i}]"),
+                    &format!("{key}.opacity[{i}]"),
                     "[x, a] with x finite and a in [0, 1]",
                     fmt_list(other),
                 ))
@@ -717,12 +996,12 @@ fn points(
         }
     }
     if cs.is_empty() {
-        return Err(cx.at(color, "transfer.color", "at least one [x, r, g, b] point", "[]"));
+        return Err(cx.at(color, &format!("{key}.color"), "at least one [x, r, g, b] point", "[]"));
     }
     if os.is_empty() {
-        return Err(cx.at(opacity, "transfer.opacity", "at least one [x, a] point", "[]"));
+        return Err(cx.at(opacity, &format!("{key}.opacity"), "at least one [x, a] point", "[]"));
     }
-    TransferFunction::new(cs, os).map_err(|message| cx.at(color, "transfer", "a valid transfer function", message))
+    TransferFunction::new(cs, os).map_err(|message| cx.at(color, key, "a valid transfer function", message))
 }
 
 fn camera(cx: &Ctx, raw: Option<RawCamera>) -> Result<CameraSpec, SceneError> {
@@ -808,28 +1087,9 @@ fn quality(cx: &Ctx, raw: Option<RawQuality>, preset_shading: Option<Shading>) -
         }
     };
     let jitter = raw.jitter.map_or(defaults.jitter, Spanned::into_inner);
-    let base = preset_shading.unwrap_or_default();
     let shading = match raw.shading {
         None => None,
-        Some(s) => match s.into_inner() {
-            RawShading::Flag(false) => None,
-            RawShading::Flag(true) => Some(base),
-            RawShading::Params(p) => {
-                let coeff = |v: &Field<f64>, key: &str, base: f64| {
-                    v.as_ref()
-                        .map_or(Ok(base), |v| cx.number(v, key, "a number in [0, 1]", |x| (0.0..=1.0).contains(&x)))
-                };
-                Some(Shading {
-                    ambient: coeff(&p.ambient, "quality.shading.ambient", base.ambient)?,
-                    diffuse: coeff(&p.diffuse, "quality.shading.diffuse", base.diffuse)?,
-                    specular: coeff(&p.specular, "quality.shading.specular", base.specular)?,
-                    shininess: match &p.shininess {
-                        None => base.shininess,
-                        Some(v) => cx.number(v, "quality.shading.shininess", "a number >= 0", |x| x >= 0.0)?,
-                    },
-                })
-            }
-        },
+        Some(s) => shading(cx, s.into_inner(), preset_shading.unwrap_or_default(), "quality.shading")?,
     };
     let mode = match &raw.mode {
         None => defaults.mode,
@@ -852,17 +1112,309 @@ fn quality(cx: &Ctx, raw: Option<RawQuality>, preset_shading: Option<Shading>) -
         }
         (None, true) => Proxy::Box,
         (None, false) => Proxy::Hull { vertices: DEFAULT_HULL_VERTICES },
-        (Some(v), false) => {
-            let (lo, hi) = HULL_VERTEX_LIMITS;
-            let n = *v.get_ref();
-            if !(lo as i64..=hi as i64).contains(&n) {
-                return Err(cx.at(v, "quality.hull_vertices", format!("an integer in {lo}..={hi}"), n));
-            }
-            Proxy::Hull { vertices: n as u32 }
-        }
+        (Some(v), false) => Proxy::Hull { vertices: hull_vertices(cx, v, "quality.hull_vertices")? },
     };
     let quality = Quality { step_voxels, ert_threshold, jitter, shading, mode, opacity_unit_mm };
     Ok((quality, proxy))
+}
+
+/// `shading = true | false | { ambient, diffuse, specular, shininess }`;
+/// `true` and the table's missing keys take `base`.
+fn shading(cx: &Ctx, raw: RawShading, base: Shading, key: &str) -> Result<Option<Shading>, SceneError> {
+    Ok(match raw {
+        RawShading::Flag(false) => None,
+        RawShading::Flag(true) => Some(base),
+        RawShading::Params(p) => {
+            let coeff = |v: &Field<f64>, name: &str, base: f64| {
+                v.as_ref().map_or(Ok(base), |v| {
+                    cx.number(v, &format!("{key}.{name}"), "a number in [0, 1]", |x| (0.0..=1.0).contains(&x))
+                })
+            };
+            Some(Shading {
+                ambient: coeff(&p.ambient, "ambient", base.ambient)?,
+                diffuse: coeff(&p.diffuse, "diffuse", base.diffuse)?,
+                specular: coeff(&p.specular, "specular", base.specular)?,
+                shininess: match &p.shininess {
+                    None => base.shininess,
+                    Some(v) => cx.number(v, &format!("{key}.shininess"), "a number >= 0", |x| x >= 0.0)?,
+                },
+            })
+        }
+    })
+}
+
+/// `[[region]]`, highest priority first. `names` are the datasets' names,
+/// the context's first; `default_shading` is `[quality]`'s.
+fn regions(
+    cx: &Ctx,
+    raw: Vec<Spanned<RawRegion>>,
+    names: &[&str],
+    default_shading: Option<Shading>,
+) -> Result<Vec<RegionSpec>, SceneError> {
+    if let Some(extra) = raw.get(MAX_REGION_TABLES) {
+        return Err(cx.at(
+            extra,
+            "region",
+            format!("at most {MAX_REGION_TABLES} [[region]] tables ({MAX_REGIONS} regions with the context)"),
+            raw.len(),
+        ));
+    }
+    raw.into_iter().enumerate().map(|(i, r)| region(cx, r, &format!("region[{i}]"), names, default_shading)).collect()
+}
+
+fn region(
+    cx: &Ctx,
+    raw: Spanned<RawRegion>,
+    key: &str,
+    names: &[&str],
+    default_shading: Option<Shading>,
+) -> Result<RegionSpec, SceneError> {
+    let span = raw.span();
+    let raw = raw.into_inner();
+    let name = match raw.name {
+        None => key.to_string(),
+        Some(n) if n.get_ref().trim().is_empty() => {
+            return Err(cx.at(&n, &format!("{key}.name"), "a non-empty name", format!("{:?}", n.get_ref())))
+        }
+        Some(n) => n.into_inner(),
+    };
+    let dataset = match &raw.dataset {
+        None => 0,
+        Some(d) => match names.iter().position(|n| *n == d.get_ref()) {
+            Some(i) => i,
+            None => {
+                let expected = format!("a dataset's name: {}", one_of(names));
+                return Err(cx.at(d, &format!("{key}.dataset"), expected, format!("{:?}", d.get_ref())));
+            }
+        },
+    };
+    let (tf, preset_shading) = match raw.transfer {
+        Some(t) => transfer(cx, t, &format!("{key}.transfer"))?,
+        None => {
+            return Err(cx.error(
+                Some(span),
+                &format!("{key}.transfer"),
+                "a transfer function: `transfer = { preset = ... }` or a [region.transfer] table",
+                "none",
+            ))
+        }
+    };
+    let shading = match raw.shading {
+        None => default_shading,
+        Some(s) => shading(cx, s.into_inner(), preset_shading.unwrap_or_default(), &format!("{key}.shading"))?,
+    };
+    let source = match (raw.lens, raw.hull) {
+        (Some(_), Some(h)) => {
+            return Err(cx.at(&h, key, "exactly one of `lens` or `hull = true`", "both"));
+        }
+        (None, None) => {
+            return Err(cx.error(Some(span), key, "exactly one of `lens` or `hull = true`", "neither"));
+        }
+        (None, Some(h)) if !*h.get_ref() => {
+            return Err(cx.at(
+                &h,
+                &format!("{key}.hull"),
+                "true (a region shaped like its dataset), or a `lens` instead",
+                "false",
+            ));
+        }
+        (None, Some(_)) => {
+            let vertices = match &raw.hull_vertices {
+                None => DEFAULT_HULL_VERTICES,
+                Some(v) => hull_vertices(cx, v, &format!("{key}.hull_vertices"))?,
+            };
+            RegionSourceSpec::Hull { vertices }
+        }
+        (Some(lens), None) => {
+            if let Some(v) = &raw.hull_vertices {
+                return Err(cx.at(v, &format!("{key}.hull_vertices"), "no hull_vertices with a lens", v.get_ref()));
+            }
+            lens_spec(cx, lens, &format!("{key}.lens"))?
+        }
+    };
+    Ok(RegionSpec { name, dataset, tf, shading, source })
+}
+
+fn hull_vertices(cx: &Ctx, v: &Spanned<i64>, key: &str) -> Result<u32, SceneError> {
+    let (lo, hi) = HULL_VERTEX_LIMITS;
+    let n = *v.get_ref();
+    if (lo as i64..=hi as i64).contains(&n) {
+        Ok(n as u32)
+    } else {
+        Err(cx.at(v, key, format!("an integer in {lo}..={hi}"), n))
+    }
+}
+
+const LENS_SHAPES: [&str; 5] = ["sphere", "box", "cylinder", "ellipsoid", "obj"];
+
+fn lens_spec(cx: &Ctx, raw: Spanned<RawLens>, key: &str) -> Result<RegionSourceSpec, SceneError> {
+    let span = raw.span();
+    let raw = raw.into_inner();
+    let Some(shape_name) = &raw.shape else {
+        return Err(cx.error(Some(span), &format!("{key}.shape"), one_of(&LENS_SHAPES), "nothing"));
+    };
+    let kind = cx.choice(shape_name, &format!("{key}.shape"), &LENS_SHAPES)?;
+    // Each shape takes its own size keys and refuses the others, so a
+    // `size` left on a sphere is not silently ignored.
+    let given: [(&str, Option<Range<usize>>); 6] = [
+        ("radius", raw.radius.as_ref().map(Spanned::span)),
+        ("size", raw.size.as_ref().map(Spanned::span)),
+        ("height", raw.height.as_ref().map(Spanned::span)),
+        ("semi_axes", raw.semi_axes.as_ref().map(Spanned::span)),
+        ("path", raw.path.as_ref().map(Spanned::span)),
+        ("tolerance", raw.tolerance.as_ref().map(Spanned::span)),
+    ];
+    let takes: &[&str] = match kind {
+        "sphere" => &["radius"],
+        "box" => &["size"],
+        "cylinder" => &["radius", "height"],
+        "ellipsoid" => &["semi_axes"],
+        _ => &["path", "tolerance"],
+    };
+    for (name, at) in &given {
+        if let (Some(at), false) = (at, takes.contains(name)) {
+            let expected = format!("no `{name}` for shape = {kind:?} (it takes {})", takes.join(", "));
+            return Err(cx.error(Some(at.clone()), &format!("{key}.{name}"), expected, "one"));
+        }
+    }
+    let missing = |name: &str, what: &str| {
+        cx.error(Some(span.clone()), &format!("{key}.{name}"), format!("{what} for shape = {kind:?}"), "nothing")
+    };
+    let length = |v: &Field<f64>, name: &str| match v {
+        None => Err(missing(name, "a positive number (mm)")),
+        Some(v) => cx.positive(v, &format!("{key}.{name}")),
+    };
+    let three = |v: &Field<Vec<f64>>, name: &str| match v {
+        None => Err(missing(name, "three positive numbers (mm)")),
+        Some(v) => match v.get_ref().as_slice() {
+            &[x, y, z] if [x, y, z].iter().all(|s| s.is_finite() && *s > 0.0) => Ok(DVec3::new(x, y, z)),
+            other => Err(cx.at(v, &format!("{key}.{name}"), "three positive numbers (mm)", fmt_list(other))),
+        },
+    };
+    let shape = match kind {
+        "sphere" => LensShapeSpec::Shape(Shape::Sphere { radius: length(&raw.radius, "radius")? }),
+        "box" => LensShapeSpec::Shape(Shape::Box { half_size: three(&raw.size, "size")? * 0.5 }),
+        "cylinder" => LensShapeSpec::Shape(Shape::Cylinder {
+            radius: length(&raw.radius, "radius")?,
+            half_height: length(&raw.height, "height")? * 0.5,
+        }),
+        "ellipsoid" => LensShapeSpec::Shape(Shape::Ellipsoid { semi_axes: three(&raw.semi_axes, "semi_axes")? }),
+        _ => {
+            let path = match &raw.path {
+                None => return Err(missing("path", "an OBJ file name")),
+                Some(p) if p.get_ref().is_empty() => {
+                    return Err(cx.at(p, &format!("{key}.path"), "an OBJ file name", "\"\""))
+                }
+                Some(p) => PathBuf::from(p.get_ref()),
+            };
+            let tolerance = match &raw.tolerance {
+                None => OBJ_TOLERANCE_MM,
+                Some(t) => cx.number(t, &format!("{key}.tolerance"), "a number >= 0 (mm)", |x| x >= 0.0)?,
+            };
+            LensShapeSpec::Obj { path, tolerance }
+        }
+    };
+    let center = raw.center.as_ref().map(|c| cx.point(c, &format!("{key}.center"))).transpose()?;
+    let rotation = match &raw.rotation_deg {
+        None => DQuat::IDENTITY,
+        Some(r) => match r.get_ref().as_slice() {
+            &[x, y, z] if [x, y, z].iter().all(|a| a.is_finite()) => rotation_xyz_deg([x, y, z]),
+            other => {
+                return Err(cx.at(
+                    r,
+                    &format!("{key}.rotation_deg"),
+                    "three finite angles [rx, ry, rz] (degrees)",
+                    fmt_list(other),
+                ))
+            }
+        },
+    };
+    Ok(RegionSourceSpec::Lens { shape, center, rotation })
+}
+
+/// XYZ Euler angles in degrees, extrinsic: about the patient's x first,
+/// then y, then z (R = Rz · Ry · Rx).
+fn rotation_xyz_deg(deg: [f64; 3]) -> DQuat {
+    let [x, y, z] = deg.map(f64::to_radians);
+    DQuat::from_rotation_z(z) * DQuat::from_rotation_y(y) * DQuat::from_rotation_x(x)
+}
+
+// ---------------------------------------------------------------------------
+// The command line's lens.
+
+/// Parses a lens written on the command line (`loupe render --lens ...`):
+///
+/// ```text
+/// LENS     = SHAPE ":" SIZES "@" X "," Y "," Z [ "/" RX "," RY "," RZ ]
+/// sphere:R               radius R
+/// box:SX,SY,SZ           edge lengths along the lens's x, y, z
+/// cylinder:R,H           radius and height; the axis is the lens's z
+/// ellipsoid:A,B,C        semi-axes along the lens's x, y, z
+/// ```
+///
+/// Sizes are positive millimetres; `@X,Y,Z` is the centre in patient mm
+/// (LPS); the optional `/RX,RY,RZ` rotates the lens by XYZ Euler angles in
+/// degrees, about the patient's x, then y, then z (as `rotation_deg` in a
+/// scene file). Spaces around the numbers are allowed. Examples:
+/// `sphere:30@0,0,40`, `box:40,20,10@0,-50,0/0,0,45`.
+///
+/// The message of an error says which part is wrong and what was expected.
+pub fn parse_lens_arg(text: &str) -> Result<Lens, String> {
+    const GRAMMAR: &str = "SHAPE:SIZES@X,Y,Z[/RX,RY,RZ], e.g. sphere:30@0,0,40";
+    let (kind, rest) = text
+        .split_once(':')
+        .ok_or_else(|| format!("lens: expected {GRAMMAR}, found {text:?} (no `:` after the shape)"))?;
+    let kind = kind.trim();
+    let (sizes, placement) = rest
+        .split_once('@')
+        .ok_or_else(|| format!("lens: expected {GRAMMAR}, found {text:?} (no `@` before the centre)"))?;
+    let (center, rotation) = match placement.split_once('/') {
+        Some((c, r)) => (c, Some(r)),
+        None => (placement, None),
+    };
+    let numbers = |part: &str, what: &str| -> Result<Vec<f64>, String> {
+        part.split(',')
+            .map(|n| {
+                let n = n.trim();
+                n.parse::<f64>().ok().filter(|x| x.is_finite()).ok_or_else(|| {
+                    format!("lens {what}: expected finite numbers separated by commas, found {n:?} in {part:?}")
+                })
+            })
+            .collect()
+    };
+    let sizes_of = |count: usize, names: &str| -> Result<Vec<f64>, String> {
+        let v = numbers(sizes, &format!("{kind} sizes"))?;
+        if v.len() != count || v.iter().any(|s| *s <= 0.0) {
+            return Err(format!("lens {kind} sizes: expected {names}, positive mm, found {:?}", sizes.trim()));
+        }
+        Ok(v)
+    };
+    let shape = match kind {
+        "sphere" => Shape::Sphere { radius: sizes_of(1, "R")?[0] },
+        "box" => Shape::Box { half_size: DVec3::from_slice(&sizes_of(3, "SX,SY,SZ")?) * 0.5 },
+        "cylinder" => {
+            let v = sizes_of(2, "R,H")?;
+            Shape::Cylinder { radius: v[0], half_height: v[1] * 0.5 }
+        }
+        "ellipsoid" => Shape::Ellipsoid { semi_axes: DVec3::from_slice(&sizes_of(3, "A,B,C")?) },
+        other => {
+            return Err(format!(
+                "lens shape: expected one of \"sphere\", \"box\", \"cylinder\", \"ellipsoid\", found {other:?}"
+            ))
+        }
+    };
+    let three = |part: &str, what: &str| -> Result<[f64; 3], String> {
+        match numbers(part, what)?.as_slice() {
+            &[x, y, z] => Ok([x, y, z]),
+            _ => Err(format!("lens {what}: expected three numbers X,Y,Z, found {:?}", part.trim())),
+        }
+    };
+    let center = DVec3::from_array(three(center, "centre")?);
+    let rotation = match rotation {
+        None => DQuat::IDENTITY,
+        Some(r) => rotation_xyz_deg(three(r, "rotation")?),
+    };
+    Ok(Lens { shape, center, rotation })
 }
 
 #[cfg(test)]
@@ -1217,6 +1769,436 @@ mod tests {
         let covered = img.pixels.iter().filter(|p| p[3] > 0.05).count();
         assert!(max_alpha > 0.5 && max_alpha < 1.0, "max alpha {max_alpha}");
         assert!(covered > 20 && covered < 256, "{covered} pixels covered");
+    }
+
+    const TWO_DATASETS: &str = "[dataset]\nphantom = { dims = [8, 8, 8] }\n[transfer]\npreset = \"CT-Bone\"\n\
+                                [[datasets]]\nname = \"mr\"\nphantom = { dims = [4, 4, 4] }\n";
+
+    /// TWO_DATASETS with one `[[region]]` whose body is `body`.
+    fn region_with(body: &str) -> String {
+        format!("{TWO_DATASETS}[[region]]\n{body}\n")
+    }
+
+    #[test]
+    fn datasets_and_regions_are_read_field_by_field() {
+        let text = r#"
+            [dataset]
+            name = "ct"
+            phantom = { dims = [16, 16, 16], spacing = [2, 2, 2] }
+            registration = [[1, 0, 0, 5], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]
+
+            [[datasets]]
+            name = "mr"
+            path = "mr.nii.gz"
+            registration = [[0, -1, 0, 0], [1, 0, 0, -3], [0, 0, 1, 2.5], [0, 0, 0, 1]]
+
+            [[datasets]]
+            name = "pet"
+            phantom = { dims = [8, 8, 8], spacing = [4, 4, 4] }
+
+            [transfer]
+            preset = "CT-Soft-Tissue"
+
+            [quality]
+            shading = { ambient = 0.3 }
+
+            [[region]]
+            name = "bone"
+            lens = { shape = "sphere", radius = 30, center = [1, 2, 3], rotation_deg = [0, 0, 90] }
+            transfer = { preset = "CT-Bone", shift = 10 }
+            shading = true
+
+            [[region]]
+            dataset = "mr"
+            lens = { shape = "box", size = [10, 20, 30] }
+            [region.transfer]
+            color = [[0, 1, 0, 0]]
+            opacity = [[0, 0.5]]
+
+            [[region]]
+            dataset = "pet"
+            hull = true
+            hull_vertices = 500
+            transfer = { preset = "MR-Default" }
+            shading = false
+
+            [[region]]
+            lens = { shape = "cylinder", radius = 4, height = 12 }
+            transfer = { preset = "CT-Bone" }
+
+            [[region]]
+            lens = { shape = "ellipsoid", semi_axes = [1, 2, 3] }
+            transfer = { preset = "CT-Bone" }
+
+            [[region]]
+            lens = { shape = "obj", path = "lenses/cone.obj", tolerance = 0.01 }
+            transfer = { preset = "CT-Bone" }
+        "#;
+        let s = parse_scene_spec(text, "multi.toml").unwrap();
+        assert_eq!(s.dataset_name, "ct");
+        let ct_reg = s.registration.unwrap();
+        assert!((ct_reg.transform_point3(DVec3::ZERO) - DVec3::new(5.0, 0.0, 0.0)).length() < 1e-12);
+        assert_eq!(s.datasets.len(), 2);
+        assert_eq!(
+            (s.datasets[0].name.as_str(), &s.datasets[0].source),
+            ("mr", &DatasetSpec::Path("mr.nii.gz".into()))
+        );
+        // Row-major: the first row maps to x.
+        let mr_reg = s.datasets[0].registration.unwrap();
+        assert!((mr_reg.transform_point3(DVec3::X) - DVec3::new(0.0, -2.0, 2.5)).length() < 1e-12);
+        assert_eq!(s.datasets[1].registration, None);
+        assert_eq!(s.datasets[1].source, DatasetSpec::Phantom { dims: [8; 3], spacing: [4.0; 3] });
+
+        assert_eq!(s.regions.len(), 6);
+        let soft = preset_info("CT-Soft-Tissue").unwrap().shading;
+        assert_eq!(s.quality.shading, Some(Shading { ambient: 0.3, ..soft }));
+        let bone = &s.regions[0];
+        assert_eq!((bone.name.as_str(), bone.dataset), ("bone", 0));
+        assert_eq!(bone.shading, Some(preset_info("CT-Bone").unwrap().shading));
+        let mut want_tf = preset_info("CT-Bone").unwrap().transfer_function();
+        want_tf.opacity.iter_mut().for_each(|p| p.x += 10.0);
+        want_tf.color.iter_mut().for_each(|p| p.x += 10.0);
+        assert_eq!(bone.tf, want_tf);
+        let RegionSourceSpec::Lens { shape, center, rotation } = &bone.source else { panic!("{:?}", bone.source) };
+        assert_eq!(shape, &LensShapeSpec::Shape(Shape::Sphere { radius: 30.0 }));
+        assert_eq!(*center, Some(DVec3::new(1.0, 2.0, 3.0)));
+        assert!((*rotation * DVec3::X - DVec3::Y).length() < 1e-12);
+
+        let mr = &s.regions[1];
+        assert_eq!((mr.name.as_str(), mr.dataset), ("region[1]", 1));
+        // No `shading`: [quality]'s.
+        assert_eq!(mr.shading, s.quality.shading);
+        assert_eq!(mr.tf.opacity, vec![OpacityPoint { x: 0.0, a: 0.5 }]);
+        let RegionSourceSpec::Lens { shape, center: None, rotation } = &mr.source else { panic!("{:?}", mr.source) };
+        assert_eq!(shape, &LensShapeSpec::Shape(Shape::Box { half_size: DVec3::new(5.0, 10.0, 15.0) }));
+        assert_eq!(*rotation, DQuat::IDENTITY);
+
+        let pet = &s.regions[2];
+        assert_eq!((pet.dataset, &pet.source, pet.shading), (2, &RegionSourceSpec::Hull { vertices: 500 }, None));
+        let shape_of = |r: &RegionSpec| match &r.source {
+            RegionSourceSpec::Lens { shape, .. } => shape.clone(),
+            other => panic!("{other:?}"),
+        };
+        assert_eq!(shape_of(&s.regions[3]), LensShapeSpec::Shape(Shape::Cylinder { radius: 4.0, half_height: 6.0 }));
+        assert_eq!(
+            shape_of(&s.regions[4]),
+            LensShapeSpec::Shape(Shape::Ellipsoid { semi_axes: DVec3::new(1.0, 2.0, 3.0) })
+        );
+        assert_eq!(shape_of(&s.regions[5]), LensShapeSpec::Obj { path: "lenses/cone.obj".into(), tolerance: 0.01 });
+
+        // A plain scene has none of them.
+        let plain = parse_scene_spec(MINIMAL, "m.toml").unwrap();
+        assert_eq!((plain.dataset_name.as_str(), plain.registration), (CONTEXT_DATASET_NAME, None));
+        assert!(plain.datasets.is_empty() && plain.regions.is_empty());
+    }
+
+    #[test]
+    fn dataset_errors() {
+        let extra = |n: usize| {
+            let mut t = MINIMAL.to_string();
+            for i in 0..n {
+                t += &format!("[[datasets]]\nname = \"d{i}\"\nphantom = {{ dims = [4, 4, 4] }}\n");
+            }
+            t
+        };
+        assert!(parse_scene_spec(&extra(3), "ok.toml").is_ok());
+        assert_has(
+            &err(&extra(4)),
+            &["head.toml:14: datasets: expected at most 3 [[datasets]] tables (4 datasets", "found 4"],
+        );
+        let unnamed = format!("{MINIMAL}[[datasets]]\nphantom = {{ dims = [4, 4, 4] }}\n");
+        assert_has(&err(&unnamed), &["head.toml:5: datasets[0].name: expected a name for regions to use, found none"]);
+        let twice = format!("{MINIMAL}[[datasets]]\nname = \"context\"\nphantom = {{ dims = [4, 4, 4] }}\n");
+        assert_has(
+            &err(&twice),
+            &["head.toml:6: datasets[0].name: expected a name no other dataset has", "\"context\" again"],
+        );
+        let twice = format!("{TWO_DATASETS}[[datasets]]\nname = \"mr\"\npath = \"b.nii\"\n");
+        assert_has(&err(&twice), &["head.toml:9: datasets[1].name: expected a name no other dataset has"]);
+        let neither = format!("{MINIMAL}[[datasets]]\nname = \"x\"\n");
+        assert_has(&err(&neither), &["datasets[0]: expected exactly one of `path` or `phantom`, found neither"]);
+        let bad_dims = format!("{MINIMAL}[[datasets]]\nname = \"x\"\nphantom = {{ dims = [0, 4, 4] }}\n");
+        assert_has(&err(&bad_dims), &["head.toml:7: datasets[0].phantom.dims: expected three integers"]);
+        let empty = "[dataset]\nname = \" \"\nphantom = { dims = [8, 8, 8] }\n[transfer]\npreset = \"CT-Bone\"\n";
+        assert_has(&err(empty), &["head.toml:2: dataset.name: expected a non-empty name"]);
+        let unknown = format!("{MINIMAL}[[datasets]]\nname = \"x\"\npath = \"a.nii\"\nspacing = 1\n");
+        assert_has(&err(&unknown), &["unknown field", "spacing", "line 8"]);
+        let table = format!("{MINIMAL}[datasets]\nname = \"x\"\n");
+        assert_has(&err(&table), &["head.toml", "line 5"]);
+    }
+
+    #[test]
+    fn registration_errors() {
+        let with_reg = |m: &str| {
+            format!(
+                "[dataset]\nphantom = {{ dims = [8, 8, 8] }}\nregistration = {m}\n[transfer]\npreset = \"CT-Bone\"\n"
+            )
+        };
+        let good = with_reg("[[2, 0, 0, 1], [0, 2, 0, 0], [0, 0, 2, 0], [0, 0, 0, 1]]");
+        assert!(parse_scene_spec(&good, "r.toml").unwrap().registration.is_some());
+        assert_has(
+            &err(&with_reg("[[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0]]")),
+            &["head.toml:3: dataset.registration: expected a 4 x 4 affine matrix, row-major", "found 3 rows"],
+        );
+        assert_has(
+            &err(&with_reg("[[1, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]")),
+            &["head.toml:3: dataset.registration[0]: expected four finite numbers, found [1, 0, 0]"],
+        );
+        assert_has(
+            &err(&with_reg("[[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, nan], [0, 0, 0, 1]]")),
+            &["dataset.registration[2]: expected four finite numbers, found [0, 0, 1, NaN]"],
+        );
+        assert_has(
+            &err(&with_reg("[[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 1, 1]]")),
+            &["dataset.registration[3]: expected [0, 0, 0, 1] (an affine matrix), found [0, 0, 1, 1]"],
+        );
+        assert_has(
+            &err(&with_reg("[[1, 2, 0, 0], [2, 4, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]")),
+            &["head.toml:3: dataset.registration: expected an invertible matrix, found determinant 0"],
+        );
+        let in_datasets = format!(
+            "{MINIMAL}[[datasets]]\nname = \"x\"\nphantom = {{ dims = [4, 4, 4] }}\nregistration = [[0, 0, 0, 0], \
+             [0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 1]]\n"
+        );
+        assert_has(&err(&in_datasets), &["head.toml:8: datasets[0].registration: expected an invertible matrix"]);
+    }
+
+    #[test]
+    fn region_errors() {
+        let sphere = "lens = { shape = \"sphere\", radius = 5 }";
+        let ok = region_with(&format!("{sphere}\ntransfer = {{ preset = \"CT-Bone\" }}\ndataset = \"mr\""));
+        assert_eq!(parse_scene_spec(&ok, "ok.toml").unwrap().regions[0].dataset, 1);
+        let cases: &[(&str, &[&str])] = &[
+            (
+                "lens = { shape = \"sphere\", radius = 5 }\ntransfer = { preset = \"CT-Bone\" }\ndataset = \"pet\"",
+                &["head.toml:11: region[0].dataset: expected a dataset's name: \"context\" or \"mr\", found \"pet\""],
+            ),
+            (sphere, &["head.toml:8: region[0].transfer: expected a transfer function", "found none"]),
+            (
+                "lens = { shape = \"sphere\", radius = 5 }\ntransfer = { preset = \"CT-Skin\" }",
+                &["head.toml:10: region[0].transfer.preset: expected one of \"CT-Bone\""],
+            ),
+            (
+                "lens = { shape = \"sphere\", radius = 5 }\n[region.transfer]\ncolor = [[0, 2, 0, 0]]\nopacity = [[0, 1]]",
+                &["head.toml:11: region[0].transfer.color[0]: expected [x, r, g, b]"],
+            ),
+            (
+                "lens = { shape = \"sphere\", radius = 5 }\ntransfer = { preset = \"CT-Bone\" }\nshading = { diffuse = 3 }",
+                &["head.toml:11: region[0].shading.diffuse: expected a number in [0, 1], found 3"],
+            ),
+            (
+                "hull = true\nlens = { shape = \"sphere\", radius = 5 }\ntransfer = { preset = \"CT-Bone\" }",
+                &["head.toml:9: region[0]: expected exactly one of `lens` or `hull = true`, found both"],
+            ),
+            ("transfer = { preset = \"CT-Bone\" }", &["region[0]: expected exactly one of `lens` or `hull = true`, found neither"]),
+            (
+                "hull = false\ntransfer = { preset = \"CT-Bone\" }",
+                &["head.toml:9: region[0].hull: expected true (a region shaped like its dataset)", "found false"],
+            ),
+            (
+                "hull = true\nhull_vertices = 2\ntransfer = { preset = \"CT-Bone\" }",
+                &["head.toml:10: region[0].hull_vertices: expected an integer in 8..=50000000, found 2"],
+            ),
+            (
+                "lens = { shape = \"sphere\", radius = 5 }\nhull_vertices = 100\ntransfer = { preset = \"CT-Bone\" }",
+                &["head.toml:10: region[0].hull_vertices: expected no hull_vertices with a lens"],
+            ),
+            ("name = \"\"\nhull = true\ntransfer = { preset = \"CT-Bone\" }", &["region[0].name: expected a non-empty name"]),
+            ("hull = true\ntransfer = { preset = \"CT-Bone\" }\nstyle = 1", &["unknown field", "style", "line 11"]),
+        ];
+        for (body, parts) in cases {
+            assert_has(&err(&region_with(body)), parts);
+        }
+        let mut many = TWO_DATASETS.to_string();
+        for _ in 0..8 {
+            many += "[[region]]\nhull = true\ntransfer = { preset = \"CT-Bone\" }\n";
+        }
+        assert_has(
+            &err(&many),
+            &["head.toml:29: region: expected at most 7 [[region]] tables (8 regions with the context), found 8"],
+        );
+        let seven = many.rsplit_once("[[region]]").unwrap().0.to_string();
+        assert_eq!(parse_scene_spec(&seven, "ok.toml").unwrap().regions.len(), 7);
+    }
+
+    #[test]
+    fn lens_errors() {
+        let lens = |l: &str| region_with(&format!("lens = {{ {l} }}\ntransfer = {{ preset = \"CT-Bone\" }}"));
+        let cases: &[(&str, &[&str])] = &[
+            ("radius = 5", &["head.toml:9: region[0].lens.shape: expected one of \"sphere\", \"box\", \"cylinder\", \"ellipsoid\", \"obj\", found nothing"]),
+            ("shape = \"cone\"", &["head.toml:9: region[0].lens.shape: expected one of \"sphere\"", "found \"cone\""]),
+            ("shape = \"sphere\"", &["region[0].lens.radius: expected a positive number (mm) for shape = \"sphere\", found nothing"]),
+            ("shape = \"sphere\", radius = -1", &["head.toml:9: region[0].lens.radius: expected a positive number, found -1"]),
+            ("shape = \"sphere\", radius = inf", &["region[0].lens.radius: expected a positive number, found inf"]),
+            ("shape = \"sphere\", radius = 3, size = [1, 1, 1]", &["region[0].lens.size: expected no `size` for shape = \"sphere\" (it takes radius)"]),
+            ("shape = \"box\", size = [1, 0, 1]", &["region[0].lens.size: expected three positive numbers (mm), found [1, 0, 1]"]),
+            ("shape = \"box\", radius = 1", &["region[0].lens.radius: expected no `radius` for shape = \"box\" (it takes size)"]),
+            ("shape = \"cylinder\", radius = 1", &["region[0].lens.height: expected a positive number (mm) for shape = \"cylinder\""]),
+            ("shape = \"ellipsoid\", semi_axes = [1, 2]", &["region[0].lens.semi_axes: expected three positive numbers (mm), found [1, 2]"]),
+            ("shape = \"obj\"", &["region[0].lens.path: expected an OBJ file name for shape = \"obj\", found nothing"]),
+            ("shape = \"obj\", path = \"\"", &["region[0].lens.path: expected an OBJ file name, found \"\""]),
+            ("shape = \"obj\", path = \"a.obj\", tolerance = -1", &["region[0].lens.tolerance: expected a number >= 0 (mm), found -1"]),
+            ("shape = \"sphere\", radius = 1, tolerance = 1", &["region[0].lens.tolerance: expected no `tolerance`"]),
+            ("shape = \"sphere\", radius = 1, center = [0, 0]", &["region[0].lens.center: expected three finite numbers [x, y, z] (mm), found [0, 0]"]),
+            ("shape = \"sphere\", radius = 1, rotation_deg = [0, nan, 0]", &["region[0].lens.rotation_deg: expected three finite angles [rx, ry, rz] (degrees), found [0, NaN, 0]"]),
+            ("shape = \"sphere\", radius = 1, scale = 2", &["unknown field", "scale", "line 9"]),
+        ];
+        for (body, parts) in cases {
+            assert_has(&err(&lens(body)), parts);
+        }
+        // The lens as a sub-table, with a line per key.
+        let sub = format!("{TWO_DATASETS}[[region]]\ntransfer = {{ preset = \"CT-Bone\" }}\n[region.lens]\nshape = \"box\"\nsize = [1, 2, -3]\n");
+        assert_has(&err(&sub), &["head.toml:12: region[0].lens.size: expected three positive numbers"]);
+    }
+
+    #[test]
+    fn rotation_is_xyz_about_the_patient_axes() {
+        let r = rotation_xyz_deg([90.0, 90.0, 0.0]);
+        // x first: y goes to z; then about y: z goes to x.
+        assert!((r * DVec3::Y - DVec3::X).length() < 1e-12, "{}", r * DVec3::Y);
+        let r = rotation_xyz_deg([0.0, 0.0, 90.0]);
+        assert!((r * DVec3::X - DVec3::Y).length() < 1e-12);
+        assert_eq!(rotation_xyz_deg([0.0; 3]), DQuat::IDENTITY);
+    }
+
+    #[test]
+    fn resolve_folds_registrations_and_places_lenses() {
+        let text = r#"
+            [dataset]
+            phantom = { dims = [10, 10, 10], spacing = [2, 2, 2] }
+            registration = [[1, 0, 0, 100], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]
+            [[datasets]]
+            name = "small"
+            phantom = { dims = [4, 6, 8], spacing = [1, 1.5, 3] }
+            registration = [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, -7], [0, 0, 0, 1]]
+            [transfer]
+            preset = "CT-Bone"
+            [[region]]
+            lens = { shape = "sphere", radius = 3 }
+            transfer = { preset = "CT-Bone" }
+            [[region]]
+            name = "small one"
+            dataset = "small"
+            hull = true
+            transfer = { preset = "MR-Default" }
+        "#;
+        let scene = parse_scene(text, Path::new("/nowhere"), "r.toml").unwrap();
+        let plain = crate::volume::shepp_logan([10; 3], [2.0; 3]);
+        assert!((scene.volume.center() - (plain.center() + DVec3::X * 100.0)).length() < 1e-9);
+        // The default camera looks at the registered volume.
+        assert!((scene.camera.target - scene.volume.center()).length() < 1e-9);
+        let small = crate::volume::shepp_logan([4, 6, 8], [1.0, 1.5, 3.0]);
+        assert_eq!(scene.datasets.len(), 1);
+        assert_eq!(scene.datasets[0].dims, [4, 6, 8]);
+        assert!((scene.datasets[0].origin() - (small.origin() - DVec3::Z * 7.0)).length() < 1e-9);
+        assert_eq!(scene.regions.len(), 2);
+        let IntervalSource::Lens(lens) = &scene.regions[0].source else { panic!() };
+        assert_eq!(lens.center, scene.volume.center());
+        assert!(lens.contains(scene.volume.center() + DVec3::Y * 2.9));
+        assert!(!lens.contains(scene.volume.center() + DVec3::Y * 3.1));
+        let r = &scene.regions[1];
+        assert_eq!(
+            (r.name.as_str(), r.dataset, &r.source),
+            ("small one", 1, &IntervalSource::Hull { vertices: 30_000 })
+        );
+        assert_eq!(r.tf, preset_info("MR-Default").unwrap().transfer_function());
+
+        let missing = format!("{TWO_DATASETS}[[datasets]]\nname = \"gone\"\npath = \"gone.nii\"\n");
+        let e = parse_scene(&missing, Path::new("/nonexistent-dir"), "m.toml").unwrap_err();
+        assert!(matches!(e, SceneError::Volume { .. }), "{e}");
+        assert_has(&e.to_string(), &["m.toml: datasets[1].path:", "/nonexistent-dir/gone.nii"]);
+        // An OBJ lens, relative to the scene's folder: a 2 mm cube, and the
+        // same cube with a face missing.
+        let dir = std::env::temp_dir().join(format!("loupe-scene-obj-{}", std::process::id()));
+        std::fs::create_dir_all(dir.join("lenses")).unwrap();
+        let cube = "v -1 -1 -1\nv 1 -1 -1\nv 1 1 -1\nv -1 1 -1\nv -1 -1 1\nv 1 -1 1\nv 1 1 1\nv -1 1 1\n\
+                    f 1 4 3\nf 1 3 2\nf 5 6 7\nf 5 7 8\nf 1 2 6\nf 1 6 5\nf 4 8 7\nf 4 7 3\nf 1 5 8\nf 1 8 4\n\
+                    f 2 3 7\nf 2 7 6\n";
+        std::fs::write(dir.join("lenses/cube.obj"), cube).unwrap();
+        std::fs::write(dir.join("lenses/open.obj"), cube.trim_end().rsplit_once('\n').unwrap().0).unwrap();
+        let obj_scene = |file: &str| {
+            let body = format!(
+                "lens = {{ shape = \"obj\", path = \"lenses/{file}\", center = [1, 2, 3] }}\n\
+                 transfer = {{ preset = \"CT-Bone\" }}"
+            );
+            parse_scene(&region_with(&body), &dir, "o.toml")
+        };
+        let s = obj_scene("cube.obj").unwrap();
+        let IntervalSource::Lens(lens) = &s.regions[0].source else { panic!() };
+        let Shape::Convex { planes, source } = &lens.shape else { panic!("{:?}", lens.shape) };
+        assert_eq!(planes.len(), 6);
+        assert!(source.ends_with("cube.obj"), "{source}");
+        assert!(lens.contains(DVec3::new(1.9, 2.9, 3.9)) && !lens.contains(DVec3::new(2.1, 2.0, 3.0)));
+        let e = obj_scene("open.obj").unwrap_err();
+        assert!(matches!(e, SceneError::LensMesh { .. }), "{e}");
+        assert_has(&e.to_string(), &["o.toml: region[0].lens.path:", "open.obj"]);
+        std::fs::remove_dir_all(&dir).unwrap();
+        let obj =
+            region_with("lens = { shape = \"obj\", path = \"no-such-lens.obj\" }\ntransfer = { preset = \"CT-Bone\" }");
+        let e = parse_scene(&obj, Path::new("/nonexistent-dir"), "o.toml").unwrap_err();
+        assert!(matches!(e, SceneError::LensMesh { .. }), "{e}");
+        assert_has(&e.to_string(), &["o.toml: region[0].lens.path:", "/nonexistent-dir/no-such-lens.obj"]);
+    }
+
+    #[test]
+    fn lens_arguments() {
+        let l = parse_lens_arg("sphere:30@0,0,40").unwrap();
+        assert_eq!(
+            (l.shape, l.center, l.rotation),
+            (Shape::Sphere { radius: 30.0 }, DVec3::new(0.0, 0.0, 40.0), DQuat::IDENTITY)
+        );
+        let l = parse_lens_arg(" box: 40, 20 ,10 @ -1.5,2e1,3 /0,0,90").unwrap();
+        assert_eq!(l.shape, Shape::Box { half_size: DVec3::new(20.0, 10.0, 5.0) });
+        assert_eq!(l.center, DVec3::new(-1.5, 20.0, 3.0));
+        assert!((l.rotation * DVec3::X - DVec3::Y).length() < 1e-12);
+        let l = parse_lens_arg("cylinder:5,12@1,2,3").unwrap();
+        assert_eq!(l.shape, Shape::Cylinder { radius: 5.0, half_height: 6.0 });
+        let l = parse_lens_arg("ellipsoid:1,2,3@0,0,0/10,20,30").unwrap();
+        assert_eq!(l.shape, Shape::Ellipsoid { semi_axes: DVec3::new(1.0, 2.0, 3.0) });
+        assert_eq!(l.rotation, rotation_xyz_deg([10.0, 20.0, 30.0]));
+        let cases: &[(&str, &str)] = &[
+            ("sphere", "lens: expected SHAPE:SIZES@X,Y,Z[/RX,RY,RZ], e.g. sphere:30@0,0,40, found \"sphere\" (no `:`"),
+            ("sphere:30", "(no `@` before the centre)"),
+            (
+                "cone:3@0,0,0",
+                "lens shape: expected one of \"sphere\", \"box\", \"cylinder\", \"ellipsoid\", found \"cone\"",
+            ),
+            ("sphere:-3@0,0,0", "lens sphere sizes: expected R, positive mm, found \"-3\""),
+            ("sphere:3,4@0,0,0", "lens sphere sizes: expected R, positive mm, found \"3,4\""),
+            ("box:1,2@0,0,0", "lens box sizes: expected SX,SY,SZ, positive mm"),
+            ("cylinder:1@0,0,0", "lens cylinder sizes: expected R,H"),
+            ("ellipsoid:1,x,2@0,0,0", "lens ellipsoid sizes: expected finite numbers separated by commas, found \"x\""),
+            ("sphere:inf@0,0,0", "found \"inf\""),
+            ("sphere:3@0,0", "lens centre: expected three numbers X,Y,Z, found \"0,0\""),
+            ("sphere:3@0,0,nan", "lens centre: expected finite numbers"),
+            ("sphere:3@0,0,0/90", "lens rotation: expected three numbers X,Y,Z, found \"90\""),
+            ("sphere:3@0,0,0/", "lens rotation: expected finite numbers"),
+        ];
+        for (text, part) in cases {
+            match parse_lens_arg(text) {
+                Ok(l) => panic!("{text} accepted: {l:?}"),
+                Err(e) => assert!(e.contains(part), "{text}: {e:?} lacks {part:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn scenes_in_tools_parse() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tools/scenes");
+        let mut names = Vec::new();
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().is_some_and(|e| e == "toml") {
+                let text = std::fs::read_to_string(&path).unwrap();
+                if let Err(e) = parse_scene_spec(&text, &path.display().to_string()) {
+                    panic!("{e}");
+                }
+                names.push(path.file_name().unwrap().to_string_lossy().into_owned());
+            }
+        }
+        for want in ["phantom-lens.toml", "head-ct-lens.toml", "mni152-regions.toml"] {
+            assert!(names.iter().any(|n| n == want), "{want} not in {names:?}");
+        }
     }
 
     #[test]

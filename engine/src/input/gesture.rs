@@ -1,0 +1,244 @@
+//! Gestures to commands, as the dissertation mapped them: the virtual
+//! origin is a fixed offset in front of the torso and the scale is the
+//! shoulder width; the right hand moves the lens (or brush), or the slice
+//! by its height relative to the torso; raising the left hand above the
+//! shoulder toggles editing; both hands in the box rotate the volume from
+//! the hand-to-hand vector, as if holding it by its sides (its azimuth
+//! turns it about the view's vertical axis, its elevation about the
+//! horizontal axis). Every joint is smoothed by a One Euro filter first.
+
+use glam::DVec3;
+
+use super::command::Command;
+use super::engage::{Engagement, InteractionSpace};
+use super::one_euro::{OneEuro, OneEuro3, OneEuroConfig};
+use crate::kinect::{Body, Pose, TrackingState};
+use crate::scene::Camera;
+
+/// What the right hand drives.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RightHand {
+    Lens,
+    Slice,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GestureConfig {
+    pub space: InteractionSpace,
+    pub filter: OneEuroConfig,
+    pub right_hand: RightHand,
+    /// The left hand counts as raised this many shoulder widths above its
+    /// shoulder, and as lowered again below `lower_at`.
+    pub raise_at: f64,
+    pub lower_at: f64,
+    /// One shoulder width of hand motion moves the lens this many volume radii.
+    pub lens_gain: f64,
+    /// The slice runs from bottom to top over this many shoulder widths of hand height.
+    pub slice_span: f64,
+    /// Frames a lost hand stays engaged.
+    pub grace_frames: u32,
+    /// Hands below this confidence count as lost.
+    pub min_confidence: f64,
+}
+
+impl Default for GestureConfig {
+    fn default() -> Self {
+        GestureConfig {
+            space: InteractionSpace::default(),
+            filter: OneEuroConfig::default(),
+            right_hand: RightHand::Lens,
+            raise_at: 0.25,
+            lower_at: 0.05,
+            lens_gain: 1.0,
+            slice_span: 1.5,
+            grace_frames: 4,
+            min_confidence: 0.05,
+        }
+    }
+}
+
+/// The view the commands are made for: the camera, and the volume's centre
+/// and radius (mm) that the interaction box is mapped onto.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct View {
+    pub camera: Camera,
+    pub target: DVec3,
+    pub radius_mm: f64,
+}
+
+/// Turns a stream of poses into commands.
+pub struct GestureMapper {
+    pub config: GestureConfig,
+    torso: OneEuro3,
+    width: OneEuro,
+    left: OneEuro3,
+    right: OneEuro3,
+    left_shoulder_y: OneEuro,
+    engage_left: Engagement,
+    engage_right: Engagement,
+    engaged: bool,
+    raised: bool,
+    editing: bool,
+    rotating: Option<(f64, f64)>,
+    state: Option<TrackingState>,
+}
+
+/// Azimuth and elevation (degrees) of the left-to-right hand vector in
+/// interaction coordinates (x right, y up, z towards the screen).
+pub fn hand_angles(left: DVec3, right: DVec3) -> (f64, f64) {
+    let d = right - left;
+    let yaw = d.z.atan2(d.x).to_degrees();
+    let pitch = d.y.atan2((d.x * d.x + d.z * d.z).sqrt()).to_degrees();
+    (yaw, pitch)
+}
+
+impl GestureMapper {
+    pub fn new(config: GestureConfig) -> Self {
+        let f = config.filter;
+        GestureMapper {
+            config,
+            torso: OneEuro3::new(f),
+            width: OneEuro::new(f),
+            left: OneEuro3::new(f),
+            right: OneEuro3::new(f),
+            left_shoulder_y: OneEuro::new(f),
+            engage_left: Engagement::default(),
+            engage_right: Engagement::default(),
+            engaged: false,
+            raised: false,
+            editing: false,
+            rotating: None,
+            state: None,
+        }
+    }
+
+    pub fn editing(&self) -> bool {
+        self.editing
+    }
+
+    /// The commands one pose yields, in the order the renderer should apply them.
+    pub fn update(&mut self, pose: &Pose, view: &View) -> Vec<Command> {
+        let mut out = Vec::new();
+        if self.state != Some(pose.state) {
+            self.state = Some(pose.state);
+            out.push(Command::Tracking(pose.state));
+        }
+        let body = match (pose.state, pose.body) {
+            (TrackingState::Tracking, Some(b)) => Some(b),
+            _ => None,
+        };
+        let c = self.config;
+        let t = pose.timestamp_us as f64 * 1e-6;
+        let smoothed = body.map(|b| {
+            let usable = |h: Option<crate::kinect::Hand>| h.filter(|h| h.confidence >= c.min_confidence);
+            let mut s = Body {
+                torso: self.torso.filter(b.torso, t),
+                shoulder_width_mm: self.width.filter(b.shoulder_width_mm, t),
+                ..b
+            };
+            s.left_shoulder.y = self.left_shoulder_y.filter(b.left_shoulder.y, t);
+            s.left = usable(b.left).map(|h| crate::kinect::Hand { position: self.left.filter(h.position, t), ..h });
+            s.right = usable(b.right).map(|h| crate::kinect::Hand { position: self.right.filter(h.position, t), ..h });
+            s
+        });
+        let norm = |b: &Body, h: Option<crate::kinect::Hand>| h.map(|h| c.space.normalize(b, h.position));
+        let (nl, nr) = match &smoothed {
+            Some(b) => (norm(b, b.left), norm(b, b.right)),
+            None => (None, None),
+        };
+        let left_in = self.engage_left.update(&c.space, nl, c.grace_frames);
+        let right_in = self.engage_right.update(&c.space, nr, c.grace_frames);
+        let engaged = left_in || right_in;
+        // Engaging comes before what the hands do; disengaging after the rotation ends.
+        let disengaged = self.engaged && !engaged;
+        if engaged && !self.engaged {
+            out.push(Command::Engaged(true));
+        }
+        self.engaged = engaged;
+
+        // Editing: the left hand raised above its shoulder, once per raise.
+        if let Some(b) = &smoothed {
+            if let Some(h) = b.left {
+                let above = (h.position.y - b.left_shoulder.y) / b.shoulder_width_mm.max(1.0);
+                if !self.raised && above > c.raise_at {
+                    self.raised = true;
+                    self.editing = !self.editing;
+                    out.push(Command::SetEditing(self.editing));
+                } else if self.raised && above < c.lower_at {
+                    self.raised = false;
+                }
+            }
+        }
+
+        // Both hands: rotation, relative to the angles when the grab began.
+        match (left_in && right_in, nl.zip(nr), self.rotating) {
+            (true, Some((l, r)), None) => {
+                self.rotating = Some(hand_angles(l, r));
+                out.push(Command::RotateBegin);
+                out.push(Command::Rotate { about_up_deg: 0.0, about_right_deg: 0.0 });
+            }
+            (true, Some((l, r)), Some((yaw0, pitch0))) => {
+                let (yaw, pitch) = hand_angles(l, r);
+                out.push(Command::Rotate { about_up_deg: wrap_deg(yaw - yaw0), about_right_deg: pitch - pitch0 });
+            }
+            (false, _, Some(_)) => {
+                self.rotating = None;
+                out.push(Command::RotateEnd);
+            }
+            _ => {}
+        }
+        if disengaged {
+            out.push(Command::Engaged(false));
+        }
+        if self.rotating.is_some() {
+            return out;
+        }
+
+        // The right hand alone: the lens, or the slice.
+        if let (true, Some(n), Some(b)) = (right_in, nr, &smoothed) {
+            match c.right_hand {
+                RightHand::Lens => {
+                    let basis = view.camera.basis();
+                    let n = n.clamp(DVec3::splat(-1.5), DVec3::splat(1.5));
+                    let offset =
+                        (basis.right * n.x + basis.up * n.y + basis.forward * n.z) * view.radius_mm * c.lens_gain;
+                    out.push(Command::MoveLens { centre: view.target + offset, axis: basis.forward });
+                }
+                RightHand::Slice => {
+                    let h = b.right.map_or(b.torso.y, |h| h.position.y);
+                    let s = 0.5 + (h - b.torso.y) / (b.shoulder_width_mm.max(1.0) * c.slice_span);
+                    out.push(Command::SetSlice(s.clamp(0.0, 1.0)));
+                }
+            }
+        }
+        out
+    }
+}
+
+/// An angle difference folded into (-180, 180].
+fn wrap_deg(a: f64) -> f64 {
+    let r = (a + 180.0).rem_euclid(360.0) - 180.0;
+    if r == -180.0 {
+        180.0
+    } else {
+        r
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hand_angles_of_level_and_turned_hands() {
+        let (y, p) = hand_angles(DVec3::new(-1.0, 0.0, 0.0), DVec3::new(1.0, 0.0, 0.0));
+        assert!(y.abs() < 1e-12 && p.abs() < 1e-12);
+        // The right hand pushed towards the screen turns the object about the vertical axis.
+        let (y, p) = hand_angles(DVec3::new(-1.0, 0.0, -1.0), DVec3::new(1.0, 0.0, 1.0));
+        assert!((y - 45.0).abs() < 1e-12 && p.abs() < 1e-12);
+        let (y, p) = hand_angles(DVec3::new(-1.0, -0.5, 0.0), DVec3::new(1.0, 0.5, 0.0));
+        assert!(y.abs() < 1e-12 && (p - 26.565051177).abs() < 1e-6);
+        assert_eq!(wrap_deg(190.0), -170.0);
+        assert_eq!(wrap_deg(-180.0), 180.0);
+    }
+}

@@ -1,0 +1,203 @@
+//! The tracker's working image: a depth frame downsampled to about 160
+//! cells across (whatever the camera resolution, so tracking costs the same
+//! at 320x240 and 640x480), each cell a camera-space point in mm, with the
+//! few image operations the tracker needs: connected components with a
+//! depth-continuity test, and square erosion / dilation through a
+//! summed-area table (linear time whatever the radius).
+
+use glam::DVec3;
+
+use super::frame::{DepthFrame, Intrinsics};
+
+/// Cells across the grid, for any frame width.
+pub const GRID_COLUMNS: u32 = 160;
+
+pub struct Grid {
+    pub w: usize,
+    pub h: usize,
+    /// Camera pixels per cell side.
+    pub cell: u32,
+    /// Depth in mm (0 = no reading) and the camera-space point of each cell.
+    pub z: Vec<f64>,
+    pub p: Vec<DVec3>,
+    scratch: Vec<u16>,
+}
+
+impl Grid {
+    pub fn new() -> Grid {
+        Grid { w: 0, h: 0, cell: 1, z: Vec::new(), p: Vec::new(), scratch: Vec::new() }
+    }
+
+    /// Fills the grid from a frame: each cell holds the lower median of its
+    /// valid pixels (a median keeps edges sharp where a mean would blend a
+    /// hand into the torso behind it), or 0 when fewer than a quarter are valid.
+    pub fn fill(&mut self, f: &DepthFrame, k: &Intrinsics, max_range_mm: f64) {
+        let cell = (f.width / GRID_COLUMNS).max(1);
+        self.cell = cell;
+        self.w = (f.width / cell) as usize;
+        self.h = (f.height / cell) as usize;
+        let n = self.w * self.h;
+        self.z.clear();
+        self.z.resize(n, 0.0);
+        self.p.clear();
+        self.p.resize(n, DVec3::ZERO);
+        let c = cell as usize;
+        let fw = f.width as usize;
+        for gy in 0..self.h {
+            for gx in 0..self.w {
+                self.scratch.clear();
+                for y in gy * c..gy * c + c {
+                    for x in gx * c..gx * c + c {
+                        let d = f.depth[x + fw * y];
+                        if d != 0 && (d as f64) <= max_range_mm {
+                            self.scratch.push(d);
+                        }
+                    }
+                }
+                if self.scratch.is_empty() || self.scratch.len() * 4 < c * c {
+                    continue;
+                }
+                self.scratch.sort_unstable();
+                let z = self.scratch[(self.scratch.len() - 1) / 2] as f64;
+                let i = gx + self.w * gy;
+                self.z[i] = z;
+                let centre = (c as f64 - 1.0) * 0.5;
+                self.p[i] = k.unproject(gx as f64 * c as f64 + centre, gy as f64 * c as f64 + centre, z);
+            }
+        }
+    }
+
+    /// Side of one cell in mm at depth `z`.
+    pub fn cell_mm(&self, k: &Intrinsics, z: f64) -> f64 {
+        k.pixel_mm(z) * self.cell as f64
+    }
+}
+
+impl Default for Grid {
+    fn default() -> Self {
+        Grid::new()
+    }
+}
+
+/// Whether two neighbouring depths belong to one surface: the allowed jump
+/// grows with depth because the sensor's depth step grows with its square.
+pub fn continuous(a: f64, b: f64, base_mm: f64) -> bool {
+    (a - b).abs() < base_mm + 0.02 * a.min(b)
+}
+
+/// Labels the connected components of `mask` (8-connected, depth-continuous);
+/// `labels[i]` is the component index or `u32::MAX`. Returns the cell count per component.
+pub fn components(
+    w: usize,
+    h: usize,
+    mask: &[bool],
+    z: &[f64],
+    base_mm: f64,
+    labels: &mut Vec<u32>,
+    stack: &mut Vec<usize>,
+) -> Vec<usize> {
+    labels.clear();
+    labels.resize(w * h, u32::MAX);
+    let mut sizes = Vec::new();
+    for start in 0..w * h {
+        if !mask[start] || labels[start] != u32::MAX {
+            continue;
+        }
+        let id = sizes.len() as u32;
+        let mut count = 0;
+        labels[start] = id;
+        stack.clear();
+        stack.push(start);
+        while let Some(i) = stack.pop() {
+            count += 1;
+            let (x, y) = ((i % w) as isize, (i / w) as isize);
+            for dy in -1..=1isize {
+                for dx in -1..=1isize {
+                    let (nx, ny) = (x + dx, y + dy);
+                    if (dx == 0 && dy == 0) || nx < 0 || ny < 0 || nx >= w as isize || ny >= h as isize {
+                        continue;
+                    }
+                    let j = nx as usize + w * ny as usize;
+                    if mask[j] && labels[j] == u32::MAX && continuous(z[i], z[j], base_mm) {
+                        labels[j] = id;
+                        stack.push(j);
+                    }
+                }
+            }
+        }
+        sizes.push(count);
+    }
+    sizes
+}
+
+/// Summed-area table of a mask, (w+1) x (h+1).
+fn sat(w: usize, h: usize, mask: &[bool], out: &mut Vec<u32>) {
+    out.clear();
+    out.resize((w + 1) * (h + 1), 0);
+    for y in 0..h {
+        let mut row = 0u32;
+        for x in 0..w {
+            row += mask[x + w * y] as u32;
+            out[(x + 1) + (w + 1) * (y + 1)] = out[(x + 1) + (w + 1) * y] + row;
+        }
+    }
+}
+
+fn window(t: &[u32], w: usize, h: usize, x: usize, y: usize, r: usize) -> u32 {
+    let (x0, y0) = (x.saturating_sub(r), y.saturating_sub(r));
+    let (x1, y1) = ((x + r + 1).min(w), (y + r + 1).min(h));
+    let s = |x: usize, y: usize| t[x + (w + 1) * y];
+    s(x1, y1) + s(x0, y0) - s(x0, y1) - s(x1, y0)
+}
+
+/// Erosion by a (2r+1)² square: a cell survives when the whole square lies
+/// in the mask (squares that leave the grid fail).
+pub fn erode(w: usize, h: usize, mask: &[bool], r: usize, table: &mut Vec<u32>, out: &mut Vec<bool>) {
+    sat(w, h, mask, table);
+    let full = ((2 * r + 1) * (2 * r + 1)) as u32;
+    out.clear();
+    out.extend((0..w * h).map(|i| window(table, w, h, i % w, i / w, r) == full));
+}
+
+/// Dilation by a (2r+1)² square.
+pub fn dilate(w: usize, h: usize, mask: &[bool], r: usize, table: &mut Vec<u32>, out: &mut Vec<bool>) {
+    sat(w, h, mask, table);
+    out.clear();
+    out.extend((0..w * h).map(|i| window(table, w, h, i % w, i / w, r) > 0));
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn opening_removes_thin_parts_and_keeps_blocks() {
+        let (w, h) = (30, 20);
+        let mut m = vec![false; w * h];
+        for y in 2..18 {
+            for x in 2..14 {
+                m[x + w * y] = true; // a 12x16 block
+            }
+        }
+        for x in 14..28 {
+            m[x + w * 10] = true; // a one-cell arm
+        }
+        let (mut t, mut e, mut o) = (Vec::new(), Vec::new(), Vec::new());
+        erode(w, h, &m, 3, &mut t, &mut e);
+        dilate(w, h, &e, 3, &mut t, &mut o);
+        assert!(o[8 + w * 10] && o[2 + w * 2] && o[13 + w * 17], "the block survives whole");
+        assert!(!o[20 + w * 10], "the arm is gone");
+        assert_eq!(o.iter().filter(|&&b| b).count(), 12 * 16);
+    }
+
+    #[test]
+    fn components_split_on_depth_jumps() {
+        let (w, h) = (6, 1);
+        let m = vec![true; 6];
+        let z = vec![1000.0, 1010.0, 1020.0, 1500.0, 1505.0, 1510.0];
+        let (mut labels, mut stack) = (Vec::new(), Vec::new());
+        let sizes = components(w, h, &m, &z, 60.0, &mut labels, &mut stack);
+        assert_eq!(sizes, vec![3, 3]);
+        assert_eq!(labels, vec![0, 0, 0, 1, 1, 1]);
+    }
+}

@@ -1,0 +1,569 @@
+//! `loupe compare`: two benchmark results metric by metric, with a verdict
+//! per metric and an exit status a CI job can gate on, or (`--history`)
+//! every result in a folder plotted over time.
+//!
+//! Per metric the ratio is median(new) / median(base), with a 95 %
+//! percentile-bootstrap interval (each run's frames resampled on its own)
+//! and the Mann–Whitney p-value beside it. A metric is **slower** when the
+//! interval lies wholly above 1 (the change is real) and the ratio exceeds
+//! 1 + threshold (it matters); **faster** symmetrically; **same** otherwise.
+//! Exit status: 1 when any metric is slower, 0 otherwise, 2 on bad input
+//! (unreadable files, other schemas, different scenes or devices without
+//! `--force`, nothing in common).
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use serde_json::Value;
+
+use super::json::{self, BenchFile, ScenarioResult};
+use super::plot::{self, HistoryPoint, Series};
+use super::stats::{bootstrap_ratio_ci, mann_whitney, median, seed_for, CONFIDENCE, RESAMPLES};
+
+#[derive(clap::Args, Debug)]
+pub struct CompareArgs {
+    /// The base result (schema loupe-bench/1).
+    pub base: Option<PathBuf>,
+    /// The new result.
+    pub new: Option<PathBuf>,
+    /// A change smaller than this is "same": "3%" or a fraction "0.03".
+    #[arg(long, default_value = "5%", value_parser = parse_threshold)]
+    pub threshold: f64,
+    /// Also write the table as Markdown to FILE ("-" for standard output).
+    #[arg(long, value_name = "FILE")]
+    pub markdown: Option<PathBuf>,
+    /// Compare even when the scenes or the devices differ.
+    #[arg(long)]
+    pub force: bool,
+    /// Plot every result in DIR over time (PNG) instead of comparing two.
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["base", "new"])]
+    pub history: Option<PathBuf>,
+    /// The history plot's file [default: DIR/history.png].
+    #[arg(short, long, value_name = "FILE", requires = "history")]
+    pub output: Option<PathBuf>,
+    /// The metric the history plots.
+    #[arg(long, default_value = json::GPU_FRAME, requires = "history")]
+    pub metric: String,
+}
+
+/// "3%" → 0.03; "0.03" → 0.03; in [0, 10).
+pub fn parse_threshold(s: &str) -> Result<f64, String> {
+    let t = s.trim();
+    let v = match t.strip_suffix('%') {
+        Some(p) => p.trim().parse::<f64>().map(|x| x / 100.0),
+        None => t.parse::<f64>(),
+    };
+    match v {
+        Ok(x) if x.is_finite() && (0.0..10.0).contains(&x) => Ok(x),
+        _ => Err(format!("expected a percentage like \"3%\" or a fraction like 0.03, found {s:?}")),
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Verdict {
+    Faster,
+    Slower,
+    Same,
+}
+
+impl Verdict {
+    pub fn word(self) -> &'static str {
+        match self {
+            Verdict::Faster => "faster",
+            Verdict::Slower => "slower",
+            Verdict::Same => "same",
+        }
+    }
+}
+
+/// The verdict for a time ratio new/base with its interval.
+pub fn verdict(ratio: f64, ci: (f64, f64), threshold: f64) -> Verdict {
+    if ci.0 > 1.0 && ratio > 1.0 + threshold {
+        Verdict::Slower
+    } else if ci.1 < 1.0 && ratio < 1.0 - threshold {
+        Verdict::Faster
+    } else {
+        Verdict::Same
+    }
+}
+
+/// One metric of one scenario in both runs.
+#[derive(Clone, Debug)]
+pub struct Row {
+    pub dataset: String,
+    pub scenario: String,
+    pub metric: String,
+    pub base_median: f64,
+    pub new_median: f64,
+    pub ratio: f64,
+    pub ci: (f64, f64),
+    pub p: f64,
+    pub verdict: Verdict,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum CompareError {
+    #[error(transparent)]
+    Schema(#[from] json::SchemaError),
+    #[error(
+        "the runs are on different devices: base {base}, new {new} (timings do not compare; --force to compare anyway)"
+    )]
+    Device { base: String, new: String },
+    #[error(transparent)]
+    Scene(Box<SceneMismatch>),
+    #[error("{base_file} and {new_file} have no scenario on the same dataset in common (base: {base}; new: {new})")]
+    Disjoint { base_file: String, new_file: String, base: String, new: String },
+    #[error("{dir}: {why}")]
+    History { dir: String, why: String },
+    #[error("{0}")]
+    Usage(String),
+    #[error(transparent)]
+    Plot(#[from] plot::PlotError),
+    #[error("{file}: {source}")]
+    Write {
+        file: String,
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+/// The same dataset and scenario with different scenes in the two runs.
+#[derive(Debug, thiserror::Error)]
+#[error(
+    "{dataset}/{scenario}: the scenes differ (scene_hash {base_hash} in {base_file}, {new_hash} in {new_file}; {diff}); --force to compare anyway"
+)]
+pub struct SceneMismatch {
+    pub dataset: String,
+    pub scenario: String,
+    pub base_file: String,
+    pub new_file: String,
+    pub base_hash: String,
+    pub new_hash: String,
+    pub diff: String,
+}
+
+fn results(b: &BenchFile) -> BTreeMap<(String, String), &ScenarioResult> {
+    b.groups.iter().flat_map(|g| g.results.iter().map(move |r| ((g.dataset.clone(), r.scenario.clone()), r))).collect()
+}
+
+/// Up to three paths where two JSON values differ, "path: a vs b".
+pub fn json_diff(a: &Value, b: &Value) -> String {
+    fn walk(a: &Value, b: &Value, path: String, out: &mut Vec<String>) {
+        if out.len() >= 3 || a == b {
+            return;
+        }
+        match (a, b) {
+            (Value::Object(x), Value::Object(y)) => {
+                let keys: std::collections::BTreeSet<&String> = x.keys().chain(y.keys()).collect();
+                for k in keys {
+                    let p = if path.is_empty() { k.clone() } else { format!("{path}.{k}") };
+                    walk(x.get(k).unwrap_or(&Value::Null), y.get(k).unwrap_or(&Value::Null), p, out);
+                }
+            }
+            (Value::Array(x), Value::Array(y)) if x.len() == y.len() && x.len() > 16 => {
+                for (i, (u, v)) in x.iter().zip(y).enumerate() {
+                    walk(u, v, format!("{path}[{i}]"), out);
+                }
+            }
+            _ => {
+                let short = |v: &Value| {
+                    let s = v.to_string();
+                    if s.len() > 60 {
+                        format!("{}…", &s[..s.char_indices().nth(57).map_or(s.len(), |c| c.0)])
+                    } else {
+                        s
+                    }
+                };
+                out.push(format!("{path}: {} vs {}", short(a), short(b)));
+            }
+        }
+    }
+    let mut out = Vec::new();
+    walk(a, b, String::new(), &mut out);
+    if out.is_empty() {
+        "the scenario parameters differ".into()
+    } else {
+        out.join("; ")
+    }
+}
+
+/// Rows for every metric of every (dataset, scenario) in both runs.
+pub fn compare_runs(
+    base: &BenchFile,
+    new: &BenchFile,
+    names: (&str, &str),
+    threshold: f64,
+    force: bool,
+) -> Result<Vec<Row>, CompareError> {
+    if !force && base.device.identity() != new.device.identity() {
+        return Err(CompareError::Device { base: base.device.identity(), new: new.device.identity() });
+    }
+    let (rb, rn) = (results(base), results(new));
+    let keys: Vec<&(String, String)> = rb.keys().filter(|k| rn.contains_key(*k)).collect();
+    if keys.is_empty() {
+        let list = |m: &BTreeMap<(String, String), &ScenarioResult>| {
+            m.keys().map(|(d, s)| format!("{d}/{s}")).collect::<Vec<_>>().join(", ")
+        };
+        return Err(CompareError::Disjoint {
+            base_file: names.0.into(),
+            new_file: names.1.into(),
+            base: list(&rb),
+            new: list(&rn),
+        });
+    }
+    let mut rows = Vec::new();
+    for key in keys {
+        let (b, n) = (rb[key], rn[key]);
+        if !force && b.scene_hash != n.scene_hash {
+            let to = |r: &ScenarioResult| serde_json::json!({ "scene": r.scene, "params": r.params });
+            return Err(CompareError::Scene(Box::new(SceneMismatch {
+                dataset: key.0.clone(),
+                scenario: key.1.clone(),
+                base_file: names.0.into(),
+                new_file: names.1.into(),
+                base_hash: b.scene_hash.clone(),
+                new_hash: n.scene_hash.clone(),
+                diff: json_diff(&to(b), &to(n)),
+            })));
+        }
+        for metric in json::metric_names(&b.passes) {
+            if !n.metrics.contains_key(&metric) || !b.metrics.contains_key(&metric) {
+                continue;
+            }
+            let (xb, xn) = (b.series(&metric), n.series(&metric));
+            let (mb, mn) = (median(&xb), median(&xn));
+            if !(mb > 0.0 && mn.is_finite()) {
+                continue;
+            }
+            let seed = seed_for(&format!("{}/{}:{metric}", key.0, key.1));
+            let ci = bootstrap_ratio_ci(&xb, &xn, RESAMPLES, CONFIDENCE, seed);
+            let ratio = mn / mb;
+            rows.push(Row {
+                dataset: key.0.clone(),
+                scenario: key.1.clone(),
+                metric,
+                base_median: mb,
+                new_median: mn,
+                ratio,
+                ci,
+                p: mann_whitney(&xn, &xb).p,
+                verdict: verdict(ratio, ci, threshold),
+            });
+        }
+    }
+    Ok(rows)
+}
+
+fn cells(r: &Row) -> [String; 9] {
+    [
+        r.dataset.clone(),
+        r.scenario.clone(),
+        r.metric.clone(),
+        format!("{:.3}", r.base_median),
+        format!("{:.3}", r.new_median),
+        format!("{:.3}", r.ratio),
+        format!("[{:.3}, {:.3}]", r.ci.0, r.ci.1),
+        format!("{:.3}", r.p),
+        r.verdict.word().to_string(),
+    ]
+}
+
+const HEADER: [&str; 9] =
+    ["dataset", "scenario", "metric", "base ms", "new ms", "new/base", "95% CI", "p (M-W)", "verdict"];
+
+pub fn text_table(rows: &[Row]) -> String {
+    let all: Vec<[String; 9]> = std::iter::once(HEADER.map(String::from)).chain(rows.iter().map(cells)).collect();
+    let widths: Vec<usize> = (0..9).map(|c| all.iter().map(|r| r[c].chars().count()).max().unwrap_or(0)).collect();
+    let mut s = String::new();
+    for r in &all {
+        let line: Vec<String> =
+            r.iter()
+                .enumerate()
+                .map(|(c, v)| {
+                    if c < 3 || c == 8 {
+                        format!("{v:<w$}", w = widths[c])
+                    } else {
+                        format!("{v:>w$}", w = widths[c])
+                    }
+                })
+                .collect();
+        let _ = writeln!(s, "  {}", line.join("  ").trim_end());
+    }
+    s
+}
+
+pub fn markdown_table(rows: &[Row], threshold: f64) -> String {
+    let mut s =
+        format!("Threshold {:.1} %; ratio = median new / median base, 95 % bootstrap CI.\n\n", threshold * 100.0);
+    let _ = writeln!(s, "| {} |", HEADER.join(" | "));
+    let _ = writeln!(s, "|{}|", ["---", "---", "---", "---:", "---:", "---:", "---:", "---:", "---"].join("|"));
+    for r in rows {
+        let mut c = cells(r);
+        if r.verdict != Verdict::Same {
+            c[8] = format!("**{}**", c[8]);
+        }
+        let _ = writeln!(s, "| {} |", c.join(" | "));
+    }
+    s
+}
+
+fn two_runs(args: &CompareArgs, base: &Path, new: &Path) -> Result<i32, CompareError> {
+    let (bn, nn) = (base.display().to_string(), new.display().to_string());
+    let b = json::load(base)?;
+    let n = json::load(new)?;
+    let rows = compare_runs(&b, &n, (&bn, &nn), args.threshold, args.force)?;
+    println!(
+        "base {bn} (commit {}), new {nn} (commit {}), threshold {:.1} %",
+        short_commit(&b.git_commit),
+        short_commit(&n.git_commit),
+        args.threshold * 100.0
+    );
+    print!("{}", text_table(&rows));
+    if let Some(md) = &args.markdown {
+        let text = markdown_table(&rows, args.threshold);
+        if md.as_os_str() == "-" {
+            print!("{text}");
+        } else {
+            json::write_atomic(md, text.as_bytes())
+                .map_err(|source| CompareError::Write { file: md.display().to_string(), source })?;
+        }
+    }
+    let slower: Vec<String> = rows
+        .iter()
+        .filter(|r| r.verdict == Verdict::Slower)
+        .map(|r| format!("{}/{} {}", r.dataset, r.scenario, r.metric))
+        .collect();
+    if slower.is_empty() {
+        println!("no metric is slower beyond {:.1} %", args.threshold * 100.0);
+        Ok(0)
+    } else {
+        println!("slower beyond {:.1} %: {}", args.threshold * 100.0, slower.join(", "));
+        Ok(1)
+    }
+}
+
+fn short_commit(c: &str) -> &str {
+    &c[..c.len().min(10)]
+}
+
+/// Reads every `loupe-bench/1` file in `dir` (others are reported and
+/// skipped), oldest first.
+pub fn load_history(dir: &Path) -> Result<Vec<(PathBuf, BenchFile)>, CompareError> {
+    let err = |why: String| CompareError::History { dir: dir.display().to_string(), why };
+    let entries = std::fs::read_dir(dir).map_err(|e| err(format!("cannot read the folder: {e}")))?;
+    let mut runs = Vec::new();
+    let mut paths: Vec<PathBuf> = entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "json"))
+        .collect();
+    paths.sort();
+    for p in paths {
+        match json::load(&p) {
+            Ok(b) => runs.push((p, b)),
+            Err(e) => eprintln!("loupe compare: skipping {e}"),
+        }
+    }
+    if runs.is_empty() {
+        return Err(err("expected .json files of schema loupe-bench/1, found none".into()));
+    }
+    runs.sort_by(|a, b| a.1.created_unix_s.cmp(&b.1.created_unix_s).then_with(|| a.0.cmp(&b.0)));
+    Ok(runs)
+}
+
+/// One series per dataset/scenario and scene: (run index, median, p5,
+/// p95). A name whose scene changed between runs gets one series per
+/// scene, labelled with the start of its hash, so unlike runs are not joined.
+pub fn history_series(runs: &[(PathBuf, BenchFile)], metric: &str) -> Vec<Series> {
+    let mut by_key: BTreeMap<(String, String), Vec<HistoryPoint>> = BTreeMap::new();
+    for (i, (_, b)) in runs.iter().enumerate() {
+        for g in &b.groups {
+            for r in &g.results {
+                if let Some(s) = r.metrics.get(metric).filter(|s| s.n > 0) {
+                    let key = (format!("{}/{}", g.dataset, r.scenario), r.scene_hash.clone());
+                    by_key.entry(key).or_default().push((i, s.median, s.p5, s.p95));
+                }
+            }
+        }
+    }
+    let scenes = |name: &str| by_key.keys().filter(|k| k.0 == name).count();
+    by_key
+        .iter()
+        .map(|((name, hash), points)| {
+            let name = if scenes(name) > 1 {
+                format!("{name} [{}]", hash.trim_start_matches("fnv1a64:").chars().take(6).collect::<String>())
+            } else {
+                name.clone()
+            };
+            Series { name, points: points.clone() }
+        })
+        .collect()
+}
+
+/// A run's label on the history plot: its commit, or its file's name.
+fn run_label(path: &Path, b: &BenchFile) -> String {
+    if b.git_commit != "unknown" {
+        b.git_commit.chars().take(7).collect()
+    } else {
+        path.file_stem().map_or_else(String::new, |s| s.to_string_lossy().into_owned())
+    }
+}
+
+fn history(args: &CompareArgs, dir: &Path) -> Result<i32, CompareError> {
+    let runs = load_history(dir)?;
+    let series = history_series(&runs, &args.metric);
+    let labels: Vec<String> = runs.iter().map(|(p, b)| run_label(p, b)).collect();
+    println!("{} runs in {}; {} (median ms, by run):", runs.len(), dir.display(), args.metric);
+    for s in &series {
+        let v: Vec<String> = s.points.iter().map(|p| format!("{}:{:.3}", labels[p.0], p.1)).collect();
+        println!("  {:<28} {}", s.name, v.join("  "));
+    }
+    let out = args.output.clone().unwrap_or_else(|| dir.join("history.png"));
+    let device = runs.last().map(|r| r.1.device.name.clone()).unwrap_or_default();
+    plot::history_png(
+        &out,
+        &format!("{} per run — {device}", args.metric),
+        &labels,
+        &series,
+        &format!("{} (ms)", args.metric),
+    )?;
+    println!("wrote {}", out.display());
+    Ok(0)
+}
+
+fn dispatch(args: &CompareArgs) -> Result<i32, CompareError> {
+    match (&args.history, &args.base, &args.new) {
+        (Some(dir), None, None) => history(args, dir),
+        (None, Some(b), Some(n)) => two_runs(args, b, n),
+        _ => Err(CompareError::Usage(
+            "expected two result files (loupe compare BASE.json NEW.json) or --history DIR".into(),
+        )),
+    }
+}
+
+/// `loupe compare`; returns the exit status.
+pub fn run(args: &CompareArgs) -> i32 {
+    match dispatch(args) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("loupe compare: {e}");
+            2
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bench::json::tests_support::synthetic;
+    use crate::bench::stats::Rng;
+
+    fn noisy(rng: &mut Rng, n: usize, median: f64) -> Vec<f64> {
+        (0..n).map(|_| median * (0.02 * rng.normal()).exp()).collect()
+    }
+
+    fn args(base: PathBuf, new: PathBuf) -> CompareArgs {
+        CompareArgs {
+            base: Some(base),
+            new: Some(new),
+            threshold: 0.05,
+            markdown: None,
+            force: false,
+            history: None,
+            output: None,
+            metric: json::GPU_FRAME.into(),
+        }
+    }
+
+    fn write(dir: &Path, name: &str, b: &BenchFile) -> PathBuf {
+        let p = dir.join(name);
+        json::write_atomic(&p, &serde_json::to_vec_pretty(b).unwrap()).unwrap();
+        p
+    }
+
+    #[test]
+    fn thresholds_and_verdicts() {
+        assert_eq!(parse_threshold("3%"), Ok(0.03));
+        assert_eq!(parse_threshold("0.03"), Ok(0.03));
+        assert!(parse_threshold("-1%").is_err() && parse_threshold("x").is_err());
+        assert_eq!(verdict(1.10, (1.08, 1.12), 0.05), Verdict::Slower);
+        assert_eq!(verdict(1.10, (0.98, 1.2), 0.05), Verdict::Same);
+        assert_eq!(verdict(1.03, (1.02, 1.04), 0.05), Verdict::Same);
+        assert_eq!(verdict(0.90, (0.88, 0.92), 0.05), Verdict::Faster);
+    }
+
+    /// The three cases on synthetic files, through the same entry
+    /// point as the command line.
+    #[test]
+    fn slowdown_exits_1_identical_exits_0_mismatch_exits_2() {
+        let dir = std::env::temp_dir().join(format!("loupe-compare-unit-{}", std::process::id()));
+        let mut rng = Rng::new(11);
+        let base = synthetic(&[("plain", noisy(&mut rng, 30, 20.0))]);
+        let same = synthetic(&[("plain", noisy(&mut rng, 30, 20.0))]);
+        let slow = synthetic(&[("plain", noisy(&mut rng, 30, 22.0))]);
+        let (pb, ps, pl) =
+            (write(&dir, "base.json", &base), write(&dir, "same.json", &same), write(&dir, "slow.json", &slow));
+        assert_eq!(run(&args(pb.clone(), ps)), 0);
+        assert_eq!(run(&args(pb.clone(), pl.clone())), 1);
+        let rows = compare_runs(&base, &slow, ("b", "n"), 0.05, false).unwrap();
+        let r = rows.iter().find(|r| r.metric == "raycast").unwrap();
+        assert!(r.ci.0 < 1.1 && 1.1 < r.ci.1 && r.p < 1e-6, "{r:?}");
+        // A different scene is refused, naming the field that differs.
+        let mut other = slow.clone();
+        let res = &mut other.groups[0].results[0];
+        res.scene.quality.step_voxels = 0.25;
+        res.scene_hash = res.scene.hash(&res.params);
+        let po = write(&dir, "other.json", &other);
+        assert_eq!(run(&args(pb.clone(), po.clone())), 2);
+        let e = compare_runs(&base, &other, ("b", "n"), 0.05, false).unwrap_err().to_string();
+        assert!(e.contains("scenes differ") && e.contains("scene.quality.step_voxels: 0.5 vs 0.25"), "{e}");
+        assert_eq!(run(&CompareArgs { force: true, ..args(pb.clone(), po) }), 1);
+        let mut dev = same.clone();
+        dev.device.name = "another GPU".into();
+        let e = compare_runs(&base, &dev, ("b", "n"), 0.05, false).unwrap_err().to_string();
+        assert!(e.contains("different devices"), "{e}");
+        assert_eq!(run(&args(pb, dir.join("missing.json"))), 2);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn markdown_marks_changes() {
+        let mut rng = Rng::new(5);
+        let base = synthetic(&[("plain", noisy(&mut rng, 20, 10.0))]);
+        let fast = synthetic(&[("plain", noisy(&mut rng, 20, 8.0))]);
+        let rows = compare_runs(&base, &fast, ("b", "n"), 0.03, false).unwrap();
+        let md = markdown_table(&rows, 0.03);
+        assert!(md.contains("| phantom | plain | raycast |") && md.contains("**faster**"), "{md}");
+        assert!(text_table(&rows).contains("verdict"));
+    }
+
+    #[test]
+    fn history_orders_runs_by_time() {
+        let dir = std::env::temp_dir().join(format!("loupe-history-unit-{}", std::process::id()));
+        let mut rng = Rng::new(9);
+        for (i, m) in [12.0, 10.0, 11.0].iter().enumerate() {
+            let mut b = synthetic(&[("plain", noisy(&mut rng, 5, *m))]);
+            b.created_unix_s = 1000 - i as u64;
+            write(&dir, &format!("run{i}.json"), &b);
+        }
+        std::fs::write(dir.join("notes.json"), "{}").unwrap();
+        let mut changed = synthetic(&[("plain", noisy(&mut rng, 5, 30.0))]);
+        changed.created_unix_s = 2000;
+        let r = &mut changed.groups[0].results[0];
+        r.scene.width = 64;
+        r.scene_hash = r.scene.hash(&r.params);
+        write(&dir, "run3.json", &changed);
+        let runs = load_history(&dir).unwrap();
+        assert_eq!(runs.len(), 4);
+        assert!(runs[0].0.ends_with("run2.json") && runs[3].0.ends_with("run3.json"));
+        let mut s = history_series(&runs, "raycast");
+        assert_eq!(s.len(), 2, "one series per scene");
+        s.sort_by_key(|x| x.points.len());
+        assert!(s[0].name.starts_with("phantom/plain ["), "{}", s[0].name);
+        assert_eq!(s[0].points.iter().map(|p| p.0).collect::<Vec<_>>(), [3]);
+        assert_eq!(s[1].points.iter().map(|p| p.0).collect::<Vec<_>>(), [0, 1, 2]);
+        assert!((s[1].points[0].1 - 11.0).abs() < 1.0);
+        assert_eq!(run_label(&runs[0].0, &runs[0].1), "0123456");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}

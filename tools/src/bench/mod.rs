@@ -1,0 +1,567 @@
+//! Measurement: `loupe bench` (named scenarios, per-pass GPU times, JSON
+//! schema `loupe-bench/1`, Chrome traces), `loupe compare` (two runs, or a
+//! folder of runs over time) and `loupe sweep` (quality knobs against the
+//! f64 reference, with a Pareto plot).
+//!
+//! Claims about speed are ratios measured in one run: a variant scenario
+//! and its base take turns frame by frame (A B A B …), so the machine's
+//! drift cancels in the per-pair ratio.
+
+pub mod compare;
+pub mod json;
+pub mod plot;
+pub mod scenarios;
+pub mod stats;
+pub mod sweep;
+pub mod trace;
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::time::{Instant, SystemTime, UNIX_EPOCH};
+
+use anyhow::{bail, Context as _, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use loupe_engine::gpu::{Context, ContextOptions};
+use loupe_engine::scene::{HULL_VERTEX_LIMITS, IMAGE_SIZE_LIMITS, PHANTOM_SIDE_MAX, PHANTOM_VOXELS_MAX, STEP_LIMITS};
+
+pub use compare::CompareArgs;
+pub use sweep::SweepArgs;
+
+use json::{BenchFile, DeviceInfo, FrameRecord, Group, HostInfo, ScenarioResult, SceneInfo, Settings, Skipped};
+use scenarios::{DatasetOptions, GroupPlan, Scenario, Workload};
+use stats::{paired_ratio, seed_for};
+
+/// Frames per scenario when neither `--frames` nor `--time` is given.
+pub const DEFAULT_FRAMES: u32 = 30;
+/// The most frames a time budget may run to.
+const FRAMES_CAP: u32 = 100_000;
+
+#[derive(clap::Args, Debug)]
+#[command(after_help = scenarios::help_text())]
+pub struct BenchArgs {
+    /// Scenario to run (repeatable). A variant runs interleaved with its base.
+    #[arg(long = "scenario", value_name = "NAME")]
+    pub scenarios: Vec<String>,
+    /// A named set of scenarios: `dissertation` (on phantom and head-ct unless --dataset is given).
+    #[arg(long, value_name = "NAME")]
+    pub builtin: Option<String>,
+    /// Dataset to run on (repeatable): phantom, head-ct [default: phantom; with --builtin, both].
+    #[arg(long = "dataset", value_name = "NAME")]
+    pub datasets: Vec<String>,
+    /// Image size, WxH [default: the dataset's, 512x512].
+    #[arg(long, value_name = "WxH", value_parser = parse_size)]
+    pub size: Option<(u32, u32)>,
+    /// Timed frames per scenario [default: 30, or as many as --time allows].
+    #[arg(long)]
+    pub frames: Option<u32>,
+    /// Untimed frames per scenario first (pipelines, caches).
+    #[arg(long, default_value_t = 3)]
+    pub warmup: u32,
+    /// Time budget in seconds for the timed frames (stops after the round that crosses it).
+    #[arg(long, value_name = "SECONDS")]
+    pub time: Option<f64>,
+    /// Phantom voxels per axis, XxYxZ, keeping its physical size [default: 512x512x345].
+    #[arg(long, value_name = "XxYxZ", value_parser = parse_dims)]
+    pub phantom_dims: Option<[u32; 3]>,
+    /// Sample step in voxels (overrides the dataset's scene).
+    #[arg(long)]
+    pub step: Option<f64>,
+    /// Proxy hull vertex budget (overrides the dataset's scene).
+    #[arg(long)]
+    pub hull_vertices: Option<u32>,
+    /// Turn the per-pixel jitter of the first sample off.
+    #[arg(long)]
+    pub no_jitter: bool,
+    /// Write the result (schema loupe-bench/1) to this file.
+    #[arg(long, value_name = "FILE")]
+    pub json: Option<PathBuf>,
+    /// Write a Chrome trace-event file (Perfetto, chrome://tracing).
+    #[arg(long, value_name = "FILE")]
+    pub trace: Option<PathBuf>,
+}
+
+/// "WxH" → (w, h), each within the scene file's image size limits.
+pub fn parse_size(s: &str) -> std::result::Result<(u32, u32), String> {
+    let parts: Vec<&str> = s.split(['x', 'X', '×']).collect();
+    let bad =
+        || format!("expected WIDTHxHEIGHT with sides {}..={}, found {s:?}", IMAGE_SIZE_LIMITS.0, IMAGE_SIZE_LIMITS.1);
+    let [w, h] = parts.as_slice() else { return Err(bad()) };
+    let (w, h) = (w.trim().parse::<u32>().map_err(|_| bad())?, h.trim().parse::<u32>().map_err(|_| bad())?);
+    let ok = |v: u32| (IMAGE_SIZE_LIMITS.0..=IMAGE_SIZE_LIMITS.1).contains(&v);
+    if ok(w) && ok(h) {
+        Ok((w, h))
+    } else {
+        Err(bad())
+    }
+}
+
+/// "XxYxZ" → dims, each side 1..=PHANTOM_SIDE_MAX and at most PHANTOM_VOXELS_MAX in all.
+pub fn parse_dims(s: &str) -> std::result::Result<[u32; 3], String> {
+    let bad = || {
+        format!("expected XxYxZ voxels, each 1..={PHANTOM_SIDE_MAX}, at most {PHANTOM_VOXELS_MAX} in all, found {s:?}")
+    };
+    let v: Vec<u32> = s
+        .split(['x', 'X', '×'])
+        .map(|p| p.trim().parse::<u32>())
+        .collect::<std::result::Result<_, _>>()
+        .map_err(|_| bad())?;
+    let [x, y, z] = v.as_slice() else { return Err(bad()) };
+    let d = [*x, *y, *z];
+    let total: u64 = d.iter().map(|&a| a as u64).product();
+    if d.iter().all(|&a| (1..=PHANTOM_SIDE_MAX).contains(&a)) && total <= PHANTOM_VOXELS_MAX {
+        Ok(d)
+    } else {
+        Err(bad())
+    }
+}
+
+/// Checks the numeric overrides shared by `bench` and `sweep`.
+fn dataset_options(
+    size: Option<(u32, u32)>,
+    phantom_dims: Option<[u32; 3]>,
+    step: Option<f64>,
+    hull_vertices: Option<u32>,
+    jitter: Option<bool>,
+) -> Result<DatasetOptions> {
+    if let Some(s) = step {
+        if !(s.is_finite() && (STEP_LIMITS.0..=STEP_LIMITS.1).contains(&s)) {
+            bail!("--step: expected a number of voxels in {}..={}, found {s}", STEP_LIMITS.0, STEP_LIMITS.1);
+        }
+    }
+    if let Some(v) = hull_vertices {
+        if !(HULL_VERTEX_LIMITS.0..=HULL_VERTEX_LIMITS.1).contains(&v) {
+            bail!("--hull-vertices: expected {}..={}, found {v}", HULL_VERTEX_LIMITS.0, HULL_VERTEX_LIMITS.1);
+        }
+    }
+    Ok(DatasetOptions { phantom_dims, size, step_voxels: step, hull_vertices, jitter, ert_threshold: None })
+}
+
+pub fn device_info(ctx: &Context) -> DeviceInfo {
+    let c = &ctx.caps;
+    DeviceInfo {
+        name: c.device_name.clone(),
+        driver_name: c.driver_name.clone(),
+        driver_info: c.driver_info.clone(),
+        driver_version: c.driver_version,
+        api_version: format!("{}.{}.{}", c.api_version.0, c.api_version.1, c.api_version.2),
+        vendor_id: c.vendor_id,
+        device_id: c.device_id,
+        is_cpu: c.is_cpu,
+        timestamp_period_ns: c.timestamp_period_ns,
+        timestamps: c.timestamps,
+    }
+}
+
+pub fn host_info() -> HostInfo {
+    HostInfo {
+        os: std::env::consts::OS.into(),
+        arch: std::env::consts::ARCH.into(),
+        cpus: std::thread::available_parallelism().map_or(1, |n| n.get()),
+    }
+}
+
+/// `git rev-parse HEAD` of the source this binary was built from, else of
+/// the current folder; "unknown" without git.
+pub fn git_commit() -> String {
+    let here = std::env::current_dir().unwrap_or_default();
+    for dir in [PathBuf::from(env!("CARGO_MANIFEST_DIR")), here] {
+        let out = std::process::Command::new("git").args(["rev-parse", "HEAD"]).current_dir(&dir).output();
+        if let Ok(o) = out {
+            let s = String::from_utf8_lossy(&o.stdout).trim().to_string();
+            if o.status.success() && !s.is_empty() {
+                return s;
+            }
+        }
+    }
+    "unknown".into()
+}
+
+pub fn now_unix_s() -> u64 {
+    SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| d.as_secs())
+}
+
+fn bar_style() -> ProgressStyle {
+    ProgressStyle::with_template("{msg:>28} [{bar:32}] {pos}/{len} {elapsed}")
+        .unwrap_or_else(|_| ProgressStyle::default_bar())
+        .progress_chars("=> ")
+}
+
+/// A scenario built and running: its description and its frames so far.
+struct Running {
+    scenario: &'static Scenario,
+    workload: Box<dyn Workload>,
+    scene: SceneInfo,
+    params: BTreeMap<String, serde_json::Value>,
+    setup_ms: f64,
+    passes: Vec<String>,
+    frames: Vec<FrameRecord>,
+}
+
+fn destroy_all(ctx: &Context, running: Vec<Running>) {
+    for r in running {
+        r.workload.destroy(ctx);
+    }
+}
+
+/// How long the timed part of a run goes on.
+#[derive(Clone, Copy, Debug)]
+pub struct Budget {
+    pub frames: u32,
+    pub warmup: u32,
+    pub time_s: Option<f64>,
+}
+
+impl Budget {
+    pub fn new(frames: Option<u32>, warmup: u32, time_s: Option<f64>) -> Result<Budget> {
+        if let Some(t) = time_s {
+            if !(t.is_finite() && t > 0.0) {
+                bail!("--time: expected a positive number of seconds, found {t}");
+            }
+        }
+        let frames = match (frames, time_s) {
+            (Some(0), _) => bail!("--frames: expected at least 1"),
+            (Some(f), _) => f,
+            (None, Some(_)) => FRAMES_CAP,
+            (None, None) => DEFAULT_FRAMES,
+        };
+        Ok(Budget { frames, warmup, time_s })
+    }
+}
+
+/// Builds a group's members and runs them interleaved: each round renders
+/// every member once, in order; rounds before `warmup` are not recorded.
+fn run_group(
+    ctx: &Context,
+    dataset: &str,
+    base_scene: &loupe_engine::scene::Scene,
+    plan: &GroupPlan,
+    budget: Budget,
+    run_start: Instant,
+) -> Result<Group> {
+    let mut running: Vec<Running> = Vec::new();
+    for &sc in &plan.members {
+        let bar = ProgressBar::new(1);
+        bar.set_style(bar_style());
+        bar.set_message(format!("{dataset} {} setup", sc.name));
+        let t = Instant::now();
+        let built = (sc.build)(ctx, base_scene.clone(), &|done, total| {
+            bar.set_length(total.max(1));
+            bar.set_position(done);
+        });
+        bar.finish_and_clear();
+        match built {
+            Ok(b) => {
+                let scene = SceneInfo::of(&b.scene, b.proxy_size.0, b.proxy_size.1);
+                running.push(Running {
+                    scenario: sc,
+                    workload: b.workload,
+                    scene,
+                    params: b.params,
+                    setup_ms: t.elapsed().as_secs_f64() * 1e3,
+                    passes: Vec::new(),
+                    frames: Vec::new(),
+                });
+            }
+            Err(e) => {
+                destroy_all(ctx, running);
+                return Err(anyhow::Error::new(e).context(format!("{dataset}: building scenario {}", sc.name)));
+            }
+        }
+    }
+    let names: Vec<&str> = plan.members.iter().map(|s| s.name).collect();
+    let rounds_max = budget.warmup as u64 + budget.frames as u64;
+    let bar = ProgressBar::new(rounds_max * running.len() as u64);
+    bar.set_style(bar_style());
+    bar.set_message(format!("{dataset} {}", names.join("|")));
+    let mut timed_start: Option<Instant> = None;
+    let mut timed_rounds = 0usize;
+    for round in 0..rounds_max {
+        let timed = round >= budget.warmup as u64;
+        if timed && timed_start.is_none() {
+            timed_start = Some(Instant::now());
+        }
+        for r in running.iter_mut() {
+            let start_ms = run_start.elapsed().as_secs_f64() * 1e3;
+            let frame = match r.workload.render(ctx) {
+                Ok(f) => f,
+                Err(e) => {
+                    bar.finish_and_clear();
+                    let name = r.scenario.name;
+                    destroy_all(ctx, running);
+                    return Err(anyhow::Error::new(e).context(format!("{dataset}: rendering scenario {name}")));
+                }
+            };
+            bar.inc(1);
+            if !timed {
+                continue;
+            }
+            for t in &frame.times {
+                if !r.passes.iter().any(|p| p == t.pass) {
+                    r.passes.push(t.pass.to_string());
+                }
+            }
+            r.frames.push(FrameRecord {
+                index: timed_rounds,
+                start_ms,
+                cpu_ms: frame.cpu_ms,
+                gpu_ms: frame.times.iter().map(|t| (t.pass.to_string(), t.ms)).collect(),
+                nonfinite: frame.nonfinite_count() as u64,
+            });
+        }
+        if timed {
+            timed_rounds += 1;
+            let over = match (budget.time_s, timed_start) {
+                (Some(t), Some(s)) => s.elapsed().as_secs_f64() >= t,
+                _ => false,
+            };
+            if over {
+                break;
+            }
+        }
+    }
+    bar.finish_and_clear();
+    let mut results = Vec::new();
+    for r in running.drain(..) {
+        r.workload.destroy(ctx);
+        let metrics = json::summarize_frames(&r.passes, &r.frames);
+        results.push(ScenarioResult {
+            scenario: r.scenario.name.into(),
+            base: r.scenario.base.map(String::from),
+            scene_hash: r.scene.hash(&r.params),
+            scene: r.scene,
+            params: r.params,
+            setup_ms: r.setup_ms,
+            nonfinite_pixels: r.frames.iter().map(|f| f.nonfinite).sum(),
+            passes: r.passes,
+            frames: r.frames,
+            metrics,
+        });
+    }
+    let mut ratios = BTreeMap::new();
+    for v in &results {
+        let Some(base) = v.base.as_ref().and_then(|b| results.iter().find(|r| &r.scenario == b)) else { continue };
+        let name = format!("{}/{}", v.scenario, base.scenario);
+        let per_metric: BTreeMap<_, _> = json::metric_names(&v.passes)
+            .into_iter()
+            .filter(|m| base.metrics.contains_key(m))
+            .filter_map(|m| {
+                paired_ratio(&v.series(&m), &base.series(&m), seed_for(&format!("{dataset}:{name}:{m}")))
+                    .map(|s| (m, s))
+            })
+            .collect();
+        if !per_metric.is_empty() {
+            ratios.insert(name, per_metric);
+        }
+    }
+    Ok(Group {
+        dataset: dataset.into(),
+        members: names.iter().map(|s| s.to_string()).collect(),
+        rounds: timed_rounds,
+        results,
+        ratios,
+    })
+}
+
+/// The scenarios asked for, in order, and the ones that are not available yet.
+fn requested(args: &BenchArgs) -> Result<(Vec<&'static Scenario>, Vec<Skipped>)> {
+    let mut list = Vec::new();
+    let mut skipped = Vec::new();
+    if let Some(b) = &args.builtin {
+        let Some((_, names)) = scenarios::BUILTINS.iter().find(|(n, _)| n == b) else {
+            let expected = scenarios::BUILTINS.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", ");
+            return Err(scenarios::ScenarioError::UnknownBuiltin { name: b.clone(), expected }.into());
+        };
+        for n in names.iter() {
+            match scenarios::find(n) {
+                Ok(s) => list.push(s),
+                Err(_) => skipped.push(Skipped {
+                    scenario: n.to_string(),
+                    needs: scenarios::PLANNED.iter().find(|p| p.name == *n).map_or("unknown", |p| p.needs).into(),
+                }),
+            }
+        }
+    }
+    for n in &args.scenarios {
+        list.push(scenarios::find(n)?);
+    }
+    if list.is_empty() {
+        bail!(
+            "loupe bench: give --scenario NAME (available: {}) or --builtin dissertation",
+            scenarios::available_names()
+        );
+    }
+    Ok((list, skipped))
+}
+
+/// `loupe bench`.
+pub fn bench(args: &BenchArgs) -> Result<()> {
+    let (list, skipped) = requested(args)?;
+    let budget = Budget::new(args.frames, args.warmup, args.time)?;
+    let opts =
+        dataset_options(args.size, args.phantom_dims, args.step, args.hull_vertices, args.no_jitter.then_some(false))?;
+    let dataset_names: Vec<String> = if !args.datasets.is_empty() {
+        args.datasets.clone()
+    } else if args.builtin.is_some() {
+        scenarios::DATASETS.iter().map(|d| d.name.to_string()).collect()
+    } else {
+        vec!["phantom".into()]
+    };
+    let datasets: Vec<_> = dataset_names.iter().map(|n| scenarios::find_dataset(n)).collect::<Result<_, _>>()?;
+    for s in &skipped {
+        eprintln!("loupe bench: skipping {} (not yet available: needs {})", s.scenario, s.needs);
+    }
+    let plans = scenarios::plan(&list);
+    let mut overrides = BTreeMap::new();
+    if let Some(d) = args.phantom_dims {
+        overrides.insert("phantom_dims".to_string(), serde_json::json!(d));
+    }
+    if let Some(s) = args.step {
+        overrides.insert("step_voxels".to_string(), serde_json::json!(s));
+    }
+    if let Some(v) = args.hull_vertices {
+        overrides.insert("hull_vertices".to_string(), serde_json::json!(v));
+    }
+    if args.no_jitter {
+        overrides.insert("jitter".to_string(), serde_json::json!(false));
+    }
+    let settings = Settings {
+        frames: args.frames.or((args.time.is_none()).then_some(DEFAULT_FRAMES)),
+        warmup: args.warmup,
+        time_budget_s: args.time,
+        size: args.size.map(|(w, h)| [w, h]),
+        builtin: args.builtin.clone(),
+        scenarios: list.iter().map(|s| s.name.to_string()).collect(),
+        datasets: dataset_names.clone(),
+        order: "interleaved".into(),
+        overrides,
+    };
+    let created = now_unix_s();
+    let commit = git_commit();
+    let ctx = Context::new(&ContextOptions::from_env()).context("creating the Vulkan device")?;
+    let device = device_info(&ctx);
+    let run_start = Instant::now();
+    let mut groups = Vec::new();
+    let mut failure = None;
+    'datasets: for d in &datasets {
+        let scene = match scenarios::load_dataset(d, &opts) {
+            Ok(s) => s,
+            Err(e) => {
+                failure = Some(anyhow::Error::new(e));
+                break;
+            }
+        };
+        for p in &plans {
+            match run_group(&ctx, d.name, &scene, p, budget, run_start) {
+                Ok(g) => groups.push(g),
+                Err(e) => {
+                    failure = Some(e);
+                    break 'datasets;
+                }
+            }
+        }
+    }
+    let messages = ctx.messages();
+    drop(ctx);
+    for m in &messages {
+        eprintln!("validation: {m}");
+    }
+    if let Some(e) = failure {
+        return Err(e);
+    }
+    let file = BenchFile {
+        schema: json::SCHEMA.into(),
+        created_unix_s: created,
+        loupe_version: env!("CARGO_PKG_VERSION").into(),
+        git_commit: commit,
+        device,
+        host: host_info(),
+        settings,
+        groups,
+        skipped,
+        validation_messages: messages,
+    };
+    print_summary(&file);
+    if let Some(p) = &args.json {
+        let text = serde_json::to_vec_pretty(&file)?;
+        json::write_atomic(p, &text).with_context(|| format!("writing {}", p.display()))?;
+        println!("wrote {}", p.display());
+    }
+    if let Some(p) = &args.trace {
+        let text = serde_json::to_vec(&trace::trace_json(&file))?;
+        json::write_atomic(p, &text).with_context(|| format!("writing {}", p.display()))?;
+        println!("wrote {}", p.display());
+    }
+    let nonfinite: u64 = file.groups.iter().flat_map(|g| &g.results).map(|r| r.nonfinite_pixels).sum();
+    if nonfinite > 0 {
+        bail!(
+            "{nonfinite} pixels with NaN or Inf (the engine must never emit them); see nonfinite_pixels in the result"
+        );
+    }
+    Ok(())
+}
+
+fn print_summary(b: &BenchFile) {
+    println!("{} · {} · commit {}", b.device.identity(), b.schema, &b.git_commit[..b.git_commit.len().min(12)]);
+    for g in &b.groups {
+        let size = g.results.first().map_or(String::new(), |r| format!("{}×{}", r.scene.width, r.scene.height));
+        let dims = g.results.first().map_or(String::new(), |r| {
+            let d = r.scene.volume.dims;
+            format!("{}×{}×{}", d[0], d[1], d[2])
+        });
+        println!("\n{} ({dims} voxels, {size} pixels): {} rounds of {}", g.dataset, g.rounds, g.members.join(" | "));
+        println!(
+            "  {:<14} {:<10} {:>10} {:>10} {:>10} {:>10}   (ms)",
+            "scenario", "metric", "median", "p5", "p95", "min"
+        );
+        for r in &g.results {
+            for m in json::metric_names(&r.passes) {
+                if let Some(s) = r.metrics.get(&m) {
+                    println!(
+                        "  {:<14} {:<10} {:>10.3} {:>10.3} {:>10.3} {:>10.3}",
+                        r.scenario, m, s.median, s.p5, s.p95, s.min
+                    );
+                }
+            }
+            let nf =
+                if r.nonfinite_pixels == 0 { "0".to_string() } else { format!("{} (must be 0)", r.nonfinite_pixels) };
+            println!(
+                "  {:<14} proxy {} ({} vertices), setup {:.0} ms, non-finite pixels {nf}",
+                r.scenario, r.scene.proxy.kind, r.scene.proxy.vertices, r.setup_ms
+            );
+        }
+        for (name, per) in &g.ratios {
+            for (m, s) in per {
+                println!("  {name:<14} {m:<10} ratio {:.3}  95% CI [{:.3}, {:.3}]", s.median, s.ci95[0], s.ci95[1]);
+            }
+        }
+    }
+    if !b.skipped.is_empty() {
+        let names: Vec<&str> = b.skipped.iter().map(|s| s.scenario.as_str()).collect();
+        println!("\nnot yet available, skipped: {}", names.join(", "));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sizes_and_dims_parse_with_limits() {
+        assert_eq!(parse_size("512x256"), Ok((512, 256)));
+        assert_eq!(parse_size("32×32"), Ok((32, 32)));
+        assert!(parse_size("0x5").unwrap_err().contains("expected WIDTHxHEIGHT"));
+        assert!(parse_size("12").is_err() && parse_size("1x2x3").is_err());
+        assert_eq!(parse_dims("512x512x345"), Ok([512, 512, 345]));
+        assert!(parse_dims("4097x1x1").is_err() && parse_dims("8x8").is_err());
+        assert!(parse_dims("4096x4096x4096").is_err());
+    }
+
+    #[test]
+    fn budgets() {
+        assert_eq!(Budget::new(None, 3, None).unwrap().frames, DEFAULT_FRAMES);
+        assert_eq!(Budget::new(None, 3, Some(2.0)).unwrap().frames, FRAMES_CAP);
+        assert_eq!(Budget::new(Some(5), 0, Some(2.0)).unwrap().frames, 5);
+        assert!(Budget::new(Some(0), 0, None).is_err());
+        assert!(Budget::new(None, 0, Some(-1.0)).is_err());
+    }
+}

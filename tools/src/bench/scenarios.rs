@@ -1,0 +1,406 @@
+//! What `loupe bench` can run: the datasets (the phantom at the
+//! dissertation's CT size, the real head CT) and the scenario table. A
+//! scenario is one entry in [`SCENARIOS`]: its name, the base scenario it
+//! is a variant of (run interleaved with it, reported as `name/base`), and
+//! a function that turns the dataset's scene into something that renders
+//! frames. Scenarios the issue names whose features do not exist yet are
+//! listed in [`PLANNED`] with what they need, so `--help` and the error
+//! for an unknown name can say so; adding one is adding its entry to
+//! [`SCENARIOS`] and removing it from [`PLANNED`].
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use loupe_engine::gpu::{Context, GpuError};
+use loupe_engine::render::{proxy_mesh, Frame, Renderer};
+use loupe_engine::scene::{parse_scene_spec, Camera, DatasetSpec, Proxy, Quality, Scene, SceneError};
+
+/// Something that renders a scenario's frames; it owns its GPU resources.
+pub trait Workload {
+    /// Renders one frame (a scenario that animates advances here).
+    fn render(&mut self, ctx: &Context) -> Result<Frame, GpuError>;
+    fn destroy(self: Box<Self>, ctx: &Context);
+}
+
+/// A scenario ready to run.
+pub struct Built {
+    /// The scene as the scenario renders it (for its description and hash).
+    pub scene: Scene,
+    /// The proxy mesh drawn: vertices, triangles.
+    pub proxy_size: (usize, usize),
+    /// Parameters beyond the scene (lens pose, brush size, …).
+    pub params: BTreeMap<String, serde_json::Value>,
+    pub workload: Box<dyn Workload>,
+}
+
+pub type BuildFn = fn(&Context, Scene, &dyn Fn(u64, u64)) -> Result<Built, GpuError>;
+
+pub struct Scenario {
+    pub name: &'static str,
+    /// The scenario this one is a variant of.
+    pub base: Option<&'static str>,
+    pub about: &'static str,
+    /// Runs whenever its base runs, so their ratio is in every result
+    /// (`plain-box` with `plain`); otherwise only when asked for.
+    pub with_base: bool,
+    pub build: BuildFn,
+}
+
+impl std::fmt::Debug for Scenario {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name)
+    }
+}
+
+/// Every scenario that can run now.
+pub const SCENARIOS: &[Scenario] = &[
+    Scenario {
+        name: "plain",
+        base: None,
+        about: "plain raycasting inside the proxy hull (the dataset's scene as it is)",
+        with_base: false,
+        build: build_plain,
+    },
+    Scenario {
+        name: "plain-box",
+        base: Some("plain"),
+        about: "plain raycasting with the bounding box as the proxy instead of the hull",
+        with_base: true,
+        build: build_plain_box,
+    },
+];
+
+/// A scenario the issue names that waits for a feature.
+pub struct Planned {
+    pub name: &'static str,
+    pub needs: &'static str,
+}
+
+pub const PLANNED: &[Planned] = &[
+    Planned { name: "lens", needs: "the Magic Lens (issue 3)" },
+    Planned { name: "regions-3", needs: "multimodal regions (issue 3)" },
+    Planned { name: "edit-8k", needs: "volume editing (issue 4)" },
+    Planned { name: "edit-30k", needs: "volume editing (issue 4)" },
+    Planned { name: "edit-59k", needs: "volume editing (issue 4)" },
+    Planned { name: "edit-95k", needs: "volume editing (issue 4)" },
+    Planned { name: "brush-small", needs: "volume editing (issue 4)" },
+    Planned { name: "brush-medium", needs: "volume editing (issue 4)" },
+    Planned { name: "brush-large", needs: "volume editing (issue 4)" },
+    Planned { name: "branching-1", needs: "the per-sample branching baseline of regions (issue 3)" },
+    Planned { name: "branching-3", needs: "the per-sample branching baseline of regions (issue 3)" },
+    Planned { name: "branching-8", needs: "the per-sample branching baseline of regions (issue 3)" },
+    Planned { name: "mask-1", needs: "the mask-volume baseline of regions (issue 3)" },
+    Planned { name: "mask-3", needs: "the mask-volume baseline of regions (issue 3)" },
+    Planned { name: "mask-8", needs: "the mask-volume baseline of regions (issue 3)" },
+    Planned { name: "roofline", needs: "a fetch-and-lookup-only raycast shader variant" },
+];
+
+/// `--builtin dissertation`: the dissertation's experiments, in order.
+/// Names not in [`SCENARIOS`] yet are skipped and listed in the result.
+pub const DISSERTATION: &[&str] = &[
+    "plain",
+    "plain-box",
+    "lens",
+    "edit-8k",
+    "edit-30k",
+    "edit-59k",
+    "edit-95k",
+    "brush-small",
+    "brush-medium",
+    "brush-large",
+    "regions-3",
+    "branching-1",
+    "branching-3",
+    "branching-8",
+    "mask-1",
+    "mask-3",
+    "mask-8",
+    "roofline",
+];
+
+pub const BUILTINS: &[(&str, &[&str])] = &[("dissertation", DISSERTATION)];
+
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioError {
+    #[error("--scenario {name}: unknown or not yet available scenario ({why}); available: {available}")]
+    Unknown { name: String, why: String, available: String },
+    #[error("--builtin {name}: unknown builtin; expected one of: {expected}")]
+    UnknownBuiltin { name: String, expected: String },
+    #[error("--dataset {name}: unknown dataset; expected one of: {expected}")]
+    UnknownDataset { name: String, expected: String },
+    #[error("dataset {dataset}: {source}")]
+    Scene {
+        dataset: String,
+        #[source]
+        source: Box<SceneError>,
+    },
+    #[error("dataset {dataset}: {path} not found (expected a file; run datasets-scripts/fetch)")]
+    Missing { dataset: String, path: String },
+}
+
+pub fn available_names() -> String {
+    SCENARIOS.iter().map(|s| s.name).collect::<Vec<_>>().join(", ")
+}
+
+pub fn find(name: &str) -> Result<&'static Scenario, ScenarioError> {
+    if let Some(s) = SCENARIOS.iter().find(|s| s.name == name) {
+        return Ok(s);
+    }
+    let why = match PLANNED.iter().find(|p| p.name == name) {
+        Some(p) => format!("not yet available: needs {}", p.needs),
+        None => "no scenario of that name".into(),
+    };
+    Err(ScenarioError::Unknown { name: name.into(), why, available: available_names() })
+}
+
+/// The text under `loupe bench --help`.
+pub fn help_text() -> String {
+    let mut s = String::from("Scenarios:\n");
+    for sc in SCENARIOS {
+        let base = match (sc.base, sc.with_base) {
+            (Some(b), true) => format!(" [variant of {b}; runs interleaved with it whenever {b} runs]"),
+            (Some(b), false) => format!(" [variant of {b}, run interleaved with it]"),
+            (None, _) => String::new(),
+        };
+        s += &format!("  {:<14} {}{base}\n", sc.name, sc.about);
+    }
+    s += "Not yet available:\n";
+    for p in PLANNED {
+        s += &format!("  {:<14} needs {}\n", p.name, p.needs);
+    }
+    s += "Datasets:\n";
+    for d in DATASETS {
+        s += &format!("  {:<14} {}\n", d.name, d.about);
+    }
+    s += "Builtins:\n  dissertation   every scenario above on phantom and head-ct (those not yet available are skipped and listed)\n";
+    s
+}
+
+/// A base scenario and its variants, in run order.
+pub struct GroupPlan {
+    pub members: Vec<&'static Scenario>,
+}
+
+/// Groups the requested scenarios: each variant joins its base's group
+/// (pulling the base in when it was not asked for), in order of first
+/// mention, and every `with_base` variant of a group's base joins too;
+/// duplicates are dropped.
+pub fn plan(requested: &[&'static Scenario]) -> Vec<GroupPlan> {
+    let mut groups: Vec<GroupPlan> = Vec::new();
+    for &s in requested {
+        let root = root_of(s);
+        let gi = match groups.iter().position(|g| g.members[0].name == root.name) {
+            Some(i) => i,
+            None => {
+                groups.push(GroupPlan { members: vec![root] });
+                groups.len() - 1
+            }
+        };
+        if !groups[gi].members.iter().any(|m| m.name == s.name) {
+            groups[gi].members.push(s);
+        }
+    }
+    for g in &mut groups {
+        let mut i = 0;
+        while i < g.members.len() {
+            let name = g.members[i].name;
+            for v in SCENARIOS.iter().filter(|v| v.with_base && v.base == Some(name)) {
+                if !g.members.iter().any(|m| m.name == v.name) {
+                    g.members.push(v);
+                }
+            }
+            i += 1;
+        }
+    }
+    groups
+}
+
+fn root_of(s: &'static Scenario) -> &'static Scenario {
+    let mut cur = s;
+    // The table is small and acyclic; the bound guards a mistaken entry.
+    for _ in 0..SCENARIOS.len() {
+        match cur.base.and_then(|b| SCENARIOS.iter().find(|x| x.name == b)) {
+            Some(b) => cur = b,
+            None => break,
+        }
+    }
+    cur
+}
+
+/// Settings that replace the dataset scene's own.
+#[derive(Clone, Debug, Default)]
+pub struct DatasetOptions {
+    /// Phantom voxels per axis; the spacing keeps the dissertation's
+    /// physical extent (220 × 220 × 345 mm).
+    pub phantom_dims: Option<[u32; 3]>,
+    pub size: Option<(u32, u32)>,
+    pub step_voxels: Option<f64>,
+    pub hull_vertices: Option<u32>,
+    pub jitter: Option<bool>,
+    pub ert_threshold: Option<f64>,
+}
+
+#[derive(Debug)]
+pub struct Dataset {
+    pub name: &'static str,
+    pub about: &'static str,
+    /// The scene file it is made from, shipped in tools/scenes.
+    pub scene_file: &'static str,
+    pub scene_text: &'static str,
+}
+
+pub const DATASETS: &[Dataset] = &[
+    Dataset {
+        name: "phantom",
+        about: "Shepp–Logan phantom, 512×512×345 voxels of 0.4297×0.4297×1.0 mm (--phantom-dims scales it)",
+        scene_file: "phantom-dissertation.toml",
+        scene_text: include_str!("../../scenes/phantom-dissertation.toml"),
+    },
+    Dataset {
+        name: "head-ct",
+        about: "the InVesalius head CT (256×256×108, CT-Bone, shaded; datasets-scripts/fetch)",
+        scene_file: "head-ct.toml",
+        scene_text: include_str!("../../scenes/head-ct.toml"),
+    },
+];
+
+/// The dissertation's CT grid, the phantom's default.
+pub const DISSERTATION_DIMS: [u32; 3] = [512, 512, 345];
+pub const DISSERTATION_SPACING: [f64; 3] = [0.4297, 0.4297, 1.0];
+
+pub fn find_dataset(name: &str) -> Result<&'static Dataset, ScenarioError> {
+    DATASETS.iter().find(|d| d.name == name).ok_or_else(|| ScenarioError::UnknownDataset {
+        name: name.into(),
+        expected: DATASETS.iter().map(|d| d.name).collect::<Vec<_>>().join(", "),
+    })
+}
+
+fn scenes_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes")
+}
+
+/// Loads a dataset's scene with the overrides applied.
+pub fn load_dataset(d: &Dataset, o: &DatasetOptions) -> Result<Scene, ScenarioError> {
+    let wrap = |e: SceneError| ScenarioError::Scene { dataset: d.name.into(), source: Box::new(e) };
+    let file = scenes_dir().join(d.scene_file);
+    let mut spec = parse_scene_spec(d.scene_text, &file.display().to_string()).map_err(wrap)?;
+    match &mut spec.dataset {
+        DatasetSpec::Phantom { dims, spacing } => {
+            if let Some(n) = o.phantom_dims {
+                *spacing =
+                    std::array::from_fn(|a| DISSERTATION_SPACING[a] * DISSERTATION_DIMS[a] as f64 / n[a].max(1) as f64);
+                *dims = n;
+            }
+        }
+        DatasetSpec::Path(p) => {
+            let full = scenes_dir().join(&*p);
+            if !full.is_file() {
+                return Err(ScenarioError::Missing { dataset: d.name.into(), path: full.display().to_string() });
+            }
+        }
+    }
+    let mut scene = spec.resolve(&scenes_dir()).map_err(wrap)?;
+    if let Some((w, h)) = o.size {
+        scene.width = w;
+        scene.height = h;
+    }
+    if let Some(s) = o.step_voxels {
+        scene.quality.step_voxels = s;
+    }
+    if let Some(v) = o.hull_vertices {
+        scene.proxy = Proxy::Hull { vertices: v };
+    }
+    if let Some(j) = o.jitter {
+        scene.quality.jitter = j;
+    }
+    if let Some(t) = o.ert_threshold {
+        scene.quality.ert_threshold = t;
+    }
+    Ok(scene)
+}
+
+/// The plain renderer over the scene's own proxy.
+pub struct Plain {
+    renderer: Renderer,
+    camera: Camera,
+    quality: Quality,
+}
+
+impl Workload for Plain {
+    fn render(&mut self, ctx: &Context) -> Result<Frame, GpuError> {
+        self.renderer.render(ctx, &self.camera, &self.quality)
+    }
+
+    fn destroy(self: Box<Self>, ctx: &Context) {
+        self.renderer.destroy(ctx);
+    }
+}
+
+/// Builds the plain renderer for `scene` as it is.
+pub fn build_plain(ctx: &Context, scene: Scene, progress: &dyn Fn(u64, u64)) -> Result<Built, GpuError> {
+    let mesh = proxy_mesh(&scene, progress);
+    let renderer =
+        Renderer::new(ctx, &scene.volume, &scene.tf, &mesh.positions, &mesh.indices, scene.width, scene.height)?;
+    let workload = Box::new(Plain { renderer, camera: scene.camera, quality: scene.quality });
+    Ok(Built { proxy_size: (mesh.vertex_count(), mesh.triangle_count()), params: BTreeMap::new(), workload, scene })
+}
+
+fn build_plain_box(ctx: &Context, mut scene: Scene, progress: &dyn Fn(u64, u64)) -> Result<Built, GpuError> {
+    scene.proxy = Proxy::Box;
+    build_plain(ctx, scene, progress)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_are_unique_and_bases_exist() {
+        let mut names: Vec<&str> = SCENARIOS.iter().map(|s| s.name).chain(PLANNED.iter().map(|p| p.name)).collect();
+        let n = names.len();
+        names.sort_unstable();
+        names.dedup();
+        assert_eq!(names.len(), n, "a name is both available and planned, or listed twice");
+        for s in SCENARIOS {
+            if let Some(b) = s.base {
+                assert!(SCENARIOS.iter().any(|x| x.name == b), "{}: base {b} missing", s.name);
+            }
+        }
+        for d in DISSERTATION {
+            assert!(names.contains(d), "dissertation scenario {d} is neither available nor planned");
+        }
+    }
+
+    #[test]
+    fn a_variant_alone_brings_its_base() {
+        let g = plan(&[find("plain-box").unwrap()]);
+        assert_eq!(g.len(), 1);
+        assert_eq!(g[0].members.iter().map(|s| s.name).collect::<Vec<_>>(), ["plain", "plain-box"]);
+        let g = plan(&[find("plain").unwrap(), find("plain-box").unwrap(), find("plain").unwrap()]);
+        assert_eq!(g[0].members.len(), 2);
+        // A base brings the variants that always run with it.
+        let g = plan(&[find("plain").unwrap()]);
+        assert_eq!(g[0].members.iter().map(|s| s.name).collect::<Vec<_>>(), ["plain", "plain-box"]);
+    }
+
+    #[test]
+    fn unknown_and_planned_names_say_why() {
+        let e = find("lens").unwrap_err().to_string();
+        assert!(e.contains("unknown or not yet available scenario") && e.contains("Magic Lens"), "{e}");
+        assert!(e.contains("available: plain, plain-box"), "{e}");
+        let e = find("nope").unwrap_err().to_string();
+        assert!(e.contains("no scenario of that name"), "{e}");
+        assert!(help_text().contains("edit-30k"));
+    }
+
+    #[test]
+    fn phantom_dims_keep_the_physical_extent() {
+        let o = DatasetOptions { phantom_dims: Some([16, 16, 15]), size: Some((8, 6)), ..Default::default() };
+        let s = load_dataset(find_dataset("phantom").unwrap(), &o).unwrap();
+        assert_eq!(s.volume.dims, [16, 16, 15]);
+        let sp = s.volume.spacing();
+        assert!((sp[0] * 16.0 - 0.4297 * 512.0).abs() < 1e-9 && (sp[2] * 15.0 - 345.0).abs() < 1e-9, "{sp:?}");
+        assert_eq!((s.width, s.height), (8, 6));
+        assert!(find_dataset("lung").unwrap_err().to_string().contains("phantom, head-ct"));
+    }
+}

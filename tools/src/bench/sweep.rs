@@ -1,0 +1,760 @@
+//! `loupe sweep`: the speed-vs-accuracy trade made visible. Each setting of
+//! the quality knobs (sample step, proxy vertex count, early-ray-termination
+//! threshold, image size, jitter) is rendered on the GPU, timed, and its
+//! last frame compared with the f64 CPU reference rendered with a fine step
+//! and no early termination: RMSE, PSNR, max error, and SSIM on luminance.
+//! Output: a table, sweep.csv, sweep.json (schema `loupe-sweep/1`) and
+//! pareto.png (error against frame time, the non-dominated settings
+//! joined). The brush's inside test joins the knobs with volume editing.
+
+use std::collections::hash_map::Entry;
+use std::collections::{BTreeMap, HashMap};
+use std::fmt::Write as _;
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{bail, Context as _, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use loupe_engine::gpu::{Context, ContextOptions};
+use loupe_engine::mesh::Mesh;
+use loupe_engine::reference::{self, Channel, RefImage};
+use loupe_engine::render::{proxy_mesh, Renderer};
+use loupe_engine::scene::{Proxy, Quality, Scene, STEP_LIMITS};
+use serde::{Deserialize, Serialize};
+
+use super::json::{self, DeviceInfo, HostInfo, SceneInfo};
+use super::plot::{self, ParetoPoint};
+use super::scenarios;
+use super::stats::{summarize, Summary};
+use super::{parse_dims, parse_size};
+
+pub const SCHEMA: &str = "loupe-sweep/1";
+
+/// Steps swept when no knob is given.
+pub const DEFAULT_STEPS: [f64; 5] = [0.25, 0.5, 1.0, 2.0, 4.0];
+
+#[derive(clap::Args, Debug)]
+pub struct SweepArgs {
+    /// Dataset: phantom or head-ct.
+    #[arg(long, default_value = "phantom")]
+    pub dataset: String,
+    /// Phantom voxels per axis, XxYxZ, keeping its physical size.
+    #[arg(long, value_name = "XxYxZ", value_parser = parse_dims, default_value = "128x128x128")]
+    pub phantom_dims: [u32; 3],
+    /// Image size of every setting that does not sweep it.
+    #[arg(long, value_name = "WxH", value_parser = parse_size, default_value = "128x128")]
+    pub size: (u32, u32),
+    /// Sample steps (voxels) to try, comma-separated [default when no knob is given: 0.25,0.5,1,2,4].
+    #[arg(long, value_delimiter = ',')]
+    pub steps: Vec<f64>,
+    /// Proxy hull vertex budgets to try; "box" for the bounding box.
+    #[arg(long, value_delimiter = ',')]
+    pub vertices: Vec<String>,
+    /// Early-ray-termination thresholds to try (1 turns it off).
+    #[arg(long, value_delimiter = ',')]
+    pub ert: Vec<f64>,
+    /// Image sizes to try, WxH.
+    #[arg(long, value_delimiter = ',', value_parser = parse_size)]
+    pub sizes: Vec<(u32, u32)>,
+    /// Jitter settings to try: on, off.
+    #[arg(long, value_delimiter = ',', value_parser = parse_on_off)]
+    pub jitter: Vec<bool>,
+    /// Every combination of the knobs instead of one knob at a time.
+    #[arg(long)]
+    pub grid: bool,
+    /// Timed frames per setting.
+    #[arg(long, default_value_t = 5)]
+    pub frames: u32,
+    /// Untimed frames per setting first.
+    #[arg(long, default_value_t = 1)]
+    pub warmup: u32,
+    /// The reference's step in voxels [default: the smaller of 0.05 and a quarter of the finest step swept].
+    #[arg(long)]
+    pub reference_step: Option<f64>,
+    /// Output folder for sweep.csv, sweep.json and pareto.png.
+    #[arg(short, long, default_value = "out/sweep")]
+    pub out: PathBuf,
+}
+
+pub fn parse_on_off(s: &str) -> Result<bool, String> {
+    match s.trim() {
+        "on" | "true" | "1" => Ok(true),
+        "off" | "false" | "0" => Ok(false),
+        _ => Err(format!("expected on or off, found {s:?}")),
+    }
+}
+
+/// One combination of knob values.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Setting {
+    /// The knob this setting varies ("grid" for a combination, "base").
+    pub knob: String,
+    pub value: String,
+    pub step_voxels: f64,
+    pub proxy: Proxy,
+    pub ert_threshold: f64,
+    pub jitter: bool,
+    pub size: (u32, u32),
+}
+
+impl Setting {
+    fn key(&self) -> String {
+        format!("{}|{:?}|{}|{}|{:?}", self.step_voxels, self.proxy, self.ert_threshold, self.jitter, self.size)
+    }
+}
+
+fn proxy_label(p: Proxy) -> String {
+    match p {
+        Proxy::Hull { vertices } => vertices.to_string(),
+        Proxy::Box => "box".into(),
+    }
+}
+
+/// The knobs' values, checked.
+#[derive(Clone, Debug, Default)]
+pub struct Knobs {
+    pub steps: Vec<f64>,
+    pub proxies: Vec<Proxy>,
+    pub ert: Vec<f64>,
+    pub sizes: Vec<(u32, u32)>,
+    pub jitter: Vec<bool>,
+}
+
+impl Knobs {
+    pub fn from_args(a: &SweepArgs) -> Result<Knobs> {
+        for &s in &a.steps {
+            if !(s.is_finite() && (STEP_LIMITS.0..=STEP_LIMITS.1).contains(&s)) {
+                bail!("--steps: expected voxels in {}..={}, found {s}", STEP_LIMITS.0, STEP_LIMITS.1);
+            }
+        }
+        for &t in &a.ert {
+            if !(t.is_finite() && t > 0.0 && t <= 1.0) {
+                bail!("--ert: expected thresholds in (0, 1], found {t}");
+            }
+        }
+        let proxies = a
+            .vertices
+            .iter()
+            .map(|v| match v.trim() {
+                "box" => Ok(Proxy::Box),
+                n => match n.parse::<u32>() {
+                    Ok(c)
+                        if (loupe_engine::scene::HULL_VERTEX_LIMITS.0..=loupe_engine::scene::HULL_VERTEX_LIMITS.1)
+                            .contains(&c) =>
+                    {
+                        Ok(Proxy::Hull { vertices: c })
+                    }
+                    _ => bail!("--vertices: expected vertex budgets (8..=50000000) or box, found {v:?}"),
+                },
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let mut k = Knobs {
+            steps: a.steps.clone(),
+            proxies,
+            ert: a.ert.clone(),
+            sizes: a.sizes.clone(),
+            jitter: a.jitter.clone(),
+        };
+        if k.steps.is_empty() && k.proxies.is_empty() && k.ert.is_empty() && k.sizes.is_empty() && k.jitter.is_empty() {
+            k.steps = DEFAULT_STEPS.to_vec();
+        }
+        Ok(k)
+    }
+}
+
+/// The settings to run: the base changed one knob at a time, or (`grid`)
+/// every combination of the given knobs.
+pub fn settings(base: &Setting, k: &Knobs, grid: bool) -> Vec<Setting> {
+    let mut out = Vec::new();
+    if grid {
+        let steps = if k.steps.is_empty() { vec![base.step_voxels] } else { k.steps.clone() };
+        let proxies = if k.proxies.is_empty() { vec![base.proxy] } else { k.proxies.clone() };
+        let erts = if k.ert.is_empty() { vec![base.ert_threshold] } else { k.ert.clone() };
+        let sizes = if k.sizes.is_empty() { vec![base.size] } else { k.sizes.clone() };
+        let jitters = if k.jitter.is_empty() { vec![base.jitter] } else { k.jitter.clone() };
+        for &step_voxels in &steps {
+            for &proxy in &proxies {
+                for &ert_threshold in &erts {
+                    for &size in &sizes {
+                        for &jitter in &jitters {
+                            let value = format!(
+                                "step={step_voxels} proxy={} ert={ert_threshold} size={}x{} jitter={}",
+                                proxy_label(proxy),
+                                size.0,
+                                size.1,
+                                on_off(jitter)
+                            );
+                            out.push(Setting {
+                                knob: "grid".into(),
+                                value,
+                                step_voxels,
+                                proxy,
+                                ert_threshold,
+                                jitter,
+                                size,
+                            });
+                        }
+                    }
+                }
+            }
+        }
+        return out;
+    }
+    let with = |knob: &str, value: String, f: &dyn Fn(&mut Setting)| {
+        let mut s = base.clone();
+        f(&mut s);
+        s.knob = knob.into();
+        s.value = value;
+        s
+    };
+    out.extend(k.steps.iter().map(|&v| with("step", v.to_string(), &|s| s.step_voxels = v)));
+    out.extend(k.proxies.iter().map(|&v| with("vertices", proxy_label(v), &|s| s.proxy = v)));
+    out.extend(k.ert.iter().map(|&v| with("ert", v.to_string(), &|s| s.ert_threshold = v)));
+    out.extend(k.sizes.iter().map(|&v| with("size", format!("{}x{}", v.0, v.1), &|s| s.size = v)));
+    out.extend(k.jitter.iter().map(|&v| with("jitter", on_off(v).into(), &|s| s.jitter = v)));
+    out
+}
+
+fn on_off(b: bool) -> &'static str {
+    if b {
+        "on"
+    } else {
+        "off"
+    }
+}
+
+/// Rec. 709 luminance of premultiplied RGBA, i.e. of the colour over black.
+pub fn luminance<C: Channel>(pixels: &[[C; 4]]) -> Vec<f64> {
+    pixels
+        .iter()
+        .map(|p| {
+            let c = |i: usize| {
+                let v = p[i].to_f64();
+                if v.is_finite() {
+                    v.clamp(0.0, 1.0)
+                } else {
+                    1.0
+                }
+            };
+            0.2126 * c(0) + 0.7152 * c(1) + 0.0722 * c(2)
+        })
+        .collect()
+}
+
+/// Mean SSIM (Wang et al. 2004: 11-tap Gaussian window, σ = 1.5, K1 = 0.01,
+/// K2 = 0.03, dynamic range 1) over the window positions inside the image.
+/// Images narrower than the window use the largest odd window that fits.
+/// 1 for identical images; `None` when the sizes do not match `w × h`.
+pub fn ssim(a: &[f64], b: &[f64], w: usize, h: usize) -> Option<f64> {
+    if a.len() != w * h || b.len() != w * h || w == 0 || h == 0 {
+        return None;
+    }
+    let n = {
+        let m = w.min(h).min(11);
+        if m.is_multiple_of(2) {
+            m - 1
+        } else {
+            m
+        }
+    };
+    let sigma = 1.5 * n as f64 / 11.0;
+    let half = (n / 2) as f64;
+    let mut k: Vec<f64> = (0..n).map(|i| (-((i as f64 - half).powi(2)) / (2.0 * sigma * sigma)).exp()).collect();
+    let sum: f64 = k.iter().sum();
+    k.iter_mut().for_each(|x| *x /= sum);
+    let (ow, oh) = (w - n + 1, h - n + 1);
+    // Separable 'valid' filtering: rows, then columns.
+    let filter = |img: &dyn Fn(usize) -> f64| -> Vec<f64> {
+        let mut rows = vec![0.0; ow * h];
+        for y in 0..h {
+            for x in 0..ow {
+                rows[y * ow + x] = (0..n).map(|i| k[i] * img(y * w + x + i)).sum();
+            }
+        }
+        let mut out = vec![0.0; ow * oh];
+        for y in 0..oh {
+            for x in 0..ow {
+                out[y * ow + x] = (0..n).map(|i| k[i] * rows[(y + i) * ow + x]).sum();
+            }
+        }
+        out
+    };
+    let ma = filter(&|i| a[i]);
+    let mb = filter(&|i| b[i]);
+    let saa = filter(&|i| a[i] * a[i]);
+    let sbb = filter(&|i| b[i] * b[i]);
+    let sab = filter(&|i| a[i] * b[i]);
+    let (c1, c2) = (0.01f64.powi(2), 0.03f64.powi(2));
+    let total: f64 = (0..ow * oh)
+        .map(|i| {
+            let (ua, ub) = (ma[i], mb[i]);
+            let va = saa[i] - ua * ua;
+            let vb = sbb[i] - ub * ub;
+            let cov = sab[i] - ua * ub;
+            ((2.0 * ua * ub + c1) * (2.0 * cov + c2)) / ((ua * ua + ub * ub + c1) * (va + vb + c2))
+        })
+        .sum();
+    Some(total / (ow * oh) as f64)
+}
+
+/// Indices of the settings no other setting beats on both time and error.
+pub fn pareto_front(points: &[(f64, f64)]) -> Vec<bool> {
+    points
+        .iter()
+        .map(|&(t, e)| {
+            t.is_finite() && e.is_finite() && !points.iter().any(|&(t2, e2)| t2 <= t && e2 <= e && (t2 < t || e2 < e))
+        })
+        .collect()
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ErrorInfo {
+    pub rmse: f64,
+    /// dB for a peak of 1; null when the images are identical.
+    pub psnr_db: Option<f64>,
+    pub max_abs: f64,
+    pub mean_abs: f64,
+    pub p99_abs: f64,
+    pub ssim: f64,
+    pub nonfinite: u64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SettingResult {
+    pub knob: String,
+    pub value: String,
+    pub step_voxels: f64,
+    /// "hull" or "box".
+    pub proxy: String,
+    pub vertex_target: Option<u32>,
+    pub proxy_vertices: usize,
+    pub ert_threshold: f64,
+    pub jitter: bool,
+    pub width: u32,
+    pub height: u32,
+    /// Per metric (each pass, gpu_frame, cpu_frame), ms over the timed frames.
+    pub times: BTreeMap<String, Summary>,
+    pub error: ErrorInfo,
+    pub pareto: bool,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReferenceInfo {
+    pub step_voxels: f64,
+    pub ert_threshold: f64,
+    pub grid_offset: f64,
+    pub truncated_rays: u64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepFile {
+    pub schema: String,
+    pub created_unix_s: u64,
+    pub loupe_version: String,
+    pub git_commit: String,
+    pub device: DeviceInfo,
+    pub host: HostInfo,
+    pub dataset: String,
+    /// The base setting's scene.
+    pub scene: SceneInfo,
+    pub reference: ReferenceInfo,
+    pub frames: u32,
+    pub warmup: u32,
+    /// "one-at-a-time" or "grid".
+    pub mode: String,
+    pub settings: Vec<SettingResult>,
+}
+
+pub fn csv(f: &SweepFile) -> String {
+    let mut s = String::from(
+        "knob,value,step_voxels,proxy,vertex_target,proxy_vertices,ert_threshold,jitter,width,height,\
+         gpu_frame_ms,raycast_ms,prepass_ms,cpu_frame_ms,rmse,psnr_db,max_abs,mean_abs,ssim,nonfinite,pareto\n",
+    );
+    for r in &f.settings {
+        let t = |m: &str| r.times.get(m).map_or(String::new(), |s| format!("{:.4}", s.median));
+        let _ = writeln!(
+            s,
+            "{},\"{}\",{},{},{},{},{},{},{},{},{},{},{},{},{:.6e},{},{:.6e},{:.6e},{:.6},{},{}",
+            r.knob,
+            r.value,
+            r.step_voxels,
+            r.proxy,
+            r.vertex_target.map_or(String::new(), |v| v.to_string()),
+            r.proxy_vertices,
+            r.ert_threshold,
+            on_off(r.jitter),
+            r.width,
+            r.height,
+            t(json::GPU_FRAME),
+            t("raycast"),
+            t("prepass"),
+            t(json::CPU_FRAME),
+            r.error.rmse,
+            r.error.psnr_db.map_or(String::new(), |p| format!("{p:.3}")),
+            r.error.max_abs,
+            r.error.mean_abs,
+            r.error.ssim,
+            r.error.nonfinite,
+            r.pareto
+        );
+    }
+    s
+}
+
+/// The time a setting is judged by: the GPU frame if timestamps exist.
+fn time_of(r: &SettingResult) -> f64 {
+    r.times.get(json::GPU_FRAME).or_else(|| r.times.get(json::CPU_FRAME)).map_or(f64::NAN, |s| s.median)
+}
+
+struct Measured {
+    times: BTreeMap<String, Summary>,
+    error: ErrorInfo,
+    proxy_vertices: usize,
+}
+
+fn measure(
+    ctx: &Context,
+    scene: &Scene,
+    mesh: &Mesh,
+    reference: &RefImage,
+    frames: u32,
+    warmup: u32,
+    bar: &ProgressBar,
+) -> Result<Measured> {
+    let mut renderer =
+        Renderer::new(ctx, &scene.volume, &scene.tf, &mesh.positions, &mesh.indices, scene.width, scene.height)?;
+    let mut series: BTreeMap<String, Vec<f64>> = BTreeMap::new();
+    let mut last = None;
+    let mut failure = None;
+    for i in 0..warmup + frames {
+        match renderer.render(ctx, &scene.camera, &scene.quality) {
+            Ok(f) => {
+                bar.inc(1);
+                if i >= warmup {
+                    for t in &f.times {
+                        series.entry(t.pass.to_string()).or_default().push(t.ms);
+                    }
+                    if !f.times.is_empty() {
+                        series.entry(json::GPU_FRAME.into()).or_default().push(f.times.iter().map(|t| t.ms).sum());
+                    }
+                    series.entry(json::CPU_FRAME.into()).or_default().push(f.cpu_ms);
+                }
+                last = Some(f);
+            }
+            Err(e) => {
+                failure = Some(e);
+                break;
+            }
+        }
+    }
+    renderer.destroy(ctx);
+    if let Some(e) = failure {
+        return Err(e.into());
+    }
+    let frame = last.context("no frame rendered")?;
+    let e = reference::compare(&frame.pixels, &reference.pixels)?;
+    let (w, h) = (frame.width as usize, frame.height as usize);
+    let ssim = ssim(&luminance(&frame.pixels), &luminance(&reference.pixels), w, h).unwrap_or(f64::NAN);
+    Ok(Measured {
+        times: series.iter().map(|(k, v)| (k.clone(), summarize(v))).collect(),
+        error: ErrorInfo {
+            rmse: e.rmse,
+            psnr_db: e.psnr.is_finite().then_some(e.psnr),
+            max_abs: e.max_abs,
+            mean_abs: e.mean_abs,
+            p99_abs: e.p99_abs,
+            ssim,
+            nonfinite: frame.nonfinite_count() as u64,
+        },
+        proxy_vertices: mesh.vertex_count(),
+    })
+}
+
+/// `loupe sweep`.
+pub fn sweep(a: &SweepArgs) -> Result<()> {
+    let knobs = Knobs::from_args(a)?;
+    if a.frames == 0 {
+        bail!("--frames: expected at least 1");
+    }
+    let d = scenarios::find_dataset(&a.dataset)?;
+    let opts =
+        scenarios::DatasetOptions { phantom_dims: Some(a.phantom_dims), size: Some(a.size), ..Default::default() };
+    let scene = scenarios::load_dataset(d, &opts)?;
+    let base = Setting {
+        knob: "base".into(),
+        value: String::new(),
+        step_voxels: scene.quality.step_voxels,
+        proxy: scene.proxy,
+        ert_threshold: scene.quality.ert_threshold,
+        jitter: scene.quality.jitter,
+        size: (scene.width, scene.height),
+    };
+    let list = settings(&base, &knobs, a.grid);
+    let finest = list.iter().map(|s| s.step_voxels).fold(f64::INFINITY, f64::min);
+    let ref_step = match a.reference_step {
+        Some(s) if s.is_finite() && (STEP_LIMITS.0..=STEP_LIMITS.1).contains(&s) => s,
+        Some(s) => bail!("--reference-step: expected voxels in {}..={}, found {s}", STEP_LIMITS.0, STEP_LIMITS.1),
+        None => (finest / 4.0).min(0.05).max(STEP_LIMITS.0),
+    };
+    let ctx = Context::new(&ContextOptions::from_env()).context("creating the Vulkan device")?;
+    let result = run_settings(&ctx, &scene, &list, ref_step, a);
+    let messages = ctx.messages();
+    let device = super::device_info(&ctx);
+    drop(ctx);
+    for m in &messages {
+        eprintln!("validation: {m}");
+    }
+    let (results, base_vertices, truncated) = result?;
+    let base_scene = SceneInfo::of(&scene, base_vertices.0, base_vertices.1);
+    let file = SweepFile {
+        schema: SCHEMA.into(),
+        created_unix_s: super::now_unix_s(),
+        loupe_version: env!("CARGO_PKG_VERSION").into(),
+        git_commit: super::git_commit(),
+        device,
+        host: super::host_info(),
+        dataset: d.name.into(),
+        scene: base_scene,
+        reference: ReferenceInfo {
+            step_voxels: ref_step,
+            ert_threshold: 1.0,
+            grid_offset: 0.0,
+            truncated_rays: truncated,
+        },
+        frames: a.frames,
+        warmup: a.warmup,
+        mode: if a.grid { "grid".into() } else { "one-at-a-time".into() },
+        settings: results,
+    };
+    print_table(&file);
+    let csv_path = a.out.join("sweep.csv");
+    json::write_atomic(&csv_path, csv(&file).as_bytes()).with_context(|| format!("writing {}", csv_path.display()))?;
+    let json_path = a.out.join("sweep.json");
+    json::write_atomic(&json_path, &serde_json::to_vec_pretty(&file)?)
+        .with_context(|| format!("writing {}", json_path.display()))?;
+    println!("wrote {} and {}", csv_path.display(), json_path.display());
+    let points: Vec<ParetoPoint> = file
+        .settings
+        .iter()
+        .map(|r| ParetoPoint {
+            knob: r.knob.clone(),
+            label: r.value.clone(),
+            time_ms: time_of(r),
+            error: r.error.rmse,
+            on_front: r.pareto,
+        })
+        .collect();
+    let png = a.out.join("pareto.png");
+    let v = file.scene.volume.dims;
+    let title = format!(
+        "{} {}×{}×{}, RMSE vs f64 reference (step {ref_step}) — {}",
+        d.name, v[0], v[1], v[2], file.device.name
+    );
+    match plot::pareto_png(&png, &title, &points, "RMSE against the reference") {
+        Ok(()) => println!("wrote {}", png.display()),
+        // The numbers are written; a missing font should not lose them.
+        Err(e) => eprintln!("loupe sweep: no plot: {e}"),
+    }
+    let nonfinite: u64 = file.settings.iter().map(|r| r.error.nonfinite).sum();
+    if nonfinite > 0 {
+        bail!("{nonfinite} pixels with NaN or Inf (the engine must never emit them)");
+    }
+    Ok(())
+}
+
+type Run = (Vec<SettingResult>, (usize, usize), u64);
+
+fn run_settings(ctx: &Context, scene: &Scene, list: &[Setting], ref_step: f64, a: &SweepArgs) -> Result<Run> {
+    let bar = ProgressBar::new(list.len() as u64 * (a.warmup + a.frames) as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{msg:>28} [{bar:32}] {pos}/{len} {elapsed}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    let mut meshes: HashMap<String, Mesh> = HashMap::new();
+    let mut references: HashMap<(u32, u32), RefImage> = HashMap::new();
+    let mut measured: HashMap<String, Measured> = HashMap::new();
+    let mut out = Vec::new();
+    let mut truncated = 0;
+    let mut mesh_for = |s: &Scene| -> (usize, usize, Mesh) {
+        let key = format!("{:?}", s.proxy);
+        let m = meshes.entry(key).or_insert_with(|| proxy_mesh(s, &|_, _| {})).clone();
+        (m.vertex_count(), m.triangle_count(), m)
+    };
+    let base_mesh = mesh_for(scene);
+    for s in list {
+        let mut sc = scene.clone();
+        sc.quality =
+            Quality { step_voxels: s.step_voxels, ert_threshold: s.ert_threshold, jitter: s.jitter, ..scene.quality };
+        sc.proxy = s.proxy;
+        (sc.width, sc.height) = s.size;
+        bar.set_message(format!("{}={}", s.knob, s.value));
+        if let Entry::Vacant(slot) = references.entry(s.size) {
+            bar.set_message(format!("reference {}x{}", s.size.0, s.size.1));
+            let rq = Quality { step_voxels: ref_step, ert_threshold: 1.0, jitter: false, ..scene.quality };
+            let t = Instant::now();
+            let r = reference::render(&sc.volume, &sc.tf, &sc.camera, &rq, s.size.0, s.size.1, 0.0);
+            truncated += r.truncated_rays;
+            bar.println(format!(
+                "reference {}x{} at step {ref_step}: {:.1} s",
+                s.size.0,
+                s.size.1,
+                t.elapsed().as_secs_f64()
+            ));
+            slot.insert(r);
+        }
+        let key = s.key();
+        if !measured.contains_key(&key) {
+            let (_, _, mesh) = mesh_for(&sc);
+            let m = measure(ctx, &sc, &mesh, &references[&s.size], a.frames, a.warmup, &bar)?;
+            measured.insert(key.clone(), m);
+        } else {
+            bar.inc((a.warmup + a.frames) as u64);
+        }
+        let m = &measured[&key];
+        out.push(SettingResult {
+            knob: s.knob.clone(),
+            value: s.value.clone(),
+            step_voxels: s.step_voxels,
+            proxy: match s.proxy {
+                Proxy::Hull { .. } => "hull".into(),
+                Proxy::Box => "box".into(),
+            },
+            vertex_target: match s.proxy {
+                Proxy::Hull { vertices } => Some(vertices),
+                Proxy::Box => None,
+            },
+            proxy_vertices: m.proxy_vertices,
+            ert_threshold: s.ert_threshold,
+            jitter: s.jitter,
+            width: s.size.0,
+            height: s.size.1,
+            times: m.times.clone(),
+            error: m.error.clone(),
+            pareto: false,
+        });
+    }
+    bar.finish_and_clear();
+    let pts: Vec<(f64, f64)> = out.iter().map(|r| (time_of(r), r.error.rmse)).collect();
+    for (r, on) in out.iter_mut().zip(pareto_front(&pts)) {
+        r.pareto = on;
+    }
+    Ok((out, (base_mesh.0, base_mesh.1), truncated))
+}
+
+fn print_table(f: &SweepFile) {
+    println!(
+        "{}: {} settings, {} frames each, against the f64 reference at step {} (no early termination)",
+        f.device.identity(),
+        f.settings.len(),
+        f.frames,
+        f.reference.step_voxels
+    );
+    println!(
+        "  {:<9} {:<10} {:>10} {:>10} {:>10} {:>9} {:>9} {:>7} {:>6}",
+        "knob", "value", "gpu ms", "raycast", "rmse", "psnr dB", "max", "ssim", "front"
+    );
+    for r in &f.settings {
+        let t = |m: &str| r.times.get(m).map_or(f64::NAN, |s| s.median);
+        println!(
+            "  {:<9} {:<10} {:>10.3} {:>10.3} {:>10.2e} {:>9} {:>9.4} {:>7.4} {:>6}",
+            r.knob,
+            r.value,
+            t(json::GPU_FRAME),
+            t("raycast"),
+            r.error.rmse,
+            r.error.psnr_db.map_or("inf".into(), |p| format!("{p:.2}")),
+            r.error.max_abs,
+            r.error.ssim,
+            if r.pareto { "*" } else { "" }
+        );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bench::stats::Rng;
+
+    fn base() -> Setting {
+        Setting {
+            knob: "base".into(),
+            value: String::new(),
+            step_voxels: 0.5,
+            proxy: Proxy::Hull { vertices: 30000 },
+            ert_threshold: 0.99,
+            jitter: true,
+            size: (128, 128),
+        }
+    }
+
+    #[test]
+    fn one_at_a_time_and_grid() {
+        let k = Knobs { steps: vec![0.25, 1.0], ert: vec![0.9], proxies: vec![Proxy::Box], ..Default::default() };
+        let s = settings(&base(), &k, false);
+        assert_eq!(s.len(), 4);
+        assert_eq!((s[1].knob.as_str(), s[1].step_voxels, s[1].ert_threshold), ("step", 1.0, 0.99));
+        assert_eq!((s[2].knob.as_str(), s[2].proxy), ("vertices", Proxy::Box));
+        assert_eq!((s[3].knob.as_str(), s[3].step_voxels, s[3].ert_threshold), ("ert", 0.5, 0.9));
+        let g = settings(&base(), &k, true);
+        assert_eq!(g.len(), 2);
+        assert!(g.iter().all(|x| x.proxy == Proxy::Box && x.ert_threshold == 0.9));
+    }
+
+    #[test]
+    fn pareto_front_keeps_the_non_dominated() {
+        let pts = [(1.0, 0.5), (2.0, 0.1), (2.5, 0.2), (3.0, 0.05), (1.0, 0.6), (f64::NAN, 0.0)];
+        assert_eq!(pareto_front(&pts), [true, true, false, true, false, false]);
+    }
+
+    #[test]
+    fn ssim_is_one_for_identical_and_falls_with_noise() {
+        let (w, h) = (32, 24);
+        let img: Vec<f64> = (0..w * h).map(|i| (i % w) as f64 / w as f64 * 0.8 + (i / w) as f64 * 0.005).collect();
+        assert!((ssim(&img, &img, w, h).unwrap() - 1.0).abs() < 1e-12);
+        let mut rng = Rng::new(3);
+        let mut last = 1.0;
+        for amp in [0.01, 0.05, 0.2] {
+            let noisy: Vec<f64> = img.iter().map(|v| (v + amp * rng.normal()).clamp(0.0, 1.0)).collect();
+            let s = ssim(&img, &noisy, w, h).unwrap();
+            assert!(s < last && s > -1.0, "amp {amp}: {s} after {last}");
+            assert!((s - ssim(&noisy, &img, w, h).unwrap()).abs() < 1e-12, "symmetric");
+            last = s;
+        }
+        // A small image uses a smaller window and still gives 1 when equal.
+        assert!((ssim(&img[..25], &img[..25], 5, 5).unwrap() - 1.0).abs() < 1e-12);
+        assert_eq!(ssim(&img, &img, w + 1, h), None);
+    }
+
+    #[test]
+    fn luminance_weights() {
+        let l = luminance(&[
+            [1.0f32, 0.0, 0.0, 1.0],
+            [0.0, 1.0, 0.0, 1.0],
+            [1.0, 1.0, 1.0, 1.0],
+            [f32::NAN, 0.0, 0.0, 1.0],
+        ]);
+        assert!((l[0] - 0.2126).abs() < 1e-9 && (l[1] - 0.7152).abs() < 1e-9 && (l[2] - 1.0).abs() < 1e-9);
+        assert!((l[3] - 0.2126).abs() < 1e-9);
+    }
+
+    #[test]
+    fn knobs_are_checked() {
+        let mut a = <SweepArgs as clap::FromArgMatches>::from_arg_matches(
+            &<SweepArgs as clap::Args>::augment_args(clap::Command::new("t")).get_matches_from(["t"]),
+        )
+        .unwrap();
+        assert_eq!(Knobs::from_args(&a).unwrap().steps, DEFAULT_STEPS.to_vec());
+        a.vertices = vec!["box".into(), "2000".into()];
+        assert_eq!(Knobs::from_args(&a).unwrap().proxies, [Proxy::Box, Proxy::Hull { vertices: 2000 }]);
+        a.vertices = vec!["lots".into()];
+        assert!(Knobs::from_args(&a).unwrap_err().to_string().contains("--vertices"));
+        a.vertices.clear();
+        a.ert = vec![1.5];
+        assert!(Knobs::from_args(&a).unwrap_err().to_string().contains("--ert"));
+    }
+}

@@ -1,0 +1,198 @@
+//! `loupe kinect`: probe the depth-camera stack (OpenNI2 library, USB
+//! cameras, OpenNI2 devices), record depth to a Loupe recording, replay a
+//! recording or fakenect dump through the tracker and the gesture mapping,
+//! and measure the tracker on a synthetic gesture against its truth.
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context as _, Result};
+use glam::DVec3;
+use loupe_engine::input::{GestureConfig, GestureMapper, View};
+use loupe_engine::kinect::{
+    measure, usb, AccuracyReport, DepthSource, FakenectSource, Gesture, Ingest, IngestConfig, OpenNi, OpenNiSource,
+    Pace, Pose, RecordingSource, RecordingWriter, Subject, SubjectConfig, SubjectSource, Tracker, TrackerConfig,
+    TrackingState, DUMMY_URI,
+};
+use loupe_engine::scene::Camera;
+
+/// The parsed arguments of `loupe kinect …`.
+pub enum KinectCommand {
+    /// Libraries, USB cameras, OpenNI2 devices.
+    Probe,
+    /// Record `frames` depth frames from `uri` (default device when `None`; `Dummy` works anywhere).
+    Record { output: PathBuf, uri: Option<String>, frames: u32, size: Option<(u32, u32)> },
+    /// Replay a `.ldr` recording or a fakenect folder, printing joints and commands.
+    Replay { input: PathBuf, fast: bool },
+    /// Track a synthetic gesture (or `all`) at `width` x 3/4 width and print the accuracy.
+    Track { gesture: String, width: u32, json: Option<PathBuf> },
+}
+
+pub fn run(cmd: KinectCommand) -> Result<()> {
+    match cmd {
+        KinectCommand::Probe => probe(),
+        KinectCommand::Record { output, uri, frames, size } => record(&output, uri.as_deref(), frames, size),
+        KinectCommand::Replay { input, fast } => replay(&input, fast),
+        KinectCommand::Track { gesture, width, json } => track(&gesture, width, json.as_deref()),
+    }
+}
+
+fn probe() -> Result<()> {
+    match OpenNi::load() {
+        Ok(ni) => {
+            let (a, b, c, d) = ni.version();
+            let path = ni.library_path().map(|p| p.display().to_string()).unwrap_or_else(|| "?".into());
+            println!("OpenNI2 {a}.{b}.{c}.{d} from {path}");
+            for d in ni.drivers() {
+                println!("  driver {}", d.display());
+            }
+            let devices = ni.devices()?;
+            println!("OpenNI2 devices: {}", if devices.is_empty() { "none listed" } else { "" });
+            for d in &devices {
+                println!("  {} ({} {}, {:04x}:{:04x})", d.uri, d.vendor, d.name, d.usb_vendor_id, d.usb_product_id);
+            }
+            match ni.open(Some(DUMMY_URI)) {
+                Ok(dev) => println!(
+                    "  {DUMMY_URI}: opens ({} {}), modes {:?}",
+                    dev.info().vendor,
+                    dev.info().name,
+                    dev.depth_modes()
+                ),
+                Err(e) => println!("  {DUMMY_URI}: {e}"),
+            }
+        }
+        Err(e) => println!("OpenNI2: {e}"),
+    }
+    match usb::scan() {
+        Ok(cams) if cams.is_empty() => println!("USB: no known depth camera"),
+        Ok(cams) => cams.iter().for_each(|c| println!("USB: {}", c.describe())),
+        Err(e) => println!("USB: {e}"),
+    }
+    Ok(())
+}
+
+fn record(output: &Path, uri: Option<&str>, frames: u32, size: Option<(u32, u32)>) -> Result<()> {
+    let ni = OpenNi::load()?;
+    let mut src = OpenNiSource::open(ni, uri, size)?;
+    let mut writer = None;
+    let start = Instant::now();
+    for n in 0..frames {
+        let f = src.next_frame()?.context("the device ended its stream")?;
+        let w = match &mut writer {
+            Some(w) => w,
+            None => writer.insert(RecordingWriter::create(output, f.width, f.height, f.format)?),
+        };
+        w.write(&f)?;
+        if n == 0 {
+            println!("recording {}x{} {:?} from {} to {}", f.width, f.height, f.format, src.name(), output.display());
+        }
+    }
+    let Some(w) = writer else { bail!("no frames recorded (asked for {frames})") };
+    let n = w.finish()?;
+    let bytes = std::fs::metadata(output)?.len();
+    println!("{n} frames in {:.1} s, {bytes} bytes", start.elapsed().as_secs_f64());
+    Ok(())
+}
+
+fn default_view() -> View {
+    View {
+        camera: Camera::looking_at(DVec3::ZERO, DVec3::Y, DVec3::Z, 600.0, 30.0),
+        target: DVec3::ZERO,
+        radius_mm: 100.0,
+    }
+}
+
+fn replay(input: &Path, fast: bool) -> Result<()> {
+    let pace = if fast { Pace::Fast } else { Pace::Recorded };
+    let mut src: Box<dyn DepthSource> = if input.join("INDEX.txt").is_file() {
+        Box::new(FakenectSource::open(input, pace)?)
+    } else {
+        Box::new(RecordingSource::open(input, pace)?)
+    };
+    let mut tracker = Tracker::new(TrackerConfig::default());
+    let mut mapper = GestureMapper::new(GestureConfig::default());
+    let view = default_view();
+    let mut seq = 0;
+    let fmt = |p: DVec3| format!("({:.0}, {:.0}, {:.0})", p.x, p.y, p.z);
+    while let Some(f) = src.next_frame()? {
+        let body = tracker.track(&f);
+        let state = if body.is_some() { TrackingState::Tracking } else { TrackingState::Lost };
+        let pose = Pose { seq, timestamp_us: f.timestamp_us, arrived: Instant::now(), state, body };
+        seq += 1;
+        let commands = mapper.update(&pose, &view);
+        let joints = match body {
+            Some(b) => format!(
+                "torso {} width {:.0} left {} right {}",
+                fmt(b.torso),
+                b.shoulder_width_mm,
+                b.left.map_or("lost".into(), |h| fmt(h.position)),
+                b.right.map_or("lost".into(), |h| fmt(h.position))
+            ),
+            None => "no person".into(),
+        };
+        println!("frame {} t {:.3} s: {joints} | {commands:?}", f.index, f.timestamp_us as f64 * 1e-6);
+    }
+    println!("{seq} frames");
+    Ok(())
+}
+
+/// Time from a frame's arrival to its pose in the ring, over a whole script.
+fn ingest_latency(gesture: Gesture, cfg: SubjectConfig) -> Result<Duration> {
+    let (ingest, _reader) =
+        Ingest::spawn(Box::new(SubjectSource::new(Subject::new(gesture, cfg)?)), IngestConfig::default());
+    let start = Instant::now();
+    while !ingest.is_finished() && start.elapsed() < Duration::from_secs(120) {
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let mean = ingest.stats().mean_latency();
+    ingest.stop();
+    Ok(mean)
+}
+
+fn track(gesture: &str, width: u32, json: Option<&Path>) -> Result<()> {
+    let gestures: Vec<Gesture> = if gesture == "all" { Gesture::ALL.to_vec() } else { vec![Gesture::parse(gesture)?] };
+    let cfg = SubjectConfig { width, height: width * 3 / 4, ..SubjectConfig::default() };
+    let mut reports: Vec<(AccuracyReport, Duration)> = Vec::new();
+    for g in gestures {
+        let r = measure(g, cfg, TrackerConfig::default())?;
+        let latency = ingest_latency(g, cfg)?;
+        println!(
+            "{} {}x{}, {} frames: left hand mean {:.1} p95 {:.1} mm ({}/{} tracked), right hand mean {:.1} p95 {:.1} mm ({}/{}), \
+             torso mean {:.1} mm, shoulder width error {:.1} mm; tracker {:.2} ms/frame (max {:.2}), frame-to-pose latency {:.2} ms",
+            r.gesture,
+            r.width,
+            r.height,
+            r.frames,
+            r.left_hand.mean_mm,
+            r.left_hand.p95_mm,
+            r.left_hand.tracked,
+            r.frames,
+            r.right_hand.mean_mm,
+            r.right_hand.p95_mm,
+            r.right_hand.tracked,
+            r.frames,
+            r.torso.mean_mm,
+            r.shoulder_width.mean_mm,
+            r.tracker_ms_mean,
+            r.tracker_ms_max,
+            latency.as_secs_f64() * 1e3
+        );
+        reports.push((r, latency));
+    }
+    if let Some(path) = json {
+        let items: Vec<serde_json::Value> = reports
+            .iter()
+            .map(|(r, l)| {
+                let mut v = serde_json::to_value(r).unwrap_or_default();
+                v["latency_ms_mean"] = serde_json::json!(l.as_secs_f64() * 1e3);
+                v["profile"] = serde_json::json!(if cfg!(debug_assertions) { "debug" } else { "release" });
+                v
+            })
+            .collect();
+        let value = if items.len() == 1 { items[0].clone() } else { serde_json::Value::Array(items) };
+        std::fs::write(path, serde_json::to_string_pretty(&value)?)
+            .with_context(|| format!("writing {}", path.display()))?;
+        println!("wrote {}", path.display());
+    }
+    Ok(())
+}

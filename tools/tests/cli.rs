@@ -1,0 +1,521 @@
+//! End-to-end tests of `loupe bench`, `loupe compare` and `loupe sweep`:
+//! the binary is run on tiny scenes (a 32³ phantom, 32×32 pixels, a few
+//! frames) with the validation layer on, and its files are checked against
+//! the schema documented in docs/bench-schema.md. Results and structure
+//! only; no timing is asserted.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use serde_json::{json, Value};
+
+fn loupe(args: &[&str]) -> Output {
+    let out = Command::new(env!("CARGO_BIN_EXE_loupe"))
+        .args(args)
+        .env("LOUPE_VALIDATION", "1")
+        .output()
+        .expect("running the loupe binary");
+    println!(
+        "$ loupe {}\n{}{}",
+        args.join(" "),
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("loupe-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn read_json(p: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// numpy's default (linear) percentile, written independently of the tool.
+fn percentile(v: &[f64], p: f64) -> f64 {
+    let mut v = v.to_vec();
+    v.sort_by(f64::total_cmp);
+    let r = p / 100.0 * (v.len() - 1) as f64;
+    let lo = r.floor() as usize;
+    let hi = (lo + 1).min(v.len() - 1);
+    v[lo] + (v[hi] - v[lo]) * (r - lo as f64)
+}
+
+fn summary(v: &[f64]) -> Value {
+    json!({
+        "n": v.len(),
+        "median": percentile(v, 50.0),
+        "p5": percentile(v, 5.0),
+        "p95": percentile(v, 95.0),
+        "min": v.iter().copied().fold(f64::INFINITY, f64::min),
+        "max": v.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        "mean": v.iter().sum::<f64>() / v.len() as f64,
+    })
+}
+
+fn close(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1.0)
+}
+
+/// The documented keys, with their JSON types, at each level of the file.
+fn check_schema(v: &Value) {
+    let has = |obj: &Value, keys: &[(&str, &str)], at: &str| {
+        for (k, ty) in keys {
+            let x = obj.get(*k).unwrap_or_else(|| panic!("{at}: missing {k}"));
+            let ok = match *ty {
+                "string" => x.is_string(),
+                "number" => x.is_number(),
+                "bool" => x.is_boolean(),
+                "array" => x.is_array(),
+                "object" => x.is_object(),
+                "string?" => x.is_string() || x.is_null(),
+                "number?" => x.is_number() || x.is_null(),
+                "array?" => x.is_array() || x.is_null(),
+                _ => unreachable!("type {ty}"),
+            };
+            assert!(ok, "{at}.{k}: expected {ty}, found {x}");
+        }
+    };
+    assert_eq!(v["schema"], "loupe-bench/1");
+    has(
+        v,
+        &[
+            ("schema", "string"),
+            ("created_unix_s", "number"),
+            ("loupe_version", "string"),
+            ("git_commit", "string"),
+            ("device", "object"),
+            ("host", "object"),
+            ("settings", "object"),
+            ("groups", "array"),
+            ("skipped", "array"),
+            ("validation_messages", "array"),
+        ],
+        "file",
+    );
+    has(
+        &v["device"],
+        &[
+            ("name", "string"),
+            ("driver_name", "string"),
+            ("driver_info", "string"),
+            ("driver_version", "number"),
+            ("api_version", "string"),
+            ("vendor_id", "number"),
+            ("device_id", "number"),
+            ("is_cpu", "bool"),
+            ("timestamp_period_ns", "number"),
+            ("timestamps", "bool"),
+        ],
+        "device",
+    );
+    assert!(v["device"]["api_version"].as_str().unwrap().split('.').count() == 3);
+    let commit = v["git_commit"].as_str().unwrap();
+    assert!(commit == "unknown" || (commit.len() == 40 && commit.chars().all(|c| c.is_ascii_hexdigit())), "{commit}");
+    has(&v["host"], &[("os", "string"), ("arch", "string"), ("cpus", "number")], "host");
+    has(
+        &v["settings"],
+        &[
+            ("frames", "number?"),
+            ("warmup", "number"),
+            ("time_budget_s", "number?"),
+            ("size", "array?"),
+            ("builtin", "string?"),
+            ("scenarios", "array"),
+            ("datasets", "array"),
+            ("order", "string"),
+            ("overrides", "object"),
+        ],
+        "settings",
+    );
+    for (g, group) in v["groups"].as_array().unwrap().iter().enumerate() {
+        let at = format!("groups[{g}]");
+        has(
+            group,
+            &[
+                ("dataset", "string"),
+                ("members", "array"),
+                ("rounds", "number"),
+                ("results", "array"),
+                ("ratios", "object"),
+            ],
+            &at,
+        );
+        let rounds = group["rounds"].as_u64().unwrap() as usize;
+        for (r, res) in group["results"].as_array().unwrap().iter().enumerate() {
+            let at = format!("{at}.results[{r}]");
+            has(
+                res,
+                &[
+                    ("scenario", "string"),
+                    ("base", "string?"),
+                    ("scene", "object"),
+                    ("scene_hash", "string"),
+                    ("params", "object"),
+                    ("setup_ms", "number"),
+                    ("passes", "array"),
+                    ("frames", "array"),
+                    ("metrics", "object"),
+                    ("nonfinite_pixels", "number"),
+                ],
+                &at,
+            );
+            assert!(res["scene_hash"].as_str().unwrap().starts_with("fnv1a64:"));
+            let sc = &res["scene"];
+            has(
+                sc,
+                &[
+                    ("source", "string"),
+                    ("width", "number"),
+                    ("height", "number"),
+                    ("volume", "object"),
+                    ("transfer", "object"),
+                    ("camera", "object"),
+                    ("quality", "object"),
+                    ("proxy", "object"),
+                ],
+                &format!("{at}.scene"),
+            );
+            has(
+                &sc["volume"],
+                &[
+                    ("source", "string"),
+                    ("dims", "array"),
+                    ("spacing_mm", "array"),
+                    ("index_to_patient", "array"),
+                    ("voxel_type", "string"),
+                    ("slope", "number"),
+                    ("intercept", "number"),
+                    ("voxel_hash", "string"),
+                ],
+                &format!("{at}.scene.volume"),
+            );
+            has(&sc["transfer"], &[("color", "array"), ("opacity", "array")], "transfer");
+            has(
+                &sc["camera"],
+                &[("eye", "array"), ("target", "array"), ("up", "array"), ("projection", "object"), ("near", "number")],
+                "camera",
+            );
+            has(
+                &sc["quality"],
+                &[
+                    ("step_voxels", "number"),
+                    ("ert_threshold", "number"),
+                    ("jitter", "bool"),
+                    ("shading", "array?"),
+                    ("mode", "string"),
+                    ("opacity_unit_mm", "number"),
+                ],
+                "quality",
+            );
+            has(
+                &sc["proxy"],
+                &[("kind", "string"), ("vertex_target", "number?"), ("vertices", "number"), ("triangles", "number")],
+                "proxy",
+            );
+            let passes: Vec<&str> = res["passes"].as_array().unwrap().iter().map(|p| p.as_str().unwrap()).collect();
+            let frames = res["frames"].as_array().unwrap();
+            assert_eq!(frames.len(), rounds, "{at}: one frame per round");
+            for (i, f) in frames.iter().enumerate() {
+                has(
+                    f,
+                    &[
+                        ("index", "number"),
+                        ("start_ms", "number"),
+                        ("cpu_ms", "number"),
+                        ("gpu_ms", "object"),
+                        ("nonfinite", "number"),
+                    ],
+                    &at,
+                );
+                assert_eq!(f["index"], i);
+                for p in &passes {
+                    assert!(f["gpu_ms"][p].as_f64().unwrap() >= 0.0, "{at}.frames[{i}].gpu_ms.{p}");
+                }
+            }
+            // Every metric's summary is that of its frames.
+            let series = |m: &str| -> Vec<f64> {
+                frames
+                    .iter()
+                    .map(|f| match m {
+                        "gpu_frame" => passes.iter().map(|p| f["gpu_ms"][p].as_f64().unwrap()).sum(),
+                        "cpu_frame" => f["cpu_ms"].as_f64().unwrap(),
+                        p => f["gpu_ms"][p].as_f64().unwrap(),
+                    })
+                    .collect()
+            };
+            let mut metrics: Vec<&str> = passes.clone();
+            metrics.extend(["gpu_frame", "cpu_frame"]);
+            for m in metrics {
+                let want = summary(&series(m));
+                let got = &res["metrics"][m];
+                for k in ["median", "p5", "p95", "min", "max", "mean"] {
+                    assert!(
+                        close(got[k].as_f64().unwrap(), want[k].as_f64().unwrap()),
+                        "{at}.metrics.{m}.{k}: {got} vs {want}"
+                    );
+                }
+                assert_eq!(got["n"], want["n"]);
+            }
+        }
+        for (name, per) in group["ratios"].as_object().unwrap() {
+            let (variant, base) = name.split_once('/').expect("variant/base");
+            let members: Vec<&str> = group["members"].as_array().unwrap().iter().map(|m| m.as_str().unwrap()).collect();
+            assert!(members.contains(&variant) && members.contains(&base), "{name}");
+            for (m, r) in per.as_object().unwrap() {
+                let pairs: Vec<f64> = r["per_pair"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+                assert_eq!(pairs.len(), rounds, "{name}.{m}");
+                assert!(close(r["median"].as_f64().unwrap(), percentile(&pairs, 50.0)), "{name}.{m}");
+                let ci = r["ci95"].as_array().unwrap();
+                let (lo, hi) = (ci[0].as_f64().unwrap(), ci[1].as_f64().unwrap());
+                assert!(lo <= r["median"].as_f64().unwrap() && r["median"].as_f64().unwrap() <= hi, "{name}.{m}: {r}");
+            }
+        }
+    }
+}
+
+fn tiny_bench(dir: &Path, name: &str, dims: &str, extra: &[&str]) -> (Output, PathBuf) {
+    let json = dir.join(format!("{name}.json"));
+    let mut args = vec!["bench", "--phantom-dims", dims, "--size", "32x32", "--frames", "3", "--warmup", "1"];
+    args.extend_from_slice(extra);
+    args.extend(["--json", s(&json)]);
+    (loupe(&args), json)
+}
+
+#[test]
+fn bench_writes_a_result_that_follows_the_schema_and_a_trace() {
+    let dir = tmp("bench");
+    let trace = dir.join("trace.json");
+    let (out, json) = tiny_bench(
+        &dir,
+        "a",
+        "32x32x32",
+        &["--scenario", "plain-box", "--hull-vertices", "2000", "--trace", s(&trace)],
+    );
+    assert!(out.status.success());
+    let v = read_json(&json);
+    check_schema(&v);
+    assert_eq!(v["validation_messages"], json!([]));
+    let g = &v["groups"][0];
+    // The variant alone brought its base, and they ran interleaved.
+    assert_eq!(g["members"], json!(["plain", "plain-box"]));
+    assert_eq!(g["rounds"], 3);
+    let (plain, boxed) = (&g["results"][0], &g["results"][1]);
+    assert_eq!(plain["passes"], json!(["prepass", "raycast", "readback"]));
+    assert_eq!(plain["scene"]["proxy"]["kind"], "hull");
+    assert_eq!(boxed["scene"]["proxy"]["kind"], "box");
+    assert_eq!(boxed["scene"]["proxy"]["vertices"], 8);
+    assert_eq!(boxed["base"], "plain");
+    assert_ne!(plain["scene_hash"], boxed["scene_hash"]);
+    assert_eq!(plain["scene"]["volume"]["voxel_hash"], boxed["scene"]["volume"]["voxel_hash"]);
+    assert_eq!(plain["scene"]["volume"]["dims"], json!([32, 32, 32]));
+    for r in [plain, boxed] {
+        assert_eq!(r["nonfinite_pixels"], 0);
+    }
+    let starts = |r: &Value| -> Vec<f64> {
+        r["frames"].as_array().unwrap().iter().map(|f| f["start_ms"].as_f64().unwrap()).collect()
+    };
+    let (a, b) = (starts(plain), starts(boxed));
+    for i in 0..3 {
+        assert!(a[i] < b[i] && (i + 1 == 3 || b[i] < a[i + 1]), "A B A B order: {a:?} {b:?}");
+    }
+    assert!(g["ratios"]["plain-box/plain"]["raycast"].is_object());
+    let t = read_json(&trace);
+    let events = t["traceEvents"].as_array().unwrap();
+    assert_eq!(events.iter().filter(|e| e["ph"] == "X" && e["cat"] == "gpu").count(), 2 * 3 * 3);
+    assert!(events.iter().all(|e| e["ts"].is_number() && e["pid"].is_number() && e["tid"].is_number()));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn unknown_and_not_yet_available_scenarios_are_named() {
+    let out = loupe(&["bench", "--scenario", "lens", "--phantom-dims", "8x8x8"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("unknown or not yet available scenario") && err.contains("Magic Lens"), "{err}");
+    assert!(err.contains("available: plain, plain-box"), "{err}");
+    let help = loupe(&["bench", "--help"]);
+    let text = String::from_utf8_lossy(&help.stdout);
+    assert!(text.contains("Not yet available") && text.contains("edit-30k") && text.contains("mask-8"), "{text}");
+}
+
+#[test]
+fn builtin_dissertation_runs_what_exists_and_lists_the_rest() {
+    let dir = tmp("builtin");
+    let json = dir.join("d.json");
+    let out = loupe(&[
+        "bench",
+        "--builtin",
+        "dissertation",
+        "--dataset",
+        "phantom",
+        "--phantom-dims",
+        "16x16x16",
+        "--size",
+        "16x16",
+        "--frames",
+        "2",
+        "--warmup",
+        "0",
+        "--json",
+        s(&json),
+    ]);
+    assert!(out.status.success());
+    let v = read_json(&json);
+    check_schema(&v);
+    let skipped: Vec<&str> = v["skipped"].as_array().unwrap().iter().map(|x| x["scenario"].as_str().unwrap()).collect();
+    for name in ["lens", "edit-8k", "edit-95k", "brush-large", "regions-3", "branching-8", "mask-1"] {
+        assert!(skipped.contains(&name), "{name} in {skipped:?}");
+    }
+    assert_eq!(v["groups"][0]["members"], json!(["plain", "plain-box"]));
+    assert_eq!(v["settings"]["builtin"], "dissertation");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A valid one-scenario result built on a real file's header and scene,
+/// with `raycast` times per frame and summaries recomputed here.
+fn synthetic(template: &Value, raycast: &[f64]) -> Value {
+    let mut v = template.clone();
+    let mut res = template["groups"][0]["results"][0].clone();
+    let frames: Vec<Value> = raycast
+        .iter()
+        .enumerate()
+        .map(|(i, &r)| {
+            json!({"index": i, "start_ms": i as f64 * 10.0, "cpu_ms": r + 2.0,
+            "gpu_ms": {"prepass": 0.5, "raycast": r, "readback": 0.1}, "nonfinite": 0})
+        })
+        .collect();
+    let col = |f: &dyn Fn(f64) -> f64| raycast.iter().map(|&r| f(r)).collect::<Vec<f64>>();
+    res["passes"] = json!(["prepass", "raycast", "readback"]);
+    res["frames"] = json!(frames);
+    res["metrics"] = json!({
+        "prepass": summary(&col(&|_| 0.5)),
+        "raycast": summary(raycast),
+        "readback": summary(&col(&|_| 0.1)),
+        "gpu_frame": summary(&col(&|r| 0.5 + r + 0.1)),
+        "cpu_frame": summary(&col(&|r| r + 2.0)),
+    });
+    res["nonfinite_pixels"] = json!(0);
+    let scenario = res["scenario"].clone();
+    v["groups"] =
+        json!([{"dataset": "phantom", "members": [scenario], "rounds": raycast.len(), "results": [res], "ratios": {}}]);
+    v
+}
+
+/// Log-normal frame times around `median` (2 % spread), from a fixed seed.
+fn frames(seed: u64, n: usize, median: f64) -> Vec<f64> {
+    let mut x = seed;
+    let mut uniform = move || {
+        x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        ((x >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    };
+    (0..n)
+        .map(|_| {
+            let z = (-2.0 * uniform().ln()).sqrt() * (std::f64::consts::TAU * uniform()).cos();
+            median * (0.02 * z).exp()
+        })
+        .collect()
+}
+
+#[test]
+fn compare_exit_status_gates_on_slowdowns_and_refuses_bad_input() {
+    let dir = tmp("compare");
+    let (out, real) = tiny_bench(&dir, "real", "32x32x32", &["--scenario", "plain"]);
+    assert!(out.status.success());
+    let template = read_json(&real);
+    let write = |name: &str, v: &Value| {
+        let p = dir.join(name);
+        std::fs::write(&p, serde_json::to_string_pretty(v).unwrap()).unwrap();
+        p
+    };
+    let base = write("base.json", &synthetic(&template, &frames(1, 30, 20.0)));
+    let same = write("same.json", &synthetic(&template, &frames(2, 30, 20.0)));
+    let slow = write("slow.json", &synthetic(&template, &frames(3, 30, 22.0)));
+    let md = dir.join("table.md");
+
+    let o = loupe(&["compare", s(&base), s(&same)]);
+    assert_eq!(o.status.code(), Some(0));
+    let o = loupe(&["compare", s(&base), s(&slow), "--markdown", s(&md)]);
+    assert_eq!(o.status.code(), Some(1), "a 10 % slowdown must fail the gate");
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("slower") && text.contains("raycast"), "{text}");
+    let table = std::fs::read_to_string(&md).unwrap();
+    assert!(table.contains("| phantom | plain | raycast |") && table.contains("**slower**"), "{table}");
+    // A threshold beyond the slowdown lets it pass.
+    assert_eq!(loupe(&["compare", s(&base), s(&slow), "--threshold", "15%"]).status.code(), Some(0));
+
+    // A different scene (another phantom size) is refused with exit 2 and says why.
+    let (out, other) = tiny_bench(&dir, "other", "16x16x16", &["--scenario", "plain"]);
+    assert!(out.status.success());
+    let o = loupe(&["compare", s(&real), s(&other)]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("scenes differ") && err.contains("volume.dims") && err.contains("--force"), "{err}");
+    assert_ne!(loupe(&["compare", s(&real), s(&other), "--force"]).status.code(), Some(2));
+
+    // Not a result file; a missing file.
+    let junk = write("junk.json", &json!({"schema": "something-else"}));
+    let o = loupe(&["compare", s(&base), s(&junk)]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("junk.json: schema: expected \"loupe-bench/1\""));
+    assert_eq!(loupe(&["compare", s(&base), s(&dir.join("none.json"))]).status.code(), Some(2));
+
+    // The history plot of the folder (junk is skipped with a message).
+    let png = dir.join("history.png");
+    let o = loupe(&["compare", "--history", s(&dir), "-o", s(&png)]);
+    assert_eq!(o.status.code(), Some(0));
+    assert!(std::fs::metadata(&png).unwrap().len() > 1000);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn sweep_error_falls_as_the_step_shrinks() {
+    let dir = tmp("sweep");
+    let out = loupe(&[
+        "sweep",
+        "--phantom-dims",
+        "32x32x32",
+        "--size",
+        "32x32",
+        "--steps",
+        "2,1,0.5,0.25",
+        "--frames",
+        "1",
+        "--warmup",
+        "0",
+        "--out",
+        s(&dir),
+    ]);
+    assert!(out.status.success());
+    let v = read_json(&dir.join("sweep.json"));
+    assert_eq!(v["schema"], "loupe-sweep/1");
+    assert_eq!(v["reference"]["step_voxels"], 0.05);
+    let settings = v["settings"].as_array().unwrap();
+    assert_eq!(settings.len(), 4);
+    let rmse: Vec<f64> = settings.iter().map(|x| x["error"]["rmse"].as_f64().unwrap()).collect();
+    let ssim: Vec<f64> = settings.iter().map(|x| x["error"]["ssim"].as_f64().unwrap()).collect();
+    println!("rmse by step 2, 1, 0.5, 0.25: {rmse:?}; ssim {ssim:?}");
+    assert!(rmse.windows(2).all(|w| w[1] < w[0]), "error must fall as the step shrinks: {rmse:?}");
+    assert!(ssim[3] > ssim[0] && ssim.iter().all(|&x| x <= 1.0), "{ssim:?}");
+    for x in settings {
+        assert_eq!(x["error"]["nonfinite"], 0);
+        assert!(x["times"]["raycast"]["median"].as_f64().unwrap() >= 0.0);
+    }
+    assert!(settings.iter().any(|x| x["pareto"] == true));
+    let csv = std::fs::read_to_string(dir.join("sweep.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 5);
+    assert!(csv.starts_with("knob,value,step_voxels"));
+    assert!(std::fs::metadata(dir.join("pareto.png")).unwrap().len() > 1000);
+    let bad = loupe(&["sweep", "--steps", "0", "--out", s(&dir)]);
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--steps"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
