@@ -18,7 +18,7 @@ layout(std140, set = 0, binding = 0) uniform Frame {
     vec4 region_lut[MAX_REGIONS];     // x, y: texel value -> LUT coordinate; z: gradient threshold (value/mm)
     vec4 region_mip[MAX_REGIONS];     // x, y: texel value -> physical; z: TF domain low; w: 1 / domain width
     vec4 region_light[MAX_REGIONS];   // ambient, diffuse, specular, shininess
-    ivec4 region_info[MAX_REGIONS];   // x: dataset, y: shaded (1) or not (0)
+    ivec4 region_info[MAX_REGIONS];   // x: dataset, y: shaded (1) or not (0), z: selection (1): interval [R, G]
     // Branching baseline only: view space -> region-local frame, and the shape.
     mat4 region_view_to_local[MAX_REGIONS];
     vec4 region_shape[MAX_REGIONS];   // x: kind (0 none/hull, 1 sphere, 2 box, 3 cylinder, 4 ellipsoid, 5 convex); yzw: sizes

@@ -159,14 +159,23 @@ void main() {
     for (int r = 0; r < REGIONS; r++) {
         vec4 l = texelFetch(layers, ivec3(px, r), 0);
         iv[r] = vec2(1.0, 0.0);
-        if (l.a < 0.0) {
-            continue;  // this region's mesh does not cover the pixel
+        float entry;
+        float exit;
+        if (frame.region_info[r].z == 1) {
+            // A selection: from the kept mesh's surface to the deformed one's.
+            entry = max(l.r, near);
+            exit = l.g < FAR_T ? l.g : -FAR_T;
+        } else {
+            if (l.a < 0.0) {
+                continue;  // this region's mesh does not cover the pixel
+            }
+            // A back face nearer than every front face: the ray starts inside.
+            entry = l.g < l.r ? near : max(l.r, near);
+            exit = l.a;
         }
-        // A back face nearer than every front face: the ray starts inside.
-        float entry = l.g < l.r ? near : max(l.r, near);
         int d = frame.region_info[r].x;
         vec2 box = box_interval(ot[d], dt[d]);
-        vec2 t = vec2(max(entry, box.x), min(l.a, box.y));
+        vec2 t = vec2(max(entry, box.x), min(exit, box.y));
         if (!(t.y > t.x)) {
             continue;
         }

@@ -20,17 +20,17 @@ pub struct Grid {
     /// Depth in mm (0 = no reading) and the camera-space point of each cell.
     pub z: Vec<f64>,
     pub p: Vec<DVec3>,
-    scratch: Vec<u16>,
 }
 
 impl Grid {
     pub fn new() -> Grid {
-        Grid { w: 0, h: 0, cell: 1, z: Vec::new(), p: Vec::new(), scratch: Vec::new() }
+        Grid { w: 0, h: 0, cell: 1, z: Vec::new(), p: Vec::new() }
     }
 
     /// Fills the grid from a frame: each cell holds the lower median of its
     /// valid pixels (a median keeps edges sharp where a mean would blend a
-    /// hand into the torso behind it), or 0 when fewer than a quarter are valid.
+    /// hand into the torso behind it), or 0 when fewer than a quarter are
+    /// valid. Cells wider than 8 pixels are sampled on an 8x8 lattice.
     pub fn fill(&mut self, f: &DepthFrame, k: &Intrinsics, max_range_mm: f64) {
         let cell = (f.width / GRID_COLUMNS).max(1);
         self.cell = cell;
@@ -42,26 +42,31 @@ impl Grid {
         self.p.clear();
         self.p.resize(n, DVec3::ZERO);
         let c = cell as usize;
+        let step = c.div_ceil(8);
+        let samples = c.div_ceil(step) * c.div_ceil(step);
         let fw = f.width as usize;
+        let max = max_range_mm.min(u16::MAX as f64) as u16;
+        let centre = (c as f64 - 1.0) * 0.5;
+        let mut buf = [0u16; 64];
         for gy in 0..self.h {
             for gx in 0..self.w {
-                self.scratch.clear();
-                for y in gy * c..gy * c + c {
-                    for x in gx * c..gx * c + c {
-                        let d = f.depth[x + fw * y];
-                        if d != 0 && (d as f64) <= max_range_mm {
-                            self.scratch.push(d);
+                let mut m = 0;
+                for y in (gy * c..gy * c + c).step_by(step) {
+                    let row = &f.depth[y * fw + gx * c..y * fw + gx * c + c];
+                    for &d in row.iter().step_by(step) {
+                        if d != 0 && d <= max {
+                            buf[m] = d;
+                            m += 1;
                         }
                     }
                 }
-                if self.scratch.is_empty() || self.scratch.len() * 4 < c * c {
+                if m == 0 || m * 4 < samples {
                     continue;
                 }
-                self.scratch.sort_unstable();
-                let z = self.scratch[(self.scratch.len() - 1) / 2] as f64;
+                let (_, &mut z, _) = buf[..m].select_nth_unstable((m - 1) / 2);
+                let z = z as f64;
                 let i = gx + self.w * gy;
                 self.z[i] = z;
-                let centre = (c as f64 - 1.0) * 0.5;
                 self.p[i] = k.unproject(gx as f64 * c as f64 + centre, gy as f64 * c as f64 + centre, z);
             }
         }

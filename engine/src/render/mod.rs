@@ -2,6 +2,7 @@
 //! pre-pass (proxy mesh → interval layers), raycast (layers → image),
 //! readback. Built on `gpu`; reads `scene`, `volume` and meshes.
 
+pub mod brush;
 pub mod frame;
 mod mask;
 pub mod prepass;
@@ -11,5 +12,6 @@ mod renderer;
 pub mod shaders;
 pub mod textures;
 
+pub use brush::InsideTest;
 pub use proxy::{hull_for, proxy_mesh, region_descs, scene_datasets, LENS_TESSELLATION};
 pub use renderer::{write_png_rgb8, Frame, Method, RegionDesc, RegionMemory, Renderer};

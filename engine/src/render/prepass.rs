@@ -55,6 +55,12 @@ pub struct PrepassDraw<'a> {
     pub reflected: bool,
     /// A 2D view of this region's layer.
     pub layer_view: vk::ImageView,
+    /// 0: a region's mesh; 1: a selection's kept mesh; 2: its deformed mesh
+    /// (drawn into the same layer as the kept one, without clearing it).
+    pub role: u32,
+    /// Vertex positions to draw instead of the mesh's own (a deformed mesh
+    /// shares its kept mesh's indices).
+    pub vertices: Option<vk::Buffer>,
 }
 
 /// Inputs and outputs of one pre-pass recording.
@@ -66,8 +72,8 @@ pub struct PrepassIo<'a> {
 
 pub struct PrePass {
     layout: vk::PipelineLayout,
-    /// Indexed by `orthographic + 2 * reflected`, built on first use.
-    pipelines: [vk::Pipeline; 4],
+    /// Indexed by `orthographic + 2 * reflected + 4 * role`, built on first use.
+    pipelines: [vk::Pipeline; 12],
 }
 
 impl PrePass {
@@ -78,28 +84,28 @@ impl PrePass {
         let info = vk::PipelineLayoutCreateInfo::default().push_constant_ranges(&ranges);
         let layout = check("vkCreatePipelineLayout", unsafe { ctx.device.create_pipeline_layout(&info, None) })?;
         ctx.name(layout, "prepass.layout");
-        Ok(PrePass { layout, pipelines: [vk::Pipeline::null(); 4] })
+        Ok(PrePass { layout, pipelines: [vk::Pipeline::null(); 12] })
     }
 
-    fn slot(ortho: bool, reflected: bool) -> usize {
-        ortho as usize + 2 * reflected as usize
+    fn slot(ortho: bool, reflected: bool, role: u32) -> usize {
+        ortho as usize + 2 * reflected as usize + 4 * role.min(2) as usize
     }
 
-    fn pipeline(&mut self, ctx: &Context, ortho: bool, reflected: bool) -> Result<vk::Pipeline, GpuError> {
-        let slot = &mut self.pipelines[Self::slot(ortho, reflected)];
+    fn pipeline(&mut self, ctx: &Context, ortho: bool, reflected: bool, role: u32) -> Result<vk::Pipeline, GpuError> {
+        let slot = &mut self.pipelines[Self::slot(ortho, reflected, role)];
         if *slot == vk::Pipeline::null() {
             *slot = graphics_pipeline(
                 ctx,
                 &GraphicsDesc {
-                    name: match (ortho, reflected) {
-                        (false, false) => "prepass.perspective",
-                        (true, false) => "prepass.ortho",
-                        (false, true) => "prepass.perspective.reflected",
-                        (true, true) => "prepass.ortho.reflected",
-                    },
+                    name: &format!(
+                        "prepass.{}{}{}",
+                        if ortho { "ortho" } else { "perspective" },
+                        if reflected { ".reflected" } else { "" },
+                        ["", ".kept", ".deformed"][role.min(2) as usize]
+                    ),
                     vert: shaders::PREPASS_VERT,
                     frag: shaders::PREPASS_FRAG,
-                    frag_constants: &[ortho as u32, reflected as u32],
+                    frag_constants: &[ortho as u32, reflected as u32, role.min(2)],
                     vert_constants: &[],
                     layout: self.layout,
                     color_format: LAYER_FORMAT,
@@ -112,8 +118,8 @@ impl PrePass {
     }
 
     /// Builds the pipeline this recording will need, before recording starts.
-    pub fn prepare(&mut self, ctx: &Context, orthographic: bool, reflected: bool) -> Result<(), GpuError> {
-        self.pipeline(ctx, orthographic, reflected).map(|_| ())
+    pub fn prepare(&mut self, ctx: &Context, orthographic: bool, reflected: bool, role: u32) -> Result<(), GpuError> {
+        self.pipeline(ctx, orthographic, reflected, role).map(|_| ())
     }
 
     pub fn record(&self, ctx: &Context, cmd: vk::CommandBuffer, io: &PrepassIo) {
@@ -137,10 +143,29 @@ impl PrePass {
             ),
         );
         for draw in io.draws {
+            if draw.role == 2 {
+                // The deformed mesh blends into what the kept mesh just wrote.
+                image_barrier(
+                    ctx,
+                    cmd,
+                    io.layers.raw,
+                    io.layers.desc.layers,
+                    (
+                        vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT,
+                        vk::AccessFlags2::COLOR_ATTACHMENT_WRITE,
+                        vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
+                    ),
+                    (
+                        vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT,
+                        vk::AccessFlags2::COLOR_ATTACHMENT_WRITE | vk::AccessFlags2::COLOR_ATTACHMENT_READ,
+                        vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
+                    ),
+                );
+            }
             let attachments = [vk::RenderingAttachmentInfo::default()
                 .image_view(draw.layer_view)
                 .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
-                .load_op(vk::AttachmentLoadOp::CLEAR)
+                .load_op(if draw.role == 2 { vk::AttachmentLoadOp::LOAD } else { vk::AttachmentLoadOp::CLEAR })
                 .store_op(vk::AttachmentStoreOp::STORE)
                 .clear_value(vk::ClearValue { color: vk::ClearColorValue { float32: [FAR_T, FAR_T, FAR_T, -FAR_T] } })];
             let area = vk::Rect2D {
@@ -151,11 +176,12 @@ impl PrePass {
             unsafe {
                 d.cmd_begin_rendering(cmd, &info);
                 if draw.mesh.index_count > 0 {
-                    let pipeline = self.pipelines[Self::slot(io.orthographic, draw.reflected)];
+                    let pipeline = self.pipelines[Self::slot(io.orthographic, draw.reflected, draw.role)];
                     d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, pipeline);
                     set_viewport(ctx, cmd, e.width, e.height);
                     d.cmd_push_constants(cmd, self.layout, vk::ShaderStageFlags::VERTEX, 0, draw.push.as_bytes());
-                    d.cmd_bind_vertex_buffers(cmd, 0, &[draw.mesh.vertices.raw], &[0]);
+                    let vertices = draw.vertices.unwrap_or(draw.mesh.vertices.raw);
+                    d.cmd_bind_vertex_buffers(cmd, 0, &[vertices], &[0]);
                     d.cmd_bind_index_buffer(cmd, draw.mesh.indices.raw, 0, vk::IndexType::UINT32);
                     d.cmd_draw_indexed(cmd, draw.mesh.index_count, 1, 0, 0, 0);
                 }

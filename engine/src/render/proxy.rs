@@ -56,6 +56,7 @@ pub fn region_descs(scene: &Scene, progress: &dyn Fn(u64, u64)) -> Vec<RegionDes
                 tf: r.tf.clone(),
                 shading: r.shading,
                 lens,
+                deformed: None,
             }
         })
         .collect();
@@ -67,6 +68,7 @@ pub fn region_descs(scene: &Scene, progress: &dyn Fn(u64, u64)) -> Vec<RegionDes
         tf: scene.tf.clone(),
         shading: scene.quality.shading,
         lens: None,
+        deformed: None,
     });
     out
 }

@@ -16,6 +16,7 @@ use crate::mesh::Mesh;
 use crate::scene::{Camera, Lens, Quality, Shading, Shape, TransferFunction, MAX_DATASETS, MAX_REGIONS};
 use crate::volume::Volume;
 
+use super::brush::{BrushIo, BrushPass, InsideTest};
 use super::frame::{far_distance, frame_uniforms, prepass_push, variant, DatasetParams, FrameUniforms, RegionParams};
 use super::mask::build_mask;
 use super::prepass::{MeshBuffers, PrePass, PrepassDraw, PrepassIo, LAYER_FORMAT};
@@ -126,11 +127,18 @@ pub struct RegionDesc {
     pub shading: Option<Shading>,
     /// The lens, for the baselines' inside tests; `None` for hull regions.
     pub lens: Option<Lens>,
+    /// A selection: `mesh` is the kept mesh and these are the deformable
+    /// mesh's starting positions (same indices); the region is the ray
+    /// between the two meshes' nearest surfaces.
+    pub deformed: Option<Vec<[f32; 3]>>,
 }
 
 struct RegionGpu {
     desc: RegionDesc,
     buffers: MeshBuffers,
+    /// A selection's deformable positions: vertex input to the pre-pass,
+    /// storage for the brush, host-visible for undo and saved states.
+    deformed: Option<Buffer>,
     layer_view: vk::ImageView,
     planes: (i32, i32),
     /// Corners of the mesh's bounding box in mesh space.
@@ -164,6 +172,8 @@ pub struct Renderer {
     method: Method,
     prepass: PrePass,
     raycast: RaycastPass,
+    /// Built on the first stroke: a scene that never edits never pays for it.
+    brush: Option<BrushPass>,
     timestamps: Timestamps,
     width: u32,
     height: u32,
@@ -217,6 +227,7 @@ impl Renderer {
             tf: tf.clone(),
             shading: None,
             lens: None,
+            deformed: None,
         };
         Renderer::with_regions(ctx, &[volume], vec![context], width, height, Method::Segmented)
     }
@@ -348,13 +359,27 @@ impl Renderer {
             &plane_bytes,
             vk::BufferUsageFlags::STORAGE_BUFFER,
         )?);
+        let mut deformed = Vec::new();
         for (i, r) in regions.iter().enumerate() {
-            partial.meshes.push(MeshBuffers::new(
-                ctx,
-                &format!("region.{i}.{}", r.name),
-                &r.mesh.positions,
-                &r.mesh.indices,
-            )?);
+            let name = format!("region.{i}.{}", r.name);
+            partial.meshes.push(MeshBuffers::new(ctx, &name, &r.mesh.positions, &r.mesh.indices)?);
+            deformed.push(match &r.deformed {
+                Some(p) if p.len() == r.mesh.positions.len() => {
+                    let bytes: Vec<u8> = p.iter().flat_map(|v| v.iter().flat_map(|c| c.to_le_bytes())).collect();
+                    let usage = vk::BufferUsageFlags::VERTEX_BUFFER | vk::BufferUsageFlags::STORAGE_BUFFER;
+                    partial.buffers.push(Buffer::with_data(ctx, &format!("{name}.deformed"), &bytes, usage)?);
+                    true
+                }
+                Some(p) => {
+                    return Err(GpuError::Limit(format!(
+                        "selection {}: {} deformable positions for a {}-vertex mesh",
+                        r.name,
+                        p.len(),
+                        r.mesh.positions.len()
+                    )))
+                }
+                None => false,
+            });
         }
         let layers_raw = partial.images[datasets.len() + 2].raw;
         for i in 0..k {
@@ -395,14 +420,17 @@ impl Renderer {
         let mut buffers = std::mem::take(&mut partial.buffers).into_iter();
         let mut nextb = || buffers.next().expect("created above");
         let (readback, uniforms, planes_buf) = (nextb(), nextb(), nextb());
+        let deformed: Vec<Option<Buffer>> =
+            deformed.into_iter().map(|has| if has { Some(nextb()) } else { None }).collect();
         let regions = regions
             .into_iter()
             .zip(std::mem::take(&mut partial.meshes))
             .zip(std::mem::take(&mut partial.views))
             .zip(ranges)
-            .map(|(((desc, buffers), layer_view), planes)| {
+            .zip(deformed)
+            .map(|((((desc, buffers), layer_view), planes), deformed)| {
                 let corners = mesh_corners(&desc.mesh);
-                RegionGpu { desc, buffers, layer_view, planes, corners }
+                RegionGpu { desc, buffers, deformed, layer_view, planes, corners }
             })
             .collect();
         let r = Renderer {
@@ -420,6 +448,7 @@ impl Renderer {
             method,
             prepass,
             raycast,
+            brush: None,
             timestamps,
             width,
             height,
@@ -519,6 +548,7 @@ impl Renderer {
                 shading: if i == last { quality.shading } else { r.desc.shading },
                 lens: r.desc.lens.as_ref(),
                 planes: r.planes,
+                selection: r.deformed.is_some(),
             })
             .collect();
         let dparams: Vec<DatasetParams> =
@@ -532,22 +562,32 @@ impl Renderer {
         let mut reflections = Vec::new();
         for r in &self.regions {
             let reflected = DMat3::from_mat4(r.desc.mesh_to_patient).determinant() < 0.0;
-            self.prepass.prepare(ctx, ortho, reflected)?;
+            for role in if r.deformed.is_some() { 1..3 } else { 0..1 } {
+                self.prepass.prepare(ctx, ortho, reflected, role)?;
+            }
             reflections.push(reflected);
         }
         self.raycast.prepare(ctx, variant)?;
         self.uniforms.write(0, u.as_bytes())?;
-        let draws: Vec<PrepassDraw> = self
-            .regions
-            .iter()
-            .zip(reflections)
-            .map(|(r, reflected)| PrepassDraw {
+        let mut draws: Vec<PrepassDraw> = Vec::new();
+        for (r, reflected) in self.regions.iter().zip(reflections) {
+            let push = prepass_push(r.desc.mesh_to_patient, camera, w, h, far);
+            let draw = |role, vertices| PrepassDraw {
                 mesh: &r.buffers,
-                push: prepass_push(r.desc.mesh_to_patient, camera, w, h, far),
+                push,
                 reflected,
                 layer_view: r.layer_view,
-            })
-            .collect();
+                role,
+                vertices,
+            };
+            match &r.deformed {
+                None => draws.push(draw(0, None)),
+                Some(b) => {
+                    draws.push(draw(1, None));
+                    draws.push(draw(2, Some(b.raw)));
+                }
+            }
+        }
         let (timestamps, prepass, raycast) = (&mut self.timestamps, &self.prepass, &self.raycast);
         let (layers, output, readback) = (&self.layers, &self.output, &self.readback);
         ctx.submit_and_wait("frame", |cmd| {
@@ -666,6 +706,68 @@ impl Renderer {
         pixels
     }
 
+    /// Applies the lens as a brush to selection region `selection` and
+    /// returns the moved vertices' old positions (for the undo log). The
+    /// depth test reads the interval layer of lens region `lens_region` from
+    /// the last frame, which must have been rendered with `camera`.
+    pub fn brush(
+        &mut self,
+        ctx: &Context,
+        selection: usize,
+        lens: &Lens,
+        lens_region: Option<usize>,
+        camera: &Camera,
+        test: InsideTest,
+    ) -> Result<Vec<(u32, [f32; 3])>, GpuError> {
+        let region = self
+            .regions
+            .get(selection)
+            .filter(|r| r.deformed.is_some())
+            .ok_or_else(|| GpuError::Limit(format!("region {selection} is not a selection")))?;
+        if test == InsideTest::Depth && lens_region.map(|l| l >= self.regions.len()).unwrap_or(true) {
+            return Err(GpuError::Limit("the depth inside test needs the lens as a region of the scene".into()));
+        }
+        if self.brush.is_none() {
+            self.brush = Some(BrushPass::new(ctx)?);
+        }
+        let positions = region.deformed.as_ref().expect("checked above");
+        let io = BrushIo {
+            positions,
+            vertex_count: region.desc.mesh.positions.len() as u32,
+            mesh_to_patient: region.desc.mesh_to_patient,
+            lens,
+            camera,
+            test,
+            layers: &self.layers,
+            lens_layer: lens_region.unwrap_or(0) as u32,
+        };
+        self.brush.as_mut().expect("built above").apply(ctx, &io)
+    }
+
+    /// A selection's current deformable positions.
+    pub fn selection_positions(&self, selection: usize) -> Option<Vec<[f32; 3]>> {
+        let b = self.regions.get(selection)?.deformed.as_ref()?;
+        let bytes = b.mapped()?;
+        let f = |c: &[u8], i: usize| f32::from_le_bytes([c[i], c[i + 1], c[i + 2], c[i + 3]]);
+        Some(bytes.chunks_exact(12).map(|c| [f(c, 0), f(c, 4), f(c, 8)]).collect())
+    }
+
+    /// Replaces a selection's deformable positions (undo, redo, a loaded state).
+    pub fn set_selection_positions(&mut self, selection: usize, positions: &[[f32; 3]]) -> Result<(), GpuError> {
+        let region =
+            self.regions.get_mut(selection).ok_or_else(|| GpuError::Limit(format!("no region {selection}")))?;
+        let n = region.desc.mesh.positions.len();
+        let b = region
+            .deformed
+            .as_mut()
+            .ok_or_else(|| GpuError::Limit(format!("region {selection} is not a selection")))?;
+        if positions.len() != n {
+            return Err(GpuError::Limit(format!("{} positions for a {n}-vertex selection", positions.len())));
+        }
+        let bytes: Vec<u8> = positions.iter().flat_map(|v| v.iter().flat_map(|c| c.to_le_bytes())).collect();
+        b.write(0, &bytes)
+    }
+
     /// Farthest distance the pre-pass must keep (orthographic depth range).
     fn far_distance(&self, camera: &Camera) -> f64 {
         let mut far: f64 = 1.0;
@@ -686,6 +788,9 @@ impl Renderer {
         }
         self.prepass.destroy(ctx);
         self.raycast.destroy(ctx);
+        if let Some(b) = self.brush {
+            b.destroy(ctx);
+        }
         self.timestamps.destroy(ctx);
         for (_, t) in self.datasets {
             t.image.destroy(ctx);
@@ -693,6 +798,9 @@ impl Renderer {
         for r in self.regions {
             unsafe { ctx.device.destroy_image_view(r.layer_view, None) };
             r.buffers.destroy(ctx);
+            if let Some(b) = r.deformed {
+                b.destroy(ctx);
+            }
         }
         self.placeholder.destroy(ctx);
         self.luts.destroy(ctx);

@@ -1,0 +1,312 @@
+//! Pass 3, the edit pass (glsl/brush.comp): the lens as a brush on a
+//! selection's deformable mesh. Every vertex inside the lens moves along
+//! its view ray to the lens's back face; the old positions of the moved
+//! vertices come back for the undo log.
+//!
+//! Reads: the brush uniforms, the lens's interval layer (depth test) or its
+//! shape (analytic test). Writes: the deformable positions (then read as
+//! vertex input by the pre-pass and by the host) and the undo entries.
+
+use ash::vk;
+use glam::DMat4;
+use gpu_allocator::MemoryLocation;
+
+use crate::gpu::{check, Buffer, Context, GpuError, Image};
+use crate::scene::{Camera, Lens, Projection, Shape};
+
+use super::frame::view_from_patient;
+use super::shaders;
+
+/// How the brush decides that a vertex is inside the lens.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum InsideTest {
+    /// The dissertation's: against the lens's depth interval from the
+    /// pre-pass (one pixel's accuracy).
+    Depth,
+    /// Against the lens primitive or its convex planes, exactly.
+    Analytic,
+}
+
+/// std140 layout of `Brush` in glsl/brush.comp.
+#[repr(C)]
+#[derive(Clone, Copy, Default)]
+struct BrushUniforms {
+    mesh_to_view: [[f32; 4]; 4],
+    view_to_mesh: [[f32; 4]; 4],
+    view_to_local: [[f32; 4]; 4],
+    local_to_view: [[f32; 4]; 4],
+    shape: [f32; 4],
+    extent: [f32; 4],
+    counts: [u32; 4],
+    layer: [f32; 4],
+}
+
+/// One brush application.
+pub struct BrushIo<'a> {
+    pub positions: &'a Buffer,
+    pub vertex_count: u32,
+    pub mesh_to_patient: DMat4,
+    pub lens: &'a Lens,
+    pub camera: &'a Camera,
+    pub test: InsideTest,
+    pub layers: &'a Image,
+    pub lens_layer: u32,
+}
+
+pub struct BrushPass {
+    set_layout: vk::DescriptorSetLayout,
+    layout: vk::PipelineLayout,
+    pool: vk::DescriptorPool,
+    set: vk::DescriptorSet,
+    sampler: vk::Sampler,
+    pipelines: [vk::Pipeline; 4],
+    uniforms: Buffer,
+    undo: Option<Buffer>,
+    planes: Option<Buffer>,
+}
+
+impl BrushPass {
+    pub fn new(ctx: &Context) -> Result<Self, GpuError> {
+        let d = &ctx.device;
+        let comp = vk::ShaderStageFlags::COMPUTE;
+        let b = |i: u32, t: vk::DescriptorType| {
+            vk::DescriptorSetLayoutBinding::default()
+                .binding(i)
+                .descriptor_type(t)
+                .descriptor_count(1)
+                .stage_flags(comp)
+        };
+        let storage = vk::DescriptorType::STORAGE_BUFFER;
+        let bindings = [
+            b(0, vk::DescriptorType::UNIFORM_BUFFER),
+            b(1, storage),
+            b(2, storage),
+            b(3, vk::DescriptorType::COMBINED_IMAGE_SAMPLER),
+            b(4, storage),
+        ];
+        let set_layout = check("vkCreateDescriptorSetLayout", unsafe {
+            d.create_descriptor_set_layout(&vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings), None)
+        })?;
+        ctx.name(set_layout, "brush.set_layout");
+        let layouts = [set_layout];
+        let layout = check("vkCreatePipelineLayout", unsafe {
+            d.create_pipeline_layout(&vk::PipelineLayoutCreateInfo::default().set_layouts(&layouts), None)
+        })?;
+        ctx.name(layout, "brush.layout");
+        let sizes = [
+            vk::DescriptorPoolSize { ty: vk::DescriptorType::UNIFORM_BUFFER, descriptor_count: 1 },
+            vk::DescriptorPoolSize { ty: storage, descriptor_count: 3 },
+            vk::DescriptorPoolSize { ty: vk::DescriptorType::COMBINED_IMAGE_SAMPLER, descriptor_count: 1 },
+        ];
+        let pool = check("vkCreateDescriptorPool", unsafe {
+            d.create_descriptor_pool(&vk::DescriptorPoolCreateInfo::default().max_sets(1).pool_sizes(&sizes), None)
+        })?;
+        ctx.name(pool, "brush.descriptors");
+        let set = check("vkAllocateDescriptorSets", unsafe {
+            d.allocate_descriptor_sets(
+                &vk::DescriptorSetAllocateInfo::default().descriptor_pool(pool).set_layouts(&layouts),
+            )
+        })?[0];
+        ctx.name(set, "brush.set");
+        let sinfo = vk::SamplerCreateInfo::default()
+            .mag_filter(vk::Filter::NEAREST)
+            .min_filter(vk::Filter::NEAREST)
+            .address_mode_u(vk::SamplerAddressMode::CLAMP_TO_EDGE)
+            .address_mode_v(vk::SamplerAddressMode::CLAMP_TO_EDGE)
+            .address_mode_w(vk::SamplerAddressMode::CLAMP_TO_EDGE);
+        let sampler = check("vkCreateSampler", unsafe { d.create_sampler(&sinfo, None) })?;
+        ctx.name(sampler, "brush.sampler");
+        let module = super::super::gpu::pipeline::shader_module(ctx, "brush.comp", shaders::BRUSH_COMP)?;
+        let mut pipelines = [vk::Pipeline::null(); 4];
+        let mut result = Ok(());
+        for (i, slot) in pipelines.iter_mut().enumerate() {
+            let data: [u32; 2] = [(i & 1) as u32, (i >> 1) as u32];
+            let bytes: Vec<u8> = data.iter().flat_map(|w| w.to_ne_bytes()).collect();
+            let entries = [
+                vk::SpecializationMapEntry::default().constant_id(0).offset(0).size(4),
+                vk::SpecializationMapEntry::default().constant_id(1).offset(4).size(4),
+            ];
+            let spec = vk::SpecializationInfo::default().map_entries(&entries).data(&bytes);
+            let stage = vk::PipelineShaderStageCreateInfo::default()
+                .stage(comp)
+                .module(module)
+                .name(c"main")
+                .specialization_info(&spec);
+            let info = [vk::ComputePipelineCreateInfo::default().stage(stage).layout(layout)];
+            match unsafe { d.create_compute_pipelines(vk::PipelineCache::null(), &info, None) } {
+                Ok(p) => {
+                    *slot = p[0];
+                    let name = format!("brush.{}.{}", ["perspective", "ortho"][i & 1], ["analytic", "depth"][i >> 1]);
+                    ctx.name(*slot, &name);
+                }
+                Err((_, e)) => {
+                    result = Err(GpuError::Vk { what: "vkCreateComputePipelines", result: e });
+                    break;
+                }
+            }
+        }
+        unsafe { d.destroy_shader_module(module, None) };
+        let uniforms = Buffer::new(
+            ctx,
+            "brush.uniforms",
+            std::mem::size_of::<BrushUniforms>() as u64,
+            vk::BufferUsageFlags::UNIFORM_BUFFER,
+            MemoryLocation::CpuToGpu,
+        );
+        let pass = BrushPass {
+            set_layout,
+            layout,
+            pool,
+            set,
+            sampler,
+            pipelines,
+            uniforms: uniforms?,
+            undo: None,
+            planes: None,
+        };
+        match result {
+            Ok(()) => Ok(pass),
+            Err(e) => {
+                pass.destroy(ctx);
+                Err(e)
+            }
+        }
+    }
+
+    /// Applies the brush once and returns the moved vertices' old positions.
+    pub fn apply(&mut self, ctx: &Context, io: &BrushIo) -> Result<Vec<(u32, [f32; 3])>, GpuError> {
+        let n = io.vertex_count as u64;
+        let undo_size = 16 + 16 * n.max(1);
+        if self.undo.as_ref().map(|b| b.size < undo_size).unwrap_or(true) {
+            if let Some(b) = self.undo.take() {
+                b.destroy(ctx);
+            }
+            let usage = vk::BufferUsageFlags::STORAGE_BUFFER;
+            self.undo = Some(Buffer::new(ctx, "brush.undo", undo_size, usage, MemoryLocation::GpuToCpu)?);
+        }
+        let planes: Vec<[f32; 4]> = match &io.lens.shape {
+            Shape::Convex { planes, .. } => {
+                planes.iter().map(|(n, d)| [n.x as f32, n.y as f32, n.z as f32, *d as f32]).collect()
+            }
+            _ => vec![[0.0; 4]],
+        };
+        let plane_bytes: Vec<u8> = planes.iter().flat_map(|p| p.iter().flat_map(|c| c.to_le_bytes())).collect();
+        if let Some(b) = self.planes.take() {
+            b.destroy(ctx);
+        }
+        self.planes = Some(Buffer::with_data(ctx, "brush.planes", &plane_bytes, vk::BufferUsageFlags::STORAGE_BUFFER)?);
+        let view = view_from_patient(io.camera);
+        let mesh_to_view = view * io.mesh_to_patient;
+        let local_to_view = view * io.lens.to_patient();
+        let (hx, hy) = io.camera.half_extents(io.layers.desc.extent.width, io.layers.desc.extent.height);
+        let m = |x: DMat4| x.as_mat4().to_cols_array_2d();
+        let shape = match &io.lens.shape {
+            Shape::Sphere { radius } => [1.0, *radius as f32, 0.0, 0.0],
+            Shape::Box { half_size } => [2.0, half_size.x as f32, half_size.y as f32, half_size.z as f32],
+            Shape::Cylinder { radius, half_height } => [3.0, *radius as f32, *half_height as f32, 0.0],
+            Shape::Ellipsoid { semi_axes } => [4.0, semi_axes.x as f32, semi_axes.y as f32, semi_axes.z as f32],
+            Shape::Convex { planes, .. } => [5.0, planes.len() as f32, 0.0, 0.0],
+        };
+        let plane_count = if matches!(io.lens.shape, Shape::Convex { .. }) { planes.len() as u32 } else { 0 };
+        let u = BrushUniforms {
+            mesh_to_view: m(mesh_to_view),
+            view_to_mesh: m(mesh_to_view.inverse()),
+            view_to_local: m(local_to_view.inverse()),
+            local_to_view: m(local_to_view),
+            shape,
+            extent: [hx as f32, hy as f32, io.layers.desc.extent.width as f32, io.layers.desc.extent.height as f32],
+            counts: [io.vertex_count, io.vertex_count, 0, plane_count],
+            layer: [io.lens_layer as f32, 0.0, 0.0, 0.0],
+        };
+        // SAFETY: plain 4-byte scalars, repr(C), no padding.
+        let ub = unsafe {
+            std::slice::from_raw_parts(&u as *const BrushUniforms as *const u8, std::mem::size_of::<BrushUniforms>())
+        };
+        self.uniforms.write(0, ub)?;
+        let undo = self.undo.as_mut().expect("created above");
+        undo.write(0, &[0u8; 16])?;
+        let planes_buf = self.planes.as_ref().expect("created above");
+        let ubo = [vk::DescriptorBufferInfo::default().buffer(self.uniforms.raw).range(vk::WHOLE_SIZE)];
+        let pos = [vk::DescriptorBufferInfo::default().buffer(io.positions.raw).range(vk::WHOLE_SIZE)];
+        let und = [vk::DescriptorBufferInfo::default().buffer(undo.raw).range(vk::WHOLE_SIZE)];
+        let pla = [vk::DescriptorBufferInfo::default().buffer(planes_buf.raw).range(vk::WHOLE_SIZE)];
+        let img = [vk::DescriptorImageInfo::default()
+            .image_view(io.layers.view)
+            .sampler(self.sampler)
+            .image_layout(vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)];
+        let w = |b: u32| vk::WriteDescriptorSet::default().dst_set(self.set).dst_binding(b).descriptor_count(1);
+        let storage = vk::DescriptorType::STORAGE_BUFFER;
+        let writes = [
+            w(0).descriptor_type(vk::DescriptorType::UNIFORM_BUFFER).buffer_info(&ubo),
+            w(1).descriptor_type(storage).buffer_info(&pos),
+            w(2).descriptor_type(storage).buffer_info(&und),
+            w(3).descriptor_type(vk::DescriptorType::COMBINED_IMAGE_SAMPLER).image_info(&img),
+            w(4).descriptor_type(storage).buffer_info(&pla),
+        ];
+        unsafe { ctx.device.update_descriptor_sets(&writes, &[]) };
+        let ortho = matches!(io.camera.projection, Projection::Orthographic { .. });
+        let pipeline = self.pipelines[ortho as usize + 2 * (io.test == InsideTest::Depth) as usize];
+        let (set, layout, undo_raw) = (self.set, self.layout, undo.raw);
+        ctx.submit_and_wait("brush", |cmd| {
+            let d = &ctx.device;
+            let barrier = |src: (vk::PipelineStageFlags2, vk::AccessFlags2),
+                           dst: (vk::PipelineStageFlags2, vk::AccessFlags2)| {
+                let m = [vk::MemoryBarrier2::default()
+                    .src_stage_mask(src.0)
+                    .src_access_mask(src.1)
+                    .dst_stage_mask(dst.0)
+                    .dst_access_mask(dst.1)];
+                unsafe { d.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().memory_barriers(&m)) };
+            };
+            // The last frame's pre-pass read the positions as vertices.
+            barrier(
+                (vk::PipelineStageFlags2::VERTEX_ATTRIBUTE_INPUT, vk::AccessFlags2::NONE),
+                (vk::PipelineStageFlags2::COMPUTE_SHADER, vk::AccessFlags2::SHADER_STORAGE_WRITE),
+            );
+            unsafe {
+                d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, pipeline);
+                d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::COMPUTE, layout, 0, &[set], &[]);
+                d.cmd_dispatch(cmd, io.vertex_count.div_ceil(64).max(1), 1, 1);
+            }
+            // Later frames draw the moved vertices; the host reads both buffers.
+            barrier(
+                (vk::PipelineStageFlags2::COMPUTE_SHADER, vk::AccessFlags2::SHADER_STORAGE_WRITE),
+                (
+                    vk::PipelineStageFlags2::VERTEX_ATTRIBUTE_INPUT | vk::PipelineStageFlags2::HOST,
+                    vk::AccessFlags2::VERTEX_ATTRIBUTE_READ | vk::AccessFlags2::HOST_READ,
+                ),
+            );
+        })?;
+        let bytes = self.undo.as_ref().and_then(|b| b.mapped()).unwrap_or(&[]);
+        let _ = undo_raw;
+        let count = bytes.get(0..4).map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]])).unwrap_or(0) as usize;
+        let count = count.min(io.vertex_count as usize);
+        let f = |c: &[u8], i: usize| f32::from_le_bytes([c[i], c[i + 1], c[i + 2], c[i + 3]]);
+        Ok(bytes[16..16 + 16 * count]
+            .chunks_exact(16)
+            .map(|c| (u32::from_le_bytes([c[0], c[1], c[2], c[3]]), [f(c, 4), f(c, 8), f(c, 12)]))
+            .collect())
+    }
+
+    pub fn destroy(self, ctx: &Context) {
+        let d = &ctx.device;
+        unsafe {
+            for p in self.pipelines {
+                if p != vk::Pipeline::null() {
+                    d.destroy_pipeline(p, None);
+                }
+            }
+            d.destroy_sampler(self.sampler, None);
+            d.destroy_descriptor_pool(self.pool, None);
+            d.destroy_pipeline_layout(self.layout, None);
+            d.destroy_descriptor_set_layout(self.set_layout, None);
+        }
+        self.uniforms.destroy(ctx);
+        if let Some(b) = self.undo {
+            b.destroy(ctx);
+        }
+        if let Some(b) = self.planes {
+            b.destroy(ctx);
+        }
+    }
+}
