@@ -30,7 +30,9 @@ pub enum KeyframeError {
     #[error("frame rate: expected a finite number of frames per second > 0, found {found}")]
     FrameRate { found: f64 },
 
-    #[error("animation: {duration_s} s at {fps} frames per second makes {frames} frames; expected at most {MAX_FRAMES}")]
+    #[error(
+        "animation: {duration_s} s at {fps} frames per second makes {frames} frames; expected at most {MAX_FRAMES}"
+    )]
     TooManyFrames { duration_s: f64, fps: f64, frames: f64 },
 
     #[error("positions: the two keyframes hold {a} and {b} vertices; expected the same count")]
@@ -269,7 +271,7 @@ impl Sequence {
         // The slack keeps a length that is a whole number of frames up to
         // rounding from gaining a frame a rounding error after the last.
         let intervals = (self.duration_s * fps - 1e-9).ceil().max(0.0);
-        if !(intervals < MAX_FRAMES as f64) {
+        if intervals.is_nan() || intervals >= MAX_FRAMES as f64 {
             return Err(KeyframeError::TooManyFrames { duration_s: self.duration_s, fps, frames: intervals + 1.0 });
         }
         let n = intervals as usize + 1;
@@ -335,7 +337,10 @@ mod tests {
         assert_eq!(bits(&out), bits(&a));
         interpolate_positions(&a, &b, 7.0, &mut out).unwrap();
         assert_eq!(bits(&out), bits(&b));
-        assert!(matches!(interpolate_positions(&a, &b[..2], 0.5, &mut out), Err(KeyframeError::Length { a: 300, b: 2 })));
+        assert!(matches!(
+            interpolate_positions(&a, &b[..2], 0.5, &mut out),
+            Err(KeyframeError::Length { a: 300, b: 2 })
+        ));
 
         let a = buffer(&mut rng, 300);
         let b = buffer(&mut rng, 300);
@@ -452,8 +457,9 @@ mod tests {
         }
         assert_eq!(mid.selections[0].mode, EditMode::Erase);
         // A length that is a whole number of frames gains no extra frame.
-        let one = Sequence::new(vec![scene.keyframe(&states[0], cams[0], 0.3), scene.keyframe(&states[1], cams[1], 0.0)])
-            .unwrap();
+        let one =
+            Sequence::new(vec![scene.keyframe(&states[0], cams[0], 0.3), scene.keyframe(&states[1], cams[1], 0.0)])
+                .unwrap();
         let f = one.frames(10.0).unwrap();
         assert_eq!(f.len(), 4);
         assert_eq!((f[3].time_s, f[3].from), (0.3, 1));

@@ -13,7 +13,8 @@ mod stroke;
 mod undo;
 
 pub use keyframes::{
-    interpolate, interpolate_camera, interpolate_positions, FrameTime, Keyframe, KeyframeError, Sequence, MAX_FRAMES,
+    interpolate, interpolate_camera, interpolate_positions, Frame, FrameTime, Keyframe, KeyframeError, SelectionFrame,
+    Sequence, MAX_FRAMES,
 };
 pub use state::{
     load_state, mesh_hash, save_state, Deformation, ExpectedSelection, SelectionState, State, StateError, MAGIC,

@@ -412,8 +412,12 @@ fn decode(b: &[u8], file: &str) -> Result<State, StateError> {
         expected: expected.to_string(),
         found,
     };
-    let truncated =
-        |what: &str, needed: u64| StateError::Truncated { file: file.into(), at: len as u64, what: what.into(), needed };
+    let truncated = |what: &str, needed: u64| StateError::Truncated {
+        file: file.into(),
+        at: len as u64,
+        what: what.into(),
+        needed,
+    };
 
     let magic_len = len.min(MAGIC.len());
     if b[..magic_len] != MAGIC[..magic_len] {
@@ -448,7 +452,12 @@ fn decode(b: &[u8], file: &str) -> Result<State, StateError> {
         }
         Walk::BadEncoding { .. } if !intact => return Err(mismatch()),
         Walk::BadEncoding { at, selection, found } => {
-            return Err(invalid(at, &format!("selection {selection} encoding"), "0 (dense) or 1 (sparse)", found.to_string()))
+            return Err(invalid(
+                at,
+                &format!("selection {selection} encoding"),
+                "0 (dense) or 1 (sparse)",
+                found.to_string(),
+            ))
         }
         Walk::Complete { end, .. } if end < len => {
             return Err(invalid(end, "file length", &format!("the file to end at byte {end}"), format!("{len} bytes")))
@@ -755,7 +764,10 @@ mod tests {
                     0..=7 => assert!(matches!(err, StateError::BadMagic { .. }), "{err}"),
                     8..=11 => assert!(matches!(err, StateError::UnsupportedVersion { .. }), "{err}"),
                     _ => assert!(
-                        matches!(err, StateError::Checksum { .. } | StateError::Truncated { .. } | StateError::Invalid { .. }),
+                        matches!(
+                            err,
+                            StateError::Checksum { .. } | StateError::Truncated { .. } | StateError::Invalid { .. }
+                        ),
                         "{err}"
                     ),
                 }

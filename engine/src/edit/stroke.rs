@@ -98,7 +98,11 @@ impl Stroke {
         match (next.checked_sub(1).and_then(|i| self.poses.get(i)), self.poses.get(next)) {
             (Some(a), Some(b)) => {
                 let u = ((t_s - a.t_s) / (b.t_s - a.t_s)).clamp(0.0, 1.0);
-                Lens { shape: self.shape.clone(), center: a.center.lerp(b.center, u), rotation: a.rotation.slerp(b.rotation, u) }
+                Lens {
+                    shape: self.shape.clone(),
+                    center: a.center.lerp(b.center, u),
+                    rotation: a.rotation.slerp(b.rotation, u),
+                }
             }
             (Some(a), None) => pose(a),
             (None, Some(b)) => pose(b),
@@ -124,8 +128,8 @@ pub fn load_strokes(path: &Path) -> Result<Vec<Stroke>, StrokeError> {
 /// Checks stroke-file text; OBJ lens paths are relative to `base_dir`, and
 /// `name_for_errors` names the text in messages.
 pub fn parse_strokes(text: &str, base_dir: &Path, name_for_errors: &str) -> Result<Vec<Stroke>, StrokeError> {
-    let raw: RawFile =
-        toml::from_str(text).map_err(|e| StrokeError::Toml { file: name_for_errors.to_string(), source: Box::new(e) })?;
+    let raw: RawFile = toml::from_str(text)
+        .map_err(|e| StrokeError::Toml { file: name_for_errors.to_string(), source: Box::new(e) })?;
     let cx = Ctx { file: name_for_errors, text, base_dir };
     let strokes = raw.stroke.unwrap_or_default();
     if strokes.is_empty() {
@@ -191,7 +195,13 @@ impl Ctx<'_> {
         self.text.as_bytes()[..end].iter().filter(|&&b| b == b'\n').count() + 1
     }
 
-    fn error(&self, span: Option<Range<usize>>, key: &str, expected: impl Into<String>, found: impl Display) -> StrokeError {
+    fn error(
+        &self,
+        span: Option<Range<usize>>,
+        key: &str,
+        expected: impl Into<String>,
+        found: impl Display,
+    ) -> StrokeError {
         StrokeError::Invalid {
             file: self.file.to_string(),
             line: span.map(|s| self.line(s)),
@@ -210,7 +220,13 @@ impl Ctx<'_> {
         names.iter().find(|n| **n == s).copied().ok_or_else(|| self.at(v, key, one_of(names), format!("{s:?}")))
     }
 
-    fn three(&self, v: &Spanned<Vec<f64>>, key: &str, expected: &str, ok: impl Fn(f64) -> bool) -> Result<DVec3, StrokeError> {
+    fn three(
+        &self,
+        v: &Spanned<Vec<f64>>,
+        key: &str,
+        expected: &str,
+        ok: impl Fn(f64) -> bool,
+    ) -> Result<DVec3, StrokeError> {
         match v.get_ref().as_slice() {
             &[x, y, z] if [x, y, z].into_iter().all(|c| c.is_finite() && ok(c)) => Ok(DVec3::new(x, y, z)),
             other => Err(self.at(v, key, expected, fmt_list(other))),
@@ -305,7 +321,12 @@ fn pose(cx: &Ctx, raw: Spanned<RawPose>, key: &str, previous_t: Option<f64>) -> 
     };
     let center = match &raw.center {
         None => {
-            return Err(cx.error(Some(span), &format!("{key}.center"), "three finite numbers [x, y, z] (mm)", "nothing"))
+            return Err(cx.error(
+                Some(span),
+                &format!("{key}.center"),
+                "three finite numbers [x, y, z] (mm)",
+                "nothing",
+            ))
         }
         Some(c) => cx.three(c, &format!("{key}.center"), "three finite numbers [x, y, z] (mm)", |_| true)?,
     };
@@ -388,13 +409,9 @@ fn lens(cx: &Ctx, raw: Spanned<RawLens>, key: &str) -> Result<Shape, StrokeError
                     x => return Err(cx.at(t, &format!("{key}.tolerance"), "a number >= 0 (mm)", x)),
                 },
             };
-            crate::mesh::load_convex_obj(&cx.base_dir.join(path), tolerance)
-                .map(|(_, shape)| shape)
-                .map_err(|e| StrokeError::LensMesh {
-                    file: cx.file.to_string(),
-                    key: format!("{key}.path"),
-                    source: Box::new(e),
-                })?
+            crate::mesh::load_convex_obj(&cx.base_dir.join(path), tolerance).map(|(_, shape)| shape).map_err(|e| {
+                StrokeError::LensMesh { file: cx.file.to_string(), key: format!("{key}.path"), source: Box::new(e) }
+            })?
         }
     })
 }
@@ -450,7 +467,10 @@ size = [10, 20, 30]
         assert_eq!((s[0].mode, s[0].selection, s[0].inside_test), (EditMode::Erase, 0, InsideTest::Analytic));
         assert_eq!(s[0].shape, Shape::Sphere { radius: 20.0 });
         assert_eq!(s[0].poses.len(), 3);
-        assert_eq!(s[0].poses[1], LensPose { t_s: 0.5, center: DVec3::new(0.0, -70.0, 10.0), rotation: DQuat::IDENTITY });
+        assert_eq!(
+            s[0].poses[1],
+            LensPose { t_s: 0.5, center: DVec3::new(0.0, -70.0, 10.0), rotation: DQuat::IDENTITY }
+        );
         assert!((s[0].poses[2].rotation * DVec3::X - DVec3::Y).length() < 1e-12);
         assert_eq!(s[0].duration_s(), 1.0);
         assert_eq!((s[1].mode, s[1].selection, s[1].inside_test), (EditMode::Select, 2, InsideTest::Depth));
@@ -490,7 +510,8 @@ size = [10, 20, 30]
         let cube = "v -1 -1 -1\nv 1 -1 -1\nv 1 1 -1\nv -1 1 -1\nv -1 -1 1\nv 1 -1 1\nv 1 1 1\nv -1 1 1\n\
                     f 1 3 2\nf 1 4 3\nf 5 6 7\nf 5 7 8\nf 1 2 6\nf 1 6 5\nf 2 3 7\nf 2 7 6\nf 3 4 8\nf 3 8 7\nf 4 1 5\nf 4 5 8\n";
         std::fs::write(dir.join("lenses/cube.obj"), cube).unwrap();
-        let text = "[[stroke]]\nmode = \"erase\"\nselection = 0\nlens = { shape = \"obj\", path = \"lenses/cube.obj\" }\n\
+        let text =
+            "[[stroke]]\nmode = \"erase\"\nselection = 0\nlens = { shape = \"obj\", path = \"lenses/cube.obj\" }\n\
                     poses = [{ t = 0, center = [0, 0, 0] }]\n";
         let file = dir.join("s.toml");
         std::fs::write(&file, text).unwrap();
@@ -536,7 +557,7 @@ size = [10, 20, 30]
                 format!("[[stroke]]\nmode = \"erase\"\nselection = 4294967296\n{SPHERE}{POSES}"),
                 &["cut.toml:3: stroke[0].selection", "found 4294967296"],
             ),
-            (format!("[[stroke]]\nmode = \"erase\"\nselection = 1.5\n{SPHERE}{POSES}"), &["line 3", "integer"]),
+            (format!("[[stroke]]\nmode = \"erase\"\nselection = 1.5\n{SPHERE}{POSES}"), &["line 3", "expected i64"]),
             (
                 format!("{HEAD}inside_test = \"exact\"\n{SPHERE}{POSES}"),
                 &["cut.toml:4: stroke[0].inside_test: expected \"analytic\" or \"depth\", found \"exact\""],

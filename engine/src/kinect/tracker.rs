@@ -77,9 +77,9 @@ impl Default for TrackerConfig {
     }
 }
 
-/// The tracker with its scratch buffers (reused: no allocation per frame
-/// once warmed up) and the previous body, used only to tell which hand is
-/// which when a hand floats in front of the chest.
+/// The tracker with its scratch buffers (reused between frames) and the
+/// previous body, used only to tell which hand is which when a hand floats
+/// in front of the chest.
 pub struct Tracker {
     pub config: TrackerConfig,
     grid: Grid,
@@ -187,11 +187,11 @@ impl Tracker {
         //    count as torso for the erosion, so they do not cut it apart.
         let cell_mm = g.cell_mm(k, z_person);
         let r = ((c.opening_mm / cell_mm).round() as usize).max(1);
-        // Holes between person cells (projector shadows beside an arm, dropped
-        // edge pixels) count too: they hide the torso, they are not background.
         self.torso.clear();
         self.torso.extend((0..n).map(|i| self.mask[i] || (in_person(i) && g.z[i] <= z_person - c.torso_band_mm)));
         let body = &self.torso;
+        // Holes between person cells (projector shadows beside an arm, dropped
+        // edge pixels) count too: they hide the torso, they are not background.
         let hole_inside = |i: usize| {
             let (x, y) = (i % w, i / w);
             let near = |dx: isize, dy: isize| {

@@ -537,17 +537,27 @@ pub fn sweep(a: &SweepArgs) -> Result<()> {
     json::write_atomic(&json_path, &serde_json::to_vec_pretty(&file)?)
         .with_context(|| format!("writing {}", json_path.display()))?;
     println!("wrote {} and {}", csv_path.display(), json_path.display());
-    let points: Vec<ParetoPoint> = file
-        .settings
-        .iter()
-        .map(|r| ParetoPoint {
-            knob: r.knob.clone(),
-            label: r.value.clone(),
-            time_ms: time_of(r),
-            error: r.error.rmse,
-            on_front: r.pareto,
-        })
-        .collect();
+    // The base setting recurs under every knob it belongs to; plot it once.
+    let is_base = |r: &SettingResult| {
+        let proxy = match base.proxy {
+            Proxy::Hull { vertices } => r.proxy == "hull" && r.vertex_target == Some(vertices),
+            Proxy::Box => r.proxy == "box",
+        };
+        proxy
+            && r.step_voxels == base.step_voxels
+            && r.ert_threshold == base.ert_threshold
+            && r.jitter == base.jitter
+            && (r.width, r.height) == base.size
+    };
+    let mut points: Vec<ParetoPoint> = Vec::new();
+    for r in &file.settings {
+        let (knob, label) =
+            if is_base(r) { ("base".to_string(), "base".to_string()) } else { (r.knob.clone(), r.value.clone()) };
+        if knob == "base" && points.iter().any(|p| p.knob == "base") {
+            continue;
+        }
+        points.push(ParetoPoint { knob, label, time_ms: time_of(r), error: r.error.rmse, on_front: r.pareto });
+    }
     let png = a.out.join("pareto.png");
     let v = file.scene.volume.dims;
     let title = format!(
