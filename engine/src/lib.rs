@@ -11,6 +11,7 @@
 //! - Errors are `thiserror` enums that name the file, the field and what was
 //!   expected; nothing in the library panics on bad input.
 
+pub mod edit;
 pub mod gpu;
 pub mod input;
 pub mod kinect;

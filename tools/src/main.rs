@@ -3,6 +3,7 @@
 //! and field.
 
 mod bench;
+mod kinect_cmd;
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -116,12 +117,56 @@ enum Command {
         #[arg(long)]
         iso: Option<f64>,
     },
+    /// Depth camera: probe, record, replay, track.
+    Kinect {
+        #[command(subcommand)]
+        command: KinectArgs,
+    },
     /// Benchmark named scenarios: per-pass GPU times, JSON (loupe-bench/1), Chrome trace.
     Bench(bench::BenchArgs),
     /// Compare two benchmark results (exit 1 if slower, 2 on bad input), or plot a folder of them.
     Compare(bench::CompareArgs),
     /// Sweep quality knobs: frame time against error versus the f64 reference, with a Pareto plot.
     Sweep(bench::SweepArgs),
+}
+
+#[derive(Subcommand)]
+enum KinectArgs {
+    /// List the OpenNI2 library and drivers, USB depth cameras and OpenNI2 devices.
+    Probe,
+    /// Record depth frames to a Loupe recording (.ldr).
+    Record {
+        #[arg(short, long)]
+        output: PathBuf,
+        /// OpenNI2 URI ("Dummy" works anywhere); first device if omitted.
+        #[arg(long)]
+        uri: Option<String>,
+        #[arg(long, default_value_t = 90)]
+        frames: u32,
+        /// WIDTHxHEIGHT
+        #[arg(long, value_parser = parse_size)]
+        size: Option<(u32, u32)>,
+    },
+    /// Replay a recording (.ldr) or a fakenect folder, printing tracked joints and commands.
+    Replay {
+        input: PathBuf,
+        #[arg(long)]
+        fast: bool,
+    },
+    /// Track a synthetic gesture (right-sweep, left-raise, two-hand-rotate, leave-box, all) and print accuracy.
+    Track {
+        #[arg(long)]
+        synthetic: String,
+        #[arg(long, default_value_t = 320)]
+        width: u32,
+        #[arg(long)]
+        json: Option<PathBuf>,
+    },
+}
+
+fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let (w, h) = s.split_once('x').ok_or_else(|| format!("{s:?}: expected WIDTHxHEIGHT"))?;
+    Ok((w.parse().map_err(|e| format!("{s:?}: {e}"))?, h.parse().map_err(|e| format!("{s:?}: {e}"))?))
 }
 
 fn progress_bar(label: &str) -> ProgressBar {
@@ -316,6 +361,16 @@ fn run() -> Result<()> {
                 output.display()
             );
         }
+        Command::Kinect { command } => kinect_cmd::run(match command {
+            KinectArgs::Probe => kinect_cmd::KinectCommand::Probe,
+            KinectArgs::Record { output, uri, frames, size } => {
+                kinect_cmd::KinectCommand::Record { output, uri, frames, size }
+            }
+            KinectArgs::Replay { input, fast } => kinect_cmd::KinectCommand::Replay { input, fast },
+            KinectArgs::Track { synthetic, width, json } => {
+                kinect_cmd::KinectCommand::Track { gesture: synthetic, width, json }
+            }
+        })?,
         Command::Bench(args) => bench::bench(&args)?,
         Command::Compare(args) => std::process::exit(bench::compare::run(&args)),
         Command::Sweep(args) => bench::sweep::sweep(&args)?,

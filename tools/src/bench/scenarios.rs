@@ -11,9 +11,13 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+use glam::{DQuat, DVec3};
 use loupe_engine::gpu::{Context, GpuError};
-use loupe_engine::render::{proxy_mesh, Frame, Renderer};
-use loupe_engine::scene::{parse_scene_spec, Camera, DatasetSpec, Proxy, Quality, Scene, SceneError};
+use loupe_engine::render::{proxy_mesh, Frame, Method, Renderer};
+use loupe_engine::scene::{
+    parse_scene_spec, Camera, DatasetSpec, IntervalSource, Lens, OpacityPoint, Proxy, Quality, Region, Scene,
+    SceneError, Shape, TransferFunction,
+};
 
 /// Something that renders a scenario's frames; it owns its GPU resources.
 pub trait Workload {
@@ -68,7 +72,73 @@ pub const SCENARIOS: &[Scenario] = &[
         with_base: true,
         build: build_plain_box,
     },
+    Scenario {
+        name: "lens",
+        base: Some("plain"),
+        about: "one spherical Magic Lens (another transfer function inside), segmented raycast: 2 regions",
+        with_base: false,
+        build: |c, s, p| build_regions(c, s, p, 1, Method::Segmented),
+    },
+    Scenario {
+        name: "regions-3",
+        base: Some("plain"),
+        about: "3 regions (2 lenses over the context), segmented raycast",
+        with_base: false,
+        build: |c, s, p| build_regions(c, s, p, 2, Method::Segmented),
+    },
+    Scenario {
+        name: "regions-8",
+        base: Some("plain"),
+        about: "8 regions (7 lenses over the context), segmented raycast",
+        with_base: false,
+        build: |c, s, p| build_regions(c, s, p, 7, Method::Segmented),
+    },
+    Scenario {
+        name: "branching-1",
+        base: Some("lens"),
+        about: "the lens scene, per-sample analytic inside test instead of segments",
+        with_base: false,
+        build: |c, s, p| build_regions(c, s, p, 1, Method::Branching),
+    },
+    Scenario {
+        name: "branching-3",
+        base: Some("regions-3"),
+        about: "the 3-region scene, per-sample analytic inside tests instead of segments",
+        with_base: false,
+        build: |c, s, p| build_regions(c, s, p, 2, Method::Branching),
+    },
+    Scenario {
+        name: "branching-8",
+        base: Some("regions-8"),
+        about: "the 8-region scene, per-sample analytic inside tests instead of segments",
+        with_base: false,
+        build: |c, s, p| build_regions(c, s, p, 7, Method::Branching),
+    },
+    Scenario {
+        name: "mask-1",
+        base: Some("lens"),
+        about: "the lens scene, a 256-voxel label volume looked up per sample instead of segments",
+        with_base: false,
+        build: |c, s, p| build_regions(c, s, p, 1, Method::Mask { resolution: MASK_RESOLUTION }),
+    },
+    Scenario {
+        name: "mask-3",
+        base: Some("regions-3"),
+        about: "the 3-region scene, a 256-voxel label volume looked up per sample",
+        with_base: false,
+        build: |c, s, p| build_regions(c, s, p, 2, Method::Mask { resolution: MASK_RESOLUTION }),
+    },
+    Scenario {
+        name: "mask-8",
+        base: Some("regions-8"),
+        about: "the 8-region scene, a 256-voxel label volume looked up per sample",
+        with_base: false,
+        build: |c, s, p| build_regions(c, s, p, 7, Method::Mask { resolution: MASK_RESOLUTION }),
+    },
 ];
+
+/// Label volume resolution of the mask baseline (voxels, longest side).
+pub const MASK_RESOLUTION: u32 = 256;
 
 /// A scenario the issue names that waits for a feature.
 pub struct Planned {
@@ -77,8 +147,6 @@ pub struct Planned {
 }
 
 pub const PLANNED: &[Planned] = &[
-    Planned { name: "lens", needs: "the Magic Lens (issue 3)" },
-    Planned { name: "regions-3", needs: "multimodal regions (issue 3)" },
     Planned { name: "edit-8k", needs: "volume editing (issue 4)" },
     Planned { name: "edit-30k", needs: "volume editing (issue 4)" },
     Planned { name: "edit-59k", needs: "volume editing (issue 4)" },
@@ -86,12 +154,6 @@ pub const PLANNED: &[Planned] = &[
     Planned { name: "brush-small", needs: "volume editing (issue 4)" },
     Planned { name: "brush-medium", needs: "volume editing (issue 4)" },
     Planned { name: "brush-large", needs: "volume editing (issue 4)" },
-    Planned { name: "branching-1", needs: "the per-sample branching baseline of regions (issue 3)" },
-    Planned { name: "branching-3", needs: "the per-sample branching baseline of regions (issue 3)" },
-    Planned { name: "branching-8", needs: "the per-sample branching baseline of regions (issue 3)" },
-    Planned { name: "mask-1", needs: "the mask-volume baseline of regions (issue 3)" },
-    Planned { name: "mask-3", needs: "the mask-volume baseline of regions (issue 3)" },
-    Planned { name: "mask-8", needs: "the mask-volume baseline of regions (issue 3)" },
     Planned { name: "roofline", needs: "a fetch-and-lookup-only raycast shader variant" },
 ];
 
@@ -109,6 +171,7 @@ pub const DISSERTATION: &[&str] = &[
     "brush-medium",
     "brush-large",
     "regions-3",
+    "regions-8",
     "branching-1",
     "branching-3",
     "branching-8",
@@ -196,8 +259,16 @@ pub fn plan(requested: &[&'static Scenario]) -> Vec<GroupPlan> {
                 groups.len() - 1
             }
         };
-        if !groups[gi].members.iter().any(|m| m.name == s.name) {
-            groups[gi].members.push(s);
+        // The whole chain of bases joins too (branching-8 needs regions-8),
+        // each before its variants.
+        let mut chain = vec![s];
+        while let Some(b) = chain.last().and_then(|c| c.base).and_then(|b| SCENARIOS.iter().find(|x| x.name == b)) {
+            chain.push(b);
+        }
+        for m in chain.into_iter().rev() {
+            if !groups[gi].members.iter().any(|x| x.name == m.name) {
+                groups[gi].members.push(m);
+            }
         }
     }
     for g in &mut groups {
@@ -345,6 +416,51 @@ pub fn build_plain(ctx: &Context, scene: Scene, progress: &dyn Fn(u64, u64)) -> 
     Ok(Built { proxy_size: (mesh.vertex_count(), mesh.triangle_count()), params: BTreeMap::new(), workload, scene })
 }
 
+/// The scene with `lenses` spherical lenses over its context, rendered with
+/// `method`. The lenses sit on the front half of the volume (where the rays
+/// enter), spread along x, each showing the context's dataset through a
+/// transfer function of its own (the context's colours, ten times as dense).
+pub fn build_regions(
+    ctx: &Context,
+    mut scene: Scene,
+    progress: &dyn Fn(u64, u64),
+    lenses: usize,
+    method: Method,
+) -> Result<Built, GpuError> {
+    let c = scene.volume.center();
+    let corners = scene.volume.corners();
+    let extent = corners[7] - corners[0];
+    let radius = extent.abs().min_element() * 0.2;
+    let forward = (scene.camera.target - scene.camera.eye).normalize_or_zero();
+    let dense = TransferFunction {
+        color: scene.tf.color.clone(),
+        opacity: scene.tf.opacity.iter().map(|p| OpacityPoint { x: p.x, a: (p.a * 10.0).min(1.0) }).collect(),
+    };
+    let mut params = BTreeMap::new();
+    for i in 0..lenses {
+        let spread = if lenses > 1 { i as f64 / (lenses - 1) as f64 - 0.5 } else { 0.0 };
+        let center = c - forward * radius + DVec3::new(spread * extent.x.abs() * 0.5, 0.0, 0.0);
+        scene.regions.push(Region {
+            name: format!("lens{i}"),
+            source: IntervalSource::Lens(Lens { shape: Shape::Sphere { radius }, center, rotation: DQuat::IDENTITY }),
+            dataset: 0,
+            tf: dense.clone(),
+            shading: scene.quality.shading,
+        });
+    }
+    params.insert("lenses".into(), serde_json::json!(lenses));
+    params.insert("lens_radius_mm".into(), serde_json::json!(radius));
+    params.insert("method".into(), serde_json::json!(format!("{method:?}")));
+    let renderer = Renderer::for_scene_with(ctx, &scene, method, progress)?;
+    let mem = renderer.region_memory();
+    params.insert("mesh_bytes".into(), serde_json::json!(mem.mesh_bytes));
+    params.insert("layer_bytes".into(), serde_json::json!(mem.layer_bytes));
+    params.insert("mask_bytes".into(), serde_json::json!(mem.mask_bytes));
+    let proxy = proxy_mesh(&scene, &|_, _| {});
+    let workload = Box::new(Plain { renderer, camera: scene.camera, quality: scene.quality });
+    Ok(Built { proxy_size: (proxy.vertex_count(), proxy.triangle_count()), params, workload, scene })
+}
+
 fn build_plain_box(ctx: &Context, mut scene: Scene, progress: &dyn Fn(u64, u64)) -> Result<Built, GpuError> {
     scene.proxy = Proxy::Box;
     build_plain(ctx, scene, progress)
@@ -385,9 +501,9 @@ mod tests {
 
     #[test]
     fn unknown_and_planned_names_say_why() {
-        let e = find("lens").unwrap_err().to_string();
-        assert!(e.contains("unknown or not yet available scenario") && e.contains("Magic Lens"), "{e}");
-        assert!(e.contains("available: plain, plain-box"), "{e}");
+        let e = find("edit-8k").unwrap_err().to_string();
+        assert!(e.contains("unknown or not yet available scenario") && e.contains("volume editing"), "{e}");
+        assert!(e.contains("available: plain, plain-box, lens"), "{e}");
         let e = find("nope").unwrap_err().to_string();
         assert!(e.contains("no scenario of that name"), "{e}");
         assert!(help_text().contains("edit-30k"));
