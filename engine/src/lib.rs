@@ -3,8 +3,10 @@
 //!
 //! Design rules:
 //! - `gpu` is the only module that calls Vulkan; `render` builds the passes on
-//!   it. `volume`, `mesh`, `scene` and `reference` are plain data and maths,
-//!   testable without a GPU, and import nothing from `gpu` or `render`.
+//!   it. `volume`, `mesh`, `scene`, `reference`, `edit`, `kinect` and `input`
+//!   are plain data and maths, testable without a GPU, and import nothing
+//!   from `gpu` or `render`; `kinect` runs on its own thread and hands poses
+//!   over through a lock-free ring.
 //! - Geometry is in patient millimetres, f64 on the CPU. What reaches the GPU
 //!   is made relative to the eye first, so far-from-origin scenes keep their
 //!   f32 precision.

@@ -313,3 +313,32 @@ fn two_registered_datasets_line_up() {
     assert!((a + b - 47).abs() <= 1, "ball spans {a}..{b}: the datasets do not line up");
     v.finish();
 }
+
+#[test]
+fn a_dataset_shaped_region_on_a_second_dataset_matches_the_reference() {
+    let v = Validated::new();
+    // A hull region on dataset 1 (a copy of the context's grid), with a
+    // transfer function of its own that shows everything the context's does
+    // and more: in the gap between the region's hull and its iso-surface
+    // the GPU gives the ray to the (clear) region and the reference to the
+    // context, which is clear there too, so the two must agree.
+    let ctx_vol = shepp_logan([40; 3], [4.0; 3]);
+    let tf = demo_transfer_function();
+    let region_tf = TransferFunction::ramp(0.1, 1.0);
+    assert!(region_tf.transparent_below().unwrap() <= tf.transparent_below().unwrap());
+    let region = Region {
+        name: "hull".into(),
+        source: IntervalSource::Hull { vertices: 4000 },
+        dataset: 1,
+        tf: region_tf,
+        shading: None,
+    };
+    let mut scene = scene_of(ctx_vol.clone(), tf, vec![region], vec![ctx_vol], 40);
+    scene.quality.step_voxels = FINE;
+    let f = gpu_scene(v.ctx(), &scene, Method::Segmented);
+    assert_eq!(f.nonfinite_count(), 0);
+    let e = scene_vs_reference(&f, &scene, FINE);
+    println!("hull region on a second dataset: {e:?}");
+    assert!(e.mean_abs < 1e-3 && e.p99_abs < 1e-2, "{e:?}");
+    v.finish();
+}

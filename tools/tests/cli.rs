@@ -1,7 +1,7 @@
 //! End-to-end tests of `loupe bench`, `loupe compare` and `loupe sweep`:
 //! the binary is run on tiny scenes (a 32³ phantom, 32×32 pixels, a few
 //! frames) with the validation layer on, and its files are checked against
-//! the schema documented in docs/bench-schema.md. Results and structure
+//! the schema documented in README.md (Benchmark results). Results and structure
 //! only; no timing is asserted.
 
 use std::path::{Path, PathBuf};

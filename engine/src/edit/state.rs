@@ -1,6 +1,6 @@
 //! The saved editing state: for each selection, its id, its mode, which
 //! original mesh it was made for (vertex count and [`mesh_hash`]), and its
-//! deformable mesh's current positions, exact to the bit. docs/editing.md
+//! deformable mesh's current positions, exact to the bit. README.md (Editing)
 //! gives the file layout byte by byte.
 //!
 //! The file is written atomically (a temporary file in the same folder,

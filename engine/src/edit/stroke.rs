@@ -4,7 +4,7 @@
 //! and lens shape once, then the lens's timestamped poses. The lens table is
 //! spelled as in the scene file (`shape`, `radius`, `size`, `height`,
 //! `semi_axes`, `path`, `tolerance`), without the placement, which the poses
-//! give. docs/editing.md documents every key.
+//! give. README.md (Editing) documents every key.
 //!
 //! Every table denies unknown keys; every value is checked. Errors name the
 //! file, the line and the key path (`stroke[1].poses[0].t`).

@@ -1,4 +1,4 @@
-//! The benchmark result file, schema `loupe-bench/1` (docs/bench-schema.md
+//! The benchmark result file, schema `loupe-bench/1` (README.md (Benchmark results)
 //! documents every field): typed with serde so that the writer and every
 //! reader (`loupe compare`, the history plot, the tests) share one
 //! definition, plus the checks a file must pass before it is compared, and
