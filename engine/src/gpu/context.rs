@@ -52,7 +52,9 @@ pub struct Capabilities {
     pub timestamps: bool,
     /// Non-uniform indexing of sampler arrays (lavapipe: no).
     pub descriptor_indexing: bool,
-    /// VK_KHR_display, for presenting without a window system (lavapipe: no).
+    /// The loader offers the VK_KHR_display instance extension (it does with
+    /// lavapipe installed, but lavapipe itself drives no display: whether a
+    /// device has displays is for the kiosk to ask when it enables it).
     pub display_extension: bool,
     pub linear_filter_r16_unorm: bool,
     pub linear_filter_r32_sfloat: bool,

@@ -82,6 +82,44 @@ pub fn write_png_rgb8(path: &Path, width: u32, height: u32, rgb: &[u8]) -> std::
     result
 }
 
+/// Copies every layer of `image` (coming from the stage, access and layout
+/// `from`) into `buffer` and makes the copy visible to the host.
+fn record_copy_to_host(
+    ctx: &Context,
+    cmd: vk::CommandBuffer,
+    image: &Image,
+    from: (vk::PipelineStageFlags2, vk::AccessFlags2, vk::ImageLayout),
+    buffer: &Buffer,
+) {
+    let layers = image.desc.layers;
+    let to = (vk::PipelineStageFlags2::COPY, vk::AccessFlags2::TRANSFER_READ, vk::ImageLayout::TRANSFER_SRC_OPTIMAL);
+    image_barrier(ctx, cmd, image.raw, layers, from, to);
+    let region = vk::BufferImageCopy::default()
+        .image_subresource(
+            vk::ImageSubresourceLayers::default().aspect_mask(vk::ImageAspectFlags::COLOR).layer_count(layers),
+        )
+        .image_extent(image.desc.extent);
+    unsafe {
+        ctx.device.cmd_copy_image_to_buffer(
+            cmd,
+            image.raw,
+            vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+            buffer.raw,
+            &[region],
+        )
+    };
+    let bb = [vk::BufferMemoryBarrier2::default()
+        .src_stage_mask(vk::PipelineStageFlags2::COPY)
+        .src_access_mask(vk::AccessFlags2::TRANSFER_WRITE)
+        .dst_stage_mask(vk::PipelineStageFlags2::HOST)
+        .dst_access_mask(vk::AccessFlags2::HOST_READ)
+        .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+        .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+        .buffer(buffer.raw)
+        .size(vk::WHOLE_SIZE)];
+    unsafe { ctx.device.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().buffer_memory_barriers(&bb)) };
+}
+
 fn decode_rgba32f(bytes: &[u8]) -> Vec<[f32; 4]> {
     bytes
         .chunks_exact(16)
@@ -599,44 +637,12 @@ impl Renderer {
             raycast.record(ctx, cmd, variant, layers, output);
             timestamps.end(ctx, cmd);
             timestamps.begin(ctx, cmd, "readback");
-            image_barrier(
-                ctx,
-                cmd,
-                output.raw,
-                1,
-                (
-                    vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT,
-                    vk::AccessFlags2::COLOR_ATTACHMENT_WRITE,
-                    vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
-                ),
-                (vk::PipelineStageFlags2::COPY, vk::AccessFlags2::TRANSFER_READ, vk::ImageLayout::TRANSFER_SRC_OPTIMAL),
+            let from = (
+                vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT,
+                vk::AccessFlags2::COLOR_ATTACHMENT_WRITE,
+                vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
             );
-            let region = vk::BufferImageCopy::default()
-                .image_subresource(
-                    vk::ImageSubresourceLayers::default().aspect_mask(vk::ImageAspectFlags::COLOR).layer_count(1),
-                )
-                .image_extent(vk::Extent3D { width: w, height: h, depth: 1 });
-            unsafe {
-                ctx.device.cmd_copy_image_to_buffer(
-                    cmd,
-                    output.raw,
-                    vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                    readback.raw,
-                    &[region],
-                )
-            };
-            let bb = [vk::BufferMemoryBarrier2::default()
-                .src_stage_mask(vk::PipelineStageFlags2::COPY)
-                .src_access_mask(vk::AccessFlags2::TRANSFER_WRITE)
-                .dst_stage_mask(vk::PipelineStageFlags2::HOST)
-                .dst_access_mask(vk::AccessFlags2::HOST_READ)
-                .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-                .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-                .buffer(readback.raw)
-                .size(vk::WHOLE_SIZE)];
-            unsafe {
-                ctx.device.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().buffer_memory_barriers(&bb))
-            };
+            record_copy_to_host(ctx, cmd, output, from, readback);
             timestamps.end(ctx, cmd);
         })?;
         let times = self.timestamps.read(ctx)?;
@@ -660,44 +666,12 @@ impl Renderer {
         )?;
         let layers = &self.layers;
         let result = ctx.submit_and_wait("read_intervals", |cmd| {
-            image_barrier(
-                ctx,
-                cmd,
-                layers.raw,
-                n,
-                (
-                    vk::PipelineStageFlags2::FRAGMENT_SHADER,
-                    vk::AccessFlags2::SHADER_SAMPLED_READ,
-                    vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-                ),
-                (vk::PipelineStageFlags2::COPY, vk::AccessFlags2::TRANSFER_READ, vk::ImageLayout::TRANSFER_SRC_OPTIMAL),
+            let from = (
+                vk::PipelineStageFlags2::FRAGMENT_SHADER,
+                vk::AccessFlags2::SHADER_SAMPLED_READ,
+                vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
             );
-            let region = vk::BufferImageCopy::default()
-                .image_subresource(
-                    vk::ImageSubresourceLayers::default().aspect_mask(vk::ImageAspectFlags::COLOR).layer_count(n),
-                )
-                .image_extent(vk::Extent3D { width: w, height: h, depth: 1 });
-            unsafe {
-                ctx.device.cmd_copy_image_to_buffer(
-                    cmd,
-                    layers.raw,
-                    vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                    buf.raw,
-                    &[region],
-                )
-            };
-            let bb = [vk::BufferMemoryBarrier2::default()
-                .src_stage_mask(vk::PipelineStageFlags2::COPY)
-                .src_access_mask(vk::AccessFlags2::TRANSFER_WRITE)
-                .dst_stage_mask(vk::PipelineStageFlags2::HOST)
-                .dst_access_mask(vk::AccessFlags2::HOST_READ)
-                .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-                .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-                .buffer(buf.raw)
-                .size(vk::WHOLE_SIZE)];
-            unsafe {
-                ctx.device.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().buffer_memory_barriers(&bb))
-            };
+            record_copy_to_host(ctx, cmd, layers, from, &buf);
         });
         let pixels = result.and_then(|_| {
             buf.mapped().map(decode_rgba32f).ok_or_else(|| GpuError::Unsupported("readback is not mapped".into()))
