@@ -337,14 +337,14 @@ fn bench_writes_a_result_that_follows_the_schema_and_a_trace() {
 
 #[test]
 fn unknown_and_not_yet_available_scenarios_are_named() {
-    let out = loupe(&["bench", "--scenario", "edit-8k", "--phantom-dims", "8x8x8"]);
+    let out = loupe(&["bench", "--scenario", "roofline", "--phantom-dims", "8x8x8"]);
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("unknown or not yet available scenario") && err.contains("volume editing"), "{err}");
+    assert!(err.contains("unknown or not yet available scenario") && err.contains("fetch-and-lookup"), "{err}");
     assert!(err.contains("available: plain, plain-box, lens"), "{err}");
     let help = loupe(&["bench", "--help"]);
     let text = String::from_utf8_lossy(&help.stdout);
-    assert!(text.contains("Not yet available") && text.contains("edit-30k") && text.contains("mask-8"), "{text}");
+    assert!(text.contains("Not yet available") && text.contains("roofline") && text.contains("edit-30k"), "{text}");
 }
 
 #[test]
@@ -372,14 +372,14 @@ fn builtin_dissertation_runs_what_exists_and_lists_the_rest() {
     let v = read_json(&json);
     check_schema(&v);
     let skipped: Vec<&str> = v["skipped"].as_array().unwrap().iter().map(|x| x["scenario"].as_str().unwrap()).collect();
-    for name in ["edit-8k", "edit-95k", "brush-large"] {
-        assert!(skipped.contains(&name), "{name} in {skipped:?}");
-    }
-    for name in ["lens", "regions-3", "branching-8", "mask-1"] {
+    assert!(skipped.contains(&"roofline"), "{skipped:?}");
+    for name in ["lens", "regions-3", "branching-8", "mask-1", "edit-8k", "brush-large"] {
         assert!(!skipped.contains(&name), "{name} in {skipped:?}");
     }
     let members = v["groups"][0]["members"].as_array().unwrap();
-    for name in ["plain", "plain-box", "lens", "regions-3", "regions-8", "branching-1", "mask-8"] {
+    for name in
+        ["plain", "plain-box", "lens", "regions-3", "regions-8", "branching-1", "mask-8", "edit-95k", "brush-small"]
+    {
         assert!(members.contains(&json!(name)), "{name} not run: {members:?}");
     }
     assert_eq!(v["settings"]["builtin"], "dissertation");

@@ -11,7 +11,7 @@ use ash::vk;
 use glam::DMat4;
 use gpu_allocator::MemoryLocation;
 
-use crate::gpu::{check, Buffer, Context, GpuError, Image};
+use crate::gpu::{check, Buffer, Context, GpuError, Image, Timestamps};
 use crate::scene::{Camera, Lens, Projection, Shape};
 
 use super::frame::view_from_patient;
@@ -63,6 +63,9 @@ pub struct BrushPass {
     uniforms: Buffer,
     undo: Option<Buffer>,
     planes: Option<Buffer>,
+    timestamps: Timestamps,
+    /// GPU time of the last application, in milliseconds.
+    pub last_ms: Option<f64>,
 }
 
 impl BrushPass {
@@ -153,6 +156,14 @@ impl BrushPass {
             vk::BufferUsageFlags::UNIFORM_BUFFER,
             MemoryLocation::CpuToGpu,
         );
+        let uniforms = uniforms?;
+        let timestamps = match Timestamps::new(ctx, "brush.timestamps", 1) {
+            Ok(t) => t,
+            Err(e) => {
+                uniforms.destroy(ctx);
+                return Err(e);
+            }
+        };
         let pass = BrushPass {
             set_layout,
             layout,
@@ -160,9 +171,11 @@ impl BrushPass {
             set,
             sampler,
             pipelines,
-            uniforms: uniforms?,
+            uniforms,
             undo: None,
             planes: None,
+            timestamps,
+            last_ms: None,
         };
         match result {
             Ok(()) => Ok(pass),
@@ -247,8 +260,11 @@ impl BrushPass {
         let ortho = matches!(io.camera.projection, Projection::Orthographic { .. });
         let pipeline = self.pipelines[ortho as usize + 2 * (io.test == InsideTest::Depth) as usize];
         let (set, layout, undo_raw) = (self.set, self.layout, undo.raw);
+        let timestamps = &mut self.timestamps;
         ctx.submit_and_wait("brush", |cmd| {
             let d = &ctx.device;
+            timestamps.reset(ctx, cmd);
+            timestamps.begin(ctx, cmd, "edit");
             let barrier = |src: (vk::PipelineStageFlags2, vk::AccessFlags2),
                            dst: (vk::PipelineStageFlags2, vk::AccessFlags2)| {
                 let m = [vk::MemoryBarrier2::default()
@@ -276,7 +292,9 @@ impl BrushPass {
                     vk::AccessFlags2::VERTEX_ATTRIBUTE_READ | vk::AccessFlags2::HOST_READ,
                 ),
             );
+            timestamps.end(ctx, cmd);
         })?;
+        self.last_ms = self.timestamps.read(ctx)?.first().map(|t| t.ms);
         let bytes = self.undo.as_ref().and_then(|b| b.mapped()).unwrap_or(&[]);
         let _ = undo_raw;
         let count = bytes.get(0..4).map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]])).unwrap_or(0) as usize;
@@ -302,6 +320,7 @@ impl BrushPass {
             d.destroy_descriptor_set_layout(self.set_layout, None);
         }
         self.uniforms.destroy(ctx);
+        self.timestamps.destroy(ctx);
         if let Some(b) = self.undo {
             b.destroy(ctx);
         }

@@ -492,7 +492,30 @@ impl Renderer {
             height,
         };
         r.bind(ctx);
-        Ok(r)
+        // The layers are sampled (by a stroke's brush) before any frame has
+        // drawn them: give them their sampled layout now.
+        let layers = &r.layers;
+        let ready = ctx.submit_and_wait("layers.init", |cmd| {
+            image_barrier(
+                ctx,
+                cmd,
+                layers.raw,
+                layers.desc.layers,
+                (vk::PipelineStageFlags2::NONE, vk::AccessFlags2::NONE, vk::ImageLayout::UNDEFINED),
+                (
+                    vk::PipelineStageFlags2::FRAGMENT_SHADER | vk::PipelineStageFlags2::COMPUTE_SHADER,
+                    vk::AccessFlags2::SHADER_SAMPLED_READ,
+                    vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+                ),
+            );
+        });
+        match ready {
+            Ok(()) => Ok(r),
+            Err(e) => {
+                r.destroy(ctx);
+                Err(e)
+            }
+        }
     }
 
     fn bind(&self, ctx: &Context) {
@@ -672,6 +695,15 @@ impl Renderer {
                 vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
             );
             record_copy_to_host(ctx, cmd, layers, from, &buf);
+            // Back to where the brush's descriptor expects the layers.
+            image_barrier(
+                ctx,
+                cmd,
+                layers.raw,
+                layers.desc.layers,
+                (vk::PipelineStageFlags2::COPY, vk::AccessFlags2::TRANSFER_READ, vk::ImageLayout::TRANSFER_SRC_OPTIMAL),
+                from,
+            );
         });
         let pixels = result.and_then(|_| {
             buf.mapped().map(decode_rgba32f).ok_or_else(|| GpuError::Unsupported("readback is not mapped".into()))
@@ -716,6 +748,11 @@ impl Renderer {
             lens_layer: lens_region.unwrap_or(0) as u32,
         };
         self.brush.as_mut().expect("built above").apply(ctx, &io)
+    }
+
+    /// GPU time of the last brush application, in milliseconds.
+    pub fn last_edit_ms(&self) -> Option<f64> {
+        self.brush.as_ref().and_then(|b| b.last_ms)
     }
 
     /// A selection's current deformable positions.

@@ -12,11 +12,14 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use glam::{DQuat, DVec3};
+use loupe_engine::gpu::PassTime;
 use loupe_engine::gpu::{Context, GpuError};
-use loupe_engine::render::{proxy_mesh, Frame, Method, Renderer};
+use loupe_engine::render::{
+    hull_for, proxy_mesh, region_descs, scene_datasets, Frame, InsideTest, Method, RegionDesc, Renderer,
+};
 use loupe_engine::scene::{
-    parse_scene_spec, Camera, DatasetSpec, IntervalSource, Lens, OpacityPoint, Proxy, Quality, Region, Scene,
-    SceneError, Shape, TransferFunction,
+    parse_scene_spec, Camera, ColorPoint, DatasetSpec, IntervalSource, Lens, OpacityPoint, Proxy, Quality, Region,
+    Scene, SceneError, Shape, TransferFunction,
 };
 
 /// Something that renders a scenario's frames; it owns its GPU resources.
@@ -135,6 +138,55 @@ pub const SCENARIOS: &[Scenario] = &[
         with_base: false,
         build: |c, s, p| build_regions(c, s, p, 7, Method::Mask { resolution: MASK_RESOLUTION }),
     },
+    Scenario {
+        name: "edit-8k",
+        base: Some("plain"),
+        about: "editing: every frame a medium brush erases along a path on a 7800-vertex selection mesh, then the frame renders",
+        with_base: false,
+        build: |c, s, p| build_edit(c, s, p, 7800, 0.2),
+    },
+    Scenario {
+        name: "edit-30k",
+        base: Some("plain"),
+        about: "editing: every frame a medium brush erases along a path on a 30218-vertex selection mesh, then the frame renders",
+        with_base: false,
+        build: |c, s, p| build_edit(c, s, p, 30218, 0.2),
+    },
+    Scenario {
+        name: "edit-59k",
+        base: Some("plain"),
+        about: "editing: every frame a medium brush erases along a path on a 59042-vertex selection mesh, then the frame renders",
+        with_base: false,
+        build: |c, s, p| build_edit(c, s, p, 59042, 0.2),
+    },
+    Scenario {
+        name: "edit-95k",
+        base: Some("plain"),
+        about: "editing: every frame a medium brush erases along a path on a 95000-vertex selection mesh, then the frame renders",
+        with_base: false,
+        build: |c, s, p| build_edit(c, s, p, 95000, 0.2),
+    },
+    Scenario {
+        name: "brush-small",
+        base: Some("edit-30k"),
+        about: "editing on the 30k-vertex selection with a brush of radius 0.05 × the volume's smallest extent",
+        with_base: false,
+        build: |c, s, p| build_edit(c, s, p, 30218, 0.05),
+    },
+    Scenario {
+        name: "brush-medium",
+        base: Some("edit-30k"),
+        about: "editing on the 30k-vertex selection with a brush of radius 0.2 × the volume's smallest extent",
+        with_base: false,
+        build: |c, s, p| build_edit(c, s, p, 30218, 0.2),
+    },
+    Scenario {
+        name: "brush-large",
+        base: Some("edit-30k"),
+        about: "editing on the 30k-vertex selection with a brush of radius 0.45 × the volume's smallest extent",
+        with_base: false,
+        build: |c, s, p| build_edit(c, s, p, 30218, 0.45),
+    },
 ];
 
 /// Label volume resolution of the mask baseline (voxels, longest side).
@@ -146,16 +198,8 @@ pub struct Planned {
     pub needs: &'static str,
 }
 
-pub const PLANNED: &[Planned] = &[
-    Planned { name: "edit-8k", needs: "volume editing (issue 4)" },
-    Planned { name: "edit-30k", needs: "volume editing (issue 4)" },
-    Planned { name: "edit-59k", needs: "volume editing (issue 4)" },
-    Planned { name: "edit-95k", needs: "volume editing (issue 4)" },
-    Planned { name: "brush-small", needs: "volume editing (issue 4)" },
-    Planned { name: "brush-medium", needs: "volume editing (issue 4)" },
-    Planned { name: "brush-large", needs: "volume editing (issue 4)" },
-    Planned { name: "roofline", needs: "a fetch-and-lookup-only raycast shader variant" },
-];
+pub const PLANNED: &[Planned] =
+    &[Planned { name: "roofline", needs: "a fetch-and-lookup-only raycast shader variant" }];
 
 /// `--builtin dissertation`: the dissertation's experiments, in order.
 /// Names not in [`SCENARIOS`] yet are skipped and listed in the result.
@@ -461,6 +505,94 @@ pub fn build_regions(
     Ok(Built { proxy_size: (proxy.vertex_count(), proxy.triangle_count()), params, workload, scene })
 }
 
+/// Editing while rendering: an erase selection (a clear transfer function
+/// between the kept hull and its deformable copy, both of `vertices`
+/// vertices, above the context) brushed every frame by a sphere of radius
+/// `radius_frac` × the volume's smallest extent, moving along a line across
+/// the front of the volume; the brush pass's GPU time is the frame's `edit`.
+pub fn build_edit(
+    ctx: &Context,
+    scene: Scene,
+    progress: &dyn Fn(u64, u64),
+    vertices: u32,
+    radius_frac: f64,
+) -> Result<Built, GpuError> {
+    let hull = hull_for(&scene.volume, &scene.tf, vertices, progress);
+    let mut regions = region_descs(&scene, progress);
+    regions.insert(
+        0,
+        RegionDesc {
+            name: "erased".into(),
+            mesh: hull.clone(),
+            mesh_to_patient: scene.volume.index_to_patient,
+            dataset: 0,
+            tf: TransferFunction {
+                color: vec![ColorPoint { x: 0.0, rgb: [0.0; 3] }],
+                opacity: vec![OpacityPoint { x: 0.0, a: 0.0 }],
+            },
+            shading: None,
+            lens: None,
+            deformed: Some(hull.positions.clone()),
+        },
+    );
+    let renderer =
+        Renderer::with_regions(ctx, &scene_datasets(&scene), regions, scene.width, scene.height, Method::Segmented)?;
+    let corners = scene.volume.corners();
+    let extent = (corners[7] - corners[0]).abs();
+    let radius = extent.min_element() * radius_frac;
+    let forward = (scene.camera.target - scene.camera.eye).normalize_or_zero();
+    // The front surface lies about half an extent before the centre.
+    let start = scene.volume.center() - forward * (extent.dot(forward.abs()) * 0.45);
+    let mut params = BTreeMap::new();
+    params.insert("selection_vertices".into(), serde_json::json!(hull.vertex_count()));
+    params.insert("brush_radius_mm".into(), serde_json::json!(radius));
+    params.insert("inside_test".into(), serde_json::json!("analytic"));
+    let workload = Box::new(Editing {
+        renderer,
+        camera: scene.camera,
+        quality: scene.quality,
+        start,
+        step: DVec3::new(extent.x * 0.02, 0.0, 0.0),
+        radius,
+        frame: 0,
+    });
+    Ok(Built { proxy_size: (hull.vertex_count(), hull.triangle_count()), params, workload, scene })
+}
+
+/// Brush, then render, every frame.
+struct Editing {
+    renderer: Renderer,
+    camera: Camera,
+    quality: Quality,
+    start: DVec3,
+    step: DVec3,
+    radius: f64,
+    frame: u32,
+}
+
+impl Workload for Editing {
+    fn render(&mut self, ctx: &Context) -> Result<Frame, GpuError> {
+        // Back and forth over 20 positions, so long runs stay on the volume.
+        let k = (self.frame % 40) as f64;
+        let offset = if k < 20.0 { k - 10.0 } else { 30.0 - k };
+        self.frame += 1;
+        let lens = Lens {
+            shape: Shape::Sphere { radius: self.radius },
+            center: self.start + self.step * offset,
+            rotation: DQuat::IDENTITY,
+        };
+        self.renderer.brush(ctx, 0, &lens, None, &self.camera, InsideTest::Analytic)?;
+        let edit_ms = self.renderer.last_edit_ms().unwrap_or(0.0);
+        let mut f = self.renderer.render(ctx, &self.camera, &self.quality)?;
+        f.times.insert(0, PassTime { pass: "edit", ms: edit_ms });
+        Ok(f)
+    }
+
+    fn destroy(self: Box<Self>, ctx: &Context) {
+        self.renderer.destroy(ctx);
+    }
+}
+
 fn build_plain_box(ctx: &Context, mut scene: Scene, progress: &dyn Fn(u64, u64)) -> Result<Built, GpuError> {
     scene.proxy = Proxy::Box;
     build_plain(ctx, scene, progress)
@@ -501,12 +633,12 @@ mod tests {
 
     #[test]
     fn unknown_and_planned_names_say_why() {
-        let e = find("edit-8k").unwrap_err().to_string();
-        assert!(e.contains("unknown or not yet available scenario") && e.contains("volume editing"), "{e}");
+        let e = find("roofline").unwrap_err().to_string();
+        assert!(e.contains("unknown or not yet available scenario") && e.contains("fetch-and-lookup"), "{e}");
         assert!(e.contains("available: plain, plain-box, lens"), "{e}");
         let e = find("nope").unwrap_err().to_string();
         assert!(e.contains("no scenario of that name"), "{e}");
-        assert!(help_text().contains("edit-30k"));
+        assert!(help_text().contains("edit-30k") && help_text().contains("roofline"));
     }
 
     #[test]
