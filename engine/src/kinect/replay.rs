@@ -41,76 +41,64 @@ impl Pacer {
     }
 }
 
-/// A Loupe recording (`.ldr`) as a source; reopening starts it again.
-pub struct RecordingSource {
+/// A file of depth frames that replays front to back.
+pub trait FrameFile: Sized {
+    type Error: std::error::Error;
+    /// How the source names itself ("recording", "fakenect").
+    const KIND: &'static str;
+    fn open_file(path: &Path) -> Result<Self, Self::Error>;
+    fn read_frame(&mut self) -> Result<Option<DepthFrame>, Self::Error>;
+}
+
+impl FrameFile for RecordingReader {
+    type Error = RecordingError;
+    const KIND: &'static str = "recording";
+    fn open_file(path: &Path) -> Result<Self, RecordingError> {
+        RecordingReader::open(path)
+    }
+    fn read_frame(&mut self) -> Result<Option<DepthFrame>, RecordingError> {
+        self.next_frame()
+    }
+}
+
+impl FrameFile for FakenectReader {
+    type Error = FakenectError;
+    const KIND: &'static str = "fakenect";
+    fn open_file(path: &Path) -> Result<Self, FakenectError> {
+        FakenectReader::open(path)
+    }
+    fn read_frame(&mut self) -> Result<Option<DepthFrame>, FakenectError> {
+        self.next_frame()
+    }
+}
+
+/// A frame file as a source, paced; reopening starts it again.
+pub struct FileSource<R: FrameFile> {
     path: PathBuf,
-    reader: Option<RecordingReader>,
+    reader: Option<R>,
     pacer: Pacer,
 }
 
-impl RecordingSource {
-    pub fn open(path: &Path, pace: Pace) -> Result<Self, RecordingError> {
-        let reader = RecordingReader::open(path)?;
-        Ok(RecordingSource { path: path.to_path_buf(), reader: Some(reader), pacer: Pacer { pace, origin: None } })
-    }
-}
-
-impl DepthSource for RecordingSource {
-    fn next_frame(&mut self) -> Result<Option<DepthFrame>, SourceError> {
-        let name = self.name();
-        let reader = self
-            .reader
-            .as_mut()
-            .ok_or_else(|| SourceError::Disconnected { source_name: name.clone(), reason: "closed".into() })?;
-        match reader.next_frame() {
-            Ok(Some(f)) => {
-                self.pacer.wait(f.timestamp_us);
-                Ok(Some(f))
-            }
-            Ok(None) => Ok(None),
-            Err(e) => Err(SourceError::Broken { source_name: name, reason: e.to_string() }),
-        }
-    }
-
-    fn close(&mut self) {
-        self.reader = None;
-    }
-
-    fn reopen(&mut self) -> Result<(), SourceError> {
-        let reader = RecordingReader::open(&self.path)
-            .map_err(|e| SourceError::Broken { source_name: self.name(), reason: e.to_string() })?;
-        self.reader = Some(reader);
-        self.pacer.origin = None;
-        Ok(())
-    }
-
-    fn name(&self) -> String {
-        format!("recording {}", self.path.display())
-    }
-}
-
+/// A Loupe recording (`.ldr`) as a source.
+pub type RecordingSource = FileSource<RecordingReader>;
 /// A fakenect dump folder as a source.
-pub struct FakenectSource {
-    dir: PathBuf,
-    reader: Option<FakenectReader>,
-    pacer: Pacer,
-}
+pub type FakenectSource = FileSource<FakenectReader>;
 
-impl FakenectSource {
-    pub fn open(dir: &Path, pace: Pace) -> Result<Self, FakenectError> {
-        let reader = FakenectReader::open(dir)?;
-        Ok(FakenectSource { dir: dir.to_path_buf(), reader: Some(reader), pacer: Pacer { pace, origin: None } })
+impl<R: FrameFile> FileSource<R> {
+    pub fn open(path: &Path, pace: Pace) -> Result<Self, R::Error> {
+        let reader = R::open_file(path)?;
+        Ok(FileSource { path: path.to_path_buf(), reader: Some(reader), pacer: Pacer { pace, origin: None } })
     }
 }
 
-impl DepthSource for FakenectSource {
+impl<R: FrameFile + Send> DepthSource for FileSource<R> {
     fn next_frame(&mut self) -> Result<Option<DepthFrame>, SourceError> {
         let name = self.name();
         let reader = self
             .reader
             .as_mut()
             .ok_or_else(|| SourceError::Disconnected { source_name: name.clone(), reason: "closed".into() })?;
-        match reader.next_frame() {
+        match reader.read_frame() {
             Ok(Some(f)) => {
                 self.pacer.wait(f.timestamp_us);
                 Ok(Some(f))
@@ -125,7 +113,7 @@ impl DepthSource for FakenectSource {
     }
 
     fn reopen(&mut self) -> Result<(), SourceError> {
-        let reader = FakenectReader::open(&self.dir)
+        let reader = R::open_file(&self.path)
             .map_err(|e| SourceError::Broken { source_name: self.name(), reason: e.to_string() })?;
         self.reader = Some(reader);
         self.pacer.origin = None;
@@ -133,7 +121,7 @@ impl DepthSource for FakenectSource {
     }
 
     fn name(&self) -> String {
-        format!("fakenect {}", self.dir.display())
+        format!("{} {}", R::KIND, self.path.display())
     }
 }
 

@@ -325,13 +325,7 @@ mod tests {
     use glam::DVec3;
     use std::cell::Cell;
 
-    struct Lcg(u64);
-    impl Lcg {
-        fn next_f64(&mut self) -> f64 {
-            self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (self.0 >> 11) as f64 / (1u64 << 53) as f64
-        }
-    }
+    use crate::mesh::test_rng::Lcg;
 
     fn ball_volume(dims: [u32; 3], balls: &[(DVec3, f64, u16)], f: impl Fn(u32, u32, u32) -> u16) -> Volume {
         let mut v = Vec::new();

@@ -772,12 +772,9 @@ mod tests {
     use glam::DMat4;
     use std::path::PathBuf;
 
-    struct Lcg(u64);
+    use crate::mesh::test_rng::Lcg;
+
     impl Lcg {
-        fn next_f64(&mut self) -> f64 {
-            self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (self.0 >> 11) as f64 / (1u64 << 53) as f64
-        }
         fn in_cube(&mut self, half: f64) -> DVec3 {
             DVec3::new(self.next_f64(), self.next_f64(), self.next_f64()) * (2.0 * half) - DVec3::splat(half)
         }

@@ -352,13 +352,9 @@ mod tests {
     use std::collections::HashMap;
     use std::f64::consts::PI;
 
-    /// Seeded 64-bit LCG (Knuth's MMIX constants), top bits as a float in [0, 1).
-    struct Lcg(u64);
+    use crate::mesh::test_rng::Lcg;
+
     impl Lcg {
-        fn next_f64(&mut self) -> f64 {
-            self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (self.0 >> 11) as f64 / (1u64 << 53) as f64
-        }
         fn below(&mut self, n: usize) -> usize {
             (self.next_f64() * n as f64) as usize
         }

@@ -17,6 +17,20 @@ use std::collections::HashMap;
 use glam::{DMat4, DVec3};
 
 pub use error::MeshError;
+
+/// The seeded generator the mesh tests share.
+#[cfg(test)]
+pub(crate) mod test_rng {
+    /// Seeded 64-bit LCG (Knuth's MMIX constants), top bits as a float in [0, 1).
+    pub struct Lcg(pub u64);
+
+    impl Lcg {
+        pub fn next_f64(&mut self) -> f64 {
+            self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (self.0 >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+}
 pub use hull::{box_mesh, hull_for_vertex_target, proxy_hull};
 pub use lens::{
     convex_lens, lens_mesh, lens_tessellation_error, lens_tessellation_for, load_convex_obj, try_lens_mesh,
