@@ -180,6 +180,7 @@ pub fn scene_of(volume: Volume, tf: TransferFunction, regions: Vec<Region>, data
         proxy: Proxy::Hull { vertices: 8000 },
         datasets,
         regions,
+        selections: Vec::new(),
         source: "test".into(),
     }
 }

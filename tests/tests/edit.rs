@@ -1,94 +1,394 @@
-//! Volume editing on the GPU: the brush pass moves a selection's deformable
-//! mesh, the selection region erases what lies between its two meshes, and
-//! undo / redo restore the positions bit for bit.
+//! Volume editing on the GPU against the f64 reference: the brush pass
+//! moves a selection's deformable mesh, the selection region erases (or
+//! shows another dataset in) what lies between its two meshes, and undo,
+//! redo and saved states restore the positions bit for bit.
 
 use glam::{DQuat, DVec3};
-use loupe_engine::render::{hull_for, region_descs, scene_datasets, InsideTest, Method, RegionDesc, Renderer};
+use loupe_engine::edit::{load_state, save_state, EditMode, UndoLog};
+use loupe_engine::reference::{compare, render_edited, ImageError};
+use loupe_engine::render::{Frame, InsideTest, Renderer};
 use loupe_engine::scene::{
-    demo_transfer_function, ColorPoint, IntervalSource, Lens, OpacityPoint, Region, Shape, TransferFunction,
+    demo_transfer_function, ColorPoint, IntervalSource, Lens, OpacityPoint, Quality, Region, Scene, Selection, Shape,
+    TransferFunction,
 };
 use loupe_engine::volume::shepp_logan;
 use loupe_tests::{scene_of, Validated};
 
-fn clear() -> TransferFunction {
-    TransferFunction::new(vec![ColorPoint { x: 0.0, rgb: [0.0; 3] }], vec![OpacityPoint { x: 0.0, a: 0.0 }]).unwrap()
+const SIZE: u32 = 160;
+
+fn sphere(radius: f64, center: DVec3) -> Lens {
+    Lens { shape: Shape::Sphere { radius }, center, rotation: DQuat::IDENTITY }
 }
 
-#[test]
-fn erasing_with_a_sphere_undo_and_redo() {
-    let v = Validated::new();
-    let ctx = v.ctx();
-    let vol = shepp_logan([48; 3], [4.0; 3]);
-    let tf = demo_transfer_function();
-    let brush =
-        Lens { shape: Shape::Sphere { radius: 30.0 }, center: DVec3::new(0.0, -80.0, 0.0), rotation: DQuat::IDENTITY };
-    // The lens is also a (see-through) region, so the depth test has its layer.
-    let lens_region = Region {
+/// The phantom (192 mm across) seen from the front, with the given
+/// selections above `regions`.
+fn phantom_scene(selections: Vec<Selection>, regions: Vec<Region>) -> Scene {
+    sized_scene(128, SIZE, selections, regions)
+}
+
+/// As [`phantom_scene`], with `n`³ voxels and `size`² pixels.
+fn sized_scene(n: u32, size: u32, selections: Vec<Selection>, regions: Vec<Region>) -> Scene {
+    let vol = shepp_logan([n; 3], [192.0 / n as f64; 3]);
+    let mut scene = scene_of(vol, demo_transfer_function(), regions, vec![], size);
+    scene.quality = Quality { jitter: false, ert_threshold: 1.0, ..scene.quality };
+    scene.selections = selections;
+    scene
+}
+
+/// A brush that cuts the phantom's front surface (y ≈ -88 mm on the axis).
+fn surface_brush() -> Lens {
+    sphere(45.0, DVec3::new(0.0, -75.0, 0.0))
+}
+
+fn reference(scene: &Scene, edits: &[Vec<Lens>]) -> Vec<[f64; 4]> {
+    render_edited(scene, edits, &scene.quality, scene.width, scene.height, 0.0).pixels
+}
+
+fn render(ctx: &loupe_engine::gpu::Context, r: &mut Renderer, scene: &Scene) -> Frame {
+    let f = r.render(ctx, &scene.camera, &scene.quality).unwrap();
+    assert_eq!(f.nonfinite_count(), 0);
+    f
+}
+
+/// The lens as a see-through region (the context's transfer function), so
+/// the depth inside test has its layer and the image is as without it.
+fn lens_region(lens: &Lens) -> Region {
+    Region {
         name: "brush".into(),
-        source: IntervalSource::Lens(brush.clone()),
+        source: IntervalSource::Lens(lens.clone()),
         dataset: 0,
         tf: demo_transfer_function(),
         shading: None,
-    };
-    let scene = scene_of(vol.clone(), tf.clone(), vec![lens_region], vec![], 48);
-    let mut regions: Vec<RegionDesc> = region_descs(&scene, &|_, _| {});
-    let hull = hull_for(&vol, &tf, 8000, &|_, _| {});
-    // The selection (erase: transparent) goes first, above the lens.
-    regions.insert(
-        0,
-        RegionDesc {
-            name: "erased".into(),
-            mesh: hull.clone(),
-            mesh_to_patient: vol.index_to_patient,
-            dataset: 0,
-            tf: clear(),
-            shading: None,
-            lens: None,
-            deformed: Some(hull.positions.clone()),
-        },
-    );
-    for test in [InsideTest::Analytic, InsideTest::Depth] {
-        let mut r =
-            Renderer::with_regions(ctx, &scene_datasets(&scene), regions.clone(), 48, 48, Method::Segmented).unwrap();
-        let before = r.render(ctx, &scene.camera, &scene.quality).unwrap();
-        let original = r.selection_positions(0).unwrap();
-        let moved = r.brush(ctx, 0, &brush, Some(1), &scene.camera, test).unwrap();
-        assert!(!moved.is_empty(), "{test:?}: the brush moved nothing");
-        let after_positions = r.selection_positions(0).unwrap();
-        for (i, old) in &moved {
-            assert_eq!(original[*i as usize], *old, "{test:?}: the undo entry holds the old position");
+    }
+}
+
+fn changed_pixels(a: &Frame, b: &Frame) -> usize {
+    a.pixels.iter().zip(&b.pixels).filter(|(x, y)| (0..4).any(|c| (x[c] - y[c]).abs() > 1e-3)).count()
+}
+
+fn error(frame: &Frame, reference: &[[f64; 4]]) -> ImageError {
+    compare(&frame.pixels, reference).expect("same size")
+}
+
+/// Mean error over the pixels where the reference's edit changed the image.
+fn error_where_edited(frame: &Frame, before: &[[f64; 4]], after: &[[f64; 4]]) -> (f64, usize) {
+    let mut sum = 0.0;
+    let mut n = 0;
+    for ((g, b), a) in frame.pixels.iter().zip(before).zip(after) {
+        if (0..4).any(|c| (a[c] - b[c]).abs() > 1e-3) {
+            sum += (0..4).map(|c| (g[c] as f64 - a[c]).abs()).sum::<f64>() / 4.0;
+            n += 1;
         }
-        let after = r.render(ctx, &scene.camera, &scene.quality).unwrap();
-        assert_eq!(after.nonfinite_count(), 0);
-        let changed = before.pixels.iter().zip(&after.pixels).filter(|(a, b)| (a[0] - b[0]).abs() > 1e-3).count();
-        println!("{test:?}: {} vertices moved, {changed} pixels changed", moved.len());
-        assert!(changed > 20, "{test:?}: erasing changed only {changed} pixels");
-        // Pixels far from the lens (the image corners' columns) are untouched.
-        for y in 0..48 {
-            for x in [0usize, 1, 46, 47] {
-                assert_eq!(before.pixels[y * 48 + x], after.pixels[y * 48 + x]);
-            }
-        }
-        // Undo: the old positions back; the image as before, bit for bit.
-        let mut undone = after_positions.clone();
-        for (i, old) in &moved {
-            undone[*i as usize] = *old;
-        }
-        assert_eq!(undone, original);
-        r.set_selection_positions(0, &undone).unwrap();
-        let again = r.render(ctx, &scene.camera, &scene.quality).unwrap();
-        assert_eq!(again.pixels, before.pixels, "{test:?}: undo did not restore the image");
-        // Redo, then undo once more.
-        r.set_selection_positions(0, &after_positions).unwrap();
-        assert_eq!(r.selection_positions(0).unwrap(), after_positions);
-        let redone = r.render(ctx, &scene.camera, &scene.quality).unwrap();
-        assert_eq!(redone.pixels, after.pixels);
-        r.set_selection_positions(0, &original).unwrap();
-        assert_eq!(r.selection_positions(0).unwrap(), original);
-        // A lens wholly outside the volume moves nothing.
-        let far = Lens { center: DVec3::new(1000.0, 0.0, 0.0), ..brush.clone() };
-        assert!(r.brush(ctx, 0, &far, None, &scene.camera, InsideTest::Analytic).unwrap().is_empty());
+    }
+    (if n > 0 { sum / n as f64 } else { 0.0 }, n)
+}
+
+#[test]
+fn erase_matches_the_reference_and_converges_with_vertex_count() {
+    let v = Validated::new();
+    let ctx = v.ctx();
+    let brush = surface_brush();
+    let mut errors = Vec::new();
+    for vertices in [4_000u32, 7_000, 16_000, 64_000] {
+        let scene = phantom_scene(vec![Selection::erase("erased", vertices)], vec![]);
+        let mut r = Renderer::for_scene(ctx, &scene, &|_, _| {}).unwrap();
+        let report = r.apply_stroke(ctx, 0, std::slice::from_ref(&brush), &scene.camera, InsideTest::Analytic).unwrap();
+        let frame = r.render(ctx, &scene.camera, &scene.quality).unwrap();
+        assert_eq!(frame.nonfinite_count(), 0);
+        let before = reference(&scene, &[]);
+        let after = reference(&scene, &[vec![brush.clone()]]);
+        let (edited, pixels) = error_where_edited(&frame, &before, &after);
+        let whole = error(&frame, &after);
+        let n = r.selection_mesh(0).unwrap().vertex_count();
+        println!(
+            "{n} vertices: {} moved, error where edited {edited:.4} over {pixels} px, image mean {:.2e} max {:.3}",
+            report.record.len(),
+            whole.mean_abs,
+            whole.max_abs
+        );
+        assert!(report.record.len() > 50, "{n} vertices: the brush moved only {}", report.record.len());
+        assert!(whole.mean_abs < 5e-4, "{n} vertices: image mean error {:.2e}", whole.mean_abs);
+        errors.push((n, edited));
         r.destroy(ctx);
     }
+    // The boundary of what the mesh takes narrows as the mesh refines.
+    for w in errors.windows(2) {
+        assert!(w[1].0 > w[0].0, "vertex counts {:?}", errors);
+        assert!(w[1].1 < w[0].1, "the error did not shrink from {} to {} vertices: {errors:?}", w[0].0, w[1].0);
+    }
+    assert!(errors[3].1 < errors[0].1 / 4.0, "{errors:?}");
+    v.finish();
+}
+
+#[test]
+fn both_inside_tests_match_the_reference() {
+    let v = Validated::new();
+    let ctx = v.ctx();
+    let brush = surface_brush();
+    let scene = sized_scene(64, 64, vec![Selection::erase("erased", 16_000)], vec![lens_region(&brush)]);
+    let before = reference(&scene, &[]);
+    let after = reference(&scene, &[vec![brush.clone()]]);
+    let mut moved = Vec::new();
+    for test in [InsideTest::Analytic, InsideTest::Depth] {
+        let mut r = Renderer::for_scene(ctx, &scene, &|_, _| {}).unwrap();
+        let report = r.apply_stroke(ctx, 0, std::slice::from_ref(&brush), &scene.camera, test).unwrap();
+        let frame = render(ctx, &mut r, &scene);
+        let (edited, n) = error_where_edited(&frame, &before, &after);
+        let whole = error(&frame, &after);
+        println!(
+            "{test:?}: {} vertices moved, brush {:?} ms, error where edited {edited:.4} ({n} px), mean {:.2e}",
+            report.record.len(),
+            report.brush_ms,
+            whole.mean_abs
+        );
+        assert!(whole.mean_abs < 1e-3 && edited < 0.02, "{test:?}: {whole:?}, edited {edited}");
+        moved.push(report.record.indices().to_vec());
+        r.destroy(ctx);
+    }
+    // The depth image is a pixel's accuracy: the two tests move nearly the same vertices.
+    let (a, d) = (&moved[0], &moved[1]);
+    let common = a.iter().filter(|i| d.binary_search(i).is_ok()).count();
+    assert!(
+        common as f64 > 0.8 * a.len().max(d.len()) as f64,
+        "analytic {} depth {} common {common}",
+        a.len(),
+        d.len()
+    );
+    v.finish();
+}
+
+#[test]
+fn successive_strokes_dig_deeper() {
+    let v = Validated::new();
+    let ctx = v.ctx();
+    let first = surface_brush();
+    // Behind the first: it reaches only what the first left as the surface.
+    let second = sphere(30.0, DVec3::new(0.0, -20.0, 0.0));
+    let scene = sized_scene(64, 64, vec![Selection::erase("erased", 16_000)], vec![]);
+    let mut r = Renderer::for_scene(ctx, &scene, &|_, _| {}).unwrap();
+    // Alone, the second lens holds none of the front surface: it may move
+    // the hull's inner surfaces (around the ventricles) but not the image.
+    let untouched = render(ctx, &mut r, &scene);
+    let original = r.selection_positions(0).unwrap();
+    r.apply_stroke(ctx, 0, std::slice::from_ref(&second), &scene.camera, InsideTest::Analytic).unwrap();
+    assert_eq!(render(ctx, &mut r, &scene).pixels, untouched.pixels, "a lens behind the surface changed the image");
+    r.set_selection_positions(0, &original).unwrap();
+    let s1 = r.apply_stroke(ctx, 0, std::slice::from_ref(&first), &scene.camera, InsideTest::Analytic).unwrap();
+    let one = render(ctx, &mut r, &scene);
+    let s2 = r.apply_stroke(ctx, 0, std::slice::from_ref(&second), &scene.camera, InsideTest::Analytic).unwrap();
+    let two = render(ctx, &mut r, &scene);
+    assert!(!s1.record.is_empty() && !s2.record.is_empty());
+    // The second stroke moves vertices the first left on its back face
+    // (and inner surfaces inside it).
+    let again = s2.record.indices().iter().filter(|i| s1.record.indices().binary_search(i).is_ok()).count();
+    assert!(again > 100, "{again} of {} were moved by the first stroke", s2.record.len());
+    assert!(changed_pixels(&one, &two) > 20, "the second stroke changed {} pixels", changed_pixels(&one, &two));
+    let e1 = error(&one, &reference(&scene, &[vec![first.clone()]]));
+    let e2 = error(&two, &reference(&scene, &[vec![first.clone(), second.clone()]]));
+    println!("one stroke: {e1:?}\ntwo strokes: {e2:?}");
+    assert!(e1.mean_abs < 1e-3 && e2.mean_abs < 1e-3, "{e1:?} {e2:?}");
+    // Where the second stroke changes the reference, the GPU follows it.
+    let (r1, r12) = (reference(&scene, &[vec![first.clone()]]), reference(&scene, &[vec![first, second]]));
+    let (to_deeper, n) = error_where_edited(&two, &r1, &r12);
+    let to_shallow = error_where_edited(&two, &r12, &r1).0;
+    println!("over the {n} pixels the second stroke changes: error {to_deeper:.4}, against one stroke {to_shallow:.4}");
+    assert!(n > 20 && to_shallow > 3.0 * to_deeper, "the second stroke dug no deeper");
+    r.destroy(ctx);
+    v.finish();
+}
+
+#[test]
+fn undo_redo_undo_returns_the_exact_buffer() {
+    let v = Validated::new();
+    let ctx = v.ctx();
+    let scene = sized_scene(48, 48, vec![Selection::erase("erased", 8000)], vec![]);
+    let mut r = Renderer::for_scene(ctx, &scene, &|_, _| {}).unwrap();
+    let mut log = UndoLog::new(1 << 20);
+    let original = r.selection_positions(0).unwrap();
+    let before = render(ctx, &mut r, &scene);
+    let poses = [surface_brush(), sphere(30.0, DVec3::new(20.0, -75.0, 10.0))];
+    let report = r.apply_stroke_logged(ctx, 0, &poses, &scene.camera, InsideTest::Analytic, &mut log).unwrap();
+    println!("{} vertices moved, {} bytes in the undo step", report.record.len(), report.record.bytes());
+    assert_eq!(log.bytes(), report.record.bytes());
+    let edited_positions = r.selection_positions(0).unwrap();
+    let edited = render(ctx, &mut r, &scene);
+    assert!(changed_pixels(&before, &edited) > 20);
+    let bits = |p: &[[f32; 3]]| p.iter().map(|v| v.map(f32::to_bits)).collect::<Vec<_>>();
+    assert_eq!(r.undo(&mut log).unwrap(), Some(report.record.len()));
+    assert_eq!(bits(&r.selection_positions(0).unwrap()), bits(&original));
+    assert_eq!(render(ctx, &mut r, &scene).pixels, before.pixels, "undo did not restore the image");
+    assert_eq!(r.redo(&mut log).unwrap(), Some(report.record.len()));
+    assert_eq!(bits(&r.selection_positions(0).unwrap()), bits(&edited_positions));
+    assert_eq!(render(ctx, &mut r, &scene).pixels, edited.pixels, "redo did not restore the edit");
+    r.undo(&mut log).unwrap();
+    assert_eq!(bits(&r.selection_positions(0).unwrap()), bits(&original));
+    assert_eq!(r.undo(&mut log).unwrap(), None, "nothing more to undo");
+    r.destroy(ctx);
+    v.finish();
+}
+
+#[test]
+fn saved_states_round_trip_and_bad_files_are_refused() {
+    let v = Validated::new();
+    let ctx = v.ctx();
+    let dir = std::env::temp_dir().join(format!("loupe-edit-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let scene = sized_scene(48, 48, vec![Selection::erase("erased", 8000)], vec![]);
+    let mut r = Renderer::for_scene(ctx, &scene, &|_, _| {}).unwrap();
+    r.apply_stroke(ctx, 0, &[surface_brush()], &scene.camera, InsideTest::Analytic).unwrap();
+    let edited = r.selection_positions(0).unwrap();
+    let edited_frame = render(ctx, &mut r, &scene);
+    let path = dir.join("state.loupestate");
+    let t = std::time::Instant::now();
+    let bytes = save_state(&path, &r.editing_state().unwrap()).unwrap();
+    println!("saved {bytes} bytes in {:.2} ms", t.elapsed().as_secs_f64() * 1e3);
+
+    // Onto a fresh renderer of the same scene: the same positions and image.
+    let mut fresh = Renderer::for_scene(ctx, &scene, &|_, _| {}).unwrap();
+    let state = load_state(&path, &fresh.expected_selections()).unwrap();
+    fresh.restore_state(&state).unwrap();
+    assert_eq!(fresh.selection_positions(0).unwrap(), edited);
+    assert_eq!(render(ctx, &mut fresh, &scene).pixels, edited_frame.pixels);
+
+    // Truncated and corrupted files are refused; the renderer keeps its state.
+    let good = std::fs::read(&path).unwrap();
+    let mut flipped = good.clone();
+    let mid = flipped.len() / 2;
+    flipped[mid] ^= 0x40;
+    for (name, bytes) in [("truncated", &good[..good.len() - 7]), ("corrupted", &flipped[..])] {
+        let bad = dir.join(format!("{name}.loupestate"));
+        std::fs::write(&bad, bytes).unwrap();
+        let err = load_state(&bad, &r.expected_selections()).unwrap_err().to_string();
+        println!("{name}: {err}");
+        assert!(err.contains(&bad.display().to_string()), "{name}: the message names no file: {err}");
+        assert_eq!(r.selection_positions(0).unwrap(), edited, "{name}: the state changed");
+    }
+    // A state made for another mesh is refused on load and on restore.
+    let other = sized_scene(48, 48, vec![Selection::erase("erased", 2000)], vec![]);
+    let mut o = Renderer::for_scene(ctx, &other, &|_, _| {}).unwrap();
+    let err = load_state(&path, &o.expected_selections()).unwrap_err().to_string();
+    assert!(err.contains("vertex") || err.contains("hash"), "{err}");
+    let before = o.selection_positions(0).unwrap();
+    assert!(o.restore_state(&state).is_err());
+    assert_eq!(o.selection_positions(0).unwrap(), before);
+    for x in [r, fresh, o] {
+        x.destroy(ctx);
+    }
+    std::fs::remove_dir_all(&dir).ok();
+    v.finish();
+}
+
+#[test]
+fn strokes_at_the_edge_outside_and_larger_than_the_volume() {
+    let v = Validated::new();
+    let ctx = v.ctx();
+    let scene = sized_scene(48, 48, vec![Selection::erase("erased", 8000)], vec![]);
+    let cases = [
+        // Half outside the volume's box, across its front face, still
+        // cutting the phantom's surface; and across its top face.
+        ("edge", sphere(20.0, DVec3::new(0.0, -100.0, 0.0)), false),
+        ("top", sphere(30.0, DVec3::new(0.0, -60.0, 96.0)), false),
+        ("outside", sphere(30.0, DVec3::new(400.0, 0.0, 0.0)), true),
+        ("larger", sphere(400.0, DVec3::new(0.0, 0.0, 0.0)), false),
+        ("larger-box", Lens { shape: Shape::Box { half_size: DVec3::splat(300.0) }, ..surface_brush() }, false),
+    ];
+    for (name, lens, none) in cases {
+        let mut r = Renderer::for_scene(ctx, &scene, &|_, _| {}).unwrap();
+        let before = render(ctx, &mut r, &scene);
+        let report = r.apply_stroke(ctx, 0, std::slice::from_ref(&lens), &scene.camera, InsideTest::Analytic).unwrap();
+        let after = render(ctx, &mut r, &scene);
+        let positions = r.selection_positions(0).unwrap();
+        assert!(positions.iter().all(|p| p.iter().all(|c| c.is_finite())), "{name}: a non-finite position");
+        let e = error(&after, &reference(&scene, &[vec![lens.clone()]]));
+        println!("{name}: {} moved, {} px changed, {e:?}", report.record.len(), changed_pixels(&before, &after));
+        if none {
+            assert!(report.record.is_empty(), "{name}: moved {}", report.record.len());
+            assert_eq!(after.pixels, before.pixels, "{name}: the image changed");
+        } else {
+            assert!(!report.record.is_empty(), "{name}: moved nothing");
+        }
+        assert!(e.mean_abs < 2e-3, "{name}: {e:?}");
+        r.destroy(ctx);
+    }
+    v.finish();
+}
+
+/// A second phantom over the same 192 mm, sampled differently, and a red
+/// transfer function for it.
+fn second_dataset() -> (loupe_engine::volume::Volume, TransferFunction) {
+    let tf = TransferFunction::new(
+        vec![ColorPoint { x: 0.0, rgb: [1.0, 0.1, 0.1] }],
+        vec![OpacityPoint { x: 0.1, a: 0.0 }, OpacityPoint { x: 0.15, a: 0.08 }],
+    )
+    .unwrap();
+    (shepp_logan([40; 3], [4.8; 3]), tf)
+}
+
+#[test]
+fn a_selection_showing_a_second_dataset_matches_the_reference() {
+    let v = Validated::new();
+    let ctx = v.ctx();
+    let (mri, red) = second_dataset();
+    let select = Selection {
+        name: "vessels".into(),
+        mode: EditMode::Select,
+        dataset: 1,
+        tf: red,
+        shading: None,
+        vertices: 8000,
+    };
+    let mut scene = sized_scene(48, 48, vec![select], vec![]);
+    scene.datasets.push(mri);
+    let mut r = Renderer::for_scene(ctx, &scene, &|_, _| {}).unwrap();
+    let brush = surface_brush();
+    r.apply_stroke(ctx, 0, std::slice::from_ref(&brush), &scene.camera, InsideTest::Analytic).unwrap();
+    let frame = render(ctx, &mut r, &scene);
+    let before = reference(&scene, &[]);
+    let after = reference(&scene, &[vec![brush]]);
+    let (edited, n) = error_where_edited(&frame, &before, &after);
+    let e = error(&frame, &after);
+    println!("select: {n} px show the second dataset, error there {edited:.4}, {e:?}");
+    assert!(n > 50, "only {n} pixels show the selection");
+    // Red inside: the selected pixels lean to red in both.
+    let reddish = |p: [f64; 4]| p[0] > p[1] + 0.05;
+    let red_px = frame.pixels.iter().filter(|p| reddish(p.map(f64::from))).count();
+    assert!(red_px > n / 2, "{red_px} red pixels of {n}");
+    assert!(e.mean_abs < 1e-3 && edited < 0.03, "{e:?}, edited {edited}");
+    r.destroy(ctx);
+    v.finish();
+}
+
+#[test]
+fn two_selections_keep_their_priority() {
+    let v = Validated::new();
+    let ctx = v.ctx();
+    let (mri, red) = second_dataset();
+    let select = Selection {
+        name: "shown".into(),
+        mode: EditMode::Select,
+        dataset: 1,
+        tf: red,
+        shading: None,
+        vertices: 16_000,
+    };
+    let mut scene = sized_scene(64, 64, vec![select, Selection::erase("erased", 16_000)], vec![]);
+    scene.datasets.push(mri);
+    let mut r = Renderer::for_scene(ctx, &scene, &|_, _| {}).unwrap();
+    assert_eq!((r.selection_count(), r.selection_mode(1)), (2, Some(EditMode::Erase)));
+    // Overlapping strokes: erase on the left, select on the right; where
+    // both carved, the select selection (first) wins.
+    let erase = sphere(35.0, DVec3::new(-20.0, -75.0, 0.0));
+    let shown = sphere(35.0, DVec3::new(20.0, -75.0, 0.0));
+    r.apply_stroke(ctx, 1, std::slice::from_ref(&erase), &scene.camera, InsideTest::Analytic).unwrap();
+    r.apply_stroke(ctx, 0, std::slice::from_ref(&shown), &scene.camera, InsideTest::Analytic).unwrap();
+    let frame = render(ctx, &mut r, &scene);
+    let e = error(&frame, &reference(&scene, &[vec![shown.clone()], vec![erase.clone()]]));
+    let swapped = error(&frame, &reference(&scene, &[vec![erase], vec![shown]]));
+    println!("two selections: {e:?}; with the strokes swapped {swapped:?}");
+    // Rim pixels, where the mesh decides per vertex, differ most (red
+    // against erased); the swapped priority is an order of magnitude worse.
+    assert!(e.mean_abs < 2e-3, "{e:?}");
+    assert!(swapped.mean_abs > 5.0 * e.mean_abs, "the test cannot tell the selections apart");
+    r.destroy(ctx);
     v.finish();
 }

@@ -49,7 +49,18 @@
 //!   `t_own` is within that interval, whose value in that dataset at `s_k`
 //!   is at least `tf.transparent_below()` (never, if that is `None`): the
 //!   span along the ray of the GPU's conservative proxy hull, shrunk onto
-//!   the iso-surface. The **context** owns it if `t_own` is within its
+//!   the iso-surface. A **selection** (volume editing) owns it if `t_own`
+//!   is within its dataset's interval, `k` is at or after the context's
+//!   front surface cell `k_s` (the first cell of the ray, as for a hull, at
+//!   or above the context's `tf.transparent_below()`; never if `None`), and
+//!   `t_own < c`, the carving depth: `c` starts at the iso crossing
+//!   between `s_{k_s - 1}` and `s_{k_s}` (bisection on the trilinear value
+//!   along the ray; `s_{k_s}` if the value at `s_{k_s - 1}` is not below
+//!   the iso value, or for a box proxy) and each brush
+//!   pose in order whose lens contains `o + c · d` sets `c` to where the
+//!   ray leaves that lens (if later). It is the part of the ray that the
+//!   brush took from the front surface, as the GPU's deformed mesh gives it.
+//!   The **context** owns it if `t_own` is within its
 //!   dataset's interval. A cell is not split at region boundaries: its
 //!   owner takes the whole piece; as the step shrinks this converges to the
 //!   GPU's exact split at the boundaries.
@@ -105,4 +116,4 @@ mod raycast;
 mod scene_tests;
 
 pub use compare::{compare, percentile, percentile_of_sorted, Channel, CompareError, ImageError};
-pub use raycast::{render, render_scene, RefImage, MAX_STEPS_PER_RAY, STEP_VOXELS_LIMITS};
+pub use raycast::{render, render_edited, render_scene, RefImage, MAX_STEPS_PER_RAY, STEP_VOXELS_LIMITS};

@@ -85,21 +85,46 @@ pub fn render(
 /// scene does not have, or if any transfer function has no colour or no
 /// opacity points.
 pub fn render_scene(scene: &Scene, quality: &Quality, width: u32, height: u32, grid_offset: f64) -> RefImage {
+    render_edited(scene, &[], quality, width, height, grid_offset)
+}
+
+/// As [`render_scene`], with the scene's selections carved by the brush:
+/// `edits[i]` is every lens pose the brush was applied at on selection `i`,
+/// in order (a selection without an entry is uncarved, and so empty). The
+/// carving is exact, per ray: it starts at the context's front surface and
+/// each pose whose lens holds the current carving depth takes it on to the
+/// lens's far side, as the module doc's image model says.
+pub fn render_edited(
+    scene: &Scene,
+    edits: &[Vec<Lens>],
+    quality: &Quality,
+    width: u32,
+    height: u32,
+    grid_offset: f64,
+) -> RefImage {
     let mut volumes = vec![&scene.volume];
     volumes.extend(scene.datasets.iter());
+    let surface_iso = scene.tf.transparent_below();
     let mut layers: Vec<Layer> = scene
-        .regions
+        .selections
         .iter()
-        .map(|r| Layer {
-            dataset: r.dataset,
-            tf: &r.tf,
-            shading: r.shading,
-            owner: match &r.source {
-                IntervalSource::Lens(lens) => Owner::Lens(lens),
-                IntervalSource::Hull { .. } => Owner::Hull,
-            },
+        .enumerate()
+        .map(|(i, s)| Layer {
+            dataset: s.dataset,
+            tf: &s.tf,
+            shading: s.shading,
+            owner: Owner::Selection { lenses: edits.get(i).map_or(&[][..], |e| e.as_slice()), iso: surface_iso },
         })
         .collect();
+    layers.extend(scene.regions.iter().map(|r| Layer {
+        dataset: r.dataset,
+        tf: &r.tf,
+        shading: r.shading,
+        owner: match &r.source {
+            IntervalSource::Lens(lens) => Owner::Lens(lens),
+            IntervalSource::Hull { .. } => Owner::Hull,
+        },
+    }));
     layers.push(Layer { dataset: 0, tf: &scene.tf, shading: quality.shading, owner: Owner::Context });
     render_layers(&volumes, &layers, &scene.camera, quality, width, height, grid_offset)
 }
@@ -126,6 +151,11 @@ enum Owner<'a> {
     Hull,
     /// Those inside its dataset's box.
     Context,
+    /// Those from the context's front surface (its first cell at or above
+    /// `iso`, the value its proxy hull was built at; the box's entry if
+    /// every value shows) up to the carving depth `lenses` leave, within
+    /// the selection's dataset's box.
+    Selection { lenses: &'a [Lens], iso: Option<f64> },
 }
 
 fn render_layers(
@@ -239,7 +269,7 @@ impl<'a> Setup<'a> {
         let offset = if offset < 1.0 { offset } else { 0.0 };
         Some(Setup {
             datasets,
-            any_hull: out_layers.iter().any(|l| matches!(l.owner, Owner::Hull)),
+            any_hull: out_layers.iter().any(|l| matches!(l.owner, Owner::Hull | Owner::Selection { .. })),
             layers: out_layers,
             step,
             offset,
@@ -555,17 +585,23 @@ fn trace(setup: &Setup, o: DVec3, d: DVec3) -> ([f64; 4], bool) {
         }
     };
 
-    // Hull layers: the first and last cell at or above their iso value.
+    // Hull layers: the first and last cell at or above their iso value;
+    // selections: the context's first such cell.
     let mut hull_cells: Vec<Option<(f64, f64)>> = vec![None; setup.layers.len()];
     if setup.any_hull {
         pieces(&mut |k, p| {
             for (l, cells) in setup.layers.iter().zip(hull_cells.iter_mut()) {
-                let (Owner::Hull, Some(iso)) = (l.owner, l.iso) else { continue };
-                let ray = &rays[l.dataset];
+                let (dataset, iso) = match l.owner {
+                    Owner::Hull => (l.dataset, l.iso),
+                    Owner::Selection { iso, .. } => (0, iso),
+                    _ => continue,
+                };
+                let Some(iso) = iso else { continue };
+                let ray = &rays[dataset];
                 if !within(p.t_own, ray.span) {
                     continue;
                 }
-                let value = setup.datasets[l.dataset].grid.value(ray.oi + ray.di * setup.sample_t(k));
+                let value = setup.datasets[dataset].grid.value(ray.oi + ray.di * setup.sample_t(k));
                 if value >= iso {
                     *cells = Some(cells.map_or((k, k), |(first, _)| (first, k)));
                 }
@@ -573,9 +609,26 @@ fn trace(setup: &Setup, o: DVec3, d: DVec3) -> ([f64; 4], bool) {
             true
         });
     }
+    // Each selection's carving depth along this ray.
+    let carved: Vec<f64> = setup
+        .layers
+        .iter()
+        .zip(&hull_cells)
+        .map(|(l, cells)| match (l.owner, cells) {
+            (Owner::Selection { lenses, iso: Some(iso) }, Some((first, _))) => {
+                let ray = &rays[0];
+                let value = |t: f64| setup.datasets[0].grid.value(ray.oi + ray.di * t);
+                carve(lenses, o, d, crossing(&value, iso, setup.sample_t(*first - 1.0), setup.sample_t(*first)))
+            }
+            _ => f64::NEG_INFINITY,
+        })
+        .collect();
     let owner = |k: f64, t: f64| {
         setup.layers.iter().enumerate().find_map(|(i, l)| {
             let owns = match l.owner {
+                Owner::Selection { .. } => {
+                    within(t, rays[l.dataset].span) && hull_cells[i].is_some_and(|(a, _)| k >= a) && t < carved[i]
+                }
                 Owner::Lens(lens) => lens.contains(o + d * t),
                 Owner::Hull => within(t, rays[l.dataset].span) && hull_cells[i].is_some_and(|(a, b)| k >= a && k <= b),
                 Owner::Context => within(t, rays[l.dataset].span),
@@ -628,6 +681,40 @@ fn trace(setup: &Setup, o: DVec3, d: DVec3) -> ([f64; 4], bool) {
         Mode::Mip => [0.0; 4],
     };
     (rgba, truncated)
+}
+
+/// Where `value` rises to `iso` between `t0` (below it) and `t1` (at or
+/// above it), by bisection; `t1` itself if `t0` is not below, or if `iso`
+/// is not finite (a box proxy: the surface is where the ray enters).
+fn crossing(value: &dyn Fn(f64) -> f64, iso: f64, t0: f64, t1: f64) -> f64 {
+    if !iso.is_finite() || value(t0) >= iso {
+        return t1;
+    }
+    let (mut lo, mut hi) = (t0, t1);
+    for _ in 0..40 {
+        let mid = 0.5 * (lo + hi);
+        if value(mid) >= iso {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    hi
+}
+
+/// How deep the brush carves along the ray `o + t·d` from the front
+/// surface at `t_surface`: each lens, in order, that holds the point at the
+/// current depth takes the depth to where the ray leaves it.
+fn carve(lenses: &[Lens], o: DVec3, d: DVec3, t_surface: f64) -> f64 {
+    let mut depth = t_surface;
+    for lens in lenses {
+        if lens.contains(o + d * depth) {
+            if let Some((_, exit)) = lens.ray_interval(o, d) {
+                depth = depth.max(exit);
+            }
+        }
+    }
+    depth
 }
 
 /// Two-sided headlight Blinn–Phong: light and view both along -d, so the

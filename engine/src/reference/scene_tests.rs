@@ -68,6 +68,7 @@ fn scene(volume: Volume, tf: TransferFunction, camera: Camera) -> Scene {
         proxy: Proxy::Box,
         datasets: Vec::new(),
         regions: Vec::new(),
+        selections: Vec::new(),
         source: "test".into(),
     }
 }

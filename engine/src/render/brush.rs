@@ -11,21 +11,12 @@ use ash::vk;
 use glam::DMat4;
 use gpu_allocator::MemoryLocation;
 
+pub use crate::edit::InsideTest;
 use crate::gpu::{check, Buffer, Context, GpuError, Image, Timestamps};
 use crate::scene::{Camera, Lens, Projection, Shape};
 
 use super::frame::view_from_patient;
 use super::shaders;
-
-/// How the brush decides that a vertex is inside the lens.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum InsideTest {
-    /// The dissertation's: against the lens's depth interval from the
-    /// pre-pass (one pixel's accuracy).
-    Depth,
-    /// Against the lens primitive or its convex planes, exactly.
-    Analytic,
-}
 
 /// std140 layout of `Brush` in glsl/brush.comp.
 #[repr(C)]

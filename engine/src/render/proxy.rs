@@ -8,7 +8,7 @@ use crate::mesh::{box_mesh, hull_for_vertex_target, Mesh};
 use crate::scene::{IntervalSource, Proxy, Scene, TransferFunction};
 use crate::volume::Volume;
 
-use super::renderer::{Method, RegionDesc, Renderer};
+use super::renderer::{Deformable, Method, RegionDesc, Renderer};
 
 /// Segments around a lens mesh: an inscribed sphere of radius r is then
 /// within r·(1 - cos(π/96)) ≈ 5e-4 r of the true surface, far below a voxel.
@@ -32,34 +32,54 @@ pub fn proxy_mesh(scene: &Scene, progress: &dyn Fn(u64, u64)) -> Mesh {
     }
 }
 
-/// The scene's regions in priority order, the context last.
+/// The scene's regions in priority order: its selections (each a pair of
+/// context hulls, the deformable copy starting as the kept one), its
+/// regions, the context last.
 pub fn region_descs(scene: &Scene, progress: &dyn Fn(u64, u64)) -> Vec<RegionDesc> {
     let datasets = scene_datasets(scene);
-    let mut out: Vec<RegionDesc> = scene
-        .regions
-        .iter()
-        .map(|r| {
-            let (mesh, mesh_to_patient, lens) = match &r.source {
-                IntervalSource::Lens(lens) => {
-                    (lens_mesh(&lens.shape, LENS_TESSELLATION), lens.to_patient(), Some(lens.clone()))
-                }
-                IntervalSource::Hull { vertices } => {
-                    let v = datasets[r.dataset.min(datasets.len() - 1)];
-                    (hull_for(v, &r.tf, *vertices, progress), v.index_to_patient, None)
-                }
-            };
-            RegionDesc {
-                name: r.name.clone(),
-                mesh,
-                mesh_to_patient,
-                dataset: r.dataset,
-                tf: r.tf.clone(),
-                shading: r.shading,
-                lens,
-                deformed: None,
+    let mut hulls: Vec<(u32, Mesh)> = Vec::new();
+    let mut out: Vec<RegionDesc> = Vec::new();
+    for s in &scene.selections {
+        let mesh = match hulls.iter().find(|(v, _)| *v == s.vertices) {
+            Some((_, m)) => m.clone(),
+            None => {
+                let m = hull_for(&scene.volume, &scene.tf, s.vertices, progress);
+                hulls.push((s.vertices, m.clone()));
+                m
             }
-        })
-        .collect();
+        };
+        out.push(RegionDesc {
+            name: s.name.clone(),
+            deformed: Deformable::of(&mesh, s.mode),
+            mesh,
+            mesh_to_patient: scene.volume.index_to_patient,
+            dataset: s.dataset,
+            tf: s.tf.clone(),
+            shading: s.shading,
+            lens: None,
+        });
+    }
+    out.extend(scene.regions.iter().map(|r| {
+        let (mesh, mesh_to_patient, lens) = match &r.source {
+            IntervalSource::Lens(lens) => {
+                (lens_mesh(&lens.shape, LENS_TESSELLATION), lens.to_patient(), Some(lens.clone()))
+            }
+            IntervalSource::Hull { vertices } => {
+                let v = datasets[r.dataset.min(datasets.len() - 1)];
+                (hull_for(v, &r.tf, *vertices, progress), v.index_to_patient, None)
+            }
+        };
+        RegionDesc {
+            name: r.name.clone(),
+            mesh,
+            mesh_to_patient,
+            dataset: r.dataset,
+            tf: r.tf.clone(),
+            shading: r.shading,
+            lens,
+            deformed: None,
+        }
+    }));
     out.push(RegionDesc {
         name: "context".into(),
         mesh: proxy_mesh(scene, progress),

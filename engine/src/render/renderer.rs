@@ -12,11 +12,12 @@ use crate::gpu::pipeline::image_barrier;
 use crate::gpu::{check, Buffer, Context, GpuError, Image, ImageDesc, PassTime, Timestamps};
 use glam::{DMat3, DMat4, DVec3};
 
+use crate::edit::EditMode;
 use crate::mesh::Mesh;
-use crate::scene::{Camera, Lens, Quality, Shading, Shape, TransferFunction, MAX_DATASETS, MAX_REGIONS};
+use crate::scene::{Camera, Lens, Projection, Quality, Shading, Shape, TransferFunction, MAX_DATASETS, MAX_REGIONS};
 use crate::volume::Volume;
 
-use super::brush::{BrushIo, BrushPass, InsideTest};
+use super::brush::BrushPass;
 use super::frame::{far_distance, frame_uniforms, prepass_push, variant, DatasetParams, FrameUniforms, RegionParams};
 use super::mask::build_mask;
 use super::prepass::{MeshBuffers, PrePass, PrepassDraw, PrepassIo, LAYER_FORMAT};
@@ -165,18 +166,32 @@ pub struct RegionDesc {
     pub shading: Option<Shading>,
     /// The lens, for the baselines' inside tests; `None` for hull regions.
     pub lens: Option<Lens>,
-    /// A selection: `mesh` is the kept mesh and these are the deformable
-    /// mesh's starting positions (same indices); the region is the ray
-    /// between the two meshes' nearest surfaces.
-    pub deformed: Option<Vec<[f32; 3]>>,
+    /// A selection: `mesh` is the kept mesh and this the deformable one;
+    /// the region is the ray between the two meshes' nearest surfaces.
+    pub deformed: Option<Deformable>,
 }
 
-struct RegionGpu {
-    desc: RegionDesc,
+/// A selection's deformable mesh: its starting positions (the kept mesh's
+/// indices) and what the selection does.
+#[derive(Clone, Debug)]
+pub struct Deformable {
+    pub mode: EditMode,
+    pub positions: Vec<[f32; 3]>,
+}
+
+impl Deformable {
+    /// Starting as the kept mesh.
+    pub fn of(mesh: &Mesh, mode: EditMode) -> Option<Deformable> {
+        Some(Deformable { mode, positions: mesh.positions.clone() })
+    }
+}
+
+pub(super) struct RegionGpu {
+    pub(super) desc: RegionDesc,
     buffers: MeshBuffers,
     /// A selection's deformable positions: vertex input to the pre-pass,
     /// storage for the brush, host-visible for undo and saved states.
-    deformed: Option<Buffer>,
+    pub(super) deformed: Option<Buffer>,
     layer_view: vk::ImageView,
     planes: (i32, i32),
     /// Corners of the mesh's bounding box in mesh space.
@@ -198,9 +213,9 @@ pub struct Renderer {
     /// Datasets' geometry (dims, affine); their voxels live on the GPU only.
     datasets: Vec<(Volume, VolumeTexture)>,
     placeholder: Image,
-    regions: Vec<RegionGpu>,
+    pub(super) regions: Vec<RegionGpu>,
     luts: Image,
-    layers: Image,
+    pub(super) layers: Image,
     output: Image,
     readback: Buffer,
     uniforms: Buffer,
@@ -211,7 +226,7 @@ pub struct Renderer {
     prepass: PrePass,
     raycast: RaycastPass,
     /// Built on the first stroke: a scene that never edits never pays for it.
-    brush: Option<BrushPass>,
+    pub(super) brush: Option<BrushPass>,
     timestamps: Timestamps,
     width: u32,
     height: u32,
@@ -402,17 +417,18 @@ impl Renderer {
             let name = format!("region.{i}.{}", r.name);
             partial.meshes.push(MeshBuffers::new(ctx, &name, &r.mesh.positions, &r.mesh.indices)?);
             deformed.push(match &r.deformed {
-                Some(p) if p.len() == r.mesh.positions.len() => {
-                    let bytes: Vec<u8> = p.iter().flat_map(|v| v.iter().flat_map(|c| c.to_le_bytes())).collect();
+                Some(d) if d.positions.len() == r.mesh.positions.len() => {
+                    let bytes: Vec<u8> =
+                        d.positions.iter().flat_map(|v| v.iter().flat_map(|c| c.to_le_bytes())).collect();
                     let usage = vk::BufferUsageFlags::VERTEX_BUFFER | vk::BufferUsageFlags::STORAGE_BUFFER;
                     partial.buffers.push(Buffer::with_data(ctx, &format!("{name}.deformed"), &bytes, usage)?);
                     true
                 }
-                Some(p) => {
+                Some(d) => {
                     return Err(GpuError::Limit(format!(
                         "selection {}: {} deformable positions for a {}-vertex mesh",
                         r.name,
-                        p.len(),
+                        d.positions.len(),
                         r.mesh.positions.len()
                     )))
                 }
@@ -618,37 +634,12 @@ impl Renderer {
         let u = frame_uniforms(&dparams, &params, camera, quality, self.width, self.height);
         drop(params);
         let ortho = variant.ortho;
-        let far = self.far_distance(camera);
-        let (w, h) = (self.width, self.height);
-        let mut reflections = Vec::new();
-        for r in &self.regions {
-            let reflected = DMat3::from_mat4(r.desc.mesh_to_patient).determinant() < 0.0;
-            for role in if r.deformed.is_some() { 1..3 } else { 0..1 } {
-                self.prepass.prepare(ctx, ortho, reflected, role)?;
-            }
-            reflections.push(reflected);
-        }
+        let reflections = self.prepare_prepass(ctx, ortho)?;
         self.raycast.prepare(ctx, variant)?;
         self.uniforms.write(0, u.as_bytes())?;
-        let mut draws: Vec<PrepassDraw> = Vec::new();
-        for (r, reflected) in self.regions.iter().zip(reflections) {
-            let push = prepass_push(r.desc.mesh_to_patient, camera, w, h, far);
-            let draw = |role, vertices| PrepassDraw {
-                mesh: &r.buffers,
-                push,
-                reflected,
-                layer_view: r.layer_view,
-                role,
-                vertices,
-            };
-            match &r.deformed {
-                None => draws.push(draw(0, None)),
-                Some(b) => {
-                    draws.push(draw(1, None));
-                    draws.push(draw(2, Some(b.raw)));
-                }
-            }
-        }
+        let far = self.far_distance(camera);
+        let (w, h) = (self.width, self.height);
+        let draws = Self::prepass_draws(&self.regions, camera, far, (w, h), &reflections);
         let (timestamps, prepass, raycast) = (&mut self.timestamps, &self.prepass, &self.raycast);
         let (layers, output, readback) = (&self.layers, &self.output, &self.readback);
         ctx.submit_and_wait("frame", |cmd| {
@@ -672,6 +663,85 @@ impl Renderer {
         let bytes = self.readback.mapped().ok_or_else(|| GpuError::Unsupported("readback is not mapped".into()))?;
         let pixels = decode_rgba32f(bytes);
         Ok(Frame { width: w, height: h, pixels, times, cpu_ms: start.elapsed().as_secs_f64() * 1e3 })
+    }
+
+    /// Builds the pre-pass pipelines the regions need; per region, whether
+    /// its mesh is reflected (its winding flips).
+    fn prepare_prepass(&mut self, ctx: &Context, ortho: bool) -> Result<Vec<bool>, GpuError> {
+        let mut reflections = Vec::new();
+        for r in &self.regions {
+            let reflected = DMat3::from_mat4(r.desc.mesh_to_patient).determinant() < 0.0;
+            for role in if r.deformed.is_some() { 1..3 } else { 0..1 } {
+                self.prepass.prepare(ctx, ortho, reflected, role)?;
+            }
+            reflections.push(reflected);
+        }
+        Ok(reflections)
+    }
+
+    /// The pre-pass's draws: one per region, two per selection.
+    fn prepass_draws<'a>(
+        regions: &'a [RegionGpu],
+        camera: &Camera,
+        far: f64,
+        (w, h): (u32, u32),
+        reflections: &[bool],
+    ) -> Vec<PrepassDraw<'a>> {
+        let mut draws: Vec<PrepassDraw> = Vec::new();
+        for (r, &reflected) in regions.iter().zip(reflections) {
+            let push = prepass_push(r.desc.mesh_to_patient, camera, w, h, far);
+            let draw = |role, vertices| PrepassDraw {
+                mesh: &r.buffers,
+                push,
+                reflected,
+                layer_view: r.layer_view,
+                role,
+                vertices,
+            };
+            match &r.deformed {
+                None => draws.push(draw(0, None)),
+                Some(b) => {
+                    draws.push(draw(1, None));
+                    draws.push(draw(2, Some(b.raw)));
+                }
+            }
+        }
+        draws
+    }
+
+    /// Only the pre-pass: the interval layers for `camera`, as a frame would
+    /// leave them (the depth inside test reads the lens's layer), without
+    /// the raycast. Returns its GPU time (ms) where timestamps are supported.
+    pub(super) fn prepass_only(&mut self, ctx: &Context, camera: &Camera) -> Result<Option<f64>, GpuError> {
+        let ortho = matches!(camera.projection, Projection::Orthographic { .. });
+        let reflections = self.prepare_prepass(ctx, ortho)?;
+        let far = self.far_distance(camera);
+        let draws = Self::prepass_draws(&self.regions, camera, far, (self.width, self.height), &reflections);
+        let (timestamps, prepass, layers) = (&mut self.timestamps, &self.prepass, &self.layers);
+        ctx.submit_and_wait("prepass_only", |cmd| {
+            timestamps.reset(ctx, cmd);
+            timestamps.begin(ctx, cmd, "prepass");
+            prepass.record(ctx, cmd, &PrepassIo { draws: &draws, orthographic: ortho, layers });
+            timestamps.end(ctx, cmd);
+            // Back to the sampled layout the brush and the next frame expect.
+            image_barrier(
+                ctx,
+                cmd,
+                layers.raw,
+                layers.desc.layers,
+                (
+                    vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT,
+                    vk::AccessFlags2::COLOR_ATTACHMENT_WRITE,
+                    vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
+                ),
+                (
+                    vk::PipelineStageFlags2::FRAGMENT_SHADER | vk::PipelineStageFlags2::COMPUTE_SHADER,
+                    vk::AccessFlags2::SHADER_SAMPLED_READ,
+                    vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+                ),
+            );
+        })?;
+        Ok(self.timestamps.read(ctx)?.iter().find(|t| t.pass == "prepass").map(|t| t.ms))
     }
 
     /// The interval layers of the last frame, layer after layer (R nearest
@@ -710,73 +780,6 @@ impl Renderer {
         });
         buf.destroy(ctx);
         pixels
-    }
-
-    /// Applies the lens as a brush to selection region `selection` and
-    /// returns the moved vertices' old positions (for the undo log). The
-    /// depth test reads the interval layer of lens region `lens_region` from
-    /// the last frame, which must have been rendered with `camera`.
-    pub fn brush(
-        &mut self,
-        ctx: &Context,
-        selection: usize,
-        lens: &Lens,
-        lens_region: Option<usize>,
-        camera: &Camera,
-        test: InsideTest,
-    ) -> Result<Vec<(u32, [f32; 3])>, GpuError> {
-        let region = self
-            .regions
-            .get(selection)
-            .filter(|r| r.deformed.is_some())
-            .ok_or_else(|| GpuError::Limit(format!("region {selection} is not a selection")))?;
-        if test == InsideTest::Depth && lens_region.map(|l| l >= self.regions.len()).unwrap_or(true) {
-            return Err(GpuError::Limit("the depth inside test needs the lens as a region of the scene".into()));
-        }
-        if self.brush.is_none() {
-            self.brush = Some(BrushPass::new(ctx)?);
-        }
-        let positions = region.deformed.as_ref().expect("checked above");
-        let io = BrushIo {
-            positions,
-            vertex_count: region.desc.mesh.positions.len() as u32,
-            mesh_to_patient: region.desc.mesh_to_patient,
-            lens,
-            camera,
-            test,
-            layers: &self.layers,
-            lens_layer: lens_region.unwrap_or(0) as u32,
-        };
-        self.brush.as_mut().expect("built above").apply(ctx, &io)
-    }
-
-    /// GPU time of the last brush application, in milliseconds.
-    pub fn last_edit_ms(&self) -> Option<f64> {
-        self.brush.as_ref().and_then(|b| b.last_ms)
-    }
-
-    /// A selection's current deformable positions.
-    pub fn selection_positions(&self, selection: usize) -> Option<Vec<[f32; 3]>> {
-        let b = self.regions.get(selection)?.deformed.as_ref()?;
-        let bytes = b.mapped()?;
-        let f = |c: &[u8], i: usize| f32::from_le_bytes([c[i], c[i + 1], c[i + 2], c[i + 3]]);
-        Some(bytes.chunks_exact(12).map(|c| [f(c, 0), f(c, 4), f(c, 8)]).collect())
-    }
-
-    /// Replaces a selection's deformable positions (undo, redo, a loaded state).
-    pub fn set_selection_positions(&mut self, selection: usize, positions: &[[f32; 3]]) -> Result<(), GpuError> {
-        let region =
-            self.regions.get_mut(selection).ok_or_else(|| GpuError::Limit(format!("no region {selection}")))?;
-        let n = region.desc.mesh.positions.len();
-        let b = region
-            .deformed
-            .as_mut()
-            .ok_or_else(|| GpuError::Limit(format!("region {selection} is not a selection")))?;
-        if positions.len() != n {
-            return Err(GpuError::Limit(format!("{} positions for a {n}-vertex selection", positions.len())));
-        }
-        let bytes: Vec<u8> = positions.iter().flat_map(|v| v.iter().flat_map(|c| c.to_le_bytes())).collect();
-        b.write(0, &bytes)
     }
 
     /// Farthest distance the pre-pass must keep (orthographic depth range).

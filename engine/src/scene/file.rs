@@ -22,8 +22,9 @@ use toml::Spanned;
 use super::camera::{Camera, Projection};
 use super::presets::{preset_info, PRESET_NAMES};
 use super::quality::{Mode, Quality, Shading};
-use super::region::{IntervalSource, Lens, Region, Shape, MAX_DATASETS, MAX_REGIONS};
+use super::region::{IntervalSource, Lens, Region, Selection, Shape, MAX_DATASETS, MAX_REGIONS};
 use super::transfer::{ColorPoint, OpacityPoint, TransferFunction};
+use crate::edit::EditMode;
 use crate::volume::{self, Volume, VolumeError};
 
 /// Image sizes the scene file accepts, per side.
@@ -293,6 +294,8 @@ pub struct SceneSpec {
     pub datasets: Vec<DatasetEntry>,
     /// `[[region]]`, in file order: highest priority first.
     pub regions: Vec<RegionSpec>,
+    /// `[[selection]]`, in file order, above every region.
+    pub selections: Vec<Selection>,
     pub tf: TransferFunction,
     pub camera: CameraSpec,
     pub quality: Quality,
@@ -319,6 +322,8 @@ pub struct Scene {
     pub datasets: Vec<Volume>,
     /// Regions above the context, highest priority first.
     pub regions: Vec<Region>,
+    /// Editing selections, above every region, highest priority first.
+    pub selections: Vec<Selection>,
     /// The scene file's name, or "demo".
     pub source: String,
 }
@@ -407,6 +412,7 @@ impl SceneSpec {
             proxy: self.proxy,
             datasets,
             regions,
+            selections: self.selections,
             source: self.source,
         })
     }
@@ -438,6 +444,7 @@ pub fn default_demo_scene() -> Scene {
         proxy: Proxy::Hull { vertices: DEFAULT_HULL_VERTICES },
         datasets: Vec::new(),
         regions: Vec::new(),
+        selections: Vec::new(),
         source: "demo".into(),
     }
 }
@@ -492,6 +499,7 @@ struct RawScene {
     datasets: Option<Vec<Spanned<RawDataset>>>,
     transfer: Option<Spanned<RawTransfer>>,
     region: Option<Vec<Spanned<RawRegion>>>,
+    selection: Option<Vec<Spanned<RawSelection>>>,
     camera: Option<RawCamera>,
     quality: Option<RawQuality>,
 }
@@ -522,6 +530,17 @@ struct RawRegion {
     lens: Option<Spanned<RawLens>>,
     hull: Field<bool>,
     hull_vertices: Field<i64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSelection {
+    name: Field<String>,
+    mode: Field<String>,
+    dataset: Field<String>,
+    transfer: Option<Spanned<RawTransfer>>,
+    shading: Field<RawShading>,
+    vertices: Field<i64>,
 }
 
 #[derive(Deserialize)]
@@ -727,7 +746,25 @@ pub fn parse_scene_spec(text: &str, name_for_errors: &str) -> Result<SceneSpec, 
     let (quality, proxy) = quality(&cx, raw.quality, preset_shading)?;
     let mut names = vec![dataset_name.as_str()];
     names.extend(datasets.iter().map(|d| d.name.as_str()));
-    let regions = regions(&cx, raw.region.unwrap_or_default(), &names, quality.shading)?;
+    let raw_regions = raw.region.unwrap_or_default();
+    let raw_selections = raw.selection.unwrap_or_default();
+    if let Some(extra) = raw_selections.get(MAX_REGION_TABLES.saturating_sub(raw_regions.len())) {
+        return Err(cx.at(
+            extra,
+            "selection",
+            format!(
+                "at most {MAX_REGION_TABLES} [[region]] and [[selection]] tables together ({MAX_REGIONS} regions with \
+                 the context)"
+            ),
+            format!("{} regions and {} selections", raw_regions.len(), raw_selections.len()),
+        ));
+    }
+    let regions = regions(&cx, raw_regions, &names, quality.shading)?;
+    let selections = raw_selections
+        .into_iter()
+        .enumerate()
+        .map(|(i, r)| selection(&cx, r, &format!("selection[{i}]"), &names, quality.shading))
+        .collect::<Result<Vec<_>, _>>()?;
     Ok(SceneSpec {
         width,
         height,
@@ -736,6 +773,7 @@ pub fn parse_scene_spec(text: &str, name_for_errors: &str) -> Result<SceneSpec, 
         registration,
         datasets,
         regions,
+        selections,
         tf,
         camera,
         quality,
@@ -1233,6 +1271,75 @@ fn region(
         }
     };
     Ok(RegionSpec { name, dataset, tf, shading, source })
+}
+
+/// A `[[selection]]` table: `mode` erase (nothing else but `name` and
+/// `vertices`) or select (with `transfer`, and optionally `dataset` and
+/// `shading`, as a region's).
+fn selection(
+    cx: &Ctx,
+    raw: Spanned<RawSelection>,
+    key: &str,
+    names: &[&str],
+    default_shading: Option<Shading>,
+) -> Result<Selection, SceneError> {
+    let span = raw.span();
+    let raw = raw.into_inner();
+    let name = match raw.name {
+        None => key.to_string(),
+        Some(n) if n.get_ref().trim().is_empty() => {
+            return Err(cx.at(&n, &format!("{key}.name"), "a non-empty name", format!("{:?}", n.get_ref())))
+        }
+        Some(n) => n.into_inner(),
+    };
+    let vertices = match &raw.vertices {
+        None => DEFAULT_HULL_VERTICES,
+        Some(v) => hull_vertices(cx, v, &format!("{key}.vertices"))?,
+    };
+    let Some(mode) = &raw.mode else {
+        return Err(cx.error(Some(span), &format!("{key}.mode"), one_of(&["erase", "select"]), "none"));
+    };
+    match cx.choice(mode, &format!("{key}.mode"), &["erase", "select"])? {
+        "erase" => {
+            let extra = [
+                raw.dataset.as_ref().map(|d| ("dataset", d.span())),
+                raw.transfer.as_ref().map(|t| ("transfer", t.span())),
+                raw.shading.as_ref().map(|s| ("shading", s.span())),
+            ];
+            if let Some((field, at)) = extra.into_iter().flatten().next() {
+                return Err(cx.error(
+                    Some(at),
+                    &format!("{key}.{field}"),
+                    "no dataset, transfer or shading in an erase selection (it shows nothing)",
+                    field,
+                ));
+            }
+            Ok(Selection::erase(&name, vertices))
+        }
+        _ => {
+            let dataset = match &raw.dataset {
+                None => 0,
+                Some(d) => names.iter().position(|n| *n == d.get_ref()).ok_or_else(|| {
+                    let expected = format!("a dataset's name: {}", one_of(names));
+                    cx.at(d, &format!("{key}.dataset"), expected, format!("{:?}", d.get_ref()))
+                })?,
+            };
+            let Some(t) = raw.transfer else {
+                return Err(cx.error(
+                    Some(span),
+                    &format!("{key}.transfer"),
+                    "a transfer function for what the selection shows",
+                    "none",
+                ));
+            };
+            let (tf, preset_shading) = transfer(cx, t, &format!("{key}.transfer"))?;
+            let shading = match raw.shading {
+                None => default_shading,
+                Some(s) => shading(cx, s.into_inner(), preset_shading.unwrap_or_default(), &format!("{key}.shading"))?,
+            };
+            Ok(Selection { name, mode: EditMode::Select, dataset, tf, shading, vertices })
+        }
+    }
 }
 
 fn hull_vertices(cx: &Ctx, v: &Spanned<i64>, key: &str) -> Result<u32, SceneError> {
@@ -1961,6 +2068,50 @@ mod tests {
              [0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 1]]\n"
         );
         assert_has(&err(&in_datasets), &["head.toml:8: datasets[0].registration: expected an invertible matrix"]);
+    }
+
+    #[test]
+    fn selections_are_read_and_checked() {
+        let text = with(
+            "[[datasets]]\nname = \"mr\"\nphantom = { dims = [4, 4, 4] }\n\
+             [[selection]]\nname = \"vessels\"\nmode = \"select\"\ndataset = \"mr\"\nvertices = 8000\n\
+             transfer = { preset = \"MR-Default\" }\n[[selection]]\nmode = \"erase\"",
+        );
+        let s = parse_scene_spec(&text, "head.toml").unwrap();
+        assert_eq!(s.selections.len(), 2);
+        let (a, b) = (&s.selections[0], &s.selections[1]);
+        assert_eq!((a.name.as_str(), a.mode, a.dataset, a.vertices), ("vessels", EditMode::Select, 1, 8000));
+        assert_eq!(a.tf, preset_info("MR-Default").unwrap().transfer_function());
+        assert_eq!((b.name.as_str(), b.mode, b.vertices), ("selection[1]", EditMode::Erase, DEFAULT_HULL_VERTICES));
+        assert_eq!(b.tf.transparent_below(), None, "an erase selection shows nothing");
+        let cases: &[(&str, &[&str])] = &[
+            ("[[selection]]\nname = \"x\"", &["selection[0].mode: expected \"erase\" or \"select\", found none"]),
+            ("[[selection]]\nmode = \"carve\"", &["head.toml:6: selection[0].mode: expected \"erase\" or \"select\""]),
+            (
+                "[[selection]]\nmode = \"erase\"\ntransfer = { preset = \"CT-Bone\" }",
+                &["head.toml:7: selection[0].transfer: expected no dataset, transfer or shading in an erase selection"],
+            ),
+            (
+                "[[selection]]\nmode = \"select\"",
+                &["selection[0].transfer: expected a transfer function", "found none"],
+            ),
+            (
+                "[[selection]]\nmode = \"select\"\ndataset = \"pet\"\ntransfer = { preset = \"CT-Bone\" }",
+                &["head.toml:7: selection[0].dataset: expected a dataset's name: \"context\", found \"pet\""],
+            ),
+            (
+                "[[selection]]\nmode = \"erase\"\nvertices = 3",
+                &["head.toml:7: selection[0].vertices: expected an integer in 8..=50000000, found 3"],
+            ),
+            ("[[selection]]\nmode = \"erase\"\ncolour = 1", &["unknown field `colour`"]),
+        ];
+        for (extra, parts) in cases {
+            assert_has(&err(&with(extra)), parts);
+        }
+        // Regions and selections share the pass's region slots.
+        let lens = "[[region]]\nlens = { shape = \"sphere\", radius = 5 }\ntransfer = { preset = \"CT-Bone\" }\n";
+        let full = with(&format!("{}{}", lens.repeat(4), "[[selection]]\nmode = \"erase\"\n".repeat(4)));
+        assert_has(&err(&full), &["selection: expected at most 7 [[region]] and [[selection]] tables together"]);
     }
 
     #[test]

@@ -17,5 +17,5 @@ pub use file::{
 };
 pub use presets::{preset, preset_info, Preset, PRESET_NAMES};
 pub use quality::{corrected_opacity, Mode, Quality, Shading};
-pub use region::{IntervalSource, Lens, Region, Shape, MAX_DATASETS, MAX_REGIONS};
+pub use region::{transparent, IntervalSource, Lens, Region, Selection, Shape, MAX_DATASETS, MAX_REGIONS};
 pub use transfer::{ColorPoint, OpacityPoint, TransferFunction, LUT_SIZE};

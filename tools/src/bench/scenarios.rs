@@ -14,12 +14,10 @@ use std::path::{Path, PathBuf};
 use glam::{DQuat, DVec3};
 use loupe_engine::gpu::PassTime;
 use loupe_engine::gpu::{Context, GpuError};
-use loupe_engine::render::{
-    hull_for, proxy_mesh, region_descs, scene_datasets, Frame, InsideTest, Method, RegionDesc, Renderer,
-};
+use loupe_engine::render::{proxy_mesh, EditError, Frame, InsideTest, Method, Renderer};
 use loupe_engine::scene::{
-    parse_scene_spec, Camera, ColorPoint, DatasetSpec, IntervalSource, Lens, OpacityPoint, Proxy, Quality, Region,
-    Scene, SceneError, Shape, TransferFunction,
+    parse_scene_spec, Camera, DatasetSpec, IntervalSource, Lens, OpacityPoint, Proxy, Quality, Region, Scene,
+    SceneError, Selection, Shape, TransferFunction,
 };
 
 /// Something that renders a scenario's frames; it owns its GPU resources.
@@ -517,26 +515,11 @@ pub fn build_edit(
     vertices: u32,
     radius_frac: f64,
 ) -> Result<Built, GpuError> {
-    let hull = hull_for(&scene.volume, &scene.tf, vertices, progress);
-    let mut regions = region_descs(&scene, progress);
-    regions.insert(
-        0,
-        RegionDesc {
-            name: "erased".into(),
-            mesh: hull.clone(),
-            mesh_to_patient: scene.volume.index_to_patient,
-            dataset: 0,
-            tf: TransferFunction {
-                color: vec![ColorPoint { x: 0.0, rgb: [0.0; 3] }],
-                opacity: vec![OpacityPoint { x: 0.0, a: 0.0 }],
-            },
-            shading: None,
-            lens: None,
-            deformed: Some(hull.positions.clone()),
-        },
-    );
-    let renderer =
-        Renderer::with_regions(ctx, &scene_datasets(&scene), regions, scene.width, scene.height, Method::Segmented)?;
+    let mut scene = scene;
+    scene.selections.insert(0, Selection::erase("erased", vertices));
+    let renderer = Renderer::for_scene(ctx, &scene, progress)?;
+    let hull = renderer.selection_mesh(0).expect("one selection");
+    let proxy_size = (hull.vertex_count(), hull.triangle_count());
     let corners = scene.volume.corners();
     let extent = (corners[7] - corners[0]).abs();
     let radius = extent.min_element() * radius_frac;
@@ -544,7 +527,7 @@ pub fn build_edit(
     // The front surface lies about half an extent before the centre.
     let start = scene.volume.center() - forward * (extent.dot(forward.abs()) * 0.45);
     let mut params = BTreeMap::new();
-    params.insert("selection_vertices".into(), serde_json::json!(hull.vertex_count()));
+    params.insert("selection_vertices".into(), serde_json::json!(proxy_size.0));
     params.insert("brush_radius_mm".into(), serde_json::json!(radius));
     params.insert("inside_test".into(), serde_json::json!("analytic"));
     let workload = Box::new(Editing {
@@ -556,7 +539,7 @@ pub fn build_edit(
         radius,
         frame: 0,
     });
-    Ok(Built { proxy_size: (hull.vertex_count(), hull.triangle_count()), params, workload, scene })
+    Ok(Built { proxy_size, params, workload, scene })
 }
 
 /// Brush, then render, every frame.
@@ -581,7 +564,7 @@ impl Workload for Editing {
             center: self.start + self.step * offset,
             rotation: DQuat::IDENTITY,
         };
-        self.renderer.brush(ctx, 0, &lens, None, &self.camera, InsideTest::Analytic)?;
+        self.renderer.brush(ctx, 0, &lens, None, &self.camera, InsideTest::Analytic).map_err(EditError::into_gpu)?;
         let edit_ms = self.renderer.last_edit_ms().unwrap_or(0.0);
         let mut f = self.renderer.render(ctx, &self.camera, &self.quality)?;
         f.times.insert(0, PassTime { pass: "edit", ms: edit_ms });

@@ -1,0 +1,304 @@
+//! Volume editing on a renderer: the brush applied over a stroke's lens
+//! poses, undo and redo through the log, and the saved state of every
+//! selection. Selection k is the k-th selection region (a region with a
+//! deformable mesh) in priority order: `selection` arguments count
+//! selections, not regions.
+//!
+//! The deformable positions live in host-visible GPU buffers, so undo, redo
+//! and a loaded state write them straight back, bit for bit; the old
+//! positions of the vertices a stroke moved come from the brush pass itself.
+
+use crate::edit::{
+    mesh_hash, EditMode, ExpectedSelection, SelectionState, State, StateError, StrokeRecord, UndoError, UndoLog,
+};
+use crate::gpu::{Context, GpuError};
+use crate::mesh::Mesh;
+use crate::scene::{Camera, Lens};
+
+use super::brush::{BrushIo, BrushPass, InsideTest};
+use super::renderer::Renderer;
+
+#[derive(Debug, thiserror::Error)]
+pub enum EditError {
+    /// A GPU failure; the message is the GPU layer's.
+    #[error(transparent)]
+    Gpu(#[from] GpuError),
+    #[error(transparent)]
+    Undo(#[from] UndoError),
+    #[error(transparent)]
+    State(#[from] StateError),
+    #[error("selection {selection}: expected one of the scene's {count} selections (0..{count})")]
+    NoSelection { selection: usize, count: usize },
+    #[error(
+        "the depth inside test reads the brush's depth from the pre-pass, so the scene needs a lens region with the \
+         stroke's shape ({shape}); it has none (use the analytic test, or add the lens as a [[region]])"
+    )]
+    NoLensRegion { shape: String },
+    #[error("selection {selection}: the state is a {found} selection; expected {expected}, as in the scene")]
+    Mode { selection: u32, expected: &'static str, found: &'static str },
+    #[error("selection {selection}: {count} positions; expected {expected}, one per vertex of its mesh")]
+    Positions { selection: usize, count: usize, expected: usize },
+}
+
+impl EditError {
+    /// As a GPU error, for callers whose error type is the GPU layer's.
+    pub fn into_gpu(self) -> GpuError {
+        match self {
+            EditError::Gpu(g) => g,
+            other => GpuError::Limit(other.to_string()),
+        }
+    }
+}
+
+/// What one stroke did.
+#[derive(Clone, Debug)]
+pub struct StrokeReport {
+    /// The vertices it moved, their positions before and after: the undo step.
+    pub record: StrokeRecord,
+    /// GPU time of the brush at each pose (ms), where the device times it.
+    pub brush_ms: Vec<f64>,
+    /// GPU time of the pre-passes the depth test drew the lens with (ms).
+    pub prepass_ms: Vec<f64>,
+}
+
+impl Renderer {
+    /// How many selections the renderer holds.
+    pub fn selection_count(&self) -> usize {
+        self.regions.iter().filter(|r| r.deformed.is_some()).count()
+    }
+
+    /// The region index of selection `selection`.
+    fn selection_region(&self, selection: usize) -> Result<usize, EditError> {
+        self.regions
+            .iter()
+            .enumerate()
+            .filter(|(_, r)| r.deformed.is_some())
+            .nth(selection)
+            .map(|(i, _)| i)
+            .ok_or(EditError::NoSelection { selection, count: self.selection_count() })
+    }
+
+    /// What selection `selection` does.
+    pub fn selection_mode(&self, selection: usize) -> Option<EditMode> {
+        let i = self.selection_region(selection).ok()?;
+        self.regions[i].desc.deformed.as_ref().map(|d| d.mode)
+    }
+
+    /// The kept (original) mesh of a selection, in its own space.
+    pub fn selection_mesh(&self, selection: usize) -> Option<&Mesh> {
+        let i = self.selection_region(selection).ok()?;
+        Some(&self.regions[i].desc.mesh)
+    }
+
+    /// The kept (original) mesh positions of a selection.
+    pub fn original_positions(&self, selection: usize) -> Option<&[[f32; 3]]> {
+        self.selection_mesh(selection).map(|m| m.positions.as_slice())
+    }
+
+    /// Applies the lens once as a brush to `selection` and returns the
+    /// moved vertices' old positions, as the brush pass gathered them. The
+    /// depth test reads the interval layer of lens region `lens_region` as
+    /// the last frame or pre-pass left it, which must have used `camera`.
+    pub fn brush(
+        &mut self,
+        ctx: &Context,
+        selection: usize,
+        lens: &Lens,
+        lens_region: Option<usize>,
+        camera: &Camera,
+        test: InsideTest,
+    ) -> Result<Vec<(u32, [f32; 3])>, EditError> {
+        let index = self.selection_region(selection)?;
+        if test == InsideTest::Depth && lens_region.is_none_or(|l| l >= self.regions.len()) {
+            return Err(EditError::NoLensRegion { shape: format!("{:?}", lens.shape) });
+        }
+        if self.brush.is_none() {
+            self.brush = Some(BrushPass::new(ctx)?);
+        }
+        let region = &self.regions[index];
+        let positions = region.deformed.as_ref().expect("a selection region");
+        let io = BrushIo {
+            positions,
+            vertex_count: region.desc.mesh.positions.len() as u32,
+            mesh_to_patient: region.desc.mesh_to_patient,
+            lens,
+            camera,
+            test,
+            layers: &self.layers,
+            lens_layer: lens_region.unwrap_or(0) as u32,
+        };
+        Ok(self.brush.as_mut().expect("built above").apply(ctx, &io)?)
+    }
+
+    /// The lens region the depth test draws a stroke's lens with: the
+    /// first whose shape is the stroke's.
+    pub fn lens_region_for(&self, lens: &Lens) -> Option<usize> {
+        self.regions.iter().position(|r| r.desc.lens.as_ref().is_some_and(|l| l.shape == lens.shape))
+    }
+
+    /// A stroke: the brush at each of `lenses` in turn on `selection`, each
+    /// pose working on the surface the last one left. The depth test first
+    /// moves the scene's lens region of the same shape to the pose and
+    /// draws the pre-pass (it stays at the last pose). The record holds
+    /// every vertex the stroke moved, once, with its position before the
+    /// stroke and after it.
+    pub fn apply_stroke(
+        &mut self,
+        ctx: &Context,
+        selection: usize,
+        lenses: &[Lens],
+        camera: &Camera,
+        test: InsideTest,
+    ) -> Result<StrokeReport, EditError> {
+        self.selection_region(selection)?;
+        let mut old: Vec<(u32, [f32; 3])> = Vec::new();
+        let mut brush_ms = Vec::new();
+        let mut prepass_ms = Vec::new();
+        for lens in lenses {
+            let lens_region = match test {
+                InsideTest::Analytic => None,
+                InsideTest::Depth => {
+                    let l = self
+                        .lens_region_for(lens)
+                        .ok_or_else(|| EditError::NoLensRegion { shape: format!("{:?}", lens.shape) })?;
+                    self.set_lens(l, lens)?;
+                    prepass_ms.extend(self.prepass_only(ctx, camera)?);
+                    Some(l)
+                }
+            };
+            old.extend(self.brush(ctx, selection, lens, lens_region, camera, test)?);
+            brush_ms.extend(self.last_edit_ms());
+        }
+        let after = self.selection_positions(selection).expect("checked above");
+        let record = StrokeRecord::from_old_positions(selection as u32, old, &after)?;
+        Ok(StrokeReport { record, brush_ms, prepass_ms })
+    }
+
+    /// Applies a stroke and pushes its record onto `log`.
+    pub fn apply_stroke_logged(
+        &mut self,
+        ctx: &Context,
+        selection: usize,
+        lenses: &[Lens],
+        camera: &Camera,
+        test: InsideTest,
+        log: &mut UndoLog,
+    ) -> Result<StrokeReport, EditError> {
+        let report = self.apply_stroke(ctx, selection, lenses, camera, test)?;
+        log.push(report.record.clone());
+        Ok(report)
+    }
+
+    /// Undoes the last stroke in `log`: its vertices return to their
+    /// positions before it, bit for bit. `None` when there is nothing to undo.
+    pub fn undo(&mut self, log: &mut UndoLog) -> Result<Option<usize>, EditError> {
+        let Some(selection) = log.peek_undo().map(|r| r.selection() as usize) else { return Ok(None) };
+        let mut positions = self.positions_of(selection)?;
+        let moved = log.apply_undo(&mut positions)?.map(|r| r.len());
+        self.set_selection_positions(selection, &positions)?;
+        Ok(moved)
+    }
+
+    /// Redoes the last undone stroke; `None` when there is nothing to redo.
+    pub fn redo(&mut self, log: &mut UndoLog) -> Result<Option<usize>, EditError> {
+        let Some(selection) = log.peek_redo().map(|r| r.selection() as usize) else { return Ok(None) };
+        let mut positions = self.positions_of(selection)?;
+        let moved = log.apply_redo(&mut positions)?.map(|r| r.len());
+        self.set_selection_positions(selection, &positions)?;
+        Ok(moved)
+    }
+
+    fn positions_of(&self, selection: usize) -> Result<Vec<[f32; 3]>, EditError> {
+        self.selection_positions(selection).ok_or(EditError::NoSelection { selection, count: self.selection_count() })
+    }
+
+    /// GPU time of the last brush application, in milliseconds.
+    pub fn last_edit_ms(&self) -> Option<f64> {
+        self.brush.as_ref().and_then(|b| b.last_ms)
+    }
+
+    /// A selection's current deformable positions.
+    pub fn selection_positions(&self, selection: usize) -> Option<Vec<[f32; 3]>> {
+        let i = self.selection_region(selection).ok()?;
+        let bytes = self.regions[i].deformed.as_ref()?.mapped()?;
+        let f = |c: &[u8], i: usize| f32::from_le_bytes([c[i], c[i + 1], c[i + 2], c[i + 3]]);
+        Some(bytes.chunks_exact(12).map(|c| [f(c, 0), f(c, 4), f(c, 8)]).collect())
+    }
+
+    /// Replaces a selection's deformable positions (undo, redo, a loaded state).
+    pub fn set_selection_positions(&mut self, selection: usize, positions: &[[f32; 3]]) -> Result<(), EditError> {
+        let i = self.selection_region(selection)?;
+        let region = &mut self.regions[i];
+        let expected = region.desc.mesh.positions.len();
+        if positions.len() != expected {
+            return Err(EditError::Positions { selection, count: positions.len(), expected });
+        }
+        let bytes: Vec<u8> = positions.iter().flat_map(|v| v.iter().flat_map(|c| c.to_le_bytes())).collect();
+        Ok(region.deformed.as_mut().expect("a selection region").write(0, &bytes)?)
+    }
+
+    /// What a saved state must have been made for: each selection's id
+    /// (its index), vertex count and original mesh's hash.
+    pub fn expected_selections(&self) -> Vec<ExpectedSelection> {
+        (0..self.selection_count())
+            .map(|k| {
+                let mesh = &self.regions[self.selection_region(k).expect("k < count")].desc.mesh;
+                ExpectedSelection {
+                    id: k as u32,
+                    vertex_count: mesh.positions.len() as u32,
+                    mesh_hash: mesh_hash(&mesh.positions, &mesh.indices),
+                }
+            })
+            .collect()
+    }
+
+    /// The editing state of every selection, for `edit::save_state`.
+    pub fn editing_state(&self) -> Result<State, EditError> {
+        let mut selections = Vec::new();
+        for (k, e) in self.expected_selections().into_iter().enumerate() {
+            let desc = &self.regions[self.selection_region(k)?].desc;
+            let current = self.positions_of(k)?;
+            let mode = desc.deformed.as_ref().expect("a selection region").mode;
+            selections.push(SelectionState::capture_with_hash(
+                e.id,
+                mode,
+                e.mesh_hash,
+                &desc.mesh.positions,
+                &current,
+            )?);
+        }
+        Ok(State::new(selections)?)
+    }
+
+    /// Puts a state onto the selections: all of it or, on any mismatch
+    /// (ids, vertex counts, mesh hashes, modes), nothing. Selections the
+    /// state does not hold keep their positions.
+    pub fn restore_state(&mut self, state: &State) -> Result<(), EditError> {
+        let expected = self.expected_selections();
+        let mut writes = Vec::new();
+        for s in state.selections() {
+            let k = s.id() as usize;
+            let Some(e) = expected.get(k) else {
+                return Err(EditError::NoSelection { selection: k, count: expected.len() });
+            };
+            if s.expected() != *e {
+                return Err(EditError::State(StateError::Selection {
+                    id: s.id(),
+                    field: "mesh".into(),
+                    expected: format!("{} vertices, hash {:016x}", e.vertex_count, e.mesh_hash),
+                    found: format!("{} vertices, hash {:016x}", s.vertex_count(), s.mesh_hash()),
+                }));
+            }
+            let mode = self.selection_mode(k).expect("k < count");
+            if s.mode() != mode {
+                return Err(EditError::Mode { selection: s.id(), expected: mode.name(), found: s.mode().name() });
+            }
+            let original = self.original_positions(k).expect("k < count");
+            writes.push((k, s.positions(original)?));
+        }
+        for (k, p) in writes {
+            self.set_selection_positions(k, &p)?;
+        }
+        Ok(())
+    }
+}
