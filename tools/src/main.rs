@@ -1,8 +1,10 @@
-//! `loupe`: the command line of the Loupe engine (demo, render, info, mesh).
+//! `loupe`: the command line of the Loupe engine (demo, render, animate,
+//! info, mesh, kinect, bench, compare, sweep).
 //! Errors end here as anyhow reports; the engine's own errors name the file
 //! and field.
 
 mod bench;
+mod edit_cmd;
 mod kinect_cmd;
 
 use std::path::{Path, PathBuf};
@@ -94,14 +96,18 @@ enum Command {
         #[command(flatten)]
         overrides: Overrides,
     },
-    /// Render a scene file to a PNG.
+    /// Render a scene file to a PNG, after scripted editing strokes if given.
     Render {
         scene: PathBuf,
         #[arg(short, long)]
         output: PathBuf,
         #[command(flatten)]
         overrides: Overrides,
+        #[command(flatten)]
+        edit: edit_cmd::EditArgs,
     },
+    /// Render the transition between keyframes (saved states + cameras) to numbered PNG frames.
+    Animate(edit_cmd::AnimateArgs),
     /// Print a volume's header, value range and histogram summary.
     Info { file: PathBuf },
     /// Build the proxy hull of a scene's volume (or of a volume file at --iso) and write it as OBJ in patient mm.
@@ -235,14 +241,15 @@ fn apply(scene: &mut Scene, o: &Overrides) -> Result<()> {
         // Command-line lenses go above the scene's own regions.
         lenses.append(&mut scene.regions);
         scene.regions = lenses;
-        if scene.regions.len() + 1 > MAX_REGIONS {
-            bail!("--lens: a scene holds at most {} regions besides the context", MAX_REGIONS - 1);
+        if scene.selections.len() + scene.regions.len() + 1 > MAX_REGIONS {
+            bail!("--lens: a scene holds at most {} regions and selections besides the context", MAX_REGIONS - 1);
         }
     }
     Ok(())
 }
 
-fn render_scene(scene: &Scene, frames: u32, method: Method, output: &Path) -> Result<Frame> {
+fn render_scene(scene: &Scene, frames: u32, method: Method, output: &Path, edit: &edit_cmd::EditArgs) -> Result<Frame> {
+    let strokes = edit_cmd::checked_strokes(scene, edit)?;
     let ctx = Context::new(&ContextOptions::from_env()).context("creating the Vulkan device")?;
     let bar = progress_bar("proxy hull");
     let t = Instant::now();
@@ -253,12 +260,12 @@ fn render_scene(scene: &Scene, frames: u32, method: Method, output: &Path) -> Re
     bar.finish_and_clear();
     let setup_ms = t.elapsed().as_secs_f64() * 1e3;
     let mut last = None;
-    let mut err = None;
-    for _ in 0..frames {
+    let mut err = edit_cmd::apply(&ctx, &mut renderer, scene, &strokes, edit).err();
+    for _ in 0..if err.is_none() { frames } else { 0 } {
         match renderer.render(&ctx, &scene.camera, &scene.quality) {
             Ok(f) => last = Some(f),
             Err(e) => {
-                err = Some(e);
+                err = Some(e.into());
                 break;
             }
         }
@@ -267,7 +274,7 @@ fn render_scene(scene: &Scene, frames: u32, method: Method, output: &Path) -> Re
     let messages = ctx.messages();
     drop(ctx);
     if let Some(e) = err {
-        return Err(e.into());
+        return Err(e);
     }
     let frame = last.expect("at least one frame");
     if let Some(dir) = output.parent() {
@@ -291,7 +298,7 @@ fn report(scene: &Scene, frame: &Frame, output: &Path) {
         v.dims[0],
         v.dims[1],
         v.dims[2],
-        scene.regions.len() + 1,
+        scene.selections.len() + scene.regions.len() + 1,
         frame.width,
         frame.height,
         scene.quality.step_voxels,
@@ -311,15 +318,17 @@ fn run() -> Result<()> {
         Command::Demo { output, overrides } => {
             let mut scene = default_demo_scene();
             apply(&mut scene, &overrides)?;
-            let frame = render_scene(&scene, overrides.frames, overrides.method(), &output)?;
+            let frame =
+                render_scene(&scene, overrides.frames, overrides.method(), &output, &edit_cmd::EditArgs::default())?;
             report(&scene, &frame, &output);
         }
-        Command::Render { scene, output, overrides } => {
+        Command::Render { scene, output, overrides, edit } => {
             let mut s = load_scene(&scene)?;
             apply(&mut s, &overrides)?;
-            let frame = render_scene(&s, overrides.frames, overrides.method(), &output)?;
+            let frame = render_scene(&s, overrides.frames, overrides.method(), &output, &edit)?;
             report(&s, &frame, &output);
         }
+        Command::Animate(args) => edit_cmd::animate(&args)?,
         Command::Info { file } => {
             let v = volume::load(&file)?;
             println!("{}", volume::summary(&v));

@@ -575,7 +575,7 @@ struct RawTransfer {
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
-struct RawCamera {
+pub(super) struct RawCamera {
     target: Field<Vec<f64>>,
     view: Field<String>,
     eye: Field<Vec<f64>>,
@@ -638,18 +638,18 @@ impl<'de> Deserialize<'de> for RawShading {
 // Checking.
 
 /// The text being checked, for messages.
-struct Ctx<'a> {
-    file: &'a str,
-    text: &'a str,
+pub(super) struct Ctx<'a> {
+    pub(super) file: &'a str,
+    pub(super) text: &'a str,
 }
 
 impl Ctx<'_> {
-    fn line(&self, span: Range<usize>) -> usize {
+    pub(super) fn line(&self, span: Range<usize>) -> usize {
         let end = span.start.min(self.text.len());
         self.text.as_bytes()[..end].iter().filter(|&&b| b == b'\n').count() + 1
     }
 
-    fn error(
+    pub(super) fn error(
         &self,
         span: Option<Range<usize>>,
         key: &str,
@@ -665,12 +665,24 @@ impl Ctx<'_> {
         }
     }
 
-    fn at<T>(&self, v: &Spanned<T>, key: &str, expected: impl Into<String>, found: impl Display) -> SceneError {
+    pub(super) fn at<T>(
+        &self,
+        v: &Spanned<T>,
+        key: &str,
+        expected: impl Into<String>,
+        found: impl Display,
+    ) -> SceneError {
         self.error(Some(v.span()), key, expected, found)
     }
 
     /// A finite number satisfying `ok`.
-    fn number(&self, v: &Spanned<f64>, key: &str, expected: &str, ok: impl Fn(f64) -> bool) -> Result<f64, SceneError> {
+    pub(super) fn number(
+        &self,
+        v: &Spanned<f64>,
+        key: &str,
+        expected: &str,
+        ok: impl Fn(f64) -> bool,
+    ) -> Result<f64, SceneError> {
         let x = *v.get_ref();
         if x.is_finite() && ok(x) {
             Ok(x)
@@ -1043,66 +1055,81 @@ fn points(
 }
 
 fn camera(cx: &Ctx, raw: Option<RawCamera>) -> Result<CameraSpec, SceneError> {
+    camera_at(cx, raw, "camera")
+}
+
+/// A camera table; `key` names it in messages (`camera`, `keyframe[2].camera`).
+pub(super) fn camera_at(cx: &Ctx, raw: Option<RawCamera>, key: &str) -> Result<CameraSpec, SceneError> {
     let Some(raw) = raw else { return Ok(CameraSpec::default()) };
-    let target = raw.target.as_ref().map(|v| cx.point(v, "camera.target")).transpose()?;
+    let target = raw.target.as_ref().map(|v| cx.point(v, &format!("{key}.target"))).transpose()?;
     let up = match &raw.up {
         None => None,
         Some(v) => {
-            let u = cx.point(v, "camera.up")?;
+            let u = cx.point(v, &format!("{key}.up"))?;
             if u.length() == 0.0 {
-                return Err(cx.at(v, "camera.up", "a non-zero direction", fmt_vec(u)));
+                return Err(cx.at(v, &format!("{key}.up"), "a non-zero direction", fmt_vec(u)));
             }
             Some(u)
         }
     };
     let placement = match (&raw.view, &raw.eye) {
-        (Some(_), Some(eye)) => return Err(cx.at(eye, "camera", "either `view` or `eye`", "both")),
+        (Some(_), Some(eye)) => return Err(cx.at(eye, key, "either `view` or `eye`", "both")),
         (_, Some(eye)) => {
             if let Some(d) = &raw.distance {
-                return Err(cx.at(d, "camera.distance", "no distance with `eye` (the eye fixes it)", d.get_ref()));
+                return Err(cx.at(
+                    d,
+                    &format!("{key}.distance"),
+                    "no distance with `eye` (the eye fixes it)",
+                    d.get_ref(),
+                ));
             }
-            Placement::Eye(cx.point(eye, "camera.eye")?)
+            Placement::Eye(cx.point(eye, &format!("{key}.eye"))?)
         }
         (view, None) => {
             let view = match view {
                 None => View::Anterior,
                 Some(v) => {
                     let names = View::ALL.map(View::name);
-                    View::from_name(cx.choice(v, "camera.view", &names)?).unwrap_or(View::Anterior)
+                    View::from_name(cx.choice(v, &format!("{key}.view"), &names)?).unwrap_or(View::Anterior)
                 }
             };
-            let distance = raw.distance.as_ref().map(|d| cx.positive(d, "camera.distance")).transpose()?;
+            let distance = raw.distance.as_ref().map(|d| cx.positive(d, &format!("{key}.distance"))).transpose()?;
             Placement::View { view, distance }
         }
     };
     let orthographic = match &raw.projection {
         None => false,
-        Some(p) => cx.choice(p, "camera.projection", &["perspective", "orthographic"])? == "orthographic",
+        Some(p) => cx.choice(p, &format!("{key}.projection"), &["perspective", "orthographic"])? == "orthographic",
     };
     let projection = if orthographic {
         if let Some(f) = &raw.fov_y_deg {
             return Err(cx.at(
                 f,
-                "camera.fov_y_deg",
+                &format!("{key}.fov_y_deg"),
                 "no field of view with projection = \"orthographic\"",
                 f.get_ref(),
             ));
         }
-        let height_mm = raw.height_mm.as_ref().map(|h| cx.positive(h, "camera.height_mm")).transpose()?;
+        let height_mm = raw.height_mm.as_ref().map(|h| cx.positive(h, &format!("{key}.height_mm"))).transpose()?;
         ProjectionSpec::Orthographic { height_mm }
     } else {
         if let Some(h) = &raw.height_mm {
-            return Err(cx.at(h, "camera.height_mm", "no height_mm with a perspective projection", h.get_ref()));
+            return Err(cx.at(
+                h,
+                &format!("{key}.height_mm"),
+                "no height_mm with a perspective projection",
+                h.get_ref(),
+            ));
         }
         let fov_y_deg = match &raw.fov_y_deg {
             None => DEFAULT_FOV_Y_DEG,
-            Some(f) => cx.number(f, "camera.fov_y_deg", "degrees in (0, 179]", |x| x > 0.0 && x <= 179.0)?,
+            Some(f) => cx.number(f, &format!("{key}.fov_y_deg"), "degrees in (0, 179]", |x| x > 0.0 && x <= 179.0)?,
         };
         ProjectionSpec::Perspective { fov_y_deg }
     };
     let near = match &raw.near {
         None => DEFAULT_NEAR,
-        Some(n) => cx.number(n, "camera.near", "a number >= 0 (mm)", |x| x >= 0.0)?,
+        Some(n) => cx.number(n, &format!("{key}.near"), "a number >= 0 (mm)", |x| x >= 0.0)?,
     };
     Ok(CameraSpec { target, placement, up, projection, near })
 }

@@ -1,6 +1,7 @@
 //! What is rendered: camera, transfer functions, quality settings, and the
 //! TOML scene file that names them. Plain data; no GPU code here.
 
+mod animation;
 mod camera;
 mod file;
 mod presets;
@@ -8,6 +9,7 @@ mod quality;
 mod region;
 mod transfer;
 
+pub use animation::{load_animation, parse_animation, AnimationSpec, KeyframeSpec, DEFAULT_FPS, FPS_LIMITS};
 pub use camera::{Basis, Camera, Projection};
 pub use file::{
     camera_for, default_demo_scene, demo_transfer_function, load_scene, parse_lens_arg, parse_scene, parse_scene_spec,
