@@ -204,7 +204,7 @@ fn render_frames(
                 s
             }
         };
-        let camera = k.camera.as_ref().map_or_else(|| scene.camera.clone(), |c| camera_for(&scene.volume, c));
+        let camera = k.camera.as_ref().map_or_else(|| scene.camera, |c| camera_for(&scene.volume, c));
         keyframes.push(Keyframe { state, camera, duration_s: k.duration_s });
     }
     let sequence = Sequence::new(keyframes).with_context(|| spec.source.clone())?;

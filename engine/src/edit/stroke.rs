@@ -420,6 +420,21 @@ fn lens(cx: &Ctx, raw: Spanned<RawLens>, key: &str) -> Result<Shape, StrokeError
 mod tests {
     use super::*;
 
+    #[test]
+    fn stroke_files_in_tools_parse() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tools/strokes");
+        let mut n = 0;
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().is_some_and(|e| e == "toml") {
+                let strokes = load_strokes(&path).unwrap_or_else(|e| panic!("{e}"));
+                assert!(!strokes.is_empty(), "{}", path.display());
+                n += 1;
+            }
+        }
+        assert!(n >= 1, "no stroke files in {}", dir.display());
+    }
+
     const SAMPLE: &str = r#"
 # Dig into the skull from the front, then mark the vessels.
 [[stroke]]
