@@ -12,6 +12,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use glam::{DQuat, DVec3};
+use loupe_engine::edit::EditMode;
 use loupe_engine::gpu::PassTime;
 use loupe_engine::gpu::{Context, GpuError};
 use loupe_engine::render::{proxy_mesh, EditError, Frame, InsideTest, Method, Renderer};
@@ -139,28 +140,28 @@ pub const SCENARIOS: &[Scenario] = &[
     Scenario {
         name: "edit-8k",
         base: Some("plain"),
-        about: "editing: every frame a medium brush erases along a path on a 7800-vertex selection mesh, then the frame renders",
+        about: "editing: every frame a medium brush carves along a path on a 7800-vertex selection mesh pair, then the frame renders (the selection shows the context's transfer function, so the image and its raycast work are plain's)",
         with_base: false,
         build: |c, s, p| build_edit(c, s, p, 7800, 0.2),
     },
     Scenario {
         name: "edit-30k",
         base: Some("plain"),
-        about: "editing: every frame a medium brush erases along a path on a 30218-vertex selection mesh, then the frame renders",
+        about: "editing: every frame a medium brush carves along a path on a 30218-vertex selection mesh pair, then the frame renders (the selection shows the context's transfer function, so the image and its raycast work are plain's)",
         with_base: false,
         build: |c, s, p| build_edit(c, s, p, 30218, 0.2),
     },
     Scenario {
         name: "edit-59k",
         base: Some("plain"),
-        about: "editing: every frame a medium brush erases along a path on a 59042-vertex selection mesh, then the frame renders",
+        about: "editing: every frame a medium brush carves along a path on a 59042-vertex selection mesh pair, then the frame renders (the selection shows the context's transfer function, so the image and its raycast work are plain's)",
         with_base: false,
         build: |c, s, p| build_edit(c, s, p, 59042, 0.2),
     },
     Scenario {
         name: "edit-95k",
         base: Some("plain"),
-        about: "editing: every frame a medium brush erases along a path on a 95000-vertex selection mesh, then the frame renders",
+        about: "editing: every frame a medium brush carves along a path on a 95000-vertex selection mesh pair, then the frame renders (the selection shows the context's transfer function, so the image and its raycast work are plain's)",
         with_base: false,
         build: |c, s, p| build_edit(c, s, p, 95000, 0.2),
     },
@@ -503,11 +504,15 @@ pub fn build_regions(
     Ok(Built { proxy_size: (proxy.vertex_count(), proxy.triangle_count()), params, workload, scene })
 }
 
-/// Editing while rendering: an erase selection (a clear transfer function
-/// between the kept hull and its deformable copy, both of `vertices`
-/// vertices, above the context) brushed every frame by a sphere of radius
-/// `radius_frac` × the volume's smallest extent, moving along a line across
-/// the front of the volume; the brush pass's GPU time is the frame's `edit`.
+/// Editing while rendering: a selection (the kept hull and its deformable
+/// copy, both of `vertices` vertices, above the context) brushed every
+/// frame by a sphere of radius `radius_frac` × the volume's smallest
+/// extent, moving along a line across the front of the volume; the brush
+/// pass's GPU time is the frame's `edit`. The selection shows the context's
+/// own transfer function, so the image stays plain's and the ratio to
+/// `plain` is the cost of editing itself (the brush pass, two more meshes
+/// in the pre-pass, one more layer in the raycast), not of what an erase
+/// would expose (deeper rays through the interior).
 pub fn build_edit(
     ctx: &Context,
     scene: Scene,
@@ -516,7 +521,17 @@ pub fn build_edit(
     radius_frac: f64,
 ) -> Result<Built, GpuError> {
     let mut scene = scene;
-    scene.selections.insert(0, Selection::erase("erased", vertices));
+    scene.selections.insert(
+        0,
+        Selection {
+            name: "edited".into(),
+            mode: EditMode::Select,
+            dataset: 0,
+            tf: scene.tf.clone(),
+            shading: scene.quality.shading,
+            vertices,
+        },
+    );
     let renderer = Renderer::for_scene(ctx, &scene, progress)?;
     let hull = renderer.selection_mesh(0).expect("one selection");
     let proxy_size = (hull.vertex_count(), hull.triangle_count());
