@@ -142,7 +142,7 @@ bool inside(int r, vec3 q, float s, vec2 iv) {
 
 void main() {
     ivec2 px = ivec2(gl_FragCoord.xy);
-    vec2 size = vec2(textureSize(layers, 0).xy);
+    vec2 size = frame.viewport.xy;
     vec2 ndc = vec2(gl_FragCoord.x / size.x * 2.0 - 1.0, 1.0 - gl_FragCoord.y / size.y * 2.0);
     vec3 o = ORTHO ? vec3(ndc * frame.extent.xy, 0.0) : vec3(0.0);
     ray_d = ORTHO ? vec3(0.0, 0.0, -1.0) : normalize(vec3(ndc * frame.extent.xy, -1.0));

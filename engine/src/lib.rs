@@ -3,7 +3,7 @@
 //!
 //! Design rules:
 //! - `gpu` is the only module that calls Vulkan; `render` builds the passes on
-//!   it. `volume`, `mesh`, `scene`, `reference`, `edit`, `kinect` and `input`
+//!   it. `volume`, `mesh`, `scene`, `reference`, `edit`, `kinect`, `input` and `kiosk`
 //!   are plain data and maths, testable without a GPU, and import nothing
 //!   from `gpu` or `render`; `kinect` runs on its own thread and hands poses
 //!   over through a lock-free ring.
@@ -17,6 +17,7 @@ pub mod edit;
 pub mod gpu;
 pub mod input;
 pub mod kinect;
+pub mod kiosk;
 pub mod mesh;
 pub mod reference;
 pub mod render;

@@ -17,6 +17,13 @@ pub struct ContextOptions {
     pub validation: bool,
     /// Pick the first device whose name contains this (case-insensitive).
     pub device_filter: Option<String>,
+    /// Instance extensions a window surface needs (from `present::surface_extensions`).
+    pub surface_extensions: Vec<&'static CStr>,
+    /// Enable VK_KHR_swapchain on the device (and require it).
+    pub swapchain: bool,
+    /// Enable VK_KHR_display on the instance where the loader offers it, so
+    /// a kiosk can ask whether the device drives a display directly.
+    pub display: bool,
 }
 
 impl ContextOptions {
@@ -25,6 +32,7 @@ impl ContextOptions {
         ContextOptions {
             validation: std::env::var("LOUPE_VALIDATION").map(|v| v == "1").unwrap_or(false),
             device_filter: std::env::var("LOUPE_DEVICE").ok().filter(|s| !s.is_empty()),
+            ..ContextOptions::default()
         }
     }
 }
@@ -56,6 +64,8 @@ pub struct Capabilities {
     /// lavapipe installed, but lavapipe itself drives no display: whether a
     /// device has displays is for the kiosk to ask when it enables it).
     pub display_extension: bool,
+    /// VK_KHR_display was enabled on this instance (`ContextOptions::display`).
+    pub display_enabled: bool,
     pub linear_filter_r16_unorm: bool,
     pub linear_filter_r32_sfloat: bool,
     pub blend_rgba32_sfloat: bool,
@@ -64,7 +74,7 @@ pub struct Capabilities {
 type Messages = Arc<Mutex<Vec<String>>>;
 
 pub struct Context {
-    _entry: ash::Entry,
+    entry: ash::Entry,
     pub instance: ash::Instance,
     debug_instance: Option<ext::debug_utils::Instance>,
     messenger: vk::DebugUtilsMessengerEXT,
@@ -137,6 +147,19 @@ impl Context {
         if debug_utils {
             ext_ptrs.push(ext::debug_utils::NAME.as_ptr());
         }
+        for e in &opts.surface_extensions {
+            if !has_ext(e) {
+                return Err(GpuError::Unsupported(format!(
+                    "the Vulkan loader lacks the instance extension {} a window surface needs",
+                    e.to_string_lossy()
+                )));
+            }
+            ext_ptrs.push(e.as_ptr());
+        }
+        let display_enabled = opts.display && display_extension;
+        if display_enabled {
+            ext_ptrs.push(ash::khr::display::NAME.as_ptr());
+        }
         let enables = [vk::ValidationFeatureEnableEXT::SYNCHRONIZATION_VALIDATION];
         let mut features = vk::ValidationFeaturesEXT::default().enabled_validation_features(&enables);
         let messages: Messages = Arc::new(Mutex::new(Vec::new()));
@@ -199,14 +222,15 @@ impl Context {
             }
         };
         let (physical, queue_family) = picked;
-        let device = match Self::create_device(&instance, physical, queue_family) {
+        let device = match Self::create_device(&instance, physical, queue_family, opts.swapchain) {
             Ok(d) => d,
             Err(e) => {
                 teardown(&instance);
                 return Err(e);
             }
         };
-        let caps = Self::capabilities(&instance, physical, display_extension);
+        let mut caps = Self::capabilities(&instance, physical, display_extension);
+        caps.display_enabled = display_enabled;
         let queue = unsafe { device.get_device_queue(queue_family, 0) };
         let pool_info = vk::CommandPoolCreateInfo::default()
             .queue_family_index(queue_family)
@@ -223,7 +247,7 @@ impl Context {
         .map_err(|e| GpuError::Alloc { name: "allocator".into(), message: e.to_string() })?;
         let debug_device = debug_instance.as_ref().map(|_| ext::debug_utils::Device::new(&instance, &device));
         let ctx = Context {
-            _entry: entry,
+            entry,
             instance,
             debug_instance,
             messenger,
@@ -275,7 +299,12 @@ impl Context {
         best.map(|(_, pd, qf)| (pd, qf)).ok_or(GpuError::NoDevice)
     }
 
-    fn create_device(instance: &ash::Instance, pd: vk::PhysicalDevice, qf: u32) -> Result<ash::Device, GpuError> {
+    fn create_device(
+        instance: &ash::Instance,
+        pd: vk::PhysicalDevice,
+        qf: u32,
+        swapchain: bool,
+    ) -> Result<ash::Device, GpuError> {
         let mut f13 = vk::PhysicalDeviceVulkan13Features::default();
         let mut f2 = vk::PhysicalDeviceFeatures2::default().push_next(&mut f13);
         unsafe { instance.get_physical_device_features2(pd, &mut f2) };
@@ -290,7 +319,19 @@ impl Context {
             .maintenance4(true);
         let prio = [1.0f32];
         let queues = [vk::DeviceQueueCreateInfo::default().queue_family_index(qf).queue_priorities(&prio)];
-        let info = vk::DeviceCreateInfo::default().queue_create_infos(&queues).push_next(&mut want13);
+        let mut exts = Vec::new();
+        if swapchain {
+            let avail = unsafe { instance.enumerate_device_extension_properties(pd) }.unwrap_or_default();
+            let name = ash::khr::swapchain::NAME;
+            if !avail.iter().any(|e| e.extension_name_as_c_str().map(|n| n == name).unwrap_or(false)) {
+                return Err(GpuError::Unsupported("the device lacks VK_KHR_swapchain: it cannot present".into()));
+            }
+            exts.push(name.as_ptr());
+        }
+        let info = vk::DeviceCreateInfo::default()
+            .queue_create_infos(&queues)
+            .enabled_extension_names(&exts)
+            .push_next(&mut want13);
         check("vkCreateDevice", unsafe { instance.create_device(pd, &info, None) })
     }
 
@@ -335,6 +376,7 @@ impl Context {
             timestamps: families.iter().any(|f| f.timestamp_valid_bits > 0) && props.limits.timestamp_period > 0.0,
             descriptor_indexing: f12.shader_sampled_image_array_non_uniform_indexing != 0,
             display_extension,
+            display_enabled: false,
             linear_filter_r16_unorm: fmt(vk::Format::R16_UNORM)
                 .contains(vk::FormatFeatureFlags::SAMPLED_IMAGE_FILTER_LINEAR),
             linear_filter_r32_sfloat: fmt(vk::Format::R32_SFLOAT)
@@ -342,6 +384,11 @@ impl Context {
             blend_rgba32_sfloat: fmt(vk::Format::R32G32B32A32_SFLOAT)
                 .contains(vk::FormatFeatureFlags::COLOR_ATTACHMENT_BLEND),
         }
+    }
+
+    /// The loader's entry points (surface creation needs them).
+    pub fn entry(&self) -> &ash::Entry {
+        &self.entry
     }
 
     /// Gives a Vulkan object a debug name, so validation messages name it.

@@ -1,7 +1,8 @@
 //! The thin ash layer: instance and device (Vulkan 1.3, dynamic rendering,
 //! synchronization2), memory through gpu-allocator, buffers and images that
 //! are freed explicitly, one-shot command submission, timestamp queries, and
-//! the validation messages of a run.
+//! the validation messages of a run; `present` adds window surfaces and
+//! swapchains for the kiosk.
 //!
 //! It owns every Vulkan object it creates and counts them: `Context` refuses
 //! to shut down quietly with objects alive (the validation layer then names
@@ -10,6 +11,7 @@
 mod context;
 mod error;
 pub mod pipeline;
+pub mod present;
 mod resources;
 mod timestamps;
 

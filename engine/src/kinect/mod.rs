@@ -31,7 +31,7 @@ pub use openni::{
 };
 pub use pose::{Body, Hand, Pose, TrackingState};
 pub use recording::{RecordingError, RecordingReader, RecordingWriter};
-pub use replay::{Cable, FakenectSource, FileSource, FrameFile, Pace, RecordingSource, Unpluggable};
+pub use replay::{Cable, FakenectSource, FileSource, FrameFile, Pace, Paced, RecordingSource, Unpluggable};
 pub use ring::{pose_ring, PoseReader, PoseWriter};
 pub use synthetic::{Gesture, SensorModel, Subject, SubjectConfig, SubjectSource, Truth};
 pub use tracker::{Tracker, TrackerConfig};

@@ -41,6 +41,42 @@ impl Pacer {
     }
 }
 
+/// Any source delivered at its frames' timestamp spacing (a synthetic
+/// subject renders as fast as it can; a display wants it in real time).
+pub struct Paced<S: DepthSource> {
+    inner: S,
+    pacer: Pacer,
+}
+
+impl<S: DepthSource> Paced<S> {
+    pub fn new(inner: S) -> Self {
+        Paced { inner, pacer: Pacer { pace: Pace::Recorded, origin: None } }
+    }
+}
+
+impl<S: DepthSource> DepthSource for Paced<S> {
+    fn next_frame(&mut self) -> Result<Option<DepthFrame>, SourceError> {
+        let f = self.inner.next_frame()?;
+        if let Some(f) = &f {
+            self.pacer.wait(f.timestamp_us);
+        }
+        Ok(f)
+    }
+
+    fn close(&mut self) {
+        self.inner.close();
+    }
+
+    fn reopen(&mut self) -> Result<(), SourceError> {
+        self.pacer.origin = None;
+        self.inner.reopen()
+    }
+
+    fn name(&self) -> String {
+        self.inner.name()
+    }
+}
+
 /// A file of depth frames that replays front to back.
 pub trait FrameFile: Sized {
     type Error: std::error::Error;

@@ -34,6 +34,9 @@ pub struct FrameUniforms {
     pub region_view_to_local: [[[f32; 4]; 4]; MAX_REGIONS],
     pub region_shape: [[f32; 4]; MAX_REGIONS],
     pub region_planes: [[i32; 4]; MAX_REGIONS],
+    /// Pixels drawn (width, height): a frame may cover only the top-left
+    /// part of the images, as the kiosk's adaptive resolution does.
+    pub viewport: [f32; 4],
 }
 
 impl FrameUniforms {
@@ -191,6 +194,7 @@ pub fn frame_uniforms(
     let spacing = context.map(|d| d.volume.min_spacing()).unwrap_or(1.0);
     let step = quality.step_voxels.clamp(STEP_LIMITS.0, STEP_LIMITS.1) * spacing;
     u.extent = [hx as f32, hy as f32, 0.0, camera.near as f32];
+    u.viewport = [width as f32, height as f32, 0.0, 0.0];
     u.march = [
         step.max(1e-9) as f32,
         quality.ert_threshold as f32,

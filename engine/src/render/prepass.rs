@@ -68,6 +68,8 @@ pub struct PrepassIo<'a> {
     pub draws: &'a [PrepassDraw<'a>],
     pub orthographic: bool,
     pub layers: &'a Image,
+    /// The pixels drawn: the top-left part of each layer.
+    pub area: vk::Extent2D,
 }
 
 pub struct PrePass {
@@ -124,7 +126,7 @@ impl PrePass {
 
     pub fn record(&self, ctx: &Context, cmd: vk::CommandBuffer, io: &PrepassIo) {
         let d = &ctx.device;
-        let e = io.layers.desc.extent;
+        let e = io.area;
         // The previous frame's raycast (and perhaps a readback) read this layer.
         image_barrier(
             ctx,

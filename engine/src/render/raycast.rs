@@ -155,8 +155,17 @@ impl RaycastPass {
     }
 
     /// Records the march. `layers` must hold this frame's pre-pass result in
-    /// COLOR_ATTACHMENT_OPTIMAL; it is moved to SHADER_READ_ONLY here.
-    pub fn record(&self, ctx: &Context, cmd: vk::CommandBuffer, variant: Variant, layers: &Image, output: &Image) {
+    /// COLOR_ATTACHMENT_OPTIMAL; it is moved to SHADER_READ_ONLY here. Only
+    /// the top-left `area` of `output` is drawn.
+    pub fn record(
+        &self,
+        ctx: &Context,
+        cmd: vk::CommandBuffer,
+        variant: Variant,
+        layers: &Image,
+        output: &Image,
+        area: vk::Extent2D,
+    ) {
         let d = &ctx.device;
         let Some(&(_, pipeline)) = self.pipelines.iter().find(|(v, _)| *v == variant) else {
             return;
@@ -190,7 +199,7 @@ impl RaycastPass {
                 vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
             ),
         );
-        let e = output.desc.extent;
+        let e = area;
         let attachments = [vk::RenderingAttachmentInfo::default()
             .image_view(output.view)
             .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)

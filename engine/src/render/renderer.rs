@@ -17,7 +17,9 @@ use crate::scene::{Camera, Lens, Quality, Shading, Shape, TransferFunction, MAX_
 use crate::volume::Volume;
 
 use super::brush::{BrushIo, BrushPass, InsideTest};
-use super::frame::{far_distance, frame_uniforms, prepass_push, variant, DatasetParams, FrameUniforms, RegionParams};
+use super::frame::{
+    far_distance, frame_uniforms, prepass_push, variant, DatasetParams, FrameUniforms, PrepassPush, RegionParams, Variant,
+};
 use super::mask::build_mask;
 use super::prepass::{MeshBuffers, PrePass, PrepassDraw, PrepassIo, LAYER_FORMAT};
 use super::raycast::{RaycastInputs, RaycastPass, OUTPUT_FORMAT};
@@ -128,6 +130,14 @@ fn decode_rgba32f(bytes: &[u8]) -> Vec<[f32; 4]> {
             [f(0), f(4), f(8), f(12)]
         })
         .collect()
+}
+
+/// What a frame needs once its pipelines exist: the raycast variant, the
+/// uniforms, and each region's pre-pass push constants and winding.
+struct FramePlan {
+    variant: Variant,
+    uniforms: FrameUniforms,
+    pushes: Vec<(PrepassPush, bool)>,
 }
 
 /// How the raycast decides which region owns each part of the ray.
@@ -374,7 +384,8 @@ impl Renderer {
             ctx,
             "frame.uniforms",
             std::mem::size_of::<FrameUniforms>() as u64,
-            vk::BufferUsageFlags::UNIFORM_BUFFER,
+            // TRANSFER_DST: `record_view` writes them in the command stream.
+            vk::BufferUsageFlags::UNIFORM_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
             MemoryLocation::CpuToGpu,
         )?);
         // Convex lenses' planes in their local frames, for the branching baseline.
@@ -598,6 +609,101 @@ impl Renderer {
 
     pub fn render(&mut self, ctx: &Context, camera: &Camera, quality: &Quality) -> Result<Frame, GpuError> {
         let start = Instant::now();
+        let (w, h) = (self.width, self.height);
+        let plan = self.plan(ctx, camera, quality, w, h)?;
+        self.uniforms.write(0, plan.uniforms.as_bytes())?;
+        let draws = Self::draws(&self.regions, &plan);
+        let (variant, ortho, area) = (plan.variant, plan.variant.ortho, vk::Extent2D { width: w, height: h });
+        let (timestamps, prepass, raycast) = (&mut self.timestamps, &self.prepass, &self.raycast);
+        let (layers, output, readback) = (&self.layers, &self.output, &self.readback);
+        ctx.submit_and_wait("frame", |cmd| {
+            timestamps.reset(ctx, cmd);
+            timestamps.begin(ctx, cmd, "prepass");
+            prepass.record(ctx, cmd, &PrepassIo { draws: &draws, orthographic: ortho, layers, area });
+            timestamps.end(ctx, cmd);
+            timestamps.begin(ctx, cmd, "raycast");
+            raycast.record(ctx, cmd, variant, layers, output, area);
+            timestamps.end(ctx, cmd);
+            timestamps.begin(ctx, cmd, "readback");
+            let from = (
+                vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT,
+                vk::AccessFlags2::COLOR_ATTACHMENT_WRITE,
+                vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
+            );
+            record_copy_to_host(ctx, cmd, output, from, readback);
+            timestamps.end(ctx, cmd);
+        })?;
+        let times = self.timestamps.read(ctx)?;
+        let bytes = self.readback.mapped().ok_or_else(|| GpuError::Unsupported("readback is not mapped".into()))?;
+        let pixels = decode_rgba32f(bytes);
+        Ok(Frame { width: w, height: h, pixels, times, cpu_ms: start.elapsed().as_secs_f64() * 1e3 })
+    }
+
+    /// Records pre-pass and raycast into `cmd`, for a display that submits
+    /// and presents itself (the kiosk): only the top-left `width`×`height`
+    /// pixels of the output are drawn (at most the renderer's size), and the
+    /// uniforms are written in the command stream, so frames still in
+    /// flight keep theirs. Leaves `output()` in COLOR_ATTACHMENT_OPTIMAL,
+    /// written at COLOR_ATTACHMENT_OUTPUT; whoever reads it next must wait
+    /// for that, and put an execution dependency on COPY (the stage the next
+    /// frame's first barrier waits for) after its own reads.
+    pub fn record_view(
+        &mut self,
+        ctx: &Context,
+        cmd: vk::CommandBuffer,
+        camera: &Camera,
+        quality: &Quality,
+        (width, height): (u32, u32),
+    ) -> Result<(), GpuError> {
+        if width == 0 || height == 0 || width > self.width || height > self.height {
+            return Err(GpuError::Limit(format!(
+                "a view of {width}×{height} pixels does not fit this renderer's {}×{}",
+                self.width, self.height
+            )));
+        }
+        let plan = self.plan(ctx, camera, quality, width, height)?;
+        let draws = Self::draws(&self.regions, &plan);
+        let area = vk::Extent2D { width, height };
+        let d = &ctx.device;
+        let uniform_barrier = |src: (vk::PipelineStageFlags2, vk::AccessFlags2), dst: (_, _)| {
+            let b = [vk::BufferMemoryBarrier2::default()
+                .src_stage_mask(src.0)
+                .src_access_mask(src.1)
+                .dst_stage_mask(dst.0)
+                .dst_access_mask(dst.1)
+                .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+                .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+                .buffer(self.uniforms.raw)
+                .size(vk::WHOLE_SIZE)];
+            unsafe { d.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().buffer_memory_barriers(&b)) };
+        };
+        let read = (vk::PipelineStageFlags2::FRAGMENT_SHADER, vk::AccessFlags2::UNIFORM_READ);
+        let write = (vk::PipelineStageFlags2::ALL_TRANSFER, vk::AccessFlags2::TRANSFER_WRITE);
+        // The previous frame's raycast read these uniforms.
+        uniform_barrier(read, write);
+        unsafe { d.cmd_update_buffer(cmd, self.uniforms.raw, 0, plan.uniforms.as_bytes()) };
+        uniform_barrier(write, read);
+        let ortho = plan.variant.ortho;
+        self.prepass.record(ctx, cmd, &PrepassIo { draws: &draws, orthographic: ortho, layers: &self.layers, area });
+        self.raycast.record(ctx, cmd, plan.variant, &self.layers, &self.output, area);
+        Ok(())
+    }
+
+    /// The raycast's RGBA32F output image (premultiplied, row 0 at the top).
+    pub fn output(&self) -> &Image {
+        &self.output
+    }
+
+    /// Builds the pipelines a frame needs and computes its uniforms and
+    /// pre-pass push constants for a `width`×`height` view.
+    fn plan(
+        &mut self,
+        ctx: &Context,
+        camera: &Camera,
+        quality: &Quality,
+        width: u32,
+        height: u32,
+    ) -> Result<FramePlan, GpuError> {
         let last = self.regions.len() - 1;
         let params: Vec<RegionParams> = self
             .regions
@@ -615,24 +721,25 @@ impl Renderer {
         let dparams: Vec<DatasetParams> =
             self.datasets.iter().map(|(v, t)| DatasetParams { volume: v, map: t.map }).collect();
         let variant = variant(camera, quality, &params, self.datasets.len(), self.method.mode());
-        let u = frame_uniforms(&dparams, &params, camera, quality, self.width, self.height);
+        let uniforms = frame_uniforms(&dparams, &params, camera, quality, width, height);
         drop(params);
-        let ortho = variant.ortho;
         let far = self.far_distance(camera);
-        let (w, h) = (self.width, self.height);
-        let mut reflections = Vec::new();
+        let mut pushes = Vec::new();
         for r in &self.regions {
             let reflected = DMat3::from_mat4(r.desc.mesh_to_patient).determinant() < 0.0;
             for role in if r.deformed.is_some() { 1..3 } else { 0..1 } {
-                self.prepass.prepare(ctx, ortho, reflected, role)?;
+                self.prepass.prepare(ctx, variant.ortho, reflected, role)?;
             }
-            reflections.push(reflected);
+            pushes.push((prepass_push(r.desc.mesh_to_patient, camera, width, height, far), reflected));
         }
         self.raycast.prepare(ctx, variant)?;
-        self.uniforms.write(0, u.as_bytes())?;
+        Ok(FramePlan { variant, uniforms, pushes })
+    }
+
+    /// The pre-pass draws of a planned frame, in region order.
+    fn draws<'a>(regions: &'a [RegionGpu], plan: &FramePlan) -> Vec<PrepassDraw<'a>> {
         let mut draws: Vec<PrepassDraw> = Vec::new();
-        for (r, reflected) in self.regions.iter().zip(reflections) {
-            let push = prepass_push(r.desc.mesh_to_patient, camera, w, h, far);
+        for (r, &(push, reflected)) in regions.iter().zip(&plan.pushes) {
             let draw = |role, vertices| PrepassDraw {
                 mesh: &r.buffers,
                 push,
@@ -649,29 +756,7 @@ impl Renderer {
                 }
             }
         }
-        let (timestamps, prepass, raycast) = (&mut self.timestamps, &self.prepass, &self.raycast);
-        let (layers, output, readback) = (&self.layers, &self.output, &self.readback);
-        ctx.submit_and_wait("frame", |cmd| {
-            timestamps.reset(ctx, cmd);
-            timestamps.begin(ctx, cmd, "prepass");
-            prepass.record(ctx, cmd, &PrepassIo { draws: &draws, orthographic: ortho, layers });
-            timestamps.end(ctx, cmd);
-            timestamps.begin(ctx, cmd, "raycast");
-            raycast.record(ctx, cmd, variant, layers, output);
-            timestamps.end(ctx, cmd);
-            timestamps.begin(ctx, cmd, "readback");
-            let from = (
-                vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT,
-                vk::AccessFlags2::COLOR_ATTACHMENT_WRITE,
-                vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
-            );
-            record_copy_to_host(ctx, cmd, output, from, readback);
-            timestamps.end(ctx, cmd);
-        })?;
-        let times = self.timestamps.read(ctx)?;
-        let bytes = self.readback.mapped().ok_or_else(|| GpuError::Unsupported("readback is not mapped".into()))?;
-        let pixels = decode_rgba32f(bytes);
-        Ok(Frame { width: w, height: h, pixels, times, cpu_ms: start.elapsed().as_secs_f64() * 1e3 })
+        draws
     }
 
     /// The interval layers of the last frame, layer after layer (R nearest
