@@ -1,9 +1,11 @@
-//! `loupe`: the command line of the Loupe engine (demo, render, info, mesh).
+//! `loupe`: the command line of the Loupe engine (demo, render, info, mesh,
+//! kinect, bench, compare, sweep, kiosk).
 //! Errors end here as anyhow reports; the engine's own errors name the file
 //! and field.
 
 mod bench;
 mod kinect_cmd;
+mod kiosk;
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -128,6 +130,8 @@ enum Command {
     Compare(bench::CompareArgs),
     /// Sweep quality knobs: frame time against error versus the f64 reference, with a Pareto plot.
     Sweep(bench::SweepArgs),
+    /// The operating-room display: full screen, gestures or mouse, adaptive quality, locked down.
+    Kiosk(kiosk::KioskArgs),
 }
 
 #[derive(Subcommand)]
@@ -374,6 +378,7 @@ fn run() -> Result<()> {
         Command::Bench(args) => bench::bench(&args)?,
         Command::Compare(args) => std::process::exit(bench::compare::run(&args)),
         Command::Sweep(args) => bench::sweep::sweep(&args)?,
+        Command::Kiosk(args) => kiosk::run(&args)?,
     }
     Ok(())
 }

@@ -148,7 +148,8 @@ impl Presenter {
         let surface = check("vkCreate*SurfaceKHR", unsafe {
             ash_window::create_surface(ctx.entry(), &ctx.instance, display, window, None)
         })?;
-        ctx.name(surface, "kiosk.surface");
+        // Not named: naming a VkSurfaceKHR through the device crashes Mesa
+        // 22.3's lavapipe (it frees a pointer it never allocated).
         let supported = unsafe {
             surface_fn.get_physical_device_surface_support(ctx.physical, ctx.queue_family, surface)
         };
@@ -351,6 +352,16 @@ impl Presenter {
         self.rebuild = true;
     }
 
+    /// Rebuilds a swapchain marked stale (resize, SUBOPTIMAL) now, so the
+    /// caller lays out the frame for the extent it will draw. False while
+    /// the window has no area.
+    pub fn ensure(&mut self, ctx: &Context) -> Result<bool, GpuError> {
+        if self.rebuild {
+            return self.build_swapchain(ctx);
+        }
+        Ok(true)
+    }
+
     /// Frames submitted so far.
     pub fn frames(&self) -> u64 {
         self.frame
@@ -526,7 +537,12 @@ pub fn compose(ctx: &Context, io: &FrameIo, c: &Compose) {
     );
     let layers = vk::ImageSubresourceLayers::default().aspect_mask(vk::ImageAspectFlags::COLOR).layer_count(1);
     let (sw, sh) = c.source_area;
-    let v = c.view;
+    // Never past the image, whatever the caller laid out.
+    let mut v = c.view;
+    v.x = v.x.min(io.extent.width - 1);
+    v.y = v.y.min(io.extent.height - 1);
+    v.width = v.width.clamp(1, io.extent.width - v.x);
+    v.height = v.height.clamp(1, io.extent.height - v.y);
     let same_size = sw == v.width && sh == v.height;
     let blit = vk::ImageBlit::default()
         .src_subresource(layers)

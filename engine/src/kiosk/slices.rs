@@ -193,7 +193,8 @@ mod tests {
             [px[o], px[o + 1], px[o + 2]]
         };
         // Grey rises towards the top (superior, higher z) of the coronal slice.
-        let col = 10;
+        // A column off the lens, inside the volume's 30-pixel-wide image.
+        let col = 20;
         let (top, bottom) = (at(col, 20), at(col, 50));
         assert!(top[0] > bottom[0] && top[0] == top[1] && top[1] == top[2], "{top:?} {bottom:?}");
         let yellow = px.chunks_exact(4).filter(|c| c[..3] == [255, 210, 0]).count();

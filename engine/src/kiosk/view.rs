@@ -45,7 +45,7 @@ impl ViewState {
                     return false;
                 }
                 let rotation = DQuat::from_rotation_arc(DVec3::Z, axis.normalize());
-                let moved = (lens.center - centre).length() > 1e-6 || lens.rotation.angle_between(rotation) > 1e-9;
+                let moved = (lens.center - centre).length() > 1e-6 || lens.rotation.dot(rotation).abs() < 1.0 - 1e-12;
                 lens.center = centre;
                 lens.rotation = rotation;
                 moved

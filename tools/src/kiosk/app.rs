@@ -1,0 +1,443 @@
+//! The window and the frame loop (winit 0.30): creates the borderless
+//! window at (0, 0), runs one frame per loop turn, routes keys to the
+//! chords and the mouse to the session, recovers from a lost device by
+//! rebuilding the GPU side, and ends on the exit chord, a signal or
+//! `--frames`, saving the editing state first.
+
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use anyhow::{anyhow, Context as _, Result};
+use loupe_engine::gpu::present::FrameOutcome;
+use loupe_engine::gpu::GpuError;
+use loupe_engine::input::{MouseButton as LMouseButton, MouseEvent};
+use loupe_engine::kiosk::{KioskLog, Modifiers, PixelOrder};
+use loupe_engine::scene::load_scene;
+use winit::application::ApplicationHandler;
+use winit::dpi::{PhysicalPosition, PhysicalSize};
+use winit::event::{ElementState, MouseButton, MouseScrollDelta, WindowEvent};
+use winit::event_loop::{ActiveEventLoop, ControlFlow, EventLoop};
+use winit::keyboard::{Key, ModifiersState};
+use winit::platform::modifier_supplement::KeyEventExtModifierSupplement;
+use winit::window::{Window, WindowId, WindowLevel};
+
+use super::display::{FrameSpec, Gpu};
+use super::session::{scripted_lens, Session};
+use super::{KioskArgs, Settings};
+
+/// Why the kiosk ends.
+#[derive(Clone, Debug, PartialEq)]
+enum Exit {
+    Chord,
+    Signal,
+    Frames,
+    Error(String),
+}
+
+struct App<'a> {
+    args: &'a KioskArgs,
+    settings: Settings,
+    session: Session,
+    window: Option<Window>,
+    gpu: Option<Gpu>,
+    stop: Arc<AtomicBool>,
+    modifiers: Modifiers,
+    exit: Option<Exit>,
+    presented: u64,
+    last_present: Option<Instant>,
+    started: Instant,
+    recoveries: u32,
+    view_written: bool,
+    bench: Bench,
+}
+
+/// The benchmark's record: frame times by case, levels, pose latency.
+#[derive(Default)]
+struct Bench {
+    adaptive_ms: Vec<f64>,
+    fixed_ms: Vec<f64>,
+    levels: Vec<usize>,
+}
+
+/// Frames per block when the benchmark alternates the two cases.
+const BENCH_BLOCK: u64 = 20;
+
+fn key_name(key: &Key) -> Option<String> {
+    match key {
+        Key::Character(s) => Some(s.to_lowercase()),
+        Key::Named(n) => Some(format!("{n:?}").to_lowercase()),
+        _ => None,
+    }
+}
+
+impl App<'_> {
+    fn create(&mut self, el: &ActiveEventLoop) -> Result<()> {
+        let (w, h) = match self.args.size {
+            Some(s) => s,
+            None => {
+                let m = el.primary_monitor().or_else(|| el.available_monitors().next());
+                let s = m.map(|m| m.size()).unwrap_or(PhysicalSize::new(1280, 720));
+                (s.width.max(16), s.height.max(16))
+            }
+        };
+        // Placed and sized by hand: in a bare X server (no window manager) a
+        // full-screen request does nothing, a position and size do.
+        let attrs = Window::default_attributes()
+            .with_title("Loupe")
+            .with_decorations(false)
+            .with_position(PhysicalPosition::new(0, 0))
+            .with_inner_size(PhysicalSize::new(w, h))
+            .with_window_level(WindowLevel::AlwaysOnTop);
+        let window = el.create_window(attrs).context("creating the kiosk window")?;
+        window.set_cursor_visible(self.session.failover.cursor_visible());
+        let size = window.inner_size();
+        let capacity = super::layout_capacity(self.settings.arrangement, size.width.max(w), size.height.max(h));
+        let gpu = Gpu::new(&window, &self.session.scene, &self.session.regions, capacity, self.args.inject_device_loss_at_frame)?;
+        self.session.log.event(&format!(
+            "device {} ({}), window {}x{} at (0, 0), renderer {}x{}",
+            gpu.ctx.caps.device_name, gpu.ctx.caps.driver_info, size.width, size.height, capacity.0, capacity.1
+        ));
+        self.session.log.event(&gpu.direct_display.describe(&gpu.ctx.caps.device_name));
+        self.session.order = match gpu.presenter.format {
+            ash::vk::Format::R8G8B8A8_UNORM => PixelOrder::Rgba,
+            _ => PixelOrder::Bgra,
+        };
+        self.window = Some(window);
+        self.gpu = Some(gpu);
+        Ok(())
+    }
+
+    /// One frame: input, controller level, record, present, bookkeeping.
+    fn frame(&mut self) {
+        if self.stop.load(Ordering::SeqCst) && self.exit.is_none() {
+            self.exit = Some(Exit::Signal);
+        }
+        if self.exit.is_some() {
+            return;
+        }
+        let Some(gpu) = &mut self.gpu else { return };
+        let frozen = self.args.freeze_after.is_some_and(|n| self.presented >= n);
+        let mut moved = self.session.poll_input(frozen);
+        let bench = self.args.bench_report.is_some();
+        let fixed_block = bench && (self.presented / BENCH_BLOCK) % 2 == 1;
+        if bench {
+            if let Some(l) = self.session.view.lens.clone() {
+                self.session.view.lens = Some(scripted_lens(&self.session.scene, &l, self.started.elapsed()));
+                moved = true;
+            }
+        }
+        match gpu.presenter.ensure(&gpu.ctx) {
+            Ok(true) => {}
+            Ok(false) => return, // minimised
+            Err(e) => return self.gpu_error(e),
+        }
+        let extent = gpu.presenter.extent;
+        self.session.set_extent(self.settings.arrangement, extent.width, extent.height);
+        let view = self.session.layout.view;
+        if view.width > gpu.capacity.0 || view.height > gpu.capacity.1 {
+            // The window grew past the renderer: rebuild the GPU side larger.
+            self.session.log.event(&format!("view grew to {}x{}: rebuilding the renderer", view.width, view.height));
+            return self.rebuild("resize");
+        }
+        let level = if fixed_block { self.session.controller.levels()[0] } else { self.session.level() };
+        let render_size = level.render_size(view.width, view.height);
+        let quality = self.session.quality(level);
+        self.session.draw_overlay(level, self.session.controller.levels().len());
+        let mut overlays = vec![self.session.layout.hud];
+        overlays.extend(self.session.layout.slices.iter().map(|s| s.1));
+        let camera = self.session.view.camera;
+        let spec = FrameSpec {
+            camera: &camera,
+            quality: &quality,
+            lens: self.session.lens(),
+            view,
+            render_size,
+            overlays: &overlays,
+            overlay: &self.session.overlay,
+        };
+        match gpu.frame(&spec) {
+            Ok(FrameOutcome::Presented { suboptimal }) => {
+                if suboptimal {
+                    self.session.log.event("swapchain suboptimal: rebuilt");
+                }
+            }
+            Ok(FrameOutcome::Rebuilt) => {
+                self.session.log.event("swapchain out of date: rebuilt");
+                return;
+            }
+            Ok(FrameOutcome::Minimised) => return,
+            Err(e) => return self.gpu_error(e),
+        }
+        let now = Instant::now();
+        let ms = self.last_present.map_or(0.0, |t| (now - t).as_secs_f64() * 1e3);
+        self.last_present = Some(now);
+        if let Some(t) = self.session.latency.pending.take() {
+            self.session.latency.ms.push((now - t).as_secs_f64() * 1e3);
+        }
+        self.presented += 1;
+        if self.presented > 1 {
+            self.session.last_frame_ms = ms;
+            self.session.log.frame(ms);
+            if bench {
+                if fixed_block {
+                    self.bench.fixed_ms.push(ms);
+                } else {
+                    self.bench.adaptive_ms.push(ms);
+                    self.bench.levels.push(level.index);
+                }
+            }
+            if !fixed_block && self.session.adaptive {
+                self.session.controller.update(level, ms, moved, self.started.elapsed().as_secs_f64());
+            }
+        }
+        // Written once the held picture is back at full quality, so that a
+        // headless render of the same view is the same image.
+        if frozen && !self.view_written && level.index == 0 {
+            self.view_written = true;
+            if let Err(e) = self.write_view(render_size) {
+                self.exit = Some(Exit::Error(format!("{e:#}")));
+            }
+        }
+        if let Some(w) = &self.window {
+            w.set_cursor_visible(self.session.failover.cursor_visible());
+        }
+        if self.args.frames.is_some_and(|n| self.presented >= n) {
+            self.exit = Some(Exit::Frames);
+        }
+    }
+
+    fn gpu_error(&mut self, e: GpuError) {
+        match e {
+            GpuError::DeviceLost(what) => {
+                self.session.log.event(&format!("device lost during {what}: rebuilding the device and every GPU resource"));
+                self.rebuild("device loss");
+            }
+            e => self.exit = Some(Exit::Error(format!("{e}"))),
+        }
+    }
+
+    /// Tears the GPU side down and builds it again from the CPU side.
+    fn rebuild(&mut self, why: &str) {
+        let Some(window) = &self.window else { return };
+        let t = Instant::now();
+        if let Some(gpu) = self.gpu.take() {
+            for m in gpu.destroy() {
+                eprintln!("validation: {m}");
+            }
+        }
+        let size = window.inner_size();
+        let capacity = super::layout_capacity(self.settings.arrangement, size.width, size.height);
+        match Gpu::new(window, &self.session.scene, &self.session.regions, capacity, None) {
+            Ok(g) => {
+                self.recoveries += 1;
+                self.session.log.event(&format!(
+                    "recovered from {why} in {:.0} ms (renderer {}x{}); the view and the editing state are intact",
+                    t.elapsed().as_secs_f64() * 1e3,
+                    capacity.0,
+                    capacity.1
+                ));
+                self.gpu = Some(g);
+            }
+            Err(e) => self.exit = Some(Exit::Error(format!("rebuilding after {why}: {e:#}"))),
+        }
+    }
+
+    fn write_view(&self, render_size: (u32, u32)) -> Result<()> {
+        let Some(path) = &self.args.view_out else { return Ok(()) };
+        let c = &self.session.view.camera;
+        let v = self.session.layout.view;
+        let lens = self.session.view.lens.as_ref().map(|l| {
+            serde_json::json!({"center": [l.center.x, l.center.y, l.center.z],
+                "rotation": [l.rotation.x, l.rotation.y, l.rotation.z, l.rotation.w]})
+        });
+        let value = serde_json::json!({
+            "eye": [c.eye.x, c.eye.y, c.eye.z], "target": [c.target.x, c.target.y, c.target.z],
+            "up": [c.up.x, c.up.y, c.up.z], "lens": lens, "lens_region": self.session.lens_region,
+            "view": [v.x, v.y, v.width, v.height], "render_size": [render_size.0, render_size.1],
+            "hud_height": self.session.layout.hud.height, "frames": self.presented, "recoveries": self.recoveries,
+        });
+        write_atomic(path, serde_json::to_string_pretty(&value)?.as_bytes())
+    }
+
+    fn finish(&mut self) -> Result<()> {
+        let why = self.exit.clone().unwrap_or(Exit::Signal);
+        self.session.log.flush_times();
+        self.session.stop_input();
+        let mut validation = Vec::new();
+        if let Some(gpu) = self.gpu.take() {
+            validation = gpu.destroy();
+        }
+        for m in &validation {
+            eprintln!("validation: {m}");
+        }
+        if let Some(path) = &self.args.bench_report {
+            self.write_bench(path)?;
+        }
+        let line = match &why {
+            Exit::Chord => format!("exit on the key chord {}", self.settings.exit_chord),
+            Exit::Signal => "exit on a signal".to_string(),
+            Exit::Frames => format!("exit after {} frames", self.presented),
+            Exit::Error(e) => format!("exit on an error: {e}"),
+        };
+        self.session.log.event(&format!("{line}; {} frames, {} device recoveries", self.presented, self.recoveries));
+        match why {
+            Exit::Error(e) => Err(anyhow!(e)),
+            _ => Ok(()),
+        }
+    }
+
+    fn write_bench(&self, path: &Path) -> Result<()> {
+        let p = Session::percentile;
+        let stats = |v: &[f64]| {
+            serde_json::json!({"frames": v.len(), "p50_ms": p(v, 50.0), "p90_ms": p(v, 90.0), "p99_ms": p(v, 99.0),
+                "max_ms": v.iter().copied().fold(0.0, f64::max)})
+        };
+        let levels = self.session.controller.levels();
+        let mut used = vec![0u64; levels.len()];
+        for &l in &self.bench.levels {
+            used[l] += 1;
+        }
+        let lat = &self.session.latency.ms;
+        let value = serde_json::json!({
+            "schema": "loupe-kiosk-bench/1",
+            "profile": if cfg!(debug_assertions) { "debug" } else { "release" },
+            "device": self.gpu.as_ref().map(|g| g.ctx.caps.device_name.clone()),
+            "window": [self.session.layout.hud.width, self.session.layout.hud.y + self.session.layout.hud.height],
+            "view": [self.session.layout.view.width, self.session.layout.view.height],
+            "budget_ms": self.settings.controller.budget_ms,
+            "block_frames": BENCH_BLOCK,
+            "adaptive": stats(&self.bench.adaptive_ms),
+            "fixed_full_quality": stats(&self.bench.fixed_ms),
+            "levels": levels.iter().zip(&used).map(|(l, n)| serde_json::json!({"index": l.index, "scale": l.scale,
+                "step_factor": l.step_factor, "frames": n})).collect::<Vec<_>>(),
+            "pose_to_present_ms": {"poses": lat.len(), "p50": p(lat, 50.0), "p90": p(lat, 90.0), "max": lat.iter().copied().fold(0.0, f64::max)},
+        });
+        write_atomic(path, serde_json::to_string_pretty(&value)?.as_bytes())
+    }
+}
+
+/// Writes a file through a temporary file, fsync and rename.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    use std::io::Write;
+    let tmp = path.with_extension("tmp");
+    let r = (|| -> std::io::Result<()> {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if r.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    r.with_context(|| format!("writing {}", path.display()))
+}
+
+impl ApplicationHandler for App<'_> {
+    fn resumed(&mut self, el: &ActiveEventLoop) {
+        if self.window.is_none() {
+            if let Err(e) = self.create(el) {
+                self.exit = Some(Exit::Error(format!("{e:#}")));
+                el.exit();
+            }
+        }
+    }
+
+    fn window_event(&mut self, el: &ActiveEventLoop, _id: WindowId, event: WindowEvent) {
+        match event {
+            // Lockdown: closing the window is not a way out.
+            WindowEvent::CloseRequested => self.session.log.event("close request ignored (kiosk)"),
+            WindowEvent::Resized(size) => {
+                if let Some(g) = &mut self.gpu {
+                    g.presenter.resize((size.width, size.height));
+                }
+            }
+            WindowEvent::ModifiersChanged(m) => {
+                let s: ModifiersState = m.state();
+                self.modifiers =
+                    Modifiers { ctrl: s.control_key(), alt: s.alt_key(), shift: s.shift_key(), logo: s.super_key() };
+            }
+            WindowEvent::KeyboardInput { event, .. } if event.state == ElementState::Pressed && !event.repeat => {
+                if let Some(name) = key_name(&event.key_without_modifiers()) {
+                    if self.settings.exit_chord.matches(&name, self.modifiers) {
+                        self.exit = Some(Exit::Chord);
+                    } else if self.settings.save_chord.matches(&name, self.modifiers) {
+                        self.session.log.event("save chord pressed");
+                    }
+                }
+            }
+            WindowEvent::CursorMoved { position, .. } => {
+                self.session.mouse_events.push(MouseEvent::Moved { x: position.x, y: position.y, pick: None });
+            }
+            WindowEvent::MouseWheel { delta, .. } => {
+                let lines = match delta {
+                    MouseScrollDelta::LineDelta(_, y) => y as f64,
+                    MouseScrollDelta::PixelDelta(p) => p.y / 40.0,
+                };
+                self.session.mouse_events.push(MouseEvent::Scrolled { lines });
+            }
+            WindowEvent::MouseInput { state, button, .. } => {
+                let button = match button {
+                    MouseButton::Left => LMouseButton::Left,
+                    MouseButton::Right => LMouseButton::Right,
+                    _ => return,
+                };
+                self.session.mouse_events.push(MouseEvent::Button { button, pressed: state == ElementState::Pressed });
+            }
+            _ => {}
+        }
+        if self.exit.is_some() {
+            el.exit();
+        }
+    }
+
+    fn about_to_wait(&mut self, el: &ActiveEventLoop) {
+        self.frame();
+        if self.exit.is_some() {
+            el.exit();
+        }
+    }
+}
+
+pub fn run(args: &KioskArgs, settings: Settings) -> Result<()> {
+    let scene = load_scene(&args.scene)?;
+    let mut log = KioskLog::open(&args.log, Duration::from_secs_f64(args.log_interval_s))
+        .with_context(|| format!("opening the log {}", args.log.display()))?;
+    let scene_name = args.scene.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    log.event(&format!(
+        "start: loupe {} kiosk, scene {scene_name}, input {}, layout {}, {} quality (budget {} ms)",
+        env!("CARGO_PKG_VERSION"),
+        settings.input,
+        args.layout,
+        if settings.adaptive { "adaptive" } else { "fixed full" },
+        settings.controller.budget_ms
+    ));
+    let stop = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(sig, stop.clone()).context("installing the signal handlers")?;
+    }
+    let session = Session::new(scene, &settings, log)?;
+    let el = EventLoop::new().context("connecting to the window system (is DISPLAY set?)")?;
+    el.set_control_flow(ControlFlow::Poll);
+    let mut app = App {
+        args,
+        settings,
+        session,
+        window: None,
+        gpu: None,
+        stop,
+        modifiers: Modifiers::default(),
+        exit: None,
+        presented: 0,
+        last_present: None,
+        started: Instant::now(),
+        recoveries: 0,
+        view_written: false,
+        bench: Bench::default(),
+    };
+    let ran = el.run_app(&mut app);
+    let finished = app.finish();
+    ran.context("the window system's event loop")?;
+    finished
+}

@@ -1,0 +1,126 @@
+//! `loupe kiosk SCENE`: the operating-room display. A borderless window at
+//! (0, 0) the size of the monitor (or `--size`), the 3D view (optionally
+//! with axial, coronal and sagittal slices), a heads-up line, gestures or
+//! the mouse as input with fail-over, the adaptive quality controller, and
+//! the lockdown: no decorations, no cursor unless the mouse drives it, exit
+//! only on the key chord or SIGINT/SIGTERM, after saving the editing state.
+
+mod app;
+mod display;
+mod session;
+
+use std::path::PathBuf;
+
+use anyhow::{bail, Result};
+use loupe_engine::kiosk::{Arrangement, Chord, ControllerConfig, InputSpec};
+
+#[derive(clap::Args)]
+pub struct KioskArgs {
+    /// The scene file; the kiosk reads only the datasets it names.
+    pub scene: PathBuf,
+    /// mouse, kinect, kinect:URI, replay:FILE (.ldr or fakenect folder) or synthetic:GESTURE.
+    #[arg(long, default_value = "mouse")]
+    pub input: String,
+    /// Window size WIDTHxHEIGHT (default: the monitor's).
+    #[arg(long, value_parser = crate::parse_size)]
+    pub size: Option<(u32, u32)>,
+    /// Exit cleanly (status 0, state saved) after this many presented frames.
+    #[arg(long)]
+    pub frames: Option<u64>,
+    /// single (the 3D view) or quadrants (3D view with axial, coronal and sagittal slices).
+    #[arg(long, default_value = "single")]
+    pub layout: String,
+    /// Frame-time budget of the adaptive quality controller, ms.
+    #[arg(long, default_value_t = 33.0)]
+    pub budget_ms: f64,
+    /// Lowest render-resolution scale the controller may use (per side).
+    #[arg(long, default_value_t = 0.25)]
+    pub floor_scale: f64,
+    /// Largest sample-step factor the controller may use.
+    #[arg(long, default_value_t = 4.0)]
+    pub floor_step: f64,
+    /// Always render at full quality (no adaptive controller).
+    #[arg(long)]
+    pub fixed_quality: bool,
+    /// The key chord that ends the kiosk (after saving the editing state).
+    #[arg(long, default_value = "ctrl+alt+q")]
+    pub exit_chord: String,
+    /// The key chord that saves the editing state.
+    #[arg(long, default_value = "ctrl+alt+s")]
+    pub save_chord: String,
+    /// The log file (default: loupe-kiosk.log in the working folder).
+    #[arg(long, default_value = "loupe-kiosk.log")]
+    pub log: PathBuf,
+    /// Where the editing state is saved and reloaded (default: the scene's path with .kiosk-state).
+    #[arg(long)]
+    pub state: Option<PathBuf>,
+    /// Seconds between frame-time reports in the log.
+    #[arg(long, default_value_t = 60.0, hide = true)]
+    pub log_interval_s: f64,
+    /// Test hook: the present of this frame (from 0) reports VK_ERROR_DEVICE_LOST.
+    #[arg(long, hide = true)]
+    pub inject_device_loss_at_frame: Option<u64>,
+    /// Test hook: after this many frames, stop applying input (the picture holds) and
+    /// write the view to --view-out.
+    #[arg(long, hide = true)]
+    pub freeze_after: Option<u64>,
+    /// Test hook: the view (camera, lens, render size) of the frame shown, as JSON.
+    #[arg(long, hide = true)]
+    pub view_out: Option<PathBuf>,
+    /// Benchmark: drive the lens on a scripted path, alternate blocks of frames with and
+    /// without the controller, and write frame-time percentiles, levels and pose latency as JSON.
+    #[arg(long, hide = true)]
+    pub bench_report: Option<PathBuf>,
+}
+
+/// The checked settings.
+pub struct Settings {
+    pub input: InputSpec,
+    pub arrangement: Arrangement,
+    pub controller: ControllerConfig,
+    pub adaptive: bool,
+    pub exit_chord: Chord,
+    pub save_chord: Chord,
+    pub state_path: PathBuf,
+}
+
+fn settings(a: &KioskArgs) -> Result<Settings> {
+    let input = InputSpec::parse(&a.input).map_err(|e| anyhow::anyhow!("--input {e}"))?;
+    let arrangement = Arrangement::parse(&a.layout).map_err(|e| anyhow::anyhow!("--layout {e}"))?;
+    let controller = ControllerConfig {
+        budget_ms: a.budget_ms,
+        min_scale: a.floor_scale,
+        max_step_factor: a.floor_step,
+        ..ControllerConfig::default()
+    };
+    controller.validate().map_err(|e| anyhow::anyhow!("--budget-ms/--floor-scale/--floor-step: {e}"))?;
+    let exit_chord = Chord::parse(&a.exit_chord).map_err(|e| anyhow::anyhow!("--exit-chord {e}"))?;
+    let save_chord = Chord::parse(&a.save_chord).map_err(|e| anyhow::anyhow!("--save-chord {e}"))?;
+    if exit_chord == save_chord {
+        bail!("--exit-chord and --save-chord are both {exit_chord}; expected two different chords");
+    }
+    if let Some((w, h)) = a.size {
+        if !(16..=16384).contains(&w) || !(16..=16384).contains(&h) {
+            bail!("--size {w}x{h}: expected 16 to 16384 pixels a side");
+        }
+    }
+    if a.frames == Some(0) {
+        bail!("--frames: expected at least 1");
+    }
+    if !(a.log_interval_s.is_finite() && a.log_interval_s > 0.0) {
+        bail!("--log-interval-s: expected a positive number of seconds, found {}", a.log_interval_s);
+    }
+    let state_path = a.state.clone().unwrap_or_else(|| a.scene.with_extension("kiosk-state"));
+    Ok(Settings { input, arrangement, controller, adaptive: !a.fixed_quality, exit_chord, save_chord, state_path })
+}
+
+/// The renderer size for a window: its 3D view's rectangle.
+pub fn layout_capacity(arrangement: Arrangement, width: u32, height: u32) -> (u32, u32) {
+    let v = loupe_engine::kiosk::layout(arrangement, width, height).view;
+    (v.width, v.height)
+}
+
+pub fn run(args: &KioskArgs) -> Result<()> {
+    let settings = settings(args)?;
+    app::run(args, settings)
+}

@@ -1,0 +1,276 @@
+//! The kiosk's CPU side, kept across device losses: the scene and its
+//! region meshes, the view the commands move, the input sources (the
+//! ingest thread's pose ring, the gesture and mouse mappings, fail-over),
+//! the quality controller, the log and the overlay image.
+
+use std::time::{Duration, Instant};
+
+use anyhow::{Context as _, Result};
+use glam::DVec3;
+use loupe_engine::input::{Command, GestureConfig, GestureMapper, MouseConfig, MouseEvent, MouseMapper, View};
+use loupe_engine::kinect::{
+    FakenectSource, Ingest, IngestConfig, OpenNi, OpenNiSource, Pace, Paced, PoseReader, RecordingSource, Subject,
+    SubjectConfig, SubjectSource,
+};
+use loupe_engine::kiosk::hud::{self, bar_height};
+use loupe_engine::kiosk::slices::draw_slice;
+use loupe_engine::kiosk::{
+    layout, pick, Controller, Failover, HudState, InputSpec, KioskLog, Layout, Level, Mode, PixelOrder, ViewState,
+};
+use loupe_engine::render::{region_descs, RegionDesc};
+use loupe_engine::scene::{IntervalSource, Lens, Quality, Scene};
+
+use super::Settings;
+
+/// The gesture side of the input: the ingest thread and its ring.
+pub struct Gestures {
+    pub ingest: Ingest,
+    pub reader: PoseReader,
+    pub mapper: GestureMapper,
+    /// The newest pose sequence number already mapped.
+    seen: Option<u64>,
+}
+
+fn open_gestures(spec: &InputSpec) -> Result<Option<Gestures>> {
+    let source: Box<dyn loupe_engine::kinect::DepthSource> = match spec {
+        InputSpec::Mouse => return Ok(None),
+        InputSpec::Synthetic(g) => {
+            let subject = Subject::new(*g, SubjectConfig::default())?;
+            Box::new(Paced::new(SubjectSource::new(subject)))
+        }
+        InputSpec::Replay(path) => {
+            if path.join("INDEX.txt").is_file() {
+                Box::new(FakenectSource::open(path, Pace::Recorded)?)
+            } else {
+                Box::new(RecordingSource::open(path, Pace::Recorded)?)
+            }
+        }
+        InputSpec::Kinect { uri } => {
+            let ni = OpenNi::load()?;
+            Box::new(OpenNiSource::open(ni, uri.as_deref(), None)?)
+        }
+    };
+    let (ingest, reader) = Ingest::spawn(source, IngestConfig::default());
+    Ok(Some(Gestures { ingest, reader, mapper: GestureMapper::new(GestureConfig::default()), seen: None }))
+}
+
+/// Latency from a pose's arrival to the present of the frame that applied it.
+#[derive(Default)]
+pub struct Latency {
+    pub pending: Option<Instant>,
+    pub ms: Vec<f64>,
+}
+
+pub struct Session {
+    pub scene: Scene,
+    pub regions: Vec<RegionDesc>,
+    /// Index of the lens region the input moves.
+    pub lens_region: Option<usize>,
+    pub view: ViewState,
+    pub gestures: Option<Gestures>,
+    pub mouse: MouseMapper,
+    pub mouse_events: Vec<MouseEvent>,
+    pub failover: Failover,
+    pub controller: Controller,
+    pub adaptive: bool,
+    pub log: KioskLog,
+    pub input_name: String,
+    pub latency: Latency,
+    pub layout: Layout,
+    pub overlay: Vec<u8>,
+    pub order: PixelOrder,
+    /// Slice pixels are redrawn only when the lens or the layout changed.
+    slices_for: Option<(Layout, Option<DVec3>)>,
+    pub last_frame_ms: f64,
+}
+
+impl Session {
+    pub fn new(scene: Scene, settings: &Settings, log: KioskLog) -> Result<Session> {
+        let regions = region_descs(&scene, &|_, _| {});
+        let lens_region = scene.regions.iter().position(|r| matches!(r.source, IntervalSource::Lens(_)));
+        let lens = lens_region.and_then(|i| match &scene.regions[i].source {
+            IntervalSource::Lens(l) => Some(l.clone()),
+            IntervalSource::Hull { .. } => None,
+        });
+        let gestures = open_gestures(&settings.input).with_context(|| format!("--input {}", settings.input))?;
+        let view = ViewState::new(scene.camera, lens);
+        Ok(Session {
+            regions,
+            lens_region,
+            view,
+            gestures,
+            mouse: MouseMapper::new(MouseConfig::default(), 1, 1),
+            mouse_events: Vec::new(),
+            failover: Failover::new(&settings.input),
+            controller: Controller::new(settings.controller),
+            adaptive: settings.adaptive,
+            log,
+            input_name: settings.input.to_string(),
+            latency: Latency::default(),
+            layout: layout(settings.arrangement, 1, 1),
+            overlay: Vec::new(),
+            order: PixelOrder::Bgra,
+            slices_for: None,
+            last_frame_ms: 0.0,
+            scene,
+        })
+    }
+
+    /// The gesture mapping's view of the scene: the volume's centre and radius.
+    fn gesture_view(&self) -> View {
+        View { camera: self.view.camera, target: self.scene.volume.center(), radius_mm: self.scene.volume.diagonal() * 0.5 }
+    }
+
+    /// Drains the pose ring and the queued mouse events into commands;
+    /// returns whether the picture moved. `frozen` drops the commands.
+    pub fn poll_input(&mut self, frozen: bool) -> bool {
+        let mut moved = false;
+        let gview = self.gesture_view();
+        if let Some(g) = &mut self.gestures {
+            g.reader.poll();
+            let fresh: Vec<_> = g.reader.history().filter(|p| g.seen.is_none_or(|s| p.seq > s)).copied().collect();
+            for pose in fresh {
+                g.seen = Some(pose.seq);
+                if let Some(e) = self.failover.on_state(pose.state) {
+                    self.log.event(&e);
+                }
+                if self.failover.accepts_gestures() && !frozen {
+                    let cmds = g.mapper.update(&pose, &gview);
+                    for c in &cmds {
+                        moved |= self.view.apply(c);
+                    }
+                    if !cmds.is_empty() {
+                        self.latency.pending = Some(pose.arrived);
+                    }
+                }
+            }
+        }
+        let events = std::mem::take(&mut self.mouse_events);
+        for e in events {
+            if let Some(msg) = self.failover.on_mouse() {
+                self.log.event(&msg);
+            }
+            if !self.failover.accepts_mouse() || frozen {
+                continue;
+            }
+            let e = match e {
+                MouseEvent::Moved { x, y, .. } => {
+                    let v = self.layout.view;
+                    let (lx, ly) = (x - v.x as f64, y - v.y as f64);
+                    let hit = if v.contains(x, y) {
+                        pick::pick(&self.scene.volume, &self.scene.tf, &self.view.camera, lx, ly, v.width, v.height)
+                    } else {
+                        None
+                    };
+                    MouseEvent::Moved { x: lx, y: ly, pick: hit }
+                }
+                other => other,
+            };
+            let cmds: Vec<Command> = self.mouse.handle(e, &self.view.camera);
+            for c in &cmds {
+                moved |= self.view.apply(c);
+            }
+        }
+        moved
+    }
+
+    /// The quality level of the next frame.
+    pub fn level(&self) -> Level {
+        if self.adaptive {
+            self.controller.level()
+        } else {
+            self.controller.levels()[0]
+        }
+    }
+
+    /// The scene's quality at a level's step factor.
+    pub fn quality(&self, level: Level) -> Quality {
+        Quality { step_voxels: self.scene.quality.step_voxels * level.step_factor, ..self.scene.quality }
+    }
+
+    /// Lays the window out for a swapchain of `width`×`height`, growing the overlay.
+    pub fn set_extent(&mut self, arrangement: loupe_engine::kiosk::Arrangement, width: u32, height: u32) {
+        let l = layout(arrangement, width, height);
+        if l != self.layout {
+            self.layout = l;
+            self.mouse.width = self.layout.view.width;
+            self.mouse.height = self.layout.view.height;
+            self.overlay = vec![0; width as usize * height as usize * 4];
+            self.slices_for = None;
+        }
+    }
+
+    /// Draws the HUD (every frame) and the slices (when the lens moved) into the overlay.
+    pub fn draw_overlay(&mut self, level: Level, levels: usize) {
+        let (w, h) = (self.layout.hud.width, self.layout.hud.y + self.layout.hud.height);
+        let key = (self.layout.clone(), self.view.lens.as_ref().map(|l| l.center));
+        if !self.layout.slices.is_empty() && self.slices_for.as_ref() != Some(&key) {
+            let through = self.view.lens.as_ref().map_or(self.scene.volume.center(), |l| l.center);
+            let window = match self.scene.tf.transparent_below() {
+                Some(lo) if lo.is_finite() => (lo, self.scene.tf.domain().1),
+                _ => self.scene.tf.domain(),
+            };
+            for &(plane, rect) in &self.layout.slices {
+                draw_slice(
+                    &self.scene.volume,
+                    plane,
+                    through,
+                    window,
+                    self.view.lens.as_ref(),
+                    &mut self.overlay,
+                    w,
+                    rect,
+                    self.order,
+                );
+            }
+            self.slices_for = Some(key);
+        }
+        let (tracking, warning) = self.failover.hud();
+        let state = HudState {
+            mode: if self.view.editing { Mode::Erase } else { Mode::Explore },
+            tracking,
+            warning,
+            input: self.input_name.clone(),
+            frame_ms: self.last_frame_ms,
+            level: level.index,
+            levels,
+            scale: level.scale,
+            step_factor: level.step_factor,
+        };
+        let start = self.layout.hud.y as usize * w as usize * 4;
+        if start < self.overlay.len() {
+            hud::draw(&state, &mut self.overlay[start..], w, h, self.order);
+        }
+        debug_assert_eq!(bar_height(h), self.layout.hud.height);
+    }
+
+    /// The lens region and pose, for the renderer.
+    pub fn lens(&self) -> Option<(usize, &Lens)> {
+        self.lens_region.zip(self.view.lens.as_ref())
+    }
+
+    /// Stops the ingest thread.
+    pub fn stop_input(&mut self) {
+        if let Some(g) = self.gestures.take() {
+            g.ingest.stop();
+        }
+    }
+
+    pub fn percentile(v: &[f64], p: f64) -> f64 {
+        if v.is_empty() {
+            return 0.0;
+        }
+        let mut s = v.to_vec();
+        s.sort_by(f64::total_cmp);
+        s[((p / 100.0 * s.len() as f64).ceil() as usize).clamp(1, s.len()) - 1]
+    }
+}
+
+/// A lens path for the benchmark: a circle of a third of the volume's
+/// radius about its centre in the view plane, once every four seconds.
+pub fn scripted_lens(scene: &Scene, base: &Lens, t: Duration) -> Lens {
+    let b = scene.camera.basis();
+    let r = scene.volume.diagonal() * 0.5 / 3.0;
+    let a = t.as_secs_f64() * std::f64::consts::TAU / 4.0;
+    Lens { center: scene.volume.center() + (b.right * a.cos() + b.up * a.sin()) * r, ..base.clone() }
+}
