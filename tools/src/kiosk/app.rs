@@ -134,6 +134,10 @@ impl App<'_> {
             Err(e) => return self.gpu_error(e),
         }
         let extent = gpu.presenter.extent;
+        let hud = self.session.layout.hud;
+        if (hud.width, hud.y + hud.height) != (extent.width, extent.height) {
+            self.session.log.event(&format!("swapchain {}x{}", extent.width, extent.height));
+        }
         self.session.set_extent(self.settings.arrangement, extent.width, extent.height);
         let view = self.session.layout.view;
         if view.width > gpu.capacity.0 || view.height > gpu.capacity.1 {
@@ -177,6 +181,9 @@ impl App<'_> {
             self.session.latency.ms.push((now - t).as_secs_f64() * 1e3);
         }
         self.presented += 1;
+        if self.presented == 1 {
+            self.session.log.event("first frame presented");
+        }
         if self.presented > 1 {
             self.session.last_frame_ms = ms;
             self.session.log.frame(ms);

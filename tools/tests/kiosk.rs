@@ -1,0 +1,347 @@
+//! `loupe kiosk` under Xvfb with lavapipe: the test starts its own X
+//! server on a free display number (killed at the end, also on failure),
+//! runs the `loupe` binary on it, screenshots the root window with
+//! ImageMagick's `import` and compares the 3D view with a headless render
+//! of the same view (the HUD strip excluded), injects a device loss, resizes
+//! the window and ends the kiosk with its key chord (xdotool) and SIGTERM.
+//!
+//! It lives in the tools crate because it needs the `loupe` binary
+//! (`CARGO_BIN_EXE_loupe`); the headless side uses the engine directly.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+use glam::{DQuat, DVec3};
+use loupe_engine::render::Renderer;
+use loupe_engine::scene::{load_scene, Camera, IntervalSource};
+use loupe_tests::Validated;
+
+/// One kiosk at a time: they share two cores.
+static SERIAL: Mutex<()> = Mutex::new(());
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("loupe-kiosk-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// An Xvfb server, killed when dropped.
+struct Xvfb {
+    child: Child,
+    display: String,
+}
+
+impl Xvfb {
+    fn start(width: u32, height: u32) -> Xvfb {
+        // A display number with no lock file and no socket is free.
+        let n = (90..400)
+            .find(|n| {
+                !Path::new(&format!("/tmp/.X{n}-lock")).exists()
+                    && !Path::new(&format!("/tmp/.X11-unix/X{n}")).exists()
+            })
+            .expect("a free X display number");
+        let child = Command::new("Xvfb")
+            .args([format!(":{n}"), "-screen".into(), "0".into(), format!("{width}x{height}x24")])
+            .args(["-nolisten", "tcp", "-br"])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("Xvfb (Debian: xvfb) on PATH");
+        let x = Xvfb { child, display: format!(":{n}") };
+        let socket = format!("/tmp/.X11-unix/X{n}");
+        let t = Instant::now();
+        while !Path::new(&socket).exists() {
+            assert!(t.elapsed() < Duration::from_secs(20), "Xvfb {} did not start", x.display);
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        x
+    }
+
+    fn screenshot(&self, path: &Path) -> (u32, u32, Vec<u8>) {
+        let out = Command::new("import")
+            .env("DISPLAY", &self.display)
+            .args(["-window", "root", "-depth", "8"])
+            .arg(format!("PNG24:{}", path.display()))
+            .output()
+            .expect("ImageMagick import (Debian: imagemagick) on PATH");
+        assert!(out.status.success(), "import: {}", String::from_utf8_lossy(&out.stderr));
+        let dec = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
+        let mut r = dec.read_info().unwrap();
+        let mut buf = vec![0; r.output_buffer_size()];
+        let info = r.next_frame(&mut buf).unwrap();
+        assert_eq!(info.color_type, png::ColorType::Rgb, "an 8-bit RGB screenshot");
+        buf.truncate(info.buffer_size());
+        (info.width, info.height, buf)
+    }
+
+    fn xdotool(&self, args: &[&str]) {
+        let out = Command::new("xdotool")
+            .env("DISPLAY", &self.display)
+            .args(args)
+            .output()
+            .expect("xdotool (Debian: xdotool) on PATH");
+        assert!(out.status.success(), "xdotool {args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    }
+}
+
+impl Drop for Xvfb {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// A running kiosk, killed when dropped if still running.
+struct Kiosk {
+    child: Child,
+    dir: PathBuf,
+}
+
+impl Kiosk {
+    fn start(x: &Xvfb, dir: &Path, scene: &Path, args: &[&str]) -> Kiosk {
+        let child = Command::new(env!("CARGO_BIN_EXE_loupe"))
+            .env("DISPLAY", &x.display)
+            .env("LOUPE_VALIDATION", "1")
+            .arg("kiosk")
+            .arg(scene)
+            .arg("--log")
+            .arg(dir.join("kiosk.log"))
+            .arg("--view-out")
+            .arg(dir.join("view.json"))
+            .arg("--state")
+            .arg(dir.join("kiosk.state"))
+            .args(args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("the loupe binary");
+        Kiosk { child, dir: dir.to_path_buf() }
+    }
+
+    fn log(&self) -> String {
+        std::fs::read_to_string(self.dir.join("kiosk.log")).unwrap_or_default()
+    }
+
+    /// Waits for a file the kiosk writes, failing with its log if it exits first.
+    fn wait_for(&mut self, what: impl Fn(&Kiosk) -> bool, label: &str) {
+        let t = Instant::now();
+        while !what(self) {
+            if let Ok(Some(status)) = self.child.try_wait() {
+                let out = self.child.wait_with_output_ref();
+                panic!("the kiosk exited ({status}) before {label}:\n{out}\nlog:\n{}", self.log());
+            }
+            assert!(t.elapsed() < Duration::from_secs(120), "timed out waiting for {label}; log:\n{}", self.log());
+            std::thread::sleep(Duration::from_millis(100));
+        }
+    }
+
+    fn signal(&self, sig: &str) {
+        let ok = Command::new("kill").args([sig, &self.child.id().to_string()]).status().unwrap().success();
+        assert!(ok, "kill {sig}");
+    }
+
+    /// Waits for the exit; returns the status, stderr and the log.
+    fn finish(mut self) -> (std::process::ExitStatus, String, String) {
+        let t = Instant::now();
+        loop {
+            if let Some(s) = self.child.try_wait().unwrap() {
+                let err = self.child.wait_with_output_ref();
+                return (s, err, self.log());
+            }
+            assert!(t.elapsed() < Duration::from_secs(60), "the kiosk did not exit; log:\n{}", self.log());
+            std::thread::sleep(Duration::from_millis(100));
+        }
+    }
+}
+
+trait OutputRef {
+    fn wait_with_output_ref(&mut self) -> String;
+}
+
+impl OutputRef for Child {
+    fn wait_with_output_ref(&mut self) -> String {
+        use std::io::Read;
+        let mut s = String::new();
+        if let Some(e) = self.stderr.as_mut() {
+            let _ = e.read_to_string(&mut s);
+        }
+        s
+    }
+}
+
+impl Drop for Kiosk {
+    fn drop(&mut self) {
+        if let Ok(None) = self.child.try_wait() {
+            let _ = self.child.kill();
+            let _ = self.child.wait();
+        }
+    }
+}
+
+fn v3(j: &serde_json::Value) -> DVec3 {
+    DVec3::new(j[0].as_f64().unwrap(), j[1].as_f64().unwrap(), j[2].as_f64().unwrap())
+}
+
+/// The headless render of the view the kiosk reported, as 8-bit RGB.
+fn headless(scene_path: &Path, view: &serde_json::Value) -> (u32, u32, Vec<u8>) {
+    let mut scene = load_scene(scene_path).unwrap();
+    scene.camera = Camera { eye: v3(&view["eye"]), target: v3(&view["target"]), up: v3(&view["up"]), ..scene.camera };
+    if let (Some(i), Some(l)) = (view["lens_region"].as_u64(), view["lens"].as_object()) {
+        let IntervalSource::Lens(lens) = &mut scene.regions[i as usize].source else { panic!("region {i} is a lens") };
+        lens.center = v3(&l["center"]);
+        let q = &l["rotation"];
+        lens.rotation = DQuat::from_xyzw(
+            q[0].as_f64().unwrap(),
+            q[1].as_f64().unwrap(),
+            q[2].as_f64().unwrap(),
+            q[3].as_f64().unwrap(),
+        );
+    }
+    let size = &view["render_size"];
+    scene.width = size[0].as_u64().unwrap() as u32;
+    scene.height = size[1].as_u64().unwrap() as u32;
+    let v = Validated::new();
+    let mut r = Renderer::for_scene(v.ctx(), &scene, &|_, _| {}).unwrap();
+    let f = r.render(v.ctx(), &scene.camera, &scene.quality).unwrap();
+    r.destroy(v.ctx());
+    v.finish();
+    (f.width, f.height, f.to_rgb8())
+}
+
+/// Largest and mean channel difference between the screenshot's view
+/// rectangle and the headless image.
+fn compare_view(shot: &(u32, u32, Vec<u8>), view: &serde_json::Value, reference: &(u32, u32, Vec<u8>)) -> (u8, f64) {
+    let r = &view["view"];
+    let (x0, y0, w, h) =
+        (r[0].as_u64().unwrap() as u32, r[1].as_u64().unwrap() as u32, r[2].as_u64().unwrap() as u32, r[3].as_u64().unwrap() as u32);
+    assert_eq!((reference.0, reference.1), (w, h), "rendered at full resolution, the size of the view");
+    let (mut max, mut sum) = (0u8, 0u64);
+    for y in 0..h {
+        for x in 0..w {
+            for c in 0..3 {
+                let a = shot.2[(((y0 + y) * shot.0 + x0 + x) * 3 + c) as usize];
+                let b = reference.2[((y * w + x) * 3 + c) as usize];
+                let d = a.abs_diff(b);
+                max = max.max(d);
+                sum += d as u64;
+            }
+        }
+    }
+    (max, sum as f64 / (w * h * 3) as f64)
+}
+
+fn read_view(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("view.json")).unwrap()).unwrap()
+}
+
+fn lens_scene() -> PathBuf {
+    repo().join("tools/scenes/phantom-lens.toml")
+}
+
+/// Starts a kiosk on a gesture script, holds the picture after a few frames,
+/// screenshots it and checks it against the headless render; returns the kiosk.
+fn held_picture_matches(x: &Xvfb, dir: &Path, extra: &[&str]) -> (Kiosk, serde_json::Value) {
+    let scene = lens_scene();
+    let mut args = vec!["--input", "synthetic:right-sweep", "--size", "160x120", "--freeze-after", "6"];
+    args.extend_from_slice(extra);
+    let mut k = Kiosk::start(x, dir, &scene, &args);
+    k.wait_for(|k| k.dir.join("view.json").exists(), "the held view");
+    let view = read_view(dir);
+    let shot = x.screenshot(&dir.join("shot.png"));
+    assert_eq!((shot.0, shot.1), (160, 120));
+    let reference = headless(&scene, &view);
+    let (max, mean) = compare_view(&shot, &view, &reference);
+    // 8-bit quantization of the same f32 image: at most one level apart.
+    assert!(max <= 1 && mean < 0.05, "screen vs headless: max {max}, mean {mean}");
+    // The HUD strip is below the view, dark, with text.
+    let hud_y = view["view"][3].as_u64().unwrap() as u32;
+    assert_eq!(hud_y + view["hud_height"].as_u64().unwrap() as u32, 120);
+    let row = (hud_y + 6) * 160 * 3;
+    assert!((0..160 * 3).any(|i| shot.2[(row + i) as usize] > 200), "HUD text drawn");
+    (k, view)
+}
+
+#[test]
+fn the_screen_shows_the_headless_render_of_the_same_view_and_sigterm_exits_cleanly() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let x = Xvfb::start(160, 120);
+    let dir = scratch("screen");
+    let (k, view) = held_picture_matches(&x, &dir, &[]);
+    assert!(view["lens"].is_object(), "the scene's lens is reported");
+    k.signal("-TERM");
+    let (status, err, log) = k.finish();
+    assert!(status.success(), "exit status {status}; stderr:\n{err}");
+    assert!(!err.contains("validation:"), "validation messages:\n{err}");
+    for line in ["start: loupe", "VK_KHR_display", "tracking: person found", "frame times over", "exit on a signal"] {
+        assert!(log.contains(line), "log lacks {line:?}:\n{log}");
+    }
+}
+
+#[test]
+fn after_an_injected_device_loss_the_device_is_rebuilt_and_the_picture_is_the_same() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let x = Xvfb::start(160, 120);
+    let dir = scratch("device-loss");
+    let (k, view) = held_picture_matches(&x, &dir, &["--inject-device-loss-at-frame", "3"]);
+    assert_eq!(view["recoveries"], 1, "one rebuild");
+    let log = k.log();
+    assert!(log.contains("device lost during vkQueuePresentKHR (injected)"), "{log}");
+    assert!(log.contains("recovered from device loss"), "{log}");
+    k.signal("-INT");
+    let (status, err, _) = k.finish();
+    assert!(status.success() && !err.contains("validation:"), "{status}:\n{err}");
+}
+
+#[test]
+fn the_exit_chord_ends_the_kiosk_and_frames_n_exits_by_itself() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let x = Xvfb::start(200, 150);
+    let dir = scratch("chord");
+    let mut k = Kiosk::start(&x, &dir, &lens_scene(), &["--input", "mouse", "--size", "160x120", "--freeze-after", "3"]);
+    k.wait_for(|k| k.dir.join("view.json").exists(), "the first frames");
+    // No window manager gives the window the keyboard: focus it by hand.
+    x.xdotool(&["search", "--name", "^Loupe$", "windowfocus", "--sync"]);
+    x.xdotool(&["key", "ctrl+alt+w"]);
+    std::thread::sleep(Duration::from_millis(500));
+    assert!(k.child.try_wait().unwrap().is_none(), "another chord does not end it");
+    x.xdotool(&["key", "ctrl+alt+q"]);
+    let (status, err, log) = k.finish();
+    assert!(status.success(), "{status}:\n{err}");
+    assert!(log.contains("exit on the key chord ctrl+alt+q"), "{log}");
+
+    let dir = scratch("frames");
+    let k = Kiosk::start(&x, &dir, &lens_scene(), &["--input", "mouse", "--size", "64x48", "--frames", "4"]);
+    let (status, err, log) = k.finish();
+    assert!(status.success(), "{status}:\n{err}");
+    assert!(log.contains("exit after 4 frames"), "{log}");
+}
+
+#[test]
+fn a_resized_window_rebuilds_its_swapchain_and_fills_the_new_size() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let x = Xvfb::start(200, 150);
+    let dir = scratch("resize");
+    let mut k = Kiosk::start(&x, &dir, &lens_scene(), &["--input", "mouse", "--size", "160x120"]);
+    k.wait_for(|k| k.log().contains("first frame presented"), "the window");
+    x.xdotool(&["search", "--name", "^Loupe$", "windowsize", "100", "80"]);
+    k.wait_for(|k| k.log().contains("swapchain 100x80"), "the rebuilt swapchain");
+    std::thread::sleep(Duration::from_millis(1500));
+    let shot = x.screenshot(&dir.join("shot.png"));
+    let px = |x: u32, y: u32| &shot.2[((y * shot.0 + x) * 3) as usize..((y * shot.0 + x) * 3 + 3) as usize];
+    // Outside the shrunk window: the black root.
+    assert_eq!(px(150, 20), &[0, 0, 0]);
+    assert_eq!(px(20, 110), &[0, 0, 0]);
+    // The HUD strip now ends at row 80.
+    let hud_rows: Vec<u32> = (60..100).filter(|&y| px(2, y) == [16, 16, 16]).collect();
+    assert_eq!(hud_rows.last(), Some(&79), "{hud_rows:?}");
+    k.signal("-TERM");
+    let (status, err, _) = k.finish();
+    assert!(status.success() && !err.contains("validation:"), "{status}:\n{err}");
+}
