@@ -43,8 +43,7 @@ impl Xvfb {
         // A display number with no lock file and no socket is free.
         let n = (90..400)
             .find(|n| {
-                !Path::new(&format!("/tmp/.X{n}-lock")).exists()
-                    && !Path::new(&format!("/tmp/.X11-unix/X{n}")).exists()
+                !Path::new(&format!("/tmp/.X{n}-lock")).exists() && !Path::new(&format!("/tmp/.X11-unix/X{n}")).exists()
             })
             .expect("a free X display number");
         let child = Command::new("Xvfb")
@@ -219,8 +218,12 @@ fn headless(scene_path: &Path, view: &serde_json::Value) -> (u32, u32, Vec<u8>) 
 /// rectangle and the headless image.
 fn compare_view(shot: &(u32, u32, Vec<u8>), view: &serde_json::Value, reference: &(u32, u32, Vec<u8>)) -> (u8, f64) {
     let r = &view["view"];
-    let (x0, y0, w, h) =
-        (r[0].as_u64().unwrap() as u32, r[1].as_u64().unwrap() as u32, r[2].as_u64().unwrap() as u32, r[3].as_u64().unwrap() as u32);
+    let (x0, y0, w, h) = (
+        r[0].as_u64().unwrap() as u32,
+        r[1].as_u64().unwrap() as u32,
+        r[2].as_u64().unwrap() as u32,
+        r[3].as_u64().unwrap() as u32,
+    );
     assert_eq!((reference.0, reference.1), (w, h), "rendered at full resolution, the size of the view");
     let (mut max, mut sum) = (0u8, 0u64);
     for y in 0..h {
@@ -304,7 +307,8 @@ fn the_exit_chord_ends_the_kiosk_and_frames_n_exits_by_itself() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let x = Xvfb::start(200, 150);
     let dir = scratch("chord");
-    let mut k = Kiosk::start(&x, &dir, &lens_scene(), &["--input", "mouse", "--size", "160x120", "--freeze-after", "3"]);
+    let mut k =
+        Kiosk::start(&x, &dir, &lens_scene(), &["--input", "mouse", "--size", "160x120", "--freeze-after", "3"]);
     k.wait_for(|k| k.dir.join("view.json").exists(), "the first frames");
     // No window manager gives the window the keyboard: focus it by hand.
     x.xdotool(&["search", "--name", "^Loupe$", "windowfocus", "--sync"]);

@@ -150,9 +150,8 @@ impl Presenter {
         })?;
         // Not named: naming a VkSurfaceKHR through the device crashes Mesa
         // 22.3's lavapipe (it frees a pointer it never allocated).
-        let supported = unsafe {
-            surface_fn.get_physical_device_surface_support(ctx.physical, ctx.queue_family, surface)
-        };
+        let supported =
+            unsafe { surface_fn.get_physical_device_surface_support(ctx.physical, ctx.queue_family, surface) };
         if !matches!(supported, Ok(true)) {
             unsafe { surface_fn.destroy_surface(surface, None) };
             return Err(GpuError::Unsupported(format!(
@@ -270,7 +269,8 @@ impl Presenter {
             .ok_or_else(|| {
                 GpuError::Unsupported(format!("the surface offers no 8-bit UNORM format (it offers {formats:?})"))
             })?;
-        let count = (caps.min_image_count + 1).min(if caps.max_image_count == 0 { u32::MAX } else { caps.max_image_count });
+        let count =
+            (caps.min_image_count + 1).min(if caps.max_image_count == 0 { u32::MAX } else { caps.max_image_count });
         let modes = unsafe { self.surface_fn.get_physical_device_surface_present_modes(ctx.physical, self.surface) }
             .unwrap_or_default();
         // MAILBOX never blocks the CPU on the display; FIFO is always there.
@@ -309,7 +309,8 @@ impl Presenter {
         self.images = check("vkGetSwapchainImagesKHR", unsafe { self.swapchain_fn.get_swapchain_images(swapchain) })?;
         for (i, &img) in self.images.iter().enumerate() {
             ctx.name(img, &format!("kiosk.swapchain.{i}"));
-            let s = check("vkCreateSemaphore", unsafe { d.create_semaphore(&vk::SemaphoreCreateInfo::default(), None) })?;
+            let s =
+                check("vkCreateSemaphore", unsafe { d.create_semaphore(&vk::SemaphoreCreateInfo::default(), None) })?;
             ctx.name(s, &format!("kiosk.swapchain.{i}.rendered"));
             self.rendered.push(s);
         }
@@ -381,9 +382,8 @@ impl Presenter {
         let d = &ctx.device;
         let slot = &mut self.slots[self.next_slot];
         check("vkWaitForFences", unsafe { d.wait_for_fences(&[slot.fence], true, u64::MAX) })?;
-        let acquired = unsafe {
-            self.swapchain_fn.acquire_next_image(self.swapchain, u64::MAX, slot.acquired, vk::Fence::null())
-        };
+        let acquired =
+            unsafe { self.swapchain_fn.acquire_next_image(self.swapchain, u64::MAX, slot.acquired, vk::Fence::null()) };
         let index = match acquired {
             Ok((i, _)) => i,
             Err(vk::Result::ERROR_OUT_OF_DATE_KHR) => {
@@ -408,7 +408,8 @@ impl Presenter {
             (transfer, vk::AccessFlags2::NONE, vk::ImageLayout::UNDEFINED),
             (transfer, vk::AccessFlags2::TRANSFER_WRITE, vk::ImageLayout::TRANSFER_DST_OPTIMAL),
         );
-        let mut io = FrameIo { cmd: slot.cmd, image, extent: self.extent, format: self.format, overlay: &mut slot.overlay };
+        let mut io =
+            FrameIo { cmd: slot.cmd, image, extent: self.extent, format: self.format, overlay: &mut slot.overlay };
         let recorded = record(&mut io);
         image_barrier(
             ctx,
@@ -425,9 +426,8 @@ impl Presenter {
         recorded?;
         let waits = [vk::SemaphoreSubmitInfo::default().semaphore(slot.acquired).stage_mask(transfer)];
         let rendered = self.rendered[index as usize];
-        let signals = [vk::SemaphoreSubmitInfo::default()
-            .semaphore(rendered)
-            .stage_mask(vk::PipelineStageFlags2::ALL_COMMANDS)];
+        let signals =
+            [vk::SemaphoreSubmitInfo::default().semaphore(rendered).stage_mask(vk::PipelineStageFlags2::ALL_COMMANDS)];
         let cmds = [vk::CommandBufferSubmitInfo::default().command_buffer(slot.cmd)];
         let submit = [vk::SubmitInfo2::default()
             .wait_semaphore_infos(&waits)
@@ -444,7 +444,8 @@ impl Presenter {
         let swapchains = [self.swapchain];
         let indices = [index];
         let wait = [rendered];
-        let present = vk::PresentInfoKHR::default().wait_semaphores(&wait).swapchains(&swapchains).image_indices(&indices);
+        let present =
+            vk::PresentInfoKHR::default().wait_semaphores(&wait).swapchains(&swapchains).image_indices(&indices);
         match unsafe { self.swapchain_fn.queue_present(ctx.queue, &present) } {
             Ok(false) => Ok(FrameOutcome::Presented { suboptimal: false }),
             Ok(true) | Err(vk::Result::SUBOPTIMAL_KHR) => {

@@ -174,7 +174,12 @@ mod tests {
 
     #[test]
     fn levels_run_from_full_quality_to_the_floor() {
-        let c = Controller::new(ControllerConfig { min_scale: 0.25, max_step_factor: 4.0, levels: 5, ..Default::default() });
+        let c = Controller::new(ControllerConfig {
+            min_scale: 0.25,
+            max_step_factor: 4.0,
+            levels: 5,
+            ..Default::default()
+        });
         let l = c.levels();
         assert_eq!(l.len(), 5);
         assert_eq!((l[0].scale, l[0].step_factor), (1.0, 1.0));

@@ -15,7 +15,9 @@ use crate::kinect::{Gesture, TrackingState};
 pub enum InputSpec {
     Mouse,
     /// A live depth camera through OpenNI2 (its first device, or this URI).
-    Kinect { uri: Option<String> },
+    Kinect {
+        uri: Option<String>,
+    },
     /// A Loupe recording (`.ldr`) or a fakenect folder, at its recorded pace.
     Replay(PathBuf),
     /// A synthetic subject performing a scripted gesture, at 30 frames a second.

@@ -20,7 +20,10 @@ impl Rect {
     }
 
     pub fn contains(&self, x: f64, y: f64) -> bool {
-        x >= self.x as f64 && y >= self.y as f64 && x < (self.x + self.width) as f64 && y < (self.y + self.height) as f64
+        x >= self.x as f64
+            && y >= self.y as f64
+            && x < (self.x + self.width) as f64
+            && y < (self.y + self.height) as f64
     }
 }
 
@@ -80,7 +83,8 @@ mod tests {
         let l = layout(Arrangement::Quadrants, 1281, 721);
         let hud = l.hud;
         assert_eq!((hud.y + hud.height, hud.width), (721, 1281));
-        let area: u64 = std::iter::once(l.view).chain(l.slices.iter().map(|s| s.1)).map(|r| r.width as u64 * r.height as u64).sum();
+        let area: u64 =
+            std::iter::once(l.view).chain(l.slices.iter().map(|s| s.1)).map(|r| r.width as u64 * r.height as u64).sum();
         assert_eq!(area, 1281 * hud.y as u64, "no gaps, no overlaps");
         assert!(l.slices.iter().all(|(_, r)| r.x + r.width <= 1281 && r.y + r.height <= hud.y));
         let single = layout(Arrangement::Single, 160, 120);

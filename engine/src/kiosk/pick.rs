@@ -20,7 +20,15 @@ fn value_at(v: &Volume, p: DVec3) -> Option<f64> {
 
 /// Where the ray through pixel (`x`, `y`) of a `width`×`height` view first
 /// meets the visible volume; `None` over the background.
-pub fn pick(volume: &Volume, tf: &TransferFunction, camera: &Camera, x: f64, y: f64, width: u32, height: u32) -> Option<Pick> {
+pub fn pick(
+    volume: &Volume,
+    tf: &TransferFunction,
+    camera: &Camera,
+    x: f64,
+    y: f64,
+    width: u32,
+    height: u32,
+) -> Option<Pick> {
     let (origin, dir) = camera.ray(x, y, width, height);
     let centre = volume.center();
     let radius = volume.diagonal() * 0.5;

@@ -185,7 +185,11 @@ mod tests {
         let v = ramp();
         let (w, h) = (60u32, 60u32);
         let mut px = vec![0u8; (w * h * 4) as usize];
-        let lens = Lens { shape: Shape::Sphere { radius: 6.0 }, center: DVec3::new(9.5, 14.5, 19.5), rotation: DQuat::IDENTITY };
+        let lens = Lens {
+            shape: Shape::Sphere { radius: 6.0 },
+            center: DVec3::new(9.5, 14.5, 19.5),
+            rotation: DQuat::IDENTITY,
+        };
         let rect = Rect::new(0, 0, w, h);
         draw_slice(&v, Plane::Coronal, lens.center, (0.0, 39.0), Some(&lens), &mut px, w, rect, PixelOrder::Rgba);
         let at = |x: u32, y: u32| {

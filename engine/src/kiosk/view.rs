@@ -69,11 +69,7 @@ impl ViewState {
                 let r = DQuat::from_axis_angle(b.up, about_up_deg.to_radians())
                     * DQuat::from_axis_angle(b.right, about_right_deg.to_radians());
                 let inv = r.inverse();
-                let next = Camera {
-                    eye: base.target + inv * (base.eye - base.target),
-                    up: inv * b.up,
-                    ..base
-                };
+                let next = Camera { eye: base.target + inv * (base.eye - base.target), up: inv * b.up, ..base };
                 let moved = (next.eye - self.camera.eye).length() > 1e-9 || (next.up - self.camera.up).length() > 1e-12;
                 self.camera = next;
                 moved

@@ -18,7 +18,8 @@ use crate::volume::Volume;
 
 use super::brush::{BrushIo, BrushPass, InsideTest};
 use super::frame::{
-    far_distance, frame_uniforms, prepass_push, variant, DatasetParams, FrameUniforms, PrepassPush, RegionParams, Variant,
+    far_distance, frame_uniforms, prepass_push, variant, DatasetParams, FrameUniforms, PrepassPush, RegionParams,
+    Variant,
 };
 use super::mask::build_mask;
 use super::prepass::{MeshBuffers, PrePass, PrepassDraw, PrepassIo, LAYER_FORMAT};

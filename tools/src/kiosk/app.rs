@@ -94,12 +94,22 @@ impl App<'_> {
         window.set_cursor_visible(self.session.failover.cursor_visible());
         let size = window.inner_size();
         let capacity = super::layout_capacity(self.settings.arrangement, size.width.max(w), size.height.max(h));
-        let gpu = Gpu::new(&window, &self.session.scene, &self.session.regions, capacity, self.args.inject_device_loss_at_frame)?;
+        let gpu = Gpu::new(
+            &window,
+            &self.session.scene,
+            &self.session.regions,
+            capacity,
+            self.args.inject_device_loss_at_frame,
+        )?;
         self.session.log.event(&format!(
             "device {} ({}), window {}x{} at (0, 0), renderer {}x{}",
             gpu.ctx.caps.device_name, gpu.ctx.caps.driver_info, size.width, size.height, capacity.0, capacity.1
         ));
         self.session.log.event(&gpu.direct_display.describe(&gpu.ctx.caps.device_name));
+        let mut gpu = gpu;
+        if let Err(e) = self.session.editing.restore(&mut gpu.renderer) {
+            self.session.log.event(&format!("editing state not restored: {e:#}"));
+        }
         self.session.order = match gpu.presenter.format {
             ash::vk::Format::R8G8B8A8_UNORM => PixelOrder::Rgba,
             _ => PixelOrder::Bgra,
@@ -218,7 +228,9 @@ impl App<'_> {
     fn gpu_error(&mut self, e: GpuError) {
         match e {
             GpuError::DeviceLost(what) => {
-                self.session.log.event(&format!("device lost during {what}: rebuilding the device and every GPU resource"));
+                self.session
+                    .log
+                    .event(&format!("device lost during {what}: rebuilding the device and every GPU resource"));
                 self.rebuild("device loss");
             }
             e => self.exit = Some(Exit::Error(format!("{e}"))),
@@ -237,7 +249,11 @@ impl App<'_> {
         let size = window.inner_size();
         let capacity = super::layout_capacity(self.settings.arrangement, size.width, size.height);
         match Gpu::new(window, &self.session.scene, &self.session.regions, capacity, None) {
-            Ok(g) => {
+            Ok(mut g) => {
+                // The CPU side's copy: a lost device's memory is not read back.
+                if let Err(e) = self.session.editing.restore(&mut g.renderer) {
+                    self.exit = Some(Exit::Error(format!("restoring the editing state after {why}: {e:#}")));
+                }
                 self.recoveries += 1;
                 self.session.log.event(&format!(
                     "recovered from {why} in {:.0} ms (renderer {}x{}); the view and the editing state are intact",
@@ -268,8 +284,25 @@ impl App<'_> {
         write_atomic(path, serde_json::to_string_pretty(&value)?.as_bytes())
     }
 
+    /// Saves the editing state atomically (a failed save keeps the old file).
+    fn save_editing(&mut self, why: &str) {
+        if self.session.editing.is_empty() {
+            return;
+        }
+        if let Some(g) = &self.gpu {
+            self.session.editing.capture(&g.renderer);
+        }
+        let path = &self.settings.state_path;
+        let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        match self.session.editing.save(path) {
+            Ok(bytes) => self.session.log.event(&format!("editing state saved to {name} ({bytes} bytes) on {why}")),
+            Err(e) => self.session.log.event(&format!("editing state NOT saved to {name} on {why}: {e:#}")),
+        }
+    }
+
     fn finish(&mut self) -> Result<()> {
         let why = self.exit.clone().unwrap_or(Exit::Signal);
+        self.save_editing("exit");
         self.session.log.flush_times();
         self.session.stop_input();
         let mut validation = Vec::new();
@@ -370,7 +403,7 @@ impl ApplicationHandler for App<'_> {
                     if self.settings.exit_chord.matches(&name, self.modifiers) {
                         self.exit = Some(Exit::Chord);
                     } else if self.settings.save_chord.matches(&name, self.modifiers) {
-                        self.session.log.event("save chord pressed");
+                        self.save_editing("the save chord");
                     }
                 }
             }

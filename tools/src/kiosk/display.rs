@@ -71,14 +71,20 @@ impl Gpu {
         };
         presenter.inject_device_loss_at = inject_device_loss_at;
         let datasets = scene_datasets(scene);
-        let renderer =
-            match Renderer::with_regions(&ctx, &datasets, regions.to_vec(), capacity.0, capacity.1, Method::Segmented) {
-                Ok(r) => r,
-                Err(e) => {
-                    presenter.destroy(&ctx);
-                    return Err(anyhow::Error::new(e).context("uploading the scene"));
-                }
-            };
+        let renderer = match Renderer::with_regions(
+            &ctx,
+            &datasets,
+            regions.to_vec(),
+            capacity.0,
+            capacity.1,
+            Method::Segmented,
+        ) {
+            Ok(r) => r,
+            Err(e) => {
+                presenter.destroy(&ctx);
+                return Err(anyhow::Error::new(e).context("uploading the scene"));
+            }
+        };
         Ok(Gpu { renderer, presenter, ctx, capacity, direct_display })
     }
 

@@ -7,6 +7,7 @@
 
 mod app;
 mod display;
+mod editing;
 mod session;
 
 use std::path::PathBuf;

@@ -20,6 +20,7 @@ use loupe_engine::kiosk::{
 use loupe_engine::render::{region_descs, RegionDesc};
 use loupe_engine::scene::{IntervalSource, Lens, Quality, Scene};
 
+use super::editing::Editing;
 use super::Settings;
 
 /// The gesture side of the input: the ingest thread and its ring.
@@ -82,11 +83,23 @@ pub struct Session {
     /// Slice pixels are redrawn only when the lens or the layout changed.
     slices_for: Option<(Layout, Option<DVec3>)>,
     pub last_frame_ms: f64,
+    pub editing: Editing,
 }
 
 impl Session {
-    pub fn new(scene: Scene, settings: &Settings, log: KioskLog) -> Result<Session> {
+    pub fn new(scene: Scene, settings: &Settings, mut log: KioskLog) -> Result<Session> {
         let regions = region_descs(&scene, &|_, _| {});
+        let mut editing = Editing::new(&regions);
+        let state_name = settings.state_path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        if editing.is_empty() {
+            log.event("editing: the scene has no selection; no editing state to load or save");
+        } else if settings.state_path.exists() {
+            match editing.load(&settings.state_path) {
+                Ok(()) => log.event(&format!("editing state reloaded from {state_name}")),
+                // A state that does not fit is refused whole; the display starts unedited.
+                Err(e) => log.event(&format!("editing state {state_name} refused: {e:#}")),
+            }
+        }
         let lens_region = scene.regions.iter().position(|r| matches!(r.source, IntervalSource::Lens(_)));
         let lens = lens_region.and_then(|i| match &scene.regions[i].source {
             IntervalSource::Lens(l) => Some(l.clone()),
@@ -112,13 +125,18 @@ impl Session {
             order: PixelOrder::Bgra,
             slices_for: None,
             last_frame_ms: 0.0,
+            editing,
             scene,
         })
     }
 
     /// The gesture mapping's view of the scene: the volume's centre and radius.
     fn gesture_view(&self) -> View {
-        View { camera: self.view.camera, target: self.scene.volume.center(), radius_mm: self.scene.volume.diagonal() * 0.5 }
+        View {
+            camera: self.view.camera,
+            target: self.scene.volume.center(),
+            radius_mm: self.scene.volume.diagonal() * 0.5,
+        }
     }
 
     /// Drains the pose ring and the queued mouse events into commands;
@@ -227,7 +245,11 @@ impl Session {
         }
         let (tracking, warning) = self.failover.hud();
         let state = HudState {
-            mode: if self.view.editing { Mode::Erase } else { Mode::Explore },
+            mode: match (self.view.editing, self.editing.mode()) {
+                (true, Some(loupe_engine::edit::EditMode::Erase)) => Mode::Erase,
+                (true, Some(loupe_engine::edit::EditMode::Select)) => Mode::Select,
+                _ => Mode::Explore,
+            },
             tracking,
             warning,
             input: self.input_name.clone(),
