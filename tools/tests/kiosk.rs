@@ -264,8 +264,8 @@ fn held_picture_matches(x: &Xvfb, dir: &Path, extra: &[&str]) -> (Kiosk, serde_j
     // 8-bit quantization of the same f32 image: at most one level apart.
     assert!(max <= 1 && mean < 0.05, "screen vs headless: max {max}, mean {mean}");
     // The HUD strip is below the view, dark, with text.
-    let hud_y = view["view"][3].as_u64().unwrap() as u32;
-    assert_eq!(hud_y + view["hud_height"].as_u64().unwrap() as u32, 120);
+    let hud_y = 120 - view["hud_height"].as_u64().unwrap() as u32;
+    assert!(view["view"][3].as_u64().unwrap() as u32 <= hud_y, "the view ends above the strip");
     let row = (hud_y + 6) * 160 * 3;
     assert!((0..160 * 3).any(|i| shot.2[(row + i) as usize] > 200), "HUD text drawn");
     (k, view)
@@ -288,11 +288,18 @@ fn the_screen_shows_the_headless_render_of_the_same_view_and_sigterm_exits_clean
 }
 
 #[test]
-fn after_an_injected_device_loss_the_device_is_rebuilt_and_the_picture_is_the_same() {
+fn after_an_injected_device_loss_the_quadrant_layout_is_rebuilt_and_the_picture_is_the_same() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let x = Xvfb::start(160, 120);
     let dir = scratch("device-loss");
-    let (k, view) = held_picture_matches(&x, &dir, &["--inject-device-loss-at-frame", "3"]);
+    let (k, view) = held_picture_matches(&x, &dir, &["--inject-device-loss-at-frame", "3", "--layout", "quadrants"]);
+    assert_eq!(view["view"][2], 80, "the 3D view takes the top-left quadrant");
+    // The slices mark the lens: its outline in yellow in each of the other quadrants.
+    let shot = x.screenshot(&dir.join("quadrants.png"));
+    let yellow_in = |x0: u32, y0: u32| {
+        (y0..y0 + 50).any(|y| (x0..x0 + 80).any(|x| shot.2[((y * 160 + x) * 3) as usize..][..3] == [255, 210, 0]))
+    };
+    assert!(yellow_in(80, 0) && yellow_in(0, 54) && yellow_in(80, 54), "lens outline in axial, coronal, sagittal");
     assert_eq!(view["recoveries"], 1, "one rebuild");
     let log = k.log();
     assert!(log.contains("device lost during vkQueuePresentKHR (injected)"), "{log}");
