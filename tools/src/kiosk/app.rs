@@ -305,6 +305,8 @@ impl App<'_> {
         self.save_editing("exit");
         self.session.log.flush_times();
         self.session.stop_input();
+        // Before the device goes: the report names it.
+        let bench = self.args.bench_report.as_ref().map(|p| self.write_bench(p));
         let mut validation = Vec::new();
         if let Some(gpu) = self.gpu.take() {
             validation = gpu.destroy();
@@ -312,9 +314,7 @@ impl App<'_> {
         for m in &validation {
             eprintln!("validation: {m}");
         }
-        if let Some(path) = &self.args.bench_report {
-            self.write_bench(path)?;
-        }
+        bench.transpose()?;
         let line = match &why {
             Exit::Chord => format!("exit on the key chord {}", self.settings.exit_chord),
             Exit::Signal => "exit on a signal".to_string(),
