@@ -11,6 +11,12 @@
 // MODE 1 (branching) and MODE 2 (mask) are the baselines the benchmark
 // measures against: the plain march over the union of the intervals with a
 // per-sample region decision (analytic shape tests, or a label volume).
+// MODE 3 (samples) is the segmented march writing, instead of a colour,
+// how many samples it took (R). MODE 4 (roofline) is the limit the
+// segmented march is measured against: the same grid over the same union
+// of intervals, stopping after the number of samples MODE 3 counted for
+// the pixel (so early termination stops it where it stops the raycast),
+// each sample only a fetch and a transfer-function lookup.
 #include "common.glsl"
 
 layout(constant_id = 0) const bool ORTHO = false;
@@ -18,7 +24,7 @@ layout(constant_id = 1) const bool SHADING = false;  // any region shaded
 layout(constant_id = 2) const bool MIP = false;
 layout(constant_id = 3) const int REGIONS = 1;       // 1..MAX_REGIONS
 layout(constant_id = 4) const int DATASETS = 1;      // 1..MAX_DATASETS
-layout(constant_id = 5) const int MODE = 0;          // 0 segmented, 1 branching, 2 mask
+layout(constant_id = 5) const int MODE = 0;          // 0 segmented, 1 branching, 2 mask, 3 samples, 4 roofline
 
 // lavapipe has no descriptor indexing, so the datasets are separate
 // bindings chosen by a branch on the (per-segment uniform) dataset index;
@@ -31,6 +37,8 @@ layout(set = 0, binding = 4) uniform sampler3D volume3;
 layout(set = 0, binding = 5) uniform sampler2DArray luts;
 layout(set = 0, binding = 6) uniform sampler2DArray layers;
 layout(set = 0, binding = 7) uniform usampler3D mask;
+// The branching baseline's convex-lens planes; for the roofline, each
+// pixel's sample budget (4 per vec4, row-major pixels).
 layout(std430, set = 0, binding = 8) readonly buffer Planes { vec4 planes[]; };
 
 layout(location = 0) out vec4 color;
@@ -38,6 +46,7 @@ layout(location = 0) out vec4 color;
 vec3 ot[MAX_DATASETS];
 vec3 dt[MAX_DATASETS];
 vec3 ray_d;
+int taken = 0;  // MODE 3: samples marched
 
 float fetch(int d, vec3 p) {
     // Explicit LOD 0: the march is non-uniform control flow.
@@ -79,6 +88,9 @@ bool piece(int r, float s, float len, inout vec4 acc, inout float gmax) {
     int d = frame.region_info[r].x;
     vec3 p = ot[d] + s * dt[d];
     float v = fetch(d, p);
+    if (MODE == 3) {
+        taken++;
+    }
     if (MIP) {
         vec4 m = frame.region_mip[r];
         gmax = max(gmax, clamp((v * m.x + m.y - m.z) * m.w, 0.0, 1.0));
@@ -200,7 +212,7 @@ void main() {
     float j = frame.march.z > 0.5 ? pixel_hash(uvec2(px)) : 0.0;
     vec4 acc = vec4(0.0);
     float gmax = 0.0;
-    if (MODE == 0) {
+    if (MODE == 0 || MODE == 3) {
         // Segments between consecutive endpoints, each owned by the first
         // region whose interval holds it.
         for (int i = 0; i + 1 < count; i++) {
@@ -221,6 +233,35 @@ void main() {
                 break;
             }
         }
+    } else if (MODE == 4) {
+        // Roofline: the segmented march's samples (for one region the same
+        // grid, cells and skips as march()) with the context's dataset and
+        // transfer function, summed so no fetch can be optimized away.
+        uint idx = uint(px.y) * uint(size.x) + uint(px.x);
+        int budget = int(planes[idx >> 2u][idx & 3u]);
+        int r = REGIONS - 1;
+        int d = frame.region_info[r].x;
+        vec2 lut = frame.region_lut[r].xy;
+        float t0 = ends[0];
+        float t1 = ends[count - 1];
+        float k0 = floor(t0 / h - j + 0.5);
+        float k1 = floor(t1 / h - j + 0.5);
+        int n = int(clamp(k1 - k0, 0.0, 16777215.0));
+        vec4 sum = vec4(0.0);
+        int marched = 0;
+        for (int i = 0; i <= n && marched < budget; i++) {
+            float s = (k0 + float(i) + j) * h;
+            float lo = i == 0 ? t0 : s - 0.5 * h;
+            float hi = i == n ? t1 : s + 0.5 * h;
+            if (!(hi - lo > 0.0)) {
+                continue;
+            }
+            float v = fetch(d, ot[d] + s * dt[d]);
+            sum += textureLod(luts, vec3(v * lut.x + lut.y, 0.5, float(r)), 0.0);
+            marched++;
+        }
+        color = vec4(sum.r + sum.a, sum.g, sum.b, float(marched));
+        return;
     } else {
         // Baselines: one march over the union, region decided per sample.
         float t0 = ends[0];
@@ -261,6 +302,10 @@ void main() {
                 break;
             }
         }
+    }
+    if (MODE == 3) {
+        color = vec4(float(taken), 0.0, 0.0, 1.0);
+        return;
     }
     color = MIP ? (count > 0 ? vec4(gmax, gmax, gmax, 1.0) : vec4(0.0)) : acc;
 }

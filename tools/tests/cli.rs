@@ -146,6 +146,7 @@ fn check_schema(v: &Value) {
                 ("rounds", "number"),
                 ("results", "array"),
                 ("ratios", "object"),
+                ("efficiency", "object"),
             ],
             &at,
         );
@@ -279,6 +280,10 @@ fn check_schema(v: &Value) {
                 assert!(lo <= r["median"].as_f64().unwrap() && r["median"].as_f64().unwrap() <= hi, "{name}.{m}: {r}");
             }
         }
+        // The efficiency is the roofline's raycast ratio to its base's.
+        for (base, e) in group["efficiency"].as_object().unwrap() {
+            assert_eq!(e, &group["ratios"][format!("roofline/{base}")]["raycast"], "{at}.efficiency.{base}");
+        }
     }
 }
 
@@ -336,19 +341,45 @@ fn bench_writes_a_result_that_follows_the_schema_and_a_trace() {
 }
 
 #[test]
-fn unknown_and_not_yet_available_scenarios_are_named() {
-    let out = loupe(&["bench", "--scenario", "roofline", "--phantom-dims", "8x8x8"]);
+fn unknown_scenarios_are_named_and_every_listed_one_exists() {
+    let out = loupe(&["bench", "--scenario", "rooflines", "--phantom-dims", "8x8x8"]);
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("unknown or not yet available scenario") && err.contains("fetch-and-lookup"), "{err}");
-    assert!(err.contains("available: plain, plain-box, lens"), "{err}");
+    assert!(err.contains("unknown or not yet available scenario") && err.contains("no scenario of that name"), "{err}");
+    assert!(err.contains("available: plain, plain-box, lens") && err.contains("roofline"), "{err}");
     let help = loupe(&["bench", "--help"]);
     let text = String::from_utf8_lossy(&help.stdout);
-    assert!(text.contains("Not yet available") && text.contains("roofline") && text.contains("edit-30k"), "{text}");
+    assert!(!text.contains("Not yet available") && text.contains("roofline") && text.contains("edit-30k"), "{text}");
 }
 
 #[test]
-fn builtin_dissertation_runs_what_exists_and_lists_the_rest() {
+fn roofline_marches_the_raycasts_samples_and_states_the_efficiency() {
+    let dir = tmp("roofline");
+    let (out, json) = tiny_bench(&dir, "r", "32x32x32", &["--scenario", "roofline"]);
+    assert!(out.status.success());
+    let v = read_json(&json);
+    check_schema(&v);
+    assert_eq!(v["validation_messages"], json!([]));
+    let g = &v["groups"][0];
+    assert_eq!(g["members"], json!(["plain", "roofline", "plain-box"]));
+    let r = &g["results"][1];
+    assert_eq!(r["base"], "plain");
+    // Early termination included, the roofline took exactly the samples
+    // the segmented raycast takes for these rays.
+    let (raycast, roofline) = (&r["params"]["raycast_samples"], &r["params"]["roofline_samples"]);
+    assert!(raycast.as_u64().unwrap() > 1000, "{raycast}");
+    assert_eq!(raycast, roofline);
+    let e = &g["efficiency"]["plain"];
+    assert_eq!(e["per_pair"].as_array().unwrap().len(), 3);
+    assert!(e["median"].as_f64().unwrap() > 0.0, "{e}");
+    assert_eq!(g["efficiency"].as_object().unwrap().len(), 1, "only plain has its roofline in the run");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("efficiency (roofline / raycast)") && text.contains("Msamples/s"), "{text}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn builtin_dissertation_runs_every_scenario_with_the_efficiency() {
     let dir = tmp("builtin");
     let json = dir.join("d.json");
     let out = loupe(&[
@@ -371,17 +402,23 @@ fn builtin_dissertation_runs_what_exists_and_lists_the_rest() {
     assert!(out.status.success());
     let v = read_json(&json);
     check_schema(&v);
-    let skipped: Vec<&str> = v["skipped"].as_array().unwrap().iter().map(|x| x["scenario"].as_str().unwrap()).collect();
-    assert!(skipped.contains(&"roofline"), "{skipped:?}");
-    for name in ["lens", "regions-3", "branching-8", "mask-1", "edit-8k", "brush-large"] {
-        assert!(!skipped.contains(&name), "{name} in {skipped:?}");
-    }
+    assert_eq!(v["skipped"], json!([]), "every dissertation scenario exists");
     let members = v["groups"][0]["members"].as_array().unwrap();
-    for name in
-        ["plain", "plain-box", "lens", "regions-3", "regions-8", "branching-1", "mask-8", "edit-95k", "brush-small"]
-    {
+    for name in [
+        "plain",
+        "plain-box",
+        "lens",
+        "regions-3",
+        "regions-8",
+        "branching-1",
+        "mask-8",
+        "edit-95k",
+        "brush-small",
+        "roofline",
+    ] {
         assert!(members.contains(&json!(name)), "{name} not run: {members:?}");
     }
+    assert!(v["groups"][0]["efficiency"]["plain"]["median"].is_number());
     assert_eq!(v["settings"]["builtin"], "dissertation");
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -411,8 +448,8 @@ fn synthetic(template: &Value, raycast: &[f64]) -> Value {
     });
     res["nonfinite_pixels"] = json!(0);
     let scenario = res["scenario"].clone();
-    v["groups"] =
-        json!([{"dataset": "phantom", "members": [scenario], "rounds": raycast.len(), "results": [res], "ratios": {}}]);
+    v["groups"] = json!([{"dataset": "phantom", "members": [scenario], "rounds": raycast.len(), "results": [res],
+        "ratios": {}, "efficiency": {}}]);
     v
 }
 

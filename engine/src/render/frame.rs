@@ -208,7 +208,7 @@ pub struct Variant {
     pub mip: bool,
     pub regions: u32,
     pub datasets: u32,
-    /// 0 segmented, 1 branching, 2 mask.
+    /// 0 segmented, 1 branching, 2 mask, 3 sample count, 4 roofline.
     pub mode: u32,
 }
 
@@ -225,7 +225,7 @@ impl Variant {
             if self.mip { ".mip" } else { "" },
             self.regions,
             self.datasets,
-            ["segmented", "branching", "mask"][self.mode.min(2) as usize]
+            ["segmented", "branching", "mask", "samples", "roofline"][self.mode.min(4) as usize]
         )
     }
 }

@@ -4,11 +4,13 @@
 //! Reads: the frame uniforms, up to four dataset textures, the transfer
 //! functions (one LUT layer per region), the interval layers
 //! (SHADER_READ_ONLY), and for the baselines a label volume or the convex
-//! lenses' planes. Writes: `output` (RGBA32F, premultiplied colour and
-//! opacity), left in COLOR_ATTACHMENT_OPTIMAL. Shader variants (projection,
-//! shading, MIP, region and dataset counts, method) are specialization
-//! constants, so gradients cost nothing unless shading is on and a
-//! one-region scene runs the one-region code.
+//! lenses' planes (for the roofline: each pixel's sample budget). Writes:
+//! `output` (RGBA32F, premultiplied colour and opacity; the sample-count
+//! variant writes its samples to R, the roofline the sums of its lookups
+//! to RGB and its samples to A), left in COLOR_ATTACHMENT_OPTIMAL. Shader
+//! variants (projection, shading, MIP, region and dataset counts, method)
+//! are specialization constants, so gradients cost nothing unless shading
+//! is on and a one-region scene runs the one-region code.
 
 use ash::vk;
 
@@ -19,6 +21,13 @@ use super::frame::Variant;
 use super::shaders;
 
 pub const OUTPUT_FORMAT: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
+
+/// The roofline's per-pixel sample budgets as the shader reads them from
+/// the planes binding: four pixels per vec4, row-major. Counts are floats,
+/// exact up to 2^24, which is also the march's own bound.
+pub fn roofline_budget(counts: &[u32]) -> Vec<[f32; 4]> {
+    counts.chunks(4).map(|c| std::array::from_fn(|i| c.get(i).map_or(0.0, |&n| n.min(1 << 24) as f32))).collect()
+}
 
 /// What the raycast samples; bound once, rebound only when one changes.
 /// Unused dataset slots point at a 1-voxel placeholder.

@@ -20,7 +20,7 @@ use super::brush::{BrushIo, BrushPass, InsideTest};
 use super::frame::{far_distance, frame_uniforms, prepass_push, variant, DatasetParams, FrameUniforms, RegionParams};
 use super::mask::build_mask;
 use super::prepass::{MeshBuffers, PrePass, PrepassDraw, PrepassIo, LAYER_FORMAT};
-use super::raycast::{RaycastInputs, RaycastPass, OUTPUT_FORMAT};
+use super::raycast::{roofline_budget, RaycastInputs, RaycastPass, OUTPUT_FORMAT};
 use super::textures::{create_3d, create_luts, upload_volume, write_lut, VolumeTexture};
 
 /// One rendered frame, read back to the host.
@@ -140,6 +140,13 @@ pub enum Method {
     /// Baseline: a label volume at this many voxels along its longest side,
     /// looked up per sample.
     Mask { resolution: u32 },
+    /// Diagnostic: the segmented march, writing per pixel the number of
+    /// samples it took (R) instead of a colour.
+    SampleCount,
+    /// The limit: as many samples as the segmented raycast takes, each only
+    /// a fetch and a transfer-function lookup; [`Renderer::fit_roofline`]
+    /// sets how many (until then, every sample of the ray's interval).
+    Roofline,
 }
 
 impl Method {
@@ -148,6 +155,8 @@ impl Method {
             Method::Segmented => 0,
             Method::Branching => 1,
             Method::Mask { .. } => 2,
+            Method::SampleCount => 3,
+            Method::Roofline => 4,
         }
     }
 }
@@ -386,6 +395,9 @@ impl Renderer {
                 planes.extend(p.iter().map(|(n, d)| [n.x as f32, n.y as f32, n.z as f32, *d as f32]));
             }
             ranges.push((first, planes.len() as i32 - first));
+        }
+        if method == Method::Roofline {
+            planes = roofline_budget(&vec![u32::MAX; width as usize * height as usize]);
         }
         if planes.is_empty() {
             planes.push([0.0; 4]);
@@ -748,6 +760,23 @@ impl Renderer {
             lens_layer: lens_region.unwrap_or(0) as u32,
         };
         self.brush.as_mut().expect("built above").apply(ctx, &io)
+    }
+
+    /// Roofline renderers: renders the sample-count variant with this camera
+    /// and quality, and makes the roofline take as many samples per pixel
+    /// from then on. Returns the samples per frame.
+    pub fn fit_roofline(&mut self, ctx: &Context, camera: &Camera, quality: &Quality) -> Result<u64, GpuError> {
+        if self.method != Method::Roofline {
+            return Err(GpuError::Limit("fit_roofline needs a renderer built with Method::Roofline".into()));
+        }
+        self.method = Method::SampleCount;
+        let frame = self.render(ctx, camera, quality);
+        self.method = Method::Roofline;
+        let counts: Vec<u32> = frame?.pixels.iter().map(|p| p[0] as u32).collect();
+        let bytes: Vec<u8> =
+            roofline_budget(&counts).iter().flat_map(|v| v.iter().flat_map(|c| c.to_le_bytes())).collect();
+        self.planes.write(0, &bytes)?;
+        Ok(counts.iter().map(|&c| c as u64).sum())
     }
 
     /// GPU time of the last brush application, in milliseconds.

@@ -141,6 +141,28 @@ pub struct Group {
     pub results: Vec<ScenarioResult>,
     /// "variant/base" → metric → ratio per round.
     pub ratios: BTreeMap<String, BTreeMap<String, RatioStats>>,
+    /// The raycast's efficiency: scenario → roofline / scenario raycast-pass
+    /// GPU time per round, where the group ran the roofline of that scenario
+    /// (a copy of `ratios["roofline/<scenario>"].raycast`). Absent in files
+    /// from before the roofline existed.
+    #[serde(default)]
+    pub efficiency: BTreeMap<String, RatioStats>,
+}
+
+impl Group {
+    /// The efficiency entries the group's ratios imply.
+    pub fn implied_efficiency(&self) -> BTreeMap<String, RatioStats> {
+        use super::scenarios::{EFFICIENCY_METRIC, ROOFLINE};
+        self.results
+            .iter()
+            .filter(|r| r.scenario == ROOFLINE)
+            .filter_map(|r| {
+                let base = r.base.as_ref()?;
+                let stats = self.ratios.get(&format!("{ROOFLINE}/{base}"))?.get(EFFICIENCY_METRIC)?;
+                Some((base.clone(), stats.clone()))
+            })
+            .collect()
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -496,6 +518,14 @@ fn check(b: &BenchFile, file: &str) -> Result<(), SchemaError> {
                 }
             }
         }
+        let implied = group.implied_efficiency();
+        if group.efficiency != implied {
+            return Err(invalid(
+                format!("groups[{g}].efficiency"),
+                "for each scenario whose roofline ran, its ratios[\"roofline/<scenario>\"].raycast",
+                format!("entries for {:?}, implied {:?}", group.efficiency.keys(), implied.keys()),
+            ));
+        }
     }
     Ok(())
 }
@@ -670,12 +700,21 @@ pub(crate) mod tests_support {
                 dataset: "phantom".into(),
                 members: members.iter().map(|m| m.0.to_string()).collect(),
                 rounds,
+                efficiency: BTreeMap::new(),
                 results,
                 ratios,
             }],
             skipped: Vec::new(),
             validation_messages: Vec::new(),
         }
+    }
+
+    /// With a roofline variant, the efficiency that its ratio implies.
+    pub fn with_efficiency(mut b: BenchFile) -> BenchFile {
+        for g in &mut b.groups {
+            g.efficiency = g.implied_efficiency();
+        }
+        b
     }
 
     pub fn tiny_file() -> BenchFile {
@@ -697,5 +736,27 @@ pub(crate) mod tests_support {
         v["groups"][0]["results"][1]["scene"]["quality"]["step_voxels"] = 0.25.into();
         let e = parse(&v.to_string(), "tiny.json").unwrap_err();
         assert!(e.to_string().contains("scene_hash"), "{e}");
+    }
+
+    #[test]
+    fn efficiency_is_the_roofline_raycast_ratio_and_is_checked() {
+        let b = with_efficiency(synthetic(&[("plain", vec![10.0, 12.0, 20.0]), ("roofline", vec![4.0, 6.0, 8.0])]));
+        let e = &b.groups[0].efficiency["plain"];
+        assert_eq!(e.per_pair, [0.4, 0.5, 0.4]);
+        assert!((e.median - 0.4).abs() < 1e-12 && e.ci95[0] <= e.median && e.median <= e.ci95[1]);
+        let text = serde_json::to_string(&b).unwrap();
+        assert_eq!(parse(&text, "r.json").unwrap(), b);
+        // A stated efficiency that the ratios do not back is refused.
+        let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        v["groups"][0]["efficiency"]["plain-box"] = v["groups"][0]["efficiency"]["plain"].clone();
+        let err = parse(&v.to_string(), "r.json").unwrap_err().to_string();
+        assert!(err.contains("groups[0].efficiency") && err.contains("plain-box"), "{err}");
+        let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        v["groups"][0]["efficiency"] = serde_json::json!({});
+        assert!(parse(&v.to_string(), "r.json").is_err());
+        // Files from before the roofline (no efficiency field) still load.
+        let mut v: serde_json::Value = serde_json::to_value(tiny_file()).unwrap();
+        v["groups"][0].as_object_mut().unwrap().remove("efficiency");
+        assert!(parse(&v.to_string(), "old.json").is_ok());
     }
 }

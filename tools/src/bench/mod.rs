@@ -353,13 +353,16 @@ fn run_group(
             ratios.insert(name, per_metric);
         }
     }
-    Ok(Group {
+    let mut group = Group {
         dataset: dataset.into(),
         members: names.iter().map(|s| s.to_string()).collect(),
         rounds: timed_rounds,
         results,
         ratios,
-    })
+        efficiency: BTreeMap::new(),
+    };
+    group.efficiency = group.implied_efficiency();
+    Ok(group)
 }
 
 /// The scenarios asked for, in order, and the ones that are not available yet.
@@ -532,6 +535,18 @@ fn print_summary(b: &BenchFile) {
         for (name, per) in &g.ratios {
             for (m, s) in per {
                 println!("  {name:<14} {m:<10} ratio {:.3}  95% CI [{:.3}, {:.3}]", s.median, s.ci95[0], s.ci95[1]);
+            }
+        }
+        for (name, s) in &g.efficiency {
+            println!(
+                "  {name:<14} efficiency (roofline / raycast) {:.3}  95% CI [{:.3}, {:.3}]",
+                s.median, s.ci95[0], s.ci95[1]
+            );
+            let roofline = g.results.iter().find(|r| r.scenario == scenarios::ROOFLINE);
+            let samples = roofline.and_then(|r| r.params.get("roofline_samples")).and_then(|v| v.as_f64());
+            let ms = roofline.and_then(|r| r.metrics.get(scenarios::EFFICIENCY_METRIC)).map(|m| m.median);
+            if let (Some(n), Some(ms)) = (samples, ms) {
+                println!("  {:<14} {:.1} Msamples/s at the roofline", scenarios::ROOFLINE, n / ms / 1e3);
             }
         }
     }

@@ -139,6 +139,13 @@ pub const SCENARIOS: &[Scenario] = &[
         build: |c, s, p| build_regions(c, s, p, 7, Method::Mask { resolution: MASK_RESOLUTION }),
     },
     Scenario {
+        name: ROOFLINE,
+        base: Some("plain"),
+        about: "the limit: plain's raycast samples (same rays, step, count), each only a fetch and a transfer-function lookup; roofline/plain raycast time is the efficiency",
+        with_base: false,
+        build: build_roofline,
+    },
+    Scenario {
         name: "edit-8k",
         base: Some("plain"),
         about: "editing: every frame a medium brush erases along a path on a 7800-vertex selection mesh, then the frame renders",
@@ -198,8 +205,15 @@ pub struct Planned {
     pub needs: &'static str,
 }
 
-pub const PLANNED: &[Planned] =
-    &[Planned { name: "roofline", needs: "a fetch-and-lookup-only raycast shader variant" }];
+/// Empty now that every scenario the issue names exists; kept so that a
+/// new scenario can be announced before it runs.
+pub const PLANNED: &[Planned] = &[];
+
+/// The roofline scenario: a group holding it states the efficiency of its
+/// base's raycast (see [`super::json::Group::efficiency`]).
+pub const ROOFLINE: &str = "roofline";
+/// The metric the efficiency is the ratio of: the raycast pass's GPU time.
+pub const EFFICIENCY_METRIC: &str = "raycast";
 
 /// `--builtin dissertation`: the dissertation's experiments, in order.
 /// Names not in [`SCENARIOS`] yet are skipped and listed in the result.
@@ -271,9 +285,11 @@ pub fn help_text() -> String {
         };
         s += &format!("  {:<14} {}{base}\n", sc.name, sc.about);
     }
-    s += "Not yet available:\n";
-    for p in PLANNED {
-        s += &format!("  {:<14} needs {}\n", p.name, p.needs);
+    if !PLANNED.is_empty() {
+        s += "Not yet available:\n";
+        for p in PLANNED {
+            s += &format!("  {:<14} needs {}\n", p.name, p.needs);
+        }
     }
     s += "Datasets:\n";
     for d in DATASETS {
@@ -593,6 +609,43 @@ impl Workload for Editing {
     }
 }
 
+/// The roofline of the plain scene: its proxy and rays, with the raycast
+/// replaced by the fetch-and-lookup march, fitted to take per pixel the
+/// samples the plain raycast takes (early termination included). Records
+/// the samples per frame of both, which must agree.
+pub fn build_roofline(ctx: &Context, scene: Scene, progress: &dyn Fn(u64, u64)) -> Result<Built, GpuError> {
+    let mesh = proxy_mesh(&scene, progress);
+    let context = RegionDesc {
+        name: "context".into(),
+        mesh: mesh.clone(),
+        mesh_to_patient: scene.volume.index_to_patient,
+        dataset: 0,
+        tf: scene.tf.clone(),
+        shading: None,
+        lens: None,
+        deformed: None,
+    };
+    let mut renderer =
+        Renderer::with_regions(ctx, &[&scene.volume], vec![context], scene.width, scene.height, Method::Roofline)?;
+    let fitted = renderer
+        .fit_roofline(ctx, &scene.camera, &scene.quality)
+        .and_then(|raycast| Ok((raycast, renderer.render(ctx, &scene.camera, &scene.quality)?)));
+    let (raycast_samples, frame) = match fitted {
+        Ok(x) => x,
+        Err(e) => {
+            renderer.destroy(ctx);
+            return Err(e);
+        }
+    };
+    let roofline_samples: u64 = frame.pixels.iter().map(|p| p[3] as u64).sum();
+    let mut params = BTreeMap::new();
+    params.insert("method".into(), serde_json::json!("Roofline"));
+    params.insert("raycast_samples".into(), serde_json::json!(raycast_samples));
+    params.insert("roofline_samples".into(), serde_json::json!(roofline_samples));
+    let workload = Box::new(Plain { renderer, camera: scene.camera, quality: scene.quality });
+    Ok(Built { proxy_size: (mesh.vertex_count(), mesh.triangle_count()), params, workload, scene })
+}
+
 fn build_plain_box(ctx: &Context, mut scene: Scene, progress: &dyn Fn(u64, u64)) -> Result<Built, GpuError> {
     scene.proxy = Proxy::Box;
     build_plain(ctx, scene, progress)
@@ -632,13 +685,14 @@ mod tests {
     }
 
     #[test]
-    fn unknown_and_planned_names_say_why() {
-        let e = find("roofline").unwrap_err().to_string();
-        assert!(e.contains("unknown or not yet available scenario") && e.contains("fetch-and-lookup"), "{e}");
-        assert!(e.contains("available: plain, plain-box, lens"), "{e}");
+    fn unknown_names_say_why_and_the_roofline_runs_with_plain() {
         let e = find("nope").unwrap_err().to_string();
-        assert!(e.contains("no scenario of that name"), "{e}");
+        assert!(e.contains("unknown or not yet available scenario") && e.contains("no scenario of that name"), "{e}");
+        assert!(e.contains("available: plain, plain-box, lens") && e.contains("roofline"), "{e}");
         assert!(help_text().contains("edit-30k") && help_text().contains("roofline"));
+        assert!(!help_text().contains("Not yet available"));
+        let g = plan(&[find(ROOFLINE).unwrap()]);
+        assert_eq!(g[0].members.iter().map(|s| s.name).collect::<Vec<_>>(), ["plain", ROOFLINE, "plain-box"]);
     }
 
     #[test]
