@@ -562,3 +562,50 @@ fn sweep_error_falls_as_the_step_shrinks() {
     assert!(String::from_utf8_lossy(&bad.stderr).contains("--steps"));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn sweep_brush_knob_measures_both_inside_tests_against_the_exact_brush() {
+    let dir = tmp("sweep-brush");
+    let out = loupe(&[
+        "sweep",
+        "--phantom-dims",
+        "32x32x32",
+        "--size",
+        "32x32",
+        "--brush",
+        "depth,analytic",
+        "--frames",
+        "2",
+        "--warmup",
+        "1",
+        "--out",
+        s(&dir),
+    ]);
+    assert!(out.status.success());
+    let v = read_json(&dir.join("sweep.json"));
+    let settings = v["settings"].as_array().unwrap();
+    assert_eq!(settings.len(), 2);
+    let (depth, analytic) = (&settings[0]["brush"], &settings[1]["brush"]);
+    assert_eq!((depth["inside_test"].as_str(), analytic["inside_test"].as_str()), (Some("depth"), Some("analytic")));
+    for (x, b) in settings.iter().zip([depth, analytic]) {
+        assert_eq!(b["strokes"], 3);
+        assert!(b["reference_moved_vertices"].as_u64().unwrap() > 10, "the strokes erase something: {b}");
+        assert!(x["times"]["edit"]["n"] == 2 && x["times"]["edit"]["median"].as_f64().unwrap() >= 0.0);
+        assert_eq!(x["error"]["nonfinite"], 0);
+    }
+    // The analytic test is the exact brush up to f32 rounding; the depth
+    // image (one pixel's accuracy at 32×32) misplaces the boundary.
+    assert_eq!(analytic["misclassified_vertices"], 0, "{analytic}");
+    assert!(analytic["position_max_mm"].as_f64().unwrap() < 0.05, "{analytic}");
+    assert!(depth["position_rmse_mm"].as_f64().unwrap() > 10.0 * analytic["position_rmse_mm"].as_f64().unwrap());
+    assert!(settings[1]["error"]["rmse"].as_f64().unwrap() < settings[0]["error"]["rmse"].as_f64().unwrap());
+    let csv = std::fs::read_to_string(dir.join("sweep.csv")).unwrap();
+    assert!(csv.lines().next().unwrap().ends_with("inside_test,edit_ms,misclassified_vertices,position_rmse_mm"));
+    assert!(csv.lines().nth(2).unwrap().contains(",analytic,"), "{csv}");
+    assert!(std::fs::metadata(dir.join("brush.png")).unwrap().len() > 1000);
+    assert!(!dir.join("pareto.png").exists(), "no rendering setting, no rendering plot");
+    let bad = loupe(&["sweep", "--brush", "exact", "--out", s(&dir)]);
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("depth or analytic"));
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -7,6 +7,7 @@
 //! and its base take turns frame by frame (A B A B …), so the machine's
 //! drift cancels in the per-pair ratio.
 
+pub mod brush_knob;
 pub mod compare;
 pub mod json;
 pub mod plot;

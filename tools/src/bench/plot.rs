@@ -181,7 +181,13 @@ pub struct ParetoPoint {
 }
 
 /// Error (log scale) against frame time; the Pareto front as a dashed line.
-pub fn pareto_png(path: &Path, title: &str, points: &[ParetoPoint], y_desc: &str) -> Result<(), PlotError> {
+pub fn pareto_png(
+    path: &Path,
+    title: &str,
+    points: &[ParetoPoint],
+    x_desc: &str,
+    y_desc: &str,
+) -> Result<(), PlotError> {
     let pts: Vec<&ParetoPoint> = points.iter().filter(|p| p.time_ms.is_finite() && p.error.is_finite()).collect();
     if pts.is_empty() {
         return Err(PlotError::Empty {
@@ -214,7 +220,7 @@ pub fn pareto_png(path: &Path, title: &str, points: &[ParetoPoint], y_desc: &str
             .map_err(|x| e(&x))?;
         chart
             .configure_mesh()
-            .x_desc("GPU frame time, median (ms)")
+            .x_desc(x_desc)
             .y_desc(y_desc)
             .y_labels(8)
             .y_label_formatter(&|v| format!("{v:.1e}"))
@@ -278,7 +284,7 @@ mod tests {
             ParetoPoint { knob: "step".into(), label: "1".into(), time_ms: 2.0, error: 0.01, on_front: true },
             ParetoPoint { knob: "ert".into(), label: "1.0".into(), time_ms: 9.0, error: 0.0, on_front: false },
         ];
-        pareto_png(&p, "sweep", &pts, "RMSE").unwrap();
+        pareto_png(&p, "sweep", &pts, "ms", "RMSE").unwrap();
         let (w, h, px) = decode(&p);
         assert_eq!((w, h), SIZE);
         let dark = px.chunks(3).filter(|c| c.iter().all(|&v| v < 80)).count();

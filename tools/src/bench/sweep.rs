@@ -3,9 +3,13 @@
 //! threshold, image size, jitter) is rendered on the GPU, timed, and its
 //! last frame compared with the f64 CPU reference rendered with a fine step
 //! and no early termination: RMSE, PSNR, max error, and SSIM on luminance.
-//! Output: a table, sweep.csv, sweep.json (schema `loupe-sweep/1`) and
+//! The brush's inside test (depth image or analytic) is the editing knob:
+//! its settings run erase strokes and are judged against the same strokes
+//! applied exactly (see [`super::brush_knob`]), by brush time.
+//! Output: a table, sweep.csv, sweep.json (schema `loupe-sweep/1`),
 //! pareto.png (error against frame time, the non-dominated settings
-//! joined). The brush's inside test joins the knobs with volume editing.
+//! joined) and, with brush settings, brush.png (position error against
+//! brush time).
 
 use std::collections::hash_map::Entry;
 use std::collections::{BTreeMap, HashMap};
@@ -18,10 +22,11 @@ use indicatif::{ProgressBar, ProgressStyle};
 use loupe_engine::gpu::{Context, ContextOptions};
 use loupe_engine::mesh::Mesh;
 use loupe_engine::reference::{self, Channel, RefImage};
-use loupe_engine::render::{proxy_mesh, Renderer};
+use loupe_engine::render::{proxy_mesh, Frame, InsideTest, Renderer};
 use loupe_engine::scene::{Proxy, Quality, Scene, STEP_LIMITS};
 use serde::{Deserialize, Serialize};
 
+use super::brush_knob::{self, parse_inside_test, test_name, BrushInfo};
 use super::json::{self, DeviceInfo, HostInfo, SceneInfo};
 use super::plot::{self, ParetoPoint};
 use super::scenarios;
@@ -59,6 +64,9 @@ pub struct SweepArgs {
     /// Jitter settings to try: on, off.
     #[arg(long, value_delimiter = ',', value_parser = parse_on_off)]
     pub jitter: Vec<bool>,
+    /// Brush inside tests to try (erase strokes on a selection): depth, analytic. Not crossed by --grid.
+    #[arg(long, value_delimiter = ',', value_parser = parse_inside_test)]
+    pub brush: Vec<InsideTest>,
     /// Every combination of the knobs instead of one knob at a time.
     #[arg(long)]
     pub grid: bool,
@@ -95,11 +103,16 @@ pub struct Setting {
     pub ert_threshold: f64,
     pub jitter: bool,
     pub size: (u32, u32),
+    /// Brush settings: the inside test of the erase strokes.
+    pub brush: Option<InsideTest>,
 }
 
 impl Setting {
     fn key(&self) -> String {
-        format!("{}|{:?}|{}|{}|{:?}", self.step_voxels, self.proxy, self.ert_threshold, self.jitter, self.size)
+        format!(
+            "{}|{:?}|{}|{}|{:?}|{:?}",
+            self.step_voxels, self.proxy, self.ert_threshold, self.jitter, self.size, self.brush
+        )
     }
 }
 
@@ -118,6 +131,7 @@ pub struct Knobs {
     pub ert: Vec<f64>,
     pub sizes: Vec<(u32, u32)>,
     pub jitter: Vec<bool>,
+    pub brush: Vec<InsideTest>,
 }
 
 impl Knobs {
@@ -154,8 +168,10 @@ impl Knobs {
             ert: a.ert.clone(),
             sizes: a.sizes.clone(),
             jitter: a.jitter.clone(),
+            brush: a.brush.clone(),
         };
-        if k.steps.is_empty() && k.proxies.is_empty() && k.ert.is_empty() && k.sizes.is_empty() && k.jitter.is_empty() {
+        let none = k.steps.is_empty() && k.proxies.is_empty() && k.ert.is_empty() && k.sizes.is_empty();
+        if none && k.jitter.is_empty() && k.brush.is_empty() {
             k.steps = DEFAULT_STEPS.to_vec();
         }
         Ok(k)
@@ -163,9 +179,21 @@ impl Knobs {
 }
 
 /// The settings to run: the base changed one knob at a time, or (`grid`)
-/// every combination of the given knobs.
+/// every combination of the given rendering knobs. The brush's inside test
+/// changes editing, not rendering, so it is always varied alone.
 pub fn settings(base: &Setting, k: &Knobs, grid: bool) -> Vec<Setting> {
+    let mut out = rendering_settings(base, k, grid);
+    for &t in &k.brush {
+        out.push(Setting { knob: "brush".into(), value: test_name(t).into(), brush: Some(t), ..base.clone() });
+    }
+    out
+}
+
+fn rendering_settings(base: &Setting, k: &Knobs, grid: bool) -> Vec<Setting> {
     let mut out = Vec::new();
+    if grid && k.steps.len() + k.proxies.len() + k.ert.len() + k.sizes.len() + k.jitter.len() == 0 {
+        return out;
+    }
     if grid {
         let steps = if k.steps.is_empty() { vec![base.step_voxels] } else { k.steps.clone() };
         let proxies = if k.proxies.is_empty() { vec![base.proxy] } else { k.proxies.clone() };
@@ -192,6 +220,7 @@ pub fn settings(base: &Setting, k: &Knobs, grid: bool) -> Vec<Setting> {
                                 ert_threshold,
                                 jitter,
                                 size,
+                                brush: None,
                             });
                         }
                     }
@@ -337,7 +366,13 @@ pub struct SettingResult {
     /// Per metric (each pass, gpu_frame, cpu_frame), ms over the timed frames.
     pub times: BTreeMap<String, Summary>,
     pub error: ErrorInfo,
+    /// On the Pareto front of its kind: rendering settings by frame time
+    /// and RMSE, brush settings by brush time and position error.
     pub pareto: bool,
+    /// Brush settings: what the strokes measured; `error` is then the image
+    /// against the image of the exactly erased selection.
+    #[serde(default)]
+    pub brush: Option<BrushInfo>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -372,13 +407,14 @@ pub struct SweepFile {
 pub fn csv(f: &SweepFile) -> String {
     let mut s = String::from(
         "knob,value,step_voxels,proxy,vertex_target,proxy_vertices,ert_threshold,jitter,width,height,\
-         gpu_frame_ms,raycast_ms,prepass_ms,cpu_frame_ms,rmse,psnr_db,max_abs,mean_abs,ssim,nonfinite,pareto\n",
+         gpu_frame_ms,raycast_ms,prepass_ms,cpu_frame_ms,rmse,psnr_db,max_abs,mean_abs,ssim,nonfinite,pareto,\
+         inside_test,edit_ms,misclassified_vertices,position_rmse_mm\n",
     );
     for r in &f.settings {
         let t = |m: &str| r.times.get(m).map_or(String::new(), |s| format!("{:.4}", s.median));
         let _ = writeln!(
             s,
-            "{},\"{}\",{},{},{},{},{},{},{},{},{},{},{},{},{:.6e},{},{:.6e},{:.6e},{:.6},{},{}",
+            "{},\"{}\",{},{},{},{},{},{},{},{},{},{},{},{},{:.6e},{},{:.6e},{:.6e},{:.6},{},{},{},{},{},{}",
             r.knob,
             r.value,
             r.step_voxels,
@@ -399,21 +435,50 @@ pub fn csv(f: &SweepFile) -> String {
             r.error.mean_abs,
             r.error.ssim,
             r.error.nonfinite,
-            r.pareto
+            r.pareto,
+            r.brush.as_ref().map_or("", |b| b.inside_test.as_str()),
+            if r.brush.is_some() { t("edit") } else { String::new() },
+            r.brush.as_ref().map_or(String::new(), |b| b.misclassified_vertices.to_string()),
+            r.brush.as_ref().map_or(String::new(), |b| format!("{:.6e}", b.position_rmse_mm)),
         );
     }
     s
 }
 
-/// The time a setting is judged by: the GPU frame if timestamps exist.
+/// The time a setting is judged by: the GPU frame if timestamps exist;
+/// for brush settings, the brush pass.
 fn time_of(r: &SettingResult) -> f64 {
-    r.times.get(json::GPU_FRAME).or_else(|| r.times.get(json::CPU_FRAME)).map_or(f64::NAN, |s| s.median)
+    let metric = if r.brush.is_some() { "edit" } else { json::GPU_FRAME };
+    r.times.get(metric).or_else(|| r.times.get(json::CPU_FRAME)).map_or(f64::NAN, |s| s.median)
+}
+
+/// The error a setting is judged by: RMSE against the reference image; for
+/// brush settings, the moved vertices' distance from their exact places.
+fn error_of(r: &SettingResult) -> f64 {
+    r.brush.as_ref().map_or(r.error.rmse, |b| b.position_rmse_mm)
 }
 
 struct Measured {
     times: BTreeMap<String, Summary>,
     error: ErrorInfo,
     proxy_vertices: usize,
+    brush: Option<BrushInfo>,
+}
+
+/// A frame's error against a reference image of the same size.
+pub fn image_error<C: Channel>(frame: &Frame, reference: &[[C; 4]]) -> Result<ErrorInfo> {
+    let e = reference::compare(&frame.pixels, reference)?;
+    let (w, h) = (frame.width as usize, frame.height as usize);
+    let ssim = ssim(&luminance(&frame.pixels), &luminance(reference), w, h).unwrap_or(f64::NAN);
+    Ok(ErrorInfo {
+        rmse: e.rmse,
+        psnr_db: e.psnr.is_finite().then_some(e.psnr),
+        max_abs: e.max_abs,
+        mean_abs: e.mean_abs,
+        p99_abs: e.p99_abs,
+        ssim,
+        nonfinite: frame.nonfinite_count() as u64,
+    })
 }
 
 fn measure(
@@ -456,21 +521,11 @@ fn measure(
         return Err(e.into());
     }
     let frame = last.context("no frame rendered")?;
-    let e = reference::compare(&frame.pixels, &reference.pixels)?;
-    let (w, h) = (frame.width as usize, frame.height as usize);
-    let ssim = ssim(&luminance(&frame.pixels), &luminance(&reference.pixels), w, h).unwrap_or(f64::NAN);
     Ok(Measured {
         times: series.iter().map(|(k, v)| (k.clone(), summarize(v))).collect(),
-        error: ErrorInfo {
-            rmse: e.rmse,
-            psnr_db: e.psnr.is_finite().then_some(e.psnr),
-            max_abs: e.max_abs,
-            mean_abs: e.mean_abs,
-            p99_abs: e.p99_abs,
-            ssim,
-            nonfinite: frame.nonfinite_count() as u64,
-        },
+        error: image_error(&frame, &reference.pixels)?,
         proxy_vertices: mesh.vertex_count(),
+        brush: None,
     })
 }
 
@@ -492,6 +547,7 @@ pub fn sweep(a: &SweepArgs) -> Result<()> {
         ert_threshold: scene.quality.ert_threshold,
         jitter: scene.quality.jitter,
         size: (scene.width, scene.height),
+        brush: None,
     };
     let list = settings(&base, &knobs, a.grid);
     let finest = list.iter().map(|s| s.step_voxels).fold(f64::INFINITY, f64::min);
@@ -544,13 +600,14 @@ pub fn sweep(a: &SweepArgs) -> Result<()> {
             Proxy::Box => r.proxy == "box",
         };
         proxy
+            && r.brush.is_none()
             && r.step_voxels == base.step_voxels
             && r.ert_threshold == base.ert_threshold
             && r.jitter == base.jitter
             && (r.width, r.height) == base.size
     };
     let mut points: Vec<ParetoPoint> = Vec::new();
-    for r in &file.settings {
+    for r in file.settings.iter().filter(|r| r.brush.is_none()) {
         let (knob, label) =
             if is_base(r) { ("base".to_string(), "base".to_string()) } else { (r.knob.clone(), r.value.clone()) };
         if knob == "base" && points.iter().any(|p| p.knob == "base") {
@@ -558,16 +615,40 @@ pub fn sweep(a: &SweepArgs) -> Result<()> {
         }
         points.push(ParetoPoint { knob, label, time_ms: time_of(r), error: r.error.rmse, on_front: r.pareto });
     }
-    let png = a.out.join("pareto.png");
     let v = file.scene.volume.dims;
-    let title = format!(
-        "{} {}×{}×{}, RMSE vs f64 reference (step {ref_step}) — {}",
-        d.name, v[0], v[1], v[2], file.device.name
-    );
-    match plot::pareto_png(&png, &title, &points, "RMSE against the reference") {
-        Ok(()) => println!("wrote {}", png.display()),
-        // The numbers are written; a missing font should not lose them.
-        Err(e) => eprintln!("loupe sweep: no plot: {e}"),
+    let mut plots = Vec::new();
+    if !points.is_empty() {
+        let title = format!(
+            "{} {}×{}×{}, RMSE vs f64 reference (step {ref_step}) — {}",
+            d.name, v[0], v[1], v[2], file.device.name
+        );
+        let axes = ("GPU frame time, median (ms)", "RMSE against the reference");
+        plots.push((a.out.join("pareto.png"), title, points, axes));
+    }
+    let brush_points: Vec<ParetoPoint> = file
+        .settings
+        .iter()
+        .filter(|r| r.brush.is_some())
+        .map(|r| ParetoPoint {
+            knob: "brush".into(),
+            label: r.value.clone(),
+            time_ms: time_of(r),
+            error: error_of(r),
+            on_front: r.pareto,
+        })
+        .collect();
+    if !brush_points.is_empty() {
+        let title =
+            format!("{} {}×{}×{}, erase strokes vs the exact brush — {}", d.name, v[0], v[1], v[2], file.device.name);
+        let axes = ("brush pass GPU time, median (ms)", "moved vertices' position error, RMS (mm)");
+        plots.push((a.out.join("brush.png"), title, brush_points, axes));
+    }
+    for (png, title, points, (x_desc, y_desc)) in plots {
+        match plot::pareto_png(&png, &title, &points, x_desc, y_desc) {
+            Ok(()) => println!("wrote {}", png.display()),
+            // The numbers are written; a missing font should not lose them.
+            Err(e) => eprintln!("loupe sweep: no plot: {e}"),
+        }
     }
     let nonfinite: u64 = file.settings.iter().map(|r| r.error.nonfinite).sum();
     if nonfinite > 0 {
@@ -603,7 +684,15 @@ fn run_settings(ctx: &Context, scene: &Scene, list: &[Setting], ref_step: f64, a
         sc.proxy = s.proxy;
         (sc.width, sc.height) = s.size;
         bar.set_message(format!("{}={}", s.knob, s.value));
-        if let Entry::Vacant(slot) = references.entry(s.size) {
+        if let Some(test) = s.brush {
+            let m = brush_knob::measure(ctx, &sc, test, a.frames, a.warmup, &bar)
+                .with_context(|| format!("brush setting {}", test_name(test)))?;
+            let vertices = base_mesh.0;
+            measured.insert(
+                s.key(),
+                Measured { times: m.times, error: m.error, proxy_vertices: vertices, brush: Some(m.info) },
+            );
+        } else if let Entry::Vacant(slot) = references.entry(s.size) {
             bar.set_message(format!("reference {}x{}", s.size.0, s.size.1));
             let rq = Quality { step_voxels: ref_step, ert_threshold: 1.0, jitter: false, ..scene.quality };
             let t = Instant::now();
@@ -618,7 +707,9 @@ fn run_settings(ctx: &Context, scene: &Scene, list: &[Setting], ref_step: f64, a
             slot.insert(r);
         }
         let key = s.key();
-        if !measured.contains_key(&key) {
+        if s.brush.is_some() {
+            // Measured above, once per setting.
+        } else if !measured.contains_key(&key) {
             let (_, _, mesh) = mesh_for(&sc);
             let m = measure(ctx, &sc, &mesh, &references[&s.size], a.frames, a.warmup, &bar)?;
             measured.insert(key.clone(), m);
@@ -646,12 +737,17 @@ fn run_settings(ctx: &Context, scene: &Scene, list: &[Setting], ref_step: f64, a
             times: m.times.clone(),
             error: m.error.clone(),
             pareto: false,
+            brush: m.brush.clone(),
         });
     }
     bar.finish_and_clear();
-    let pts: Vec<(f64, f64)> = out.iter().map(|r| (time_of(r), r.error.rmse)).collect();
-    for (r, on) in out.iter_mut().zip(pareto_front(&pts)) {
-        r.pareto = on;
+    // Each kind has its own front: their times and errors measure different things.
+    for brush in [false, true] {
+        let idx: Vec<usize> = (0..out.len()).filter(|&i| out[i].brush.is_some() == brush).collect();
+        let pts: Vec<(f64, f64)> = idx.iter().map(|&i| (time_of(&out[i]), error_of(&out[i]))).collect();
+        for (&i, on) in idx.iter().zip(pareto_front(&pts)) {
+            out[i].pareto = on;
+        }
     }
     Ok((out, (base_mesh.0, base_mesh.1), truncated))
 }
@@ -683,6 +779,22 @@ fn print_table(f: &SweepFile) {
             if r.pareto { "*" } else { "" }
         );
     }
+    for r in &f.settings {
+        if let Some(b) = &r.brush {
+            let edit = r.times.get("edit").map_or(f64::NAN, |s| s.median);
+            println!(
+                "  brush {:<9} edit {edit:.3} ms: {} of {} vertices moved ({} exactly), {} misclassified, \
+                 position error RMS {:.3e} mm, max {:.3e} mm",
+                b.inside_test,
+                b.moved_vertices,
+                b.selection_vertices,
+                b.reference_moved_vertices,
+                b.misclassified_vertices,
+                b.position_rmse_mm,
+                b.position_max_mm
+            );
+        }
+    }
 }
 
 #[cfg(test)]
@@ -699,6 +811,7 @@ mod tests {
             ert_threshold: 0.99,
             jitter: true,
             size: (128, 128),
+            brush: None,
         }
     }
 
@@ -713,6 +826,19 @@ mod tests {
         let g = settings(&base(), &k, true);
         assert_eq!(g.len(), 2);
         assert!(g.iter().all(|x| x.proxy == Proxy::Box && x.ert_threshold == 0.9));
+        // The brush's inside test is varied alone from the base, grid or not.
+        let k = Knobs { steps: vec![1.0], brush: vec![InsideTest::Depth, InsideTest::Analytic], ..Default::default() };
+        for grid in [false, true] {
+            let s = settings(&base(), &k, grid);
+            assert_eq!(s.len(), 3);
+            assert_eq!(
+                (s[1].knob.as_str(), s[1].value.as_str(), s[1].brush),
+                ("brush", "depth", Some(InsideTest::Depth))
+            );
+            assert_eq!(s[2].step_voxels, 0.5);
+            assert!(s[0].brush.is_none() && s[0].key() != s[1].key() && s[1].key() != s[2].key());
+        }
+        assert!(settings(&base(), &Knobs { brush: vec![InsideTest::Depth], ..Default::default() }, true).len() == 1);
     }
 
     #[test]
