@@ -609,3 +609,70 @@ fn sweep_brush_knob_measures_both_inside_tests_against_the_exact_brush() {
     assert!(String::from_utf8_lossy(&bad.stderr).contains("depth or analytic"));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+fn ci_bench(args: &[&str], loupe_bin: bool) -> Output {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../ci/bench");
+    let mut cmd = Command::new("bash");
+    cmd.arg(&script).args(args);
+    if loupe_bin {
+        cmd.env("LOUPE_BIN", env!("CARGO_BIN_EXE_loupe"));
+    }
+    let out = cmd.output().expect("running ci/bench");
+    println!(
+        "$ ci/bench {}\n{}{}",
+        args.join(" "),
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+#[test]
+fn ci_bench_plans_interleaved_blocks_and_gates_on_pooled_blocks() {
+    // The plan: both builds, blocks alternating base/new, then compare.
+    let o = ci_bench(&["HEAD", "--dry-run", "--rounds", "3", "--scenario", "plain"], false);
+    assert!(o.status.success());
+    let plan = String::from_utf8_lossy(&o.stdout);
+    assert!(plan.contains("scenarios plain; 3 blocks of 10 frames"), "{plan}");
+    for line in ["block 0: base new", "block 1: new base", "block 2: base new", "loupe compare out/ci-bench/base"] {
+        assert!(plan.contains(line), "{line} not in {plan}");
+    }
+    assert!(plan.contains("git worktree add --detach"), "{plan}");
+    assert_eq!(ci_bench(&["no-such-commit", "--dry-run"], false).status.code(), Some(2));
+
+    // The compare stage on real blocks: two per side, pooled per side.
+    let dir = tmp("ci-bench");
+    for side in ["base", "new"] {
+        let d = dir.join(side);
+        std::fs::create_dir_all(&d).unwrap();
+        for k in 0..2 {
+            let (out, _) = tiny_bench(&d, &format!("block-{k}"), "32x32x32", &["--scenario", "plain"]);
+            assert!(out.status.success());
+        }
+    }
+    // Same code on both sides: far within a generous threshold, whatever the machine does.
+    let o = ci_bench(&["--compare-only", s(&dir), "--threshold", "900%"], true);
+    assert_eq!(o.status.code(), Some(0));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("compare exit status 0"), "{text}");
+    let table = std::fs::read_to_string(dir.join("compare.md")).unwrap();
+    assert!(table.contains("| phantom | plain | raycast |") && table.contains("| phantom | plain-box |"), "{table}");
+
+    // A new side twice as slow fails the gate; a changed scene is refused.
+    let template = read_json(&dir.join("base/block-0.json"));
+    let slow = dir.join("slow");
+    std::fs::create_dir_all(slow.join("base")).unwrap();
+    std::fs::create_dir_all(slow.join("new")).unwrap();
+    let write = |p: PathBuf, v: &Value| std::fs::write(p, serde_json::to_string(v).unwrap()).unwrap();
+    write(slow.join("base/a.json"), &synthetic(&template, &frames(4, 20, 10.0)));
+    write(slow.join("new/a.json"), &synthetic(&template, &frames(5, 10, 20.0)));
+    write(slow.join("new/b.json"), &synthetic(&template, &frames(6, 10, 20.0)));
+    let o = ci_bench(&["--compare-only", s(&slow)], true);
+    assert_eq!(o.status.code(), Some(1), "a 2× slowdown must fail the gate");
+    let (_, other) = tiny_bench(&slow, "other", "16x16x16", &["--scenario", "plain"]);
+    std::fs::rename(&other, slow.join("new/c.json")).unwrap();
+    let o = ci_bench(&["--compare-only", s(&slow)], true);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("cannot pool"), "blocks of one side with other scenes");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -9,7 +9,8 @@
 //! 1 + threshold (it matters); **faster** symmetrically; **same** otherwise.
 //! Exit status: 1 when any metric is slower, 0 otherwise, 2 on bad input
 //! (unreadable files, other schemas, different scenes or devices without
-//! `--force`, nothing in common).
+//! `--force`, nothing in common). BASE or NEW may be a folder of results
+//! of one build (ci/bench's blocks), whose frames are pooled first.
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -19,13 +20,14 @@ use serde_json::Value;
 
 use super::json::{self, BenchFile, ScenarioResult};
 use super::plot::{self, HistoryPoint, Series};
+use super::pool::{self, LoadError, PoolError};
 use super::stats::{bootstrap_ratio_ci, mann_whitney, median, seed_for, CONFIDENCE, RESAMPLES};
 
 #[derive(clap::Args, Debug)]
 pub struct CompareArgs {
-    /// The base result (schema loupe-bench/1).
+    /// The base result (schema loupe-bench/1), or a folder of results of one build, pooled.
     pub base: Option<PathBuf>,
-    /// The new result.
+    /// The new result, or a folder of results of one build, pooled.
     pub new: Option<PathBuf>,
     /// A change smaller than this is "same": "3%" or a fraction "0.03".
     #[arg(long, default_value = "5%", value_parser = parse_threshold)]
@@ -106,6 +108,8 @@ pub struct Row {
 pub enum CompareError {
     #[error(transparent)]
     Schema(#[from] json::SchemaError),
+    #[error(transparent)]
+    Pool(#[from] PoolError),
     #[error(
         "the runs are on different devices: base {base}, new {new} (timings do not compare; --force to compare anyway)"
     )]
@@ -310,8 +314,8 @@ pub fn markdown_table(rows: &[Row], threshold: f64) -> String {
 
 fn two_runs(args: &CompareArgs, base: &Path, new: &Path) -> Result<i32, CompareError> {
     let (bn, nn) = (base.display().to_string(), new.display().to_string());
-    let b = json::load(base)?;
-    let n = json::load(new)?;
+    let b = load_run(base)?;
+    let n = load_run(new)?;
     let rows = compare_runs(&b, &n, (&bn, &nn), args.threshold, args.force)?;
     println!(
         "base {bn} (commit {}), new {nn} (commit {}), threshold {:.1} %",
@@ -340,6 +344,18 @@ fn two_runs(args: &CompareArgs, base: &Path, new: &Path) -> Result<i32, CompareE
     } else {
         println!("slower beyond {:.1} %: {}", args.threshold * 100.0, slower.join(", "));
         Ok(1)
+    }
+}
+
+/// A result file, or a folder of them pooled.
+fn load_run(path: &Path) -> Result<BenchFile, CompareError> {
+    if path.is_dir() {
+        pool::load_dir(path).map_err(|e| match e {
+            LoadError::Schema(e) => CompareError::Schema(e),
+            LoadError::Pool(e) => CompareError::Pool(e),
+        })
+    } else {
+        Ok(json::load(path)?)
     }
 }
 
@@ -436,7 +452,7 @@ fn dispatch(args: &CompareArgs) -> Result<i32, CompareError> {
         (Some(dir), None, None) => history(args, dir),
         (None, Some(b), Some(n)) => two_runs(args, b, n),
         _ => Err(CompareError::Usage(
-            "expected two result files (loupe compare BASE.json NEW.json) or --history DIR".into(),
+            "expected two results (loupe compare BASE.json NEW.json, each a file or a folder of one build's results) or --history DIR".into(),
         )),
     }
 }

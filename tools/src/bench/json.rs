@@ -11,7 +11,7 @@ use loupe_engine::scene::{Mode, Projection, Proxy, Scene};
 use loupe_engine::volume::Voxels;
 use serde::{Deserialize, Serialize};
 
-use super::stats::{summarize, RatioStats, Summary};
+use super::stats::{paired_ratio, seed_for, summarize, RatioStats, Summary};
 
 /// The string stored under `schema`.
 pub const SCHEMA: &str = "loupe-bench/1";
@@ -147,6 +147,28 @@ pub struct Group {
     /// from before the roofline existed.
     #[serde(default)]
     pub efficiency: BTreeMap<String, RatioStats>,
+}
+
+/// Every variant's ratio to its base, per metric both have, paired by
+/// round (the seeds depend on the names only, so a file reproduces them).
+pub fn ratios_of(dataset: &str, results: &[ScenarioResult]) -> BTreeMap<String, BTreeMap<String, RatioStats>> {
+    let mut ratios = BTreeMap::new();
+    for v in results {
+        let Some(base) = v.base.as_ref().and_then(|b| results.iter().find(|r| &r.scenario == b)) else { continue };
+        let name = format!("{}/{}", v.scenario, base.scenario);
+        let per_metric: BTreeMap<_, _> = metric_names(&v.passes)
+            .into_iter()
+            .filter(|m| base.metrics.contains_key(m))
+            .filter_map(|m| {
+                paired_ratio(&v.series(&m), &base.series(&m), seed_for(&format!("{dataset}:{name}:{m}")))
+                    .map(|s| (m, s))
+            })
+            .collect();
+        if !per_metric.is_empty() {
+            ratios.insert(name, per_metric);
+        }
+    }
+    ratios
 }
 
 impl Group {

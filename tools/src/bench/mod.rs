@@ -1,7 +1,8 @@
 //! Measurement: `loupe bench` (named scenarios, per-pass GPU times, JSON
-//! schema `loupe-bench/1`, Chrome traces), `loupe compare` (two runs, or a
-//! folder of runs over time) and `loupe sweep` (quality knobs against the
-//! f64 reference, with a Pareto plot).
+//! schema `loupe-bench/1`, Chrome traces), `loupe compare` (two runs, each
+//! a file or a pooled folder of blocks, or a folder of runs over time) and
+//! `loupe sweep` (quality knobs against the f64 reference, with a Pareto
+//! plot).
 //!
 //! Claims about speed are ratios measured in one run: a variant scenario
 //! and its base take turns frame by frame (A B A B …), so the machine's
@@ -11,6 +12,7 @@ pub mod brush_knob;
 pub mod compare;
 pub mod json;
 pub mod plot;
+pub mod pool;
 pub mod scenarios;
 pub mod stats;
 pub mod sweep;
@@ -30,7 +32,6 @@ pub use sweep::SweepArgs;
 
 use json::{BenchFile, DeviceInfo, FrameRecord, Group, HostInfo, ScenarioResult, SceneInfo, Settings, Skipped};
 use scenarios::{DatasetOptions, GroupPlan, Scenario, Workload};
-use stats::{paired_ratio, seed_for};
 
 /// Frames per scenario when neither `--frames` nor `--time` is given.
 pub const DEFAULT_FRAMES: u32 = 30;
@@ -338,22 +339,7 @@ fn run_group(
             metrics,
         });
     }
-    let mut ratios = BTreeMap::new();
-    for v in &results {
-        let Some(base) = v.base.as_ref().and_then(|b| results.iter().find(|r| &r.scenario == b)) else { continue };
-        let name = format!("{}/{}", v.scenario, base.scenario);
-        let per_metric: BTreeMap<_, _> = json::metric_names(&v.passes)
-            .into_iter()
-            .filter(|m| base.metrics.contains_key(m))
-            .filter_map(|m| {
-                paired_ratio(&v.series(&m), &base.series(&m), seed_for(&format!("{dataset}:{name}:{m}")))
-                    .map(|s| (m, s))
-            })
-            .collect();
-        if !per_metric.is_empty() {
-            ratios.insert(name, per_metric);
-        }
-    }
+    let ratios = json::ratios_of(dataset, &results);
     let mut group = Group {
         dataset: dataset.into(),
         members: names.iter().map(|s| s.to_string()).collect(),
