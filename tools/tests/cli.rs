@@ -146,6 +146,7 @@ fn check_schema(v: &Value) {
                 ("rounds", "number"),
                 ("results", "array"),
                 ("ratios", "object"),
+                ("efficiency", "object"),
             ],
             &at,
         );
@@ -279,6 +280,10 @@ fn check_schema(v: &Value) {
                 assert!(lo <= r["median"].as_f64().unwrap() && r["median"].as_f64().unwrap() <= hi, "{name}.{m}: {r}");
             }
         }
+        // The efficiency is the roofline's raycast ratio to its base's.
+        for (base, e) in group["efficiency"].as_object().unwrap() {
+            assert_eq!(e, &group["ratios"][format!("roofline/{base}")]["raycast"], "{at}.efficiency.{base}");
+        }
     }
 }
 
@@ -336,19 +341,45 @@ fn bench_writes_a_result_that_follows_the_schema_and_a_trace() {
 }
 
 #[test]
-fn unknown_and_not_yet_available_scenarios_are_named() {
-    let out = loupe(&["bench", "--scenario", "roofline", "--phantom-dims", "8x8x8"]);
+fn unknown_scenarios_are_named_and_every_listed_one_exists() {
+    let out = loupe(&["bench", "--scenario", "rooflines", "--phantom-dims", "8x8x8"]);
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("unknown or not yet available scenario") && err.contains("fetch-and-lookup"), "{err}");
-    assert!(err.contains("available: plain, plain-box, lens"), "{err}");
+    assert!(err.contains("unknown or not yet available scenario") && err.contains("no scenario of that name"), "{err}");
+    assert!(err.contains("available: plain, plain-box, lens") && err.contains("roofline"), "{err}");
     let help = loupe(&["bench", "--help"]);
     let text = String::from_utf8_lossy(&help.stdout);
-    assert!(text.contains("Not yet available") && text.contains("roofline") && text.contains("edit-30k"), "{text}");
+    assert!(!text.contains("Not yet available") && text.contains("roofline") && text.contains("edit-30k"), "{text}");
 }
 
 #[test]
-fn builtin_dissertation_runs_what_exists_and_lists_the_rest() {
+fn roofline_marches_the_raycasts_samples_and_states_the_efficiency() {
+    let dir = tmp("roofline");
+    let (out, json) = tiny_bench(&dir, "r", "32x32x32", &["--scenario", "roofline"]);
+    assert!(out.status.success());
+    let v = read_json(&json);
+    check_schema(&v);
+    assert_eq!(v["validation_messages"], json!([]));
+    let g = &v["groups"][0];
+    assert_eq!(g["members"], json!(["plain", "roofline", "plain-box"]));
+    let r = &g["results"][1];
+    assert_eq!(r["base"], "plain");
+    // Early termination included, the roofline took exactly the samples
+    // the segmented raycast takes for these rays.
+    let (raycast, roofline) = (&r["params"]["raycast_samples"], &r["params"]["roofline_samples"]);
+    assert!(raycast.as_u64().unwrap() > 1000, "{raycast}");
+    assert_eq!(raycast, roofline);
+    let e = &g["efficiency"]["plain"];
+    assert_eq!(e["per_pair"].as_array().unwrap().len(), 3);
+    assert!(e["median"].as_f64().unwrap() > 0.0, "{e}");
+    assert_eq!(g["efficiency"].as_object().unwrap().len(), 1, "only plain has its roofline in the run");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("efficiency (roofline / raycast)") && text.contains("Msamples/s"), "{text}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn builtin_dissertation_runs_every_scenario_with_the_efficiency() {
     let dir = tmp("builtin");
     let json = dir.join("d.json");
     let out = loupe(&[
@@ -371,17 +402,23 @@ fn builtin_dissertation_runs_what_exists_and_lists_the_rest() {
     assert!(out.status.success());
     let v = read_json(&json);
     check_schema(&v);
-    let skipped: Vec<&str> = v["skipped"].as_array().unwrap().iter().map(|x| x["scenario"].as_str().unwrap()).collect();
-    assert!(skipped.contains(&"roofline"), "{skipped:?}");
-    for name in ["lens", "regions-3", "branching-8", "mask-1", "edit-8k", "brush-large"] {
-        assert!(!skipped.contains(&name), "{name} in {skipped:?}");
-    }
+    assert_eq!(v["skipped"], json!([]), "every dissertation scenario exists");
     let members = v["groups"][0]["members"].as_array().unwrap();
-    for name in
-        ["plain", "plain-box", "lens", "regions-3", "regions-8", "branching-1", "mask-8", "edit-95k", "brush-small"]
-    {
+    for name in [
+        "plain",
+        "plain-box",
+        "lens",
+        "regions-3",
+        "regions-8",
+        "branching-1",
+        "mask-8",
+        "edit-95k",
+        "brush-small",
+        "roofline",
+    ] {
         assert!(members.contains(&json!(name)), "{name} not run: {members:?}");
     }
+    assert!(v["groups"][0]["efficiency"]["plain"]["median"].is_number());
     assert_eq!(v["settings"]["builtin"], "dissertation");
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -411,8 +448,8 @@ fn synthetic(template: &Value, raycast: &[f64]) -> Value {
     });
     res["nonfinite_pixels"] = json!(0);
     let scenario = res["scenario"].clone();
-    v["groups"] =
-        json!([{"dataset": "phantom", "members": [scenario], "rounds": raycast.len(), "results": [res], "ratios": {}}]);
+    v["groups"] = json!([{"dataset": "phantom", "members": [scenario], "rounds": raycast.len(), "results": [res],
+        "ratios": {}, "efficiency": {}}]);
     v
 }
 
@@ -523,5 +560,119 @@ fn sweep_error_falls_as_the_step_shrinks() {
     let bad = loupe(&["sweep", "--steps", "0", "--out", s(&dir)]);
     assert!(!bad.status.success());
     assert!(String::from_utf8_lossy(&bad.stderr).contains("--steps"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn sweep_brush_knob_measures_both_inside_tests_against_the_exact_brush() {
+    let dir = tmp("sweep-brush");
+    let out = loupe(&[
+        "sweep",
+        "--phantom-dims",
+        "32x32x32",
+        "--size",
+        "32x32",
+        "--brush",
+        "depth,analytic",
+        "--frames",
+        "2",
+        "--warmup",
+        "1",
+        "--out",
+        s(&dir),
+    ]);
+    assert!(out.status.success());
+    let v = read_json(&dir.join("sweep.json"));
+    let settings = v["settings"].as_array().unwrap();
+    assert_eq!(settings.len(), 2);
+    let (depth, analytic) = (&settings[0]["brush"], &settings[1]["brush"]);
+    assert_eq!((depth["inside_test"].as_str(), analytic["inside_test"].as_str()), (Some("depth"), Some("analytic")));
+    for (x, b) in settings.iter().zip([depth, analytic]) {
+        assert_eq!(b["strokes"], 3);
+        assert!(b["reference_moved_vertices"].as_u64().unwrap() > 10, "the strokes erase something: {b}");
+        assert!(x["times"]["edit"]["n"] == 2 && x["times"]["edit"]["median"].as_f64().unwrap() >= 0.0);
+        assert_eq!(x["error"]["nonfinite"], 0);
+    }
+    // The analytic test is the exact brush up to f32 rounding; the depth
+    // image (one pixel's accuracy at 32×32) misplaces the boundary.
+    assert_eq!(analytic["misclassified_vertices"], 0, "{analytic}");
+    assert!(analytic["position_max_mm"].as_f64().unwrap() < 0.05, "{analytic}");
+    assert!(depth["position_rmse_mm"].as_f64().unwrap() > 10.0 * analytic["position_rmse_mm"].as_f64().unwrap());
+    assert!(settings[1]["error"]["rmse"].as_f64().unwrap() < settings[0]["error"]["rmse"].as_f64().unwrap());
+    let csv = std::fs::read_to_string(dir.join("sweep.csv")).unwrap();
+    assert!(csv.lines().next().unwrap().ends_with("inside_test,edit_ms,misclassified_vertices,position_rmse_mm"));
+    assert!(csv.lines().nth(2).unwrap().contains(",analytic,"), "{csv}");
+    assert!(std::fs::metadata(dir.join("brush.png")).unwrap().len() > 1000);
+    assert!(!dir.join("pareto.png").exists(), "no rendering setting, no rendering plot");
+    let bad = loupe(&["sweep", "--brush", "exact", "--out", s(&dir)]);
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("depth or analytic"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+fn ci_bench(args: &[&str], loupe_bin: bool) -> Output {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../ci/bench");
+    let mut cmd = Command::new("bash");
+    cmd.arg(&script).args(args);
+    if loupe_bin {
+        cmd.env("LOUPE_BIN", env!("CARGO_BIN_EXE_loupe"));
+    }
+    let out = cmd.output().expect("running ci/bench");
+    println!(
+        "$ ci/bench {}\n{}{}",
+        args.join(" "),
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+#[test]
+fn ci_bench_plans_interleaved_blocks_and_gates_on_pooled_blocks() {
+    // The plan: both builds, blocks alternating base/new, then compare.
+    let o = ci_bench(&["HEAD", "--dry-run", "--rounds", "3", "--scenario", "plain"], false);
+    assert!(o.status.success());
+    let plan = String::from_utf8_lossy(&o.stdout);
+    assert!(plan.contains("scenarios plain; 3 blocks of 10 frames"), "{plan}");
+    for line in ["block 0: base new", "block 1: new base", "block 2: base new", "loupe compare out/ci-bench/base"] {
+        assert!(plan.contains(line), "{line} not in {plan}");
+    }
+    assert!(plan.contains("git worktree add --detach"), "{plan}");
+    assert_eq!(ci_bench(&["no-such-commit", "--dry-run"], false).status.code(), Some(2));
+
+    // The compare stage on real blocks: two per side, pooled per side.
+    let dir = tmp("ci-bench");
+    for side in ["base", "new"] {
+        let d = dir.join(side);
+        std::fs::create_dir_all(&d).unwrap();
+        for k in 0..2 {
+            let (out, _) = tiny_bench(&d, &format!("block-{k}"), "32x32x32", &["--scenario", "plain"]);
+            assert!(out.status.success());
+        }
+    }
+    // Same code on both sides: far within a generous threshold, whatever the machine does.
+    let o = ci_bench(&["--compare-only", s(&dir), "--threshold", "900%"], true);
+    assert_eq!(o.status.code(), Some(0));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("compare exit status 0"), "{text}");
+    let table = std::fs::read_to_string(dir.join("compare.md")).unwrap();
+    assert!(table.contains("| phantom | plain | raycast |") && table.contains("| phantom | plain-box |"), "{table}");
+
+    // A new side twice as slow fails the gate; a changed scene is refused.
+    let template = read_json(&dir.join("base/block-0.json"));
+    let slow = dir.join("slow");
+    std::fs::create_dir_all(slow.join("base")).unwrap();
+    std::fs::create_dir_all(slow.join("new")).unwrap();
+    let write = |p: PathBuf, v: &Value| std::fs::write(p, serde_json::to_string(v).unwrap()).unwrap();
+    write(slow.join("base/a.json"), &synthetic(&template, &frames(4, 20, 10.0)));
+    write(slow.join("new/a.json"), &synthetic(&template, &frames(5, 10, 20.0)));
+    write(slow.join("new/b.json"), &synthetic(&template, &frames(6, 10, 20.0)));
+    let o = ci_bench(&["--compare-only", s(&slow)], true);
+    assert_eq!(o.status.code(), Some(1), "a 2× slowdown must fail the gate");
+    let (_, other) = tiny_bench(&slow, "other", "16x16x16", &["--scenario", "plain"]);
+    std::fs::rename(&other, slow.join("new/c.json")).unwrap();
+    let o = ci_bench(&["--compare-only", s(&slow)], true);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("cannot pool"), "blocks of one side with other scenes");
     let _ = std::fs::remove_dir_all(&dir);
 }
