@@ -168,14 +168,19 @@ void main() {
     vec2 iv[MAX_REGIONS];
     float ends[2 * MAX_REGIONS];
     int count = 0;
+    // A selection whose kept mesh is the context's proxy reads the kept
+    // surface (its nearest face) from the context's layer.
+    vec4 context_layer = texelFetch(layers, ivec3(px, REGIONS - 1), 0);
     for (int r = 0; r < REGIONS; r++) {
         vec4 l = texelFetch(layers, ivec3(px, r), 0);
         iv[r] = vec2(1.0, 0.0);
         float entry;
         float exit;
-        if (frame.region_info[r].z == 1) {
+        int kind = frame.region_info[r].z;
+        if (kind == 1 || kind == 2) {
             // A selection: from the kept mesh's surface to the deformed one's.
-            entry = max(l.r, near);
+            float kept = kind == 2 ? min(context_layer.r, context_layer.g) : l.r;
+            entry = max(kept, near);
             exit = l.g < FAR_T ? l.g : -FAR_T;
         } else {
             if (l.a < 0.0) {

@@ -131,6 +131,7 @@ fn both_inside_tests_match_the_reference() {
     let mut moved = Vec::new();
     for test in [InsideTest::Analytic, InsideTest::Depth] {
         let mut r = Renderer::for_scene(ctx, &scene, &|_, _| {}).unwrap();
+        assert_eq!(r.selection_shares_proxy(0), Some(false), "a 16k selection over an 8k proxy draws its own");
         let report = r.apply_stroke(ctx, 0, std::slice::from_ref(&brush), &scene.camera, test).unwrap();
         let frame = render(ctx, &mut r, &scene);
         let (edited, n) = error_where_edited(&frame, &before, &after);
@@ -203,6 +204,8 @@ fn undo_redo_undo_returns_the_exact_buffer() {
     let ctx = v.ctx();
     let scene = sized_scene(48, 48, vec![Selection::erase("erased", 8000)], vec![]);
     let mut r = Renderer::for_scene(ctx, &scene, &|_, _| {}).unwrap();
+    // The selection is built on the proxy hull itself (8000 vertices both).
+    assert_eq!(r.selection_shares_proxy(0), Some(true));
     let mut log = UndoLog::new(1 << 20);
     let original = r.selection_positions(0).unwrap();
     let before = render(ctx, &mut r, &scene);

@@ -403,8 +403,12 @@ fn builtin_dissertation_runs_every_scenario_with_the_efficiency() {
     let v = read_json(&json);
     check_schema(&v);
     assert_eq!(v["skipped"], json!([]), "every dissertation scenario exists");
-    let members = v["groups"][0]["members"].as_array().unwrap();
+    // The edit scenarios run in groups of their own, with plain at their
+    // proxy's vertex count as the base.
+    let members: Vec<Value> =
+        v["groups"].as_array().unwrap().iter().flat_map(|g| g["members"].as_array().unwrap().clone()).collect();
     for name in [
+        "plain-95k",
         "plain",
         "plain-box",
         "lens",

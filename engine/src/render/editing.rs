@@ -84,6 +84,13 @@ impl Renderer {
         self.regions[i].desc.deformed.as_ref().map(|d| d.mode)
     }
 
+    /// Whether a selection's kept mesh is the context's proxy (then the
+    /// pre-pass draws only its deformable copy).
+    pub fn selection_shares_proxy(&self, selection: usize) -> Option<bool> {
+        let i = self.selection_region(selection).ok()?;
+        Some(self.regions[i].kept_shared)
+    }
+
     /// The kept (original) mesh of a selection, in its own space.
     pub fn selection_mesh(&self, selection: usize) -> Option<&Mesh> {
         let i = self.selection_region(selection).ok()?;

@@ -135,8 +135,10 @@ pub struct RegionParams<'a> {
     pub lens: Option<&'a Lens>,
     /// First plane and plane count in the planes buffer (convex lenses).
     pub planes: (i32, i32),
-    /// A selection: its interval is [kept surface, deformed surface].
-    pub selection: bool,
+    /// 0: not a selection; 1: a selection, its interval [kept surface,
+    /// deformed surface] from its own layer; 2: one whose kept mesh is the
+    /// context's proxy, so the kept surface is read from the context's layer.
+    pub selection: i32,
 }
 
 /// Everything the raycast needs to know about one frame. The step is in
@@ -175,7 +177,7 @@ pub fn frame_uniforms(
         u.region_mip[r] = [map.scale as f32, map.offset as f32, lo as f32, (1.0 / w) as f32];
         let light = reg.shading.unwrap_or_default();
         u.region_light[r] = [light.ambient as f32, light.diffuse as f32, light.specular as f32, light.shininess as f32];
-        u.region_info[r] = [reg.dataset as i32, reg.shading.is_some() as i32, reg.selection as i32, 0];
+        u.region_info[r] = [reg.dataset as i32, reg.shading.is_some() as i32, reg.selection, 0];
         if let Some(lens) = reg.lens {
             let local_from_view = lens.to_patient().inverse() * patient_from_view;
             u.region_view_to_local[r] = f32m(local_from_view);

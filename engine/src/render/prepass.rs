@@ -56,7 +56,8 @@ pub struct PrepassDraw<'a> {
     /// A 2D view of this region's layer.
     pub layer_view: vk::ImageView,
     /// 0: a region's mesh; 1: a selection's kept mesh; 2: its deformed mesh
-    /// (drawn into the same layer as the kept one, without clearing it).
+    /// (drawn into the same layer as the kept one, if that is drawn,
+    /// without clearing it).
     pub role: u32,
     /// Vertex positions to draw instead of the mesh's own (a deformed mesh
     /// shares its kept mesh's indices).
@@ -144,8 +145,13 @@ impl PrePass {
                 vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
             ),
         );
+        let mut previous: Option<vk::ImageView> = None;
         for draw in io.draws {
-            if draw.role == 2 {
+            // A layer's first draw clears it; a later one (a selection's
+            // deformed mesh after its kept one) blends into it.
+            let first = previous != Some(draw.layer_view);
+            previous = Some(draw.layer_view);
+            if !first {
                 // The deformed mesh blends into what the kept mesh just wrote.
                 image_barrier(
                     ctx,
@@ -167,7 +173,7 @@ impl PrePass {
             let attachments = [vk::RenderingAttachmentInfo::default()
                 .image_view(draw.layer_view)
                 .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
-                .load_op(if draw.role == 2 { vk::AttachmentLoadOp::LOAD } else { vk::AttachmentLoadOp::CLEAR })
+                .load_op(if first { vk::AttachmentLoadOp::CLEAR } else { vk::AttachmentLoadOp::LOAD })
                 .store_op(vk::AttachmentStoreOp::STORE)
                 .clear_value(vk::ClearValue { color: vk::ClearColorValue { float32: [FAR_T, FAR_T, FAR_T, -FAR_T] } })];
             let area = vk::Rect2D {

@@ -212,6 +212,10 @@ pub(super) struct RegionGpu {
     /// A selection's deformable positions: vertex input to the pre-pass,
     /// storage for the brush, host-visible for undo and saved states.
     pub(super) deformed: Option<Buffer>,
+    /// A selection whose kept mesh is the context's proxy: the pre-pass
+    /// draws only its deformed mesh, and the raycast reads the kept surface
+    /// from the context's layer.
+    pub(super) kept_shared: bool,
     layer_view: vk::ImageView,
     planes: (i32, i32),
     /// Corners of the mesh's bounding box in mesh space.
@@ -500,15 +504,29 @@ impl Renderer {
         let (readback, uniforms, planes_buf) = (nextb(), nextb(), nextb());
         let deformed: Vec<Option<Buffer>> =
             deformed.into_iter().map(|has| if has { Some(nextb()) } else { None }).collect();
+        // A selection built on the context's own proxy hull (the same mesh)
+        // need not draw its kept copy: the context's layer has its surface.
+        let context = regions.last().expect("at least the context");
+        let shared: Vec<bool> = regions
+            .iter()
+            .map(|r| {
+                r.deformed.is_some()
+                    && context.deformed.is_none()
+                    && r.mesh_to_patient == context.mesh_to_patient
+                    && r.mesh.indices == context.mesh.indices
+                    && r.mesh.positions == context.mesh.positions
+            })
+            .collect();
         let regions = regions
             .into_iter()
             .zip(std::mem::take(&mut partial.meshes))
             .zip(std::mem::take(&mut partial.views))
             .zip(ranges)
             .zip(deformed)
-            .map(|((((desc, buffers), layer_view), planes), deformed)| {
+            .zip(shared)
+            .map(|(((((desc, buffers), layer_view), planes), deformed), kept_shared)| {
                 let corners = mesh_corners(&desc.mesh);
-                RegionGpu { desc, buffers, deformed, layer_view, planes, corners }
+                RegionGpu { desc, buffers, deformed, kept_shared, layer_view, planes, corners }
             })
             .collect();
         let r = Renderer {
@@ -744,7 +762,11 @@ impl Renderer {
                 shading: if i == last { quality.shading } else { r.desc.shading },
                 lens: r.desc.lens.as_ref(),
                 planes: r.planes,
-                selection: r.deformed.is_some(),
+                selection: match (&r.deformed, r.kept_shared) {
+                    (None, _) => 0,
+                    (Some(_), false) => 1,
+                    (Some(_), true) => 2,
+                },
             })
             .collect();
         let dparams: Vec<DatasetParams> =
@@ -794,7 +816,9 @@ impl Renderer {
             match &r.deformed {
                 None => draws.push(draw(0, None)),
                 Some(b) => {
-                    draws.push(draw(1, None));
+                    if !r.kept_shared {
+                        draws.push(draw(1, None));
+                    }
                     draws.push(draw(2, Some(b.raw)));
                 }
             }

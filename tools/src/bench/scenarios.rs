@@ -145,30 +145,58 @@ pub const SCENARIOS: &[Scenario] = &[
         build: build_roofline,
     },
     Scenario {
+        name: "plain-8k",
+        base: None,
+        about: "plain raycasting inside a 7800-vertex proxy hull (the base of edit-8k)",
+        with_base: false,
+        build: |c, s, p| build_plain(c, with_hull(s, 7800), p),
+    },
+    Scenario {
+        name: "plain-30k",
+        base: None,
+        about: "plain raycasting inside a 30218-vertex proxy hull (the base of edit-30k)",
+        with_base: false,
+        build: |c, s, p| build_plain(c, with_hull(s, 30218), p),
+    },
+    Scenario {
+        name: "plain-59k",
+        base: None,
+        about: "plain raycasting inside a 59042-vertex proxy hull (the base of edit-59k)",
+        with_base: false,
+        build: |c, s, p| build_plain(c, with_hull(s, 59042), p),
+    },
+    Scenario {
+        name: "plain-95k",
+        base: None,
+        about: "plain raycasting inside a 95000-vertex proxy hull (the base of edit-95k)",
+        with_base: false,
+        build: |c, s, p| build_plain(c, with_hull(s, 95000), p),
+    },
+    Scenario {
         name: "edit-8k",
-        base: Some("plain"),
-        about: "editing: every frame a medium brush carves along a path on a 7800-vertex selection mesh pair, then the frame renders (the selection shows the context's transfer function, so the image and its raycast work are plain's)",
+        base: Some("plain-8k"),
+        about: "editing on a 7800-vertex proxy hull: every frame a medium brush carves along a path on the selection built on it, then the frame renders (the selection shows the context's transfer function, so the image is plain-8k's)",
         with_base: false,
         build: |c, s, p| build_edit(c, s, p, 7800, 0.2),
     },
     Scenario {
         name: "edit-30k",
-        base: Some("plain"),
-        about: "editing: every frame a medium brush carves along a path on a 30218-vertex selection mesh pair, then the frame renders (the selection shows the context's transfer function, so the image and its raycast work are plain's)",
+        base: Some("plain-30k"),
+        about: "editing on a 30218-vertex proxy hull: every frame a medium brush carves along a path on the selection built on it, then the frame renders (the selection shows the context's transfer function, so the image is plain-30k's)",
         with_base: false,
         build: |c, s, p| build_edit(c, s, p, 30218, 0.2),
     },
     Scenario {
         name: "edit-59k",
-        base: Some("plain"),
-        about: "editing: every frame a medium brush carves along a path on a 59042-vertex selection mesh pair, then the frame renders (the selection shows the context's transfer function, so the image and its raycast work are plain's)",
+        base: Some("plain-59k"),
+        about: "editing on a 59042-vertex proxy hull: every frame a medium brush carves along a path on the selection built on it, then the frame renders (the selection shows the context's transfer function, so the image is plain-59k's)",
         with_base: false,
         build: |c, s, p| build_edit(c, s, p, 59042, 0.2),
     },
     Scenario {
         name: "edit-95k",
-        base: Some("plain"),
-        about: "editing: every frame a medium brush carves along a path on a 95000-vertex selection mesh pair, then the frame renders (the selection shows the context's transfer function, so the image and its raycast work are plain's)",
+        base: Some("plain-95k"),
+        about: "editing on a 95000-vertex proxy hull: every frame a medium brush carves along a path on the selection built on it, then the frame renders (the selection shows the context's transfer function, so the image is plain-95k's)",
         with_base: false,
         build: |c, s, p| build_edit(c, s, p, 95000, 0.2),
     },
@@ -467,6 +495,12 @@ impl Workload for Plain {
 }
 
 /// Builds the plain renderer for `scene` as it is.
+/// The scene with its proxy hull at a vertex budget.
+fn with_hull(mut scene: Scene, vertices: u32) -> Scene {
+    scene.proxy = Proxy::Hull { vertices };
+    scene
+}
+
 pub fn build_plain(ctx: &Context, scene: Scene, progress: &dyn Fn(u64, u64)) -> Result<Built, GpuError> {
     let mesh = proxy_mesh(&scene, progress);
     let renderer =
@@ -520,15 +554,16 @@ pub fn build_regions(
     Ok(Built { proxy_size: (proxy.vertex_count(), proxy.triangle_count()), params, workload, scene })
 }
 
-/// Editing while rendering: a selection (the kept hull and its deformable
-/// copy, both of `vertices` vertices, above the context) brushed every
-/// frame by a sphere of radius `radius_frac` × the volume's smallest
-/// extent, moving along a line across the front of the volume; the brush
-/// pass's GPU time is the frame's `edit`. The selection shows the context's
-/// own transfer function, so the image stays plain's and the ratio to
-/// `plain` is the cost of editing itself (the brush pass, two more meshes
-/// in the pre-pass, one more layer in the raycast), not of what an erase
-/// would expose (deeper rays through the interior).
+/// Editing while rendering, on a proxy hull of `vertices` vertices: a
+/// selection built on that hull (its kept copy is the proxy itself, so the
+/// pre-pass draws only the deformable copy) brushed every frame by a sphere
+/// of radius `radius_frac` × the volume's smallest extent, moving along a
+/// line across the front of the volume; the brush pass's GPU time is the
+/// frame's `edit`. The selection shows the context's own transfer
+/// function, so the image stays plain-N's and the ratio to it is the cost
+/// of editing itself (the brush pass, the deformable mesh in the pre-pass,
+/// one more layer in the raycast), not of what an erase would expose
+/// (deeper rays through the interior).
 pub fn build_edit(
     ctx: &Context,
     scene: Scene,
@@ -536,7 +571,9 @@ pub fn build_edit(
     vertices: u32,
     radius_frac: f64,
 ) -> Result<Built, GpuError> {
-    let mut scene = scene;
+    // The selection is built on the proxy hull itself (the kept copy is
+    // the proxy), as in the dissertation, so plain-N is the fair base.
+    let mut scene = with_hull(scene, vertices);
     scene.selections.insert(
         0,
         Selection {
@@ -559,6 +596,7 @@ pub fn build_edit(
     let start = scene.volume.center() - forward * (extent.dot(forward.abs()) * 0.45);
     let mut params = BTreeMap::new();
     params.insert("selection_vertices".into(), serde_json::json!(proxy_size.0));
+    params.insert("selection_shares_proxy".into(), serde_json::json!(renderer.selection_shares_proxy(0)));
     params.insert("brush_radius_mm".into(), serde_json::json!(radius));
     params.insert("inside_test".into(), serde_json::json!("analytic"));
     let workload = Box::new(Editing {

@@ -59,6 +59,9 @@ struct Bench {
     adaptive_ms: Vec<f64>,
     fixed_ms: Vec<f64>,
     levels: Vec<usize>,
+    /// Pose-to-present latency of the poses each case's frames showed.
+    adaptive_latency_ms: Vec<f64>,
+    fixed_latency_ms: Vec<f64>,
 }
 
 /// Frames per block when the benchmark alternates the two cases.
@@ -202,7 +205,12 @@ impl App<'_> {
         let ms = self.last_present.map_or(0.0, |t| (now - t).as_secs_f64() * 1e3);
         self.last_present = Some(now);
         if let Some(t) = self.session.latency.pending.take() {
-            self.session.latency.ms.push((now - t).as_secs_f64() * 1e3);
+            let ms = (now - t).as_secs_f64() * 1e3;
+            self.session.latency.ms.push(ms);
+            if bench {
+                if fixed_block { &mut self.bench.fixed_latency_ms } else { &mut self.bench.adaptive_latency_ms }
+                    .push(ms);
+            }
         }
         self.presented += 1;
         if self.presented == 1 {
@@ -353,7 +361,10 @@ impl App<'_> {
         for &l in &self.bench.levels {
             used[l] += 1;
         }
-        let lat = &self.session.latency.ms;
+        let lat = |v: &[f64]| {
+            serde_json::json!({"poses": v.len(), "p50": p(v, 50.0), "p90": p(v, 90.0),
+                "max": v.iter().copied().fold(0.0, f64::max)})
+        };
         let value = serde_json::json!({
             "schema": "loupe-kiosk-bench/1",
             "profile": if cfg!(debug_assertions) { "debug" } else { "release" },
@@ -366,7 +377,8 @@ impl App<'_> {
             "fixed_full_quality": stats(&self.bench.fixed_ms),
             "levels": levels.iter().zip(&used).map(|(l, n)| serde_json::json!({"index": l.index, "scale": l.scale,
                 "step_factor": l.step_factor, "frames": n})).collect::<Vec<_>>(),
-            "pose_to_present_ms": {"poses": lat.len(), "p50": p(lat, 50.0), "p90": p(lat, 90.0), "max": lat.iter().copied().fold(0.0, f64::max)},
+            "pose_to_present_ms": {"adaptive": lat(&self.bench.adaptive_latency_ms),
+                "fixed_full_quality": lat(&self.bench.fixed_latency_ms)},
         });
         write_atomic(path, serde_json::to_string_pretty(&value)?.as_bytes())
     }
