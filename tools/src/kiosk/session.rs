@@ -9,8 +9,8 @@ use anyhow::{Context as _, Result};
 use glam::DVec3;
 use loupe_engine::input::{Command, GestureConfig, GestureMapper, MouseConfig, MouseEvent, MouseMapper, View};
 use loupe_engine::kinect::{
-    FakenectSource, Ingest, IngestConfig, OpenNi, OpenNiSource, Pace, Paced, PoseReader, RecordingSource, Subject,
-    SubjectConfig, SubjectSource,
+    DepthFrame, DepthSource, FakenectSource, Gesture, Ingest, IngestConfig, OpenNi, OpenNiSource, Pace, Paced,
+    PoseReader, RecordingSource, SourceError, Subject, SubjectConfig, SubjectSource,
 };
 use loupe_engine::kiosk::hud::{self, bar_height};
 use loupe_engine::kiosk::slices::draw_slice;
@@ -37,7 +37,12 @@ fn open_gestures(spec: &InputSpec) -> Result<Option<Gestures>> {
         InputSpec::Mouse => return Ok(None),
         InputSpec::Synthetic(g) => {
             let subject = Subject::new(*g, SubjectConfig::default())?;
-            Box::new(Paced::new(SubjectSource::new(subject)))
+            Box::new(Paced::new(Looping {
+                gesture: *g,
+                subject: SubjectSource::new(subject),
+                offset_us: 0,
+                last_us: 0,
+            }))
         }
         InputSpec::Replay(path) => {
             if path.join("INDEX.txt").is_file() {
@@ -53,6 +58,46 @@ fn open_gestures(spec: &InputSpec) -> Result<Option<Gestures>> {
     };
     let (ingest, reader) = Ingest::spawn(source, IngestConfig::default());
     Ok(Some(Gestures { ingest, reader, mapper: GestureMapper::new(GestureConfig::default()), seen: None }))
+}
+
+/// A synthetic subject performing its gesture over and over, on one clock:
+/// a kiosk runs until it is stopped, and so does its scripted input.
+struct Looping {
+    gesture: Gesture,
+    subject: SubjectSource,
+    /// Added to the current performance's timestamps (µs).
+    offset_us: u64,
+    last_us: u64,
+}
+
+impl DepthSource for Looping {
+    fn next_frame(&mut self) -> Result<Option<DepthFrame>, SourceError> {
+        for _ in 0..2 {
+            if let Some(mut f) = self.subject.next_frame()? {
+                f.timestamp_us += self.offset_us;
+                self.last_us = f.timestamp_us;
+                return Ok(Some(f));
+            }
+            // One frame interval after the last, the performance begins again.
+            self.offset_us = self.last_us + 33_333;
+            let subject = Subject::new(self.gesture, SubjectConfig::default())
+                .map_err(|e| SourceError::Broken { source_name: self.name(), reason: e.to_string() })?;
+            self.subject = SubjectSource::new(subject);
+        }
+        Ok(None)
+    }
+
+    fn close(&mut self) {
+        self.subject.close();
+    }
+
+    fn reopen(&mut self) -> Result<(), SourceError> {
+        self.subject.reopen()
+    }
+
+    fn name(&self) -> String {
+        format!("{} (looping)", self.subject.name())
+    }
 }
 
 /// Latency from a pose's arrival to the present of the frame that applied it.
