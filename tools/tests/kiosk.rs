@@ -14,6 +14,7 @@ use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use glam::{DQuat, DVec3};
+use loupe_engine::edit::load_state;
 use loupe_engine::render::Renderer;
 use loupe_engine::scene::{load_scene, Camera, IntervalSource};
 use loupe_tests::Validated;
@@ -196,10 +197,17 @@ fn v3(j: &serde_json::Value) -> DVec3 {
 
 /// The headless render of the view the kiosk reported, as 8-bit RGB.
 fn headless(scene_path: &Path, view: &serde_json::Value) -> (u32, u32, Vec<u8>) {
+    headless_with_state(scene_path, view, None)
+}
+
+/// As [`headless`], with a saved editing state loaded onto the selections.
+fn headless_with_state(scene_path: &Path, view: &serde_json::Value, state: Option<&Path>) -> (u32, u32, Vec<u8>) {
     let mut scene = load_scene(scene_path).unwrap();
     scene.camera = Camera { eye: v3(&view["eye"]), target: v3(&view["target"]), up: v3(&view["up"]), ..scene.camera };
     if let (Some(i), Some(l)) = (view["lens_region"].as_u64(), view["lens"].as_object()) {
-        let IntervalSource::Lens(lens) = &mut scene.regions[i as usize].source else { panic!("region {i} is a lens") };
+        // The renderer's regions are the selections, then the scene's regions.
+        let i = i as usize - scene.selections.len();
+        let IntervalSource::Lens(lens) = &mut scene.regions[i].source else { panic!("region {i} is a lens") };
         lens.center = v3(&l["center"]);
         let q = &l["rotation"];
         lens.rotation = DQuat::from_xyzw(
@@ -214,6 +222,10 @@ fn headless(scene_path: &Path, view: &serde_json::Value) -> (u32, u32, Vec<u8>) 
     scene.height = size[1].as_u64().unwrap() as u32;
     let v = Validated::new();
     let mut r = Renderer::for_scene(v.ctx(), &scene, &|_, _| {}).unwrap();
+    if let Some(path) = state {
+        let state = load_state(path, &r.expected_selections()).unwrap();
+        r.restore_state(&state).unwrap();
+    }
     let f = r.render(v.ctx(), &scene.camera, &scene.quality).unwrap();
     r.destroy(v.ctx());
     v.finish();
@@ -379,18 +391,37 @@ fn edit_scene(dir: &Path) -> PathBuf {
 }
 
 #[test]
-fn raising_the_left_hand_edits_and_the_state_is_saved_at_exit_and_reloaded() {
+fn editing_survives_a_device_loss_and_the_exit_chord_saves_it_for_the_next_start() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let x = Xvfb::start(160, 120);
     let dir = scratch("editing");
     let scene = edit_scene(&dir);
-    let k = Kiosk::start(&x, &dir, &scene, &["--input", "synthetic:left-raise", "--size", "160x120", "--frames", "40"]);
+    // The left hand goes up (editing on) while the right hand moves the
+    // brush; the device is lost mid-edit; the picture is held afterwards.
+    let args = ["--input", "synthetic:left-raise", "--size", "160x120", "--inject-device-loss-at-frame", "25"];
+    let mut k = Kiosk::start(&x, &dir, &scene, &[&args[..], &["--freeze-after", "60"]].concat());
+    k.wait_for(|k| k.dir.join("view.json").exists(), "the held view");
+    let view = read_view(&dir);
+    assert_eq!(view["recoveries"], 1, "one rebuild");
+    let shot = x.screenshot(&dir.join("shot.png"));
+    x.xdotool(&["search", "--name", "^Loupe$", "windowfocus", "--sync"]);
+    x.xdotool(&["key", "ctrl+alt+q"]);
     let (status, err, log) = k.finish();
     assert!(status.success() && !err.contains("validation:"), "{status}:\n{err}\n{log}");
-    assert!(log.contains("editing state saved to kiosk.state"), "{log}");
+    for line in ["recovered from device loss", "editing state saved to kiosk.state", "exit on the key chord"] {
+        assert!(log.contains(line), "log lacks {line:?}:\n{log}");
+    }
     let state = dir.join("kiosk.state");
     let bytes = std::fs::read(&state).unwrap();
-    assert!(bytes.starts_with(b"LOUPEST1") && bytes.len() > 24 + 20, "{} bytes", bytes.len());
+    assert!(bytes.starts_with(b"LOUPEST1") && bytes.len() > 24 + 20, "an edited state: {} bytes", bytes.len());
+    // What the screen holds is the saved state, rendered headless: the
+    // edits made before the loss came through it.
+    let edited = headless_with_state(&scene, &view, Some(&state));
+    let (max, mean) = compare_view(&shot, &view, &edited);
+    assert!(max <= 1 && mean < 0.05, "screen vs headless with the saved state: max {max}, mean {mean}");
+    let unedited = headless(&scene, &view);
+    let (_, apart) = compare_view(&shot, &view, &unedited);
+    assert!(apart > 0.5, "the picture shows no edit (mean {apart} from the unedited render)");
     // The next start of the same scene reloads it.
     let k = Kiosk::start(&x, &dir, &scene, &["--input", "mouse", "--size", "160x120", "--frames", "3"]);
     let (status, err, log) = k.finish();
