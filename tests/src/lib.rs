@@ -181,6 +181,7 @@ pub fn scene_of(volume: Volume, tf: TransferFunction, regions: Vec<Region>, data
         datasets,
         regions,
         selections: Vec::new(),
+        kiosk: Default::default(),
         source: "test".into(),
     }
 }

@@ -375,7 +375,8 @@ fn a_resized_window_rebuilds_its_swapchain_and_fills_the_new_size() {
     assert!(status.success() && !err.contains("validation:"), "{status}:\n{err}");
 }
 
-/// A small phantom scene with an erase selection and a large lens.
+/// A small phantom scene with an erase selection and a large lens; its
+/// `[kiosk]` table names the input and the exit chord.
 fn edit_scene(dir: &Path) -> PathBuf {
     let p = dir.join("edit.toml");
     let tf = "color = [[0, 0, 0, 0], [0.2, 0.85, 0.55, 0.5], [1, 0.95, 0.93, 0.88]]\n\
@@ -384,7 +385,7 @@ fn edit_scene(dir: &Path) -> PathBuf {
         "[image]\nwidth = 160\nheight = 120\n[dataset]\nphantom = {{ dims = [48, 48, 48], spacing = [4, 4, 4] }}\n\
          [transfer]\n{tf}[[selection]]\nname = \"cut\"\nmode = \"erase\"\nvertices = 8000\n\
          [[region]]\nname = \"brush\"\nlens = {{ shape = \"sphere\", radius = 80, center = [0, -40, 0] }}\n\
-         [region.transfer]\n{tf}"
+         [region.transfer]\n{tf}[kiosk]\ninput = \"synthetic:left-raise\"\nexit_chord = \"ctrl+alt+x\"\n"
     );
     std::fs::write(&p, text).unwrap();
     p
@@ -398,17 +399,23 @@ fn editing_survives_a_device_loss_and_the_exit_chord_saves_it_for_the_next_start
     let scene = edit_scene(&dir);
     // The left hand goes up (editing on) while the right hand moves the
     // brush; the device is lost mid-edit; the picture is held afterwards.
-    let args = ["--input", "synthetic:left-raise", "--size", "160x120", "--inject-device-loss-at-frame", "25"];
+    let args = ["--size", "160x120", "--inject-device-loss-at-frame", "25"];
     let mut k = Kiosk::start(&x, &dir, &scene, &[&args[..], &["--freeze-after", "60"]].concat());
     k.wait_for(|k| k.dir.join("view.json").exists(), "the held view");
     let view = read_view(&dir);
     assert_eq!(view["recoveries"], 1, "one rebuild");
     let shot = x.screenshot(&dir.join("shot.png"));
     x.xdotool(&["search", "--name", "^Loupe$", "windowfocus", "--sync"]);
-    x.xdotool(&["key", "ctrl+alt+q"]);
+    x.xdotool(&["key", "ctrl+alt+x"]);
     let (status, err, log) = k.finish();
     assert!(status.success() && !err.contains("validation:"), "{status}:\n{err}\n{log}");
-    for line in ["recovered from device loss", "editing state saved to kiosk.state", "exit on the key chord"] {
+    let lines = [
+        "input synthetic:left-raise",
+        "recovered from device loss",
+        "editing state saved to kiosk.state",
+        "exit on the key chord ctrl+alt+x",
+    ];
+    for line in lines {
         assert!(log.contains(line), "log lacks {line:?}:\n{log}");
     }
     let state = dir.join("kiosk.state");

@@ -69,6 +69,7 @@ fn scene(volume: Volume, tf: TransferFunction, camera: Camera) -> Scene {
         datasets: Vec::new(),
         regions: Vec::new(),
         selections: Vec::new(),
+        kiosk: Default::default(),
         source: "test".into(),
     }
 }

@@ -115,6 +115,19 @@ pub const CONTEXT_DATASET_NAME: &str = "context";
 /// Most `[[region]]` tables: the context is a region too.
 pub const MAX_REGION_TABLES: usize = MAX_REGIONS - 1;
 
+/// The scene's `[kiosk]` table: what `loupe kiosk` uses where its flags
+/// say nothing (`None`: the flag's default). Checked as the flags are.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct KioskSpec {
+    pub input: Option<String>,
+    pub layout: Option<String>,
+    pub budget_ms: Option<f64>,
+    pub floor_scale: Option<f64>,
+    pub floor_step: Option<f64>,
+    pub exit_chord: Option<String>,
+    pub save_chord: Option<String>,
+}
+
 /// A region of the scene file, before its lens is placed.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RegionSpec {
@@ -296,6 +309,7 @@ pub struct SceneSpec {
     pub regions: Vec<RegionSpec>,
     /// `[[selection]]`, in file order, above every region.
     pub selections: Vec<Selection>,
+    pub kiosk: KioskSpec,
     pub tf: TransferFunction,
     pub camera: CameraSpec,
     pub quality: Quality,
@@ -324,6 +338,8 @@ pub struct Scene {
     pub regions: Vec<Region>,
     /// Editing selections, above every region, highest priority first.
     pub selections: Vec<Selection>,
+    /// How `loupe kiosk` shows the scene (its flags override these).
+    pub kiosk: KioskSpec,
     /// The scene file's name, or "demo".
     pub source: String,
 }
@@ -413,6 +429,7 @@ impl SceneSpec {
             datasets,
             regions,
             selections: self.selections,
+            kiosk: self.kiosk,
             source: self.source,
         })
     }
@@ -445,6 +462,7 @@ pub fn default_demo_scene() -> Scene {
         datasets: Vec::new(),
         regions: Vec::new(),
         selections: Vec::new(),
+        kiosk: KioskSpec::default(),
         source: "demo".into(),
     }
 }
@@ -500,6 +518,7 @@ struct RawScene {
     transfer: Option<Spanned<RawTransfer>>,
     region: Option<Vec<Spanned<RawRegion>>>,
     selection: Option<Vec<Spanned<RawSelection>>>,
+    kiosk: Option<RawKiosk>,
     camera: Option<RawCamera>,
     quality: Option<RawQuality>,
 }
@@ -530,6 +549,18 @@ struct RawRegion {
     lens: Option<Spanned<RawLens>>,
     hull: Field<bool>,
     hull_vertices: Field<i64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawKiosk {
+    input: Field<String>,
+    layout: Field<String>,
+    budget_ms: Field<f64>,
+    floor_scale: Field<f64>,
+    floor_step: Field<f64>,
+    exit_chord: Field<String>,
+    save_chord: Field<String>,
 }
 
 #[derive(Deserialize)]
@@ -777,7 +808,9 @@ pub fn parse_scene_spec(text: &str, name_for_errors: &str) -> Result<SceneSpec, 
         .enumerate()
         .map(|(i, r)| selection(&cx, r, &format!("selection[{i}]"), &names, quality.shading))
         .collect::<Result<Vec<_>, _>>()?;
+    let kiosk = kiosk(&cx, raw.kiosk)?;
     Ok(SceneSpec {
+        kiosk,
         width,
         height,
         dataset,
@@ -1298,6 +1331,38 @@ fn region(
         }
     };
     Ok(RegionSpec { name, dataset, tf, shading, source })
+}
+
+/// The `[kiosk]` table, each key checked as its `loupe kiosk` flag is.
+fn kiosk(cx: &Ctx, raw: Option<RawKiosk>) -> Result<KioskSpec, SceneError> {
+    let Some(raw) = raw else { return Ok(KioskSpec::default()) };
+    let text = |v: &Field<String>, key: &str, parse: &dyn Fn(&str) -> Result<(), String>| match v {
+        None => Ok(None),
+        Some(s) => match parse(s.get_ref()) {
+            Ok(()) => Ok(Some(s.get_ref().clone())),
+            Err(e) => Err(cx.at(s, key, e, format!("{:?}", s.get_ref()))),
+        },
+    };
+    let positive = |v: &Field<f64>, key: &str| v.as_ref().map(|x| cx.positive(x, key)).transpose();
+    let spec = KioskSpec {
+        input: text(&raw.input, "kiosk.input", &|s| crate::kiosk::InputSpec::parse(s).map(drop))?,
+        layout: text(&raw.layout, "kiosk.layout", &|s| crate::kiosk::Arrangement::parse(s).map(drop))?,
+        budget_ms: positive(&raw.budget_ms, "kiosk.budget_ms")?,
+        floor_scale: positive(&raw.floor_scale, "kiosk.floor_scale")?,
+        floor_step: positive(&raw.floor_step, "kiosk.floor_step")?,
+        exit_chord: text(&raw.exit_chord, "kiosk.exit_chord", &|s| crate::kiosk::Chord::parse(s).map(drop))?,
+        save_chord: text(&raw.save_chord, "kiosk.save_chord", &|s| crate::kiosk::Chord::parse(s).map(drop))?,
+    };
+    if spec.exit_chord.is_some() && spec.exit_chord == spec.save_chord {
+        let at = raw.save_chord.as_ref().expect("set");
+        return Err(cx.at(
+            at,
+            "kiosk.save_chord",
+            "a chord other than kiosk.exit_chord",
+            format!("{:?}", at.get_ref()),
+        ));
+    }
+    Ok(spec)
 }
 
 /// A `[[selection]]` table: `mode` erase (nothing else but `name` and
@@ -2095,6 +2160,29 @@ mod tests {
              [0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 1]]\n"
         );
         assert_has(&err(&in_datasets), &["head.toml:8: datasets[0].registration: expected an invertible matrix"]);
+    }
+
+    #[test]
+    fn the_kiosk_table_is_checked_as_its_flags_are() {
+        let ok = with("[kiosk]\ninput = \"synthetic:left-raise\"\nlayout = \"quadrants\"\nbudget_ms = 50\nexit_chord = \"ctrl+alt+x\"");
+        let k = parse_scene_spec(&ok, "head.toml").unwrap().kiosk;
+        assert_eq!(k.input.as_deref(), Some("synthetic:left-raise"));
+        assert_eq!((k.layout.as_deref(), k.budget_ms, k.floor_scale), (Some("quadrants"), Some(50.0), None));
+        assert_eq!(parse_scene_spec(MINIMAL, "head.toml").unwrap().kiosk, KioskSpec::default());
+        let cases: &[(&str, &str)] = &[
+            ("[kiosk]\ninput = \"camera\"", "head.toml:6: kiosk.input: expected"),
+            ("[kiosk]\nlayout = \"tiles\"", "head.toml:6: kiosk.layout: expected"),
+            ("[kiosk]\nbudget_ms = -3", "head.toml:6: kiosk.budget_ms: expected a positive number, found -3"),
+            ("[kiosk]\nexit_chord = \"ctrl+\"", "head.toml:6: kiosk.exit_chord: expected"),
+            (
+                "[kiosk]\nexit_chord = \"ctrl+alt+x\"\nsave_chord = \"ctrl+alt+x\"",
+                "head.toml:7: kiosk.save_chord: expected a chord other than kiosk.exit_chord",
+            ),
+            ("[kiosk]\nbudget = 3", "unknown field `budget`"),
+        ];
+        for (extra, part) in cases {
+            assert_has(&err(&with(extra)), &[part]);
+        }
     }
 
     #[test]

@@ -13,9 +13,9 @@ pub use animation::{load_animation, parse_animation, AnimationSpec, KeyframeSpec
 pub use camera::{Basis, Camera, Projection};
 pub use file::{
     camera_for, default_demo_scene, demo_transfer_function, load_scene, parse_lens_arg, parse_scene, parse_scene_spec,
-    CameraSpec, DatasetEntry, DatasetSpec, LensShapeSpec, Placement, ProjectionSpec, Proxy, RegionSourceSpec,
-    RegionSpec, Scene, SceneError, SceneSpec, View, CONTEXT_DATASET_NAME, HULL_VERTEX_LIMITS, IMAGE_SIZE_LIMITS,
-    MAX_REGION_TABLES, OBJ_TOLERANCE_MM, PHANTOM_SIDE_MAX, PHANTOM_VOXELS_MAX, STEP_LIMITS,
+    CameraSpec, DatasetEntry, DatasetSpec, KioskSpec, LensShapeSpec, Placement, ProjectionSpec, Proxy,
+    RegionSourceSpec, RegionSpec, Scene, SceneError, SceneSpec, View, CONTEXT_DATASET_NAME, HULL_VERTEX_LIMITS,
+    IMAGE_SIZE_LIMITS, MAX_REGION_TABLES, OBJ_TOLERANCE_MM, PHANTOM_SIDE_MAX, PHANTOM_VOXELS_MAX, STEP_LIMITS,
 };
 pub use presets::{preset, preset_info, Preset, PRESET_NAMES};
 pub use quality::{corrected_opacity, Mode, Quality, Shading};

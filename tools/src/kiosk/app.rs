@@ -14,7 +14,7 @@ use loupe_engine::gpu::present::FrameOutcome;
 use loupe_engine::gpu::GpuError;
 use loupe_engine::input::{MouseButton as LMouseButton, MouseEvent};
 use loupe_engine::kiosk::{KioskLog, Modifiers, PixelOrder};
-use loupe_engine::scene::load_scene;
+use loupe_engine::scene::Scene;
 use winit::application::ApplicationHandler;
 use winit::dpi::{PhysicalPosition, PhysicalSize};
 use winit::event::{ElementState, MouseButton, MouseScrollDelta, WindowEvent};
@@ -466,8 +466,7 @@ impl ApplicationHandler for App<'_> {
     }
 }
 
-pub fn run(args: &KioskArgs, settings: Settings) -> Result<()> {
-    let scene = load_scene(&args.scene)?;
+pub fn run(args: &KioskArgs, settings: Settings, scene: Scene) -> Result<()> {
     let mut log = KioskLog::open(&args.log, Duration::from_secs_f64(args.log_interval_s))
         .with_context(|| format!("opening the log {}", args.log.display()))?;
     let scene_name = args.scene.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
@@ -475,7 +474,7 @@ pub fn run(args: &KioskArgs, settings: Settings) -> Result<()> {
         "start: loupe {} kiosk, scene {scene_name}, input {}, layout {}, {} quality (budget {} ms)",
         env!("CARGO_PKG_VERSION"),
         settings.input,
-        args.layout,
+        format!("{:?}", settings.arrangement).to_lowercase(),
         if settings.adaptive { "adaptive" } else { "fixed full" },
         settings.controller.budget_ms
     ));

@@ -10,45 +10,49 @@ mod display;
 mod editing;
 mod session;
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Result};
 use loupe_engine::kiosk::{Arrangement, Chord, ControllerConfig, InputSpec};
+use loupe_engine::scene::{load_scene, KioskSpec};
 
 #[derive(clap::Args)]
 pub struct KioskArgs {
     /// The scene file; the kiosk reads only the datasets it names.
     pub scene: PathBuf,
-    /// mouse, kinect, kinect:URI, replay:FILE (.ldr or fakenect folder) or synthetic:GESTURE.
-    #[arg(long, default_value = "mouse")]
-    pub input: String,
+    /// mouse, kinect, kinect:URI, replay:FILE (.ldr or fakenect folder) or synthetic:GESTURE
+    /// [default: the scene's [kiosk] input, else mouse].
+    #[arg(long)]
+    pub input: Option<String>,
     /// Window size WIDTHxHEIGHT (default: the monitor's).
     #[arg(long, value_parser = crate::parse_size)]
     pub size: Option<(u32, u32)>,
     /// Exit cleanly (status 0, state saved) after this many presented frames.
     #[arg(long)]
     pub frames: Option<u64>,
-    /// single (the 3D view) or quadrants (3D view with axial, coronal and sagittal slices).
-    #[arg(long, default_value = "single")]
-    pub layout: String,
-    /// Frame-time budget of the adaptive quality controller, ms.
-    #[arg(long, default_value_t = 33.0)]
-    pub budget_ms: f64,
-    /// Lowest render-resolution scale the controller may use (per side).
-    #[arg(long, default_value_t = 0.25)]
-    pub floor_scale: f64,
-    /// Largest sample-step factor the controller may use.
-    #[arg(long, default_value_t = 4.0)]
-    pub floor_step: f64,
+    /// single (the 3D view) or quadrants (3D view with axial, coronal and sagittal slices)
+    /// [default: the scene's, else single].
+    #[arg(long)]
+    pub layout: Option<String>,
+    /// Frame-time budget of the adaptive quality controller, ms [default: the scene's, else 33].
+    #[arg(long)]
+    pub budget_ms: Option<f64>,
+    /// Lowest render-resolution scale the controller may use, per side [default: the scene's, else 0.25].
+    #[arg(long)]
+    pub floor_scale: Option<f64>,
+    /// Largest sample-step factor the controller may use [default: the scene's, else 4].
+    #[arg(long)]
+    pub floor_step: Option<f64>,
     /// Always render at full quality (no adaptive controller).
     #[arg(long)]
     pub fixed_quality: bool,
-    /// The key chord that ends the kiosk (after saving the editing state).
-    #[arg(long, default_value = "ctrl+alt+q")]
-    pub exit_chord: String,
-    /// The key chord that saves the editing state.
-    #[arg(long, default_value = "ctrl+alt+s")]
-    pub save_chord: String,
+    /// The key chord that ends the kiosk, after saving the editing state
+    /// [default: the scene's, else ctrl+alt+q].
+    #[arg(long)]
+    pub exit_chord: Option<String>,
+    /// The key chord that saves the editing state [default: the scene's, else ctrl+alt+s].
+    #[arg(long)]
+    pub save_chord: Option<String>,
     /// The log file (default: loupe-kiosk.log in the working folder).
     #[arg(long, default_value = "loupe-kiosk.log")]
     pub log: PathBuf,
@@ -85,18 +89,41 @@ pub struct Settings {
     pub state_path: PathBuf,
 }
 
-fn settings(a: &KioskArgs) -> Result<Settings> {
-    let input = InputSpec::parse(&a.input).map_err(|e| anyhow::anyhow!("--input {e}"))?;
-    let arrangement = Arrangement::parse(&a.layout).map_err(|e| anyhow::anyhow!("--layout {e}"))?;
+/// A setting from its flag, else the scene's `[kiosk]` table, else the
+/// default; and where it came from, for messages.
+fn pick<T: Clone>(flag: &Option<T>, scene: &Option<T>, default: T, name: &str, file: &str) -> (T, String) {
+    match (flag, scene) {
+        (Some(v), _) => (v.clone(), format!("--{name}")),
+        (None, Some(v)) => (v.clone(), format!("{file}: kiosk.{}", name.replace('-', "_"))),
+        (None, None) => (default, format!("--{name}")),
+    }
+}
+
+fn settings(a: &KioskArgs, scene: &KioskSpec) -> Result<Settings> {
+    let file = a.scene.display().to_string();
+    let (input_text, from) = pick(&a.input, &scene.input, "mouse".into(), "input", &file);
+    let mut input = InputSpec::parse(&input_text).map_err(|e| anyhow::anyhow!("{from} {e}"))?;
+    // A recording the scene names is relative to the scene's folder.
+    if let (InputSpec::Replay(p), None) = (&mut input, &a.input) {
+        if p.is_relative() {
+            *p = a.scene.parent().unwrap_or(Path::new("")).join(&*p);
+        }
+    }
+    let (layout, from) = pick(&a.layout, &scene.layout, "single".into(), "layout", &file);
+    let arrangement = Arrangement::parse(&layout).map_err(|e| anyhow::anyhow!("{from} {e}"))?;
     let controller = ControllerConfig {
-        budget_ms: a.budget_ms,
-        min_scale: a.floor_scale,
-        max_step_factor: a.floor_step,
+        budget_ms: pick(&a.budget_ms, &scene.budget_ms, 33.0, "budget-ms", &file).0,
+        min_scale: pick(&a.floor_scale, &scene.floor_scale, 0.25, "floor-scale", &file).0,
+        max_step_factor: pick(&a.floor_step, &scene.floor_step, 4.0, "floor-step", &file).0,
         ..ControllerConfig::default()
     };
-    controller.validate().map_err(|e| anyhow::anyhow!("--budget-ms/--floor-scale/--floor-step: {e}"))?;
-    let exit_chord = Chord::parse(&a.exit_chord).map_err(|e| anyhow::anyhow!("--exit-chord {e}"))?;
-    let save_chord = Chord::parse(&a.save_chord).map_err(|e| anyhow::anyhow!("--save-chord {e}"))?;
+    controller
+        .validate()
+        .map_err(|e| anyhow::anyhow!("--budget-ms/--floor-scale/--floor-step (or {file}'s [kiosk]): {e}"))?;
+    let (exit, from) = pick(&a.exit_chord, &scene.exit_chord, "ctrl+alt+q".into(), "exit-chord", &file);
+    let exit_chord = Chord::parse(&exit).map_err(|e| anyhow::anyhow!("{from} {e}"))?;
+    let (save, from) = pick(&a.save_chord, &scene.save_chord, "ctrl+alt+s".into(), "save-chord", &file);
+    let save_chord = Chord::parse(&save).map_err(|e| anyhow::anyhow!("{from} {e}"))?;
     if exit_chord == save_chord {
         bail!("--exit-chord and --save-chord are both {exit_chord}; expected two different chords");
     }
@@ -122,6 +149,7 @@ pub fn layout_capacity(arrangement: Arrangement, width: u32, height: u32) -> (u3
 }
 
 pub fn run(args: &KioskArgs) -> Result<()> {
-    let settings = settings(args)?;
-    app::run(args, settings)
+    let scene = load_scene(&args.scene)?;
+    let settings = settings(args, &scene.kiosk)?;
+    app::run(args, settings, scene)
 }
