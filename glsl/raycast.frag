@@ -168,9 +168,6 @@ void main() {
     vec2 iv[MAX_REGIONS];
     float ends[2 * MAX_REGIONS];
     int count = 0;
-    // A selection whose kept mesh is the context's proxy reads the kept
-    // surface (its nearest face) from the context's layer.
-    vec4 context_layer = texelFetch(layers, ivec3(px, REGIONS - 1), 0);
     for (int r = 0; r < REGIONS; r++) {
         vec4 l = texelFetch(layers, ivec3(px, r), 0);
         iv[r] = vec2(1.0, 0.0);
@@ -179,7 +176,10 @@ void main() {
         int kind = frame.region_info[r].z;
         if (kind == 1 || kind == 2) {
             // A selection: from the kept mesh's surface to the deformed one's.
-            float kept = kind == 2 ? min(context_layer.r, context_layer.g) : l.r;
+            // One whose kept mesh is the context's proxy reads that surface
+            // (its nearest face) from the context's layer.
+            vec4 c = kind == 2 ? texelFetch(layers, ivec3(px, REGIONS - 1), 0) : l;
+            float kept = kind == 2 ? min(c.r, c.g) : l.r;
             entry = max(kept, near);
             exit = l.g < FAR_T ? l.g : -FAR_T;
         } else {

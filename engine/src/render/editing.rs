@@ -8,9 +8,7 @@
 //! and a loaded state write them straight back, bit for bit; the old
 //! positions of the vertices a stroke moved come from the brush pass itself.
 
-use crate::edit::{
-    mesh_hash, EditMode, ExpectedSelection, SelectionState, State, StateError, StrokeRecord, UndoError, UndoLog,
-};
+use crate::edit::{EditMode, ExpectedSelection, SelectionState, State, StateError, StrokeRecord, UndoError, UndoLog};
 use crate::gpu::{Context, GpuError};
 use crate::mesh::Mesh;
 use crate::scene::{Camera, Lens};
@@ -199,18 +197,20 @@ impl Renderer {
     /// Undoes the last stroke in `log`: its vertices return to their
     /// positions before it, bit for bit. `None` when there is nothing to undo.
     pub fn undo(&mut self, log: &mut UndoLog) -> Result<Option<usize>, EditError> {
-        let Some(selection) = log.peek_undo().map(|r| r.selection() as usize) else { return Ok(None) };
-        let mut positions = self.positions_of(selection)?;
-        let moved = log.apply_undo(&mut positions)?.map(|r| r.len());
-        self.set_selection_positions(selection, &positions)?;
-        Ok(moved)
+        self.step(log, false)
     }
 
     /// Redoes the last undone stroke; `None` when there is nothing to redo.
     pub fn redo(&mut self, log: &mut UndoLog) -> Result<Option<usize>, EditError> {
-        let Some(selection) = log.peek_redo().map(|r| r.selection() as usize) else { return Ok(None) };
+        self.step(log, true)
+    }
+
+    fn step(&mut self, log: &mut UndoLog, redo: bool) -> Result<Option<usize>, EditError> {
+        let next = if redo { log.peek_redo() } else { log.peek_undo() };
+        let Some(selection) = next.map(|r| r.selection() as usize) else { return Ok(None) };
         let mut positions = self.positions_of(selection)?;
-        let moved = log.apply_redo(&mut positions)?.map(|r| r.len());
+        let moved = if redo { log.apply_redo(&mut positions)? } else { log.apply_undo(&mut positions)? };
+        let moved = moved.map(|r| r.len());
         self.set_selection_positions(selection, &positions)?;
         Ok(moved)
     }
@@ -249,11 +249,11 @@ impl Renderer {
     pub fn expected_selections(&self) -> Vec<ExpectedSelection> {
         (0..self.selection_count())
             .map(|k| {
-                let mesh = &self.regions[self.selection_region(k).expect("k < count")].desc.mesh;
+                let r = &self.regions[self.selection_region(k).expect("k < count")];
                 ExpectedSelection {
                     id: k as u32,
-                    vertex_count: mesh.positions.len() as u32,
-                    mesh_hash: mesh_hash(&mesh.positions, &mesh.indices),
+                    vertex_count: r.desc.mesh.positions.len() as u32,
+                    mesh_hash: r.kept_hash,
                 }
             })
             .collect()

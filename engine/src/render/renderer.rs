@@ -216,6 +216,9 @@ pub(super) struct RegionGpu {
     /// draws only its deformed mesh, and the raycast reads the kept surface
     /// from the context's layer.
     pub(super) kept_shared: bool,
+    /// A selection's kept-mesh hash (`edit::mesh_hash`), which never
+    /// changes: computed once, not on every saved or mirrored state.
+    pub(super) kept_hash: u64,
     layer_view: vk::ImageView,
     planes: (i32, i32),
     /// Corners of the mesh's bounding box in mesh space.
@@ -526,7 +529,12 @@ impl Renderer {
             .zip(shared)
             .map(|(((((desc, buffers), layer_view), planes), deformed), kept_shared)| {
                 let corners = mesh_corners(&desc.mesh);
-                RegionGpu { desc, buffers, deformed, kept_shared, layer_view, planes, corners }
+                let kept_hash = if deformed.is_some() {
+                    crate::edit::mesh_hash(&desc.mesh.positions, &desc.mesh.indices)
+                } else {
+                    0
+                };
+                RegionGpu { desc, buffers, deformed, kept_shared, kept_hash, layer_view, planes, corners }
             })
             .collect();
         let r = Renderer {

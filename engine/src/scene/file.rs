@@ -1260,6 +1260,28 @@ fn regions(
     raw.into_iter().enumerate().map(|(i, r)| region(cx, r, &format!("region[{i}]"), names, default_shading)).collect()
 }
 
+/// A region's or selection's `name`; `key` (`region[2]`) when it has none.
+fn table_name(cx: &Ctx, name: Field<String>, key: &str) -> Result<String, SceneError> {
+    match name {
+        None => Ok(key.to_string()),
+        Some(n) if n.get_ref().trim().is_empty() => {
+            Err(cx.at(&n, &format!("{key}.name"), "a non-empty name", format!("{:?}", n.get_ref())))
+        }
+        Some(n) => Ok(n.into_inner()),
+    }
+}
+
+/// A region's or selection's `dataset`, by name; the context's when none.
+fn dataset_index(cx: &Ctx, dataset: &Field<String>, key: &str, names: &[&str]) -> Result<usize, SceneError> {
+    match dataset {
+        None => Ok(0),
+        Some(d) => names.iter().position(|n| *n == d.get_ref()).ok_or_else(|| {
+            let expected = format!("a dataset's name: {}", one_of(names));
+            cx.at(d, &format!("{key}.dataset"), expected, format!("{:?}", d.get_ref()))
+        }),
+    }
+}
+
 fn region(
     cx: &Ctx,
     raw: Spanned<RawRegion>,
@@ -1269,23 +1291,8 @@ fn region(
 ) -> Result<RegionSpec, SceneError> {
     let span = raw.span();
     let raw = raw.into_inner();
-    let name = match raw.name {
-        None => key.to_string(),
-        Some(n) if n.get_ref().trim().is_empty() => {
-            return Err(cx.at(&n, &format!("{key}.name"), "a non-empty name", format!("{:?}", n.get_ref())))
-        }
-        Some(n) => n.into_inner(),
-    };
-    let dataset = match &raw.dataset {
-        None => 0,
-        Some(d) => match names.iter().position(|n| *n == d.get_ref()) {
-            Some(i) => i,
-            None => {
-                let expected = format!("a dataset's name: {}", one_of(names));
-                return Err(cx.at(d, &format!("{key}.dataset"), expected, format!("{:?}", d.get_ref())));
-            }
-        },
-    };
+    let name = table_name(cx, raw.name, key)?;
+    let dataset = dataset_index(cx, &raw.dataset, key, names)?;
     let (tf, preset_shading) = match raw.transfer {
         Some(t) => transfer(cx, t, &format!("{key}.transfer"))?,
         None => {
@@ -1377,13 +1384,7 @@ fn selection(
 ) -> Result<Selection, SceneError> {
     let span = raw.span();
     let raw = raw.into_inner();
-    let name = match raw.name {
-        None => key.to_string(),
-        Some(n) if n.get_ref().trim().is_empty() => {
-            return Err(cx.at(&n, &format!("{key}.name"), "a non-empty name", format!("{:?}", n.get_ref())))
-        }
-        Some(n) => n.into_inner(),
-    };
+    let name = table_name(cx, raw.name, key)?;
     let vertices = match &raw.vertices {
         None => DEFAULT_HULL_VERTICES,
         Some(v) => hull_vertices(cx, v, &format!("{key}.vertices"))?,
@@ -1409,13 +1410,7 @@ fn selection(
             Ok(Selection::erase(&name, vertices))
         }
         _ => {
-            let dataset = match &raw.dataset {
-                None => 0,
-                Some(d) => names.iter().position(|n| *n == d.get_ref()).ok_or_else(|| {
-                    let expected = format!("a dataset's name: {}", one_of(names));
-                    cx.at(d, &format!("{key}.dataset"), expected, format!("{:?}", d.get_ref()))
-                })?,
-            };
+            let dataset = dataset_index(cx, &raw.dataset, key, names)?;
             let Some(t) = raw.transfer else {
                 return Err(cx.error(
                     Some(span),
