@@ -6,19 +6,28 @@
 // (a depth image: fast, as accurate as a pixel), and an analytic one against
 // the lens primitive or its convex planes.
 layout(local_size_x = 64) in;
+// Each invocation takes PER_INVOCATION vertices: on lavapipe an invocation
+// costs more than the test of a vertex.
+const uint PER_INVOCATION = 32u;
 
 layout(constant_id = 0) const bool ORTHO = false;
 layout(constant_id = 1) const bool DEPTH_TEST = false;
+// The lens shape (1 sphere, 2 box, 3 cylinder, 4 ellipsoid, 5 convex) is a
+// specialization constant, not a uniform, and the plane count is the
+// planes buffer's length: lavapipe recompiles, at every bind, a shader
+// whose branches depend on uniforms alone (it inlines their values).
+layout(constant_id = 2) const int SHAPE = 1;
 
 layout(std140, set = 0, binding = 0) uniform Brush {
     mat4 mesh_to_view;
     mat4 view_to_mesh;
     mat4 view_to_local;  // lens local frame
     mat4 local_to_view;
-    vec4 shape;          // x: kind (1 sphere, 2 box, 3 cylinder, 4 ellipsoid, 5 convex); yzw: sizes
+    vec4 shape;          // yzw: sizes (x unused: the kind is SHAPE)
     vec4 extent;         // xy: half extents, zw: image size (pixels)
-    uvec4 counts;        // x: vertices, y: undo capacity, z: first plane, w: plane count
+    uvec4 counts;        // x: vertices, y: undo capacity
     vec4 layer;          // x: the lens's layer in the interval image
+    vec4 bound;          // the lens's bounding sphere in view space: centre, radius²
 } brush;
 
 layout(std430, set = 0, binding = 1) buffer Positions { float pos[]; };
@@ -31,9 +40,8 @@ layout(std430, set = 0, binding = 4) readonly buffer Planes { vec4 planes[]; };
 // Ray (local frame) against the shape: the exit distance, or -1 if missed.
 float exit_distance(vec3 o, vec3 d) {
     vec4 s = brush.shape;
-    int kind = int(s.x);
-    if (kind == 1 || kind == 4) {
-        vec3 r = kind == 1 ? vec3(s.y) : s.yzw;
+    if (SHAPE == 1 || SHAPE == 4) {
+        vec3 r = SHAPE == 1 ? vec3(s.y) : s.yzw;
         vec3 os = o / r;
         vec3 ds = d / r;
         float a = dot(ds, ds);
@@ -44,7 +52,7 @@ float exit_distance(vec3 o, vec3 d) {
     }
     float t_exit = 3.0e38;
     float t_entry = -3.0e38;
-    if (kind == 2) {
+    if (SHAPE == 2) {
         vec3 safe = mix(d, vec3(1e-30), lessThan(abs(d), vec3(1e-30)));
         vec3 ta = (-s.yzw - o) / safe;
         vec3 tb = (s.yzw - o) / safe;
@@ -52,7 +60,7 @@ float exit_distance(vec3 o, vec3 d) {
         vec3 lo = min(ta, tb);
         t_exit = min(min(hi.x, hi.y), hi.z);
         t_entry = max(max(lo.x, lo.y), lo.z);
-    } else if (kind == 3) {
+    } else if (SHAPE == 3) {
         float a = dot(d.xy, d.xy);
         if (a > 1e-30) {
             float b = dot(o.xy, d.xy);
@@ -68,8 +76,8 @@ float exit_distance(vec3 o, vec3 d) {
         t_exit = min(t_exit, max(za, zb));
         t_entry = max(t_entry, min(za, zb));
     } else {
-        for (uint i = 0u; i < brush.counts.w; i++) {
-            vec4 p = planes[brush.counts.z + i];
+        for (int i = 0; i < planes.length(); i++) {
+            vec4 p = planes[i];
             float den = dot(p.xyz, d);
             float t = (p.w - dot(p.xyz, o)) / (abs(den) < 1e-30 ? 1e-30 : den);
             if (den > 0.0) t_exit = min(t_exit, t);
@@ -81,25 +89,25 @@ float exit_distance(vec3 o, vec3 d) {
 
 bool inside_local(vec3 p) {
     vec4 s = brush.shape;
-    int kind = int(s.x);
-    if (kind == 1) return dot(p, p) < s.y * s.y;
-    if (kind == 2) return all(lessThan(abs(p), s.yzw));
-    if (kind == 3) return dot(p.xy, p.xy) < s.y * s.y && abs(p.z) < s.z;
-    if (kind == 4) { vec3 e = p / s.yzw; return dot(e, e) < 1.0; }
-    for (uint i = 0u; i < brush.counts.w; i++) {
-        vec4 f = planes[brush.counts.z + i];
+    if (SHAPE == 1) return dot(p, p) < s.y * s.y;
+    if (SHAPE == 2) return all(lessThan(abs(p), s.yzw));
+    if (SHAPE == 3) return dot(p.xy, p.xy) < s.y * s.y && abs(p.z) < s.z;
+    if (SHAPE == 4) { vec3 e = p / s.yzw; return dot(e, e) < 1.0; }
+    for (int i = 0; i < planes.length(); i++) {
+        vec4 f = planes[i];
         if (dot(f.xyz, p) >= f.w) return false;
     }
     return true;
 }
 
-void main() {
-    uint i = gl_GlobalInvocationID.x;
-    if (i >= brush.counts.x) {
-        return;
-    }
+void brush_vertex(uint i) {
     vec3 m = vec3(pos[3 * i], pos[3 * i + 1], pos[3 * i + 2]);
     vec3 p = (brush.mesh_to_view * vec4(m, 1.0)).xyz;
+    // Most vertices are far from the lens: one distance rejects them.
+    vec3 c = p - brush.bound.xyz;
+    if (dot(c, c) > brush.bound.w) {
+        return;
+    }
     // The view ray through the vertex, and the vertex's distance along it.
     vec3 o = ORTHO ? vec3(p.xy, 0.0) : vec3(0.0);
     vec3 d = ORTHO ? vec3(0.0, 0.0, -1.0) : normalize(p);
@@ -129,4 +137,12 @@ void main() {
     pos[3 * i] = q.x;
     pos[3 * i + 1] = q.y;
     pos[3 * i + 2] = q.z;
+}
+
+void main() {
+    // Neighbouring invocations take neighbouring vertices.
+    uint stride = gl_NumWorkGroups.x * gl_WorkGroupSize.x;
+    for (uint i = gl_GlobalInvocationID.x; i < brush.counts.x; i += stride) {
+        brush_vertex(i);
+    }
 }

@@ -30,7 +30,17 @@ struct BrushUniforms {
     extent: [f32; 4],
     counts: [u32; 4],
     layer: [f32; 4],
+    bound: [f32; 4],
 }
+
+/// Pipelines: 2 projections × (the depth test, or the analytic test on one
+/// of 5 shapes, slots 1..=5), with slot 0 of the shapes unused by the
+/// analytic test.
+const PIPELINES: usize = 24;
+
+/// Vertices per invocation (PER_INVOCATION in glsl/brush.comp); 64
+/// invocations per workgroup.
+const PER_INVOCATION: u32 = 32;
 
 /// One brush application.
 pub struct BrushIo<'a> {
@@ -50,7 +60,9 @@ pub struct BrushPass {
     pool: vk::DescriptorPool,
     set: vk::DescriptorSet,
     sampler: vk::Sampler,
-    pipelines: [vk::Pipeline; 4],
+    module: vk::ShaderModule,
+    /// Indexed by [`BrushPass::slot`], built on first use.
+    pipelines: [vk::Pipeline; PIPELINES],
     uniforms: Buffer,
     undo: Option<Buffer>,
     planes: Option<Buffer>,
@@ -61,6 +73,46 @@ pub struct BrushPass {
 
 impl BrushPass {
     pub fn new(ctx: &Context) -> Result<Self, GpuError> {
+        let uniforms = Buffer::new(
+            ctx,
+            "brush.uniforms",
+            std::mem::size_of::<BrushUniforms>() as u64,
+            vk::BufferUsageFlags::UNIFORM_BUFFER,
+            MemoryLocation::CpuToGpu,
+        )?;
+        let timestamps = match Timestamps::new(ctx, "brush.timestamps", 1) {
+            Ok(t) => t,
+            Err(e) => {
+                uniforms.destroy(ctx);
+                return Err(e);
+            }
+        };
+        // Filled in step by step; on a failure, `destroy` frees what exists
+        // (destroying a null handle does nothing).
+        let mut pass = BrushPass {
+            set_layout: vk::DescriptorSetLayout::null(),
+            layout: vk::PipelineLayout::null(),
+            pool: vk::DescriptorPool::null(),
+            set: vk::DescriptorSet::null(),
+            sampler: vk::Sampler::null(),
+            module: vk::ShaderModule::null(),
+            pipelines: [vk::Pipeline::null(); PIPELINES],
+            uniforms,
+            undo: None,
+            planes: None,
+            timestamps,
+            last_ms: None,
+        };
+        match pass.create_objects(ctx) {
+            Ok(()) => Ok(pass),
+            Err(e) => {
+                pass.destroy(ctx);
+                Err(e)
+            }
+        }
+    }
+
+    fn create_objects(&mut self, ctx: &Context) -> Result<(), GpuError> {
         let d = &ctx.device;
         let comp = vk::ShaderStageFlags::COMPUTE;
         let b = |i: u32, t: vk::DescriptorType| {
@@ -78,103 +130,81 @@ impl BrushPass {
             b(3, vk::DescriptorType::COMBINED_IMAGE_SAMPLER),
             b(4, storage),
         ];
-        let set_layout = check("vkCreateDescriptorSetLayout", unsafe {
+        self.set_layout = check("vkCreateDescriptorSetLayout", unsafe {
             d.create_descriptor_set_layout(&vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings), None)
         })?;
-        ctx.name(set_layout, "brush.set_layout");
-        let layouts = [set_layout];
-        let layout = check("vkCreatePipelineLayout", unsafe {
+        ctx.name(self.set_layout, "brush.set_layout");
+        let layouts = [self.set_layout];
+        self.layout = check("vkCreatePipelineLayout", unsafe {
             d.create_pipeline_layout(&vk::PipelineLayoutCreateInfo::default().set_layouts(&layouts), None)
         })?;
-        ctx.name(layout, "brush.layout");
+        ctx.name(self.layout, "brush.layout");
         let sizes = [
             vk::DescriptorPoolSize { ty: vk::DescriptorType::UNIFORM_BUFFER, descriptor_count: 1 },
             vk::DescriptorPoolSize { ty: storage, descriptor_count: 3 },
             vk::DescriptorPoolSize { ty: vk::DescriptorType::COMBINED_IMAGE_SAMPLER, descriptor_count: 1 },
         ];
-        let pool = check("vkCreateDescriptorPool", unsafe {
+        self.pool = check("vkCreateDescriptorPool", unsafe {
             d.create_descriptor_pool(&vk::DescriptorPoolCreateInfo::default().max_sets(1).pool_sizes(&sizes), None)
         })?;
-        ctx.name(pool, "brush.descriptors");
-        let set = check("vkAllocateDescriptorSets", unsafe {
+        ctx.name(self.pool, "brush.descriptors");
+        self.set = check("vkAllocateDescriptorSets", unsafe {
             d.allocate_descriptor_sets(
-                &vk::DescriptorSetAllocateInfo::default().descriptor_pool(pool).set_layouts(&layouts),
+                &vk::DescriptorSetAllocateInfo::default().descriptor_pool(self.pool).set_layouts(&layouts),
             )
         })?[0];
-        ctx.name(set, "brush.set");
+        ctx.name(self.set, "brush.set");
         let sinfo = vk::SamplerCreateInfo::default()
             .mag_filter(vk::Filter::NEAREST)
             .min_filter(vk::Filter::NEAREST)
             .address_mode_u(vk::SamplerAddressMode::CLAMP_TO_EDGE)
             .address_mode_v(vk::SamplerAddressMode::CLAMP_TO_EDGE)
             .address_mode_w(vk::SamplerAddressMode::CLAMP_TO_EDGE);
-        let sampler = check("vkCreateSampler", unsafe { d.create_sampler(&sinfo, None) })?;
-        ctx.name(sampler, "brush.sampler");
-        let module = super::super::gpu::pipeline::shader_module(ctx, "brush.comp", shaders::BRUSH_COMP)?;
-        let mut pipelines = [vk::Pipeline::null(); 4];
-        let mut result = Ok(());
-        for (i, slot) in pipelines.iter_mut().enumerate() {
-            let data: [u32; 2] = [(i & 1) as u32, (i >> 1) as u32];
-            let bytes: Vec<u8> = data.iter().flat_map(|w| w.to_ne_bytes()).collect();
-            let entries = [
-                vk::SpecializationMapEntry::default().constant_id(0).offset(0).size(4),
-                vk::SpecializationMapEntry::default().constant_id(1).offset(4).size(4),
-            ];
-            let spec = vk::SpecializationInfo::default().map_entries(&entries).data(&bytes);
-            let stage = vk::PipelineShaderStageCreateInfo::default()
-                .stage(comp)
-                .module(module)
-                .name(c"main")
-                .specialization_info(&spec);
-            let info = [vk::ComputePipelineCreateInfo::default().stage(stage).layout(layout)];
-            match unsafe { d.create_compute_pipelines(vk::PipelineCache::null(), &info, None) } {
-                Ok(p) => {
-                    *slot = p[0];
-                    let name = format!("brush.{}.{}", ["perspective", "ortho"][i & 1], ["analytic", "depth"][i >> 1]);
-                    ctx.name(*slot, &name);
-                }
-                Err((_, e)) => {
-                    result = Err(GpuError::Vk { what: "vkCreateComputePipelines", result: e });
-                    break;
-                }
-            }
+        self.sampler = check("vkCreateSampler", unsafe { d.create_sampler(&sinfo, None) })?;
+        ctx.name(self.sampler, "brush.sampler");
+        self.module = super::super::gpu::pipeline::shader_module(ctx, "brush.comp", shaders::BRUSH_COMP)?;
+        Ok(())
+    }
+
+    /// Pipeline slot: projection, inside test and (analytic test) shape.
+    fn slot(ortho: bool, test: InsideTest, shape: u32) -> usize {
+        let shape = if test == InsideTest::Depth { 0 } else { shape as usize };
+        ortho as usize + 2 * (test == InsideTest::Depth) as usize + 4 * shape
+    }
+
+    /// The pipeline for one projection, inside test and lens shape (1 sphere
+    /// … 5 convex), built on first use: the shape is a specialization
+    /// constant, so no branch depends on a uniform alone.
+    fn pipeline(&mut self, ctx: &Context, ortho: bool, test: InsideTest, shape: u32) -> Result<vk::Pipeline, GpuError> {
+        let slot = Self::slot(ortho, test, shape);
+        if self.pipelines[slot] != vk::Pipeline::null() {
+            return Ok(self.pipelines[slot]);
         }
-        unsafe { d.destroy_shader_module(module, None) };
-        let uniforms = Buffer::new(
-            ctx,
-            "brush.uniforms",
-            std::mem::size_of::<BrushUniforms>() as u64,
-            vk::BufferUsageFlags::UNIFORM_BUFFER,
-            MemoryLocation::CpuToGpu,
+        let depth = test == InsideTest::Depth;
+        let data: [u32; 3] = [ortho as u32, depth as u32, if depth { 0 } else { shape }];
+        let bytes: Vec<u8> = data.iter().flat_map(|w| w.to_ne_bytes()).collect();
+        let entries: Vec<vk::SpecializationMapEntry> =
+            (0..3).map(|i| vk::SpecializationMapEntry::default().constant_id(i).offset(4 * i).size(4)).collect();
+        let spec = vk::SpecializationInfo::default().map_entries(&entries).data(&bytes);
+        let stage = vk::PipelineShaderStageCreateInfo::default()
+            .stage(vk::ShaderStageFlags::COMPUTE)
+            .module(self.module)
+            .name(c"main")
+            .specialization_info(&spec);
+        let info = [vk::ComputePipelineCreateInfo::default().stage(stage).layout(self.layout)];
+        let p = match unsafe { ctx.device.create_compute_pipelines(vk::PipelineCache::null(), &info, None) } {
+            Ok(p) => p[0],
+            Err((_, e)) => return Err(GpuError::Vk { what: "vkCreateComputePipelines", result: e }),
+        };
+        let shape_name = ["any", "sphere", "box", "cylinder", "ellipsoid", "convex"][data[2] as usize];
+        let name = format!(
+            "brush.{}.{}.{shape_name}",
+            ["perspective", "ortho"][ortho as usize],
+            ["analytic", "depth"][depth as usize]
         );
-        let uniforms = uniforms?;
-        let timestamps = match Timestamps::new(ctx, "brush.timestamps", 1) {
-            Ok(t) => t,
-            Err(e) => {
-                uniforms.destroy(ctx);
-                return Err(e);
-            }
-        };
-        let pass = BrushPass {
-            set_layout,
-            layout,
-            pool,
-            set,
-            sampler,
-            pipelines,
-            uniforms,
-            undo: None,
-            planes: None,
-            timestamps,
-            last_ms: None,
-        };
-        match result {
-            Ok(()) => Ok(pass),
-            Err(e) => {
-                pass.destroy(ctx);
-                Err(e)
-            }
-        }
+        ctx.name(p, &name);
+        self.pipelines[slot] = p;
+        Ok(p)
     }
 
     /// Applies the brush once and returns the moved vertices' old positions.
@@ -202,16 +232,24 @@ impl BrushPass {
         let view = view_from_patient(io.camera);
         let mesh_to_view = view * io.mesh_to_patient;
         let local_to_view = view * io.lens.to_patient();
+        // The lens's bounding sphere, a little larger so that rounding in
+        // f32 never rejects a vertex the exact tests would take.
+        let centre = local_to_view.transform_point3(glam::DVec3::ZERO);
+        // (A convex mesh keeps only its planes: no bound, no early reject.)
+        let radius = match &io.lens.shape {
+            Shape::Convex { .. } => f64::INFINITY,
+            s => s.bounding_radius(),
+        };
+        let bound = if radius.is_finite() { (radius * (1.0 + 1e-4) + 1e-3).powi(2) } else { f64::MAX };
         let (hx, hy) = io.camera.half_extents(io.layers.desc.extent.width, io.layers.desc.extent.height);
         let m = |x: DMat4| x.as_mat4().to_cols_array_2d();
-        let shape = match &io.lens.shape {
-            Shape::Sphere { radius } => [1.0, *radius as f32, 0.0, 0.0],
-            Shape::Box { half_size } => [2.0, half_size.x as f32, half_size.y as f32, half_size.z as f32],
-            Shape::Cylinder { radius, half_height } => [3.0, *radius as f32, *half_height as f32, 0.0],
-            Shape::Ellipsoid { semi_axes } => [4.0, semi_axes.x as f32, semi_axes.y as f32, semi_axes.z as f32],
-            Shape::Convex { planes, .. } => [5.0, planes.len() as f32, 0.0, 0.0],
+        let (kind, shape) = match &io.lens.shape {
+            Shape::Sphere { radius } => (1, [0.0, *radius as f32, 0.0, 0.0]),
+            Shape::Box { half_size } => (2, [0.0, half_size.x as f32, half_size.y as f32, half_size.z as f32]),
+            Shape::Cylinder { radius, half_height } => (3, [0.0, *radius as f32, *half_height as f32, 0.0]),
+            Shape::Ellipsoid { semi_axes } => (4, [0.0, semi_axes.x as f32, semi_axes.y as f32, semi_axes.z as f32]),
+            Shape::Convex { .. } => (5, [0.0; 4]),
         };
-        let plane_count = if matches!(io.lens.shape, Shape::Convex { .. }) { planes.len() as u32 } else { 0 };
         let u = BrushUniforms {
             mesh_to_view: m(mesh_to_view),
             view_to_mesh: m(mesh_to_view.inverse()),
@@ -219,14 +257,17 @@ impl BrushPass {
             local_to_view: m(local_to_view),
             shape,
             extent: [hx as f32, hy as f32, io.layers.desc.extent.width as f32, io.layers.desc.extent.height as f32],
-            counts: [io.vertex_count, io.vertex_count, 0, plane_count],
+            counts: [io.vertex_count, io.vertex_count, 0, 0],
             layer: [io.lens_layer as f32, 0.0, 0.0, 0.0],
+            bound: [centre.x as f32, centre.y as f32, centre.z as f32, bound as f32],
         };
         // SAFETY: plain 4-byte scalars, repr(C), no padding.
         let ub = unsafe {
             std::slice::from_raw_parts(&u as *const BrushUniforms as *const u8, std::mem::size_of::<BrushUniforms>())
         };
         self.uniforms.write(0, ub)?;
+        let ortho = matches!(io.camera.projection, Projection::Orthographic { .. });
+        let pipeline = self.pipeline(ctx, ortho, io.test, kind)?;
         let undo = self.undo.as_mut().expect("created above");
         undo.write(0, &[0u8; 16])?;
         let planes_buf = self.planes.as_ref().expect("created above");
@@ -248,8 +289,6 @@ impl BrushPass {
             w(4).descriptor_type(storage).buffer_info(&pla),
         ];
         unsafe { ctx.device.update_descriptor_sets(&writes, &[]) };
-        let ortho = matches!(io.camera.projection, Projection::Orthographic { .. });
-        let pipeline = self.pipelines[ortho as usize + 2 * (io.test == InsideTest::Depth) as usize];
         let (set, layout, undo_raw) = (self.set, self.layout, undo.raw);
         let timestamps = &mut self.timestamps;
         ctx.submit_and_wait("brush", |cmd| {
@@ -273,7 +312,7 @@ impl BrushPass {
             unsafe {
                 d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, pipeline);
                 d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::COMPUTE, layout, 0, &[set], &[]);
-                d.cmd_dispatch(cmd, io.vertex_count.div_ceil(64).max(1), 1, 1);
+                d.cmd_dispatch(cmd, io.vertex_count.div_ceil(64 * PER_INVOCATION).max(1), 1, 1);
             }
             // Later frames draw the moved vertices; the host reads both buffers.
             barrier(
@@ -305,6 +344,7 @@ impl BrushPass {
                     d.destroy_pipeline(p, None);
                 }
             }
+            d.destroy_shader_module(self.module, None);
             d.destroy_sampler(self.sampler, None);
             d.destroy_descriptor_pool(self.pool, None);
             d.destroy_pipeline_layout(self.layout, None);
