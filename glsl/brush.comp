@@ -100,6 +100,13 @@ bool inside_local(vec3 p) {
     return true;
 }
 
+// How close to the lens's back face a vertex counts as already there: a
+// vertex the brush moved lands on the back face only up to rounding, and
+// must not move again (and again) when the brush is held still.
+float settled(float t_back) {
+    return 1e-5 * max(abs(t_back), 1.0);
+}
+
 void brush_vertex(uint i) {
     vec3 m = vec3(pos[3 * i], pos[3 * i + 1], pos[3 * i + 2]);
     vec3 p = (brush.mesh_to_view * vec4(m, 1.0)).xyz;
@@ -120,14 +127,14 @@ void brush_vertex(uint i) {
         if (any(lessThan(px, vec2(0.0))) || any(greaterThanEqual(px, brush.extent.zw))) return;
         vec4 iv = texelFetch(layers, ivec3(ivec2(px), int(brush.layer.x)), 0);
         float entry = iv.g < iv.r ? 0.0 : iv.r;
-        if (!(iv.a >= 0.0 && tv > entry && tv < iv.a)) return;
+        if (!(iv.a >= 0.0 && tv > entry && tv < iv.a - settled(iv.a))) return;
         t_back = iv.a;
     } else {
         vec3 ol = (brush.view_to_local * vec4(o, 1.0)).xyz;
         vec3 dl = (brush.view_to_local * vec4(d, 0.0)).xyz;
         if (!inside_local(ol + tv * dl)) return;
         t_back = exit_distance(ol, dl);
-        if (!(t_back > tv)) return;
+        if (!(t_back > tv + settled(t_back))) return;
     }
     uint slot = atomicAdd(moved, 1u);
     if (slot < brush.counts.y) {

@@ -24,6 +24,7 @@ layout(std140, set = 0, binding = 0) uniform Frame {
     vec4 region_shape[MAX_REGIONS];   // x: kind (0 none/hull, 1 sphere, 2 box, 3 cylinder, 4 ellipsoid, 5 convex); yzw: sizes
     ivec4 region_planes[MAX_REGIONS]; // x: first plane, y: plane count (convex)
     vec4 viewport;                    // xy: pixels drawn this frame (the top-left part of the layers)
+    ivec4 region_rect[MAX_REGIONS];   // a selection's pixels (x0, y0, x1, y1, half-open) where it may be non-empty
 } frame;
 
 // Integer hash of a pixel (PCG-like) -> [0, 1).

@@ -25,6 +25,11 @@ layout(constant_id = 2) const bool MIP = false;
 layout(constant_id = 3) const int REGIONS = 1;       // 1..MAX_REGIONS
 layout(constant_id = 4) const int DATASETS = 1;      // 1..MAX_DATASETS
 layout(constant_id = 5) const int MODE = 0;          // 0 segmented, 1 branching, 2 mask, 3 samples, 4 roofline
+// The first region this draw considers: the pixels no selection can cover
+// (outside every selection's edited rectangle) are drawn by a variant
+// that skips the selections (regions 0..FIRST-1) altogether, so that they
+// cost what they would without them. 0 for the baselines (MODE 1, 2).
+layout(constant_id = 6) const int FIRST = 0;
 
 // lavapipe has no descriptor indexing, so the datasets are separate
 // bindings chosen by a branch on the (per-segment uniform) dataset index;
@@ -168,8 +173,10 @@ void main() {
     vec2 iv[MAX_REGIONS];
     float ends[2 * MAX_REGIONS];
     int count = 0;
-    for (int r = 0; r < REGIONS; r++) {
-        vec4 l = texelFetch(layers, ivec3(px, r), 0);
+    // The context's layer, read once: selections built on its proxy read
+    // their kept surface from it.
+    vec4 context_layer = texelFetch(layers, ivec3(px, REGIONS - 1), 0);
+    for (int r = FIRST; r < REGIONS; r++) {
         iv[r] = vec2(1.0, 0.0);
         float entry;
         float exit;
@@ -177,12 +184,19 @@ void main() {
         if (kind == 1 || kind == 2) {
             // A selection: from the kept mesh's surface to the deformed one's.
             // One whose kept mesh is the context's proxy reads that surface
-            // (its nearest face) from the context's layer.
-            vec4 c = kind == 2 ? texelFetch(layers, ivec3(px, REGIONS - 1), 0) : l;
-            float kept = kind == 2 ? min(c.r, c.g) : l.r;
+            // (its nearest face) from the context's layer. Outside the
+            // pixels its displaced triangles cover, it is empty (and its
+            // layer is not drawn there).
+            ivec4 rc = frame.region_rect[r];
+            if (px.x < rc.x || px.y < rc.y || px.x >= rc.z || px.y >= rc.w) {
+                continue;
+            }
+            vec4 l = texelFetch(layers, ivec3(px, r), 0);
+            float kept = kind == 2 ? min(context_layer.r, context_layer.g) : l.r;
             entry = max(kept, near);
             exit = l.g < FAR_T ? l.g : -FAR_T;
         } else {
+            vec4 l = r == REGIONS - 1 ? context_layer : texelFetch(layers, ivec3(px, r), 0);
             if (l.a < 0.0) {
                 continue;  // this region's mesh does not cover the pixel
             }
@@ -228,7 +242,7 @@ void main() {
             }
             float mid = 0.5 * (a + b);
             int owner = -1;
-            for (int r = 0; r < REGIONS; r++) {
+            for (int r = FIRST; r < REGIONS; r++) {
                 if (iv[r].x <= mid && mid <= iv[r].y) {
                     owner = r;
                     break;

@@ -395,3 +395,72 @@ fn two_selections_keep_their_priority() {
     r.destroy(ctx);
     v.finish();
 }
+
+/// Fails with the number of pixels whose bits differ.
+fn assert_same(a: &Frame, b: &Frame, what: &str) {
+    let bits = |p: &[f32; 4]| p.map(f32::to_bits);
+    let differ = a.pixels.iter().zip(&b.pixels).filter(|(x, y)| bits(x) != bits(y)).count();
+    assert_eq!(differ, 0, "{what}: {differ} pixels differ");
+}
+
+/// The pre-pass draws a selection's layer only where its displaced
+/// triangles reach, and while the camera holds only where a stroke changed
+/// it; the raycast skips the selections elsewhere. A renderer that took
+/// strokes, a camera move and an undo frame by frame shows, at every step,
+/// exactly the image a new renderer shows for the same positions.
+#[test]
+fn partial_redraws_match_a_fresh_renderer() {
+    let v = Validated::new();
+    let ctx = v.ctx();
+    // One selection on the proxy itself (8000 vertices), one with its own
+    // kept mesh, each with its own transfer function so both show.
+    let mut marked = Selection::erase("marked", 2000);
+    marked.mode = EditMode::Select;
+    marked.tf = TransferFunction::new(
+        vec![ColorPoint { x: 0.0, rgb: [0.9, 0.2, 0.1] }, ColorPoint { x: 1.0, rgb: [0.9, 0.2, 0.1] }],
+        vec![OpacityPoint { x: 0.0, a: 0.0 }, OpacityPoint { x: 0.15, a: 0.0 }, OpacityPoint { x: 0.2, a: 0.05 }],
+    )
+    .unwrap();
+    let scene = sized_scene(64, 96, vec![Selection::erase("erased", 8000), marked], vec![]);
+    let mut r = Renderer::for_scene(ctx, &scene, &|_, _| {}).unwrap();
+    assert_eq!(r.selection_shares_proxy(0), Some(true));
+    assert_eq!(r.selection_shares_proxy(1), Some(false));
+    let fresh = |camera: &loupe_engine::scene::Camera, r: &Renderer| {
+        let mut f = Renderer::for_scene(ctx, &scene, &|_, _| {}).unwrap();
+        for k in 0..2 {
+            f.set_selection_positions(k, &r.selection_positions(k).unwrap()).unwrap();
+        }
+        let frame = f.render(ctx, camera, &scene.quality).unwrap();
+        f.destroy(ctx);
+        frame
+    };
+    let unedited = render(ctx, &mut r, &scene);
+    assert_same(&unedited, &fresh(&scene.camera, &r), "unedited");
+    let mut log = UndoLog::new(1 << 22);
+    let camera = scene.camera;
+    let path =
+        |x: f64, z: f64| (0..3).map(|k| sphere(30.0, DVec3::new(x + 8.0 * k as f64, -80.0, z))).collect::<Vec<_>>();
+    let mut frames = Vec::new();
+    for (selection, x, z) in [(0, -40.0, 10.0), (1, 10.0, -20.0), (0, -30.0, -30.0)] {
+        r.apply_stroke_logged(ctx, selection, &path(x, z), &camera, InsideTest::Analytic, &mut log).unwrap();
+        let frame = render(ctx, &mut r, &scene);
+        assert_same(&frame, &fresh(&camera, &r), &format!("after a stroke on selection {selection} at x {x}"));
+        frames.push(frame);
+    }
+    assert!(changed_pixels(&unedited, &frames[0]) > 50 && changed_pixels(&frames[0], &frames[1]) > 50);
+    assert!(changed_pixels(&frames[1], &frames[2]) > 20);
+    // The camera moves (everything is drawn anew), then comes back.
+    let mut moved = camera;
+    moved.eye += DVec3::new(15.0, 0.0, 5.0);
+    let turned = r.render(ctx, &moved, &scene.quality).unwrap();
+    assert_same(&turned, &fresh(&moved, &r), "after a camera move");
+    assert_same(&render(ctx, &mut r, &scene), &frames[2], "back at the first camera");
+    // Undo the last stroke: the image of two strokes, bit for bit.
+    r.undo(&mut log).unwrap();
+    assert_same(&render(ctx, &mut r, &scene), &frames[1], "after an undo");
+    r.undo(&mut log).unwrap();
+    r.undo(&mut log).unwrap();
+    assert_same(&render(ctx, &mut r, &scene), &unedited, "all undone");
+    r.destroy(ctx);
+    v.finish();
+}

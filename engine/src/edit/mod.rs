@@ -7,11 +7,13 @@
 //! Positions are the deformable meshes' f32 vertex positions exactly as the
 //! GPU holds them: undo, redo and saved states restore them bit for bit.
 
+mod footprint;
 mod keyframes;
 mod state;
 mod stroke;
 mod undo;
 
+pub use footprint::{Footprint, Rect, Redraw, View};
 pub use keyframes::{
     interpolate, interpolate_camera, interpolate_positions, Frame, FrameTime, Keyframe, KeyframeError, SelectionFrame,
     Sequence, MAX_FRAMES,

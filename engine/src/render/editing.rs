@@ -48,6 +48,16 @@ impl EditError {
     }
 }
 
+/// A brush application that moved nothing: the same one again would not.
+#[derive(Clone, Debug, PartialEq)]
+pub(super) struct IdleBrush {
+    selection: usize,
+    lens: Lens,
+    camera: Camera,
+    size: (u32, u32),
+    generation: u64,
+}
+
 /// What one stroke did.
 #[derive(Clone, Debug)]
 pub struct StrokeReport {
@@ -117,6 +127,19 @@ impl Renderer {
         if test == InsideTest::Depth && lens_region.is_none_or(|l| l >= self.regions.len()) {
             return Err(EditError::NoLensRegion { shape: format!("{:?}", lens.shape) });
         }
+        // The analytic brush is a pure function of the lens, the camera and
+        // the positions: applied again where its last application moved
+        // nothing, it moves nothing again, so it need not run (a brush held
+        // still costs nothing). The depth test reads a layer that may have
+        // changed since, so it always runs.
+        let generation = self.regions[index].footprint.as_ref().map_or(0, |f| f.generation());
+        let key = IdleBrush { selection, lens: lens.clone(), camera: *camera, size: self.size(), generation };
+        if test == InsideTest::Analytic && self.idle_brush.as_ref() == Some(&key) {
+            if let Some(b) = self.brush.as_mut() {
+                b.last_ms = None;
+            }
+            return Ok(Vec::new());
+        }
         if self.brush.is_none() {
             self.brush = Some(BrushPass::new(ctx)?);
         }
@@ -132,7 +155,24 @@ impl Renderer {
             layers: &self.layers,
             lens_layer: lens_region.unwrap_or(0) as u32,
         };
-        Ok(self.brush.as_mut().expect("built above").apply(ctx, &io)?)
+        let old = self.brush.as_mut().expect("built above").apply(ctx, &io)?;
+        // The footprint learns where the moved vertices went.
+        let region = &mut self.regions[index];
+        let bytes = region.deformed.as_ref().and_then(|b| b.mapped()).unwrap_or(&[]);
+        let f = |i: usize| f32::from_le_bytes([bytes[i], bytes[i + 1], bytes[i + 2], bytes[i + 3]]);
+        let moved: Vec<(u32, [f32; 3])> = old
+            .iter()
+            .filter(|(v, _)| bytes.len() >= 12 * (*v as usize + 1))
+            .map(|&(v, _)| {
+                let at = 12 * v as usize;
+                (v, [f(at), f(at + 4), f(at + 8)])
+            })
+            .collect();
+        if let Some(fp) = region.footprint.as_mut() {
+            fp.moved(&region.desc.mesh, &moved);
+        }
+        self.idle_brush = (old.is_empty() && test == InsideTest::Analytic).then_some(key);
+        Ok(old)
     }
 
     /// The lens region the depth test draws a stroke's lens with: the
@@ -241,7 +281,11 @@ impl Renderer {
             return Err(EditError::Positions { selection, count: positions.len(), expected });
         }
         let bytes: Vec<u8> = positions.iter().flat_map(|v| v.iter().flat_map(|c| c.to_le_bytes())).collect();
-        Ok(region.deformed.as_mut().expect("a selection region").write(0, &bytes)?)
+        region.deformed.as_mut().expect("a selection region").write(0, &bytes)?;
+        if let Some(fp) = region.footprint.as_mut() {
+            fp.set_positions(&region.desc.mesh, positions);
+        }
+        Ok(())
     }
 
     /// What a saved state must have been made for: each selection's id

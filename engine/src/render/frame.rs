@@ -37,6 +37,9 @@ pub struct FrameUniforms {
     /// Pixels drawn (width, height): a frame may cover only the top-left
     /// part of the images, as the kiosk's adaptive resolution does.
     pub viewport: [f32; 4],
+    /// A selection's pixels (x0, y0, x1, y1, half-open) where it may be
+    /// non-empty; the raycast skips it elsewhere.
+    pub region_rect: [[i32; 4]; MAX_REGIONS],
 }
 
 impl FrameUniforms {
@@ -139,6 +142,8 @@ pub struct RegionParams<'a> {
     /// deformed surface] from its own layer; 2: one whose kept mesh is the
     /// context's proxy, so the kept surface is read from the context's layer.
     pub selection: i32,
+    /// A selection's edited pixels (x0, y0, x1, y1); ignored otherwise.
+    pub rect: [i32; 4],
 }
 
 /// Everything the raycast needs to know about one frame. The step is in
@@ -178,6 +183,7 @@ pub fn frame_uniforms(
         let light = reg.shading.unwrap_or_default();
         u.region_light[r] = [light.ambient as f32, light.diffuse as f32, light.specular as f32, light.shininess as f32];
         u.region_info[r] = [reg.dataset as i32, reg.shading.is_some() as i32, reg.selection, 0];
+        u.region_rect[r] = reg.rect;
         if let Some(lens) = reg.lens {
             let local_from_view = lens.to_patient().inverse() * patient_from_view;
             u.region_view_to_local[r] = f32m(local_from_view);
@@ -216,20 +222,24 @@ pub struct Variant {
     pub datasets: u32,
     /// 0 segmented, 1 branching, 2 mask, 3 sample count, 4 roofline.
     pub mode: u32,
+    /// The first region the draw considers (FIRST in glsl/raycast.frag):
+    /// the regions before it, selections, are empty where it draws.
+    pub first: u32,
 }
 
 impl Variant {
-    pub fn constants(&self) -> [u32; 6] {
-        [self.ortho as u32, self.shading as u32, self.mip as u32, self.regions, self.datasets, self.mode]
+    pub fn constants(&self) -> [u32; 7] {
+        [self.ortho as u32, self.shading as u32, self.mip as u32, self.regions, self.datasets, self.mode, self.first]
     }
 
     pub fn name(&self) -> String {
         format!(
-            "raycast.{}{}{}.r{}.d{}.{}",
+            "raycast.{}{}{}.r{}{}.d{}.{}",
             if self.ortho { "ortho" } else { "perspective" },
             if self.shading { ".shaded" } else { "" },
             if self.mip { ".mip" } else { "" },
             self.regions,
+            if self.first > 0 { format!("from{}", self.first) } else { String::new() },
             self.datasets,
             ["segmented", "branching", "mask", "samples", "roofline"][self.mode.min(4) as usize]
         )
@@ -245,6 +255,7 @@ pub fn variant(camera: &Camera, quality: &Quality, regions: &[RegionParams], dat
         regions: regions.len().clamp(1, MAX_REGIONS) as u32,
         datasets: datasets.clamp(1, MAX_DATASETS) as u32,
         mode,
+        first: 0,
     }
 }
 

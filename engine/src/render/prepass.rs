@@ -3,8 +3,14 @@
 //! the nearest back-face t (G) and the farthest t (A), with blending and no
 //! depth test. One draw per region; the image has one layer per region.
 //!
+//! A selection's layer may be drawn only in part ([`Partial`]): the pixels
+//! of a rectangle are cleared and drawn with the triangles that cover them,
+//! and the rest keeps what earlier frames drew (`edit::Footprint` decides).
+//!
 //! Reads: each mesh's vertex and index buffers, its push constants.
-//! Writes: every layer of `layers`, left in COLOR_ATTACHMENT_OPTIMAL.
+//! Writes: the layers of `layers` it draws (from SHADER_READ_ONLY_OPTIMAL,
+//! contents kept), all left in COLOR_ATTACHMENT_OPTIMAL; the partial draws'
+//! index buffers, written in the command stream.
 
 use ash::vk;
 
@@ -62,7 +68,22 @@ pub struct PrepassDraw<'a> {
     /// Vertex positions to draw instead of the mesh's own (a deformed mesh
     /// shares its kept mesh's indices).
     pub vertices: Option<vk::Buffer>,
+    /// Only part of the layer; `None` draws all of it.
+    pub partial: Option<Partial<'a>>,
 }
+
+/// Clear and draw only the pixels of `rect`, with the triangles `indices`
+/// (written into `buffer` at byte `offset` in the command stream, so frames
+/// in flight keep theirs) instead of the whole mesh.
+pub struct Partial<'a> {
+    pub rect: vk::Rect2D,
+    pub indices: &'a [u32],
+    pub buffer: vk::Buffer,
+    pub offset: u64,
+}
+
+/// vkCmdUpdateBuffer writes at most this many bytes at once.
+const UPDATE_LIMIT: usize = 65536;
 
 /// Inputs and outputs of one pre-pass recording.
 pub struct PrepassIo<'a> {
@@ -128,16 +149,19 @@ impl PrePass {
     pub fn record(&self, ctx: &Context, cmd: vk::CommandBuffer, io: &PrepassIo) {
         let d = &ctx.device;
         let e = io.area;
-        // The previous frame's raycast (and perhaps a readback) read this layer.
+        // The previous frame's raycast, a brush or a readback read the
+        // layers; their contents stay (a partial draw keeps the rest).
         image_barrier(
             ctx,
             cmd,
             io.layers.raw,
             io.layers.desc.layers,
             (
-                vk::PipelineStageFlags2::FRAGMENT_SHADER | vk::PipelineStageFlags2::COPY,
+                vk::PipelineStageFlags2::FRAGMENT_SHADER
+                    | vk::PipelineStageFlags2::COMPUTE_SHADER
+                    | vk::PipelineStageFlags2::COPY,
                 vk::AccessFlags2::NONE,
-                vk::ImageLayout::UNDEFINED,
+                vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
             ),
             (
                 vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT,
@@ -145,6 +169,7 @@ impl PrePass {
                 vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
             ),
         );
+        self.upload_partial_indices(ctx, cmd, io.draws);
         let mut previous: Option<vk::ImageView> = None;
         for draw in io.draws {
             // A layer's first draw clears it; a later one (a selection's
@@ -176,26 +201,62 @@ impl PrePass {
                 .load_op(if first { vk::AttachmentLoadOp::CLEAR } else { vk::AttachmentLoadOp::LOAD })
                 .store_op(vk::AttachmentStoreOp::STORE)
                 .clear_value(vk::ClearValue { color: vk::ClearColorValue { float32: [FAR_T, FAR_T, FAR_T, -FAR_T] } })];
-            let area = vk::Rect2D {
+            let full = vk::Rect2D {
                 offset: vk::Offset2D::default(),
                 extent: vk::Extent2D { width: e.width, height: e.height },
+            };
+            // A partial draw clears and draws only its rectangle.
+            let area = draw.partial.as_ref().map_or(full, |p| p.rect);
+            let (index_buffer, index_offset, index_count) = match &draw.partial {
+                Some(p) => (p.buffer, p.offset, p.indices.len() as u32),
+                None => (draw.mesh.indices.raw, 0, draw.mesh.index_count),
             };
             let info = vk::RenderingInfo::default().render_area(area).layer_count(1).color_attachments(&attachments);
             unsafe {
                 d.cmd_begin_rendering(cmd, &info);
-                if draw.mesh.index_count > 0 {
+                if index_count > 0 {
                     let pipeline = self.pipelines[Self::slot(io.orthographic, draw.reflected, draw.role)];
                     d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, pipeline);
                     set_viewport(ctx, cmd, e.width, e.height);
+                    d.cmd_set_scissor(cmd, 0, &[area]);
                     d.cmd_push_constants(cmd, self.layout, vk::ShaderStageFlags::VERTEX, 0, draw.push.as_bytes());
                     let vertices = draw.vertices.unwrap_or(draw.mesh.vertices.raw);
                     d.cmd_bind_vertex_buffers(cmd, 0, &[vertices], &[0]);
-                    d.cmd_bind_index_buffer(cmd, draw.mesh.indices.raw, 0, vk::IndexType::UINT32);
-                    d.cmd_draw_indexed(cmd, draw.mesh.index_count, 1, 0, 0, 0);
+                    d.cmd_bind_index_buffer(cmd, index_buffer, index_offset, vk::IndexType::UINT32);
+                    d.cmd_draw_indexed(cmd, index_count, 1, 0, 0, 0);
                 }
                 d.cmd_end_rendering(cmd);
             }
         }
+    }
+
+    /// Writes the partial draws' index lists into their buffers, after the
+    /// previous frame's draws read them and before this one's do.
+    fn upload_partial_indices(&self, ctx: &Context, cmd: vk::CommandBuffer, draws: &[PrepassDraw]) {
+        if !draws.iter().any(|d| d.partial.as_ref().is_some_and(|p| !p.indices.is_empty())) {
+            return;
+        }
+        let d = &ctx.device;
+        let barrier = |src: (vk::PipelineStageFlags2, vk::AccessFlags2),
+                       dst: (vk::PipelineStageFlags2, vk::AccessFlags2)| {
+            let m = [vk::MemoryBarrier2::default()
+                .src_stage_mask(src.0)
+                .src_access_mask(src.1)
+                .dst_stage_mask(dst.0)
+                .dst_access_mask(dst.1)];
+            unsafe { d.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().memory_barriers(&m)) };
+        };
+        let write = (vk::PipelineStageFlags2::ALL_TRANSFER, vk::AccessFlags2::TRANSFER_WRITE);
+        let read = (vk::PipelineStageFlags2::INDEX_INPUT, vk::AccessFlags2::INDEX_READ);
+        barrier((read.0, vk::AccessFlags2::NONE), write);
+        for p in draws.iter().filter_map(|d| d.partial.as_ref()) {
+            let bytes: Vec<u8> = p.indices.iter().flat_map(|i| i.to_le_bytes()).collect();
+            for (k, chunk) in bytes.chunks(UPDATE_LIMIT).enumerate() {
+                let at = p.offset + (k * UPDATE_LIMIT) as u64;
+                unsafe { d.cmd_update_buffer(cmd, p.buffer, at, chunk) };
+            }
+        }
+        barrier(write, read);
     }
 
     pub fn destroy(self, ctx: &Context) {

@@ -163,20 +163,25 @@ impl RaycastPass {
         Ok(())
     }
 
-    /// Records the march. `layers` must hold this frame's pre-pass result in
-    /// COLOR_ATTACHMENT_OPTIMAL; it is moved to SHADER_READ_ONLY here. Only
-    /// the top-left `area` of `output` is drawn.
+    /// Records the march: each piece's variant over its rectangle (the
+    /// pieces tile the area). `layers` must hold this frame's pre-pass
+    /// result in COLOR_ATTACHMENT_OPTIMAL; it is moved to SHADER_READ_ONLY
+    /// here. Only the top-left `area` of `output` is drawn.
     pub fn record(
         &self,
         ctx: &Context,
         cmd: vk::CommandBuffer,
-        variant: Variant,
+        pieces: &[(Variant, vk::Rect2D)],
         layers: &Image,
         output: &Image,
         area: vk::Extent2D,
     ) {
         let d = &ctx.device;
-        let Some(&(_, pipeline)) = self.pipelines.iter().find(|(v, _)| *v == variant) else {
+        let pipelines: Vec<(vk::Pipeline, vk::Rect2D)> = pieces
+            .iter()
+            .filter_map(|(variant, rect)| self.pipelines.iter().find(|(v, _)| v == variant).map(|&(_, p)| (p, *rect)))
+            .collect();
+        if pipelines.len() != pieces.len() {
             return;
         };
         image_barrier(
@@ -223,10 +228,13 @@ impl RaycastPass {
             .color_attachments(&attachments);
         unsafe {
             d.cmd_begin_rendering(cmd, &info);
-            d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, pipeline);
             set_viewport(ctx, cmd, e.width, e.height);
             d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::GRAPHICS, self.layout, 0, &[self.set], &[]);
-            d.cmd_draw(cmd, 3, 1, 0, 0);
+            for (pipeline, rect) in pipelines {
+                d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, pipeline);
+                d.cmd_set_scissor(cmd, 0, &[rect]);
+                d.cmd_draw(cmd, 3, 1, 0, 0);
+            }
             d.cmd_end_rendering(cmd);
         }
     }

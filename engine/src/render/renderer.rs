@@ -12,7 +12,7 @@ use crate::gpu::pipeline::image_barrier;
 use crate::gpu::{check, Buffer, Context, GpuError, Image, ImageDesc, PassTime, Timestamps};
 use glam::{DMat3, DMat4, DVec3};
 
-use crate::edit::EditMode;
+use crate::edit::{EditMode, Footprint, Rect, Redraw, View};
 use crate::mesh::Mesh;
 use crate::scene::{Camera, Lens, Projection, Quality, Shading, Shape, TransferFunction, MAX_DATASETS, MAX_REGIONS};
 use crate::volume::Volume;
@@ -23,7 +23,7 @@ use super::frame::{
     Variant,
 };
 use super::mask::build_mask;
-use super::prepass::{MeshBuffers, PrePass, PrepassDraw, PrepassIo, LAYER_FORMAT};
+use super::prepass::{MeshBuffers, Partial as PartialDraw, PrePass, PrepassDraw, PrepassIo, LAYER_FORMAT};
 use super::raycast::{roofline_budget, RaycastInputs, RaycastPass, OUTPUT_FORMAT};
 use super::textures::{create_3d, create_luts, upload_volume, write_lut, VolumeTexture};
 
@@ -138,8 +138,26 @@ fn decode_rgba32f(bytes: &[u8]) -> Vec<[f32; 4]> {
 /// uniforms, and each region's pre-pass push constants and winding.
 struct FramePlan {
     variant: Variant,
+    /// The raycast's draws: a variant and the pixels it draws.
+    pieces: Vec<(Variant, vk::Rect2D)>,
     uniforms: FrameUniforms,
-    pushes: Vec<(PrepassPush, bool)>,
+    pushes: Vec<RegionDraw>,
+}
+
+fn vk_rect(r: Rect) -> vk::Rect2D {
+    vk::Rect2D {
+        offset: vk::Offset2D { x: r.x0 as i32, y: r.y0 as i32 },
+        extent: vk::Extent2D { width: r.x1.saturating_sub(r.x0), height: r.y1.saturating_sub(r.y0) },
+    }
+}
+
+/// One region's pre-pass draw this frame: its push constants, whether its
+/// mesh is reflected (its winding flips), and for a selection what of its
+/// layer to draw again.
+struct RegionDraw {
+    push: PrepassPush,
+    reflected: bool,
+    redraw: Option<Redraw>,
 }
 
 /// How the raycast decides which region owns each part of the ray.
@@ -219,6 +237,12 @@ pub(super) struct RegionGpu {
     /// A selection's kept-mesh hash (`edit::mesh_hash`), which never
     /// changes: computed once, not on every saved or mirrored state.
     pub(super) kept_hash: u64,
+    /// A selection's screen bookkeeping: where it differs from its kept
+    /// mesh, and what of its layer earlier frames left valid.
+    pub(super) footprint: Option<Footprint>,
+    /// A selection's partial draws' index lists: the deformed mesh's at 0,
+    /// the kept mesh's after it.
+    culled: Option<Buffer>,
     layer_view: vk::ImageView,
     planes: (i32, i32),
     /// Corners of the mesh's bounding box in mesh space.
@@ -254,6 +278,8 @@ pub struct Renderer {
     raycast: RaycastPass,
     /// Built on the first stroke: a scene that never edits never pays for it.
     pub(super) brush: Option<BrushPass>,
+    /// The last brush application, when it moved nothing.
+    pub(super) idle_brush: Option<super::editing::IdleBrush>,
     timestamps: Timestamps,
     width: u32,
     height: u32,
@@ -453,6 +479,10 @@ impl Renderer {
                         d.positions.iter().flat_map(|v| v.iter().flat_map(|c| c.to_le_bytes())).collect();
                     let usage = vk::BufferUsageFlags::VERTEX_BUFFER | vk::BufferUsageFlags::STORAGE_BUFFER;
                     partial.buffers.push(Buffer::with_data(ctx, &format!("{name}.deformed"), &bytes, usage)?);
+                    let usage = vk::BufferUsageFlags::INDEX_BUFFER | vk::BufferUsageFlags::TRANSFER_DST;
+                    let size = 8 * r.mesh.indices.len() as u64;
+                    let culled = Buffer::new(ctx, &format!("{name}.culled"), size, usage, MemoryLocation::GpuOnly)?;
+                    partial.buffers.push(culled);
                     true
                 }
                 Some(d) => {
@@ -505,8 +535,8 @@ impl Renderer {
         let mut buffers = std::mem::take(&mut partial.buffers).into_iter();
         let mut nextb = || buffers.next().expect("created above");
         let (readback, uniforms, planes_buf) = (nextb(), nextb(), nextb());
-        let deformed: Vec<Option<Buffer>> =
-            deformed.into_iter().map(|has| if has { Some(nextb()) } else { None }).collect();
+        let deformed: Vec<Option<(Buffer, Buffer)>> =
+            deformed.into_iter().map(|has| if has { Some((nextb(), nextb())) } else { None }).collect();
         // A selection built on the context's own proxy hull (the same mesh)
         // need not draw its kept copy: the context's layer has its surface.
         let context = regions.last().expect("at least the context");
@@ -534,7 +564,24 @@ impl Renderer {
                 } else {
                     0
                 };
-                RegionGpu { desc, buffers, deformed, kept_shared, kept_hash, layer_view, planes, corners }
+                let footprint = desc.deformed.as_ref().map(|d| {
+                    let mut f = Footprint::new(&desc.mesh);
+                    f.set_positions(&desc.mesh, &d.positions);
+                    f
+                });
+                let (deformed, culled) = deformed.map_or((None, None), |(d, c)| (Some(d), Some(c)));
+                RegionGpu {
+                    desc,
+                    buffers,
+                    deformed,
+                    kept_shared,
+                    kept_hash,
+                    footprint,
+                    culled,
+                    layer_view,
+                    planes,
+                    corners,
+                }
             })
             .collect();
         let r = Renderer {
@@ -553,6 +600,7 @@ impl Renderer {
             prepass,
             raycast,
             brush: None,
+            idle_brush: None,
             timestamps,
             width,
             height,
@@ -668,7 +716,7 @@ impl Renderer {
         let plan = self.plan(ctx, camera, quality, w, h)?;
         self.uniforms.write(0, plan.uniforms.as_bytes())?;
         let draws = Self::draws(&self.regions, &plan.pushes);
-        let (variant, ortho, area) = (plan.variant, plan.variant.ortho, vk::Extent2D { width: w, height: h });
+        let (pieces, ortho, area) = (&plan.pieces, plan.variant.ortho, vk::Extent2D { width: w, height: h });
         let (timestamps, prepass, raycast) = (&mut self.timestamps, &self.prepass, &self.raycast);
         let (layers, output, readback) = (&self.layers, &self.output, &self.readback);
         ctx.submit_and_wait("frame", |cmd| {
@@ -677,7 +725,7 @@ impl Renderer {
             prepass.record(ctx, cmd, &PrepassIo { draws: &draws, orthographic: ortho, layers, area });
             timestamps.end(ctx, cmd);
             timestamps.begin(ctx, cmd, "raycast");
-            raycast.record(ctx, cmd, variant, layers, output, area);
+            raycast.record(ctx, cmd, pieces, layers, output, area);
             timestamps.end(ctx, cmd);
             timestamps.begin(ctx, cmd, "readback");
             let from = (
@@ -695,7 +743,8 @@ impl Renderer {
     }
 
     /// Records pre-pass and raycast into `cmd`, for a display that submits
-    /// and presents itself (the kiosk): only the top-left `width`×`height`
+    /// and presents itself (the kiosk; if the recording is never submitted,
+    /// call [`Renderer::invalidate_layers`]): only the top-left `width`×`height`
     /// pixels of the output are drawn (at most the renderer's size), and the
     /// uniforms are written in the command stream, so frames still in
     /// flight keep theirs. Leaves `output()` in COLOR_ATTACHMENT_OPTIMAL,
@@ -740,8 +789,17 @@ impl Renderer {
         uniform_barrier(write, read);
         let ortho = plan.variant.ortho;
         self.prepass.record(ctx, cmd, &PrepassIo { draws: &draws, orthographic: ortho, layers: &self.layers, area });
-        self.raycast.record(ctx, cmd, plan.variant, &self.layers, &self.output, area);
+        self.raycast.record(ctx, cmd, &plan.pieces, &self.layers, &self.output, area);
         Ok(())
+    }
+
+    /// Forgets what the selections' layers hold, so that the next frame
+    /// draws them wherever it reads them: for a display whose recorded
+    /// frame (`record_view`) may not have run.
+    pub fn invalidate_layers(&mut self) {
+        for f in self.regions.iter_mut().filter_map(|r| r.footprint.as_mut()) {
+            f.invalidate();
+        }
     }
 
     /// The raycast's RGBA32F output image (premultiplied, row 0 at the top).
@@ -759,6 +817,13 @@ impl Renderer {
         width: u32,
         height: u32,
     ) -> Result<FramePlan, GpuError> {
+        let pushes = self.plan_prepass(
+            ctx,
+            camera,
+            matches!(camera.projection, Projection::Orthographic { .. }),
+            width,
+            height,
+        )?;
         let last = self.regions.len() - 1;
         let params: Vec<RegionParams> = self
             .regions
@@ -775,6 +840,10 @@ impl Renderer {
                     (Some(_), false) => 1,
                     (Some(_), true) => 2,
                 },
+                rect: pushes[i].redraw.as_ref().map_or([0; 4], |d| {
+                    let e = d.edited;
+                    [e.x0 as i32, e.y0 as i32, e.x1 as i32, e.y1 as i32]
+                }),
             })
             .collect();
         let dparams: Vec<DatasetParams> =
@@ -782,13 +851,55 @@ impl Renderer {
         let variant = variant(camera, quality, &params, self.datasets.len(), self.method.mode());
         let uniforms = frame_uniforms(&dparams, &params, camera, quality, width, height);
         drop(params);
-        let pushes = self.plan_prepass(ctx, camera, variant.ortho, width, height)?;
-        self.raycast.prepare(ctx, variant)?;
-        Ok(FramePlan { variant, uniforms, pushes })
+        let pieces = self.raycast_pieces(variant, &pushes, width, height);
+        for &(v, _) in &pieces {
+            self.raycast.prepare(ctx, v)?;
+        }
+        Ok(FramePlan { variant, pieces, uniforms, pushes })
     }
 
-    /// Builds the pre-pass pipelines the regions need; per region, its push
-    /// constants and whether its mesh is reflected (its winding flips).
+    /// The raycast's draws. Where no selection's edited rectangle reaches,
+    /// a variant that skips the selections (they come first) draws, so a
+    /// selection costs only the pixels it may cover; the full variant draws
+    /// the bounds of those rectangles. The baselines draw in one piece.
+    fn raycast_pieces(
+        &self,
+        full: Variant,
+        plans: &[RegionDraw],
+        width: u32,
+        height: u32,
+    ) -> Vec<(Variant, vk::Rect2D)> {
+        let whole = Rect::full(width, height);
+        let leading = self.regions.iter().take_while(|r| r.deformed.is_some()).count();
+        let segmented = matches!(self.method, Method::Segmented | Method::SampleCount | Method::Roofline);
+        if leading == 0 || leading != self.selection_count() || leading >= self.regions.len() || !segmented {
+            return vec![(full, vk_rect(whole))];
+        }
+        let union =
+            plans[..leading].iter().filter_map(|p| p.redraw.as_ref()).fold(Rect::EMPTY, |u, d| u.union(&d.edited));
+        let outside = Variant { first: leading as u32, ..full };
+        if union.is_empty() {
+            return vec![(outside, vk_rect(whole))];
+        }
+        if union.contains(&whole) {
+            return vec![(full, vk_rect(whole))];
+        }
+        let u = union;
+        let strips = [
+            Rect { x0: 0, y0: 0, x1: width, y1: u.y0 },
+            Rect { x0: 0, y0: u.y1, x1: width, y1: height },
+            Rect { x0: 0, y0: u.y0, x1: u.x0, y1: u.y1 },
+            Rect { x0: u.x1, y0: u.y0, x1: width, y1: u.y1 },
+        ];
+        let mut pieces = vec![(full, vk_rect(u))];
+        pieces.extend(strips.iter().filter(|s| !s.is_empty()).map(|s| (outside, vk_rect(*s))));
+        pieces
+    }
+
+    /// Builds the pre-pass pipelines the regions need and plans each
+    /// region's draw: its push constants and winding, and for a selection
+    /// what of its layer to draw again (its footprint takes the plan as
+    /// done: the caller records the draws).
     fn plan_prepass(
         &mut self,
         ctx: &Context,
@@ -796,39 +907,51 @@ impl Renderer {
         ortho: bool,
         width: u32,
         height: u32,
-    ) -> Result<Vec<(PrepassPush, bool)>, GpuError> {
+    ) -> Result<Vec<RegionDraw>, GpuError> {
         let far = self.far_distance(camera);
-        let mut pushes = Vec::new();
-        for r in &self.regions {
+        let mut plans = Vec::new();
+        for r in &mut self.regions {
             let reflected = DMat3::from_mat4(r.desc.mesh_to_patient).determinant() < 0.0;
             for role in if r.deformed.is_some() { 1..3 } else { 0..1 } {
                 self.prepass.prepare(ctx, ortho, reflected, role)?;
             }
-            pushes.push((prepass_push(r.desc.mesh_to_patient, camera, width, height, far), reflected));
+            let push = prepass_push(r.desc.mesh_to_patient, camera, width, height, far);
+            let view = View { clip: push.index_to_clip, width, height };
+            let redraw = r.footprint.as_mut().map(|f| f.plan(&r.desc.mesh, view, !r.kept_shared));
+            plans.push(RegionDraw { push, reflected, redraw });
         }
-        Ok(pushes)
+        Ok(plans)
     }
 
-    /// The pre-pass draws, in region order: one per region, two per selection.
-    fn draws<'a>(regions: &'a [RegionGpu], pushes: &[(PrepassPush, bool)]) -> Vec<PrepassDraw<'a>> {
+    /// The pre-pass draws, in region order: one per region; per selection,
+    /// none when nothing of its layer changes, else its kept mesh (unless
+    /// it is the context's proxy) and its deformed mesh, in part.
+    fn draws<'a>(regions: &'a [RegionGpu], plans: &'a [RegionDraw]) -> Vec<PrepassDraw<'a>> {
         let mut draws: Vec<PrepassDraw> = Vec::new();
-        for (r, &(push, reflected)) in regions.iter().zip(pushes) {
-            let draw = |role, vertices| PrepassDraw {
+        for (r, plan) in regions.iter().zip(plans) {
+            let draw = |role, vertices, partial| PrepassDraw {
                 mesh: &r.buffers,
-                push,
-                reflected,
+                push: plan.push,
+                reflected: plan.reflected,
                 layer_view: r.layer_view,
                 role,
                 vertices,
+                partial,
             };
-            match &r.deformed {
-                None => draws.push(draw(0, None)),
-                Some(b) => {
-                    if !r.kept_shared {
-                        draws.push(draw(1, None));
+            match (&r.deformed, &plan.redraw, &r.culled) {
+                (Some(b), Some(redraw), Some(culled)) => {
+                    if redraw.rect.is_empty() {
+                        continue;
                     }
-                    draws.push(draw(2, Some(b.raw)));
+                    let rect = vk_rect(redraw.rect);
+                    let part = |indices: &'a [u32], offset| PartialDraw { rect, indices, buffer: culled.raw, offset };
+                    if !r.kept_shared {
+                        let half = 4 * r.desc.mesh.indices.len() as u64;
+                        draws.push(draw(1, None, Some(part(&redraw.kept, half))));
+                    }
+                    draws.push(draw(2, Some(b.raw), Some(part(&redraw.deformed, 0))));
                 }
+                _ => draws.push(draw(0, None, None)),
             }
         }
         draws
@@ -956,6 +1079,9 @@ impl Renderer {
             unsafe { ctx.device.destroy_image_view(r.layer_view, None) };
             r.buffers.destroy(ctx);
             if let Some(b) = r.deformed {
+                b.destroy(ctx);
+            }
+            if let Some(b) = r.culled {
                 b.destroy(ctx);
             }
         }

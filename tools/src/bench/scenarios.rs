@@ -175,51 +175,79 @@ pub const SCENARIOS: &[Scenario] = &[
     Scenario {
         name: "edit-8k",
         base: Some("plain-8k"),
-        about: "editing on a 7800-vertex proxy hull: every frame a medium brush carves along a path on the selection built on it, then the frame renders (the selection shows the context's transfer function, so the image is plain-8k's)",
+        about: "editing on a 7800-vertex proxy hull, as the dissertation measured it: every frame a medium brush at one fixed pose on the front surface is applied to the selection built on the hull, then the frame renders (the selection shows the context's transfer function, so the image is plain-8k's)",
         with_base: false,
-        build: |c, s, p| build_edit(c, s, p, 7800, 0.2),
+        build: |c, s, p| build_edit(c, s, p, 7800, 0.2, false),
+    },
+    Scenario {
+        name: "stroke-8k",
+        base: Some("plain-8k"),
+        about: "a stroke in progress on a 7800-vertex proxy hull: every frame the medium brush moves on along a path across the front surface and carves, then the frame renders (the image is plain-8k's)",
+        with_base: false,
+        build: |c, s, p| build_edit(c, s, p, 7800, 0.2, true),
     },
     Scenario {
         name: "edit-30k",
         base: Some("plain-30k"),
-        about: "editing on a 30218-vertex proxy hull: every frame a medium brush carves along a path on the selection built on it, then the frame renders (the selection shows the context's transfer function, so the image is plain-30k's)",
+        about: "editing on a 30218-vertex proxy hull, as the dissertation measured it: every frame a medium brush at one fixed pose on the front surface is applied to the selection built on the hull, then the frame renders (the selection shows the context's transfer function, so the image is plain-30k's)",
         with_base: false,
-        build: |c, s, p| build_edit(c, s, p, 30218, 0.2),
+        build: |c, s, p| build_edit(c, s, p, 30218, 0.2, false),
+    },
+    Scenario {
+        name: "stroke-30k",
+        base: Some("plain-30k"),
+        about: "a stroke in progress on a 30218-vertex proxy hull: every frame the medium brush moves on along a path across the front surface and carves, then the frame renders (the image is plain-30k's)",
+        with_base: false,
+        build: |c, s, p| build_edit(c, s, p, 30218, 0.2, true),
     },
     Scenario {
         name: "edit-59k",
         base: Some("plain-59k"),
-        about: "editing on a 59042-vertex proxy hull: every frame a medium brush carves along a path on the selection built on it, then the frame renders (the selection shows the context's transfer function, so the image is plain-59k's)",
+        about: "editing on a 59042-vertex proxy hull, as the dissertation measured it: every frame a medium brush at one fixed pose on the front surface is applied to the selection built on the hull, then the frame renders (the selection shows the context's transfer function, so the image is plain-59k's)",
         with_base: false,
-        build: |c, s, p| build_edit(c, s, p, 59042, 0.2),
+        build: |c, s, p| build_edit(c, s, p, 59042, 0.2, false),
+    },
+    Scenario {
+        name: "stroke-59k",
+        base: Some("plain-59k"),
+        about: "a stroke in progress on a 59042-vertex proxy hull: every frame the medium brush moves on along a path across the front surface and carves, then the frame renders (the image is plain-59k's)",
+        with_base: false,
+        build: |c, s, p| build_edit(c, s, p, 59042, 0.2, true),
     },
     Scenario {
         name: "edit-95k",
         base: Some("plain-95k"),
-        about: "editing on a 95000-vertex proxy hull: every frame a medium brush carves along a path on the selection built on it, then the frame renders (the selection shows the context's transfer function, so the image is plain-95k's)",
+        about: "editing on a 95000-vertex proxy hull, as the dissertation measured it: every frame a medium brush at one fixed pose on the front surface is applied to the selection built on the hull, then the frame renders (the selection shows the context's transfer function, so the image is plain-95k's)",
         with_base: false,
-        build: |c, s, p| build_edit(c, s, p, 95000, 0.2),
+        build: |c, s, p| build_edit(c, s, p, 95000, 0.2, false),
+    },
+    Scenario {
+        name: "stroke-95k",
+        base: Some("plain-95k"),
+        about: "a stroke in progress on a 95000-vertex proxy hull: every frame the medium brush moves on along a path across the front surface and carves, then the frame renders (the image is plain-95k's)",
+        with_base: false,
+        build: |c, s, p| build_edit(c, s, p, 95000, 0.2, true),
     },
     Scenario {
         name: "brush-small",
-        base: Some("edit-30k"),
-        about: "editing on the 30k-vertex selection with a brush of radius 0.05 × the volume's smallest extent",
+        base: Some("stroke-30k"),
+        about: "a stroke on the 30k-vertex selection with a brush of radius 0.05 × the volume's smallest extent",
         with_base: false,
-        build: |c, s, p| build_edit(c, s, p, 30218, 0.05),
+        build: |c, s, p| build_edit(c, s, p, 30218, 0.05, true),
     },
     Scenario {
         name: "brush-medium",
-        base: Some("edit-30k"),
-        about: "editing on the 30k-vertex selection with a brush of radius 0.2 × the volume's smallest extent",
+        base: Some("stroke-30k"),
+        about: "a stroke on the 30k-vertex selection with a brush of radius 0.2 × the volume's smallest extent",
         with_base: false,
-        build: |c, s, p| build_edit(c, s, p, 30218, 0.2),
+        build: |c, s, p| build_edit(c, s, p, 30218, 0.2, true),
     },
     Scenario {
         name: "brush-large",
-        base: Some("edit-30k"),
-        about: "editing on the 30k-vertex selection with a brush of radius 0.45 × the volume's smallest extent",
+        base: Some("stroke-30k"),
+        about: "a stroke on the 30k-vertex selection with a brush of radius 0.45 × the volume's smallest extent",
         with_base: false,
-        build: |c, s, p| build_edit(c, s, p, 30218, 0.45),
+        build: |c, s, p| build_edit(c, s, p, 30218, 0.45, true),
     },
 ];
 
@@ -252,6 +280,10 @@ pub const DISSERTATION: &[&str] = &[
     "edit-30k",
     "edit-59k",
     "edit-95k",
+    "stroke-8k",
+    "stroke-30k",
+    "stroke-59k",
+    "stroke-95k",
     "brush-small",
     "brush-medium",
     "brush-large",
@@ -556,20 +588,24 @@ pub fn build_regions(
 
 /// Editing while rendering, on a proxy hull of `vertices` vertices: a
 /// selection built on that hull (its kept copy is the proxy itself, so the
-/// pre-pass draws only the deformable copy) brushed every frame by a sphere
-/// of radius `radius_frac` × the volume's smallest extent, moving along a
-/// line across the front of the volume; the brush pass's GPU time is the
-/// frame's `edit`. The selection shows the context's own transfer
-/// function, so the image stays plain-N's and the ratio to it is the cost
-/// of editing itself (the brush pass, the deformable mesh in the pre-pass,
-/// one more layer in the raycast), not of what an erase would expose
-/// (deeper rays through the interior).
+/// pre-pass draws only what the brush changed of the deformable copy)
+/// brushed every frame by a sphere of radius `radius_frac` × the volume's
+/// smallest extent. The sphere sits on the middle of the front surface or,
+/// `moving`, moves along a line across it. The brush pass's GPU time is the
+/// frame's `edit`, its wall time part of `cpu_frame`. The selection shows
+/// the context's own transfer function, so the image stays plain-N's and
+/// the ratio to it is the cost of editing itself (the brush pass, the
+/// redrawn part of the deformable mesh, the selection's segments in the
+/// raycast), not of what an erase would expose (deeper rays through the
+/// interior). A brush held still stops moving vertices after a few frames,
+/// and from then on its application is skipped (`Renderer::brush`).
 pub fn build_edit(
     ctx: &Context,
     scene: Scene,
     progress: &dyn Fn(u64, u64),
     vertices: u32,
     radius_frac: f64,
+    moving: bool,
 ) -> Result<Built, GpuError> {
     // The selection is built on the proxy hull itself (the kept copy is
     // the proxy), as in the dissertation, so plain-N is the fair base.
@@ -599,12 +635,13 @@ pub fn build_edit(
     params.insert("selection_shares_proxy".into(), serde_json::json!(renderer.selection_shares_proxy(0)));
     params.insert("brush_radius_mm".into(), serde_json::json!(radius));
     params.insert("inside_test".into(), serde_json::json!("analytic"));
+    params.insert("brush_moving".into(), serde_json::json!(moving));
     let workload = Box::new(Editing {
         renderer,
         camera: scene.camera,
         quality: scene.quality,
         start,
-        step: DVec3::new(extent.x * 0.02, 0.0, 0.0),
+        step: if moving { DVec3::new(extent.x * 0.02, 0.0, 0.0) } else { DVec3::ZERO },
         radius,
         frame: 0,
     });
@@ -633,10 +670,14 @@ impl Workload for Editing {
             center: self.start + self.step * offset,
             rotation: DQuat::IDENTITY,
         };
+        let start = std::time::Instant::now();
         self.renderer.brush(ctx, 0, &lens, None, &self.camera, InsideTest::Analytic).map_err(EditError::into_gpu)?;
+        let brush_wall_ms = start.elapsed().as_secs_f64() * 1e3;
+        // Skipped (held still on what it carved): no GPU time.
         let edit_ms = self.renderer.last_edit_ms().unwrap_or(0.0);
         let mut f = self.renderer.render(ctx, &self.camera, &self.quality)?;
         f.times.insert(0, PassTime { pass: "edit", ms: edit_ms });
+        f.cpu_ms += brush_wall_ms;
         Ok(f)
     }
 

@@ -94,7 +94,7 @@ impl Gpu {
             self.renderer.set_lens(region, lens)?;
         }
         let (renderer, ctx) = (&mut self.renderer, &self.ctx);
-        self.presenter.frame(ctx, |io| {
+        let outcome = self.presenter.frame(ctx, |io| {
             renderer.record_view(ctx, io.cmd, f.camera, f.quality, f.render_size)?;
             let n = f.overlay.len().min(io.overlay.size as usize);
             io.overlay.write(0, &f.overlay[..n])?;
@@ -111,7 +111,13 @@ impl Gpu {
                 },
             );
             Ok(())
-        })
+        });
+        // A frame that failed may have been recorded but not run: the
+        // selections' layers must not be taken as drawn.
+        if outcome.is_err() {
+            self.renderer.invalidate_layers();
+        }
+        outcome
     }
 
     /// Waits until the frames in flight are done (before the brush moves
