@@ -72,42 +72,74 @@ vec2 box_interval(vec3 o, vec3 d) {
     return vec2(max(max(lo.x, lo.y), lo.z), min(min(hi.x, hi.y), hi.z));
 }
 
-vec3 shade(int d, int r, vec3 c, vec3 p) {
-    vec3 tx = frame.texel[d].xyz;
+// A region's look, read once per segment: the uniforms of a region that
+// varies from pixel to pixel would be gathered again at every sample.
+struct Style {
+    int d;            // its dataset
+    vec3 o;           // the ray in that dataset's texture space
+    vec3 dir;
+    vec2 lut;         // texel value -> LUT coordinate
+    float layer;      // its LUT layer
+    bool shaded;
+    float threshold;  // gradient magnitude below which a sample is unshaded
+    vec4 light;       // ambient, diffuse, specular, shininess
+    vec4 mip;         // texel value -> TF domain, for MIP
+    vec3 texel;       // one voxel, for the gradient
+    mat3 grad;        // texel differences -> view-space gradient
+};
+
+Style style_of(int r) {
+    Style st;
+    st.d = frame.region_info[r].x;
+    st.o = ot[st.d];
+    st.dir = dt[st.d];
+    st.lut = frame.region_lut[r].xy;
+    st.layer = float(r);
+    st.shaded = SHADING && frame.region_info[r].y != 0;
+    st.threshold = frame.region_lut[r].z;
+    st.light = frame.region_light[r];
+    st.mip = frame.region_mip[r];
+    st.texel = frame.texel[st.d].xyz;
+    st.grad = mat3(frame.grad_to_view[st.d]);
+    return st;
+}
+
+vec3 shade(Style st, vec3 c, vec3 p) {
+    vec3 tx = st.texel;
+    int d = st.d;
     vec3 g = vec3(fetch(d, p + vec3(tx.x, 0, 0)) - fetch(d, p - vec3(tx.x, 0, 0)),
                   fetch(d, p + vec3(0, tx.y, 0)) - fetch(d, p - vec3(0, tx.y, 0)),
                   fetch(d, p + vec3(0, 0, tx.z)) - fetch(d, p - vec3(0, 0, tx.z)));
-    vec3 gv = mat3(frame.grad_to_view[d]) * g;
+    vec3 gv = st.grad * g;
     float len = length(gv);
-    if (!(len >= frame.region_lut[r].z)) {
+    if (!(len >= st.threshold)) {
         return c;
     }
     float ndl = abs(dot(gv / len, ray_d));
-    vec4 l = frame.region_light[r];
+    vec4 l = st.light;
     return clamp(c * (l.x + l.y * ndl) + l.z * pow(ndl, l.w), 0.0, 1.0);
 }
 
-// One piece of length `len` of region r, sampled at ray distance s.
-// Returns true when the ray is finished (early termination).
-bool piece(int r, float s, float len, inout vec4 acc, inout float gmax) {
-    int d = frame.region_info[r].x;
-    vec3 p = ot[d] + s * dt[d];
-    float v = fetch(d, p);
+// One piece of length `len` in the region of style st, sampled at ray
+// distance s. Returns true when the ray is finished (early termination).
+bool piece(Style st, float s, float len, inout vec4 acc, inout float gmax) {
+    vec3 p = st.o + s * st.dir;
+    float v = fetch(st.d, p);
     if (MODE == 3) {
         taken++;
     }
     if (MIP) {
-        vec4 m = frame.region_mip[r];
+        vec4 m = st.mip;
         gmax = max(gmax, clamp((v * m.x + m.y - m.z) * m.w, 0.0, 1.0));
         return false;
     }
-    vec4 tf = textureLod(luts, vec3(v * frame.region_lut[r].x + frame.region_lut[r].y, 0.5, float(r)), 0.0);
+    vec4 tf = textureLod(luts, vec3(v * st.lut.x + st.lut.y, 0.5, st.layer), 0.0);
     if (tf.a <= 0.0) {
         return false;
     }
     float transmit = 1.0 - tf.a;
     float alpha = transmit <= 0.0 ? 1.0 : 1.0 - exp2(log2(transmit) * (len / frame.march.w));
-    vec3 c = (SHADING && frame.region_info[r].y != 0) ? shade(d, r, tf.rgb, p) : tf.rgb;
+    vec3 c = st.shaded ? shade(st, tf.rgb, p) : tf.rgb;
     acc.rgb += (1.0 - acc.a) * alpha * c;
     acc.a += (1.0 - acc.a) * alpha;
     return acc.a >= frame.march.y;
@@ -119,6 +151,7 @@ bool march(int r, float t0, float t1, float h, float j, inout vec4 acc, inout fl
     float k1 = floor(t1 / h - j + 0.5);
     // Bounded so an absurd step cannot hang the device.
     int n = int(clamp(k1 - k0, 0.0, 16777215.0));
+    Style st = style_of(r);
     for (int i = 0; i <= n; i++) {
         float s = (k0 + float(i) + j) * h;
         float len = h;
@@ -130,7 +163,7 @@ bool march(int r, float t0, float t1, float h, float j, inout vec4 acc, inout fl
                 continue;
             }
         }
-        if (piece(r, s, len, acc, gmax)) {
+        if (piece(st, s, len, acc, gmax)) {
             return true;
         }
     }
@@ -317,7 +350,7 @@ void main() {
                     owner = -1;
                 }
             }
-            if (owner >= 0 && piece(owner, s, len, acc, gmax)) {
+            if (owner >= 0 && piece(style_of(owner), s, len, acc, gmax)) {
                 break;
             }
         }
