@@ -428,7 +428,11 @@ fn editing_survives_a_device_loss_and_the_exit_chord_saves_it_for_the_next_start
     assert!(max <= 1 && mean < 0.05, "screen vs headless with the saved state: max {max}, mean {mean}");
     let unedited = headless(&scene, &view);
     let (_, apart) = compare_view(&shot, &view, &unedited);
-    assert!(apart > 0.5, "the picture shows no edit (mean {apart} from the unedited render)");
+    // How much the brush carved depends on how many frames ran while the
+    // synthetic hand was raised (its poses come at 30 a second, whatever
+    // the kiosk's frame rate): on a loaded machine fewer. Any edit is far
+    // above the 0.05 the screen may differ from its own state.
+    assert!(apart > 0.25, "the picture shows no edit (mean {apart} from the unedited render)");
     // The next start of the same scene reloads it.
     let k = Kiosk::start(&x, &dir, &scene, &["--input", "mouse", "--size", "160x120", "--frames", "3"]);
     let (status, err, log) = k.finish();

@@ -152,6 +152,22 @@ pub fn set_viewport(ctx: &Context, cmd: vk::CommandBuffer, width: u32, height: u
     }
 }
 
+/// A global memory barrier: what `src` (stages, accesses) did is made
+/// visible to `dst`.
+pub fn memory_barrier(
+    ctx: &Context,
+    cmd: vk::CommandBuffer,
+    src: (vk::PipelineStageFlags2, vk::AccessFlags2),
+    dst: (vk::PipelineStageFlags2, vk::AccessFlags2),
+) {
+    let m = [vk::MemoryBarrier2::default()
+        .src_stage_mask(src.0)
+        .src_access_mask(src.1)
+        .dst_stage_mask(dst.0)
+        .dst_access_mask(dst.1)];
+    unsafe { ctx.device.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().memory_barriers(&m)) };
+}
+
 /// A layout transition with the stages and accesses on both sides.
 #[allow(clippy::too_many_arguments)]
 pub fn image_barrier(

@@ -12,6 +12,7 @@ use glam::DMat4;
 use gpu_allocator::MemoryLocation;
 
 pub use crate::edit::InsideTest;
+use crate::gpu::pipeline::memory_barrier;
 use crate::gpu::{check, Buffer, Context, GpuError, Image, Timestamps};
 use crate::scene::{Camera, Lens, Projection, Shape};
 
@@ -295,15 +296,7 @@ impl BrushPass {
             let d = &ctx.device;
             timestamps.reset(ctx, cmd);
             timestamps.begin(ctx, cmd, "edit");
-            let barrier = |src: (vk::PipelineStageFlags2, vk::AccessFlags2),
-                           dst: (vk::PipelineStageFlags2, vk::AccessFlags2)| {
-                let m = [vk::MemoryBarrier2::default()
-                    .src_stage_mask(src.0)
-                    .src_access_mask(src.1)
-                    .dst_stage_mask(dst.0)
-                    .dst_access_mask(dst.1)];
-                unsafe { d.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().memory_barriers(&m)) };
-            };
+            let barrier = |src, dst| memory_barrier(ctx, cmd, src, dst);
             // The last frame's pre-pass read the positions as vertices.
             barrier(
                 (vk::PipelineStageFlags2::VERTEX_ATTRIBUTE_INPUT, vk::AccessFlags2::NONE),

@@ -14,7 +14,7 @@
 
 use ash::vk;
 
-use crate::gpu::pipeline::{graphics_pipeline, image_barrier, set_viewport, Blend, GraphicsDesc};
+use crate::gpu::pipeline::{graphics_pipeline, image_barrier, memory_barrier, set_viewport, Blend, GraphicsDesc};
 use crate::gpu::{check, Buffer, Context, GpuError, Image};
 
 use super::frame::PrepassPush;
@@ -237,15 +237,7 @@ impl PrePass {
             return;
         }
         let d = &ctx.device;
-        let barrier = |src: (vk::PipelineStageFlags2, vk::AccessFlags2),
-                       dst: (vk::PipelineStageFlags2, vk::AccessFlags2)| {
-            let m = [vk::MemoryBarrier2::default()
-                .src_stage_mask(src.0)
-                .src_access_mask(src.1)
-                .dst_stage_mask(dst.0)
-                .dst_access_mask(dst.1)];
-            unsafe { d.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().memory_barriers(&m)) };
-        };
+        let barrier = |src, dst| memory_barrier(ctx, cmd, src, dst);
         let write = (vk::PipelineStageFlags2::ALL_TRANSFER, vk::AccessFlags2::TRANSFER_WRITE);
         let read = (vk::PipelineStageFlags2::INDEX_INPUT, vk::AccessFlags2::INDEX_READ);
         barrier((read.0, vk::AccessFlags2::NONE), write);

@@ -711,6 +711,19 @@ impl Renderer {
     }
 
     pub fn render(&mut self, ctx: &Context, camera: &Camera, quality: &Quality) -> Result<Frame, GpuError> {
+        let frame = self.render_frame(ctx, camera, quality);
+        self.or_invalidate(frame)
+    }
+
+    /// A failed frame may have planned selection draws that never ran.
+    fn or_invalidate<T>(&mut self, result: Result<T, GpuError>) -> Result<T, GpuError> {
+        if result.is_err() {
+            self.invalidate_layers();
+        }
+        result
+    }
+
+    fn render_frame(&mut self, ctx: &Context, camera: &Camera, quality: &Quality) -> Result<Frame, GpuError> {
         let start = Instant::now();
         let (w, h) = (self.width, self.height);
         let plan = self.plan(ctx, camera, quality, w, h)?;
@@ -752,6 +765,18 @@ impl Renderer {
     /// for that, and put an execution dependency on COPY (the stage the next
     /// frame's first barrier waits for) after its own reads.
     pub fn record_view(
+        &mut self,
+        ctx: &Context,
+        cmd: vk::CommandBuffer,
+        camera: &Camera,
+        quality: &Quality,
+        size: (u32, u32),
+    ) -> Result<(), GpuError> {
+        let recorded = self.record_frame(ctx, cmd, camera, quality, size);
+        self.or_invalidate(recorded)
+    }
+
+    fn record_frame(
         &mut self,
         ctx: &Context,
         cmd: vk::CommandBuffer,
@@ -961,6 +986,11 @@ impl Renderer {
     /// leave them (the depth inside test reads the lens's layer), without
     /// the raycast. Returns its GPU time (ms) where timestamps are supported.
     pub(super) fn prepass_only(&mut self, ctx: &Context, camera: &Camera) -> Result<Option<f64>, GpuError> {
+        let drawn = self.prepass_frame(ctx, camera);
+        self.or_invalidate(drawn)
+    }
+
+    fn prepass_frame(&mut self, ctx: &Context, camera: &Camera) -> Result<Option<f64>, GpuError> {
         let ortho = matches!(camera.projection, Projection::Orthographic { .. });
         let (w, h) = (self.width, self.height);
         let pushes = self.plan_prepass(ctx, camera, ortho, w, h)?;
