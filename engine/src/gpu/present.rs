@@ -481,20 +481,9 @@ impl Presenter {
     }
 }
 
-/// A rectangle of the window, in pixels from its top-left corner.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Rect {
-    pub x: u32,
-    pub y: u32,
-    pub width: u32,
-    pub height: u32,
-}
-
-impl Rect {
-    pub fn new(x: u32, y: u32, width: u32, height: u32) -> Rect {
-        Rect { x, y, width, height }
-    }
-}
+/// A rectangle of the window, in pixels from its top-left corner: the
+/// kiosk layout's own, which the composition draws as it is.
+pub use crate::kiosk::layout::Rect;
 
 /// What goes on the swapchain image: a background, the renderer's output
 /// (its top-left `source_area`) scaled into `view`, and rectangles of the

@@ -8,9 +8,10 @@
 //! and the rest keeps what earlier frames drew (`edit::Footprint` decides).
 //!
 //! Reads: each mesh's vertex and index buffers, its push constants.
-//! Writes: the layers of `layers` it draws (from SHADER_READ_ONLY_OPTIMAL,
-//! contents kept), all left in COLOR_ATTACHMENT_OPTIMAL; the partial draws'
-//! index buffers, written in the command stream.
+//! Writes: the layers of `layers` it draws, contents kept elsewhere; the
+//! layers start and end in SHADER_READ_ONLY_OPTIMAL, for the raycast's
+//! fragments and the brush's compute; the partial draws' index buffers,
+//! written in the command stream.
 
 use ash::vk;
 
@@ -228,6 +229,23 @@ impl PrePass {
                 d.cmd_end_rendering(cmd);
             }
         }
+        // Sampled next: by the raycast, or by the brush's depth test.
+        image_barrier(
+            ctx,
+            cmd,
+            io.layers.raw,
+            io.layers.desc.layers,
+            (
+                vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT,
+                vk::AccessFlags2::COLOR_ATTACHMENT_WRITE,
+                vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
+            ),
+            (
+                vk::PipelineStageFlags2::FRAGMENT_SHADER | vk::PipelineStageFlags2::COMPUTE_SHADER,
+                vk::AccessFlags2::SHADER_SAMPLED_READ,
+                vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+            ),
+        );
     }
 
     /// Writes the partial draws' index lists into their buffers, after the

@@ -164,15 +164,14 @@ impl RaycastPass {
     }
 
     /// Records the march: each piece's variant over its rectangle (the
-    /// pieces tile the area). `layers` must hold this frame's pre-pass
-    /// result in COLOR_ATTACHMENT_OPTIMAL; it is moved to SHADER_READ_ONLY
-    /// here. Only the top-left `area` of `output` is drawn.
+    /// pieces tile the area), sampling this frame's pre-pass result, which
+    /// the pre-pass left in SHADER_READ_ONLY_OPTIMAL. Only the top-left
+    /// `area` of `output` is drawn.
     pub fn record(
         &self,
         ctx: &Context,
         cmd: vk::CommandBuffer,
         pieces: &[(Variant, vk::Rect2D)],
-        layers: &Image,
         output: &Image,
         area: vk::Extent2D,
     ) {
@@ -184,22 +183,6 @@ impl RaycastPass {
         if pipelines.len() != pieces.len() {
             return;
         };
-        image_barrier(
-            ctx,
-            cmd,
-            layers.raw,
-            layers.desc.layers,
-            (
-                vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT,
-                vk::AccessFlags2::COLOR_ATTACHMENT_WRITE,
-                vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
-            ),
-            (
-                vk::PipelineStageFlags2::FRAGMENT_SHADER,
-                vk::AccessFlags2::SHADER_SAMPLED_READ,
-                vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-            ),
-        );
         // The previous frame's readback copied from the output.
         image_barrier(
             ctx,

@@ -738,7 +738,7 @@ impl Renderer {
             prepass.record(ctx, cmd, &PrepassIo { draws: &draws, orthographic: ortho, layers, area });
             timestamps.end(ctx, cmd);
             timestamps.begin(ctx, cmd, "raycast");
-            raycast.record(ctx, cmd, pieces, layers, output, area);
+            raycast.record(ctx, cmd, pieces, output, area);
             timestamps.end(ctx, cmd);
             timestamps.begin(ctx, cmd, "readback");
             let from = (
@@ -814,7 +814,7 @@ impl Renderer {
         uniform_barrier(write, read);
         let ortho = plan.variant.ortho;
         self.prepass.record(ctx, cmd, &PrepassIo { draws: &draws, orthographic: ortho, layers: &self.layers, area });
-        self.raycast.record(ctx, cmd, &plan.pieces, &self.layers, &self.output, area);
+        self.raycast.record(ctx, cmd, &plan.pieces, &self.output, area);
         Ok(())
     }
 
@@ -1002,23 +1002,6 @@ impl Renderer {
             timestamps.begin(ctx, cmd, "prepass");
             prepass.record(ctx, cmd, &PrepassIo { draws: &draws, orthographic: ortho, layers, area });
             timestamps.end(ctx, cmd);
-            // Back to the sampled layout the brush and the next frame expect.
-            image_barrier(
-                ctx,
-                cmd,
-                layers.raw,
-                layers.desc.layers,
-                (
-                    vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT,
-                    vk::AccessFlags2::COLOR_ATTACHMENT_WRITE,
-                    vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
-                ),
-                (
-                    vk::PipelineStageFlags2::FRAGMENT_SHADER | vk::PipelineStageFlags2::COMPUTE_SHADER,
-                    vk::AccessFlags2::SHADER_SAMPLED_READ,
-                    vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-                ),
-            );
         })?;
         Ok(self.timestamps.read(ctx)?.iter().find(|t| t.pass == "prepass").map(|t| t.ms))
     }

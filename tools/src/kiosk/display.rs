@@ -6,9 +6,7 @@
 //! onto the swapchain image, present.
 
 use anyhow::{Context as _, Result};
-use loupe_engine::gpu::present::{
-    compose, surface_extensions, Compose, DirectDisplay, FrameOutcome, Presenter, Rect as GpuRect,
-};
+use loupe_engine::gpu::present::{compose, surface_extensions, Compose, DirectDisplay, FrameOutcome, Presenter};
 use loupe_engine::gpu::{Context, ContextOptions, GpuError};
 use loupe_engine::kiosk::Rect;
 use loupe_engine::render::{scene_datasets, Method, RegionDesc, Renderer};
@@ -39,10 +37,6 @@ pub struct FrameSpec<'a> {
     /// Overlay rectangles and the full-window overlay image (4 bytes a pixel, swapchain order).
     pub overlays: &'a [Rect],
     pub overlay: &'a [u8],
-}
-
-fn gpu_rect(r: Rect) -> GpuRect {
-    GpuRect::new(r.x, r.y, r.width, r.height)
 }
 
 impl Gpu {
@@ -98,7 +92,6 @@ impl Gpu {
             renderer.record_view(ctx, io.cmd, f.camera, f.quality, f.render_size)?;
             let n = f.overlay.len().min(io.overlay.size as usize);
             io.overlay.write(0, &f.overlay[..n])?;
-            let overlays: Vec<GpuRect> = f.overlays.iter().map(|&r| gpu_rect(r)).collect();
             compose(
                 ctx,
                 io,
@@ -106,8 +99,8 @@ impl Gpu {
                     background: [0.0, 0.0, 0.0, 1.0],
                     source: renderer.output(),
                     source_area: f.render_size,
-                    view: gpu_rect(f.view),
-                    overlays: &overlays,
+                    view: f.view,
+                    overlays: f.overlays,
                 },
             );
             Ok(())
