@@ -16,7 +16,9 @@
 // segmented march is measured against: the same grid over the same union
 // of intervals, stopping after the number of samples MODE 3 counted for
 // the pixel (so early termination stops it where it stops the raycast),
-// each sample only a fetch and a transfer-function lookup.
+// each sample only a fetch and a transfer-function lookup. MODE 5 (mark)
+// marches nothing: it keeps (for the stencil it writes) only the pixels
+// where some selection's interval is open, and discards the rest.
 #include "common.glsl"
 
 layout(constant_id = 0) const bool ORTHO = false;
@@ -24,7 +26,7 @@ layout(constant_id = 1) const bool SHADING = false;  // any region shaded
 layout(constant_id = 2) const bool MIP = false;
 layout(constant_id = 3) const int REGIONS = 1;       // 1..MAX_REGIONS
 layout(constant_id = 4) const int DATASETS = 1;      // 1..MAX_DATASETS
-layout(constant_id = 5) const int MODE = 0;          // 0 segmented, 1 branching, 2 mask, 3 samples, 4 roofline
+layout(constant_id = 5) const int MODE = 0;          // 0 segmented, 1 branching, 2 mask, 3 samples, 4 roofline, 5 mark
 // The first region this draw considers: the pixels no selection can cover
 // (outside every selection's edited rectangle) are drawn by a variant
 // that skips the selections (regions 0..FIRST-1) altogether, so that they
@@ -209,11 +211,15 @@ void main() {
     // The context's layer, read once: selections built on its proxy read
     // their kept surface from it.
     vec4 context_layer = texelFetch(layers, ivec3(px, REGIONS - 1), 0);
+    bool open = false;  // MODE 5: a selection's interval is open here
     for (int r = FIRST; r < REGIONS; r++) {
         iv[r] = vec2(1.0, 0.0);
         float entry;
         float exit;
         int kind = frame.region_info[r].z;
+        if (MODE == 5 && kind != 1 && kind != 2) {
+            continue;
+        }
         if (kind == 1 || kind == 2) {
             // A selection: from the kept mesh's surface to the deformed one's.
             // One whose kept mesh is the context's proxy reads that surface
@@ -228,6 +234,12 @@ void main() {
             float kept = kind == 2 ? min(context_layer.r, context_layer.g) : l.r;
             entry = max(kept, near);
             exit = l.g < FAR_T ? l.g : -FAR_T;
+            if (MODE == 5) {
+                // Before the box clip, so without rounding: wherever the
+                // full variant finds the interval open, this does.
+                open = open || exit > entry;
+                continue;
+            }
         } else {
             vec4 l = r == REGIONS - 1 ? context_layer : texelFetch(layers, ivec3(px, r), 0);
             if (l.a < 0.0) {
@@ -257,6 +269,12 @@ void main() {
     }
 
     color = vec4(0.0);
+    if (MODE == 5) {
+        if (!open) {
+            discard;
+        }
+        return;
+    }
     if (count == 0) {
         return;
     }

@@ -69,6 +69,9 @@ pub struct Capabilities {
     pub linear_filter_r16_unorm: bool,
     pub linear_filter_r32_sfloat: bool,
     pub blend_rgba32_sfloat: bool,
+    /// The first stencil format that can be an attachment: S8_UINT, else
+    /// one of the two combined formats (Vulkan requires one of those).
+    pub stencil_format: Option<vk::Format>,
 }
 
 type Messages = Arc<Mutex<Vec<String>>>;
@@ -383,6 +386,9 @@ impl Context {
                 .contains(vk::FormatFeatureFlags::SAMPLED_IMAGE_FILTER_LINEAR),
             blend_rgba32_sfloat: fmt(vk::Format::R32G32B32A32_SFLOAT)
                 .contains(vk::FormatFeatureFlags::COLOR_ATTACHMENT_BLEND),
+            stencil_format: [vk::Format::S8_UINT, vk::Format::D24_UNORM_S8_UINT, vk::Format::D32_SFLOAT_S8_UINT]
+                .into_iter()
+                .find(|&f| fmt(f).contains(vk::FormatFeatureFlags::DEPTH_STENCIL_ATTACHMENT)),
         }
     }
 

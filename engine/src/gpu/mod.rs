@@ -17,5 +17,5 @@ mod timestamps;
 
 pub use context::{Capabilities, Context, ContextOptions};
 pub use error::{check, GpuError};
-pub use resources::{Buffer, Image, ImageDesc};
+pub use resources::{aspect_of, Buffer, Image, ImageDesc};
 pub use timestamps::{PassTime, Timestamps};

@@ -39,6 +39,17 @@ pub struct GraphicsDesc<'a> {
     /// Stride in bytes of one vec3 position stream, or None for no vertex input.
     pub position_stride: Option<u32>,
     pub blend: Blend,
+    /// A stencil attachment of this format, and the draw's test on it.
+    pub stencil: Option<(vk::Format, Stencil)>,
+}
+
+/// A draw's use of the stencil attachment (its front and back faces alike).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stencil {
+    /// Writes `reference` where its fragments survive, and no colour.
+    Mark { reference: u32 },
+    /// Draws only where the stencil equals `reference`; writes nothing to it.
+    Equal { reference: u32 },
 }
 
 pub fn graphics_pipeline(ctx: &Context, desc: &GraphicsDesc) -> Result<vk::Pipeline, GpuError> {
@@ -100,9 +111,30 @@ pub fn graphics_pipeline(ctx: &Context, desc: &GraphicsDesc) -> Result<vk::Pipel
         .line_width(1.0);
     let multisample =
         vk::PipelineMultisampleStateCreateInfo::default().rasterization_samples(vk::SampleCountFlags::TYPE_1);
-    let depth = vk::PipelineDepthStencilStateCreateInfo::default();
+    let depth = match desc.stencil.map(|s| s.1) {
+        None => vk::PipelineDepthStencilStateCreateInfo::default(),
+        Some(test) => {
+            let (compare, pass, write, reference) = match test {
+                Stencil::Mark { reference } => (vk::CompareOp::ALWAYS, vk::StencilOp::REPLACE, !0, reference),
+                Stencil::Equal { reference } => (vk::CompareOp::EQUAL, vk::StencilOp::KEEP, 0, reference),
+            };
+            let face = vk::StencilOpState::default()
+                .fail_op(vk::StencilOp::KEEP)
+                .pass_op(pass)
+                .depth_fail_op(vk::StencilOp::KEEP)
+                .compare_op(compare)
+                .compare_mask(!0)
+                .write_mask(write)
+                .reference(reference);
+            vk::PipelineDepthStencilStateCreateInfo::default().stencil_test_enable(true).front(face).back(face)
+        }
+    };
+    let writes = match desc.stencil {
+        Some((_, Stencil::Mark { .. })) => vk::ColorComponentFlags::empty(),
+        _ => vk::ColorComponentFlags::RGBA,
+    };
     let attachment = match desc.blend {
-        Blend::None => vk::PipelineColorBlendAttachmentState::default().color_write_mask(vk::ColorComponentFlags::RGBA),
+        Blend::None => vk::PipelineColorBlendAttachmentState::default().color_write_mask(writes),
         Blend::MinColorMaxAlpha => vk::PipelineColorBlendAttachmentState::default()
             .blend_enable(true)
             .color_blend_op(vk::BlendOp::MIN)
@@ -111,14 +143,16 @@ pub fn graphics_pipeline(ctx: &Context, desc: &GraphicsDesc) -> Result<vk::Pipel
             .dst_color_blend_factor(vk::BlendFactor::ONE)
             .src_alpha_blend_factor(vk::BlendFactor::ONE)
             .dst_alpha_blend_factor(vk::BlendFactor::ONE)
-            .color_write_mask(vk::ColorComponentFlags::RGBA),
+            .color_write_mask(writes),
     };
     let attachments = [attachment];
     let blend = vk::PipelineColorBlendStateCreateInfo::default().attachments(&attachments);
     let dynamic_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
     let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic_states);
     let formats = [desc.color_format];
-    let mut rendering = vk::PipelineRenderingCreateInfo::default().color_attachment_formats(&formats);
+    let mut rendering = vk::PipelineRenderingCreateInfo::default()
+        .color_attachment_formats(&formats)
+        .stencil_attachment_format(desc.stencil.map_or(vk::Format::UNDEFINED, |s| s.0));
     let info = vk::GraphicsPipelineCreateInfo::default()
         .stages(&stages)
         .vertex_input_state(&vertex_input)
@@ -178,6 +212,18 @@ pub fn image_barrier(
     from: (vk::PipelineStageFlags2, vk::AccessFlags2, vk::ImageLayout),
     to: (vk::PipelineStageFlags2, vk::AccessFlags2, vk::ImageLayout),
 ) {
+    image_range_barrier(ctx, cmd, image, super::resources::Image::full_range(layers), from, to);
+}
+
+/// A layout transition of `range` (an aspect other than colour: a stencil).
+pub fn image_range_barrier(
+    ctx: &Context,
+    cmd: vk::CommandBuffer,
+    image: vk::Image,
+    range: vk::ImageSubresourceRange,
+    from: (vk::PipelineStageFlags2, vk::AccessFlags2, vk::ImageLayout),
+    to: (vk::PipelineStageFlags2, vk::AccessFlags2, vk::ImageLayout),
+) {
     let b = [vk::ImageMemoryBarrier2::default()
         .src_stage_mask(from.0)
         .src_access_mask(from.1)
@@ -188,7 +234,7 @@ pub fn image_barrier(
         .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
         .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
         .image(image)
-        .subresource_range(super::resources::Image::full_range(layers))];
+        .subresource_range(range)];
     let dep = vk::DependencyInfo::default().image_memory_barriers(&b);
     unsafe { ctx.device.cmd_pipeline_barrier2(cmd, &dep) };
 }

@@ -101,6 +101,18 @@ pub struct ImageDesc {
     pub usage: vk::ImageUsageFlags,
 }
 
+/// The aspects an image of `format` has: colour, or its depth and stencil.
+pub fn aspect_of(format: vk::Format) -> vk::ImageAspectFlags {
+    match format {
+        vk::Format::S8_UINT => vk::ImageAspectFlags::STENCIL,
+        vk::Format::D16_UNORM | vk::Format::X8_D24_UNORM_PACK32 | vk::Format::D32_SFLOAT => vk::ImageAspectFlags::DEPTH,
+        vk::Format::D16_UNORM_S8_UINT | vk::Format::D24_UNORM_S8_UINT | vk::Format::D32_SFLOAT_S8_UINT => {
+            vk::ImageAspectFlags::DEPTH | vk::ImageAspectFlags::STENCIL
+        }
+        _ => vk::ImageAspectFlags::COLOR,
+    }
+}
+
 pub struct Image {
     pub raw: vk::Image,
     pub view: vk::ImageView,
@@ -144,7 +156,7 @@ impl Image {
                 .image(raw)
                 .view_type(desc.view)
                 .format(desc.format)
-                .subresource_range(Self::full_range(desc.layers));
+                .subresource_range(Self::full_range(desc.layers).aspect_mask(aspect_of(desc.format)));
             check("vkCreateImageView", unsafe { d.create_image_view(&vinfo, None) })
         });
         let view = match view {

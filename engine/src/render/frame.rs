@@ -225,7 +225,29 @@ pub struct Variant {
     /// The first region the draw considers (FIRST in glsl/raycast.frag):
     /// the regions before it, selections, are empty where it draws.
     pub first: u32,
+    /// Which of its rectangle's pixels the draw takes.
+    pub route: Route,
 }
+
+/// How an edited frame's raycast splits the pixels between its variants:
+/// a first draw marks, in a stencil, the pixels where some selection's
+/// interval is open, the full variant draws only those, and the variant
+/// without the selections the rest. A draw skips the pixels the stencil
+/// test rejects before its shader runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Route {
+    /// Every pixel of its rectangle; no stencil.
+    All,
+    /// The marking draw (MODE 5): stencil 1 where a selection is open.
+    Mark,
+    /// Only the marked pixels.
+    Marked,
+    /// Only the pixels left unmarked.
+    Unmarked,
+}
+
+/// The marking draw's MODE in glsl/raycast.frag.
+pub const MARK_MODE: u32 = 5;
 
 impl Variant {
     pub fn constants(&self) -> [u32; 7] {
@@ -234,14 +256,19 @@ impl Variant {
 
     pub fn name(&self) -> String {
         format!(
-            "raycast.{}{}{}.r{}{}.d{}.{}",
+            "raycast.{}{}{}.r{}{}.d{}.{}{}",
             if self.ortho { "ortho" } else { "perspective" },
             if self.shading { ".shaded" } else { "" },
             if self.mip { ".mip" } else { "" },
             self.regions,
             if self.first > 0 { format!("from{}", self.first) } else { String::new() },
             self.datasets,
-            ["segmented", "branching", "mask", "samples", "roofline"][self.mode.min(4) as usize]
+            ["segmented", "branching", "mask", "samples", "roofline", "mark"][self.mode.min(5) as usize],
+            match self.route {
+                Route::All | Route::Mark => "",
+                Route::Marked => ".marked",
+                Route::Unmarked => ".unmarked",
+            }
         )
     }
 }
@@ -256,6 +283,7 @@ pub fn variant(camera: &Camera, quality: &Quality, regions: &[RegionParams], dat
         datasets: datasets.clamp(1, MAX_DATASETS) as u32,
         mode,
         first: 0,
+        route: Route::All,
     }
 }
 

@@ -136,6 +136,7 @@ impl PrePass {
                     color_format: LAYER_FORMAT,
                     position_stride: Some(12),
                     blend: Blend::MinColorMaxAlpha,
+                    stencil: None,
                 },
             )?;
         }

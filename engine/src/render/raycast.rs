@@ -10,14 +10,18 @@
 //! to RGB and its samples to A), left in COLOR_ATTACHMENT_OPTIMAL. Shader
 //! variants (projection, shading, MIP, region and dataset counts, method)
 //! are specialization constants, so gradients cost nothing unless shading
-//! is on and a one-region scene runs the one-region code.
+//! is on and a one-region scene runs the one-region code. An edited
+//! frame's draws are routed by a stencil (see [`Route`]): the stencil is
+//! cleared, used and dropped inside the pass.
 
 use ash::vk;
 
-use crate::gpu::pipeline::{graphics_pipeline, image_barrier, set_viewport, Blend, GraphicsDesc};
+use crate::gpu::pipeline::{
+    graphics_pipeline, image_barrier, image_range_barrier, set_viewport, Blend, GraphicsDesc, Stencil,
+};
 use crate::gpu::{check, Buffer, Context, GpuError, Image};
 
-use super::frame::Variant;
+use super::frame::{Route, Variant};
 use super::shaders;
 
 pub const OUTPUT_FORMAT: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
@@ -145,6 +149,19 @@ impl RaycastPass {
         if self.pipelines.iter().any(|(v, _)| *v == variant) {
             return Ok(());
         }
+        let test = match variant.route {
+            Route::All => None,
+            Route::Mark => Some(Stencil::Mark { reference: 1 }),
+            Route::Marked => Some(Stencil::Equal { reference: 1 }),
+            Route::Unmarked => Some(Stencil::Equal { reference: 0 }),
+        };
+        let stencil = match (test, ctx.caps.stencil_format) {
+            (None, _) => None,
+            (Some(t), Some(f)) => Some((f, t)),
+            (Some(_), None) => {
+                return Err(GpuError::Unsupported(format!("{} has no stencil attachment format", ctx.caps.device_name)))
+            }
+        };
         let p = graphics_pipeline(
             ctx,
             &GraphicsDesc {
@@ -157,6 +174,7 @@ impl RaycastPass {
                 color_format: OUTPUT_FORMAT,
                 position_stride: None,
                 blend: Blend::None,
+                stencil,
             },
         )?;
         self.pipelines.push((variant, p));
@@ -166,13 +184,15 @@ impl RaycastPass {
     /// Records the march: each piece's variant over its rectangle (the
     /// pieces tile the area), sampling this frame's pre-pass result, which
     /// the pre-pass left in SHADER_READ_ONLY_OPTIMAL. Only the top-left
-    /// `area` of `output` is drawn.
+    /// `area` of `output` is drawn. Routed pieces need `stencil` (at least
+    /// `area` large, of the device's stencil format).
     pub fn record(
         &self,
         ctx: &Context,
         cmd: vk::CommandBuffer,
         pieces: &[(Variant, vk::Rect2D)],
         output: &Image,
+        stencil: Option<&Image>,
         area: vk::Extent2D,
     ) {
         let d = &ctx.device;
@@ -180,9 +200,11 @@ impl RaycastPass {
             .iter()
             .filter_map(|(variant, rect)| self.pipelines.iter().find(|(v, _)| v == variant).map(|&(_, p)| (p, *rect)))
             .collect();
-        if pipelines.len() != pieces.len() {
+        let routed = pieces.iter().any(|(v, _)| v.route != Route::All);
+        if pipelines.len() != pieces.len() || (routed && stencil.is_none()) {
             return;
         };
+        let stencil = stencil.filter(|_| routed);
         // The previous frame's readback copied from the output.
         image_barrier(
             ctx,
@@ -196,19 +218,45 @@ impl RaycastPass {
                 vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
             ),
         );
+        let tests = vk::PipelineStageFlags2::EARLY_FRAGMENT_TESTS | vk::PipelineStageFlags2::LATE_FRAGMENT_TESTS;
+        let stencil_attachment = stencil.map(|s| {
+            // The previous frame's tests are done with it; its contents go.
+            let range = Image::full_range(1).aspect_mask(crate::gpu::aspect_of(s.desc.format));
+            image_range_barrier(
+                ctx,
+                cmd,
+                s.raw,
+                range,
+                (tests, vk::AccessFlags2::NONE, vk::ImageLayout::UNDEFINED),
+                (
+                    tests,
+                    vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_READ | vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_WRITE,
+                    vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL,
+                ),
+            );
+            vk::RenderingAttachmentInfo::default()
+                .image_view(s.view)
+                .image_layout(vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL)
+                .load_op(vk::AttachmentLoadOp::CLEAR)
+                .store_op(vk::AttachmentStoreOp::DONT_CARE)
+                .clear_value(vk::ClearValue { depth_stencil: vk::ClearDepthStencilValue { depth: 0.0, stencil: 0 } })
+        });
         let e = area;
         let attachments = [vk::RenderingAttachmentInfo::default()
             .image_view(output.view)
             .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
             .load_op(vk::AttachmentLoadOp::DONT_CARE)
             .store_op(vk::AttachmentStoreOp::STORE)];
-        let info = vk::RenderingInfo::default()
+        let mut info = vk::RenderingInfo::default()
             .render_area(vk::Rect2D {
                 offset: vk::Offset2D::default(),
                 extent: vk::Extent2D { width: e.width, height: e.height },
             })
             .layer_count(1)
             .color_attachments(&attachments);
+        if let Some(s) = &stencil_attachment {
+            info = info.stencil_attachment(s);
+        }
         unsafe {
             d.cmd_begin_rendering(cmd, &info);
             set_viewport(ctx, cmd, e.width, e.height);

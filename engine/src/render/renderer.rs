@@ -20,7 +20,7 @@ use crate::volume::Volume;
 use super::brush::BrushPass;
 use super::frame::{
     far_distance, frame_uniforms, prepass_push, variant, DatasetParams, FrameUniforms, PrepassPush, RegionParams,
-    Variant,
+    Route, Variant, MARK_MODE,
 };
 use super::mask::build_mask;
 use super::prepass::{MeshBuffers, Partial as PartialDraw, PrePass, PrepassDraw, PrepassIo, LAYER_FORMAT};
@@ -268,6 +268,8 @@ pub struct Renderer {
     luts: Image,
     pub(super) layers: Image,
     output: Image,
+    /// The raycast's routing stencil, for scenes with selections.
+    stencil: Option<Image>,
     readback: Buffer,
     uniforms: Buffer,
     planes: Buffer,
@@ -431,6 +433,26 @@ impl Renderer {
             _ => ([1, 1, 1], vec![0u8]),
         };
         partial.images.push(create_3d(ctx, "raycast.mask", mask_dims, vk::Format::R8_UINT, &mask_data)?);
+        // An edited frame routes its raycast by a stencil: only scenes with
+        // selections have one.
+        let edits = regions.iter().any(|r| r.deformed.is_some());
+        if edits {
+            let format = ctx.caps.stencil_format.ok_or_else(|| {
+                GpuError::Unsupported(format!("{} has no stencil attachment format", ctx.caps.device_name))
+            })?;
+            partial.images.push(Image::new(
+                ctx,
+                "raycast.stencil",
+                ImageDesc {
+                    kind: vk::ImageType::TYPE_2D,
+                    view: vk::ImageViewType::TYPE_2D,
+                    extent,
+                    layers: 1,
+                    format,
+                    usage: vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT,
+                },
+            )?);
+        }
         partial.buffers.push(Buffer::new(
             ctx,
             "readback",
@@ -532,6 +554,7 @@ impl Renderer {
         }
         let mut next = || images.next().expect("created above");
         let (placeholder, luts, layers, output, mask) = (next(), next(), next(), next(), next());
+        let stencil = if edits { Some(next()) } else { None };
         let mut buffers = std::mem::take(&mut partial.buffers).into_iter();
         let mut nextb = || buffers.next().expect("created above");
         let (readback, uniforms, planes_buf) = (nextb(), nextb(), nextb());
@@ -591,6 +614,7 @@ impl Renderer {
             luts,
             layers,
             output,
+            stencil,
             readback,
             uniforms,
             planes: planes_buf,
@@ -731,14 +755,14 @@ impl Renderer {
         let draws = Self::draws(&self.regions, &plan.pushes);
         let (pieces, ortho, area) = (&plan.pieces, plan.variant.ortho, vk::Extent2D { width: w, height: h });
         let (timestamps, prepass, raycast) = (&mut self.timestamps, &self.prepass, &self.raycast);
-        let (layers, output, readback) = (&self.layers, &self.output, &self.readback);
+        let (layers, output, readback, stencil) = (&self.layers, &self.output, &self.readback, self.stencil.as_ref());
         ctx.submit_and_wait("frame", |cmd| {
             timestamps.reset(ctx, cmd);
             timestamps.begin(ctx, cmd, "prepass");
             prepass.record(ctx, cmd, &PrepassIo { draws: &draws, orthographic: ortho, layers, area });
             timestamps.end(ctx, cmd);
             timestamps.begin(ctx, cmd, "raycast");
-            raycast.record(ctx, cmd, pieces, output, area);
+            raycast.record(ctx, cmd, pieces, output, stencil, area);
             timestamps.end(ctx, cmd);
             timestamps.begin(ctx, cmd, "readback");
             let from = (
@@ -814,7 +838,7 @@ impl Renderer {
         uniform_barrier(write, read);
         let ortho = plan.variant.ortho;
         self.prepass.record(ctx, cmd, &PrepassIo { draws: &draws, orthographic: ortho, layers: &self.layers, area });
-        self.raycast.record(ctx, cmd, &plan.pieces, &self.output, area);
+        self.raycast.record(ctx, cmd, &plan.pieces, &self.output, self.stencil.as_ref(), area);
         Ok(())
     }
 
@@ -884,9 +908,11 @@ impl Renderer {
     }
 
     /// The raycast's draws. Where no selection's edited rectangle reaches,
-    /// a variant that skips the selections (they come first) draws, so a
-    /// selection costs only the pixels it may cover; the full variant draws
-    /// the bounds of those rectangles. The baselines draw in one piece.
+    /// no selection is open; inside the bounds of those rectangles a first
+    /// draw marks the pixels where one is. The full variant draws the
+    /// marked pixels, a variant that skips the selections (they come
+    /// first) all others, so a selection costs only the pixels it covers.
+    /// The baselines draw in one piece.
     fn raycast_pieces(
         &self,
         full: Variant,
@@ -903,22 +929,15 @@ impl Renderer {
         let union =
             plans[..leading].iter().filter_map(|p| p.redraw.as_ref()).fold(Rect::EMPTY, |u, d| u.union(&d.edited));
         let outside = Variant { first: leading as u32, ..full };
-        if union.is_empty() {
+        let u = union.intersect(&whole);
+        if u.is_empty() {
             return vec![(outside, vk_rect(whole))];
         }
-        if union.contains(&whole) {
-            return vec![(full, vk_rect(whole))];
-        }
-        let u = union;
-        let strips = [
-            Rect { x0: 0, y0: 0, x1: width, y1: u.y0 },
-            Rect { x0: 0, y0: u.y1, x1: width, y1: height },
-            Rect { x0: 0, y0: u.y0, x1: u.x0, y1: u.y1 },
-            Rect { x0: u.x1, y0: u.y0, x1: width, y1: u.y1 },
-        ];
-        let mut pieces = vec![(full, vk_rect(u))];
-        pieces.extend(strips.iter().filter(|s| !s.is_empty()).map(|s| (outside, vk_rect(*s))));
-        pieces
+        vec![
+            (Variant { mode: MARK_MODE, route: Route::Mark, ..full }, vk_rect(u)),
+            (Variant { route: Route::Marked, ..full }, vk_rect(u)),
+            (Variant { route: Route::Unmarked, ..outside }, vk_rect(whole)),
+        ]
     }
 
     /// Builds the pre-pass pipelines the regions need and plans each
@@ -1102,6 +1121,9 @@ impl Renderer {
         self.luts.destroy(ctx);
         self.layers.destroy(ctx);
         self.output.destroy(ctx);
+        if let Some(s) = self.stencil {
+            s.destroy(ctx);
+        }
         self.mask.destroy(ctx);
         self.readback.destroy(ctx);
         self.uniforms.destroy(ctx);
