@@ -405,9 +405,10 @@ fn assert_same(a: &Frame, b: &Frame, what: &str) {
 
 /// The pre-pass draws a selection's layer only where its displaced
 /// triangles reach, and while the camera holds only where a stroke changed
-/// it; the raycast skips the selections elsewhere. A renderer that took
-/// strokes, a camera move and an undo frame by frame shows, at every step,
-/// exactly the image a new renderer shows for the same positions.
+/// it; the raycast draws the selections only where one is open (stencil
+/// routing). A renderer that took strokes, a camera move and an undo frame
+/// by frame shows, at every step, exactly the image a new renderer shows
+/// for the same positions with its full variant drawing every pixel.
 #[test]
 fn partial_redraws_match_a_fresh_renderer() {
     let v = Validated::new();
@@ -427,6 +428,7 @@ fn partial_redraws_match_a_fresh_renderer() {
     assert_eq!(r.selection_shares_proxy(1), Some(false));
     let fresh = |camera: &loupe_engine::scene::Camera, r: &Renderer| {
         let mut f = Renderer::for_scene(ctx, &scene, &|_, _| {}).unwrap();
+        f.set_routing(false);
         for k in 0..2 {
             f.set_selection_positions(k, &r.selection_positions(k).unwrap()).unwrap();
         }

@@ -270,6 +270,8 @@ pub struct Renderer {
     output: Image,
     /// The raycast's routing stencil, for scenes with selections.
     stencil: Option<Image>,
+    /// Whether edited frames route their raycast by the stencil.
+    routing: bool,
     readback: Buffer,
     uniforms: Buffer,
     planes: Buffer,
@@ -615,6 +617,7 @@ impl Renderer {
             layers,
             output,
             stencil,
+            routing: true,
             readback,
             uniforms,
             planes: planes_buf,
@@ -842,6 +845,14 @@ impl Renderer {
         Ok(())
     }
 
+    /// Routing on (the default), an edited frame's raycast draws each pixel
+    /// with the variant that covers only what is open there; off, the full
+    /// variant draws every pixel: the image routing must leave unchanged,
+    /// and the cost it saves.
+    pub fn set_routing(&mut self, on: bool) {
+        self.routing = on;
+    }
+
     /// Forgets what the selections' layers hold, so that the next frame
     /// draws them wherever it reads them: for a display whose recorded
     /// frame (`record_view`) may not have run.
@@ -923,7 +934,8 @@ impl Renderer {
         let whole = Rect::full(width, height);
         let leading = self.regions.iter().take_while(|r| r.deformed.is_some()).count();
         let segmented = matches!(self.method, Method::Segmented | Method::SampleCount | Method::Roofline);
-        if leading == 0 || leading != self.selection_count() || leading >= self.regions.len() || !segmented {
+        let routed = self.routing && segmented;
+        if leading == 0 || leading != self.selection_count() || leading >= self.regions.len() || !routed {
             return vec![(full, vk_rect(whole))];
         }
         let union =
