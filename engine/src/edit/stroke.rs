@@ -11,14 +11,14 @@
 
 use std::fmt::Display;
 use std::ops::Range;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use glam::{DQuat, DVec3};
 use serde::Deserialize;
 use toml::Spanned;
 
 use super::{EditMode, InsideTest};
-use crate::scene::{Lens, Shape, OBJ_TOLERANCE_MM};
+use crate::scene::{lens_shape, rotation_xyz_deg, FieldCtx, Lens, LensKeys, LensShapeSpec, SceneError, Shape};
 
 #[derive(Debug, thiserror::Error)]
 pub enum StrokeError {
@@ -248,16 +248,8 @@ fn fmt_list(v: &[f64]) -> String {
     format!("[{}]", items.join(", "))
 }
 
-/// XYZ Euler angles in degrees, extrinsic (about the patient's x, then y,
-/// then z), as `rotation_deg` in a scene file.
-fn rotation_xyz_deg(deg: DVec3) -> DQuat {
-    let [x, y, z] = deg.to_array().map(f64::to_radians);
-    DQuat::from_rotation_z(z) * DQuat::from_rotation_y(y) * DQuat::from_rotation_x(x)
-}
-
 const MODES: [&str; 2] = ["erase", "select"];
 const INSIDE_TESTS: [&str; 2] = ["analytic", "depth"];
-const LENS_SHAPES: [&str; 5] = ["sphere", "box", "cylinder", "ellipsoid", "obj"];
 
 fn stroke(cx: &Ctx, raw: Spanned<RawStroke>, key: &str) -> Result<Stroke, StrokeError> {
     let span = raw.span();
@@ -332,12 +324,10 @@ fn pose(cx: &Ctx, raw: Spanned<RawPose>, key: &str, previous_t: Option<f64>) -> 
     };
     let rotation = match &raw.rotation_deg {
         None => DQuat::IDENTITY,
-        Some(r) => rotation_xyz_deg(cx.three(
-            r,
-            &format!("{key}.rotation_deg"),
-            "three finite angles [rx, ry, rz] (degrees)",
-            |_| true,
-        )?),
+        Some(r) => rotation_xyz_deg(
+            cx.three(r, &format!("{key}.rotation_deg"), "three finite angles [rx, ry, rz] (degrees)", |_| true)?
+                .to_array(),
+        ),
     };
     Ok(LensPose { t_s, center, rotation })
 }
@@ -345,75 +335,30 @@ fn pose(cx: &Ctx, raw: Spanned<RawPose>, key: &str, previous_t: Option<f64>) -> 
 fn lens(cx: &Ctx, raw: Spanned<RawLens>, key: &str) -> Result<Shape, StrokeError> {
     let span = raw.span();
     let raw = raw.into_inner();
-    let Some(shape_name) = &raw.shape else {
-        return Err(cx.error(Some(span), &format!("{key}.shape"), one_of(&LENS_SHAPES), "nothing"));
+    let keys = LensKeys {
+        shape: &raw.shape,
+        radius: &raw.radius,
+        size: &raw.size,
+        height: &raw.height,
+        semi_axes: &raw.semi_axes,
+        path: &raw.path,
+        tolerance: &raw.tolerance,
     };
-    let kind = cx.choice(shape_name, &format!("{key}.shape"), &LENS_SHAPES)?;
-    // Each shape takes its own size keys and refuses the others, so a
-    // `size` left on a sphere is not silently ignored.
-    let given: [(&str, Option<Range<usize>>); 6] = [
-        ("radius", raw.radius.as_ref().map(Spanned::span)),
-        ("size", raw.size.as_ref().map(Spanned::span)),
-        ("height", raw.height.as_ref().map(Spanned::span)),
-        ("semi_axes", raw.semi_axes.as_ref().map(Spanned::span)),
-        ("path", raw.path.as_ref().map(Spanned::span)),
-        ("tolerance", raw.tolerance.as_ref().map(Spanned::span)),
-    ];
-    let takes: &[&str] = match kind {
-        "sphere" => &["radius"],
-        "box" => &["size"],
-        "cylinder" => &["radius", "height"],
-        "ellipsoid" => &["semi_axes"],
-        _ => &["path", "tolerance"],
-    };
-    for (name, at) in &given {
-        if let (Some(at), false) = (at, takes.contains(name)) {
-            let expected = format!("no `{name}` for shape = {kind:?} (it takes {})", takes.join(", "));
-            return Err(cx.error(Some(at.clone()), &format!("{key}.{name}"), expected, "one"));
+    // Checked as a scene file's lens table is, with the same messages.
+    let spec = lens_shape(&FieldCtx { file: cx.file, text: cx.text }, &keys, span, key).map_err(|e| match e {
+        SceneError::Invalid { file, line, key, expected, found } => {
+            StrokeError::Invalid { file, line, key, expected, found }
         }
-    }
-    let missing = |name: &str, what: &str| {
-        cx.error(Some(span.clone()), &format!("{key}.{name}"), format!("{what} for shape = {kind:?}"), "nothing")
-    };
-    let length = |v: &Field<f64>, name: &str| match v {
-        None => Err(missing(name, "a positive number (mm)")),
-        Some(v) => match *v.get_ref() {
-            x if x.is_finite() && x > 0.0 => Ok(x),
-            x => Err(cx.at(v, &format!("{key}.{name}"), "a positive number", x)),
-        },
-    };
-    let three = |v: &Field<Vec<f64>>, name: &str| match v {
-        None => Err(missing(name, "three positive numbers (mm)")),
-        Some(v) => cx.three(v, &format!("{key}.{name}"), "three positive numbers (mm)", |c| c > 0.0),
-    };
-    Ok(match kind {
-        "sphere" => Shape::Sphere { radius: length(&raw.radius, "radius")? },
-        "box" => Shape::Box { half_size: three(&raw.size, "size")? * 0.5 },
-        "cylinder" => Shape::Cylinder {
-            radius: length(&raw.radius, "radius")?,
-            half_height: length(&raw.height, "height")? * 0.5,
-        },
-        "ellipsoid" => Shape::Ellipsoid { semi_axes: three(&raw.semi_axes, "semi_axes")? },
-        _ => {
-            let path = match &raw.path {
-                None => return Err(missing("path", "an OBJ file name")),
-                Some(p) if p.get_ref().is_empty() => {
-                    return Err(cx.at(p, &format!("{key}.path"), "an OBJ file name", "\"\""))
-                }
-                Some(p) => PathBuf::from(p.get_ref()),
-            };
-            let tolerance = match &raw.tolerance {
-                None => OBJ_TOLERANCE_MM,
-                Some(t) => match *t.get_ref() {
-                    x if x.is_finite() && x >= 0.0 => x,
-                    x => return Err(cx.at(t, &format!("{key}.tolerance"), "a number >= 0 (mm)", x)),
-                },
-            };
+        other => cx.error(None, key, "a lens table", other),
+    })?;
+    match spec {
+        LensShapeSpec::Shape(shape) => Ok(shape),
+        LensShapeSpec::Obj { path, tolerance } => {
             crate::mesh::load_convex_obj(&cx.base_dir.join(path), tolerance).map(|(_, shape)| shape).map_err(|e| {
                 StrokeError::LensMesh { file: cx.file.to_string(), key: format!("{key}.path"), source: Box::new(e) }
-            })?
+            })
         }
-    })
+    }
 }
 
 #[cfg(test)]

@@ -669,9 +669,9 @@ impl<'de> Deserialize<'de> for RawShading {
 // Checking.
 
 /// The text being checked, for messages.
-pub(super) struct Ctx<'a> {
-    pub(super) file: &'a str,
-    pub(super) text: &'a str,
+pub(crate) struct Ctx<'a> {
+    pub(crate) file: &'a str,
+    pub(crate) text: &'a str,
 }
 
 impl Ctx<'_> {
@@ -1444,7 +1444,50 @@ const LENS_SHAPES: [&str; 5] = ["sphere", "box", "cylinder", "ellipsoid", "obj"]
 fn lens_spec(cx: &Ctx, raw: Spanned<RawLens>, key: &str) -> Result<RegionSourceSpec, SceneError> {
     let span = raw.span();
     let raw = raw.into_inner();
-    let Some(shape_name) = &raw.shape else {
+    let keys = LensKeys {
+        shape: &raw.shape,
+        radius: &raw.radius,
+        size: &raw.size,
+        height: &raw.height,
+        semi_axes: &raw.semi_axes,
+        path: &raw.path,
+        tolerance: &raw.tolerance,
+    };
+    let shape = lens_shape(cx, &keys, span, key)?;
+    let center = raw.center.as_ref().map(|c| cx.point(c, &format!("{key}.center"))).transpose()?;
+    let rotation = match &raw.rotation_deg {
+        None => DQuat::IDENTITY,
+        Some(r) => match r.get_ref().as_slice() {
+            &[x, y, z] if [x, y, z].iter().all(|a| a.is_finite()) => rotation_xyz_deg([x, y, z]),
+            other => {
+                return Err(cx.at(
+                    r,
+                    &format!("{key}.rotation_deg"),
+                    "three finite angles [rx, ry, rz] (degrees)",
+                    fmt_list(other),
+                ))
+            }
+        },
+    };
+    Ok(RegionSourceSpec::Lens { shape, center, rotation })
+}
+
+/// A lens table's shape keys, as serde read them: what scene files and
+/// stroke files spell alike.
+pub(crate) struct LensKeys<'r> {
+    pub shape: &'r Field<String>,
+    pub radius: &'r Field<f64>,
+    pub size: &'r Field<Vec<f64>>,
+    pub height: &'r Field<f64>,
+    pub semi_axes: &'r Field<Vec<f64>>,
+    pub path: &'r Field<String>,
+    pub tolerance: &'r Field<f64>,
+}
+
+/// Checks a lens table's shape (`span` is the table's, `key` its path):
+/// the shape's own size keys, and no others.
+pub(crate) fn lens_shape(cx: &Ctx, raw: &LensKeys, span: Range<usize>, key: &str) -> Result<LensShapeSpec, SceneError> {
+    let Some(shape_name) = raw.shape else {
         return Err(cx.error(Some(span), &format!("{key}.shape"), one_of(&LENS_SHAPES), "nothing"));
     };
     let kind = cx.choice(shape_name, &format!("{key}.shape"), &LENS_SHAPES)?;
@@ -1485,50 +1528,34 @@ fn lens_spec(cx: &Ctx, raw: Spanned<RawLens>, key: &str) -> Result<RegionSourceS
             other => Err(cx.at(v, &format!("{key}.{name}"), "three positive numbers (mm)", fmt_list(other))),
         },
     };
-    let shape = match kind {
-        "sphere" => LensShapeSpec::Shape(Shape::Sphere { radius: length(&raw.radius, "radius")? }),
-        "box" => LensShapeSpec::Shape(Shape::Box { half_size: three(&raw.size, "size")? * 0.5 }),
+    Ok(match kind {
+        "sphere" => LensShapeSpec::Shape(Shape::Sphere { radius: length(raw.radius, "radius")? }),
+        "box" => LensShapeSpec::Shape(Shape::Box { half_size: three(raw.size, "size")? * 0.5 }),
         "cylinder" => LensShapeSpec::Shape(Shape::Cylinder {
-            radius: length(&raw.radius, "radius")?,
-            half_height: length(&raw.height, "height")? * 0.5,
+            radius: length(raw.radius, "radius")?,
+            half_height: length(raw.height, "height")? * 0.5,
         }),
-        "ellipsoid" => LensShapeSpec::Shape(Shape::Ellipsoid { semi_axes: three(&raw.semi_axes, "semi_axes")? }),
+        "ellipsoid" => LensShapeSpec::Shape(Shape::Ellipsoid { semi_axes: three(raw.semi_axes, "semi_axes")? }),
         _ => {
-            let path = match &raw.path {
+            let path = match raw.path {
                 None => return Err(missing("path", "an OBJ file name")),
                 Some(p) if p.get_ref().is_empty() => {
                     return Err(cx.at(p, &format!("{key}.path"), "an OBJ file name", "\"\""))
                 }
                 Some(p) => PathBuf::from(p.get_ref()),
             };
-            let tolerance = match &raw.tolerance {
+            let tolerance = match raw.tolerance {
                 None => OBJ_TOLERANCE_MM,
                 Some(t) => cx.number(t, &format!("{key}.tolerance"), "a number >= 0 (mm)", |x| x >= 0.0)?,
             };
             LensShapeSpec::Obj { path, tolerance }
         }
-    };
-    let center = raw.center.as_ref().map(|c| cx.point(c, &format!("{key}.center"))).transpose()?;
-    let rotation = match &raw.rotation_deg {
-        None => DQuat::IDENTITY,
-        Some(r) => match r.get_ref().as_slice() {
-            &[x, y, z] if [x, y, z].iter().all(|a| a.is_finite()) => rotation_xyz_deg([x, y, z]),
-            other => {
-                return Err(cx.at(
-                    r,
-                    &format!("{key}.rotation_deg"),
-                    "three finite angles [rx, ry, rz] (degrees)",
-                    fmt_list(other),
-                ))
-            }
-        },
-    };
-    Ok(RegionSourceSpec::Lens { shape, center, rotation })
+    })
 }
 
 /// XYZ Euler angles in degrees, extrinsic: about the patient's x first,
 /// then y, then z (R = Rz · Ry · Rx).
-fn rotation_xyz_deg(deg: [f64; 3]) -> DQuat {
+pub(crate) fn rotation_xyz_deg(deg: [f64; 3]) -> DQuat {
     let [x, y, z] = deg.map(f64::to_radians);
     DQuat::from_rotation_z(z) * DQuat::from_rotation_y(y) * DQuat::from_rotation_x(x)
 }

@@ -17,6 +17,7 @@ pub use file::{
     RegionSourceSpec, RegionSpec, Scene, SceneError, SceneSpec, View, CONTEXT_DATASET_NAME, HULL_VERTEX_LIMITS,
     IMAGE_SIZE_LIMITS, MAX_REGION_TABLES, OBJ_TOLERANCE_MM, PHANTOM_SIDE_MAX, PHANTOM_VOXELS_MAX, STEP_LIMITS,
 };
+pub(crate) use file::{lens_shape, rotation_xyz_deg, Ctx as FieldCtx, LensKeys};
 pub use presets::{preset, preset_info, Preset, PRESET_NAMES};
 pub use quality::{corrected_opacity, Mode, Quality, Shading};
 pub use region::{transparent, IntervalSource, Lens, Region, Selection, Shape, MAX_DATASETS, MAX_REGIONS};
