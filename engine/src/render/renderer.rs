@@ -435,9 +435,10 @@ impl Renderer {
             _ => ([1, 1, 1], vec![0u8]),
         };
         partial.images.push(create_3d(ctx, "raycast.mask", mask_dims, vk::Format::R8_UINT, &mask_data)?);
-        // An edited frame routes its raycast by a stencil: only scenes with
-        // selections have one.
-        let edits = regions.iter().any(|r| r.deformed.is_some());
+        // An edited frame routes its segmented raycast by a stencil: only
+        // scenes with selections, drawn with segments, have one.
+        let segmented = matches!(method, Method::Segmented | Method::SampleCount | Method::Roofline);
+        let edits = segmented && regions.iter().any(|r| r.deformed.is_some());
         if edits {
             let format = ctx.caps.stencil_format.ok_or_else(|| {
                 GpuError::Unsupported(format!("{} has no stencil attachment format", ctx.caps.device_name))
@@ -933,8 +934,7 @@ impl Renderer {
     ) -> Vec<(Variant, vk::Rect2D)> {
         let whole = Rect::full(width, height);
         let leading = self.regions.iter().take_while(|r| r.deformed.is_some()).count();
-        let segmented = matches!(self.method, Method::Segmented | Method::SampleCount | Method::Roofline);
-        let routed = self.routing && segmented;
+        let routed = self.routing && self.stencil.is_some();
         if leading == 0 || leading != self.selection_count() || leading >= self.regions.len() || !routed {
             return vec![(full, vk_rect(whole))];
         }
