@@ -27,10 +27,11 @@ layout(constant_id = 2) const bool MIP = false;
 layout(constant_id = 3) const int REGIONS = 1;       // 1..MAX_REGIONS
 layout(constant_id = 4) const int DATASETS = 1;      // 1..MAX_DATASETS
 layout(constant_id = 5) const int MODE = 0;          // 0 segmented, 1 branching, 2 mask, 3 samples, 4 roofline, 5 mark
-// The first region this draw considers: the pixels no selection can cover
-// (outside every selection's edited rectangle) are drawn by a variant
-// that skips the selections (regions 0..FIRST-1) altogether, so that they
-// cost what they would without them. 0 for the baselines (MODE 1, 2).
+// The first region this draw considers: the pixels where no selection is
+// open (outside every selection's edited rectangle, or left unmarked by
+// MODE 5 inside it) are drawn by a variant that skips the selections
+// (regions 0..FIRST-1) altogether, so that they cost what they would
+// without them. 0 for the baselines (MODE 1, 2).
 layout(constant_id = 6) const int FIRST = 0;
 
 // lavapipe has no descriptor indexing, so the datasets are separate

@@ -172,6 +172,12 @@ impl PrePass {
             ),
         );
         self.upload_partial_indices(ctx, cmd, io.draws);
+        // What a draw leaves: the layer it wrote, as an attachment.
+        let drawn = (
+            vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT,
+            vk::AccessFlags2::COLOR_ATTACHMENT_WRITE,
+            vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
+        );
         let mut previous: Option<vk::ImageView> = None;
         for draw in io.draws {
             // A layer's first draw clears it; a later one (a selection's
@@ -185,11 +191,7 @@ impl PrePass {
                     cmd,
                     io.layers.raw,
                     io.layers.desc.layers,
-                    (
-                        vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT,
-                        vk::AccessFlags2::COLOR_ATTACHMENT_WRITE,
-                        vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
-                    ),
+                    drawn,
                     (
                         vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT,
                         vk::AccessFlags2::COLOR_ATTACHMENT_WRITE | vk::AccessFlags2::COLOR_ATTACHMENT_READ,
@@ -236,11 +238,7 @@ impl PrePass {
             cmd,
             io.layers.raw,
             io.layers.desc.layers,
-            (
-                vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT,
-                vk::AccessFlags2::COLOR_ATTACHMENT_WRITE,
-                vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
-            ),
+            drawn,
             (
                 vk::PipelineStageFlags2::FRAGMENT_SHADER | vk::PipelineStageFlags2::COMPUTE_SHADER,
                 vk::AccessFlags2::SHADER_SAMPLED_READ,
