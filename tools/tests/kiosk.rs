@@ -236,26 +236,41 @@ fn headless_with_state(scene_path: &Path, view: &serde_json::Value, state: Optio
 /// rectangle and the headless image.
 fn compare_view(shot: &(u32, u32, Vec<u8>), view: &serde_json::Value, reference: &(u32, u32, Vec<u8>)) -> (u8, f64) {
     let r = &view["view"];
-    let (x0, y0, w, h) = (
-        r[0].as_u64().unwrap() as u32,
-        r[1].as_u64().unwrap() as u32,
-        r[2].as_u64().unwrap() as u32,
-        r[3].as_u64().unwrap() as u32,
-    );
+    let (w, h) = (r[2].as_u64().unwrap() as u32, r[3].as_u64().unwrap() as u32);
     assert_eq!((reference.0, reference.1), (w, h), "rendered at full resolution, the size of the view");
-    let (mut max, mut sum) = (0u8, 0u64);
-    for y in 0..h {
-        for x in 0..w {
-            for c in 0..3 {
-                let a = shot.2[(((y0 + y) * shot.0 + x0 + x) * 3 + c) as usize];
-                let b = reference.2[((y * w + x) * 3 + c) as usize];
-                let d = a.abs_diff(b);
-                max = max.max(d);
-                sum += d as u64;
-            }
-        }
-    }
+    let part = view_part(shot, view);
+    let (max, sum) = part.iter().zip(&reference.2).fold((0u8, 0u64), |(max, sum), (a, b)| {
+        let d = a.abs_diff(*b);
+        (max.max(d), sum + d as u64)
+    });
     (max, sum as f64 / (w * h * 3) as f64)
+}
+
+/// The screenshot's view rectangle, as an image of its own.
+fn view_part(shot: &(u32, u32, Vec<u8>), view: &serde_json::Value) -> Vec<u8> {
+    let r = &view["view"];
+    let at = |i: usize| r[i].as_u64().unwrap() as u32;
+    let (x0, y0, w, h) = (at(0), at(1), at(2), at(3));
+    (y0..y0 + h)
+        .flat_map(|y| shot.2[((y * shot.0 + x0) * 3) as usize..((y * shot.0 + x0 + w) * 3) as usize].to_vec())
+        .collect()
+}
+
+/// A screenshot of the held picture once it is on screen: the view file is
+/// written when its frame is submitted, which lavapipe may still be
+/// drawing, so shots are taken until the view rectangle stops changing
+/// (the HUD's figures below it may go on changing).
+fn held_screenshot(x: &Xvfb, path: &Path, view: &serde_json::Value) -> (u32, u32, Vec<u8>) {
+    let mut shot = x.screenshot(path);
+    for _ in 0..20 {
+        std::thread::sleep(Duration::from_millis(100));
+        let next = x.screenshot(path);
+        if view_part(&next, view) == view_part(&shot, view) {
+            return next;
+        }
+        shot = next;
+    }
+    shot
 }
 
 fn read_view(dir: &Path) -> serde_json::Value {
@@ -275,7 +290,7 @@ fn held_picture_matches(x: &Xvfb, dir: &Path, extra: &[&str]) -> (Kiosk, serde_j
     let mut k = Kiosk::start(x, dir, &scene, &args);
     k.wait_for(|k| k.dir.join("view.json").exists(), "the held view");
     let view = read_view(dir);
-    let shot = x.screenshot(&dir.join("shot.png"));
+    let shot = held_screenshot(x, &dir.join("shot.png"), &view);
     assert_eq!((shot.0, shot.1), (160, 120));
     let reference = headless(&scene, &view);
     let (max, mean) = compare_view(&shot, &view, &reference);
@@ -404,7 +419,7 @@ fn editing_survives_a_device_loss_and_the_exit_chord_saves_it_for_the_next_start
     k.wait_for(|k| k.dir.join("view.json").exists(), "the held view");
     let view = read_view(&dir);
     assert_eq!(view["recoveries"], 1, "one rebuild");
-    let shot = x.screenshot(&dir.join("shot.png"));
+    let shot = held_screenshot(&x, &dir.join("shot.png"), &view);
     x.xdotool(&["search", "--name", "^Loupe$", "windowfocus", "--sync"]);
     x.xdotool(&["key", "ctrl+alt+x"]);
     let (status, err, log) = k.finish();
