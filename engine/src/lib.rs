@@ -14,6 +14,7 @@
 //!   expected; nothing in the library panics on bad input.
 
 pub mod edit;
+pub mod files;
 pub mod gpu;
 pub mod input;
 pub mod kinect;

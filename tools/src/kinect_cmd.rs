@@ -190,7 +190,7 @@ fn track(gesture: &str, width: u32, json: Option<&Path>) -> Result<()> {
             })
             .collect();
         let value = if items.len() == 1 { items[0].clone() } else { serde_json::Value::Array(items) };
-        std::fs::write(path, serde_json::to_string_pretty(&value)?)
+        loupe_engine::files::write_atomic(path, serde_json::to_string_pretty(&value)?.as_bytes())
             .with_context(|| format!("writing {}", path.display()))?;
         println!("wrote {}", path.display());
     }

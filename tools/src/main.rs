@@ -254,6 +254,7 @@ fn apply(scene: &mut Scene, o: &Overrides) -> Result<()> {
 fn render_scene(scene: &Scene, frames: u32, method: Method, output: &Path, edit: &edit_cmd::EditArgs) -> Result<Frame> {
     let strokes = edit_cmd::checked_strokes(scene, edit)?;
     let ctx = Context::new(&ContextOptions::from_env()).context("creating the Vulkan device")?;
+    println!("device: {} ({})", ctx.caps.device_name, ctx.caps.driver_info);
     let bar = progress_bar("proxy hull");
     let t = Instant::now();
     let mut renderer = Renderer::for_scene_with(&ctx, scene, method, &|done, total| {

@@ -10,10 +10,9 @@
 //! made for the mesh it is loaded onto; a file that fails any check is
 //! refused whole, with nothing changed.
 
-use std::fs::{self, File, OpenOptions};
-use std::io::{self, Write};
-use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::fs;
+use std::io;
+use std::path::Path;
 
 use super::EditMode;
 
@@ -584,65 +583,18 @@ pub fn load_state(path: &Path, expected: &[ExpectedSelection]) -> Result<State, 
 /// is left behind.
 pub fn save_state(path: &Path, state: &State) -> Result<usize, StateError> {
     let bytes = state.encode();
-    write_atomic(path, &bytes, &mut |_| Ok(()))
+    crate::files::write_atomic(path, &bytes)
         .map_err(|source| StateError::Write { file: path.display().to_string(), source })?;
     Ok(bytes.len())
-}
-
-/// Points in an atomic write where tests inject failures.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Stage {
-    Created,
-    HalfWritten,
-    Written,
-    Synced,
-}
-
-fn write_atomic(path: &Path, bytes: &[u8], hook: &mut dyn FnMut(Stage) -> io::Result<()>) -> io::Result<()> {
-    static COUNTER: AtomicU64 = AtomicU64::new(0);
-    let name = path.file_name().ok_or_else(|| {
-        io::Error::new(io::ErrorKind::InvalidInput, "the path names no file (expected a file name at its end)")
-    })?;
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let tmp = dir.join(format!(
-        ".{}.{}.{}.tmp",
-        name.to_string_lossy(),
-        std::process::id(),
-        COUNTER.fetch_add(1, Ordering::Relaxed)
-    ));
-    let mut f = OpenOptions::new().write(true).create_new(true).open(&tmp)?;
-    let written = (|| {
-        hook(Stage::Created)?;
-        let half = bytes.len() / 2;
-        f.write_all(&bytes[..half])?;
-        hook(Stage::HalfWritten)?;
-        f.write_all(&bytes[half..])?;
-        hook(Stage::Written)?;
-        f.sync_all()?;
-        hook(Stage::Synced)?;
-        drop(f);
-        fs::rename(&tmp, path)
-    })();
-    if let Err(e) = written {
-        // Best effort: the error worth reporting is the write's.
-        let _ = fs::remove_file(&tmp);
-        return Err(e);
-    }
-    // The rename is durable only once the folder is synced. Some systems
-    // cannot open or sync a folder; the file itself is complete either way.
-    if let Ok(d) = File::open(&dir) {
-        let _ = d.sync_all();
-    }
-    Ok(())
 }
 
 #[cfg(test)]
 mod tests {
     use super::super::test_rng::Rng;
     use super::*;
+    use crate::files::{write_hooked, Stage};
+    use std::io::Write;
+    use std::path::PathBuf;
 
     /// A fresh empty folder under the system's temporary folder.
     fn scratch(name: &str) -> PathBuf {
@@ -855,13 +807,26 @@ mod tests {
         save_state(&path, &State::default()).unwrap();
         let old = fs::read(&path).unwrap();
         let new = state.encode();
-        for stage in [Stage::Created, Stage::HalfWritten, Stage::Written, Stage::Synced] {
-            let err = write_atomic(&path, &new, &mut |s| {
-                if s == stage {
-                    Err(io::Error::other(format!("injected at {s:?}")))
+        let stages = ["created", "half written", "written", "synced"];
+        for stage in stages {
+            let fail = |at: &str| {
+                if at == stage {
+                    Err(io::Error::other(format!("injected at {at}")))
                 } else {
                     Ok(())
                 }
+            };
+            let mut fill = |w: &mut dyn Write| {
+                w.write_all(&new[..new.len() / 2])?;
+                fail("half written")?;
+                w.write_all(&new[new.len() / 2..])
+            };
+            let err = write_hooked(&path, &mut fill, &mut |s| {
+                fail(match s {
+                    Stage::Created => "created",
+                    Stage::Written => "written",
+                    Stage::Synced => "synced",
+                })
             })
             .unwrap_err();
             assert!(err.to_string().contains("injected"));

@@ -3,8 +3,8 @@
 //! objects merged into one mesh).
 
 use std::fs::File;
-use std::io::{BufReader, BufWriter, Write};
-use std::path::{Path, PathBuf};
+use std::io::BufReader;
+use std::path::Path;
 
 use glam::DMat4;
 
@@ -27,32 +27,17 @@ pub fn write_obj(path: &Path, mesh: &Mesh, to_patient: DMat4) -> Result<(), Mesh
         return Err(MeshError::ObjNonFinite { path: path.to_path_buf(), vertex });
     }
 
-    let tmp = temp_path(path);
-    let io = |source| MeshError::Io { path: tmp.clone(), source };
-    let result = (|| {
-        let mut w = BufWriter::new(File::create(&tmp).map_err(io)?);
-        writeln!(w, "# loupe mesh: {} vertices, {} triangles", out.vertex_count(), out.triangle_count()).map_err(io)?;
+    crate::files::write_atomic_with(path, |w| {
+        writeln!(w, "# loupe mesh: {} vertices, {} triangles", out.vertex_count(), out.triangle_count())?;
         for [x, y, z] in &out.positions {
-            writeln!(w, "v {x} {y} {z}").map_err(io)?;
+            writeln!(w, "v {x} {y} {z}")?;
         }
         for t in out.indices.chunks_exact(3) {
-            writeln!(w, "f {} {} {}", t[0] + 1, t[1] + 1, t[2] + 1).map_err(io)?;
+            writeln!(w, "f {} {} {}", t[0] + 1, t[1] + 1, t[2] + 1)?;
         }
-        let file = w.into_inner().map_err(|e| io(e.into_error()))?;
-        file.sync_all().map_err(io)?;
-        drop(file);
-        std::fs::rename(&tmp, path).map_err(|source| MeshError::Io { path: path.to_path_buf(), source })
-    })();
-    if result.is_err() {
-        // Best effort: the error being returned is the one that matters.
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
-}
-
-fn temp_path(path: &Path) -> PathBuf {
-    let name = path.file_name().map_or_else(|| "mesh.obj".into(), |n| n.to_string_lossy().into_owned());
-    path.with_file_name(format!(".{name}.{}.tmp", std::process::id()))
+        Ok(())
+    })
+    .map_err(|source| MeshError::Io { path: path.to_path_buf(), source })
 }
 
 /// Reads an OBJ file into one mesh: polygons are triangulated, every object
@@ -96,6 +81,7 @@ mod tests {
     use super::*;
     use crate::mesh::{marching_cubes, ScalarGrid};
     use glam::{DQuat, DVec3};
+    use std::path::PathBuf;
 
     fn scratch(name: &str) -> PathBuf {
         let dir = std::env::temp_dir().join(format!("loupe-mesh-obj-{}", std::process::id()));

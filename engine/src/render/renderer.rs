@@ -66,24 +66,17 @@ impl Frame {
     }
 }
 
-/// Writes an RGB PNG through a temporary file renamed into place, so a
-/// failure never leaves a half-written image.
+/// Writes an RGB PNG atomically (see [`crate::files`]), so a failure never
+/// leaves a half-written image.
 pub fn write_png_rgb8(path: &Path, width: u32, height: u32, rgb: &[u8]) -> std::io::Result<()> {
-    let tmp = path.with_extension("png.tmp");
-    let result = (|| {
-        let file = std::fs::File::create(&tmp)?;
-        let mut enc = png::Encoder::new(std::io::BufWriter::new(file), width, height);
+    crate::files::write_atomic_with(path, |out| {
+        let mut enc = png::Encoder::new(out, width, height);
         enc.set_color(png::ColorType::Rgb);
         enc.set_depth(png::BitDepth::Eight);
         let mut w = enc.write_header().map_err(std::io::Error::other)?;
         w.write_image_data(rgb).map_err(std::io::Error::other)?;
-        w.finish().map_err(std::io::Error::other)?;
-        std::fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
+        w.finish().map_err(std::io::Error::other)
+    })
 }
 
 /// Copies every layer of `image` (coming from the stage, access and layout

@@ -4,9 +4,8 @@
 //! what its header declares) and atomic writing.
 
 use std::fs::File;
-use std::io::{Read, Write};
-use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::io::Read;
+use std::path::Path;
 
 use glam::{DMat3, DMat4};
 
@@ -213,28 +212,12 @@ pub fn data_bytes(dims: [u32; 3], st: SampleType) -> u64 {
     dims.iter().map(|&d| d as u64).product::<u64>() * st.size() as u64
 }
 
-static TMP_COUNTER: AtomicU64 = AtomicU64::new(0);
-
-/// Writes a file atomically: a temporary file in the same folder, synced,
-/// then renamed over the target, so a reader never sees half a volume.
+/// Writes a file atomically (see [`crate::files`]), so a reader never sees
+/// half a volume.
 pub fn write_atomic(path: &Path, parts: &[&[u8]]) -> Result<(), VolumeError> {
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    if name.is_empty() {
+    if path.file_name().is_none_or(|n| n.is_empty()) {
         return Err(VolumeError::bad_value(path, "path", "a file name", path_str(path)));
     }
-    let n = TMP_COUNTER.fetch_add(1, Ordering::Relaxed);
-    let tmp: PathBuf = path.with_file_name(format!(".{name}.tmp.{}.{n}", std::process::id()));
-    let result = (|| {
-        let mut f = File::create(&tmp)?;
-        for p in parts {
-            f.write_all(p)?;
-        }
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(VolumeError::io(path, e));
-    }
-    Ok(())
+    crate::files::write_atomic_with(path, |w| parts.iter().try_for_each(|p| w.write_all(p)))
+        .map_err(|e| VolumeError::io(path, e))
 }

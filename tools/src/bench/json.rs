@@ -563,19 +563,15 @@ fn close(a: &Summary, b: &Summary) -> bool {
         && eq(a.mean, b.mean)
 }
 
-/// Writes `text` through a temporary file renamed into place.
+/// Writes `text` atomically (see `loupe_engine::files`), making its folder
+/// first.
 pub fn write_atomic(path: &Path, text: &[u8]) -> std::io::Result<()> {
     if let Some(dir) = path.parent() {
         if !dir.as_os_str().is_empty() {
             std::fs::create_dir_all(dir)?;
         }
     }
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".tmp");
-    let tmp = std::path::PathBuf::from(tmp);
-    std::fs::write(&tmp, text).and_then(|_| std::fs::rename(&tmp, path)).inspect_err(|_| {
-        let _ = std::fs::remove_file(&tmp);
-    })
+    loupe_engine::files::write_atomic(path, text)
 }
 
 #[cfg(test)]

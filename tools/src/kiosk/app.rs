@@ -384,20 +384,9 @@ impl App<'_> {
     }
 }
 
-/// Writes a file through a temporary file, fsync and rename.
+/// Writes a file atomically, naming it in the error.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    use std::io::Write;
-    let tmp = path.with_extension("tmp");
-    let r = (|| -> std::io::Result<()> {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if r.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    r.with_context(|| format!("writing {}", path.display()))
+    loupe_engine::files::write_atomic(path, bytes).with_context(|| format!("writing {}", path.display()))
 }
 
 impl ApplicationHandler for App<'_> {
