@@ -6,11 +6,11 @@
 //! `semi_axes`, `path`, `tolerance`), without the placement, which the poses
 //! give. README.md (Editing) documents every key.
 //!
-//! Every table denies unknown keys; every value is checked. Errors name the
-//! file, the line and the key path (`stroke[1].poses[0].t`).
+//! Every table denies unknown keys; every value is checked with the scene
+//! file's field checker, and the lens table by the scene file's own lens
+//! checker (`scene::lens_shape`), so errors read alike: the file, the line,
+//! the key path (`stroke[1].poses[0].t`), what was expected, what was found.
 
-use std::fmt::Display;
-use std::ops::Range;
 use std::path::Path;
 
 use glam::{DQuat, DVec3};
@@ -18,7 +18,7 @@ use serde::Deserialize;
 use toml::Spanned;
 
 use super::{EditMode, InsideTest};
-use crate::scene::{lens_shape, rotation_xyz_deg, FieldCtx, Lens, LensKeys, LensShapeSpec, SceneError, Shape};
+use crate::scene::{lens_shape, lens_table, one_of, Checker, Field, FieldError, Lens, Shape};
 
 #[derive(Debug, thiserror::Error)]
 pub enum StrokeError {
@@ -38,8 +38,9 @@ pub enum StrokeError {
         source: Box<toml::de::Error>,
     },
 
-    #[error("{file}{}: {key}: expected {expected}, found {found}", line_suffix(.line))]
-    Invalid { file: String, line: Option<usize>, key: String, expected: String, found: String },
+    /// A value out of range, a missing key, a clash between keys.
+    #[error(transparent)]
+    Invalid(#[from] FieldError),
 
     /// A lens OBJ that does not load or is not a closed convex mesh.
     #[error("{file}: {key}: {source}")]
@@ -49,10 +50,6 @@ pub enum StrokeError {
         #[source]
         source: Box<crate::mesh::MeshError>,
     },
-}
-
-fn line_suffix(line: &Option<usize>) -> String {
-    line.map(|l| format!(":{l}")).unwrap_or_default()
 }
 
 /// Where the lens is at one moment of a stroke.
@@ -130,19 +127,17 @@ pub fn load_strokes(path: &Path) -> Result<Vec<Stroke>, StrokeError> {
 pub fn parse_strokes(text: &str, base_dir: &Path, name_for_errors: &str) -> Result<Vec<Stroke>, StrokeError> {
     let raw: RawFile = toml::from_str(text)
         .map_err(|e| StrokeError::Toml { file: name_for_errors.to_string(), source: Box::new(e) })?;
-    let cx = Ctx { file: name_for_errors, text, base_dir };
+    let cx = Checker { file: name_for_errors, text };
     let strokes = raw.stroke.unwrap_or_default();
     if strokes.is_empty() {
-        return Err(cx.error(None, "stroke", "at least one [[stroke]] table", "none"));
+        return Err(cx.error(None, "stroke", "at least one [[stroke]] table", "none").into());
     }
-    strokes.into_iter().enumerate().map(|(i, s)| stroke(&cx, s, &format!("stroke[{i}]"))).collect()
+    strokes.into_iter().enumerate().map(|(i, s)| stroke(&cx, base_dir, s, &format!("stroke[{i}]"))).collect()
 }
 
 // ---------------------------------------------------------------------------
 // The file as serde reads it. Every scalar is `Spanned`, so a range error
 // can name its line.
-
-type Field<T> = Option<Spanned<T>>;
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -160,16 +155,9 @@ struct RawStroke {
     poses: Field<Vec<Spanned<RawPose>>>,
 }
 
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RawLens {
-    shape: Field<String>,
-    radius: Field<f64>,
-    size: Field<Vec<f64>>,
-    height: Field<f64>,
-    semi_axes: Field<Vec<f64>>,
-    path: Field<String>,
-    tolerance: Field<f64>,
+lens_table! {
+    /// A stroke's lens: its shape alone (the poses place it).
+    RawLens {}
 }
 
 #[derive(Deserialize)]
@@ -183,87 +171,22 @@ struct RawPose {
 // ---------------------------------------------------------------------------
 // Checking.
 
-struct Ctx<'a> {
-    file: &'a str,
-    text: &'a str,
-    base_dir: &'a Path,
-}
-
-impl Ctx<'_> {
-    fn line(&self, span: Range<usize>) -> usize {
-        let end = span.start.min(self.text.len());
-        self.text.as_bytes()[..end].iter().filter(|&&b| b == b'\n').count() + 1
-    }
-
-    fn error(
-        &self,
-        span: Option<Range<usize>>,
-        key: &str,
-        expected: impl Into<String>,
-        found: impl Display,
-    ) -> StrokeError {
-        StrokeError::Invalid {
-            file: self.file.to_string(),
-            line: span.map(|s| self.line(s)),
-            key: key.to_string(),
-            expected: expected.into(),
-            found: found.to_string(),
-        }
-    }
-
-    fn at<T>(&self, v: &Spanned<T>, key: &str, expected: impl Into<String>, found: impl Display) -> StrokeError {
-        self.error(Some(v.span()), key, expected, found)
-    }
-
-    fn choice<'n>(&self, v: &Spanned<String>, key: &str, names: &[&'n str]) -> Result<&'n str, StrokeError> {
-        let s = v.get_ref();
-        names.iter().find(|n| **n == s).copied().ok_or_else(|| self.at(v, key, one_of(names), format!("{s:?}")))
-    }
-
-    fn three(
-        &self,
-        v: &Spanned<Vec<f64>>,
-        key: &str,
-        expected: &str,
-        ok: impl Fn(f64) -> bool,
-    ) -> Result<DVec3, StrokeError> {
-        match v.get_ref().as_slice() {
-            &[x, y, z] if [x, y, z].into_iter().all(|c| c.is_finite() && ok(c)) => Ok(DVec3::new(x, y, z)),
-            other => Err(self.at(v, key, expected, fmt_list(other))),
-        }
-    }
-}
-
-fn one_of(names: &[&str]) -> String {
-    let quoted: Vec<String> = names.iter().map(|n| format!("{n:?}")).collect();
-    match quoted.as_slice() {
-        [one] => one.clone(),
-        [a, b] => format!("{a} or {b}"),
-        _ => format!("one of {}", quoted.join(", ")),
-    }
-}
-
-fn fmt_list(v: &[f64]) -> String {
-    let items: Vec<String> = v.iter().map(|x| x.to_string()).collect();
-    format!("[{}]", items.join(", "))
-}
-
 const MODES: [&str; 2] = ["erase", "select"];
 const INSIDE_TESTS: [&str; 2] = ["analytic", "depth"];
 
-fn stroke(cx: &Ctx, raw: Spanned<RawStroke>, key: &str) -> Result<Stroke, StrokeError> {
+fn stroke(cx: &Checker, base_dir: &Path, raw: Spanned<RawStroke>, key: &str) -> Result<Stroke, StrokeError> {
     let span = raw.span();
     let raw = raw.into_inner();
     let missing = |name: &str, what: &str| cx.error(Some(span.clone()), &format!("{key}.{name}"), what, "nothing");
     let mode = match &raw.mode {
-        None => return Err(missing("mode", &one_of(&MODES))),
+        None => return Err(missing("mode", &one_of(&MODES)).into()),
         Some(m) => match cx.choice(m, &format!("{key}.mode"), &MODES)? {
             "erase" => EditMode::Erase,
             _ => EditMode::Select,
         },
     };
     let selection = match &raw.selection {
-        None => return Err(missing("selection", "a selection id, an integer in 0..=4294967295")),
+        None => return Err(missing("selection", "a selection id, an integer in 0..=4294967295").into()),
         Some(s) => u32::try_from(*s.get_ref()).map_err(|_| {
             cx.at(s, &format!("{key}.selection"), "a selection id, an integer in 0..=4294967295", s.get_ref())
         })?,
@@ -276,14 +199,14 @@ fn stroke(cx: &Ctx, raw: Spanned<RawStroke>, key: &str) -> Result<Stroke, Stroke
         },
     };
     let shape = match raw.lens {
-        None => return Err(missing("lens", "a lens table, e.g. lens = { shape = \"sphere\", radius = 20 }")),
-        Some(l) => lens(cx, l, &format!("{key}.lens"))?,
+        None => return Err(missing("lens", "a lens table, e.g. lens = { shape = \"sphere\", radius = 20 }").into()),
+        Some(l) => lens(cx, base_dir, l, &format!("{key}.lens"))?,
     };
     let Some(raw_poses) = raw.poses else {
-        return Err(missing("poses", "a list of poses, e.g. poses = [ { t = 0, center = [0, 0, 0] } ]"));
+        return Err(missing("poses", "a list of poses, e.g. poses = [ { t = 0, center = [0, 0, 0] } ]").into());
     };
     if raw_poses.get_ref().is_empty() {
-        return Err(cx.at(&raw_poses, &format!("{key}.poses"), "at least one pose", "an empty list"));
+        return Err(cx.at(&raw_poses, &format!("{key}.poses"), "at least one pose", "an empty list").into());
     }
     let mut poses: Vec<LensPose> = Vec::with_capacity(raw_poses.get_ref().len());
     for (i, p) in raw_poses.into_inner().into_iter().enumerate() {
@@ -293,7 +216,7 @@ fn stroke(cx: &Ctx, raw: Spanned<RawStroke>, key: &str) -> Result<Stroke, Stroke
     Ok(Stroke { mode, selection, inside_test, shape, poses })
 }
 
-fn pose(cx: &Ctx, raw: Spanned<RawPose>, key: &str, previous_t: Option<f64>) -> Result<LensPose, StrokeError> {
+fn pose(cx: &Checker, raw: Spanned<RawPose>, key: &str, previous_t: Option<f64>) -> Result<LensPose, FieldError> {
     let span = raw.span();
     let raw = raw.into_inner();
     let t_s = match &raw.t {
@@ -320,45 +243,22 @@ fn pose(cx: &Ctx, raw: Spanned<RawPose>, key: &str, previous_t: Option<f64>) -> 
                 "nothing",
             ))
         }
-        Some(c) => cx.three(c, &format!("{key}.center"), "three finite numbers [x, y, z] (mm)", |_| true)?,
+        Some(c) => cx.point(c, &format!("{key}.center"))?,
     };
     let rotation = match &raw.rotation_deg {
         None => DQuat::IDENTITY,
-        Some(r) => rotation_xyz_deg(
-            cx.three(r, &format!("{key}.rotation_deg"), "three finite angles [rx, ry, rz] (degrees)", |_| true)?
-                .to_array(),
-        ),
+        Some(r) => cx.rotation_deg(r, &format!("{key}.rotation_deg"))?,
     };
     Ok(LensPose { t_s, center, rotation })
 }
 
-fn lens(cx: &Ctx, raw: Spanned<RawLens>, key: &str) -> Result<Shape, StrokeError> {
-    let span = raw.span();
-    let raw = raw.into_inner();
-    let keys = LensKeys {
-        shape: &raw.shape,
-        radius: &raw.radius,
-        size: &raw.size,
-        height: &raw.height,
-        semi_axes: &raw.semi_axes,
-        path: &raw.path,
-        tolerance: &raw.tolerance,
-    };
-    // Checked as a scene file's lens table is, with the same messages.
-    let spec = lens_shape(&FieldCtx { file: cx.file, text: cx.text }, &keys, span, key).map_err(|e| match e {
-        SceneError::Invalid { file, line, key, expected, found } => {
-            StrokeError::Invalid { file, line, key, expected, found }
-        }
-        other => cx.error(None, key, "a lens table", other),
-    })?;
-    match spec {
-        LensShapeSpec::Shape(shape) => Ok(shape),
-        LensShapeSpec::Obj { path, tolerance } => {
-            crate::mesh::load_convex_obj(&cx.base_dir.join(path), tolerance).map(|(_, shape)| shape).map_err(|e| {
-                StrokeError::LensMesh { file: cx.file.to_string(), key: format!("{key}.path"), source: Box::new(e) }
-            })
-        }
-    }
+fn lens(cx: &Checker, base_dir: &Path, raw: Spanned<RawLens>, key: &str) -> Result<Shape, StrokeError> {
+    let spec = lens_shape(cx, &raw.get_ref().shape_keys(), raw.span(), key)?;
+    spec.load(base_dir).map_err(|e| StrokeError::LensMesh {
+        file: cx.file.to_string(),
+        key: format!("{key}.path"),
+        source: Box::new(e),
+    })
 }
 
 #[cfg(test)]

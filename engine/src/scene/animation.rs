@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use serde::Deserialize;
 use toml::Spanned;
 
-use super::file::{camera_at, CameraSpec, Ctx, RawCamera, SceneError};
+use super::file::{camera_at, CameraSpec, Checker, RawCamera, SceneError};
 
 /// Frames per second when the file gives none, and the accepted range.
 pub const DEFAULT_FPS: f64 = 10.0;
@@ -63,11 +63,13 @@ pub fn load_animation(path: &Path) -> Result<AnimationSpec, SceneError> {
 pub fn parse_animation(text: &str, base_dir: &Path, name_for_errors: &str) -> Result<AnimationSpec, SceneError> {
     let raw: RawAnimation = toml::from_str(text)
         .map_err(|e| SceneError::Toml { file: name_for_errors.to_string(), source: Box::new(e) })?;
-    let cx = Ctx { file: name_for_errors, text };
+    let cx = Checker { file: name_for_errors, text };
     let scene = match raw.scene {
         Some(s) if !s.get_ref().trim().is_empty() => base_dir.join(s.get_ref()),
-        Some(s) => return Err(cx.at(&s, "scene", "a scene file name", "\"\"")),
-        None => return Err(cx.error(None, "scene", "the scene file to animate (scene = \"head.toml\")", "none")),
+        Some(s) => return Err(cx.at(&s, "scene", "a scene file name", "\"\"").into()),
+        None => {
+            return Err(cx.error(None, "scene", "the scene file to animate (scene = \"head.toml\")", "none").into())
+        }
     };
     let fps = match &raw.fps {
         None => DEFAULT_FPS,
@@ -78,7 +80,7 @@ pub fn parse_animation(text: &str, base_dir: &Path, name_for_errors: &str) -> Re
     };
     let raw_keys = raw.keyframe.unwrap_or_default();
     if raw_keys.is_empty() {
-        return Err(cx.error(None, "keyframe", "at least one [[keyframe]] table", "none"));
+        return Err(cx.error(None, "keyframe", "at least one [[keyframe]] table", "none").into());
     }
     let mut keyframes = Vec::with_capacity(raw_keys.len());
     for (i, k) in raw_keys.into_iter().enumerate() {
@@ -87,7 +89,7 @@ pub fn parse_animation(text: &str, base_dir: &Path, name_for_errors: &str) -> Re
         let state = match k.state {
             None => None,
             Some(s) if s.get_ref().trim().is_empty() => {
-                return Err(cx.at(&s, &format!("{key}.state"), "a saved state's file name", "\"\""))
+                return Err(cx.at(&s, &format!("{key}.state"), "a saved state's file name", "\"\"").into())
             }
             Some(s) => Some(base_dir.join(s.get_ref())),
         };
@@ -104,7 +106,7 @@ pub fn parse_animation(text: &str, base_dir: &Path, name_for_errors: &str) -> Re
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scene::{Placement, View};
+    use crate::scene::{Placement, ViewPreset};
 
     #[test]
     fn keyframes_are_read_with_their_defaults() {
@@ -117,7 +119,7 @@ mod tests {
         assert_eq!(a.keyframes[1].state.as_deref(), Some(Path::new("plans/cut.lstate")));
         assert_eq!(a.keyframes[1].duration_s, 2.5);
         let cam = a.keyframes[1].camera.as_ref().unwrap();
-        assert_eq!(cam.placement, Placement::View { view: View::Left, distance: Some(400.0) });
+        assert_eq!(cam.placement, Placement::View { view: ViewPreset::Left, distance: Some(400.0) });
     }
 
     #[test]

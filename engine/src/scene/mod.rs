@@ -13,11 +13,11 @@ pub use animation::{load_animation, parse_animation, AnimationSpec, KeyframeSpec
 pub use camera::{Basis, Camera, Projection};
 pub use file::{
     camera_for, default_demo_scene, demo_transfer_function, load_scene, parse_lens_arg, parse_scene, parse_scene_spec,
-    CameraSpec, DatasetEntry, DatasetSpec, KioskSpec, LensShapeSpec, Placement, ProjectionSpec, Proxy,
-    RegionSourceSpec, RegionSpec, Scene, SceneError, SceneSpec, View, CONTEXT_DATASET_NAME, HULL_VERTEX_LIMITS,
+    CameraSpec, DatasetEntry, DatasetSpec, FieldError, KioskSpec, LensShapeSpec, Placement, ProjectionSpec, Proxy,
+    RegionSourceSpec, RegionSpec, Scene, SceneError, SceneSpec, ViewPreset, CONTEXT_DATASET_NAME, HULL_VERTEX_LIMITS,
     IMAGE_SIZE_LIMITS, MAX_REGION_TABLES, OBJ_TOLERANCE_MM, PHANTOM_SIDE_MAX, PHANTOM_VOXELS_MAX, STEP_LIMITS,
 };
-pub(crate) use file::{lens_shape, rotation_xyz_deg, Ctx as FieldCtx, LensKeys};
+pub(crate) use file::{lens_shape, lens_table, one_of, Checker, Field, LensKeys};
 pub use presets::{preset, preset_info, Preset, PRESET_NAMES};
 pub use quality::{corrected_opacity, Mode, Quality, Shading};
 pub use region::{transparent, IntervalSource, Lens, Region, Selection, Shape, MAX_DATASETS, MAX_REGIONS};
