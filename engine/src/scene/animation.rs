@@ -1,8 +1,9 @@
 //! The animation file of `loupe animate`: the scene, a frame rate, and the
 //! keyframes, each a saved editing state (none: unedited) seen from a
 //! camera, with the time to the next keyframe. Checked as strictly as the
-//! scene file (unknown keys refused, values range-checked, errors naming the
-//! file, line and key); README.md (Editing) documents every key. Loading
+//! scene file, with its field checker and its camera table (unknown keys
+//! refused, values range-checked, a [`FieldError`](super::FieldError) naming
+//! the file, line and key); README.md (Editing) documents every key. Loading
 //! the states is the caller's: only a renderer knows the meshes they are for.
 
 use std::path::{Path, PathBuf};

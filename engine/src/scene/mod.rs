@@ -1,5 +1,8 @@
-//! What is rendered: camera, transfer functions, quality settings, and the
-//! TOML scene file that names them. Plain data; no GPU code here.
+//! What is rendered: camera, transfer functions, quality settings, regions,
+//! and the TOML files that name them: the scene file (`file/`, one module a
+//! table, [`load_scene`]) and the animation file ([`load_animation`]).
+//! Plain data; no GPU code here. `file/`'s field checker ([`FieldError`])
+//! and lens-table checker are shared with `edit`'s stroke files.
 
 mod animation;
 mod camera;

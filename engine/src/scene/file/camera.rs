@@ -9,7 +9,8 @@ use super::raw::RawCamera;
 use crate::scene::camera::{Camera, Projection};
 use crate::volume::Volume;
 
-/// Named views in LPS patient space (+x left, +y posterior, +z superior).
+/// The named camera views of `[camera] view = "..."`, in LPS patient
+/// space (+x left, +y posterior, +z superior).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ViewPreset {
     /// In front of the face (at -y), looking towards +y; up is superior.

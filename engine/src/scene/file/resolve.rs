@@ -26,7 +26,7 @@ pub struct SceneSpec {
     pub height: u32,
     /// The context's dataset (dataset 0).
     pub dataset: DatasetSpec,
-    /// Its name (`[dataset] name`, default [`CONTEXT_DATASET_NAME`]).
+    /// Its name (`[dataset] name`, default [`CONTEXT_DATASET_NAME`](super::CONTEXT_DATASET_NAME)).
     pub dataset_name: String,
     /// Its registration (`[dataset] registration`); `None`: the identity.
     pub registration: Option<DMat4>,
