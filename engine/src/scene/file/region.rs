@@ -139,6 +139,7 @@ fn region(
     };
     Ok(RegionSpec { name, dataset, tf, shading, source })
 }
+
 /// A `[[selection]]` table: `mode` erase (nothing else but `name` and
 /// `vertices`) or select (with `transfer`, and optionally `dataset` and
 /// `shading`, as a region's).
