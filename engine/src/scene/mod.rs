@@ -1,5 +1,8 @@
-//! What is rendered: camera, transfer functions, quality settings, and the
-//! TOML scene file that names them. Plain data; no GPU code here.
+//! What is rendered: camera, transfer functions, quality settings, regions,
+//! and the TOML files that name them: the scene file (`file/`, one module a
+//! table, [`load_scene`]) and the animation file ([`load_animation`]).
+//! Plain data; no GPU code here. `file/`'s field checker ([`FieldError`])
+//! and lens-table checker are shared with `edit`'s stroke files.
 
 mod animation;
 mod camera;
@@ -13,11 +16,11 @@ pub use animation::{load_animation, parse_animation, AnimationSpec, KeyframeSpec
 pub use camera::{Basis, Camera, Projection};
 pub use file::{
     camera_for, default_demo_scene, demo_transfer_function, load_scene, parse_lens_arg, parse_scene, parse_scene_spec,
-    CameraSpec, DatasetEntry, DatasetSpec, KioskSpec, LensShapeSpec, Placement, ProjectionSpec, Proxy,
-    RegionSourceSpec, RegionSpec, Scene, SceneError, SceneSpec, View, CONTEXT_DATASET_NAME, HULL_VERTEX_LIMITS,
+    CameraSpec, DatasetEntry, DatasetSpec, FieldError, KioskSpec, LensShapeSpec, Placement, ProjectionSpec, Proxy,
+    RegionSourceSpec, RegionSpec, Scene, SceneError, SceneSpec, ViewPreset, CONTEXT_DATASET_NAME, HULL_VERTEX_LIMITS,
     IMAGE_SIZE_LIMITS, MAX_REGION_TABLES, OBJ_TOLERANCE_MM, PHANTOM_SIDE_MAX, PHANTOM_VOXELS_MAX, STEP_LIMITS,
 };
-pub(crate) use file::{lens_shape, rotation_xyz_deg, Ctx as FieldCtx, LensKeys};
+pub(crate) use file::{lens_shape, lens_table, one_of, Checker, Field, LensKeys};
 pub use presets::{preset, preset_info, Preset, PRESET_NAMES};
 pub use quality::{corrected_opacity, Mode, Quality, Shading};
 pub use region::{transparent, IntervalSource, Lens, Region, Selection, Shape, MAX_DATASETS, MAX_REGIONS};
