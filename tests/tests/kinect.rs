@@ -10,7 +10,7 @@ use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use glam::DVec3;
-use loupe_engine::input::{Command, GestureConfig, GestureMapper, RightHand, View};
+use loupe_engine::input::{Command, GestureConfig, GestureMapper, GestureView, RightHand};
 use loupe_engine::kinect::fakenect::{self, FakenectReader};
 use loupe_engine::kinect::{
     measure, pose_ring, DepthFrame, DepthSource, FakenectSource, Gesture, Ingest, IngestConfig, OpenNi, OpenNiSource,
@@ -426,8 +426,8 @@ fn dummy_device_unplugged_under_the_reader_comes_back() {
     ingest.stop();
 }
 
-fn view() -> View {
-    View {
+fn view() -> GestureView {
+    GestureView {
         camera: Camera::looking_at(DVec3::ZERO, DVec3::Y, DVec3::Z, 600.0, 30.0),
         target: DVec3::ZERO,
         radius_mm: 100.0,

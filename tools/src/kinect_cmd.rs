@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context as _, Result};
 use glam::DVec3;
-use loupe_engine::input::{GestureConfig, GestureMapper, View};
+use loupe_engine::input::{GestureConfig, GestureMapper, GestureView};
 use loupe_engine::kinect::{
     measure, usb, AccuracyReport, DepthSource, FakenectSource, Gesture, Ingest, IngestConfig, OpenNi, OpenNiSource,
     Pace, Pose, RecordingSource, RecordingWriter, Subject, SubjectConfig, SubjectSource, Tracker, TrackerConfig,
@@ -94,8 +94,8 @@ fn record(output: &Path, uri: Option<&str>, frames: u32, size: Option<(u32, u32)
     Ok(())
 }
 
-fn default_view() -> View {
-    View {
+fn default_view() -> GestureView {
+    GestureView {
         camera: Camera::looking_at(DVec3::ZERO, DVec3::Y, DVec3::Z, 600.0, 30.0),
         target: DVec3::ZERO,
         radius_mm: 100.0,

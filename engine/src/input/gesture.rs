@@ -60,7 +60,7 @@ impl Default for GestureConfig {
 /// The view the commands are made for: the camera, and the volume's centre
 /// and radius (mm) that the interaction box is mapped onto.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct View {
+pub struct GestureView {
     pub camera: Camera,
     pub target: DVec3,
     pub radius_mm: f64,
@@ -117,7 +117,7 @@ impl GestureMapper {
     }
 
     /// The commands one pose yields, in the order the renderer should apply them.
-    pub fn update(&mut self, pose: &Pose, view: &View) -> Vec<Command> {
+    pub fn update(&mut self, pose: &Pose, view: &GestureView) -> Vec<Command> {
         let mut out = Vec::new();
         if self.state != Some(pose.state) {
             self.state = Some(pose.state);

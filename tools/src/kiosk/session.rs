@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context as _, Result};
 use glam::DVec3;
-use loupe_engine::input::{Command, GestureConfig, GestureMapper, MouseConfig, MouseEvent, MouseMapper, View};
+use loupe_engine::input::{Command, GestureConfig, GestureMapper, GestureView, MouseConfig, MouseEvent, MouseMapper};
 use loupe_engine::kinect::{
     DepthFrame, DepthSource, FakenectSource, Gesture, Ingest, IngestConfig, OpenNi, OpenNiSource, Pace, Paced,
     PoseReader, RecordingSource, SourceError, Subject, SubjectConfig, SubjectSource,
@@ -178,8 +178,8 @@ impl Session {
     }
 
     /// The gesture mapping's view of the scene: the volume's centre and radius.
-    fn gesture_view(&self) -> View {
-        View {
+    fn gesture_view(&self) -> GestureView {
+        GestureView {
             camera: self.view.camera,
             target: self.scene.volume.center(),
             radius_mm: self.scene.volume.diagonal() * 0.5,
