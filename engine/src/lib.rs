@@ -19,6 +19,8 @@ pub mod gpu;
 pub mod input;
 pub mod kinect;
 pub mod kiosk;
+#[cfg(test)]
+mod layering;
 pub mod mesh;
 pub mod reference;
 pub mod render;
