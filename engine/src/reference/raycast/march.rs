@@ -2,6 +2,7 @@
 //! given to its owning layer (hull spans and selection carving found
 //! first), then composited or maximized, with early ray termination and the
 //! cut at `MAX_STEPS_PER_RAY`.
+//! Plain f64 maths; no GPU code.
 
 use glam::DVec3;
 

@@ -1,5 +1,6 @@
 //! The camera's rays through the image, one per pixel, traced row by row
 //! on every available core; the result does not depend on the thread count.
+//! Plain CPU threads; no GPU code.
 
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Mutex;

@@ -2,6 +2,7 @@
 //! (`raw · slope + intercept`) at the voxels' native type, trilinear between
 //! voxel centres with the index clamped as the GPU's `CLAMP_TO_EDGE` does,
 //! and its gradient in patient space.
+//! Plain f64 maths on the volume types; no GPU code.
 
 use glam::{DMat3, DMat4, DVec3};
 

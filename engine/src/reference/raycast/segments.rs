@@ -1,6 +1,7 @@
 //! The segment builder: where one ray meets each dataset's box (the slab
 //! test in index space), the union of those intervals, and each sample
 //! cell's piece of it, with the point where the cell's owner is decided.
+//! Plain f64 maths; no GPU code.
 
 use glam::DVec3;
 

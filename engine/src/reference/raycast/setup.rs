@@ -1,6 +1,7 @@
 //! What every ray of one image shares, sanitized once: the datasets ready
 //! to sample, the layers with their transfer functions and shading, and the
 //! global sample grid (step, offset, and the cell of each `t`).
+//! Plain f64 maths on the scene and volume types; no GPU code.
 
 use super::sampler::Sampler;
 use super::{Layer, Owner, STEP_VOXELS_LIMITS};
