@@ -9,18 +9,19 @@
 //! the image of the exactly erased one.
 
 use std::collections::{BTreeMap, BTreeSet};
+use std::time::Instant;
 
 use anyhow::{Context as _, Result};
 use glam::{DMat4, DQuat, DVec3};
 use indicatif::ProgressBar;
-use loupe_engine::gpu::Context;
-use loupe_engine::render::{InsideTest, Renderer};
+use loupe_engine::gpu::{Context, PassTime};
+use loupe_engine::render::{Frame, InsideTest, Renderer};
 use loupe_engine::scene::{Camera, IntervalSource, Lens, Projection, Region, Scene, Selection, Shape};
 use serde::{Deserialize, Serialize};
 
-use super::json;
-use super::stats::{summarize, Summary};
-use super::sweep::{image_error, ErrorInfo};
+use super::image_metrics::{image_error, ErrorInfo};
+use super::measure::{self, Budget, Series};
+use super::stats::Summary;
 
 /// The selection mesh's vertex budget (the `edit-30k` scenario's).
 pub const SELECTION_VERTICES: u32 = 30218;
@@ -164,7 +165,7 @@ pub fn measure(
         max = max.max(d);
     }
     Ok(BrushMeasured {
-        times: series.iter().map(|(k, v)| (k.clone(), summarize(v))).collect(),
+        times: series.summaries(),
         error: image_error(&frame, &exact_frame.pixels)?,
         info: BrushInfo {
             inside_test: test_name(test).into(),
@@ -180,15 +181,7 @@ pub fn measure(
     })
 }
 
-type Strokes = (
-    BTreeMap<String, Vec<f64>>,
-    Vec<[f32; 3]>,
-    BTreeSet<usize>,
-    loupe_engine::render::Frame,
-    loupe_engine::render::Frame,
-    Vec<DVec3>,
-    BTreeSet<usize>,
-);
+type Strokes = (Series, Vec<[f32; 3]>, BTreeSet<usize>, Frame, Frame, Vec<DVec3>, BTreeSet<usize>);
 
 /// Each stroke: the brush region moves to the pose, a frame renders (the
 /// depth test's layer), the brush applies. Then the final image, and the
@@ -206,25 +199,29 @@ fn run_strokes(
     let mut exact: Vec<DVec3> = original.iter().map(|p| DVec3::from_array(p.map(f64::from))).collect();
     let mut exact_moved = BTreeSet::new();
     let lens_region = r.region_count() - 2;
-    let mut series: BTreeMap<String, Vec<f64>> = BTreeMap::new();
-    for (k, lens) in lenses.iter().enumerate() {
-        r.set_lens(lens_region, lens)?;
-        let f = r.render(ctx, &sc.camera, &sc.quality)?;
-        r.brush(ctx, 0, lens, Some(lens_region), &sc.camera, test)?;
-        exact_moved.extend(exact_stroke(&mut exact, sc.volume.index_to_patient, &sc.camera, lens));
-        bar.inc(1);
-        if k < warmup as usize {
-            continue;
-        }
-        let edit = r.last_edit_ms().unwrap_or(0.0);
-        series.entry("edit".into()).or_default().push(edit);
-        for t in &f.times {
-            series.entry(t.pass.to_string()).or_default().push(t.ms);
-        }
-        let frame_ms: f64 = f.times.iter().map(|t| t.ms).sum::<f64>() + edit;
-        series.entry(json::GPU_FRAME.into()).or_default().push(frame_ms);
-        series.entry(json::CPU_FRAME.into()).or_default().push(f.cpu_ms);
-    }
+    let mut series = Series::default();
+    let budget = Budget::frames(lenses.len() as u32 - warmup, warmup);
+    measure::run_rounds(
+        std::slice::from_mut(&mut series),
+        budget,
+        Instant::now(),
+        bar,
+        |_, round| -> Result<(Frame, f64)> {
+            let lens = &lenses[round as usize];
+            r.set_lens(lens_region, lens)?;
+            let f = r.render(ctx, &sc.camera, &sc.quality)?;
+            r.brush(ctx, 0, lens, Some(lens_region), &sc.camera, test)?;
+            exact_moved.extend(exact_stroke(&mut exact, sc.volume.index_to_patient, &sc.camera, lens));
+            Ok((f, r.last_edit_ms().unwrap_or(0.0)))
+        },
+        |series, _, (f, edit)| {
+            // The brush pass counts in the frame's GPU time, last.
+            let mut times = f.times;
+            times.push(PassTime { pass: "edit", ms: edit });
+            series.push(&times, f.cpu_ms);
+        },
+    )
+    .map_err(|(_, e)| e)?;
     let gpu = r.selection_positions(0).context("the selection has no deformable positions")?;
     let moved_mm = |a: [f32; 3], b: [f32; 3]| {
         let d = DVec3::from_array(a.map(f64::from)) - DVec3::from_array(b.map(f64::from));

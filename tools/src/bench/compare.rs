@@ -13,7 +13,6 @@
 //! of one build (ci/bench's blocks), whose frames are pooled first.
 
 use std::collections::BTreeMap;
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use serde_json::Value;
@@ -21,6 +20,7 @@ use serde_json::Value;
 use super::json::{self, BenchFile, ScenarioResult};
 use super::plot::{self, HistoryPoint, Series};
 use super::pool::{self, LoadError, PoolError};
+use super::report;
 use super::stats::{bootstrap_ratio_ci, mann_whitney, median, seed_for, CONFIDENCE, RESAMPLES};
 
 #[derive(clap::Args, Debug)]
@@ -259,59 +259,6 @@ pub fn compare_runs(
     Ok(rows)
 }
 
-fn cells(r: &Row) -> [String; 9] {
-    [
-        r.dataset.clone(),
-        r.scenario.clone(),
-        r.metric.clone(),
-        format!("{:.3}", r.base_median),
-        format!("{:.3}", r.new_median),
-        format!("{:.3}", r.ratio),
-        format!("[{:.3}, {:.3}]", r.ci.0, r.ci.1),
-        format!("{:.3}", r.p),
-        r.verdict.word().to_string(),
-    ]
-}
-
-const HEADER: [&str; 9] =
-    ["dataset", "scenario", "metric", "base ms", "new ms", "new/base", "95% CI", "p (M-W)", "verdict"];
-
-pub fn text_table(rows: &[Row]) -> String {
-    let all: Vec<[String; 9]> = std::iter::once(HEADER.map(String::from)).chain(rows.iter().map(cells)).collect();
-    let widths: Vec<usize> = (0..9).map(|c| all.iter().map(|r| r[c].chars().count()).max().unwrap_or(0)).collect();
-    let mut s = String::new();
-    for r in &all {
-        let line: Vec<String> =
-            r.iter()
-                .enumerate()
-                .map(|(c, v)| {
-                    if c < 3 || c == 8 {
-                        format!("{v:<w$}", w = widths[c])
-                    } else {
-                        format!("{v:>w$}", w = widths[c])
-                    }
-                })
-                .collect();
-        let _ = writeln!(s, "  {}", line.join("  ").trim_end());
-    }
-    s
-}
-
-pub fn markdown_table(rows: &[Row], threshold: f64) -> String {
-    let mut s =
-        format!("Threshold {:.1} %; ratio = median new / median base, 95 % bootstrap CI.\n\n", threshold * 100.0);
-    let _ = writeln!(s, "| {} |", HEADER.join(" | "));
-    let _ = writeln!(s, "|{}|", ["---", "---", "---", "---:", "---:", "---:", "---:", "---:", "---"].join("|"));
-    for r in rows {
-        let mut c = cells(r);
-        if r.verdict != Verdict::Same {
-            c[8] = format!("**{}**", c[8]);
-        }
-        let _ = writeln!(s, "| {} |", c.join(" | "));
-    }
-    s
-}
-
 fn two_runs(args: &CompareArgs, base: &Path, new: &Path) -> Result<i32, CompareError> {
     let (bn, nn) = (base.display().to_string(), new.display().to_string());
     let b = load_run(base)?;
@@ -323,9 +270,9 @@ fn two_runs(args: &CompareArgs, base: &Path, new: &Path) -> Result<i32, CompareE
         short_commit(&n.git_commit),
         args.threshold * 100.0
     );
-    print!("{}", text_table(&rows));
+    print!("{}", report::text_table(&rows));
     if let Some(md) = &args.markdown {
-        let text = markdown_table(&rows, args.threshold);
+        let text = report::markdown_table(&rows, args.threshold);
         if md.as_os_str() == "-" {
             print!("{text}");
         } else {
@@ -540,17 +487,6 @@ mod tests {
         assert!(e.contains("different devices"), "{e}");
         assert_eq!(run(&args(pb, dir.join("missing.json"))), 2);
         let _ = std::fs::remove_dir_all(&dir);
-    }
-
-    #[test]
-    fn markdown_marks_changes() {
-        let mut rng = Rng::new(5);
-        let base = synthetic(&[("plain", noisy(&mut rng, 20, 10.0))]);
-        let fast = synthetic(&[("plain", noisy(&mut rng, 20, 8.0))]);
-        let rows = compare_runs(&base, &fast, ("b", "n"), 0.03, false).unwrap();
-        let md = markdown_table(&rows, 0.03);
-        assert!(md.contains("| phantom | plain | raycast |") && md.contains("**faster**"), "{md}");
-        assert!(text_table(&rows).contains("verdict"));
     }
 
     #[test]

@@ -10,13 +10,18 @@
 
 pub mod brush_knob;
 pub mod compare;
+pub mod datasets;
+pub mod image_metrics;
 pub mod json;
+pub mod measure;
 pub mod plot;
 pub mod pool;
+pub mod report;
 pub mod scenarios;
 pub mod stats;
 pub mod sweep;
 pub mod trace;
+pub mod workloads;
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -28,15 +33,13 @@ use loupe_engine::gpu::{Context, ContextOptions};
 use loupe_engine::scene::{HULL_VERTEX_LIMITS, IMAGE_SIZE_LIMITS, PHANTOM_SIDE_MAX, PHANTOM_VOXELS_MAX, STEP_LIMITS};
 
 pub use compare::CompareArgs;
+pub use measure::{Budget, DEFAULT_FRAMES};
 pub use sweep::SweepArgs;
 
+use datasets::DatasetOptions;
 use json::{BenchFile, DeviceInfo, FrameRecord, Group, HostInfo, ScenarioResult, SceneInfo, Settings, Skipped};
-use scenarios::{DatasetOptions, GroupPlan, Scenario, Workload};
-
-/// Frames per scenario when neither `--frames` nor `--time` is given.
-pub const DEFAULT_FRAMES: u32 = 30;
-/// The most frames a time budget may run to.
-const FRAMES_CAP: u32 = 100_000;
+use scenarios::{GroupPlan, Scenario};
+use workloads::Workload;
 
 #[derive(clap::Args, Debug)]
 #[command(after_help = scenarios::help_text())]
@@ -205,31 +208,6 @@ fn destroy_all(ctx: &Context, running: Vec<Running>) {
     }
 }
 
-/// How long the timed part of a run goes on.
-#[derive(Clone, Copy, Debug)]
-pub struct Budget {
-    pub frames: u32,
-    pub warmup: u32,
-    pub time_s: Option<f64>,
-}
-
-impl Budget {
-    pub fn new(frames: Option<u32>, warmup: u32, time_s: Option<f64>) -> Result<Budget> {
-        if let Some(t) = time_s {
-            if !(t.is_finite() && t > 0.0) {
-                bail!("--time: expected a positive number of seconds, found {t}");
-            }
-        }
-        let frames = match (frames, time_s) {
-            (Some(0), _) => bail!("--frames: expected at least 1"),
-            (Some(f), _) => f,
-            (None, Some(_)) => FRAMES_CAP,
-            (None, None) => DEFAULT_FRAMES,
-        };
-        Ok(Budget { frames, warmup, time_s })
-    }
-}
-
 /// Builds a group's members and runs them interleaved: each round renders
 /// every member once, in order; rounds before `warmup` are not recorded.
 fn run_group(
@@ -246,7 +224,7 @@ fn run_group(
         bar.set_style(bar_style());
         bar.set_message(format!("{dataset} {} setup", sc.name));
         let t = Instant::now();
-        let built = (sc.build)(ctx, base_scene.clone(), &|done, total| {
+        let built = sc.build(ctx, base_scene.clone(), &|done, total| {
             bar.set_length(total.max(1));
             bar.set_position(done);
         });
@@ -270,65 +248,49 @@ fn run_group(
             }
         }
     }
-    let names: Vec<&str> = plan.members.iter().map(|s| s.name).collect();
+    let names: Vec<&str> = plan.members.iter().map(|s| s.name.as_str()).collect();
     let rounds_max = budget.warmup as u64 + budget.frames as u64;
     let bar = ProgressBar::new(rounds_max * running.len() as u64);
     bar.set_style(bar_style());
     bar.set_message(format!("{dataset} {}", names.join("|")));
-    let mut timed_start: Option<Instant> = None;
-    let mut timed_rounds = 0usize;
-    for round in 0..rounds_max {
-        let timed = round >= budget.warmup as u64;
-        if timed && timed_start.is_none() {
-            timed_start = Some(Instant::now());
-        }
-        for r in running.iter_mut() {
-            let start_ms = run_start.elapsed().as_secs_f64() * 1e3;
-            let frame = match r.workload.render(ctx) {
-                Ok(f) => f,
-                Err(e) => {
-                    bar.finish_and_clear();
-                    let name = r.scenario.name;
-                    destroy_all(ctx, running);
-                    return Err(anyhow::Error::new(e).context(format!("{dataset}: rendering scenario {name}")));
-                }
-            };
-            bar.inc(1);
-            if !timed {
-                continue;
-            }
+    let rounds = measure::run_rounds(
+        &mut running,
+        budget,
+        run_start,
+        &bar,
+        |r, _| r.workload.render(ctx),
+        |r, at, frame| {
             for t in &frame.times {
                 if !r.passes.iter().any(|p| p == t.pass) {
                     r.passes.push(t.pass.to_string());
                 }
             }
             r.frames.push(FrameRecord {
-                index: timed_rounds,
-                start_ms,
+                index: at.index,
+                start_ms: at.start_ms,
                 cpu_ms: frame.cpu_ms,
                 gpu_ms: frame.times.iter().map(|t| (t.pass.to_string(), t.ms)).collect(),
                 nonfinite: frame.nonfinite_count() as u64,
             });
+        },
+    );
+    let timed_rounds = match rounds {
+        Ok(n) => n,
+        Err((i, e)) => {
+            bar.finish_and_clear();
+            let name = running[i].scenario.name.clone();
+            destroy_all(ctx, running);
+            return Err(anyhow::Error::new(e).context(format!("{dataset}: rendering scenario {name}")));
         }
-        if timed {
-            timed_rounds += 1;
-            let over = match (budget.time_s, timed_start) {
-                (Some(t), Some(s)) => s.elapsed().as_secs_f64() >= t,
-                _ => false,
-            };
-            if over {
-                break;
-            }
-        }
-    }
+    };
     bar.finish_and_clear();
     let mut results = Vec::new();
     for r in running.drain(..) {
         r.workload.destroy(ctx);
         let metrics = json::summarize_frames(&r.passes, &r.frames);
         results.push(ScenarioResult {
-            scenario: r.scenario.name.into(),
-            base: r.scenario.base.map(String::from),
+            scenario: r.scenario.name.clone(),
+            base: r.scenario.base.clone(),
             scene_hash: r.scene.hash(&r.params),
             scene: r.scene,
             params: r.params,
@@ -392,11 +354,11 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
     let dataset_names: Vec<String> = if !args.datasets.is_empty() {
         args.datasets.clone()
     } else if args.builtin.is_some() {
-        scenarios::DATASETS.iter().map(|d| d.name.to_string()).collect()
+        datasets::DATASETS.iter().map(|d| d.name.to_string()).collect()
     } else {
         vec!["phantom".into()]
     };
-    let datasets: Vec<_> = dataset_names.iter().map(|n| scenarios::find_dataset(n)).collect::<Result<_, _>>()?;
+    let datasets: Vec<_> = dataset_names.iter().map(|n| datasets::find_dataset(n)).collect::<Result<_, _>>()?;
     for s in &skipped {
         eprintln!("loupe bench: skipping {} (not yet available: needs {})", s.scenario, s.needs);
     }
@@ -420,7 +382,7 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
         time_budget_s: args.time,
         size: args.size.map(|(w, h)| [w, h]),
         builtin: args.builtin.clone(),
-        scenarios: list.iter().map(|s| s.name.to_string()).collect(),
+        scenarios: list.iter().map(|s| s.name.clone()).collect(),
         datasets: dataset_names.clone(),
         order: "interleaved".into(),
         overrides,
@@ -433,7 +395,7 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
     let mut groups = Vec::new();
     let mut failure = None;
     'datasets: for d in &datasets {
-        let scene = match scenarios::load_dataset(d, &opts) {
+        let scene = match datasets::load_dataset(d, &opts) {
             Ok(s) => s,
             Err(e) => {
                 failure = Some(anyhow::Error::new(e));
@@ -470,7 +432,7 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
         skipped,
         validation_messages: messages,
     };
-    print_summary(&file);
+    report::print_summary(&file);
     if let Some(p) = &args.json {
         let text = serde_json::to_vec_pretty(&file)?;
         json::write_atomic(p, &text).with_context(|| format!("writing {}", p.display()))?;
@@ -490,59 +452,6 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
     Ok(())
 }
 
-fn print_summary(b: &BenchFile) {
-    println!("{} · {} · commit {}", b.device.identity(), b.schema, &b.git_commit[..b.git_commit.len().min(12)]);
-    for g in &b.groups {
-        let size = g.results.first().map_or(String::new(), |r| format!("{}×{}", r.scene.width, r.scene.height));
-        let dims = g.results.first().map_or(String::new(), |r| {
-            let d = r.scene.volume.dims;
-            format!("{}×{}×{}", d[0], d[1], d[2])
-        });
-        println!("\n{} ({dims} voxels, {size} pixels): {} rounds of {}", g.dataset, g.rounds, g.members.join(" | "));
-        println!(
-            "  {:<14} {:<10} {:>10} {:>10} {:>10} {:>10}   (ms)",
-            "scenario", "metric", "median", "p5", "p95", "min"
-        );
-        for r in &g.results {
-            for m in json::metric_names(&r.passes) {
-                if let Some(s) = r.metrics.get(&m) {
-                    println!(
-                        "  {:<14} {:<10} {:>10.3} {:>10.3} {:>10.3} {:>10.3}",
-                        r.scenario, m, s.median, s.p5, s.p95, s.min
-                    );
-                }
-            }
-            let nf =
-                if r.nonfinite_pixels == 0 { "0".to_string() } else { format!("{} (must be 0)", r.nonfinite_pixels) };
-            println!(
-                "  {:<14} proxy {} ({} vertices), setup {:.0} ms, non-finite pixels {nf}",
-                r.scenario, r.scene.proxy.kind, r.scene.proxy.vertices, r.setup_ms
-            );
-        }
-        for (name, per) in &g.ratios {
-            for (m, s) in per {
-                println!("  {name:<14} {m:<10} ratio {:.3}  95% CI [{:.3}, {:.3}]", s.median, s.ci95[0], s.ci95[1]);
-            }
-        }
-        for (name, s) in &g.efficiency {
-            println!(
-                "  {name:<14} efficiency (roofline / raycast) {:.3}  95% CI [{:.3}, {:.3}]",
-                s.median, s.ci95[0], s.ci95[1]
-            );
-            let roofline = g.results.iter().find(|r| r.scenario == scenarios::ROOFLINE);
-            let samples = roofline.and_then(|r| r.params.get("roofline_samples")).and_then(|v| v.as_f64());
-            let ms = roofline.and_then(|r| r.metrics.get(scenarios::EFFICIENCY_METRIC)).map(|m| m.median);
-            if let (Some(n), Some(ms)) = (samples, ms) {
-                println!("  {:<14} {:.1} Msamples/s at the roofline", scenarios::ROOFLINE, n / ms / 1e3);
-            }
-        }
-    }
-    if !b.skipped.is_empty() {
-        let names: Vec<&str> = b.skipped.iter().map(|s| s.scenario.as_str()).collect();
-        println!("\nnot yet available, skipped: {}", names.join(", "));
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -556,14 +465,5 @@ mod tests {
         assert_eq!(parse_dims("512x512x345"), Ok([512, 512, 345]));
         assert!(parse_dims("4097x1x1").is_err() && parse_dims("8x8").is_err());
         assert!(parse_dims("4096x4096x4096").is_err());
-    }
-
-    #[test]
-    fn budgets() {
-        assert_eq!(Budget::new(None, 3, None).unwrap().frames, DEFAULT_FRAMES);
-        assert_eq!(Budget::new(None, 3, Some(2.0)).unwrap().frames, FRAMES_CAP);
-        assert_eq!(Budget::new(Some(5), 0, Some(2.0)).unwrap().frames, 5);
-        assert!(Budget::new(Some(0), 0, None).is_err());
-        assert!(Budget::new(None, 0, Some(-1.0)).is_err());
     }
 }

@@ -1,255 +1,243 @@
-//! What `loupe bench` can run: the datasets (the phantom at the
-//! dissertation's CT size, the real head CT) and the scenario table. A
-//! scenario is one entry in [`SCENARIOS`]: its name, the base scenario it
-//! is a variant of (run interleaved with it, reported as `name/base`), and
-//! a function that turns the dataset's scene into something that renders
-//! frames. Scenarios the issue names whose features do not exist yet are
+//! What `loupe bench` can run: the scenario table. A scenario has a name,
+//! the base scenario it is a variant of (run interleaved with it, reported
+//! as `name/base`), and a [`Recipe`]: which builder of
+//! [`super::workloads`] turns the dataset's scene into something that
+//! renders frames, with what parameters. The families that run at each
+//! proxy hull size (plain-N, edit-N, stroke-N) and each brush size are
+//! generated from [`HULL_SIZES`] and [`BRUSH_SIZES`], one constructor per
+//! family. Scenarios the issue names whose features do not exist yet are
 //! listed in [`PLANNED`] with what they need, so `--help` and the error
 //! for an unknown name can say so; adding one is adding its entry to
-//! [`SCENARIOS`] and removing it from [`PLANNED`].
+//! [`table`] and removing it from [`PLANNED`].
 
-use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::sync::LazyLock;
 
-use glam::{DQuat, DVec3};
-use loupe_engine::edit::EditMode;
-use loupe_engine::gpu::PassTime;
 use loupe_engine::gpu::{Context, GpuError};
-use loupe_engine::render::{proxy_mesh, EditError, Frame, InsideTest, Method, RegionDesc, Renderer};
-use loupe_engine::scene::{
-    parse_scene_spec, Camera, DatasetSpec, IntervalSource, Lens, OpacityPoint, Proxy, Quality, Region, Scene,
-    SceneError, Selection, Shape, TransferFunction,
-};
+use loupe_engine::render::Method;
+use loupe_engine::scene::{Scene, SceneError};
 
-/// Something that renders a scenario's frames; it owns its GPU resources.
-pub trait Workload {
-    /// Renders one frame (a scenario that animates advances here).
-    fn render(&mut self, ctx: &Context) -> Result<Frame, GpuError>;
-    fn destroy(self: Box<Self>, ctx: &Context);
+use super::datasets::DATASETS;
+use super::workloads::{self, Built};
+
+/// How a scenario is built: the builder and its parameters.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Recipe {
+    /// The dataset's scene as it is.
+    Plain,
+    /// Its bounding box as the proxy.
+    PlainBox,
+    /// `lenses` spherical lenses over the context, drawn with `method`.
+    Regions {
+        lenses: usize,
+        method: Method,
+    },
+    Roofline,
+    /// The plain scene over a proxy hull of this vertex budget.
+    PlainHull {
+        vertices: u32,
+    },
+    /// A selection on a hull of `vertices` brushed every frame.
+    Edit {
+        vertices: u32,
+        radius_frac: f64,
+        moving: bool,
+    },
 }
-
-/// A scenario ready to run.
-pub struct Built {
-    /// The scene as the scenario renders it (for its description and hash).
-    pub scene: Scene,
-    /// The proxy mesh drawn: vertices, triangles.
-    pub proxy_size: (usize, usize),
-    /// Parameters beyond the scene (lens pose, brush size, …).
-    pub params: BTreeMap<String, serde_json::Value>,
-    pub workload: Box<dyn Workload>,
-}
-
-pub type BuildFn = fn(&Context, Scene, &dyn Fn(u64, u64)) -> Result<Built, GpuError>;
 
 pub struct Scenario {
-    pub name: &'static str,
+    pub name: String,
     /// The scenario this one is a variant of.
-    pub base: Option<&'static str>,
-    pub about: &'static str,
+    pub base: Option<String>,
+    pub about: String,
     /// Runs whenever its base runs, so their ratio is in every result
     /// (`plain-box` with `plain`); otherwise only when asked for.
     pub with_base: bool,
-    pub build: BuildFn,
+    pub recipe: Recipe,
 }
 
 impl std::fmt::Debug for Scenario {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name)
+        f.write_str(&self.name)
     }
 }
 
-/// Every scenario that can run now.
-pub const SCENARIOS: &[Scenario] = &[
-    Scenario {
-        name: "plain",
-        base: None,
-        about: "plain raycasting inside the proxy hull (the dataset's scene as it is)",
-        with_base: false,
-        build: build_plain,
-    },
-    Scenario {
-        name: "plain-box",
-        base: Some("plain"),
-        about: "plain raycasting with the bounding box as the proxy instead of the hull",
-        with_base: true,
-        build: build_plain_box,
-    },
-    Scenario {
-        name: "lens",
-        base: Some("plain"),
-        about: "one spherical Magic Lens (another transfer function inside), segmented raycast: 2 regions",
-        with_base: false,
-        build: |c, s, p| build_regions(c, s, p, 1, Method::Segmented),
-    },
-    Scenario {
-        name: "regions-3",
-        base: Some("plain"),
-        about: "3 regions (2 lenses over the context), segmented raycast",
-        with_base: false,
-        build: |c, s, p| build_regions(c, s, p, 2, Method::Segmented),
-    },
-    Scenario {
-        name: "regions-8",
-        base: Some("plain"),
-        about: "8 regions (7 lenses over the context), segmented raycast",
-        with_base: false,
-        build: |c, s, p| build_regions(c, s, p, 7, Method::Segmented),
-    },
-    Scenario {
-        name: "branching-1",
-        base: Some("lens"),
-        about: "the lens scene, per-sample analytic inside test instead of segments",
-        with_base: false,
-        build: |c, s, p| build_regions(c, s, p, 1, Method::Branching),
-    },
-    Scenario {
-        name: "branching-3",
-        base: Some("regions-3"),
-        about: "the 3-region scene, per-sample analytic inside tests instead of segments",
-        with_base: false,
-        build: |c, s, p| build_regions(c, s, p, 2, Method::Branching),
-    },
-    Scenario {
-        name: "branching-8",
-        base: Some("regions-8"),
-        about: "the 8-region scene, per-sample analytic inside tests instead of segments",
-        with_base: false,
-        build: |c, s, p| build_regions(c, s, p, 7, Method::Branching),
-    },
-    Scenario {
-        name: "mask-1",
-        base: Some("lens"),
-        about: "the lens scene, a 256-voxel label volume looked up per sample instead of segments",
-        with_base: false,
-        build: |c, s, p| build_regions(c, s, p, 1, Method::Mask { resolution: MASK_RESOLUTION }),
-    },
-    Scenario {
-        name: "mask-3",
-        base: Some("regions-3"),
-        about: "the 3-region scene, a 256-voxel label volume looked up per sample",
-        with_base: false,
-        build: |c, s, p| build_regions(c, s, p, 2, Method::Mask { resolution: MASK_RESOLUTION }),
-    },
-    Scenario {
-        name: "mask-8",
-        base: Some("regions-8"),
-        about: "the 8-region scene, a 256-voxel label volume looked up per sample",
-        with_base: false,
-        build: |c, s, p| build_regions(c, s, p, 7, Method::Mask { resolution: MASK_RESOLUTION }),
-    },
-    Scenario {
-        name: ROOFLINE,
-        base: Some("plain"),
-        about: "the limit: plain's raycast samples (same rays, step, count), each only a fetch and a transfer-function lookup; roofline/plain raycast time is the efficiency",
-        with_base: false,
-        build: build_roofline,
-    },
-    Scenario {
-        name: "plain-8k",
-        base: None,
-        about: "plain raycasting inside a 7800-vertex proxy hull (the base of edit-8k)",
-        with_base: false,
-        build: |c, s, p| build_plain(c, with_hull(s, 7800), p),
-    },
-    Scenario {
-        name: "plain-30k",
-        base: None,
-        about: "plain raycasting inside a 30218-vertex proxy hull (the base of edit-30k)",
-        with_base: false,
-        build: |c, s, p| build_plain(c, with_hull(s, 30218), p),
-    },
-    Scenario {
-        name: "plain-59k",
-        base: None,
-        about: "plain raycasting inside a 59042-vertex proxy hull (the base of edit-59k)",
-        with_base: false,
-        build: |c, s, p| build_plain(c, with_hull(s, 59042), p),
-    },
-    Scenario {
-        name: "plain-95k",
-        base: None,
-        about: "plain raycasting inside a 95000-vertex proxy hull (the base of edit-95k)",
-        with_base: false,
-        build: |c, s, p| build_plain(c, with_hull(s, 95000), p),
-    },
-    Scenario {
-        name: "edit-8k",
-        base: Some("plain-8k"),
-        about: "editing on a 7800-vertex proxy hull, as the dissertation measured it: every frame a medium brush at one fixed pose on the front surface is applied to the selection built on the hull, then the frame renders (the selection shows the context's transfer function, so the image is plain-8k's)",
-        with_base: false,
-        build: |c, s, p| build_edit(c, s, p, 7800, 0.2, false),
-    },
-    Scenario {
-        name: "stroke-8k",
-        base: Some("plain-8k"),
-        about: "a stroke in progress on a 7800-vertex proxy hull: every frame the medium brush moves on along a path across the front surface and carves, then the frame renders (the image is plain-8k's)",
-        with_base: false,
-        build: |c, s, p| build_edit(c, s, p, 7800, 0.2, true),
-    },
-    Scenario {
-        name: "edit-30k",
-        base: Some("plain-30k"),
-        about: "editing on a 30218-vertex proxy hull, as the dissertation measured it: every frame a medium brush at one fixed pose on the front surface is applied to the selection built on the hull, then the frame renders (the selection shows the context's transfer function, so the image is plain-30k's)",
-        with_base: false,
-        build: |c, s, p| build_edit(c, s, p, 30218, 0.2, false),
-    },
-    Scenario {
-        name: "stroke-30k",
-        base: Some("plain-30k"),
-        about: "a stroke in progress on a 30218-vertex proxy hull: every frame the medium brush moves on along a path across the front surface and carves, then the frame renders (the image is plain-30k's)",
-        with_base: false,
-        build: |c, s, p| build_edit(c, s, p, 30218, 0.2, true),
-    },
-    Scenario {
-        name: "edit-59k",
-        base: Some("plain-59k"),
-        about: "editing on a 59042-vertex proxy hull, as the dissertation measured it: every frame a medium brush at one fixed pose on the front surface is applied to the selection built on the hull, then the frame renders (the selection shows the context's transfer function, so the image is plain-59k's)",
-        with_base: false,
-        build: |c, s, p| build_edit(c, s, p, 59042, 0.2, false),
-    },
-    Scenario {
-        name: "stroke-59k",
-        base: Some("plain-59k"),
-        about: "a stroke in progress on a 59042-vertex proxy hull: every frame the medium brush moves on along a path across the front surface and carves, then the frame renders (the image is plain-59k's)",
-        with_base: false,
-        build: |c, s, p| build_edit(c, s, p, 59042, 0.2, true),
-    },
-    Scenario {
-        name: "edit-95k",
-        base: Some("plain-95k"),
-        about: "editing on a 95000-vertex proxy hull, as the dissertation measured it: every frame a medium brush at one fixed pose on the front surface is applied to the selection built on the hull, then the frame renders (the selection shows the context's transfer function, so the image is plain-95k's)",
-        with_base: false,
-        build: |c, s, p| build_edit(c, s, p, 95000, 0.2, false),
-    },
-    Scenario {
-        name: "stroke-95k",
-        base: Some("plain-95k"),
-        about: "a stroke in progress on a 95000-vertex proxy hull: every frame the medium brush moves on along a path across the front surface and carves, then the frame renders (the image is plain-95k's)",
-        with_base: false,
-        build: |c, s, p| build_edit(c, s, p, 95000, 0.2, true),
-    },
-    Scenario {
-        name: "brush-small",
-        base: Some("stroke-30k"),
-        about: "a stroke on the 30k-vertex selection with a brush of radius 0.05 × the volume's smallest extent",
-        with_base: false,
-        build: |c, s, p| build_edit(c, s, p, 30218, 0.05, true),
-    },
-    Scenario {
-        name: "brush-medium",
-        base: Some("stroke-30k"),
-        about: "a stroke on the 30k-vertex selection with a brush of radius 0.2 × the volume's smallest extent",
-        with_base: false,
-        build: |c, s, p| build_edit(c, s, p, 30218, 0.2, true),
-    },
-    Scenario {
-        name: "brush-large",
-        base: Some("stroke-30k"),
-        about: "a stroke on the 30k-vertex selection with a brush of radius 0.45 × the volume's smallest extent",
-        with_base: false,
-        build: |c, s, p| build_edit(c, s, p, 30218, 0.45, true),
-    },
-];
+impl Scenario {
+    fn new(name: &str, base: Option<&str>, about: impl Into<String>, recipe: Recipe) -> Scenario {
+        Scenario { name: name.into(), base: base.map(String::from), about: about.into(), with_base: false, recipe }
+    }
+
+    /// Builds the scenario's workload on the dataset's scene.
+    pub fn build(&self, ctx: &Context, scene: Scene, progress: &dyn Fn(u64, u64)) -> Result<Built, GpuError> {
+        match self.recipe {
+            Recipe::Plain => workloads::build_plain(ctx, scene, progress),
+            Recipe::PlainBox => workloads::build_plain_box(ctx, scene, progress),
+            Recipe::Regions { lenses, method } => workloads::build_regions(ctx, scene, progress, lenses, method),
+            Recipe::Roofline => workloads::build_roofline(ctx, scene, progress),
+            Recipe::PlainHull { vertices } => {
+                workloads::build_plain(ctx, workloads::with_hull(scene, vertices), progress)
+            }
+            Recipe::Edit { vertices, radius_frac, moving } => {
+                workloads::build_edit(ctx, scene, progress, vertices, radius_frac, moving)
+            }
+        }
+    }
+}
+
+/// The proxy hull sizes the plain-N, edit-N and stroke-N families run at:
+/// the suffix of their names and the vertex budget.
+pub const HULL_SIZES: [(&str, u32); 4] = [("8k", 7800), ("30k", 30218), ("59k", 59042), ("95k", 95000)];
+/// The brush-SIZE family: strokes on the 30k selection with these radii (×
+/// the volume's smallest extent).
+pub const BRUSH_SIZES: [(&str, f64); 3] = [("small", 0.05), ("medium", 0.2), ("large", 0.45)];
+/// The hull of the brush-SIZE family (its base is its stroke-N).
+const BRUSH_HULL: (&str, u32) = HULL_SIZES[1];
+/// The edit and stroke families' brush radius: the medium brush.
+const EDIT_RADIUS: f64 = 0.2;
+
+/// Every scenario that can run now, in [`table`]'s order.
+pub static SCENARIOS: LazyLock<Vec<Scenario>> = LazyLock::new(table);
+
+/// The scenario table: the fixed scenarios, then the plain-N family, the
+/// edit-N and stroke-N families size by size, the brush-SIZE family.
+pub fn table() -> Vec<Scenario> {
+    let segmented = |lenses| Recipe::Regions { lenses, method: Method::Segmented };
+    let branching = |lenses| Recipe::Regions { lenses, method: Method::Branching };
+    let mask = |lenses| Recipe::Regions { lenses, method: Method::Mask { resolution: MASK_RESOLUTION } };
+    let mut t = vec![
+        Scenario::new(
+            "plain",
+            None,
+            "plain raycasting inside the proxy hull (the dataset's scene as it is)",
+            Recipe::Plain,
+        ),
+        Scenario {
+            with_base: true,
+            ..Scenario::new(
+                "plain-box",
+                Some("plain"),
+                "plain raycasting with the bounding box as the proxy instead of the hull",
+                Recipe::PlainBox,
+            )
+        },
+        Scenario::new(
+            "lens",
+            Some("plain"),
+            "one spherical Magic Lens (another transfer function inside), segmented raycast: 2 regions",
+            segmented(1),
+        ),
+        Scenario::new(
+            "regions-3",
+            Some("plain"),
+            "3 regions (2 lenses over the context), segmented raycast",
+            segmented(2),
+        ),
+        Scenario::new(
+            "regions-8",
+            Some("plain"),
+            "8 regions (7 lenses over the context), segmented raycast",
+            segmented(7),
+        ),
+        Scenario::new(
+            "branching-1",
+            Some("lens"),
+            "the lens scene, per-sample analytic inside test instead of segments",
+            branching(1),
+        ),
+        Scenario::new(
+            "branching-3",
+            Some("regions-3"),
+            "the 3-region scene, per-sample analytic inside tests instead of segments",
+            branching(2),
+        ),
+        Scenario::new(
+            "branching-8",
+            Some("regions-8"),
+            "the 8-region scene, per-sample analytic inside tests instead of segments",
+            branching(7),
+        ),
+        Scenario::new(
+            "mask-1",
+            Some("lens"),
+            "the lens scene, a 256-voxel label volume looked up per sample instead of segments",
+            mask(1),
+        ),
+        Scenario::new(
+            "mask-3",
+            Some("regions-3"),
+            "the 3-region scene, a 256-voxel label volume looked up per sample",
+            mask(2),
+        ),
+        Scenario::new(
+            "mask-8",
+            Some("regions-8"),
+            "the 8-region scene, a 256-voxel label volume looked up per sample",
+            mask(7),
+        ),
+        Scenario::new(
+            ROOFLINE,
+            Some("plain"),
+            "the limit: plain's raycast samples (same rays, step, count), each only a fetch and a transfer-function lookup; roofline/plain raycast time is the efficiency",
+            Recipe::Roofline,
+        ),
+    ];
+    t.extend(HULL_SIZES.iter().map(|&(size, vertices)| plain_hull(size, vertices)));
+    for &(size, vertices) in &HULL_SIZES {
+        t.push(edit(size, vertices));
+        t.push(stroke(size, vertices));
+    }
+    t.extend(BRUSH_SIZES.iter().map(|&(size, radius_frac)| brush(size, radius_frac)));
+    t
+}
+
+/// plain-N: the plain scene over an N-vertex hull, the base of edit-N.
+fn plain_hull(size: &str, vertices: u32) -> Scenario {
+    Scenario::new(
+        &format!("plain-{size}"),
+        None,
+        format!("plain raycasting inside a {vertices}-vertex proxy hull (the base of edit-{size})"),
+        Recipe::PlainHull { vertices },
+    )
+}
+
+/// edit-N: the medium brush held at one pose on the selection on the hull.
+fn edit(size: &str, vertices: u32) -> Scenario {
+    Scenario::new(
+        &format!("edit-{size}"),
+        Some(&format!("plain-{size}")),
+        format!(
+            "editing on a {vertices}-vertex proxy hull, as the dissertation measured it: every frame a medium brush \
+             at one fixed pose on the front surface is applied to the selection built on the hull, then the frame \
+             renders (the selection shows the context's transfer function, so the image is plain-{size}'s)"
+        ),
+        Recipe::Edit { vertices, radius_frac: EDIT_RADIUS, moving: false },
+    )
+}
+
+/// stroke-N: the medium brush moving across the selection on the hull.
+fn stroke(size: &str, vertices: u32) -> Scenario {
+    Scenario::new(
+        &format!("stroke-{size}"),
+        Some(&format!("plain-{size}")),
+        format!(
+            "a stroke in progress on a {vertices}-vertex proxy hull: every frame the medium brush moves on along a \
+             path across the front surface and carves, then the frame renders (the image is plain-{size}'s)"
+        ),
+        Recipe::Edit { vertices, radius_frac: EDIT_RADIUS, moving: true },
+    )
+}
+
+/// brush-SIZE: a stroke on the 30k selection with a brush of that radius.
+fn brush(size: &str, radius_frac: f64) -> Scenario {
+    let (hull, vertices) = BRUSH_HULL;
+    Scenario::new(
+        &format!("brush-{size}"),
+        Some(&format!("stroke-{hull}")),
+        format!(
+            "a stroke on the {hull}-vertex selection with a brush of radius {radius_frac} × the volume's smallest extent"
+        ),
+        Recipe::Edit { vertices, radius_frac, moving: true },
+    )
+}
 
 /// Label volume resolution of the mask baseline (voxels, longest side).
 pub const MASK_RESOLUTION: u32 = 256;
@@ -319,7 +307,7 @@ pub enum ScenarioError {
 }
 
 pub fn available_names() -> String {
-    SCENARIOS.iter().map(|s| s.name).collect::<Vec<_>>().join(", ")
+    SCENARIOS.iter().map(|s| s.name.as_str()).collect::<Vec<_>>().join(", ")
 }
 
 pub fn find(name: &str) -> Result<&'static Scenario, ScenarioError> {
@@ -336,8 +324,8 @@ pub fn find(name: &str) -> Result<&'static Scenario, ScenarioError> {
 /// The text under `loupe bench --help`.
 pub fn help_text() -> String {
     let mut s = String::from("Scenarios:\n");
-    for sc in SCENARIOS {
-        let base = match (sc.base, sc.with_base) {
+    for sc in SCENARIOS.iter() {
+        let base = match (&sc.base, sc.with_base) {
             (Some(b), true) => format!(" [variant of {b}; runs interleaved with it whenever {b} runs]"),
             (Some(b), false) => format!(" [variant of {b}, run interleaved with it]"),
             (None, _) => String::new(),
@@ -381,7 +369,9 @@ pub fn plan(requested: &[&'static Scenario]) -> Vec<GroupPlan> {
         // The whole chain of bases joins too (branching-8 needs regions-8),
         // each before its variants.
         let mut chain = vec![s];
-        while let Some(b) = chain.last().and_then(|c| c.base).and_then(|b| SCENARIOS.iter().find(|x| x.name == b)) {
+        while let Some(b) =
+            chain.last().and_then(|c| c.base.as_ref()).and_then(|b| SCENARIOS.iter().find(|x| &x.name == b))
+        {
             chain.push(b);
         }
         for m in chain.into_iter().rev() {
@@ -393,8 +383,8 @@ pub fn plan(requested: &[&'static Scenario]) -> Vec<GroupPlan> {
     for g in &mut groups {
         let mut i = 0;
         while i < g.members.len() {
-            let name = g.members[i].name;
-            for v in SCENARIOS.iter().filter(|v| v.with_base && v.base == Some(name)) {
+            let name = g.members[i].name.as_str();
+            for v in SCENARIOS.iter().filter(|v| v.with_base && v.base.as_deref() == Some(name)) {
                 if !g.members.iter().any(|m| m.name == v.name) {
                     g.members.push(v);
                 }
@@ -409,323 +399,12 @@ fn root_of(s: &'static Scenario) -> &'static Scenario {
     let mut cur = s;
     // The table is small and acyclic; the bound guards a mistaken entry.
     for _ in 0..SCENARIOS.len() {
-        match cur.base.and_then(|b| SCENARIOS.iter().find(|x| x.name == b)) {
+        match cur.base.as_ref().and_then(|b| SCENARIOS.iter().find(|x| &x.name == b)) {
             Some(b) => cur = b,
             None => break,
         }
     }
     cur
-}
-
-/// Settings that replace the dataset scene's own.
-#[derive(Clone, Debug, Default)]
-pub struct DatasetOptions {
-    /// Phantom voxels per axis; the spacing keeps the dissertation's
-    /// physical extent (220 × 220 × 345 mm).
-    pub phantom_dims: Option<[u32; 3]>,
-    pub size: Option<(u32, u32)>,
-    pub step_voxels: Option<f64>,
-    pub hull_vertices: Option<u32>,
-    pub jitter: Option<bool>,
-    pub ert_threshold: Option<f64>,
-}
-
-#[derive(Debug)]
-pub struct Dataset {
-    pub name: &'static str,
-    pub about: &'static str,
-    /// The scene file it is made from, shipped in tools/scenes.
-    pub scene_file: &'static str,
-    pub scene_text: &'static str,
-}
-
-pub const DATASETS: &[Dataset] = &[
-    Dataset {
-        name: "phantom",
-        about: "Shepp–Logan phantom, 512×512×345 voxels of 0.4297×0.4297×1.0 mm (--phantom-dims scales it)",
-        scene_file: "phantom-dissertation.toml",
-        scene_text: include_str!("../../scenes/phantom-dissertation.toml"),
-    },
-    Dataset {
-        name: "head-ct",
-        about: "the InVesalius head CT (256×256×108, CT-Bone, shaded; datasets-scripts/fetch)",
-        scene_file: "head-ct.toml",
-        scene_text: include_str!("../../scenes/head-ct.toml"),
-    },
-];
-
-/// The dissertation's CT grid, the phantom's default.
-pub const DISSERTATION_DIMS: [u32; 3] = [512, 512, 345];
-pub const DISSERTATION_SPACING: [f64; 3] = [0.4297, 0.4297, 1.0];
-
-pub fn find_dataset(name: &str) -> Result<&'static Dataset, ScenarioError> {
-    DATASETS.iter().find(|d| d.name == name).ok_or_else(|| ScenarioError::UnknownDataset {
-        name: name.into(),
-        expected: DATASETS.iter().map(|d| d.name).collect::<Vec<_>>().join(", "),
-    })
-}
-
-fn scenes_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes")
-}
-
-/// Loads a dataset's scene with the overrides applied.
-pub fn load_dataset(d: &Dataset, o: &DatasetOptions) -> Result<Scene, ScenarioError> {
-    let wrap = |e: SceneError| ScenarioError::Scene { dataset: d.name.into(), source: Box::new(e) };
-    let file = scenes_dir().join(d.scene_file);
-    let mut spec = parse_scene_spec(d.scene_text, &file.display().to_string()).map_err(wrap)?;
-    match &mut spec.dataset {
-        DatasetSpec::Phantom { dims, spacing } => {
-            if let Some(n) = o.phantom_dims {
-                *spacing =
-                    std::array::from_fn(|a| DISSERTATION_SPACING[a] * DISSERTATION_DIMS[a] as f64 / n[a].max(1) as f64);
-                *dims = n;
-            }
-        }
-        DatasetSpec::Path(p) => {
-            let full = scenes_dir().join(&*p);
-            if !full.is_file() {
-                return Err(ScenarioError::Missing { dataset: d.name.into(), path: full.display().to_string() });
-            }
-        }
-    }
-    let mut scene = spec.resolve(&scenes_dir()).map_err(wrap)?;
-    if let Some((w, h)) = o.size {
-        scene.width = w;
-        scene.height = h;
-    }
-    if let Some(s) = o.step_voxels {
-        scene.quality.step_voxels = s;
-    }
-    if let Some(v) = o.hull_vertices {
-        scene.proxy = Proxy::Hull { vertices: v };
-    }
-    if let Some(j) = o.jitter {
-        scene.quality.jitter = j;
-    }
-    if let Some(t) = o.ert_threshold {
-        scene.quality.ert_threshold = t;
-    }
-    Ok(scene)
-}
-
-/// The plain renderer over the scene's own proxy.
-pub struct Plain {
-    renderer: Renderer,
-    camera: Camera,
-    quality: Quality,
-}
-
-impl Workload for Plain {
-    fn render(&mut self, ctx: &Context) -> Result<Frame, GpuError> {
-        self.renderer.render(ctx, &self.camera, &self.quality)
-    }
-
-    fn destroy(self: Box<Self>, ctx: &Context) {
-        self.renderer.destroy(ctx);
-    }
-}
-
-/// Builds the plain renderer for `scene` as it is.
-/// The scene with its proxy hull at a vertex budget.
-fn with_hull(mut scene: Scene, vertices: u32) -> Scene {
-    scene.proxy = Proxy::Hull { vertices };
-    scene
-}
-
-pub fn build_plain(ctx: &Context, scene: Scene, progress: &dyn Fn(u64, u64)) -> Result<Built, GpuError> {
-    let mesh = proxy_mesh(&scene, progress);
-    let renderer =
-        Renderer::new(ctx, &scene.volume, &scene.tf, &mesh.positions, &mesh.indices, scene.width, scene.height)?;
-    let workload = Box::new(Plain { renderer, camera: scene.camera, quality: scene.quality });
-    Ok(Built { proxy_size: (mesh.vertex_count(), mesh.triangle_count()), params: BTreeMap::new(), workload, scene })
-}
-
-/// The scene with `lenses` spherical lenses over its context, rendered with
-/// `method`. The lenses sit on the front half of the volume (where the rays
-/// enter), spread along x, each showing the context's dataset through a
-/// transfer function of its own (the context's colours, ten times as dense).
-pub fn build_regions(
-    ctx: &Context,
-    mut scene: Scene,
-    progress: &dyn Fn(u64, u64),
-    lenses: usize,
-    method: Method,
-) -> Result<Built, GpuError> {
-    let c = scene.volume.center();
-    let corners = scene.volume.corners();
-    let extent = corners[7] - corners[0];
-    let radius = extent.abs().min_element() * 0.2;
-    let forward = (scene.camera.target - scene.camera.eye).normalize_or_zero();
-    let dense = TransferFunction {
-        color: scene.tf.color.clone(),
-        opacity: scene.tf.opacity.iter().map(|p| OpacityPoint { x: p.x, a: (p.a * 10.0).min(1.0) }).collect(),
-    };
-    let mut params = BTreeMap::new();
-    for i in 0..lenses {
-        let spread = if lenses > 1 { i as f64 / (lenses - 1) as f64 - 0.5 } else { 0.0 };
-        let center = c - forward * radius + DVec3::new(spread * extent.x.abs() * 0.5, 0.0, 0.0);
-        scene.regions.push(Region {
-            name: format!("lens{i}"),
-            source: IntervalSource::Lens(Lens { shape: Shape::Sphere { radius }, center, rotation: DQuat::IDENTITY }),
-            dataset: 0,
-            tf: dense.clone(),
-            shading: scene.quality.shading,
-        });
-    }
-    params.insert("lenses".into(), serde_json::json!(lenses));
-    params.insert("lens_radius_mm".into(), serde_json::json!(radius));
-    params.insert("method".into(), serde_json::json!(format!("{method:?}")));
-    let renderer = Renderer::for_scene_with(ctx, &scene, method, progress)?;
-    let mem = renderer.region_memory();
-    params.insert("mesh_bytes".into(), serde_json::json!(mem.mesh_bytes));
-    params.insert("layer_bytes".into(), serde_json::json!(mem.layer_bytes));
-    params.insert("mask_bytes".into(), serde_json::json!(mem.mask_bytes));
-    let proxy = proxy_mesh(&scene, &|_, _| {});
-    let workload = Box::new(Plain { renderer, camera: scene.camera, quality: scene.quality });
-    Ok(Built { proxy_size: (proxy.vertex_count(), proxy.triangle_count()), params, workload, scene })
-}
-
-/// Editing while rendering, on a proxy hull of `vertices` vertices: a
-/// selection built on that hull (its kept copy is the proxy itself, so the
-/// pre-pass draws only what the brush changed of the deformable copy)
-/// brushed every frame by a sphere of radius `radius_frac` × the volume's
-/// smallest extent. The sphere sits on the middle of the front surface or,
-/// `moving`, moves along a line across it. The brush pass's GPU time is the
-/// frame's `edit`, its wall time part of `cpu_frame`. The selection shows
-/// the context's own transfer function, so the image stays plain-N's and
-/// the ratio to it is the cost of editing itself (the brush pass, the
-/// redrawn part of the deformable mesh, the selection's segments in the
-/// raycast), not of what an erase would expose (deeper rays through the
-/// interior). A brush held still stops moving vertices after a few frames,
-/// and from then on its application is skipped (`Renderer::brush`).
-pub fn build_edit(
-    ctx: &Context,
-    scene: Scene,
-    progress: &dyn Fn(u64, u64),
-    vertices: u32,
-    radius_frac: f64,
-    moving: bool,
-) -> Result<Built, GpuError> {
-    // The selection is built on the proxy hull itself (the kept copy is
-    // the proxy), as in the dissertation, so plain-N is the fair base.
-    let mut scene = with_hull(scene, vertices);
-    scene.selections.insert(
-        0,
-        Selection {
-            name: "edited".into(),
-            mode: EditMode::Select,
-            dataset: 0,
-            tf: scene.tf.clone(),
-            shading: scene.quality.shading,
-            vertices,
-        },
-    );
-    let renderer = Renderer::for_scene(ctx, &scene, progress)?;
-    let hull = renderer.selection_mesh(0).expect("one selection");
-    let proxy_size = (hull.vertex_count(), hull.triangle_count());
-    let corners = scene.volume.corners();
-    let extent = (corners[7] - corners[0]).abs();
-    let radius = extent.min_element() * radius_frac;
-    let forward = (scene.camera.target - scene.camera.eye).normalize_or_zero();
-    // The front surface lies about half an extent before the centre.
-    let start = scene.volume.center() - forward * (extent.dot(forward.abs()) * 0.45);
-    let mut params = BTreeMap::new();
-    params.insert("selection_vertices".into(), serde_json::json!(proxy_size.0));
-    params.insert("selection_shares_proxy".into(), serde_json::json!(renderer.selection_shares_proxy(0)));
-    params.insert("brush_radius_mm".into(), serde_json::json!(radius));
-    params.insert("inside_test".into(), serde_json::json!("analytic"));
-    params.insert("brush_moving".into(), serde_json::json!(moving));
-    let workload = Box::new(Editing {
-        renderer,
-        camera: scene.camera,
-        quality: scene.quality,
-        start,
-        step: if moving { DVec3::new(extent.x * 0.02, 0.0, 0.0) } else { DVec3::ZERO },
-        radius,
-        frame: 0,
-    });
-    Ok(Built { proxy_size, params, workload, scene })
-}
-
-/// Brush, then render, every frame.
-struct Editing {
-    renderer: Renderer,
-    camera: Camera,
-    quality: Quality,
-    start: DVec3,
-    step: DVec3,
-    radius: f64,
-    frame: u32,
-}
-
-impl Workload for Editing {
-    fn render(&mut self, ctx: &Context) -> Result<Frame, GpuError> {
-        // Back and forth over 20 positions, so long runs stay on the volume.
-        let k = (self.frame % 40) as f64;
-        let offset = if k < 20.0 { k - 10.0 } else { 30.0 - k };
-        self.frame += 1;
-        let lens = Lens {
-            shape: Shape::Sphere { radius: self.radius },
-            center: self.start + self.step * offset,
-            rotation: DQuat::IDENTITY,
-        };
-        let start = std::time::Instant::now();
-        self.renderer.brush(ctx, 0, &lens, None, &self.camera, InsideTest::Analytic).map_err(EditError::into_gpu)?;
-        let brush_wall_ms = start.elapsed().as_secs_f64() * 1e3;
-        // Skipped (held still on what it carved): no GPU time.
-        let edit_ms = self.renderer.last_edit_ms().unwrap_or(0.0);
-        let mut f = self.renderer.render(ctx, &self.camera, &self.quality)?;
-        f.times.insert(0, PassTime { pass: "edit", ms: edit_ms });
-        f.cpu_ms += brush_wall_ms;
-        Ok(f)
-    }
-
-    fn destroy(self: Box<Self>, ctx: &Context) {
-        self.renderer.destroy(ctx);
-    }
-}
-
-/// The roofline of the plain scene: its proxy and rays, with the raycast
-/// replaced by the fetch-and-lookup march, fitted to take per pixel the
-/// samples the plain raycast takes (early termination included). Records
-/// the samples per frame of both, which must agree.
-pub fn build_roofline(ctx: &Context, scene: Scene, progress: &dyn Fn(u64, u64)) -> Result<Built, GpuError> {
-    let mesh = proxy_mesh(&scene, progress);
-    let context = RegionDesc {
-        name: "context".into(),
-        mesh: mesh.clone(),
-        mesh_to_patient: scene.volume.index_to_patient,
-        dataset: 0,
-        tf: scene.tf.clone(),
-        shading: None,
-        lens: None,
-        deformed: None,
-    };
-    let mut renderer =
-        Renderer::with_regions(ctx, &[&scene.volume], vec![context], scene.width, scene.height, Method::Roofline)?;
-    let fitted = renderer
-        .fit_roofline(ctx, &scene.camera, &scene.quality)
-        .and_then(|raycast| Ok((raycast, renderer.render(ctx, &scene.camera, &scene.quality)?)));
-    let (raycast_samples, frame) = match fitted {
-        Ok(x) => x,
-        Err(e) => {
-            renderer.destroy(ctx);
-            return Err(e);
-        }
-    };
-    let roofline_samples: u64 = frame.pixels.iter().map(|p| p[3] as u64).sum();
-    let mut params = BTreeMap::new();
-    params.insert("method".into(), serde_json::json!("Roofline"));
-    params.insert("raycast_samples".into(), serde_json::json!(raycast_samples));
-    params.insert("roofline_samples".into(), serde_json::json!(roofline_samples));
-    let workload = Box::new(Plain { renderer, camera: scene.camera, quality: scene.quality });
-    Ok(Built { proxy_size: (mesh.vertex_count(), mesh.triangle_count()), params, workload, scene })
-}
-
-fn build_plain_box(ctx: &Context, mut scene: Scene, progress: &dyn Fn(u64, u64)) -> Result<Built, GpuError> {
-    scene.proxy = Proxy::Box;
-    build_plain(ctx, scene, progress)
 }
 
 #[cfg(test)]
@@ -734,14 +413,15 @@ mod tests {
 
     #[test]
     fn names_are_unique_and_bases_exist() {
-        let mut names: Vec<&str> = SCENARIOS.iter().map(|s| s.name).chain(PLANNED.iter().map(|p| p.name)).collect();
+        let mut names: Vec<&str> =
+            SCENARIOS.iter().map(|s| s.name.as_str()).chain(PLANNED.iter().map(|p| p.name)).collect();
         let n = names.len();
         names.sort_unstable();
         names.dedup();
         assert_eq!(names.len(), n, "a name is both available and planned, or listed twice");
-        for s in SCENARIOS {
-            if let Some(b) = s.base {
-                assert!(SCENARIOS.iter().any(|x| x.name == b), "{}: base {b} missing", s.name);
+        for s in SCENARIOS.iter() {
+            if let Some(b) = &s.base {
+                assert!(SCENARIOS.iter().any(|x| &x.name == b), "{}: base {b} missing", s.name);
             }
         }
         for d in DISSERTATION {
@@ -753,12 +433,12 @@ mod tests {
     fn a_variant_alone_brings_its_base() {
         let g = plan(&[find("plain-box").unwrap()]);
         assert_eq!(g.len(), 1);
-        assert_eq!(g[0].members.iter().map(|s| s.name).collect::<Vec<_>>(), ["plain", "plain-box"]);
+        assert_eq!(g[0].members.iter().map(|s| s.name.as_str()).collect::<Vec<_>>(), ["plain", "plain-box"]);
         let g = plan(&[find("plain").unwrap(), find("plain-box").unwrap(), find("plain").unwrap()]);
         assert_eq!(g[0].members.len(), 2);
         // A base brings the variants that always run with it.
         let g = plan(&[find("plain").unwrap()]);
-        assert_eq!(g[0].members.iter().map(|s| s.name).collect::<Vec<_>>(), ["plain", "plain-box"]);
+        assert_eq!(g[0].members.iter().map(|s| s.name.as_str()).collect::<Vec<_>>(), ["plain", "plain-box"]);
     }
 
     #[test]
@@ -769,17 +449,55 @@ mod tests {
         assert!(help_text().contains("edit-30k") && help_text().contains("roofline"));
         assert!(!help_text().contains("Not yet available"));
         let g = plan(&[find(ROOFLINE).unwrap()]);
-        assert_eq!(g[0].members.iter().map(|s| s.name).collect::<Vec<_>>(), ["plain", ROOFLINE, "plain-box"]);
+        assert_eq!(g[0].members.iter().map(|s| s.name.as_str()).collect::<Vec<_>>(), ["plain", ROOFLINE, "plain-box"]);
     }
 
     #[test]
-    fn phantom_dims_keep_the_physical_extent() {
-        let o = DatasetOptions { phantom_dims: Some([16, 16, 15]), size: Some((8, 6)), ..Default::default() };
-        let s = load_dataset(find_dataset("phantom").unwrap(), &o).unwrap();
-        assert_eq!(s.volume.dims, [16, 16, 15]);
-        let sp = s.volume.spacing();
-        assert!((sp[0] * 16.0 - 0.4297 * 512.0).abs() < 1e-9 && (sp[2] * 15.0 - 345.0).abs() < 1e-9, "{sp:?}");
-        assert_eq!((s.width, s.height), (8, 6));
-        assert!(find_dataset("lung").unwrap_err().to_string().contains("phantom, head-ct"));
+    fn the_generated_table_keeps_its_names_bases_and_recipes_in_order() {
+        let t: Vec<(&str, Option<&str>, bool)> =
+            SCENARIOS.iter().map(|s| (s.name.as_str(), s.base.as_deref(), s.with_base)).collect();
+        let hull = |n: &str, b: Option<&'static str>| (n.to_string(), b);
+        let mut expected = vec![
+            hull("plain", None),
+            hull("plain-box", Some("plain")),
+            hull("lens", Some("plain")),
+            hull("regions-3", Some("plain")),
+            hull("regions-8", Some("plain")),
+            hull("branching-1", Some("lens")),
+            hull("branching-3", Some("regions-3")),
+            hull("branching-8", Some("regions-8")),
+            hull("mask-1", Some("lens")),
+            hull("mask-3", Some("regions-3")),
+            hull("mask-8", Some("regions-8")),
+            hull("roofline", Some("plain")),
+            hull("plain-8k", None),
+            hull("plain-30k", None),
+            hull("plain-59k", None),
+            hull("plain-95k", None),
+            hull("edit-8k", Some("plain-8k")),
+            hull("stroke-8k", Some("plain-8k")),
+            hull("edit-30k", Some("plain-30k")),
+            hull("stroke-30k", Some("plain-30k")),
+            hull("edit-59k", Some("plain-59k")),
+            hull("stroke-59k", Some("plain-59k")),
+            hull("edit-95k", Some("plain-95k")),
+            hull("stroke-95k", Some("plain-95k")),
+            hull("brush-small", Some("stroke-30k")),
+            hull("brush-medium", Some("stroke-30k")),
+            hull("brush-large", Some("stroke-30k")),
+        ];
+        assert_eq!(t.len(), expected.len());
+        for (i, (n, b)) in expected.drain(..).enumerate() {
+            assert_eq!((t[i].0, t[i].1, t[i].2), (n.as_str(), b, n == "plain-box"), "entry {i}");
+        }
+        let recipe = |n: &str| find(n).unwrap().recipe;
+        assert_eq!(recipe("plain-59k"), Recipe::PlainHull { vertices: 59042 });
+        assert_eq!(recipe("edit-95k"), Recipe::Edit { vertices: 95000, radius_frac: 0.2, moving: false });
+        assert_eq!(recipe("stroke-8k"), Recipe::Edit { vertices: 7800, radius_frac: 0.2, moving: true });
+        assert_eq!(recipe("brush-small"), Recipe::Edit { vertices: 30218, radius_frac: 0.05, moving: true });
+        assert_eq!(recipe("brush-large"), Recipe::Edit { vertices: 30218, radius_frac: 0.45, moving: true });
+        assert_eq!(recipe("mask-3"), Recipe::Regions { lenses: 2, method: Method::Mask { resolution: 256 } });
+        assert_eq!(recipe("branching-8"), Recipe::Regions { lenses: 7, method: Method::Branching });
+        assert!(find("brush-medium").unwrap().about.contains("radius 0.2 × the volume"));
     }
 }

@@ -1,7 +1,8 @@
 //! Statistics of benchmark samples: summaries (median, p5, p95, min), a
 //! small seeded PRNG, percentile-bootstrap confidence intervals for the
-//! median of paired ratios and for a ratio of medians, and the Mann–Whitney
-//! U test. Plain f64 maths, deterministic for a given seed.
+//! median of paired ratios and for a ratio of medians, the Mann–Whitney
+//! U test, and the Pareto front of (time, error) points. Plain f64 maths,
+//! deterministic for a given seed.
 
 use loupe_engine::reference::{percentile, percentile_of_sorted};
 use serde::{Deserialize, Serialize};
@@ -246,6 +247,16 @@ pub fn normal_cdf(x: f64) -> f64 {
     0.5 * (1.0 + s * erf)
 }
 
+/// Indices of the settings no other setting beats on both time and error.
+pub fn pareto_front(points: &[(f64, f64)]) -> Vec<bool> {
+    points
+        .iter()
+        .map(|&(t, e)| {
+            t.is_finite() && e.is_finite() && !points.iter().any(|&(t2, e2)| t2 <= t && e2 <= e && (t2 < t || e2 < e))
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -357,5 +368,11 @@ mod tests {
         let r = paired_ratio(&v, &b, 3).unwrap();
         assert!(r.ci95[0] <= r.median && r.median <= r.ci95[1], "{r:?}");
         assert!(r.ci95[1] - r.ci95[0] < 0.05, "{r:?}");
+    }
+
+    #[test]
+    fn pareto_front_keeps_the_non_dominated() {
+        let pts = [(1.0, 0.5), (2.0, 0.1), (2.5, 0.2), (3.0, 0.05), (1.0, 0.6), (f64::NAN, 0.0)];
+        assert_eq!(pareto_front(&pts), [true, true, false, true, false, false]);
     }
 }

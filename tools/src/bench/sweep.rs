@@ -13,24 +13,26 @@
 
 use std::collections::hash_map::Entry;
 use std::collections::{BTreeMap, HashMap};
-use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{bail, Context as _, Result};
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::ProgressBar;
 use loupe_engine::gpu::{Context, ContextOptions};
 use loupe_engine::mesh::Mesh;
-use loupe_engine::reference::{self, Channel, RefImage};
-use loupe_engine::render::{proxy_mesh, Frame, InsideTest, Renderer};
+use loupe_engine::reference::{self, RefImage};
+use loupe_engine::render::{proxy_mesh, InsideTest, Renderer};
 use loupe_engine::scene::{Proxy, Quality, Scene, STEP_LIMITS};
 use serde::{Deserialize, Serialize};
 
 use super::brush_knob::{self, parse_inside_test, test_name, BrushInfo};
+use super::datasets;
+use super::image_metrics::{image_error, ErrorInfo};
 use super::json::{self, DeviceInfo, HostInfo, SceneInfo};
+use super::measure::{self, Budget, Series};
 use super::plot::{self, ParetoPoint};
-use super::scenarios;
-use super::stats::{summarize, Summary};
+use super::report;
+use super::stats::{pareto_front, Summary};
 use super::{parse_dims, parse_size};
 
 pub const SCHEMA: &str = "loupe-sweep/1";
@@ -244,109 +246,12 @@ fn rendering_settings(base: &Setting, k: &Knobs, grid: bool) -> Vec<Setting> {
     out
 }
 
-fn on_off(b: bool) -> &'static str {
+pub fn on_off(b: bool) -> &'static str {
     if b {
         "on"
     } else {
         "off"
     }
-}
-
-/// Rec. 709 luminance of premultiplied RGBA, i.e. of the colour over black.
-pub fn luminance<C: Channel>(pixels: &[[C; 4]]) -> Vec<f64> {
-    pixels
-        .iter()
-        .map(|p| {
-            let c = |i: usize| {
-                let v = p[i].to_f64();
-                if v.is_finite() {
-                    v.clamp(0.0, 1.0)
-                } else {
-                    1.0
-                }
-            };
-            0.2126 * c(0) + 0.7152 * c(1) + 0.0722 * c(2)
-        })
-        .collect()
-}
-
-/// Mean SSIM (Wang et al. 2004: 11-tap Gaussian window, σ = 1.5, K1 = 0.01,
-/// K2 = 0.03, dynamic range 1) over the window positions inside the image.
-/// Images narrower than the window use the largest odd window that fits.
-/// 1 for identical images; `None` when the sizes do not match `w × h`.
-pub fn ssim(a: &[f64], b: &[f64], w: usize, h: usize) -> Option<f64> {
-    if a.len() != w * h || b.len() != w * h || w == 0 || h == 0 {
-        return None;
-    }
-    let n = {
-        let m = w.min(h).min(11);
-        if m.is_multiple_of(2) {
-            m - 1
-        } else {
-            m
-        }
-    };
-    let sigma = 1.5 * n as f64 / 11.0;
-    let half = (n / 2) as f64;
-    let mut k: Vec<f64> = (0..n).map(|i| (-((i as f64 - half).powi(2)) / (2.0 * sigma * sigma)).exp()).collect();
-    let sum: f64 = k.iter().sum();
-    k.iter_mut().for_each(|x| *x /= sum);
-    let (ow, oh) = (w - n + 1, h - n + 1);
-    // Separable 'valid' filtering: rows, then columns.
-    let filter = |img: &dyn Fn(usize) -> f64| -> Vec<f64> {
-        let mut rows = vec![0.0; ow * h];
-        for y in 0..h {
-            for x in 0..ow {
-                rows[y * ow + x] = (0..n).map(|i| k[i] * img(y * w + x + i)).sum();
-            }
-        }
-        let mut out = vec![0.0; ow * oh];
-        for y in 0..oh {
-            for x in 0..ow {
-                out[y * ow + x] = (0..n).map(|i| k[i] * rows[(y + i) * ow + x]).sum();
-            }
-        }
-        out
-    };
-    let ma = filter(&|i| a[i]);
-    let mb = filter(&|i| b[i]);
-    let saa = filter(&|i| a[i] * a[i]);
-    let sbb = filter(&|i| b[i] * b[i]);
-    let sab = filter(&|i| a[i] * b[i]);
-    let (c1, c2) = (0.01f64.powi(2), 0.03f64.powi(2));
-    let total: f64 = (0..ow * oh)
-        .map(|i| {
-            let (ua, ub) = (ma[i], mb[i]);
-            let va = saa[i] - ua * ua;
-            let vb = sbb[i] - ub * ub;
-            let cov = sab[i] - ua * ub;
-            ((2.0 * ua * ub + c1) * (2.0 * cov + c2)) / ((ua * ua + ub * ub + c1) * (va + vb + c2))
-        })
-        .sum();
-    Some(total / (ow * oh) as f64)
-}
-
-/// Indices of the settings no other setting beats on both time and error.
-pub fn pareto_front(points: &[(f64, f64)]) -> Vec<bool> {
-    points
-        .iter()
-        .map(|&(t, e)| {
-            t.is_finite() && e.is_finite() && !points.iter().any(|&(t2, e2)| t2 <= t && e2 <= e && (t2 < t || e2 < e))
-        })
-        .collect()
-}
-
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ErrorInfo {
-    pub rmse: f64,
-    /// dB for a peak of 1; null when the images are identical.
-    pub psnr_db: Option<f64>,
-    pub max_abs: f64,
-    pub mean_abs: f64,
-    pub p99_abs: f64,
-    pub ssim: f64,
-    pub nonfinite: u64,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -404,47 +309,6 @@ pub struct SweepFile {
     pub settings: Vec<SettingResult>,
 }
 
-pub fn csv(f: &SweepFile) -> String {
-    let mut s = String::from(
-        "knob,value,step_voxels,proxy,vertex_target,proxy_vertices,ert_threshold,jitter,width,height,\
-         gpu_frame_ms,raycast_ms,prepass_ms,cpu_frame_ms,rmse,psnr_db,max_abs,mean_abs,ssim,nonfinite,pareto,\
-         inside_test,edit_ms,misclassified_vertices,position_rmse_mm\n",
-    );
-    for r in &f.settings {
-        let t = |m: &str| r.times.get(m).map_or(String::new(), |s| format!("{:.4}", s.median));
-        let _ = writeln!(
-            s,
-            "{},\"{}\",{},{},{},{},{},{},{},{},{},{},{},{},{:.6e},{},{:.6e},{:.6e},{:.6},{},{},{},{},{},{}",
-            r.knob,
-            r.value,
-            r.step_voxels,
-            r.proxy,
-            r.vertex_target.map_or(String::new(), |v| v.to_string()),
-            r.proxy_vertices,
-            r.ert_threshold,
-            on_off(r.jitter),
-            r.width,
-            r.height,
-            t(json::GPU_FRAME),
-            t("raycast"),
-            t("prepass"),
-            t(json::CPU_FRAME),
-            r.error.rmse,
-            r.error.psnr_db.map_or(String::new(), |p| format!("{p:.3}")),
-            r.error.max_abs,
-            r.error.mean_abs,
-            r.error.ssim,
-            r.error.nonfinite,
-            r.pareto,
-            r.brush.as_ref().map_or("", |b| b.inside_test.as_str()),
-            if r.brush.is_some() { t("edit") } else { String::new() },
-            r.brush.as_ref().map_or(String::new(), |b| b.misclassified_vertices.to_string()),
-            r.brush.as_ref().map_or(String::new(), |b| format!("{:.6e}", b.position_rmse_mm)),
-        );
-    }
-    s
-}
-
 /// The time a setting is judged by: the GPU frame if timestamps exist;
 /// for brush settings, the brush pass.
 fn time_of(r: &SettingResult) -> f64 {
@@ -465,22 +329,8 @@ struct Measured {
     brush: Option<BrushInfo>,
 }
 
-/// A frame's error against a reference image of the same size.
-pub fn image_error<C: Channel>(frame: &Frame, reference: &[[C; 4]]) -> Result<ErrorInfo> {
-    let e = reference::compare(&frame.pixels, reference)?;
-    let (w, h) = (frame.width as usize, frame.height as usize);
-    let ssim = ssim(&luminance(&frame.pixels), &luminance(reference), w, h).unwrap_or(f64::NAN);
-    Ok(ErrorInfo {
-        rmse: e.rmse,
-        psnr_db: e.psnr.is_finite().then_some(e.psnr),
-        max_abs: e.max_abs,
-        mean_abs: e.mean_abs,
-        p99_abs: e.p99_abs,
-        ssim,
-        nonfinite: frame.nonfinite_count() as u64,
-    })
-}
-
+/// Renders `warmup + frames` frames of the plain renderer over `mesh`
+/// and compares the last with the reference.
 fn measure(
     ctx: &Context,
     scene: &Scene,
@@ -492,37 +342,24 @@ fn measure(
 ) -> Result<Measured> {
     let mut renderer =
         Renderer::new(ctx, &scene.volume, &scene.tf, &mesh.positions, &mesh.indices, scene.width, scene.height)?;
-    let mut series: BTreeMap<String, Vec<f64>> = BTreeMap::new();
-    let mut last = None;
-    let mut failure = None;
-    for i in 0..warmup + frames {
-        match renderer.render(ctx, &scene.camera, &scene.quality) {
-            Ok(f) => {
-                bar.inc(1);
-                if i >= warmup {
-                    for t in &f.times {
-                        series.entry(t.pass.to_string()).or_default().push(t.ms);
-                    }
-                    if !f.times.is_empty() {
-                        series.entry(json::GPU_FRAME.into()).or_default().push(f.times.iter().map(|t| t.ms).sum());
-                    }
-                    series.entry(json::CPU_FRAME.into()).or_default().push(f.cpu_ms);
-                }
-                last = Some(f);
-            }
-            Err(e) => {
-                failure = Some(e);
-                break;
-            }
-        }
-    }
+    let mut kept = (Series::default(), None);
+    let run = measure::run_rounds(
+        std::slice::from_mut(&mut kept),
+        Budget::frames(frames, warmup),
+        Instant::now(),
+        bar,
+        |_, _| renderer.render(ctx, &scene.camera, &scene.quality),
+        |(series, last), _, f| {
+            series.push(&f.times, f.cpu_ms);
+            *last = Some(f);
+        },
+    );
     renderer.destroy(ctx);
-    if let Some(e) = failure {
-        return Err(e.into());
-    }
+    run.map_err(|(_, e)| e)?;
+    let (series, last) = kept;
     let frame = last.context("no frame rendered")?;
     Ok(Measured {
-        times: series.iter().map(|(k, v)| (k.clone(), summarize(v))).collect(),
+        times: series.summaries(),
         error: image_error(&frame, &reference.pixels)?,
         proxy_vertices: mesh.vertex_count(),
         brush: None,
@@ -535,10 +372,10 @@ pub fn sweep(a: &SweepArgs) -> Result<()> {
     if a.frames == 0 {
         bail!("--frames: expected at least 1");
     }
-    let d = scenarios::find_dataset(&a.dataset)?;
+    let d = datasets::find_dataset(&a.dataset)?;
     let opts =
-        scenarios::DatasetOptions { phantom_dims: Some(a.phantom_dims), size: Some(a.size), ..Default::default() };
-    let scene = scenarios::load_dataset(d, &opts)?;
+        datasets::DatasetOptions { phantom_dims: Some(a.phantom_dims), size: Some(a.size), ..Default::default() };
+    let scene = datasets::load_dataset(d, &opts)?;
     let base = Setting {
         knob: "base".into(),
         value: String::new(),
@@ -586,9 +423,10 @@ pub fn sweep(a: &SweepArgs) -> Result<()> {
         mode: if a.grid { "grid".into() } else { "one-at-a-time".into() },
         settings: results,
     };
-    print_table(&file);
+    report::print_sweep_table(&file);
     let csv_path = a.out.join("sweep.csv");
-    json::write_atomic(&csv_path, csv(&file).as_bytes()).with_context(|| format!("writing {}", csv_path.display()))?;
+    json::write_atomic(&csv_path, report::sweep_csv(&file).as_bytes())
+        .with_context(|| format!("writing {}", csv_path.display()))?;
     let json_path = a.out.join("sweep.json");
     json::write_atomic(&json_path, &serde_json::to_vec_pretty(&file)?)
         .with_context(|| format!("writing {}", json_path.display()))?;
@@ -661,11 +499,7 @@ type Run = (Vec<SettingResult>, (usize, usize), u64);
 
 fn run_settings(ctx: &Context, scene: &Scene, list: &[Setting], ref_step: f64, a: &SweepArgs) -> Result<Run> {
     let bar = ProgressBar::new(list.len() as u64 * (a.warmup + a.frames) as u64);
-    bar.set_style(
-        ProgressStyle::with_template("{msg:>28} [{bar:32}] {pos}/{len} {elapsed}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> "),
-    );
+    bar.set_style(super::bar_style());
     let mut meshes: HashMap<String, Mesh> = HashMap::new();
     let mut references: HashMap<(u32, u32), RefImage> = HashMap::new();
     let mut measured: HashMap<String, Measured> = HashMap::new();
@@ -752,55 +586,9 @@ fn run_settings(ctx: &Context, scene: &Scene, list: &[Setting], ref_step: f64, a
     Ok((out, (base_mesh.0, base_mesh.1), truncated))
 }
 
-fn print_table(f: &SweepFile) {
-    println!(
-        "{}: {} settings, {} frames each, against the f64 reference at step {} (no early termination)",
-        f.device.identity(),
-        f.settings.len(),
-        f.frames,
-        f.reference.step_voxels
-    );
-    println!(
-        "  {:<9} {:<10} {:>10} {:>10} {:>10} {:>9} {:>9} {:>7} {:>6}",
-        "knob", "value", "gpu ms", "raycast", "rmse", "psnr dB", "max", "ssim", "front"
-    );
-    for r in &f.settings {
-        let t = |m: &str| r.times.get(m).map_or(f64::NAN, |s| s.median);
-        println!(
-            "  {:<9} {:<10} {:>10.3} {:>10.3} {:>10.2e} {:>9} {:>9.4} {:>7.4} {:>6}",
-            r.knob,
-            r.value,
-            t(json::GPU_FRAME),
-            t("raycast"),
-            r.error.rmse,
-            r.error.psnr_db.map_or("inf".into(), |p| format!("{p:.2}")),
-            r.error.max_abs,
-            r.error.ssim,
-            if r.pareto { "*" } else { "" }
-        );
-    }
-    for r in &f.settings {
-        if let Some(b) = &r.brush {
-            let edit = r.times.get("edit").map_or(f64::NAN, |s| s.median);
-            println!(
-                "  brush {:<9} edit {edit:.3} ms: {} of {} vertices moved ({} exactly), {} misclassified, \
-                 position error RMS {:.3e} mm, max {:.3e} mm",
-                b.inside_test,
-                b.moved_vertices,
-                b.selection_vertices,
-                b.reference_moved_vertices,
-                b.misclassified_vertices,
-                b.position_rmse_mm,
-                b.position_max_mm
-            );
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::bench::stats::Rng;
 
     fn base() -> Setting {
         Setting {
@@ -839,43 +627,6 @@ mod tests {
             assert!(s[0].brush.is_none() && s[0].key() != s[1].key() && s[1].key() != s[2].key());
         }
         assert!(settings(&base(), &Knobs { brush: vec![InsideTest::Depth], ..Default::default() }, true).len() == 1);
-    }
-
-    #[test]
-    fn pareto_front_keeps_the_non_dominated() {
-        let pts = [(1.0, 0.5), (2.0, 0.1), (2.5, 0.2), (3.0, 0.05), (1.0, 0.6), (f64::NAN, 0.0)];
-        assert_eq!(pareto_front(&pts), [true, true, false, true, false, false]);
-    }
-
-    #[test]
-    fn ssim_is_one_for_identical_and_falls_with_noise() {
-        let (w, h) = (32, 24);
-        let img: Vec<f64> = (0..w * h).map(|i| (i % w) as f64 / w as f64 * 0.8 + (i / w) as f64 * 0.005).collect();
-        assert!((ssim(&img, &img, w, h).unwrap() - 1.0).abs() < 1e-12);
-        let mut rng = Rng::new(3);
-        let mut last = 1.0;
-        for amp in [0.01, 0.05, 0.2] {
-            let noisy: Vec<f64> = img.iter().map(|v| (v + amp * rng.normal()).clamp(0.0, 1.0)).collect();
-            let s = ssim(&img, &noisy, w, h).unwrap();
-            assert!(s < last && s > -1.0, "amp {amp}: {s} after {last}");
-            assert!((s - ssim(&noisy, &img, w, h).unwrap()).abs() < 1e-12, "symmetric");
-            last = s;
-        }
-        // A small image uses a smaller window and still gives 1 when equal.
-        assert!((ssim(&img[..25], &img[..25], 5, 5).unwrap() - 1.0).abs() < 1e-12);
-        assert_eq!(ssim(&img, &img, w + 1, h), None);
-    }
-
-    #[test]
-    fn luminance_weights() {
-        let l = luminance(&[
-            [1.0f32, 0.0, 0.0, 1.0],
-            [0.0, 1.0, 0.0, 1.0],
-            [1.0, 1.0, 1.0, 1.0],
-            [f32::NAN, 0.0, 0.0, 1.0],
-        ]);
-        assert!((l[0] - 0.2126).abs() < 1e-9 && (l[1] - 0.7152).abs() < 1e-9 && (l[2] - 1.0).abs() < 1e-9);
-        assert!((l[3] - 0.2126).abs() < 1e-9);
     }
 
     #[test]

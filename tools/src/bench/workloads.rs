@@ -1,0 +1,258 @@
+//! The workloads the scenarios build: a renderer for the dataset's scene
+//! changed as the scenario asks (another proxy, lenses over the context,
+//! a selection brushed every frame, the roofline), owning its GPU
+//! resources and rendering one frame per call. Which scenario uses which
+//! builder, with what parameters, is [`super::scenarios`]' table.
+
+use std::collections::BTreeMap;
+
+use glam::{DQuat, DVec3};
+use loupe_engine::edit::EditMode;
+use loupe_engine::gpu::PassTime;
+use loupe_engine::gpu::{Context, GpuError};
+use loupe_engine::render::{
+    proxy_mesh, region_descs, scene_datasets, EditError, Frame, InsideTest, Method, RegionDesc, Renderer,
+};
+use loupe_engine::scene::{
+    Camera, IntervalSource, Lens, OpacityPoint, Proxy, Quality, Region, Scene, Selection, Shape, TransferFunction,
+};
+
+/// Something that renders a scenario's frames; it owns its GPU resources.
+pub trait Workload {
+    /// Renders one frame (a scenario that animates advances here).
+    fn render(&mut self, ctx: &Context) -> Result<Frame, GpuError>;
+    fn destroy(self: Box<Self>, ctx: &Context);
+}
+
+/// A scenario ready to run.
+pub struct Built {
+    /// The scene as the scenario renders it (for its description and hash).
+    pub scene: Scene,
+    /// The proxy mesh drawn: vertices, triangles.
+    pub proxy_size: (usize, usize),
+    /// Parameters beyond the scene (lens pose, brush size, …).
+    pub params: BTreeMap<String, serde_json::Value>,
+    pub workload: Box<dyn Workload>,
+}
+
+/// The plain renderer over the scene's own proxy.
+pub struct Plain {
+    renderer: Renderer,
+    camera: Camera,
+    quality: Quality,
+}
+
+impl Workload for Plain {
+    fn render(&mut self, ctx: &Context) -> Result<Frame, GpuError> {
+        self.renderer.render(ctx, &self.camera, &self.quality)
+    }
+
+    fn destroy(self: Box<Self>, ctx: &Context) {
+        self.renderer.destroy(ctx);
+    }
+}
+
+/// The scene with its proxy hull at a vertex budget.
+pub fn with_hull(mut scene: Scene, vertices: u32) -> Scene {
+    scene.proxy = Proxy::Hull { vertices };
+    scene
+}
+
+/// Builds the plain renderer for `scene` as it is.
+pub fn build_plain(ctx: &Context, scene: Scene, progress: &dyn Fn(u64, u64)) -> Result<Built, GpuError> {
+    let mesh = proxy_mesh(&scene, progress);
+    let renderer =
+        Renderer::new(ctx, &scene.volume, &scene.tf, &mesh.positions, &mesh.indices, scene.width, scene.height)?;
+    let workload = Box::new(Plain { renderer, camera: scene.camera, quality: scene.quality });
+    Ok(Built { proxy_size: (mesh.vertex_count(), mesh.triangle_count()), params: BTreeMap::new(), workload, scene })
+}
+
+/// The scene with `lenses` spherical lenses over its context, rendered with
+/// `method`. The lenses sit on the front half of the volume (where the rays
+/// enter), spread along x, each showing the context's dataset through a
+/// transfer function of its own (the context's colours, ten times as dense).
+pub fn build_regions(
+    ctx: &Context,
+    mut scene: Scene,
+    progress: &dyn Fn(u64, u64),
+    lenses: usize,
+    method: Method,
+) -> Result<Built, GpuError> {
+    let c = scene.volume.center();
+    let corners = scene.volume.corners();
+    let extent = corners[7] - corners[0];
+    let radius = extent.abs().min_element() * 0.2;
+    let forward = (scene.camera.target - scene.camera.eye).normalize_or_zero();
+    let dense = TransferFunction {
+        color: scene.tf.color.clone(),
+        opacity: scene.tf.opacity.iter().map(|p| OpacityPoint { x: p.x, a: (p.a * 10.0).min(1.0) }).collect(),
+    };
+    let mut params = BTreeMap::new();
+    for i in 0..lenses {
+        let spread = if lenses > 1 { i as f64 / (lenses - 1) as f64 - 0.5 } else { 0.0 };
+        let center = c - forward * radius + DVec3::new(spread * extent.x.abs() * 0.5, 0.0, 0.0);
+        scene.regions.push(Region {
+            name: format!("lens{i}"),
+            source: IntervalSource::Lens(Lens { shape: Shape::Sphere { radius }, center, rotation: DQuat::IDENTITY }),
+            dataset: 0,
+            tf: dense.clone(),
+            shading: scene.quality.shading,
+        });
+    }
+    params.insert("lenses".into(), serde_json::json!(lenses));
+    params.insert("lens_radius_mm".into(), serde_json::json!(radius));
+    params.insert("method".into(), serde_json::json!(format!("{method:?}")));
+    let regions = region_descs(&scene, progress);
+    // The context comes last, its mesh is the proxy drawn: its size needs
+    // no second marching-cubes run.
+    let proxy_size = regions.last().map_or((0, 0), |c| (c.mesh.vertex_count(), c.mesh.triangle_count()));
+    let renderer = Renderer::with_regions(ctx, &scene_datasets(&scene), regions, scene.width, scene.height, method)?;
+    let mem = renderer.region_memory();
+    params.insert("mesh_bytes".into(), serde_json::json!(mem.mesh_bytes));
+    params.insert("layer_bytes".into(), serde_json::json!(mem.layer_bytes));
+    params.insert("mask_bytes".into(), serde_json::json!(mem.mask_bytes));
+    let workload = Box::new(Plain { renderer, camera: scene.camera, quality: scene.quality });
+    Ok(Built { proxy_size, params, workload, scene })
+}
+
+/// Editing while rendering, on a proxy hull of `vertices` vertices: a
+/// selection built on that hull (its kept copy is the proxy itself, so the
+/// pre-pass draws only what the brush changed of the deformable copy)
+/// brushed every frame by a sphere of radius `radius_frac` × the volume's
+/// smallest extent. The sphere sits on the middle of the front surface or,
+/// `moving`, moves along a line across it. The brush pass's GPU time is the
+/// frame's `edit`, its wall time part of `cpu_frame`. The selection shows
+/// the context's own transfer function, so the image stays plain-N's and
+/// the ratio to it is the cost of editing itself (the brush pass, the
+/// redrawn part of the deformable mesh, the selection's segments in the
+/// raycast), not of what an erase would expose (deeper rays through the
+/// interior). A brush held still stops moving vertices after a few frames,
+/// and from then on its application is skipped (`Renderer::brush`).
+pub fn build_edit(
+    ctx: &Context,
+    scene: Scene,
+    progress: &dyn Fn(u64, u64),
+    vertices: u32,
+    radius_frac: f64,
+    moving: bool,
+) -> Result<Built, GpuError> {
+    // The selection is built on the proxy hull itself (the kept copy is
+    // the proxy), as in the dissertation, so plain-N is the fair base.
+    let mut scene = with_hull(scene, vertices);
+    scene.selections.insert(
+        0,
+        Selection {
+            name: "edited".into(),
+            mode: EditMode::Select,
+            dataset: 0,
+            tf: scene.tf.clone(),
+            shading: scene.quality.shading,
+            vertices,
+        },
+    );
+    let renderer = Renderer::for_scene(ctx, &scene, progress)?;
+    let hull = renderer.selection_mesh(0).expect("one selection");
+    let proxy_size = (hull.vertex_count(), hull.triangle_count());
+    let corners = scene.volume.corners();
+    let extent = (corners[7] - corners[0]).abs();
+    let radius = extent.min_element() * radius_frac;
+    let forward = (scene.camera.target - scene.camera.eye).normalize_or_zero();
+    // The front surface lies about half an extent before the centre.
+    let start = scene.volume.center() - forward * (extent.dot(forward.abs()) * 0.45);
+    let mut params = BTreeMap::new();
+    params.insert("selection_vertices".into(), serde_json::json!(proxy_size.0));
+    params.insert("selection_shares_proxy".into(), serde_json::json!(renderer.selection_shares_proxy(0)));
+    params.insert("brush_radius_mm".into(), serde_json::json!(radius));
+    params.insert("inside_test".into(), serde_json::json!("analytic"));
+    params.insert("brush_moving".into(), serde_json::json!(moving));
+    let workload = Box::new(Editing {
+        renderer,
+        camera: scene.camera,
+        quality: scene.quality,
+        start,
+        step: if moving { DVec3::new(extent.x * 0.02, 0.0, 0.0) } else { DVec3::ZERO },
+        radius,
+        frame: 0,
+    });
+    Ok(Built { proxy_size, params, workload, scene })
+}
+
+/// Brush, then render, every frame.
+struct Editing {
+    renderer: Renderer,
+    camera: Camera,
+    quality: Quality,
+    start: DVec3,
+    step: DVec3,
+    radius: f64,
+    frame: u32,
+}
+
+impl Workload for Editing {
+    fn render(&mut self, ctx: &Context) -> Result<Frame, GpuError> {
+        // Back and forth over 20 positions, so long runs stay on the volume.
+        let k = (self.frame % 40) as f64;
+        let offset = if k < 20.0 { k - 10.0 } else { 30.0 - k };
+        self.frame += 1;
+        let lens = Lens {
+            shape: Shape::Sphere { radius: self.radius },
+            center: self.start + self.step * offset,
+            rotation: DQuat::IDENTITY,
+        };
+        let start = std::time::Instant::now();
+        self.renderer.brush(ctx, 0, &lens, None, &self.camera, InsideTest::Analytic).map_err(EditError::into_gpu)?;
+        let brush_wall_ms = start.elapsed().as_secs_f64() * 1e3;
+        // Skipped (held still on what it carved): no GPU time.
+        let edit_ms = self.renderer.last_edit_ms().unwrap_or(0.0);
+        let mut f = self.renderer.render(ctx, &self.camera, &self.quality)?;
+        f.times.insert(0, PassTime { pass: "edit", ms: edit_ms });
+        f.cpu_ms += brush_wall_ms;
+        Ok(f)
+    }
+
+    fn destroy(self: Box<Self>, ctx: &Context) {
+        self.renderer.destroy(ctx);
+    }
+}
+
+/// The roofline of the plain scene: its proxy and rays, with the raycast
+/// replaced by the fetch-and-lookup march, fitted to take per pixel the
+/// samples the plain raycast takes (early termination included). Records
+/// the samples per frame of both, which must agree.
+pub fn build_roofline(ctx: &Context, scene: Scene, progress: &dyn Fn(u64, u64)) -> Result<Built, GpuError> {
+    let mesh = proxy_mesh(&scene, progress);
+    let context = RegionDesc {
+        name: "context".into(),
+        mesh: mesh.clone(),
+        mesh_to_patient: scene.volume.index_to_patient,
+        dataset: 0,
+        tf: scene.tf.clone(),
+        shading: None,
+        lens: None,
+        deformed: None,
+    };
+    let mut renderer =
+        Renderer::with_regions(ctx, &[&scene.volume], vec![context], scene.width, scene.height, Method::Roofline)?;
+    let fitted = renderer
+        .fit_roofline(ctx, &scene.camera, &scene.quality)
+        .and_then(|raycast| Ok((raycast, renderer.render(ctx, &scene.camera, &scene.quality)?)));
+    let (raycast_samples, frame) = match fitted {
+        Ok(x) => x,
+        Err(e) => {
+            renderer.destroy(ctx);
+            return Err(e);
+        }
+    };
+    let roofline_samples: u64 = frame.pixels.iter().map(|p| p[3] as u64).sum();
+    let mut params = BTreeMap::new();
+    params.insert("method".into(), serde_json::json!("Roofline"));
+    params.insert("raycast_samples".into(), serde_json::json!(raycast_samples));
+    params.insert("roofline_samples".into(), serde_json::json!(roofline_samples));
+    let workload = Box::new(Plain { renderer, camera: scene.camera, quality: scene.quality });
+    Ok(Built { proxy_size: (mesh.vertex_count(), mesh.triangle_count()), params, workload, scene })
+}
+
+pub fn build_plain_box(ctx: &Context, mut scene: Scene, progress: &dyn Fn(u64, u64)) -> Result<Built, GpuError> {
+    scene.proxy = Proxy::Box;
+    build_plain(ctx, scene, progress)
+}
