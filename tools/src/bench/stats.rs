@@ -55,7 +55,7 @@ impl Rng {
 /// A seed derived from a name, so each metric's interval is reproducible
 /// and independent of the others.
 pub fn seed_for(name: &str) -> u64 {
-    super::json::fnv1a64(name.as_bytes(), super::json::FNV_OFFSET)
+    super::scene_info::fnv1a64(name.as_bytes(), super::scene_info::FNV_OFFSET)
 }
 
 /// The summary of one metric over a run's frames.

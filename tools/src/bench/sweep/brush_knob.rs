@@ -19,9 +19,9 @@ use loupe_engine::render::{Frame, InsideTest, Renderer};
 use loupe_engine::scene::{Camera, IntervalSource, Lens, Projection, Region, Scene, Selection, Shape};
 use serde::{Deserialize, Serialize};
 
-use super::image_metrics::{image_error, ErrorInfo};
-use super::measure::{self, Budget, Series};
-use super::stats::Summary;
+use crate::bench::image_metrics::{image_error, ErrorInfo};
+use crate::bench::measure::{self, Budget, Series};
+use crate::bench::stats::Summary;
 
 /// The selection mesh's vertex budget (the `edit-30k` scenario's).
 pub const SELECTION_VERTICES: u32 = 30218;

@@ -1,0 +1,241 @@
+//! The sweep's settings: the knobs' values as given and checked, and the
+//! settings they make (the base changed one knob at a time, or every
+//! combination); the brush's inside test is always varied alone.
+
+use anyhow::{bail, Result};
+use loupe_engine::render::InsideTest;
+use loupe_engine::scene::{Proxy, STEP_LIMITS};
+
+use super::brush_knob::test_name;
+use super::SweepArgs;
+
+/// Steps swept when no knob is given.
+pub const DEFAULT_STEPS: [f64; 5] = [0.25, 0.5, 1.0, 2.0, 4.0];
+
+pub fn parse_on_off(s: &str) -> Result<bool, String> {
+    match s.trim() {
+        "on" | "true" | "1" => Ok(true),
+        "off" | "false" | "0" => Ok(false),
+        _ => Err(format!("expected on or off, found {s:?}")),
+    }
+}
+
+/// One combination of knob values.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Setting {
+    /// The knob this setting varies ("grid" for a combination, "base").
+    pub knob: String,
+    pub value: String,
+    pub step_voxels: f64,
+    pub proxy: Proxy,
+    pub ert_threshold: f64,
+    pub jitter: bool,
+    pub size: (u32, u32),
+    /// Brush settings: the inside test of the erase strokes.
+    pub brush: Option<InsideTest>,
+}
+
+impl Setting {
+    pub(super) fn key(&self) -> String {
+        format!(
+            "{}|{:?}|{}|{}|{:?}|{:?}",
+            self.step_voxels, self.proxy, self.ert_threshold, self.jitter, self.size, self.brush
+        )
+    }
+}
+
+fn proxy_label(p: Proxy) -> String {
+    match p {
+        Proxy::Hull { vertices } => vertices.to_string(),
+        Proxy::Box => "box".into(),
+    }
+}
+
+/// The knobs' values, checked.
+#[derive(Clone, Debug, Default)]
+pub struct Knobs {
+    pub steps: Vec<f64>,
+    pub proxies: Vec<Proxy>,
+    pub ert: Vec<f64>,
+    pub sizes: Vec<(u32, u32)>,
+    pub jitter: Vec<bool>,
+    pub brush: Vec<InsideTest>,
+}
+
+impl Knobs {
+    pub fn from_args(a: &SweepArgs) -> Result<Knobs> {
+        for &s in &a.steps {
+            if !(s.is_finite() && (STEP_LIMITS.0..=STEP_LIMITS.1).contains(&s)) {
+                bail!("--steps: expected voxels in {}..={}, found {s}", STEP_LIMITS.0, STEP_LIMITS.1);
+            }
+        }
+        for &t in &a.ert {
+            if !(t.is_finite() && t > 0.0 && t <= 1.0) {
+                bail!("--ert: expected thresholds in (0, 1], found {t}");
+            }
+        }
+        let proxies = a
+            .vertices
+            .iter()
+            .map(|v| match v.trim() {
+                "box" => Ok(Proxy::Box),
+                n => match n.parse::<u32>() {
+                    Ok(c)
+                        if (loupe_engine::scene::HULL_VERTEX_LIMITS.0..=loupe_engine::scene::HULL_VERTEX_LIMITS.1)
+                            .contains(&c) =>
+                    {
+                        Ok(Proxy::Hull { vertices: c })
+                    }
+                    _ => bail!("--vertices: expected vertex budgets (8..=50000000) or box, found {v:?}"),
+                },
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let mut k = Knobs {
+            steps: a.steps.clone(),
+            proxies,
+            ert: a.ert.clone(),
+            sizes: a.sizes.clone(),
+            jitter: a.jitter.clone(),
+            brush: a.brush.clone(),
+        };
+        let none = k.steps.is_empty() && k.proxies.is_empty() && k.ert.is_empty() && k.sizes.is_empty();
+        if none && k.jitter.is_empty() && k.brush.is_empty() {
+            k.steps = DEFAULT_STEPS.to_vec();
+        }
+        Ok(k)
+    }
+}
+
+/// The settings to run: the base changed one knob at a time, or (`grid`)
+/// every combination of the given rendering knobs. The brush's inside test
+/// changes editing, not rendering, so it is always varied alone.
+pub fn settings(base: &Setting, k: &Knobs, grid: bool) -> Vec<Setting> {
+    let mut out = rendering_settings(base, k, grid);
+    for &t in &k.brush {
+        out.push(Setting { knob: "brush".into(), value: test_name(t).into(), brush: Some(t), ..base.clone() });
+    }
+    out
+}
+
+fn rendering_settings(base: &Setting, k: &Knobs, grid: bool) -> Vec<Setting> {
+    let mut out = Vec::new();
+    if grid && k.steps.len() + k.proxies.len() + k.ert.len() + k.sizes.len() + k.jitter.len() == 0 {
+        return out;
+    }
+    if grid {
+        let steps = if k.steps.is_empty() { vec![base.step_voxels] } else { k.steps.clone() };
+        let proxies = if k.proxies.is_empty() { vec![base.proxy] } else { k.proxies.clone() };
+        let erts = if k.ert.is_empty() { vec![base.ert_threshold] } else { k.ert.clone() };
+        let sizes = if k.sizes.is_empty() { vec![base.size] } else { k.sizes.clone() };
+        let jitters = if k.jitter.is_empty() { vec![base.jitter] } else { k.jitter.clone() };
+        for &step_voxels in &steps {
+            for &proxy in &proxies {
+                for &ert_threshold in &erts {
+                    for &size in &sizes {
+                        for &jitter in &jitters {
+                            let value = format!(
+                                "step={step_voxels} proxy={} ert={ert_threshold} size={}x{} jitter={}",
+                                proxy_label(proxy),
+                                size.0,
+                                size.1,
+                                on_off(jitter)
+                            );
+                            out.push(Setting {
+                                knob: "grid".into(),
+                                value,
+                                step_voxels,
+                                proxy,
+                                ert_threshold,
+                                jitter,
+                                size,
+                                brush: None,
+                            });
+                        }
+                    }
+                }
+            }
+        }
+        return out;
+    }
+    let with = |knob: &str, value: String, f: &dyn Fn(&mut Setting)| {
+        let mut s = base.clone();
+        f(&mut s);
+        s.knob = knob.into();
+        s.value = value;
+        s
+    };
+    out.extend(k.steps.iter().map(|&v| with("step", v.to_string(), &|s| s.step_voxels = v)));
+    out.extend(k.proxies.iter().map(|&v| with("vertices", proxy_label(v), &|s| s.proxy = v)));
+    out.extend(k.ert.iter().map(|&v| with("ert", v.to_string(), &|s| s.ert_threshold = v)));
+    out.extend(k.sizes.iter().map(|&v| with("size", format!("{}x{}", v.0, v.1), &|s| s.size = v)));
+    out.extend(k.jitter.iter().map(|&v| with("jitter", on_off(v).into(), &|s| s.jitter = v)));
+    out
+}
+
+pub fn on_off(b: bool) -> &'static str {
+    if b {
+        "on"
+    } else {
+        "off"
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn base() -> Setting {
+        Setting {
+            knob: "base".into(),
+            value: String::new(),
+            step_voxels: 0.5,
+            proxy: Proxy::Hull { vertices: 30000 },
+            ert_threshold: 0.99,
+            jitter: true,
+            size: (128, 128),
+            brush: None,
+        }
+    }
+
+    #[test]
+    fn one_at_a_time_and_grid() {
+        let k = Knobs { steps: vec![0.25, 1.0], ert: vec![0.9], proxies: vec![Proxy::Box], ..Default::default() };
+        let s = settings(&base(), &k, false);
+        assert_eq!(s.len(), 4);
+        assert_eq!((s[1].knob.as_str(), s[1].step_voxels, s[1].ert_threshold), ("step", 1.0, 0.99));
+        assert_eq!((s[2].knob.as_str(), s[2].proxy), ("vertices", Proxy::Box));
+        assert_eq!((s[3].knob.as_str(), s[3].step_voxels, s[3].ert_threshold), ("ert", 0.5, 0.9));
+        let g = settings(&base(), &k, true);
+        assert_eq!(g.len(), 2);
+        assert!(g.iter().all(|x| x.proxy == Proxy::Box && x.ert_threshold == 0.9));
+        // The brush's inside test is varied alone from the base, grid or not.
+        let k = Knobs { steps: vec![1.0], brush: vec![InsideTest::Depth, InsideTest::Analytic], ..Default::default() };
+        for grid in [false, true] {
+            let s = settings(&base(), &k, grid);
+            assert_eq!(s.len(), 3);
+            assert_eq!(
+                (s[1].knob.as_str(), s[1].value.as_str(), s[1].brush),
+                ("brush", "depth", Some(InsideTest::Depth))
+            );
+            assert_eq!(s[2].step_voxels, 0.5);
+            assert!(s[0].brush.is_none() && s[0].key() != s[1].key() && s[1].key() != s[2].key());
+        }
+        assert!(settings(&base(), &Knobs { brush: vec![InsideTest::Depth], ..Default::default() }, true).len() == 1);
+    }
+
+    #[test]
+    fn knobs_are_checked() {
+        let mut a = <SweepArgs as clap::FromArgMatches>::from_arg_matches(
+            &<SweepArgs as clap::Args>::augment_args(clap::Command::new("t")).get_matches_from(["t"]),
+        )
+        .unwrap();
+        assert_eq!(Knobs::from_args(&a).unwrap().steps, DEFAULT_STEPS.to_vec());
+        a.vertices = vec!["box".into(), "2000".into()];
+        assert_eq!(Knobs::from_args(&a).unwrap().proxies, [Proxy::Box, Proxy::Hull { vertices: 2000 }]);
+        a.vertices = vec!["lots".into()];
+        assert!(Knobs::from_args(&a).unwrap_err().to_string().contains("--vertices"));
+        a.vertices.clear();
+        a.ert = vec![1.5];
+        assert!(Knobs::from_args(&a).unwrap_err().to_string().contains("--ert"));
+    }
+}
