@@ -1,6 +1,6 @@
 //! `loupe compare`: two benchmark results metric by metric, with a verdict
 //! per metric and an exit status a CI job can gate on, or (`--history`)
-//! every result in a folder plotted over time.
+//! every result in a folder plotted over time (see [`super::history`]).
 //!
 //! Per metric the ratio is median(new) / median(base), with a 95 %
 //! percentile-bootstrap interval (each run's frames resampled on its own)
@@ -17,8 +17,9 @@ use std::path::{Path, PathBuf};
 
 use serde_json::Value;
 
+use super::history;
 use super::json::{self, BenchFile, ScenarioResult};
-use super::plot::{self, HistoryPoint, Series};
+use super::plot;
 use super::pool::{self, LoadError, PoolError};
 use super::report;
 use super::stats::{bootstrap_ratio_ci, mann_whitney, median, seed_for, CONFIDENCE, RESAMPLES};
@@ -310,93 +311,9 @@ fn short_commit(c: &str) -> &str {
     &c[..c.len().min(10)]
 }
 
-/// Reads every `loupe-bench/1` file in `dir` (others are reported and
-/// skipped), oldest first.
-pub fn load_history(dir: &Path) -> Result<Vec<(PathBuf, BenchFile)>, CompareError> {
-    let err = |why: String| CompareError::History { dir: dir.display().to_string(), why };
-    let entries = std::fs::read_dir(dir).map_err(|e| err(format!("cannot read the folder: {e}")))?;
-    let mut runs = Vec::new();
-    let mut paths: Vec<PathBuf> = entries
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "json"))
-        .collect();
-    paths.sort();
-    for p in paths {
-        match json::load(&p) {
-            Ok(b) => runs.push((p, b)),
-            Err(e) => eprintln!("loupe compare: skipping {e}"),
-        }
-    }
-    if runs.is_empty() {
-        return Err(err("expected .json files of schema loupe-bench/1, found none".into()));
-    }
-    runs.sort_by(|a, b| a.1.created_unix_s.cmp(&b.1.created_unix_s).then_with(|| a.0.cmp(&b.0)));
-    Ok(runs)
-}
-
-/// One series per dataset/scenario and scene: (run index, median, p5,
-/// p95). A name whose scene changed between runs gets one series per
-/// scene, labelled with the start of its hash, so unlike runs are not joined.
-pub fn history_series(runs: &[(PathBuf, BenchFile)], metric: &str) -> Vec<Series> {
-    let mut by_key: BTreeMap<(String, String), Vec<HistoryPoint>> = BTreeMap::new();
-    for (i, (_, b)) in runs.iter().enumerate() {
-        for g in &b.groups {
-            for r in &g.results {
-                if let Some(s) = r.metrics.get(metric).filter(|s| s.n > 0) {
-                    let key = (format!("{}/{}", g.dataset, r.scenario), r.scene_hash.clone());
-                    by_key.entry(key).or_default().push((i, s.median, s.p5, s.p95));
-                }
-            }
-        }
-    }
-    let scenes = |name: &str| by_key.keys().filter(|k| k.0 == name).count();
-    by_key
-        .iter()
-        .map(|((name, hash), points)| {
-            let name = if scenes(name) > 1 {
-                format!("{name} [{}]", hash.trim_start_matches("fnv1a64:").chars().take(6).collect::<String>())
-            } else {
-                name.clone()
-            };
-            Series { name, points: points.clone() }
-        })
-        .collect()
-}
-
-/// A run's label on the history plot: its commit, or its file's name.
-fn run_label(path: &Path, b: &BenchFile) -> String {
-    if b.git_commit != "unknown" {
-        b.git_commit.chars().take(7).collect()
-    } else {
-        path.file_stem().map_or_else(String::new, |s| s.to_string_lossy().into_owned())
-    }
-}
-
-fn history(args: &CompareArgs, dir: &Path) -> Result<i32, CompareError> {
-    let runs = load_history(dir)?;
-    let series = history_series(&runs, &args.metric);
-    let labels: Vec<String> = runs.iter().map(|(p, b)| run_label(p, b)).collect();
-    println!("{} runs in {}; {} (median ms, by run):", runs.len(), dir.display(), args.metric);
-    for s in &series {
-        let v: Vec<String> = s.points.iter().map(|p| format!("{}:{:.3}", labels[p.0], p.1)).collect();
-        println!("  {:<28} {}", s.name, v.join("  "));
-    }
-    let out = args.output.clone().unwrap_or_else(|| dir.join("history.png"));
-    let device = runs.last().map(|r| r.1.device.name.clone()).unwrap_or_default();
-    plot::history_png(
-        &out,
-        &format!("{} per run — {device}", args.metric),
-        &labels,
-        &series,
-        &format!("{} (ms)", args.metric),
-    )?;
-    println!("wrote {}", out.display());
-    Ok(0)
-}
-
 fn dispatch(args: &CompareArgs) -> Result<i32, CompareError> {
     match (&args.history, &args.base, &args.new) {
-        (Some(dir), None, None) => history(args, dir),
+        (Some(dir), None, None) => history::history(args, dir),
         (None, Some(b), Some(n)) => two_runs(args, b, n),
         _ => Err(CompareError::Usage(
             "expected two results (loupe compare BASE.json NEW.json, each a file or a folder of one build's results) or --history DIR".into(),
@@ -418,12 +335,8 @@ pub fn run(args: &CompareArgs) -> i32 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::bench::json::tests_support::synthetic;
+    use crate::bench::json::tests_support::{noisy, synthetic, write};
     use crate::bench::stats::Rng;
-
-    fn noisy(rng: &mut Rng, n: usize, median: f64) -> Vec<f64> {
-        (0..n).map(|_| median * (0.02 * rng.normal()).exp()).collect()
-    }
 
     fn args(base: PathBuf, new: PathBuf) -> CompareArgs {
         CompareArgs {
@@ -436,12 +349,6 @@ mod tests {
             output: None,
             metric: json::GPU_FRAME.into(),
         }
-    }
-
-    fn write(dir: &Path, name: &str, b: &BenchFile) -> PathBuf {
-        let p = dir.join(name);
-        json::write_atomic(&p, &serde_json::to_vec_pretty(b).unwrap()).unwrap();
-        p
     }
 
     #[test]
@@ -486,36 +393,6 @@ mod tests {
         let e = compare_runs(&base, &dev, ("b", "n"), 0.05, false).unwrap_err().to_string();
         assert!(e.contains("different devices"), "{e}");
         assert_eq!(run(&args(pb, dir.join("missing.json"))), 2);
-        let _ = std::fs::remove_dir_all(&dir);
-    }
-
-    #[test]
-    fn history_orders_runs_by_time() {
-        let dir = std::env::temp_dir().join(format!("loupe-history-unit-{}", std::process::id()));
-        let mut rng = Rng::new(9);
-        for (i, m) in [12.0, 10.0, 11.0].iter().enumerate() {
-            let mut b = synthetic(&[("plain", noisy(&mut rng, 5, *m))]);
-            b.created_unix_s = 1000 - i as u64;
-            write(&dir, &format!("run{i}.json"), &b);
-        }
-        std::fs::write(dir.join("notes.json"), "{}").unwrap();
-        let mut changed = synthetic(&[("plain", noisy(&mut rng, 5, 30.0))]);
-        changed.created_unix_s = 2000;
-        let r = &mut changed.groups[0].results[0];
-        r.scene.width = 64;
-        r.scene_hash = r.scene.hash(&r.params);
-        write(&dir, "run3.json", &changed);
-        let runs = load_history(&dir).unwrap();
-        assert_eq!(runs.len(), 4);
-        assert!(runs[0].0.ends_with("run2.json") && runs[3].0.ends_with("run3.json"));
-        let mut s = history_series(&runs, "raycast");
-        assert_eq!(s.len(), 2, "one series per scene");
-        s.sort_by_key(|x| x.points.len());
-        assert!(s[0].name.starts_with("phantom/plain ["), "{}", s[0].name);
-        assert_eq!(s[0].points.iter().map(|p| p.0).collect::<Vec<_>>(), [3]);
-        assert_eq!(s[1].points.iter().map(|p| p.0).collect::<Vec<_>>(), [0, 1, 2]);
-        assert!((s[1].points[0].1 - 11.0).abs() < 1.0);
-        assert_eq!(run_label(&runs[0].0, &runs[0].1), "0123456");
         let _ = std::fs::remove_dir_all(&dir);
     }
 }

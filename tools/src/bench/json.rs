@@ -434,8 +434,21 @@ mod tests {
 #[cfg(test)]
 pub(crate) mod tests_support {
     use super::*;
-    use crate::bench::stats::{paired_ratio, seed_for};
+    use crate::bench::stats::{paired_ratio, seed_for, Rng};
     use loupe_engine::scene::{default_demo_scene, Proxy};
+    use std::path::PathBuf;
+
+    /// Samples around `median`, 2 % log-normal noise.
+    pub fn noisy(rng: &mut Rng, n: usize, median: f64) -> Vec<f64> {
+        (0..n).map(|_| median * (0.02 * rng.normal()).exp()).collect()
+    }
+
+    /// Writes `b` as `dir/name` (making `dir`).
+    pub fn write(dir: &Path, name: &str, b: &BenchFile) -> PathBuf {
+        let p = dir.join(name);
+        write_atomic(&p, &serde_json::to_vec_pretty(b).unwrap()).unwrap();
+        p
+    }
 
     pub fn scene_info(proxy: Proxy) -> SceneInfo {
         let mut scene = default_demo_scene();

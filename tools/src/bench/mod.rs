@@ -9,7 +9,7 @@
 //! drift cancels in the per-pair ratio.
 //!
 //! Layout: [`run`] is `loupe bench`, [`sweep`] `loupe sweep` (with its
-//! brush knob), [`compare`] and [`pool`] `loupe compare`; all three
+//! brush knob), [`compare`], [`history`] and [`pool`] `loupe compare`; all three
 //! measuring commands go through one loop, [`measure::run_rounds`].
 //! [`scenarios`] is the scenario table, [`workloads`] what each builds,
 //! [`datasets`] the scenes they start from. [`image_metrics`] judges an
@@ -21,6 +21,7 @@
 
 pub mod compare;
 pub mod datasets;
+pub mod history;
 pub mod image_metrics;
 pub mod json;
 pub mod measure;

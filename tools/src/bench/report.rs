@@ -213,12 +213,8 @@ pub fn sweep_csv(f: &SweepFile) -> String {
 mod tests {
     use super::*;
     use crate::bench::compare::compare_runs;
-    use crate::bench::json::tests_support::synthetic;
+    use crate::bench::json::tests_support::{noisy, synthetic};
     use crate::bench::stats::Rng;
-
-    fn noisy(rng: &mut Rng, n: usize, median: f64) -> Vec<f64> {
-        (0..n).map(|_| median * (0.02 * rng.normal()).exp()).collect()
-    }
 
     #[test]
     fn markdown_marks_changes() {

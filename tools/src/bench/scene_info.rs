@@ -113,6 +113,22 @@ pub struct ProxyInfo {
     pub triangles: usize,
 }
 
+/// "hull" or "box", as results name a proxy.
+pub fn proxy_kind(p: Proxy) -> &'static str {
+    match p {
+        Proxy::Hull { .. } => "hull",
+        Proxy::Box => "box",
+    }
+}
+
+/// The hull's vertex budget; none for the box.
+pub fn vertex_target(p: Proxy) -> Option<u32> {
+    match p {
+        Proxy::Hull { vertices } => Some(vertices),
+        Proxy::Box => None,
+    }
+}
+
 impl SceneInfo {
     /// Describes `scene` drawn with a proxy of `vertices` / `triangles`.
     pub fn of(scene: &Scene, vertices: usize, triangles: usize) -> SceneInfo {
@@ -156,14 +172,8 @@ impl SceneInfo {
                 opacity_unit_mm: q.opacity_unit_mm,
             },
             proxy: ProxyInfo {
-                kind: match scene.proxy {
-                    Proxy::Hull { .. } => "hull".into(),
-                    Proxy::Box => "box".into(),
-                },
-                vertex_target: match scene.proxy {
-                    Proxy::Hull { vertices } => Some(vertices),
-                    Proxy::Box => None,
-                },
+                kind: proxy_kind(scene.proxy).into(),
+                vertex_target: vertex_target(scene.proxy),
                 vertices,
                 triangles,
             },

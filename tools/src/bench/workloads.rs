@@ -153,12 +153,8 @@ pub fn build_edit(
     let renderer = Renderer::for_scene(ctx, &scene, progress)?;
     let hull = renderer.selection_mesh(0).expect("one selection");
     let proxy_size = (hull.vertex_count(), hull.triangle_count());
-    let corners = scene.volume.corners();
-    let extent = (corners[7] - corners[0]).abs();
-    let radius = extent.min_element() * radius_frac;
-    let forward = (scene.camera.target - scene.camera.eye).normalize_or_zero();
-    // The front surface lies about half an extent before the centre.
-    let start = scene.volume.center() - forward * (extent.dot(forward.abs()) * 0.45);
+    let path = BrushPath::of(&scene, radius_frac);
+    let radius = path.radius;
     let mut params = BTreeMap::new();
     params.insert("selection_vertices".into(), serde_json::json!(proxy_size.0));
     params.insert("selection_shares_proxy".into(), serde_json::json!(renderer.selection_shares_proxy(0)));
@@ -169,12 +165,35 @@ pub fn build_edit(
         renderer,
         camera: scene.camera,
         quality: scene.quality,
-        start,
-        step: if moving { DVec3::new(extent.x * 0.02, 0.0, 0.0) } else { DVec3::ZERO },
+        start: path.start,
+        step: if moving { path.step } else { DVec3::ZERO },
         radius,
         frame: 0,
     });
     Ok(Built { proxy_size, params, workload, scene })
+}
+
+/// Where the edit scenarios' brush (and the sweep's brush knob) goes: a
+/// sphere of `radius_frac` × the volume's smallest extent, starting on the
+/// middle of the front surface, stepping along x.
+pub struct BrushPath {
+    pub radius: f64,
+    pub start: DVec3,
+    pub step: DVec3,
+}
+
+impl BrushPath {
+    pub fn of(scene: &Scene, radius_frac: f64) -> BrushPath {
+        let corners = scene.volume.corners();
+        let extent = (corners[7] - corners[0]).abs();
+        let forward = (scene.camera.target - scene.camera.eye).normalize_or_zero();
+        BrushPath {
+            radius: extent.min_element() * radius_frac,
+            // The front surface lies about half an extent before the centre.
+            start: scene.volume.center() - forward * (extent.dot(forward.abs()) * 0.45),
+            step: DVec3::new(extent.x * 0.02, 0.0, 0.0),
+        }
+    }
 }
 
 /// Brush, then render, every frame.

@@ -22,6 +22,7 @@ use serde::{Deserialize, Serialize};
 use crate::bench::image_metrics::{image_error, ErrorInfo};
 use crate::bench::measure::{self, Budget, Series};
 use crate::bench::stats::Summary;
+use crate::bench::workloads::BrushPath;
 
 /// The selection mesh's vertex budget (the `edit-30k` scenario's).
 pub const SELECTION_VERTICES: u32 = 30218;
@@ -75,12 +76,7 @@ pub struct BrushMeasured {
 /// The brush's poses: along x across the front of the volume, as in the
 /// edit scenarios, centred on the path's middle.
 pub fn strokes(scene: &Scene, n: u32) -> (f64, Vec<Lens>) {
-    let corners = scene.volume.corners();
-    let extent = (corners[7] - corners[0]).abs();
-    let radius = extent.min_element() * RADIUS_FRACTION;
-    let forward = (scene.camera.target - scene.camera.eye).normalize_or_zero();
-    let start = scene.volume.center() - forward * (extent.dot(forward.abs()) * 0.45);
-    let step = DVec3::new(extent.x * 0.02, 0.0, 0.0);
+    let BrushPath { radius, start, step } = BrushPath::of(scene, RADIUS_FRACTION);
     let lenses = (0..n)
         .map(|k| Lens {
             shape: Shape::Sphere { radius },

@@ -39,6 +39,7 @@ use super::json::{self, SceneInfo};
 use super::measure::{self, Budget, Series};
 use super::plot::{self, ParetoPoint};
 use super::report;
+use super::scene_info::{proxy_kind, vertex_target};
 use super::stats::{pareto_front, Summary};
 use super::{parse_dims, parse_size};
 
@@ -342,14 +343,8 @@ fn run_settings(ctx: &Context, scene: &Scene, list: &[Setting], ref_step: f64, a
             knob: s.knob.clone(),
             value: s.value.clone(),
             step_voxels: s.step_voxels,
-            proxy: match s.proxy {
-                Proxy::Hull { .. } => "hull".into(),
-                Proxy::Box => "box".into(),
-            },
-            vertex_target: match s.proxy {
-                Proxy::Hull { vertices } => Some(vertices),
-                Proxy::Box => None,
-            },
+            proxy: proxy_kind(s.proxy).into(),
+            vertex_target: vertex_target(s.proxy),
             proxy_vertices: m.proxy_vertices,
             ert_threshold: s.ert_threshold,
             jitter: s.jitter,
