@@ -9,7 +9,7 @@
 //! Output: a table, sweep.csv, sweep.json (schema `loupe-sweep/1`),
 //! pareto.png (error against frame time, the non-dominated settings
 //! joined) and, with brush settings, brush.png (position error against
-//! brush time). The settings are made in [`settings`], the file's schema
+//! brush time). The settings are made in [`mod@settings`], the file's schema
 //! is [`schema`], its table and CSV are written by `super::report`.
 
 pub mod brush_knob;
