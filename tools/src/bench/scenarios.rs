@@ -456,40 +456,37 @@ mod tests {
     fn the_generated_table_keeps_its_names_bases_and_recipes_in_order() {
         let t: Vec<(&str, Option<&str>, bool)> =
             SCENARIOS.iter().map(|s| (s.name.as_str(), s.base.as_deref(), s.with_base)).collect();
-        let hull = |n: &str, b: Option<&'static str>| (n.to_string(), b);
-        let mut expected = vec![
-            hull("plain", None),
-            hull("plain-box", Some("plain")),
-            hull("lens", Some("plain")),
-            hull("regions-3", Some("plain")),
-            hull("regions-8", Some("plain")),
-            hull("branching-1", Some("lens")),
-            hull("branching-3", Some("regions-3")),
-            hull("branching-8", Some("regions-8")),
-            hull("mask-1", Some("lens")),
-            hull("mask-3", Some("regions-3")),
-            hull("mask-8", Some("regions-8")),
-            hull("roofline", Some("plain")),
-            hull("plain-8k", None),
-            hull("plain-30k", None),
-            hull("plain-59k", None),
-            hull("plain-95k", None),
-            hull("edit-8k", Some("plain-8k")),
-            hull("stroke-8k", Some("plain-8k")),
-            hull("edit-30k", Some("plain-30k")),
-            hull("stroke-30k", Some("plain-30k")),
-            hull("edit-59k", Some("plain-59k")),
-            hull("stroke-59k", Some("plain-59k")),
-            hull("edit-95k", Some("plain-95k")),
-            hull("stroke-95k", Some("plain-95k")),
-            hull("brush-small", Some("stroke-30k")),
-            hull("brush-medium", Some("stroke-30k")),
-            hull("brush-large", Some("stroke-30k")),
+        // Today's table as it was written out by hand: name, base, with_base.
+        let expected: &[(&str, Option<&str>, bool)] = &[
+            ("plain", None, false),
+            ("plain-box", Some("plain"), true),
+            ("lens", Some("plain"), false),
+            ("regions-3", Some("plain"), false),
+            ("regions-8", Some("plain"), false),
+            ("branching-1", Some("lens"), false),
+            ("branching-3", Some("regions-3"), false),
+            ("branching-8", Some("regions-8"), false),
+            ("mask-1", Some("lens"), false),
+            ("mask-3", Some("regions-3"), false),
+            ("mask-8", Some("regions-8"), false),
+            ("roofline", Some("plain"), false),
+            ("plain-8k", None, false),
+            ("plain-30k", None, false),
+            ("plain-59k", None, false),
+            ("plain-95k", None, false),
+            ("edit-8k", Some("plain-8k"), false),
+            ("stroke-8k", Some("plain-8k"), false),
+            ("edit-30k", Some("plain-30k"), false),
+            ("stroke-30k", Some("plain-30k"), false),
+            ("edit-59k", Some("plain-59k"), false),
+            ("stroke-59k", Some("plain-59k"), false),
+            ("edit-95k", Some("plain-95k"), false),
+            ("stroke-95k", Some("plain-95k"), false),
+            ("brush-small", Some("stroke-30k"), false),
+            ("brush-medium", Some("stroke-30k"), false),
+            ("brush-large", Some("stroke-30k"), false),
         ];
-        assert_eq!(t.len(), expected.len());
-        for (i, (n, b)) in expected.drain(..).enumerate() {
-            assert_eq!((t[i].0, t[i].1, t[i].2), (n.as_str(), b, n == "plain-box"), "entry {i}");
-        }
+        assert_eq!(t, expected);
         let recipe = |n: &str| find(n).unwrap().recipe;
         assert_eq!(recipe("plain-59k"), Recipe::PlainHull { vertices: 59042 });
         assert_eq!(recipe("edit-95k"), Recipe::Edit { vertices: 95000, radius_frac: 0.2, moving: false });
