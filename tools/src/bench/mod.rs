@@ -7,80 +7,49 @@
 //! Claims about speed are ratios measured in one run: a variant scenario
 //! and its base take turns frame by frame (A B A B …), so the machine's
 //! drift cancels in the per-pair ratio.
+//!
+//! Layout: [`run`] is `loupe bench`, [`sweep`] `loupe sweep` (with its
+//! brush knob), [`compare`], [`history`] and [`pool`] `loupe compare`; all three
+//! measuring commands go through one loop, [`measure::run_rounds`].
+//! [`scenarios`] is the scenario table, [`workloads`] what each builds,
+//! [`datasets`] the scenes they start from. [`image_metrics`] judges an
+//! image against a reference, [`stats`] the samples; [`json`],
+//! [`scene_info`] and `sweep::schema` are the result files, [`report`]
+//! the text, Markdown and CSV writers, [`plot`] and [`trace`] the
+//! pictures. This module holds what the commands share: argument parsers
+//! and the device, host and commit a result records.
 
-pub mod brush_knob;
 pub mod compare;
+pub mod datasets;
+pub mod history;
+pub mod image_metrics;
 pub mod json;
+pub mod measure;
 pub mod plot;
 pub mod pool;
+pub mod report;
+pub mod run;
 pub mod scenarios;
+pub mod scene_info;
 pub mod stats;
 pub mod sweep;
 pub mod trace;
+pub mod workloads;
 
-use std::collections::BTreeMap;
 use std::path::PathBuf;
-use std::time::{Instant, SystemTime, UNIX_EPOCH};
+use std::time::{SystemTime, UNIX_EPOCH};
 
-use anyhow::{bail, Context as _, Result};
-use indicatif::{ProgressBar, ProgressStyle};
-use loupe_engine::gpu::{Context, ContextOptions};
+use anyhow::{bail, Result};
+use indicatif::ProgressStyle;
+use loupe_engine::gpu::Context;
 use loupe_engine::scene::{HULL_VERTEX_LIMITS, IMAGE_SIZE_LIMITS, PHANTOM_SIDE_MAX, PHANTOM_VOXELS_MAX, STEP_LIMITS};
 
 pub use compare::CompareArgs;
+pub use run::{bench, BenchArgs};
 pub use sweep::SweepArgs;
 
-use json::{BenchFile, DeviceInfo, FrameRecord, Group, HostInfo, ScenarioResult, SceneInfo, Settings, Skipped};
-use scenarios::{DatasetOptions, GroupPlan, Scenario, Workload};
-
-/// Frames per scenario when neither `--frames` nor `--time` is given.
-pub const DEFAULT_FRAMES: u32 = 30;
-/// The most frames a time budget may run to.
-const FRAMES_CAP: u32 = 100_000;
-
-#[derive(clap::Args, Debug)]
-#[command(after_help = scenarios::help_text())]
-pub struct BenchArgs {
-    /// Scenario to run (repeatable). A variant runs interleaved with its base.
-    #[arg(long = "scenario", value_name = "NAME")]
-    pub scenarios: Vec<String>,
-    /// A named set of scenarios: `dissertation` (on phantom and head-ct unless --dataset is given).
-    #[arg(long, value_name = "NAME")]
-    pub builtin: Option<String>,
-    /// Dataset to run on (repeatable): phantom, head-ct [default: phantom; with --builtin, both].
-    #[arg(long = "dataset", value_name = "NAME")]
-    pub datasets: Vec<String>,
-    /// Image size, WxH [default: the dataset's, 512x512].
-    #[arg(long, value_name = "WxH", value_parser = parse_size)]
-    pub size: Option<(u32, u32)>,
-    /// Timed frames per scenario [default: 30, or as many as --time allows].
-    #[arg(long)]
-    pub frames: Option<u32>,
-    /// Untimed frames per scenario first (pipelines, caches).
-    #[arg(long, default_value_t = 3)]
-    pub warmup: u32,
-    /// Time budget in seconds for the timed frames (stops after the round that crosses it).
-    #[arg(long, value_name = "SECONDS")]
-    pub time: Option<f64>,
-    /// Phantom voxels per axis, XxYxZ, keeping its physical size [default: 512x512x345].
-    #[arg(long, value_name = "XxYxZ", value_parser = parse_dims)]
-    pub phantom_dims: Option<[u32; 3]>,
-    /// Sample step in voxels (overrides the dataset's scene).
-    #[arg(long)]
-    pub step: Option<f64>,
-    /// Proxy hull vertex budget (overrides the dataset's scene).
-    #[arg(long)]
-    pub hull_vertices: Option<u32>,
-    /// Turn the per-pixel jitter of the first sample off.
-    #[arg(long)]
-    pub no_jitter: bool,
-    /// Write the result (schema loupe-bench/1) to this file.
-    #[arg(long, value_name = "FILE")]
-    pub json: Option<PathBuf>,
-    /// Write a Chrome trace-event file (Perfetto, chrome://tracing).
-    #[arg(long, value_name = "FILE")]
-    pub trace: Option<PathBuf>,
-}
+use datasets::DatasetOptions;
+use json::{DeviceInfo, HostInfo};
 
 /// "WxH" → (w, h), each within the scene file's image size limits.
 pub fn parse_size(s: &str) -> std::result::Result<(u32, u32), String> {
@@ -188,361 +157,6 @@ fn bar_style() -> ProgressStyle {
         .progress_chars("=> ")
 }
 
-/// A scenario built and running: its description and its frames so far.
-struct Running {
-    scenario: &'static Scenario,
-    workload: Box<dyn Workload>,
-    scene: SceneInfo,
-    params: BTreeMap<String, serde_json::Value>,
-    setup_ms: f64,
-    passes: Vec<String>,
-    frames: Vec<FrameRecord>,
-}
-
-fn destroy_all(ctx: &Context, running: Vec<Running>) {
-    for r in running {
-        r.workload.destroy(ctx);
-    }
-}
-
-/// How long the timed part of a run goes on.
-#[derive(Clone, Copy, Debug)]
-pub struct Budget {
-    pub frames: u32,
-    pub warmup: u32,
-    pub time_s: Option<f64>,
-}
-
-impl Budget {
-    pub fn new(frames: Option<u32>, warmup: u32, time_s: Option<f64>) -> Result<Budget> {
-        if let Some(t) = time_s {
-            if !(t.is_finite() && t > 0.0) {
-                bail!("--time: expected a positive number of seconds, found {t}");
-            }
-        }
-        let frames = match (frames, time_s) {
-            (Some(0), _) => bail!("--frames: expected at least 1"),
-            (Some(f), _) => f,
-            (None, Some(_)) => FRAMES_CAP,
-            (None, None) => DEFAULT_FRAMES,
-        };
-        Ok(Budget { frames, warmup, time_s })
-    }
-}
-
-/// Builds a group's members and runs them interleaved: each round renders
-/// every member once, in order; rounds before `warmup` are not recorded.
-fn run_group(
-    ctx: &Context,
-    dataset: &str,
-    base_scene: &loupe_engine::scene::Scene,
-    plan: &GroupPlan,
-    budget: Budget,
-    run_start: Instant,
-) -> Result<Group> {
-    let mut running: Vec<Running> = Vec::new();
-    for &sc in &plan.members {
-        let bar = ProgressBar::new(1);
-        bar.set_style(bar_style());
-        bar.set_message(format!("{dataset} {} setup", sc.name));
-        let t = Instant::now();
-        let built = (sc.build)(ctx, base_scene.clone(), &|done, total| {
-            bar.set_length(total.max(1));
-            bar.set_position(done);
-        });
-        bar.finish_and_clear();
-        match built {
-            Ok(b) => {
-                let scene = SceneInfo::of(&b.scene, b.proxy_size.0, b.proxy_size.1);
-                running.push(Running {
-                    scenario: sc,
-                    workload: b.workload,
-                    scene,
-                    params: b.params,
-                    setup_ms: t.elapsed().as_secs_f64() * 1e3,
-                    passes: Vec::new(),
-                    frames: Vec::new(),
-                });
-            }
-            Err(e) => {
-                destroy_all(ctx, running);
-                return Err(anyhow::Error::new(e).context(format!("{dataset}: building scenario {}", sc.name)));
-            }
-        }
-    }
-    let names: Vec<&str> = plan.members.iter().map(|s| s.name).collect();
-    let rounds_max = budget.warmup as u64 + budget.frames as u64;
-    let bar = ProgressBar::new(rounds_max * running.len() as u64);
-    bar.set_style(bar_style());
-    bar.set_message(format!("{dataset} {}", names.join("|")));
-    let mut timed_start: Option<Instant> = None;
-    let mut timed_rounds = 0usize;
-    for round in 0..rounds_max {
-        let timed = round >= budget.warmup as u64;
-        if timed && timed_start.is_none() {
-            timed_start = Some(Instant::now());
-        }
-        for r in running.iter_mut() {
-            let start_ms = run_start.elapsed().as_secs_f64() * 1e3;
-            let frame = match r.workload.render(ctx) {
-                Ok(f) => f,
-                Err(e) => {
-                    bar.finish_and_clear();
-                    let name = r.scenario.name;
-                    destroy_all(ctx, running);
-                    return Err(anyhow::Error::new(e).context(format!("{dataset}: rendering scenario {name}")));
-                }
-            };
-            bar.inc(1);
-            if !timed {
-                continue;
-            }
-            for t in &frame.times {
-                if !r.passes.iter().any(|p| p == t.pass) {
-                    r.passes.push(t.pass.to_string());
-                }
-            }
-            r.frames.push(FrameRecord {
-                index: timed_rounds,
-                start_ms,
-                cpu_ms: frame.cpu_ms,
-                gpu_ms: frame.times.iter().map(|t| (t.pass.to_string(), t.ms)).collect(),
-                nonfinite: frame.nonfinite_count() as u64,
-            });
-        }
-        if timed {
-            timed_rounds += 1;
-            let over = match (budget.time_s, timed_start) {
-                (Some(t), Some(s)) => s.elapsed().as_secs_f64() >= t,
-                _ => false,
-            };
-            if over {
-                break;
-            }
-        }
-    }
-    bar.finish_and_clear();
-    let mut results = Vec::new();
-    for r in running.drain(..) {
-        r.workload.destroy(ctx);
-        let metrics = json::summarize_frames(&r.passes, &r.frames);
-        results.push(ScenarioResult {
-            scenario: r.scenario.name.into(),
-            base: r.scenario.base.map(String::from),
-            scene_hash: r.scene.hash(&r.params),
-            scene: r.scene,
-            params: r.params,
-            setup_ms: r.setup_ms,
-            nonfinite_pixels: r.frames.iter().map(|f| f.nonfinite).sum(),
-            passes: r.passes,
-            frames: r.frames,
-            metrics,
-        });
-    }
-    let ratios = json::ratios_of(dataset, &results);
-    let mut group = Group {
-        dataset: dataset.into(),
-        members: names.iter().map(|s| s.to_string()).collect(),
-        rounds: timed_rounds,
-        results,
-        ratios,
-        efficiency: BTreeMap::new(),
-    };
-    group.efficiency = group.implied_efficiency();
-    Ok(group)
-}
-
-/// The scenarios asked for, in order, and the ones that are not available yet.
-fn requested(args: &BenchArgs) -> Result<(Vec<&'static Scenario>, Vec<Skipped>)> {
-    let mut list = Vec::new();
-    let mut skipped = Vec::new();
-    if let Some(b) = &args.builtin {
-        let Some((_, names)) = scenarios::BUILTINS.iter().find(|(n, _)| n == b) else {
-            let expected = scenarios::BUILTINS.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", ");
-            return Err(scenarios::ScenarioError::UnknownBuiltin { name: b.clone(), expected }.into());
-        };
-        for n in names.iter() {
-            match scenarios::find(n) {
-                Ok(s) => list.push(s),
-                Err(_) => skipped.push(Skipped {
-                    scenario: n.to_string(),
-                    needs: scenarios::PLANNED.iter().find(|p| p.name == *n).map_or("unknown", |p| p.needs).into(),
-                }),
-            }
-        }
-    }
-    for n in &args.scenarios {
-        list.push(scenarios::find(n)?);
-    }
-    if list.is_empty() {
-        bail!(
-            "loupe bench: give --scenario NAME (available: {}) or --builtin dissertation",
-            scenarios::available_names()
-        );
-    }
-    Ok((list, skipped))
-}
-
-/// `loupe bench`.
-pub fn bench(args: &BenchArgs) -> Result<()> {
-    let (list, skipped) = requested(args)?;
-    let budget = Budget::new(args.frames, args.warmup, args.time)?;
-    let opts =
-        dataset_options(args.size, args.phantom_dims, args.step, args.hull_vertices, args.no_jitter.then_some(false))?;
-    let dataset_names: Vec<String> = if !args.datasets.is_empty() {
-        args.datasets.clone()
-    } else if args.builtin.is_some() {
-        scenarios::DATASETS.iter().map(|d| d.name.to_string()).collect()
-    } else {
-        vec!["phantom".into()]
-    };
-    let datasets: Vec<_> = dataset_names.iter().map(|n| scenarios::find_dataset(n)).collect::<Result<_, _>>()?;
-    for s in &skipped {
-        eprintln!("loupe bench: skipping {} (not yet available: needs {})", s.scenario, s.needs);
-    }
-    let plans = scenarios::plan(&list);
-    let mut overrides = BTreeMap::new();
-    if let Some(d) = args.phantom_dims {
-        overrides.insert("phantom_dims".to_string(), serde_json::json!(d));
-    }
-    if let Some(s) = args.step {
-        overrides.insert("step_voxels".to_string(), serde_json::json!(s));
-    }
-    if let Some(v) = args.hull_vertices {
-        overrides.insert("hull_vertices".to_string(), serde_json::json!(v));
-    }
-    if args.no_jitter {
-        overrides.insert("jitter".to_string(), serde_json::json!(false));
-    }
-    let settings = Settings {
-        frames: args.frames.or((args.time.is_none()).then_some(DEFAULT_FRAMES)),
-        warmup: args.warmup,
-        time_budget_s: args.time,
-        size: args.size.map(|(w, h)| [w, h]),
-        builtin: args.builtin.clone(),
-        scenarios: list.iter().map(|s| s.name.to_string()).collect(),
-        datasets: dataset_names.clone(),
-        order: "interleaved".into(),
-        overrides,
-    };
-    let created = now_unix_s();
-    let commit = git_commit();
-    let ctx = Context::new(&ContextOptions::from_env()).context("creating the Vulkan device")?;
-    let device = device_info(&ctx);
-    let run_start = Instant::now();
-    let mut groups = Vec::new();
-    let mut failure = None;
-    'datasets: for d in &datasets {
-        let scene = match scenarios::load_dataset(d, &opts) {
-            Ok(s) => s,
-            Err(e) => {
-                failure = Some(anyhow::Error::new(e));
-                break;
-            }
-        };
-        for p in &plans {
-            match run_group(&ctx, d.name, &scene, p, budget, run_start) {
-                Ok(g) => groups.push(g),
-                Err(e) => {
-                    failure = Some(e);
-                    break 'datasets;
-                }
-            }
-        }
-    }
-    let messages = ctx.messages();
-    drop(ctx);
-    for m in &messages {
-        eprintln!("validation: {m}");
-    }
-    if let Some(e) = failure {
-        return Err(e);
-    }
-    let file = BenchFile {
-        schema: json::SCHEMA.into(),
-        created_unix_s: created,
-        loupe_version: env!("CARGO_PKG_VERSION").into(),
-        git_commit: commit,
-        device,
-        host: host_info(),
-        settings,
-        groups,
-        skipped,
-        validation_messages: messages,
-    };
-    print_summary(&file);
-    if let Some(p) = &args.json {
-        let text = serde_json::to_vec_pretty(&file)?;
-        json::write_atomic(p, &text).with_context(|| format!("writing {}", p.display()))?;
-        println!("wrote {}", p.display());
-    }
-    if let Some(p) = &args.trace {
-        let text = serde_json::to_vec(&trace::trace_json(&file))?;
-        json::write_atomic(p, &text).with_context(|| format!("writing {}", p.display()))?;
-        println!("wrote {}", p.display());
-    }
-    let nonfinite: u64 = file.groups.iter().flat_map(|g| &g.results).map(|r| r.nonfinite_pixels).sum();
-    if nonfinite > 0 {
-        bail!(
-            "{nonfinite} pixels with NaN or Inf (the engine must never emit them); see nonfinite_pixels in the result"
-        );
-    }
-    Ok(())
-}
-
-fn print_summary(b: &BenchFile) {
-    println!("{} · {} · commit {}", b.device.identity(), b.schema, &b.git_commit[..b.git_commit.len().min(12)]);
-    for g in &b.groups {
-        let size = g.results.first().map_or(String::new(), |r| format!("{}×{}", r.scene.width, r.scene.height));
-        let dims = g.results.first().map_or(String::new(), |r| {
-            let d = r.scene.volume.dims;
-            format!("{}×{}×{}", d[0], d[1], d[2])
-        });
-        println!("\n{} ({dims} voxels, {size} pixels): {} rounds of {}", g.dataset, g.rounds, g.members.join(" | "));
-        println!(
-            "  {:<14} {:<10} {:>10} {:>10} {:>10} {:>10}   (ms)",
-            "scenario", "metric", "median", "p5", "p95", "min"
-        );
-        for r in &g.results {
-            for m in json::metric_names(&r.passes) {
-                if let Some(s) = r.metrics.get(&m) {
-                    println!(
-                        "  {:<14} {:<10} {:>10.3} {:>10.3} {:>10.3} {:>10.3}",
-                        r.scenario, m, s.median, s.p5, s.p95, s.min
-                    );
-                }
-            }
-            let nf =
-                if r.nonfinite_pixels == 0 { "0".to_string() } else { format!("{} (must be 0)", r.nonfinite_pixels) };
-            println!(
-                "  {:<14} proxy {} ({} vertices), setup {:.0} ms, non-finite pixels {nf}",
-                r.scenario, r.scene.proxy.kind, r.scene.proxy.vertices, r.setup_ms
-            );
-        }
-        for (name, per) in &g.ratios {
-            for (m, s) in per {
-                println!("  {name:<14} {m:<10} ratio {:.3}  95% CI [{:.3}, {:.3}]", s.median, s.ci95[0], s.ci95[1]);
-            }
-        }
-        for (name, s) in &g.efficiency {
-            println!(
-                "  {name:<14} efficiency (roofline / raycast) {:.3}  95% CI [{:.3}, {:.3}]",
-                s.median, s.ci95[0], s.ci95[1]
-            );
-            let roofline = g.results.iter().find(|r| r.scenario == scenarios::ROOFLINE);
-            let samples = roofline.and_then(|r| r.params.get("roofline_samples")).and_then(|v| v.as_f64());
-            let ms = roofline.and_then(|r| r.metrics.get(scenarios::EFFICIENCY_METRIC)).map(|m| m.median);
-            if let (Some(n), Some(ms)) = (samples, ms) {
-                println!("  {:<14} {:.1} Msamples/s at the roofline", scenarios::ROOFLINE, n / ms / 1e3);
-            }
-        }
-    }
-    if !b.skipped.is_empty() {
-        let names: Vec<&str> = b.skipped.iter().map(|s| s.scenario.as_str()).collect();
-        println!("\nnot yet available, skipped: {}", names.join(", "));
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -556,14 +170,5 @@ mod tests {
         assert_eq!(parse_dims("512x512x345"), Ok([512, 512, 345]));
         assert!(parse_dims("4097x1x1").is_err() && parse_dims("8x8").is_err());
         assert!(parse_dims("4096x4096x4096").is_err());
-    }
-
-    #[test]
-    fn budgets() {
-        assert_eq!(Budget::new(None, 3, None).unwrap().frames, DEFAULT_FRAMES);
-        assert_eq!(Budget::new(None, 3, Some(2.0)).unwrap().frames, FRAMES_CAP);
-        assert_eq!(Budget::new(Some(5), 0, Some(2.0)).unwrap().frames, 5);
-        assert!(Budget::new(Some(0), 0, None).is_err());
-        assert!(Budget::new(None, 0, Some(-1.0)).is_err());
     }
 }
