@@ -1,14 +1,22 @@
 //! Compiles every shader in ../glsl with Debian's `glslc` into OUT_DIR and
 //! writes `shaders.rs`, which embeds them. A shader error fails the build
-//! with glslc's own message.
+//! with glslc's own message. The codes Rust and GLSL share come from
+//! src/codes.rs, written to OUT_DIR/codes.glsl for the shaders to include.
 
 use std::path::Path;
 use std::process::Command;
+
+// The crate's own module: the build uses only its text generator.
+#[allow(dead_code)]
+#[path = "src/codes.rs"]
+mod codes;
 
 fn main() {
     let glsl = Path::new(env!("CARGO_MANIFEST_DIR")).join("../glsl");
     let out = std::env::var("OUT_DIR").expect("cargo sets OUT_DIR");
     println!("cargo:rerun-if-changed={}", glsl.display());
+    println!("cargo:rerun-if-changed={}", Path::new(env!("CARGO_MANIFEST_DIR")).join("src/codes.rs").display());
+    std::fs::write(Path::new(&out).join("codes.glsl"), codes::glsl()).expect("write codes.glsl");
     let mut entries: Vec<_> = std::fs::read_dir(&glsl)
         .unwrap_or_else(|e| panic!("cannot read {}: {e}", glsl.display()))
         .filter_map(|e| e.ok().map(|e| e.path()))
@@ -31,6 +39,8 @@ fn main() {
             .arg("-Werror")
             .arg("-I")
             .arg(&glsl)
+            .arg("-I")
+            .arg(&out)
             .arg(&path)
             .arg("-o")
             .arg(&spv)

@@ -5,18 +5,18 @@
 // the dissertation's, against the lens's interval layer from the pre-pass
 // (a depth image: fast, as accurate as a pixel), and an analytic one against
 // the lens primitive or its convex planes.
-layout(local_size_x = 64) in;
-// Each invocation takes PER_INVOCATION vertices: on lavapipe an invocation
-// costs more than the test of a vertex.
-const uint PER_INVOCATION = 32u;
+#include "codes.glsl"
+// The host dispatches enough groups for BRUSH_PER_INVOCATION vertices per
+// invocation: on lavapipe an invocation costs more than the test of a vertex.
+layout(local_size_x = BRUSH_GROUP) in;
 
 layout(constant_id = 0) const bool ORTHO = false;
 layout(constant_id = 1) const bool DEPTH_TEST = false;
-// The lens shape (1 sphere, 2 box, 3 cylinder, 4 ellipsoid, 5 convex) is a
-// specialization constant, not a uniform, and the plane count is the
-// planes buffer's length: lavapipe recompiles, at every bind, a shader
-// whose branches depend on uniforms alone (it inlines their values).
-layout(constant_id = 2) const int SHAPE = 1;
+// The lens shape (SHAPE_SPHERE ... SHAPE_CONVEX) is a specialization
+// constant, not a uniform, and the plane count is the planes buffer's
+// length: lavapipe recompiles, at every bind, a shader whose branches depend
+// on uniforms alone (it inlines their values).
+layout(constant_id = 2) const int SHAPE = SHAPE_SPHERE;
 
 layout(std140, set = 0, binding = 0) uniform Brush {
     mat4 mesh_to_view;
@@ -40,8 +40,8 @@ layout(std430, set = 0, binding = 4) readonly buffer Planes { vec4 planes[]; };
 // Ray (local frame) against the shape: the exit distance, or -1 if missed.
 float exit_distance(vec3 o, vec3 d) {
     vec4 s = brush.shape;
-    if (SHAPE == 1 || SHAPE == 4) {
-        vec3 r = SHAPE == 1 ? vec3(s.y) : s.yzw;
+    if (SHAPE == SHAPE_SPHERE || SHAPE == SHAPE_ELLIPSOID) {
+        vec3 r = SHAPE == SHAPE_SPHERE ? vec3(s.y) : s.yzw;
         vec3 os = o / r;
         vec3 ds = d / r;
         float a = dot(ds, ds);
@@ -52,7 +52,7 @@ float exit_distance(vec3 o, vec3 d) {
     }
     float t_exit = 3.0e38;
     float t_entry = -3.0e38;
-    if (SHAPE == 2) {
+    if (SHAPE == SHAPE_BOX) {
         vec3 safe = mix(d, vec3(1e-30), lessThan(abs(d), vec3(1e-30)));
         vec3 ta = (-s.yzw - o) / safe;
         vec3 tb = (s.yzw - o) / safe;
@@ -60,7 +60,7 @@ float exit_distance(vec3 o, vec3 d) {
         vec3 lo = min(ta, tb);
         t_exit = min(min(hi.x, hi.y), hi.z);
         t_entry = max(max(lo.x, lo.y), lo.z);
-    } else if (SHAPE == 3) {
+    } else if (SHAPE == SHAPE_CYLINDER) {
         float a = dot(d.xy, d.xy);
         if (a > 1e-30) {
             float b = dot(o.xy, d.xy);
@@ -89,10 +89,10 @@ float exit_distance(vec3 o, vec3 d) {
 
 bool inside_local(vec3 p) {
     vec4 s = brush.shape;
-    if (SHAPE == 1) return dot(p, p) < s.y * s.y;
-    if (SHAPE == 2) return all(lessThan(abs(p), s.yzw));
-    if (SHAPE == 3) return dot(p.xy, p.xy) < s.y * s.y && abs(p.z) < s.z;
-    if (SHAPE == 4) { vec3 e = p / s.yzw; return dot(e, e) < 1.0; }
+    if (SHAPE == SHAPE_SPHERE) return dot(p, p) < s.y * s.y;
+    if (SHAPE == SHAPE_BOX) return all(lessThan(abs(p), s.yzw));
+    if (SHAPE == SHAPE_CYLINDER) return dot(p.xy, p.xy) < s.y * s.y && abs(p.z) < s.z;
+    if (SHAPE == SHAPE_ELLIPSOID) { vec3 e = p / s.yzw; return dot(e, e) < 1.0; }
     for (int i = 0; i < planes.length(); i++) {
         vec4 f = planes[i];
         if (dot(f.xyz, p) >= f.w) return false;

@@ -2,10 +2,8 @@
 #ifndef LOUPE_COMMON_GLSL
 #define LOUPE_COMMON_GLSL
 
-// A "no surface" marker for the pre-pass layers: larger than any ray distance.
-const float FAR_T = 3.0e38;
-const int MAX_DATASETS = 4;
-const int MAX_REGIONS = 8;
+// The codes shared with Rust (engine/src/codes.rs): FAR_T, MAX_REGIONS, ...
+#include "codes.glsl"
 
 // View space: eye at the origin, x right, y up, looking down -z, millimetres.
 // Region k (0 = highest priority) reads interval layer k and LUT layer k.
@@ -18,10 +16,10 @@ layout(std140, set = 0, binding = 0) uniform Frame {
     vec4 region_lut[MAX_REGIONS];     // x, y: texel value -> LUT coordinate; z: gradient threshold (value/mm)
     vec4 region_mip[MAX_REGIONS];     // x, y: texel value -> physical; z: TF domain low; w: 1 / domain width
     vec4 region_light[MAX_REGIONS];   // ambient, diffuse, specular, shininess
-    ivec4 region_info[MAX_REGIONS];   // x: dataset, y: shaded (1) or not (0), z: selection (1): interval [R, G]
+    ivec4 region_info[MAX_REGIONS];   // x: dataset, y: shaded (1) or not (0), z: SELECTION_* kind
     // Branching baseline only: view space -> region-local frame, and the shape.
     mat4 region_view_to_local[MAX_REGIONS];
-    vec4 region_shape[MAX_REGIONS];   // x: kind (0 none/hull, 1 sphere, 2 box, 3 cylinder, 4 ellipsoid, 5 convex); yzw: sizes
+    vec4 region_shape[MAX_REGIONS];   // x: kind (SHAPE_NONE for a hull, SHAPE_SPHERE, ...); yzw: sizes
     ivec4 region_planes[MAX_REGIONS]; // x: first plane, y: plane count (convex)
     vec4 viewport;                    // xy: pixels drawn this frame (the top-left part of the layers)
     ivec4 region_rect[MAX_REGIONS];   // a selection's pixels (x0, y0, x1, y1, half-open) where it may be non-empty

@@ -7,19 +7,19 @@ layout(constant_id = 0) const bool ORTHO = false;
 // The index-to-patient affine is a reflection (e.g. InVesalius and many
 // NIfTI files): an outward mesh in index space is inward in patient space.
 layout(constant_id = 1) const bool REFLECTED = false;
-// 0: a region's mesh; a selection draws its two meshes into one layer:
-// 1: the kept mesh, whose nearest surface goes to R; 2: the deformed mesh,
+// ROLE_MESH: a region's mesh; a selection draws its two meshes into one
+// layer: ROLE_KEPT, whose nearest surface goes to R, and ROLE_DEFORMED,
 // whose nearest surface goes to G. The selection is the ray between them.
-layout(constant_id = 2) const int ROLE = 0;
+layout(constant_id = 2) const int ROLE = ROLE_MESH;
 layout(location = 0) in vec3 p_view;
 layout(location = 0) out vec4 interval;
 
 void main() {
     float t = ORTHO ? -p_view.z : length(p_view);
     bool front = gl_FrontFacing != REFLECTED;
-    if (ROLE == 1) {
+    if (ROLE == ROLE_KEPT) {
         interval = vec4(t, FAR_T, FAR_T, -FAR_T);
-    } else if (ROLE == 2) {
+    } else if (ROLE == ROLE_DEFORMED) {
         interval = vec4(FAR_T, t, FAR_T, -FAR_T);
     } else {
         interval = front ? vec4(t, FAR_T, FAR_T, t) : vec4(FAR_T, t, FAR_T, t);

@@ -2,37 +2,29 @@
 // Raycast: per pixel, read every region's [entry, exit] from the pre-pass
 // layers, cut the ray into ordered segments (the highest-priority region
 // wins each), and march them front to back on one global grid of samples
-// s_k = (k + j) * h along the ray. Sample k stands for its cell
+// s_k = (k + j) * h along the ray (Grid). Sample k stands for its cell
 // [s_k - h/2, s_k + h/2]; a cell cut by a segment boundary is shared by the
 // two segments, each piece composited with its own region and its true
 // length, so boundaries show neither seams nor gaps. The sample loop is the
 // same code for every segment: no per-sample inside/outside test.
 //
-// MODE 1 (branching) and MODE 2 (mask) are the baselines the benchmark
-// measures against: the plain march over the union of the intervals with a
-// per-sample region decision (analytic shape tests, or a label volume).
-// MODE 3 (samples) is the segmented march writing, instead of a colour,
-// how many samples it took (R). MODE 4 (roofline) is the limit the
-// segmented march is measured against: the same grid over the same union
-// of intervals, stopping after the number of samples MODE 3 counted for
-// the pixel (so early termination stops it where it stops the raycast),
-// each sample only a fetch and a transfer-function lookup. MODE 5 (mark)
-// marches nothing: it keeps (for the stencil it writes) only the pixels
-// where some selection's interval is open, and discards the rest.
+// The MODEs (engine/src/codes.rs): MODE_SEGMENTED is that march
+// (march_segments). MODE_BRANCHING and MODE_MASK are the baselines the
+// benchmark measures against: the plain march over the union of the
+// intervals with a per-sample region decision (march_union: analytic shape
+// tests, or a label volume). MODE_SAMPLES is the segmented march writing,
+// instead of a colour, how many samples it took (R). MODE_ROOFLINE is the
+// limit the segmented march is measured against (roofline). The marking
+// draw of an edited frame is raycast_mark.frag.
 #include "common.glsl"
 
 layout(constant_id = 0) const bool ORTHO = false;
 layout(constant_id = 1) const bool SHADING = false;  // any region shaded
 layout(constant_id = 2) const bool MIP = false;
-layout(constant_id = 3) const int REGIONS = 1;       // 1..MAX_REGIONS
 layout(constant_id = 4) const int DATASETS = 1;      // 1..MAX_DATASETS
-layout(constant_id = 5) const int MODE = 0;          // 0 segmented, 1 branching, 2 mask, 3 samples, 4 roofline, 5 mark
-// The first region this draw considers: the pixels where no selection is
-// open (outside every selection's edited rectangle, or left unmarked by
-// MODE 5 inside it) are drawn by a variant that skips the selections
-// (regions 0..FIRST-1) altogether, so that they cost what they would
-// without them. 0 for the baselines (MODE 1, 2).
-layout(constant_id = 6) const int FIRST = 0;
+layout(constant_id = 5) const int MODE = MODE_SEGMENTED;
+// REGIONS (3), FIRST (6), the layers and each selection's interval.
+#include "raycast_intervals.glsl"
 
 // lavapipe has no descriptor indexing, so the datasets are separate
 // bindings chosen by a branch on the (per-segment uniform) dataset index;
@@ -43,7 +35,6 @@ layout(set = 0, binding = 2) uniform sampler3D volume1;
 layout(set = 0, binding = 3) uniform sampler3D volume2;
 layout(set = 0, binding = 4) uniform sampler3D volume3;
 layout(set = 0, binding = 5) uniform sampler2DArray luts;
-layout(set = 0, binding = 6) uniform sampler2DArray layers;
 layout(set = 0, binding = 7) uniform usampler3D mask;
 // The branching baseline's convex-lens planes; for the roofline, each
 // pixel's sample budget (4 per vec4, row-major pixels).
@@ -51,10 +42,16 @@ layout(std430, set = 0, binding = 8) readonly buffer Planes { vec4 planes[]; };
 
 layout(location = 0) out vec4 color;
 
-vec3 ot[MAX_DATASETS];
-vec3 dt[MAX_DATASETS];
+// The pixel's ray and its regions' intervals, set by main (setup_ray,
+// gather_intervals) and read by the marches.
+vec3 ray_o;               // view space
 vec3 ray_d;
-int taken = 0;  // MODE 3: samples marched
+vec3 ot[MAX_DATASETS];    // the ray in each dataset's texture space
+vec3 dt[MAX_DATASETS];
+vec2 iv[MAX_REGIONS];     // each region's interval, clipped to its dataset's box; empty: x > y
+float ends[2 * MAX_REGIONS];  // their endpoints, sorted
+int count = 0;            // how many endpoints
+int taken = 0;            // MODE_SAMPLES: samples marched
 
 float fetch(int d, vec3 p) {
     // Explicit LOD 0: the march is non-uniform control flow.
@@ -128,7 +125,7 @@ vec3 shade(Style st, vec3 c, vec3 p) {
 bool piece(Style st, float s, float len, inout vec4 acc, inout float gmax) {
     vec3 p = st.o + s * st.dir;
     float v = fetch(st.d, p);
-    if (MODE == 3) {
+    if (MODE == MODE_SAMPLES) {
         taken++;
     }
     if (MIP) {
@@ -148,20 +145,60 @@ bool piece(Style st, float s, float len, inout vec4 acc, inout float gmax) {
     return acc.a >= frame.march.y;
 }
 
-// Marches [t0, t1] with region r on the global grid.
-bool march(int r, float t0, float t1, float h, float j, inout vec4 acc, inout float gmax) {
-    float k0 = floor(t0 / h - j + 0.5);
+// The global grid over [t0, t1]: the samples k0 .. k0 + n of
+// s_k = (k + j) * h. Every march walks its interval with these helpers, so
+// all of them sample the same points.
+struct Grid {
+    float t0;
+    float t1;
+    float h;   // the step
+    float j;   // the pixel's jitter, in steps
+    float k0;  // the first sample's k
+    int n;     // the last sample's index (the first is 0)
+};
+
+Grid grid(float t0, float t1, float h, float j) {
+    Grid g;
+    g.t0 = t0;
+    g.t1 = t1;
+    g.h = h;
+    g.j = j;
+    g.k0 = floor(t0 / h - j + 0.5);
     float k1 = floor(t1 / h - j + 0.5);
     // Bounded so an absurd step cannot hang the device.
-    int n = int(clamp(k1 - k0, 0.0, 16777215.0));
+    g.n = int(clamp(k1 - g.k0, 0.0, 16777215.0));
+    return g;
+}
+
+// The ray distance of sample i.
+float grid_sample(Grid g, int i) {
+    return (g.k0 + float(i) + g.j) * g.h;
+}
+
+// Only the first and the last cell can be cut by the interval's ends.
+bool grid_end(Grid g, int i) {
+    return i == 0 || i == g.n;
+}
+
+// The length of sample i's cell (at s) inside [t0, t1], hi - lo: what the
+// opacity correction of a cut cell needs; 0 or less where an end cuts the
+// cell away. The segmented march takes h for the cells inside instead
+// (see march): the variants keep the rounding each has always had.
+float grid_cut(Grid g, int i, float s) {
+    float lo = i == 0 ? g.t0 : s - 0.5 * g.h;
+    float hi = i == g.n ? g.t1 : s + 0.5 * g.h;
+    return hi - lo;
+}
+
+// Marches [t0, t1] with region r on the global grid.
+bool march(int r, float t0, float t1, float h, float j, inout vec4 acc, inout float gmax) {
+    Grid g = grid(t0, t1, h, j);
     Style st = style_of(r);
-    for (int i = 0; i <= n; i++) {
-        float s = (k0 + float(i) + j) * h;
+    for (int i = 0; i <= g.n; i++) {
+        float s = grid_sample(g, i);
         float len = h;
-        if (i == 0 || i == n) {
-            float lo = i == 0 ? t0 : s - 0.5 * h;
-            float hi = i == n ? t1 : s + 0.5 * h;
-            len = hi - lo;
+        if (grid_end(g, i)) {
+            len = grid_cut(g, i, s);
             if (!(len > 0.0)) {
                 continue;
             }
@@ -177,14 +214,14 @@ bool march(int r, float t0, float t1, float h, float j, inout vec4 acc, inout fl
 bool inside(int r, vec3 q, float s, vec2 iv) {
     vec4 shape = frame.region_shape[r];
     int kind = int(shape.x);
-    if (kind == 0) {
+    if (kind == SHAPE_NONE) {
         return s >= iv.x && s <= iv.y;  // hull regions: their own interval
     }
     vec3 p = (frame.region_view_to_local[r] * vec4(q, 1.0)).xyz;
-    if (kind == 1) return dot(p, p) <= shape.y * shape.y;
-    if (kind == 2) return all(lessThanEqual(abs(p), shape.yzw));
-    if (kind == 3) return dot(p.xy, p.xy) <= shape.y * shape.y && abs(p.z) <= shape.z;
-    if (kind == 4) { vec3 e = p / shape.yzw; return dot(e, e) <= 1.0; }
+    if (kind == SHAPE_SPHERE) return dot(p, p) <= shape.y * shape.y;
+    if (kind == SHAPE_BOX) return all(lessThanEqual(abs(p), shape.yzw));
+    if (kind == SHAPE_CYLINDER) return dot(p.xy, p.xy) <= shape.y * shape.y && abs(p.z) <= shape.z;
+    if (kind == SHAPE_ELLIPSOID) { vec3 e = p / shape.yzw; return dot(e, e) <= 1.0; }
     ivec4 pl = frame.region_planes[r];
     for (int i = 0; i < pl.y; i++) {
         vec4 f = planes[pl.x + i];
@@ -193,52 +230,31 @@ bool inside(int r, vec3 q, float s, vec2 iv) {
     return true;
 }
 
-void main() {
-    ivec2 px = ivec2(gl_FragCoord.xy);
+// The pixel's ray: from the eye (perspective) or the image plane (ortho),
+// in view space and in every dataset's texture space.
+void setup_ray() {
     vec2 size = frame.viewport.xy;
     vec2 ndc = vec2(gl_FragCoord.x / size.x * 2.0 - 1.0, 1.0 - gl_FragCoord.y / size.y * 2.0);
-    vec3 o = ORTHO ? vec3(ndc * frame.extent.xy, 0.0) : vec3(0.0);
+    ray_o = ORTHO ? vec3(ndc * frame.extent.xy, 0.0) : vec3(0.0);
     ray_d = ORTHO ? vec3(0.0, 0.0, -1.0) : normalize(vec3(ndc * frame.extent.xy, -1.0));
     for (int d = 0; d < DATASETS; d++) {
-        ot[d] = (frame.view_to_tex[d] * vec4(o, 1.0)).xyz;
+        ot[d] = (frame.view_to_tex[d] * vec4(ray_o, 1.0)).xyz;
         dt[d] = (frame.view_to_tex[d] * vec4(ray_d, 0.0)).xyz;
     }
+}
 
-    // Each region's interval, clipped to its dataset's box; empty: x > y.
+// Each region's interval at pixel px, clipped to its dataset's box (iv),
+// and all their endpoints in order (ends, count).
+void gather_intervals(ivec2 px) {
     float near = frame.extent.w;
-    vec2 iv[MAX_REGIONS];
-    float ends[2 * MAX_REGIONS];
-    int count = 0;
-    // The context's layer, read once: selections built on its proxy read
-    // their kept surface from it.
-    vec4 context_layer = texelFetch(layers, ivec3(px, REGIONS - 1), 0);
-    bool open = false;  // MODE 5: a selection's interval is open here
+    vec4 context_layer = context_layer_at(px);
     for (int r = FIRST; r < REGIONS; r++) {
         iv[r] = vec2(1.0, 0.0);
         float entry;
         float exit;
         int kind = frame.region_info[r].z;
-        if (MODE == 5 && kind != 1 && kind != 2) {
-            continue;
-        }
-        if (kind == 1 || kind == 2) {
-            // A selection: from the kept mesh's surface to the deformed one's.
-            // One whose kept mesh is the context's proxy reads that surface
-            // (its nearest face) from the context's layer. Outside the
-            // pixels its displaced triangles cover, it is empty (and its
-            // layer is not drawn there).
-            ivec4 rc = frame.region_rect[r];
-            if (px.x < rc.x || px.y < rc.y || px.x >= rc.z || px.y >= rc.w) {
-                continue;
-            }
-            vec4 l = texelFetch(layers, ivec3(px, r), 0);
-            float kept = kind == 2 ? min(context_layer.r, context_layer.g) : l.r;
-            entry = max(kept, near);
-            exit = l.g < FAR_T ? l.g : -FAR_T;
-            if (MODE == 5) {
-                // Before the box clip, so without rounding: wherever the
-                // full variant finds the interval open, this does.
-                open = open || exit > entry;
+        if (is_selection(kind)) {
+            if (!selection_interval(r, kind, px, context_layer, near, entry, exit)) {
                 continue;
             }
         } else {
@@ -268,115 +284,125 @@ void main() {
             ends[i] = v;
         }
     }
+}
 
-    color = vec4(0.0);
-    if (MODE == 5) {
-        if (!open) {
-            discard;
+// MODE_SEGMENTED, MODE_SAMPLES: the segments between consecutive
+// endpoints, each owned by the first region whose interval holds it.
+void march_segments(float h, float j, inout vec4 acc, inout float gmax) {
+    for (int i = 0; i + 1 < count; i++) {
+        float a = ends[i];
+        float b = ends[i + 1];
+        if (!(b > a)) {
+            continue;
         }
-        return;
+        float mid = 0.5 * (a + b);
+        int owner = -1;
+        for (int r = FIRST; r < REGIONS; r++) {
+            if (iv[r].x <= mid && mid <= iv[r].y) {
+                owner = r;
+                break;
+            }
+        }
+        if (owner >= 0 && march(owner, a, b, h, j, acc, gmax)) {
+            break;
+        }
     }
+}
+
+// MODE_BRANCHING: the first region whose shape holds the sample at s (the
+// context: its own interval), or -1.
+int owner_by_shape(float s) {
+    vec3 q = ray_o + s * ray_d;
+    for (int r = 0; r < REGIONS - 1; r++) {
+        if (inside(r, q, s, iv[r])) {
+            return r;
+        }
+    }
+    if (s >= iv[REGIONS - 1].x && s <= iv[REGIONS - 1].y) {
+        return REGIONS - 1;
+    }
+    return -1;
+}
+
+// MODE_MASK: the label volume's region at s (it spans the context
+// dataset's box), or -1 where that region's interval is empty.
+int owner_by_label(float s) {
+    vec3 p = ot[frame.region_info[REGIONS - 1].x] + s * dt[frame.region_info[REGIONS - 1].x];
+    uint label = textureLod(mask, p, 0.0).r;
+    int owner = label == 0u ? -1 : int(label) - 1;
+    if (owner >= 0 && iv[owner].x > iv[owner].y) {
+        owner = -1;
+    }
+    return owner;
+}
+
+// The baselines: one march over the union, region decided per sample.
+void march_union(float h, float j, inout vec4 acc, inout float gmax) {
+    Grid g = grid(ends[0], ends[count - 1], h, j);
+    for (int i = 0; i <= g.n; i++) {
+        float s = grid_sample(g, i);
+        float len = grid_cut(g, i, s);
+        if (!(len > 0.0)) {
+            continue;
+        }
+        int owner = MODE == MODE_BRANCHING ? owner_by_shape(s) : owner_by_label(s);
+        if (owner >= 0 && piece(style_of(owner), s, len, acc, gmax)) {
+            break;
+        }
+    }
+}
+
+// MODE_ROOFLINE: the segmented march's samples (for one region the same
+// grid, cells and skips as march()) with the context's dataset and
+// transfer function, summed so no fetch can be optimized away, stopping
+// after the pixel's budget (the samples MODE_SAMPLES counted, so early
+// termination stops it where it stops the raycast), each sample only a
+// fetch and a transfer-function lookup. Sums to RGB, samples to A.
+vec4 roofline(ivec2 px, float h, float j) {
+    uint idx = uint(px.y) * uint(frame.viewport.x) + uint(px.x);
+    int budget = int(planes[idx >> 2u][idx & 3u]);
+    int r = REGIONS - 1;
+    int d = frame.region_info[r].x;
+    vec2 lut = frame.region_lut[r].xy;
+    Grid g = grid(ends[0], ends[count - 1], h, j);
+    vec4 sum = vec4(0.0);
+    int marched = 0;
+    for (int i = 0; i <= g.n && marched < budget; i++) {
+        float s = grid_sample(g, i);
+        if (!(grid_cut(g, i, s) > 0.0)) {
+            continue;
+        }
+        float v = fetch(d, ot[d] + s * dt[d]);
+        sum += textureLod(luts, vec3(v * lut.x + lut.y, 0.5, float(r)), 0.0);
+        marched++;
+    }
+    return vec4(sum.r + sum.a, sum.g, sum.b, float(marched));
+}
+
+void main() {
+    ivec2 px = ivec2(gl_FragCoord.xy);
+    setup_ray();
+    gather_intervals(px);
+    color = vec4(0.0);
     if (count == 0) {
         return;
     }
     float h = frame.march.x;
     float j = frame.march.z > 0.5 ? pixel_hash(uvec2(px)) : 0.0;
+    if (MODE == MODE_ROOFLINE) {
+        color = roofline(px, h, j);
+        return;
+    }
     vec4 acc = vec4(0.0);
     float gmax = 0.0;
-    if (MODE == 0 || MODE == 3) {
-        // Segments between consecutive endpoints, each owned by the first
-        // region whose interval holds it.
-        for (int i = 0; i + 1 < count; i++) {
-            float a = ends[i];
-            float b = ends[i + 1];
-            if (!(b > a)) {
-                continue;
-            }
-            float mid = 0.5 * (a + b);
-            int owner = -1;
-            for (int r = FIRST; r < REGIONS; r++) {
-                if (iv[r].x <= mid && mid <= iv[r].y) {
-                    owner = r;
-                    break;
-                }
-            }
-            if (owner >= 0 && march(owner, a, b, h, j, acc, gmax)) {
-                break;
-            }
-        }
-    } else if (MODE == 4) {
-        // Roofline: the segmented march's samples (for one region the same
-        // grid, cells and skips as march()) with the context's dataset and
-        // transfer function, summed so no fetch can be optimized away.
-        uint idx = uint(px.y) * uint(size.x) + uint(px.x);
-        int budget = int(planes[idx >> 2u][idx & 3u]);
-        int r = REGIONS - 1;
-        int d = frame.region_info[r].x;
-        vec2 lut = frame.region_lut[r].xy;
-        float t0 = ends[0];
-        float t1 = ends[count - 1];
-        float k0 = floor(t0 / h - j + 0.5);
-        float k1 = floor(t1 / h - j + 0.5);
-        int n = int(clamp(k1 - k0, 0.0, 16777215.0));
-        vec4 sum = vec4(0.0);
-        int marched = 0;
-        for (int i = 0; i <= n && marched < budget; i++) {
-            float s = (k0 + float(i) + j) * h;
-            float lo = i == 0 ? t0 : s - 0.5 * h;
-            float hi = i == n ? t1 : s + 0.5 * h;
-            if (!(hi - lo > 0.0)) {
-                continue;
-            }
-            float v = fetch(d, ot[d] + s * dt[d]);
-            sum += textureLod(luts, vec3(v * lut.x + lut.y, 0.5, float(r)), 0.0);
-            marched++;
-        }
-        color = vec4(sum.r + sum.a, sum.g, sum.b, float(marched));
-        return;
+    if (MODE == MODE_SEGMENTED || MODE == MODE_SAMPLES) {
+        march_segments(h, j, acc, gmax);
     } else {
-        // Baselines: one march over the union, region decided per sample.
-        float t0 = ends[0];
-        float t1 = ends[count - 1];
-        float k0 = floor(t0 / h - j + 0.5);
-        float k1 = floor(t1 / h - j + 0.5);
-        int n = int(clamp(k1 - k0, 0.0, 16777215.0));
-        for (int i = 0; i <= n; i++) {
-            float s = (k0 + float(i) + j) * h;
-            float lo = i == 0 ? t0 : s - 0.5 * h;
-            float hi = i == n ? t1 : s + 0.5 * h;
-            float len = hi - lo;
-            if (!(len > 0.0)) {
-                continue;
-            }
-            int owner = -1;
-            if (MODE == 1) {
-                vec3 q = o + s * ray_d;
-                for (int r = 0; r < REGIONS - 1; r++) {
-                    if (inside(r, q, s, iv[r])) {
-                        owner = r;
-                        break;
-                    }
-                }
-                if (owner < 0 && s >= iv[REGIONS - 1].x && s <= iv[REGIONS - 1].y) {
-                    owner = REGIONS - 1;
-                }
-            } else {
-                // The label volume spans the context dataset's box.
-                vec3 p = ot[frame.region_info[REGIONS - 1].x] + s * dt[frame.region_info[REGIONS - 1].x];
-                uint label = textureLod(mask, p, 0.0).r;
-                owner = label == 0u ? -1 : int(label) - 1;
-                if (owner >= 0 && iv[owner].x > iv[owner].y) {
-                    owner = -1;
-                }
-            }
-            if (owner >= 0 && piece(style_of(owner), s, len, acc, gmax)) {
-                break;
-            }
-        }
+        march_union(h, j, acc, gmax);
     }
-    if (MODE == 3) {
+    if (MODE == MODE_SAMPLES) {
         color = vec4(float(taken), 0.0, 0.0, 1.0);
         return;
     }
-    color = MIP ? (count > 0 ? vec4(gmax, gmax, gmax, 1.0) : vec4(0.0)) : acc;
+    color = MIP ? vec4(gmax, gmax, gmax, 1.0) : acc;
 }

@@ -13,6 +13,7 @@
 //! - Errors are `thiserror` enums that name the file, the field and what was
 //!   expected; nothing in the library panics on bad input.
 
+pub mod codes;
 pub mod edit;
 pub mod files;
 pub mod gpu;

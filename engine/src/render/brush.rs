@@ -16,8 +16,9 @@ use crate::gpu::pipeline::memory_barrier;
 use crate::gpu::{check, Buffer, Context, GpuError, Image, Timestamps};
 use crate::scene::{Camera, Lens, Projection, Shape};
 
-use super::frame::view_from_patient;
+use super::frame::{shape_uniform, view_from_patient};
 use super::shaders;
+use crate::codes::{ShapeKind, BRUSH_GROUP, BRUSH_PER_INVOCATION};
 
 /// std140 layout of `Brush` in glsl/brush.comp.
 #[repr(C)]
@@ -38,10 +39,6 @@ struct BrushUniforms {
 /// of 5 shapes, slots 1..=5), with slot 0 of the shapes unused by the
 /// analytic test.
 const PIPELINES: usize = 24;
-
-/// Vertices per invocation (PER_INVOCATION in glsl/brush.comp); 64
-/// invocations per workgroup.
-const PER_INVOCATION: u32 = 32;
 
 /// One brush application.
 pub struct BrushIo<'a> {
@@ -168,21 +165,27 @@ impl BrushPass {
     }
 
     /// Pipeline slot: projection, inside test and (analytic test) shape.
-    fn slot(ortho: bool, test: InsideTest, shape: u32) -> usize {
-        let shape = if test == InsideTest::Depth { 0 } else { shape as usize };
+    fn slot(ortho: bool, test: InsideTest, shape: ShapeKind) -> usize {
+        let shape = if test == InsideTest::Depth { 0 } else { shape.code() as usize };
         ortho as usize + 2 * (test == InsideTest::Depth) as usize + 4 * shape
     }
 
-    /// The pipeline for one projection, inside test and lens shape (1 sphere
-    /// … 5 convex), built on first use: the shape is a specialization
-    /// constant, so no branch depends on a uniform alone.
-    fn pipeline(&mut self, ctx: &Context, ortho: bool, test: InsideTest, shape: u32) -> Result<vk::Pipeline, GpuError> {
+    /// The pipeline for one projection, inside test and lens shape, built
+    /// on first use: the shape is a specialization constant, so no branch
+    /// depends on a uniform alone.
+    fn pipeline(
+        &mut self,
+        ctx: &Context,
+        ortho: bool,
+        test: InsideTest,
+        shape: ShapeKind,
+    ) -> Result<vk::Pipeline, GpuError> {
         let slot = Self::slot(ortho, test, shape);
         if self.pipelines[slot] != vk::Pipeline::null() {
             return Ok(self.pipelines[slot]);
         }
         let depth = test == InsideTest::Depth;
-        let data: [u32; 3] = [ortho as u32, depth as u32, if depth { 0 } else { shape }];
+        let data: [u32; 3] = [ortho as u32, depth as u32, if depth { ShapeKind::None.code() } else { shape.code() }];
         let bytes: Vec<u8> = data.iter().flat_map(|w| w.to_ne_bytes()).collect();
         let entries: Vec<vk::SpecializationMapEntry> =
             (0..3).map(|i| vk::SpecializationMapEntry::default().constant_id(i).offset(4 * i).size(4)).collect();
@@ -244,13 +247,7 @@ impl BrushPass {
         let bound = if radius.is_finite() { (radius * (1.0 + 1e-4) + 1e-3).powi(2) } else { f64::MAX };
         let (hx, hy) = io.camera.half_extents(io.layers.desc.extent.width, io.layers.desc.extent.height);
         let m = |x: DMat4| x.as_mat4().to_cols_array_2d();
-        let (kind, shape) = match &io.lens.shape {
-            Shape::Sphere { radius } => (1, [0.0, *radius as f32, 0.0, 0.0]),
-            Shape::Box { half_size } => (2, [0.0, half_size.x as f32, half_size.y as f32, half_size.z as f32]),
-            Shape::Cylinder { radius, half_height } => (3, [0.0, *radius as f32, *half_height as f32, 0.0]),
-            Shape::Ellipsoid { semi_axes } => (4, [0.0, semi_axes.x as f32, semi_axes.y as f32, semi_axes.z as f32]),
-            Shape::Convex { .. } => (5, [0.0; 4]),
-        };
+        let (kind, shape) = shape_uniform(&io.lens.shape);
         let u = BrushUniforms {
             mesh_to_view: m(mesh_to_view),
             view_to_mesh: m(mesh_to_view.inverse()),
@@ -305,7 +302,7 @@ impl BrushPass {
             unsafe {
                 d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, pipeline);
                 d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::COMPUTE, layout, 0, &[set], &[]);
-                d.cmd_dispatch(cmd, io.vertex_count.div_ceil(64 * PER_INVOCATION).max(1), 1, 1);
+                d.cmd_dispatch(cmd, io.vertex_count.div_ceil(BRUSH_GROUP * BRUSH_PER_INVOCATION).max(1), 1, 1);
             }
             // Later frames draw the moved vertices; the host reads both buffers.
             barrier(

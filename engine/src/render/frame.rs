@@ -4,6 +4,7 @@
 
 use glam::{DMat3, DMat4, DVec3, DVec4, Mat4};
 
+use crate::codes::{RaycastMode, SelectionKind, ShapeKind};
 use crate::scene::{
     Camera, Lens, Mode, Projection, Quality, Shading, Shape, TransferFunction, LUT_SIZE, MAX_DATASETS, MAX_REGIONS,
     STEP_LIMITS,
@@ -138,12 +139,26 @@ pub struct RegionParams<'a> {
     pub lens: Option<&'a Lens>,
     /// First plane and plane count in the planes buffer (convex lenses).
     pub planes: (i32, i32),
-    /// 0: not a selection; 1: a selection, its interval [kept surface,
-    /// deformed surface] from its own layer; 2: one whose kept mesh is the
-    /// context's proxy, so the kept surface is read from the context's layer.
-    pub selection: i32,
+    /// Whether it is a selection, and where its kept surface is read.
+    pub selection: SelectionKind,
     /// A selection's edited pixels (x0, y0, x1, y1); ignored otherwise.
     pub rect: [i32; 4],
+}
+
+/// A lens shape as the shaders take it: its kind, and its sizes in y, z, w
+/// (x is left 0 for the kind).
+pub fn shape_uniform(shape: &Shape) -> (ShapeKind, [f32; 4]) {
+    match shape {
+        Shape::Sphere { radius } => (ShapeKind::Sphere, [0.0, *radius as f32, 0.0, 0.0]),
+        Shape::Box { half_size } => (ShapeKind::Box, [0.0, half_size.x as f32, half_size.y as f32, half_size.z as f32]),
+        Shape::Cylinder { radius, half_height } => {
+            (ShapeKind::Cylinder, [0.0, *radius as f32, *half_height as f32, 0.0])
+        }
+        Shape::Ellipsoid { semi_axes } => {
+            (ShapeKind::Ellipsoid, [0.0, semi_axes.x as f32, semi_axes.y as f32, semi_axes.z as f32])
+        }
+        Shape::Convex { .. } => (ShapeKind::Convex, [0.0; 4]),
+    }
 }
 
 /// Everything the raycast needs to know about one frame. The step is in
@@ -182,18 +197,13 @@ pub fn frame_uniforms(
         u.region_mip[r] = [map.scale as f32, map.offset as f32, lo as f32, (1.0 / w) as f32];
         let light = reg.shading.unwrap_or_default();
         u.region_light[r] = [light.ambient as f32, light.diffuse as f32, light.specular as f32, light.shininess as f32];
-        u.region_info[r] = [reg.dataset as i32, reg.shading.is_some() as i32, reg.selection, 0];
+        u.region_info[r] = [reg.dataset as i32, reg.shading.is_some() as i32, reg.selection.code() as i32, 0];
         u.region_rect[r] = reg.rect;
         if let Some(lens) = reg.lens {
             let local_from_view = lens.to_patient().inverse() * patient_from_view;
             u.region_view_to_local[r] = f32m(local_from_view);
-            u.region_shape[r] = match &lens.shape {
-                Shape::Sphere { radius } => [1.0, *radius as f32, 0.0, 0.0],
-                Shape::Box { half_size } => [2.0, half_size.x as f32, half_size.y as f32, half_size.z as f32],
-                Shape::Cylinder { radius, half_height } => [3.0, *radius as f32, *half_height as f32, 0.0],
-                Shape::Ellipsoid { semi_axes } => [4.0, semi_axes.x as f32, semi_axes.y as f32, semi_axes.z as f32],
-                Shape::Convex { .. } => [5.0, 0.0, 0.0, 0.0],
-            };
+            let (kind, sizes) = shape_uniform(&lens.shape);
+            u.region_shape[r] = [kind.code() as f32, sizes[1], sizes[2], sizes[3]];
             u.region_planes[r] = [reg.planes.0, reg.planes.1, 0, 0];
         }
     }
@@ -220,8 +230,9 @@ pub struct Variant {
     pub mip: bool,
     pub regions: u32,
     pub datasets: u32,
-    /// 0 segmented, 1 branching, 2 mask, 3 sample count, 4 roofline.
-    pub mode: u32,
+    /// What it computes; [`RaycastMode::Mark`] is the marking draw's own
+    /// shader (glsl/raycast_mark.frag).
+    pub mode: RaycastMode,
     /// The first region the draw considers (FIRST in glsl/raycast.frag):
     /// the regions before it, selections, are empty where it draws.
     pub first: u32,
@@ -238,7 +249,8 @@ pub struct Variant {
 pub enum Route {
     /// Every pixel of its rectangle; no stencil.
     All,
-    /// The marking draw (MODE 5): stencil 1 where a selection is open.
+    /// The marking draw ([`RaycastMode::Mark`]): stencil 1 where a
+    /// selection is open.
     Mark,
     /// Only the marked pixels.
     Marked,
@@ -246,12 +258,17 @@ pub enum Route {
     Unmarked,
 }
 
-/// The marking draw's MODE in glsl/raycast.frag.
-pub const MARK_MODE: u32 = 5;
-
 impl Variant {
     pub fn constants(&self) -> [u32; 7] {
-        [self.ortho as u32, self.shading as u32, self.mip as u32, self.regions, self.datasets, self.mode, self.first]
+        [
+            self.ortho as u32,
+            self.shading as u32,
+            self.mip as u32,
+            self.regions,
+            self.datasets,
+            self.mode.code(),
+            self.first,
+        ]
     }
 
     pub fn name(&self) -> String {
@@ -263,7 +280,14 @@ impl Variant {
             self.regions,
             if self.first > 0 { format!("from{}", self.first) } else { String::new() },
             self.datasets,
-            ["segmented", "branching", "mask", "samples", "roofline", "mark"][self.mode.min(5) as usize],
+            match self.mode {
+                RaycastMode::Segmented => "segmented",
+                RaycastMode::Branching => "branching",
+                RaycastMode::Mask => "mask",
+                RaycastMode::Samples => "samples",
+                RaycastMode::Roofline => "roofline",
+                RaycastMode::Mark => "mark",
+            },
             match self.route {
                 Route::All | Route::Mark => "",
                 Route::Marked => ".marked",
@@ -274,7 +298,13 @@ impl Variant {
 }
 
 /// The variant for a camera, quality and region set.
-pub fn variant(camera: &Camera, quality: &Quality, regions: &[RegionParams], datasets: usize, mode: u32) -> Variant {
+pub fn variant(
+    camera: &Camera,
+    quality: &Quality,
+    regions: &[RegionParams],
+    datasets: usize,
+    mode: RaycastMode,
+) -> Variant {
     Variant {
         ortho: matches!(camera.projection, Projection::Orthographic { .. }),
         shading: quality.mode == Mode::Composite && regions.iter().any(|r| r.shading.is_some()),

@@ -20,10 +20,9 @@ use crate::gpu::{check, Buffer, Context, GpuError, Image};
 
 use super::frame::PrepassPush;
 use super::shaders;
+use crate::codes::{PrepassRole, FAR_T};
 
 pub const LAYER_FORMAT: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
-/// Clear value: no surface (matches FAR_T in glsl/common.glsl).
-const FAR_T: f32 = 3.0e38;
 
 /// A proxy mesh on the GPU.
 pub struct MeshBuffers {
@@ -62,10 +61,10 @@ pub struct PrepassDraw<'a> {
     pub reflected: bool,
     /// A 2D view of this region's layer.
     pub layer_view: vk::ImageView,
-    /// 0: a region's mesh; 1: a selection's kept mesh; 2: its deformed mesh
+    /// A region's mesh, a selection's kept mesh, or its deformed mesh
     /// (drawn into the same layer as the kept one, if that is drawn,
     /// without clearing it).
-    pub role: u32,
+    pub role: PrepassRole,
     /// Vertex positions to draw instead of the mesh's own (a deformed mesh
     /// shares its kept mesh's indices).
     pub vertices: Option<vk::Buffer>,
@@ -112,11 +111,17 @@ impl PrePass {
         Ok(PrePass { layout, pipelines: [vk::Pipeline::null(); 12] })
     }
 
-    fn slot(ortho: bool, reflected: bool, role: u32) -> usize {
-        ortho as usize + 2 * reflected as usize + 4 * role.min(2) as usize
+    fn slot(ortho: bool, reflected: bool, role: PrepassRole) -> usize {
+        ortho as usize + 2 * reflected as usize + 4 * role.code() as usize
     }
 
-    fn pipeline(&mut self, ctx: &Context, ortho: bool, reflected: bool, role: u32) -> Result<vk::Pipeline, GpuError> {
+    fn pipeline(
+        &mut self,
+        ctx: &Context,
+        ortho: bool,
+        reflected: bool,
+        role: PrepassRole,
+    ) -> Result<vk::Pipeline, GpuError> {
         let slot = &mut self.pipelines[Self::slot(ortho, reflected, role)];
         if *slot == vk::Pipeline::null() {
             *slot = graphics_pipeline(
@@ -126,11 +131,15 @@ impl PrePass {
                         "prepass.{}{}{}",
                         if ortho { "ortho" } else { "perspective" },
                         if reflected { ".reflected" } else { "" },
-                        ["", ".kept", ".deformed"][role.min(2) as usize]
+                        match role {
+                            PrepassRole::Mesh => "",
+                            PrepassRole::Kept => ".kept",
+                            PrepassRole::Deformed => ".deformed",
+                        }
                     ),
                     vert: shaders::PREPASS_VERT,
                     frag: shaders::PREPASS_FRAG,
-                    frag_constants: &[ortho as u32, reflected as u32, role.min(2)],
+                    frag_constants: &[ortho as u32, reflected as u32, role.code()],
                     vert_constants: &[],
                     layout: self.layout,
                     color_format: LAYER_FORMAT,
@@ -144,7 +153,13 @@ impl PrePass {
     }
 
     /// Builds the pipeline this recording will need, before recording starts.
-    pub fn prepare(&mut self, ctx: &Context, orthographic: bool, reflected: bool, role: u32) -> Result<(), GpuError> {
+    pub fn prepare(
+        &mut self,
+        ctx: &Context,
+        orthographic: bool,
+        reflected: bool,
+        role: PrepassRole,
+    ) -> Result<(), GpuError> {
         self.pipeline(ctx, orthographic, reflected, role).map(|_| ())
     }
 

@@ -23,6 +23,7 @@ use crate::gpu::{check, Buffer, Context, GpuError, Image};
 
 use super::frame::{Route, Variant};
 use super::shaders;
+use crate::codes::RaycastMode;
 
 pub const OUTPUT_FORMAT: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
 
@@ -167,7 +168,11 @@ impl RaycastPass {
             &GraphicsDesc {
                 name: &variant.name(),
                 vert: shaders::FULLSCREEN_VERT,
-                frag: shaders::RAYCAST_FRAG,
+                frag: if variant.mode == RaycastMode::Mark {
+                    shaders::RAYCAST_MARK_FRAG
+                } else {
+                    shaders::RAYCAST_FRAG
+                },
                 frag_constants: &variant.constants(),
                 vert_constants: &[],
                 layout: self.layout,

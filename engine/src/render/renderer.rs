@@ -20,12 +20,13 @@ use crate::volume::Volume;
 use super::brush::BrushPass;
 use super::frame::{
     far_distance, frame_uniforms, prepass_push, variant, DatasetParams, FrameUniforms, PrepassPush, RegionParams,
-    Route, Variant, MARK_MODE,
+    Route, Variant,
 };
 use super::mask::build_mask;
 use super::prepass::{MeshBuffers, Partial as PartialDraw, PrePass, PrepassDraw, PrepassIo, LAYER_FORMAT};
 use super::raycast::{roofline_budget, RaycastInputs, RaycastPass, OUTPUT_FORMAT};
 use super::textures::{create_3d, create_luts, upload_volume, write_lut, VolumeTexture};
+use crate::codes::{PrepassRole, RaycastMode, SelectionKind};
 
 /// One rendered frame, read back to the host.
 pub struct Frame {
@@ -173,13 +174,13 @@ pub enum Method {
 }
 
 impl Method {
-    fn mode(self) -> u32 {
+    fn mode(self) -> RaycastMode {
         match self {
-            Method::Segmented => 0,
-            Method::Branching => 1,
-            Method::Mask { .. } => 2,
-            Method::SampleCount => 3,
-            Method::Roofline => 4,
+            Method::Segmented => RaycastMode::Segmented,
+            Method::Branching => RaycastMode::Branching,
+            Method::Mask { .. } => RaycastMode::Mask,
+            Method::SampleCount => RaycastMode::Samples,
+            Method::Roofline => RaycastMode::Roofline,
         }
     }
 }
@@ -890,9 +891,9 @@ impl Renderer {
                 lens: r.desc.lens.as_ref(),
                 planes: r.planes,
                 selection: match (&r.deformed, r.kept_shared) {
-                    (None, _) => 0,
-                    (Some(_), false) => 1,
-                    (Some(_), true) => 2,
+                    (None, _) => SelectionKind::None,
+                    (Some(_), false) => SelectionKind::Own,
+                    (Some(_), true) => SelectionKind::SharedKept,
                 },
                 rect: pushes[i].redraw.as_ref().map_or([0; 4], |d| {
                     let e = d.edited;
@@ -939,7 +940,7 @@ impl Renderer {
             return vec![(outside, vk_rect(whole))];
         }
         vec![
-            (Variant { mode: MARK_MODE, route: Route::Mark, ..full }, vk_rect(u)),
+            (Variant { mode: RaycastMode::Mark, route: Route::Mark, ..full }, vk_rect(u)),
             (Variant { route: Route::Marked, ..full }, vk_rect(u)),
             (Variant { route: Route::Unmarked, ..outside }, vk_rect(whole)),
         ]
@@ -961,7 +962,9 @@ impl Renderer {
         let mut plans = Vec::new();
         for r in &mut self.regions {
             let reflected = DMat3::from_mat4(r.desc.mesh_to_patient).determinant() < 0.0;
-            for role in if r.deformed.is_some() { 1..3 } else { 0..1 } {
+            let roles: &[PrepassRole] =
+                if r.deformed.is_some() { &[PrepassRole::Kept, PrepassRole::Deformed] } else { &[PrepassRole::Mesh] };
+            for &role in roles {
                 self.prepass.prepare(ctx, ortho, reflected, role)?;
             }
             let push = prepass_push(r.desc.mesh_to_patient, camera, width, height, far);
@@ -996,11 +999,11 @@ impl Renderer {
                     let part = |indices: &'a [u32], offset| PartialDraw { rect, indices, buffer: culled.raw, offset };
                     if !r.kept_shared {
                         let half = 4 * r.desc.mesh.indices.len() as u64;
-                        draws.push(draw(1, None, Some(part(&redraw.kept, half))));
+                        draws.push(draw(PrepassRole::Kept, None, Some(part(&redraw.kept, half))));
                     }
-                    draws.push(draw(2, Some(b.raw), Some(part(&redraw.deformed, 0))));
+                    draws.push(draw(PrepassRole::Deformed, Some(b.raw), Some(part(&redraw.deformed, 0))));
                 }
-                _ => draws.push(draw(0, None, None)),
+                _ => draws.push(draw(PrepassRole::Mesh, None, None)),
             }
         }
         draws

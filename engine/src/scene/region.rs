@@ -212,11 +212,8 @@ pub fn transparent() -> TransferFunction {
     }
 }
 
-/// Most regions in one pass, the context included (a specialization
-/// constant of the raycast picks the variant for the scene's count).
-pub const MAX_REGIONS: usize = 8;
-/// Most datasets in one scene, the context's included.
-pub const MAX_DATASETS: usize = 4;
+// The shaders size their arrays with these too.
+pub use crate::codes::{MAX_DATASETS, MAX_REGIONS};
 
 #[cfg(test)]
 mod tests {
