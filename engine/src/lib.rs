@@ -7,6 +7,9 @@
 //!   are plain data and maths, testable without a GPU, and import nothing
 //!   from `gpu` or `render`; `kinect` runs on its own thread and hands poses
 //!   over through a lock-free ring.
+//! - A number the shaders must agree on (a mode, a shape kind, a limit) is
+//!   written once, in `codes`, which `build.rs` turns into the shaders'
+//!   `codes.glsl`.
 //! - Geometry is in patient millimetres, f64 on the CPU. What reaches the GPU
 //!   is made relative to the eye first, so far-from-origin scenes keep their
 //!   f32 precision.

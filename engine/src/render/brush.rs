@@ -20,19 +20,20 @@ use super::frame::{shape_uniform, view_from_patient};
 use super::shaders;
 use crate::codes::{ShapeKind, BRUSH_GROUP, BRUSH_PER_INVOCATION};
 
-/// std140 layout of `Brush` in glsl/brush.comp.
+/// std140 layout of `Brush` in glsl/brush.comp (checked by
+/// render/block_layouts.rs).
 #[repr(C)]
 #[derive(Clone, Copy, Default)]
-struct BrushUniforms {
-    mesh_to_view: [[f32; 4]; 4],
-    view_to_mesh: [[f32; 4]; 4],
-    view_to_local: [[f32; 4]; 4],
-    local_to_view: [[f32; 4]; 4],
-    shape: [f32; 4],
-    extent: [f32; 4],
-    counts: [u32; 4],
-    layer: [f32; 4],
-    bound: [f32; 4],
+pub(super) struct BrushUniforms {
+    pub(super) mesh_to_view: [[f32; 4]; 4],
+    pub(super) view_to_mesh: [[f32; 4]; 4],
+    pub(super) view_to_local: [[f32; 4]; 4],
+    pub(super) local_to_view: [[f32; 4]; 4],
+    pub(super) shape: [f32; 4],
+    pub(super) extent: [f32; 4],
+    pub(super) counts: [u32; 4],
+    pub(super) layer: [f32; 4],
+    pub(super) bound: [f32; 4],
 }
 
 /// Pipelines: 2 projections × (the depth test, or the analytic test on one

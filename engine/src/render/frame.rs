@@ -19,7 +19,8 @@ pub struct ValueMap {
     pub offset: f64,
 }
 
-/// std140 layout of `Frame` in glsl/common.glsl.
+/// std140 layout of `Frame` in glsl/common.glsl (checked by
+/// render/block_layouts.rs).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default)]
 pub struct FrameUniforms {
@@ -50,7 +51,7 @@ impl FrameUniforms {
     }
 }
 
-/// Push constants of the pre-pass.
+/// Push constants of the pre-pass (`Push` in glsl/prepass.vert).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default)]
 pub struct PrepassPush {

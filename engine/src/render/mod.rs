@@ -1,8 +1,13 @@
 //! The passes, one file each, and the renderer that records them:
 //! pre-pass (proxy mesh → interval layers), raycast (layers → image),
 //! readback, and the brush (edit pass) with the editing on top of it.
-//! Built on `gpu`; reads `scene`, `volume`, meshes and `edit`.
+//! Built on `gpu`; reads `scene`, `volume`, meshes and `edit`. The integer
+//! codes it shares with the shaders are `crate::codes`; the structs that
+//! fill the shaders' uniform blocks are checked against the SPIR-V by
+//! `block_layouts` (a test).
 
+#[cfg(test)]
+mod block_layouts;
 pub mod brush;
 mod editing;
 pub mod frame;

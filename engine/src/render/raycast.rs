@@ -1,5 +1,6 @@
 //! Pass 2, the raycast: one fragment per pixel marches its ray through the
-//! interval the pre-pass found (glsl/raycast.frag).
+//! interval the pre-pass found (glsl/raycast.frag; an edited frame's
+//! marking draw is glsl/raycast_mark.frag).
 //!
 //! Reads: the frame uniforms, up to four dataset textures, the transfer
 //! functions (one LUT layer per region), the interval layers
