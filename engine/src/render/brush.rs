@@ -201,7 +201,7 @@ impl BrushPass {
             Ok(p) => p[0],
             Err((_, e)) => return Err(GpuError::Vk { what: "vkCreateComputePipelines", result: e }),
         };
-        let shape_name = ["any", "sphere", "box", "cylinder", "ellipsoid", "convex"][data[2] as usize];
+        let shape_name = if depth { "any".to_string() } else { format!("{shape:?}").to_lowercase() };
         let name = format!(
             "brush.{}.{}.{shape_name}",
             ["perspective", "ortho"][ortho as usize],
