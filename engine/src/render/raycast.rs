@@ -1,5 +1,6 @@
 //! Pass 2, the raycast: one fragment per pixel marches its ray through the
-//! interval the pre-pass found (glsl/raycast.frag).
+//! interval the pre-pass found (glsl/raycast.frag; an edited frame's
+//! marking draw is glsl/raycast_mark.frag).
 //!
 //! Reads: the frame uniforms, up to four dataset textures, the transfer
 //! functions (one LUT layer per region), the interval layers
@@ -23,6 +24,7 @@ use crate::gpu::{check, Buffer, Context, GpuError, Image};
 
 use super::frame::{Route, Variant};
 use super::shaders;
+use crate::codes::RaycastMode;
 
 pub const OUTPUT_FORMAT: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
 
@@ -167,7 +169,11 @@ impl RaycastPass {
             &GraphicsDesc {
                 name: &variant.name(),
                 vert: shaders::FULLSCREEN_VERT,
-                frag: shaders::RAYCAST_FRAG,
+                frag: if variant.mode == RaycastMode::Mark {
+                    shaders::RAYCAST_MARK_FRAG
+                } else {
+                    shaders::RAYCAST_FRAG
+                },
                 frag_constants: &variant.constants(),
                 vert_constants: &[],
                 layout: self.layout,
