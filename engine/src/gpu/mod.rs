@@ -2,7 +2,8 @@
 //! synchronization2), memory through gpu-allocator, buffers and images that
 //! are freed explicitly, one-shot command submission, timestamp queries, and
 //! the validation messages of a run; `present` adds window surfaces and
-//! swapchains for the kiosk.
+//! swapchains for the kiosk. Images remember their last use, and passes
+//! ask for the state they need (`sync`).
 //!
 //! It owns every Vulkan object it creates and counts them: `Context` refuses
 //! to shut down quietly with objects alive (the validation layer then names
@@ -13,9 +14,11 @@ mod error;
 pub mod pipeline;
 pub mod present;
 mod resources;
+mod sync;
 mod timestamps;
 
 pub use context::{Capabilities, Context, ContextOptions};
 pub use error::{check, GpuError};
 pub use resources::{aspect_of, Buffer, Image, ImageDesc};
+pub use sync::{ImageState, PassImages, SavedStates};
 pub use timestamps::{PassTime, Timestamps};

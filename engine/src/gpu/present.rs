@@ -20,6 +20,7 @@ use super::context::Context;
 use super::error::{check, GpuError};
 use super::pipeline::image_barrier;
 use super::resources::{Buffer, Image};
+use super::sync::ImageState;
 
 /// Frames the CPU may record ahead of the GPU.
 pub const FRAMES_IN_FLIGHT: usize = 2;
@@ -496,10 +497,8 @@ pub struct Compose<'a> {
     pub overlays: &'a [Rect],
 }
 
-/// Records the composition (see `Compose`) into a frame. The source must be
-/// in COLOR_ATTACHMENT_OPTIMAL, written at COLOR_ATTACHMENT_OUTPUT (as
-/// `Renderer::record_view` leaves it); it is left in TRANSFER_SRC_OPTIMAL
-/// behind an execution dependency on COPY, which the renderer's next frame waits for.
+/// Records the composition (see `Compose`) into a frame. The source moves
+/// from the state its last user left to a blit's source.
 pub fn compose(ctx: &Context, io: &FrameIo, c: &Compose) {
     let d = &ctx.device;
     let range = [Image::full_range(1)];
@@ -513,18 +512,9 @@ pub fn compose(ctx: &Context, io: &FrameIo, c: &Compose) {
         .dst_access_mask(vk::AccessFlags2::TRANSFER_WRITE)];
     unsafe { d.cmd_pipeline_barrier2(io.cmd, &vk::DependencyInfo::default().memory_barriers(&ww)) };
     let src = c.source;
-    image_barrier(
-        ctx,
-        io.cmd,
-        src.raw,
-        1,
-        (
-            vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT,
-            vk::AccessFlags2::COLOR_ATTACHMENT_WRITE,
-            vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
-        ),
-        (vk::PipelineStageFlags2::BLIT, vk::AccessFlags2::TRANSFER_READ, vk::ImageLayout::TRANSFER_SRC_OPTIMAL),
-    );
+    // From whatever its renderer left; the renderer's next frame asks for
+    // its own state from this one.
+    src.require(ctx, io.cmd, ImageState::BLIT_SOURCE);
     let layers = vk::ImageSubresourceLayers::default().aspect_mask(vk::ImageAspectFlags::COLOR).layer_count(1);
     let (sw, sh) = c.source_area;
     // Never past the image, whatever the caller laid out.
@@ -555,11 +545,6 @@ pub fn compose(ctx: &Context, io: &FrameIo, c: &Compose) {
             filter,
         )
     };
-    // The renderer's next frame moves the output on from a COPY-stage dependency.
-    let chain = [vk::MemoryBarrier2::default()
-        .src_stage_mask(vk::PipelineStageFlags2::BLIT)
-        .dst_stage_mask(vk::PipelineStageFlags2::COPY)];
-    unsafe { d.cmd_pipeline_barrier2(io.cmd, &vk::DependencyInfo::default().memory_barriers(&chain)) };
     // The overlays may cover part of the view: write after write again.
     unsafe { d.cmd_pipeline_barrier2(io.cmd, &vk::DependencyInfo::default().memory_barriers(&ww)) };
     let width = io.extent.width;

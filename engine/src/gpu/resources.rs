@@ -1,5 +1,6 @@
 //! Buffers and images with their memory. Each is freed explicitly through
-//! `destroy(&Context)`; the context counts the ones still alive.
+//! `destroy(&Context)`; the context counts the ones still alive. An image
+//! also carries the state of its last use (`gpu::sync`).
 
 use ash::vk;
 use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme};
@@ -7,6 +8,7 @@ use gpu_allocator::MemoryLocation;
 
 use super::context::Context;
 use super::error::{check, GpuError};
+use super::sync::{ImageState, Tracked};
 
 pub struct Buffer {
     pub raw: vk::Buffer,
@@ -118,6 +120,8 @@ pub struct Image {
     pub view: vk::ImageView,
     pub desc: ImageDesc,
     allocation: Option<Allocation>,
+    /// Its last use in recording order (see `gpu::sync`).
+    pub(super) state: Tracked,
 }
 
 impl Image {
@@ -170,7 +174,7 @@ impl Image {
         ctx.name(raw, name);
         ctx.name(view, &format!("{name}.view"));
         ctx.track(1);
-        Ok(Image { raw, view, desc, allocation: Some(allocation) })
+        Ok(Image { raw, view, desc, allocation: Some(allocation), state: Tracked::new(ImageState::UNDEFINED) })
     }
 
     pub fn full_range(layers: u32) -> vk::ImageSubresourceRange {

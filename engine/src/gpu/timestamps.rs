@@ -1,4 +1,8 @@
 //! GPU timestamp queries around passes, read back as per-pass durations.
+//! Recording takes `&self` (the labels sit in a cell), so a recording that
+//! borrows the renderer's resources can be timed by it.
+
+use std::cell::RefCell;
 
 use ash::vk;
 
@@ -16,7 +20,7 @@ pub struct PassTime {
 pub struct Timestamps {
     pool: vk::QueryPool,
     capacity: u32,
-    labels: Vec<&'static str>,
+    labels: RefCell<Vec<&'static str>>,
     enabled: bool,
 }
 
@@ -26,38 +30,41 @@ impl Timestamps {
         let info = vk::QueryPoolCreateInfo::default().query_type(vk::QueryType::TIMESTAMP).query_count(capacity);
         let pool = check("vkCreateQueryPool", unsafe { ctx.device.create_query_pool(&info, None) })?;
         ctx.name(pool, name);
-        Ok(Timestamps { pool, capacity, labels: Vec::new(), enabled: ctx.caps.timestamps })
+        Ok(Timestamps { pool, capacity, labels: RefCell::default(), enabled: ctx.caps.timestamps })
     }
 
     /// Starts a new frame's recording.
-    pub fn reset(&mut self, ctx: &Context, cmd: vk::CommandBuffer) {
-        self.labels.clear();
+    pub fn reset(&self, ctx: &Context, cmd: vk::CommandBuffer) {
+        self.labels.borrow_mut().clear();
         unsafe { ctx.device.cmd_reset_query_pool(cmd, self.pool, 0, self.capacity) };
     }
 
-    pub fn begin(&mut self, ctx: &Context, cmd: vk::CommandBuffer, pass: &'static str) {
-        let i = self.labels.len() as u32 * 2;
+    pub fn begin(&self, ctx: &Context, cmd: vk::CommandBuffer, pass: &'static str) {
+        let mut labels = self.labels.borrow_mut();
+        let i = labels.len() as u32 * 2;
         if !self.enabled || i + 1 >= self.capacity {
             return;
         }
-        self.labels.push(pass);
+        labels.push(pass);
         unsafe { ctx.device.cmd_write_timestamp2(cmd, vk::PipelineStageFlags2::TOP_OF_PIPE, self.pool, i) };
     }
 
-    pub fn end(&mut self, ctx: &Context, cmd: vk::CommandBuffer) {
-        if !self.enabled || self.labels.is_empty() {
+    pub fn end(&self, ctx: &Context, cmd: vk::CommandBuffer) {
+        let labels = self.labels.borrow();
+        if !self.enabled || labels.is_empty() {
             return;
         }
-        let i = self.labels.len() as u32 * 2 - 1;
+        let i = labels.len() as u32 * 2 - 1;
         unsafe { ctx.device.cmd_write_timestamp2(cmd, vk::PipelineStageFlags2::BOTTOM_OF_PIPE, self.pool, i) };
     }
 
     /// Reads the durations of the frame just waited for.
     pub fn read(&self, ctx: &Context) -> Result<Vec<PassTime>, GpuError> {
-        if self.labels.is_empty() {
+        let labels = self.labels.borrow();
+        if labels.is_empty() {
             return Ok(Vec::new());
         }
-        let mut data = vec![0u64; self.labels.len() * 2];
+        let mut data = vec![0u64; labels.len() * 2];
         check("vkGetQueryPoolResults", unsafe {
             ctx.device.get_query_pool_results(
                 self.pool,
@@ -67,8 +74,7 @@ impl Timestamps {
             )
         })?;
         let period = ctx.caps.timestamp_period_ns;
-        Ok(self
-            .labels
+        Ok(labels
             .iter()
             .enumerate()
             .map(|(i, &pass)| {

@@ -13,7 +13,7 @@ use gpu_allocator::MemoryLocation;
 
 pub use crate::edit::InsideTest;
 use crate::gpu::pipeline::memory_barrier;
-use crate::gpu::{check, Buffer, Context, GpuError, Image, Timestamps};
+use crate::gpu::{check, Buffer, Context, GpuError, Image, ImageState, PassImages, Timestamps};
 use crate::scene::{Camera, Lens, Projection, Shape};
 
 use super::frame::view_from_patient;
@@ -53,6 +53,13 @@ pub struct BrushIo<'a> {
     pub test: InsideTest,
     pub layers: &'a Image,
     pub lens_layer: u32,
+}
+
+impl BrushIo<'_> {
+    /// The images the brush uses: the depth test samples the lens's layer.
+    pub fn images(&self) -> PassImages<'_> {
+        PassImages::new("brush").read(self.layers, ImageState::COMPUTE_SAMPLED)
+    }
 }
 
 pub struct BrushPass {
@@ -291,11 +298,14 @@ impl BrushPass {
         ];
         unsafe { ctx.device.update_descriptor_sets(&writes, &[]) };
         let (set, layout, undo_raw) = (self.set, self.layout, undo.raw);
-        let timestamps = &mut self.timestamps;
-        ctx.submit_and_wait("brush", |cmd| {
+        let timestamps = &self.timestamps;
+        let images = io.images();
+        ctx.submit_tracked("brush", &[io.layers], |cmd| {
             let d = &ctx.device;
             timestamps.reset(ctx, cmd);
             timestamps.begin(ctx, cmd, "edit");
+            images.require(ctx, cmd);
+            images.check_sampled(&[(io.layers.raw, vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)]);
             let barrier = |src, dst| memory_barrier(ctx, cmd, src, dst);
             // The last frame's pre-pass read the positions as vertices.
             barrier(

@@ -17,4 +17,4 @@ pub mod textures;
 pub use brush::InsideTest;
 pub use editing::{EditError, StrokeReport};
 pub use proxy::{hull_for, proxy_mesh, region_descs, scene_datasets, LENS_TESSELLATION};
-pub use renderer::{write_png_rgb8, Deformable, Frame, Method, RegionDesc, RegionMemory, Renderer};
+pub use renderer::{write_png_rgb8, Deformable, Frame, Method, RecordedView, RegionDesc, RegionMemory, Renderer};

@@ -8,15 +8,15 @@
 //! and the rest keeps what earlier frames drew (`edit::Footprint` decides).
 //!
 //! Reads: each mesh's vertex and index buffers, its push constants.
-//! Writes: the layers of `layers` it draws, contents kept elsewhere; the
-//! layers start and end in SHADER_READ_ONLY_OPTIMAL, for the raycast's
-//! fragments and the brush's compute; the partial draws' index buffers,
-//! written in the command stream.
+//! Writes: the layers of `layers` it draws, contents kept elsewhere (it
+//! asks for them as colour attachments, from whatever state their last
+//! user left; whoever samples them next asks for that); the partial
+//! draws' index buffers, written in the command stream.
 
 use ash::vk;
 
-use crate::gpu::pipeline::{graphics_pipeline, image_barrier, memory_barrier, set_viewport, Blend, GraphicsDesc};
-use crate::gpu::{check, Buffer, Context, GpuError, Image};
+use crate::gpu::pipeline::{graphics_pipeline, memory_barrier, set_viewport, Blend, GraphicsDesc};
+use crate::gpu::{check, Buffer, Context, GpuError, Image, ImageState, PassImages};
 
 use super::frame::PrepassPush;
 use super::shaders;
@@ -95,6 +95,14 @@ pub struct PrepassIo<'a> {
     pub area: vk::Extent2D,
 }
 
+impl PrepassIo<'_> {
+    /// The images the pre-pass uses: it blends into the layers it draws
+    /// and keeps the others.
+    pub fn images(&self) -> PassImages<'_> {
+        PassImages::new("prepass").write(self.layers, ImageState::COLOR_READ_WRITE)
+    }
+}
+
 pub struct PrePass {
     layout: vk::PipelineLayout,
     /// Indexed by `orthographic + 2 * reflected + 4 * role`, built on first use.
@@ -151,33 +159,10 @@ impl PrePass {
     pub fn record(&self, ctx: &Context, cmd: vk::CommandBuffer, io: &PrepassIo) {
         let d = &ctx.device;
         let e = io.area;
-        // The previous frame's raycast, a brush or a readback read the
-        // layers; their contents stay (a partial draw keeps the rest).
-        image_barrier(
-            ctx,
-            cmd,
-            io.layers.raw,
-            io.layers.desc.layers,
-            (
-                vk::PipelineStageFlags2::FRAGMENT_SHADER
-                    | vk::PipelineStageFlags2::COMPUTE_SHADER
-                    | vk::PipelineStageFlags2::COPY,
-                vk::AccessFlags2::NONE,
-                vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-            ),
-            (
-                vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT,
-                vk::AccessFlags2::COLOR_ATTACHMENT_WRITE | vk::AccessFlags2::COLOR_ATTACHMENT_READ,
-                vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
-            ),
-        );
+        // Whoever used the layers last, their contents stay (a partial
+        // draw keeps the rest).
+        io.images().require(ctx, cmd);
         self.upload_partial_indices(ctx, cmd, io.draws);
-        // What a draw leaves: the layer it wrote, as an attachment.
-        let drawn = (
-            vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT,
-            vk::AccessFlags2::COLOR_ATTACHMENT_WRITE,
-            vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
-        );
         let mut previous: Option<vk::ImageView> = None;
         for draw in io.draws {
             // A layer's first draw clears it; a later one (a selection's
@@ -186,18 +171,7 @@ impl PrePass {
             previous = Some(draw.layer_view);
             if !first {
                 // The deformed mesh blends into what the kept mesh just wrote.
-                image_barrier(
-                    ctx,
-                    cmd,
-                    io.layers.raw,
-                    io.layers.desc.layers,
-                    drawn,
-                    (
-                        vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT,
-                        vk::AccessFlags2::COLOR_ATTACHMENT_WRITE | vk::AccessFlags2::COLOR_ATTACHMENT_READ,
-                        vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
-                    ),
-                );
+                io.layers.require(ctx, cmd, ImageState::COLOR_READ_WRITE);
             }
             let attachments = [vk::RenderingAttachmentInfo::default()
                 .image_view(draw.layer_view)
@@ -232,19 +206,6 @@ impl PrePass {
                 d.cmd_end_rendering(cmd);
             }
         }
-        // Sampled next: by the raycast, or by the brush's depth test.
-        image_barrier(
-            ctx,
-            cmd,
-            io.layers.raw,
-            io.layers.desc.layers,
-            drawn,
-            (
-                vk::PipelineStageFlags2::FRAGMENT_SHADER | vk::PipelineStageFlags2::COMPUTE_SHADER,
-                vk::AccessFlags2::SHADER_SAMPLED_READ,
-                vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-            ),
-        );
     }
 
     /// Writes the partial draws' index lists into their buffers, after the

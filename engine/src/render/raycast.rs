@@ -3,23 +3,25 @@
 //!
 //! Reads: the frame uniforms, up to four dataset textures, the transfer
 //! functions (one LUT layer per region), the interval layers
-//! (SHADER_READ_ONLY), and for the baselines a label volume or the convex
-//! lenses' planes (for the roofline: each pixel's sample budget). Writes:
-//! `output` (RGBA32F, premultiplied colour and opacity; the sample-count
-//! variant writes its samples to R, the roofline the sums of its lookups
-//! to RGB and its samples to A), left in COLOR_ATTACHMENT_OPTIMAL. Shader
+//! (sampled), and for the baselines a label volume or the convex lenses'
+//! planes (for the roofline: each pixel's sample budget). Writes: `output`
+//! (RGBA32F, premultiplied colour and opacity; the sample-count variant
+//! writes its samples to R, the roofline the sums of its lookups to RGB and
+//! its samples to A), as a colour attachment. [`RaycastIo::images`] names
+//! the state it needs each image in; whoever reads the output asks for its
+//! own. Shader
 //! variants (projection, shading, MIP, region and dataset counts, method)
 //! are specialization constants, so gradients cost nothing unless shading
 //! is on and a one-region scene runs the one-region code. An edited
 //! frame's draws are routed by a stencil (see [`Route`]): the stencil is
 //! cleared, used and dropped inside the pass.
 
+use std::cell::Cell;
+
 use ash::vk;
 
-use crate::gpu::pipeline::{
-    graphics_pipeline, image_barrier, image_range_barrier, set_viewport, Blend, GraphicsDesc, Stencil,
-};
-use crate::gpu::{check, Buffer, Context, GpuError, Image};
+use crate::gpu::pipeline::{graphics_pipeline, set_viewport, Blend, GraphicsDesc, Stencil};
+use crate::gpu::{check, Buffer, Context, GpuError, Image, ImageState, PassImages};
 
 use super::frame::{Route, Variant};
 use super::shaders;
@@ -44,6 +46,47 @@ pub struct RaycastInputs<'a> {
     pub planes: &'a Buffer,
 }
 
+impl RaycastInputs<'_> {
+    /// The images the raycast samples.
+    fn sampled(&self) -> impl Iterator<Item = &Image> {
+        self.volumes.into_iter().chain([self.luts, self.layers, self.mask])
+    }
+}
+
+/// One raycast recording: what it samples (as bound), the draws (each
+/// piece's variant over its rectangle; the pieces tile the area), and what
+/// it writes. Routed pieces need `stencil` (at least `area` large, of the
+/// device's stencil format).
+pub struct RaycastIo<'a> {
+    pub inputs: &'a RaycastInputs<'a>,
+    pub pieces: &'a [(Variant, vk::Rect2D)],
+    pub output: &'a Image,
+    pub stencil: Option<&'a Image>,
+    /// The pixels drawn: the top-left part of `output`.
+    pub area: vk::Extent2D,
+}
+
+impl RaycastIo<'_> {
+    fn routed(&self) -> bool {
+        self.pieces.iter().any(|(v, _)| v.route != Route::All)
+    }
+
+    /// The images the raycast uses: it samples its inputs, overwrites the
+    /// output (every pixel of `area`; the rest is not kept) and, routed,
+    /// the stencil, which it clears, uses and drops.
+    pub fn images(&self) -> PassImages<'_> {
+        let mut images = PassImages::new("raycast");
+        for image in self.inputs.sampled() {
+            images = images.read(image, ImageState::FRAGMENT_SAMPLED);
+        }
+        images = images.overwrite(self.output, ImageState::COLOR_WRITE);
+        match self.stencil {
+            Some(s) if self.routed() => images.overwrite(s, ImageState::DEPTH_STENCIL),
+            _ => images,
+        }
+    }
+}
+
 pub struct RaycastPass {
     set_layout: vk::DescriptorSetLayout,
     layout: vk::PipelineLayout,
@@ -52,7 +95,13 @@ pub struct RaycastPass {
     linear: vk::Sampler,
     nearest: vk::Sampler,
     pipelines: Vec<(Variant, vk::Pipeline)>,
+    /// The images the descriptor set samples and the layout it names for
+    /// each, for the debug check that a recording declares them.
+    sampled: Cell<[(vk::Image, vk::ImageLayout); SAMPLED]>,
 }
+
+/// Images the descriptor set samples: four datasets, the LUTs, the layers, the mask.
+const SAMPLED: usize = 7;
 
 fn sampler(ctx: &Context, name: &str, filter: vk::Filter) -> Result<vk::Sampler, GpuError> {
     let info = vk::SamplerCreateInfo::default()
@@ -111,17 +160,26 @@ impl RaycastPass {
         ctx.name(set, "raycast.set");
         let linear = sampler(ctx, "raycast.sampler.linear", vk::Filter::LINEAR)?;
         let nearest = sampler(ctx, "raycast.sampler.nearest", vk::Filter::NEAREST)?;
-        Ok(RaycastPass { set_layout, layout, pool, set, linear, nearest, pipelines: Vec::new() })
+        Ok(RaycastPass {
+            set_layout,
+            layout,
+            pool,
+            set,
+            linear,
+            nearest,
+            pipelines: Vec::new(),
+            sampled: Cell::new([Default::default(); SAMPLED]),
+        })
     }
 
     /// Points the descriptor set at the inputs. Only between frames.
     pub fn bind(&self, ctx: &Context, inputs: &RaycastInputs) {
+        let layout = vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL;
+        let mut sampled = inputs.sampled();
+        self.sampled.set(std::array::from_fn(|_| (sampled.next().map_or(vk::Image::null(), |i| i.raw), layout)));
         let ubo = [vk::DescriptorBufferInfo::default().buffer(inputs.uniforms.raw).range(vk::WHOLE_SIZE)];
         let img = |view: vk::ImageView, sampler: vk::Sampler| {
-            [vk::DescriptorImageInfo::default()
-                .image_view(view)
-                .sampler(sampler)
-                .image_layout(vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)]
+            [vk::DescriptorImageInfo::default().image_view(view).sampler(sampler).image_layout(layout)]
         };
         let vols = inputs.volumes.map(|v| img(v.view, self.linear));
         let luts = img(inputs.luts.view, self.linear);
@@ -181,59 +239,22 @@ impl RaycastPass {
         Ok(())
     }
 
-    /// Records the march: each piece's variant over its rectangle (the
-    /// pieces tile the area), sampling this frame's pre-pass result, which
-    /// the pre-pass left in SHADER_READ_ONLY_OPTIMAL. Only the top-left
-    /// `area` of `output` is drawn. Routed pieces need `stencil` (at least
-    /// `area` large, of the device's stencil format).
-    pub fn record(
-        &self,
-        ctx: &Context,
-        cmd: vk::CommandBuffer,
-        pieces: &[(Variant, vk::Rect2D)],
-        output: &Image,
-        stencil: Option<&Image>,
-        area: vk::Extent2D,
-    ) {
+    /// Records the march (see [`RaycastIo`]).
+    pub fn record(&self, ctx: &Context, cmd: vk::CommandBuffer, io: &RaycastIo) {
         let d = &ctx.device;
-        let pipelines: Vec<(vk::Pipeline, vk::Rect2D)> = pieces
+        let pipelines: Vec<(vk::Pipeline, vk::Rect2D)> = io
+            .pieces
             .iter()
             .filter_map(|(variant, rect)| self.pipelines.iter().find(|(v, _)| v == variant).map(|&(_, p)| (p, *rect)))
             .collect();
-        let routed = pieces.iter().any(|(v, _)| v.route != Route::All);
-        if pipelines.len() != pieces.len() || (routed && stencil.is_none()) {
+        let routed = io.routed();
+        if pipelines.len() != io.pieces.len() || (routed && io.stencil.is_none()) {
             return;
         };
-        let stencil = stencil.filter(|_| routed);
-        // The previous frame's readback copied from the output.
-        image_barrier(
-            ctx,
-            cmd,
-            output.raw,
-            1,
-            (vk::PipelineStageFlags2::COPY, vk::AccessFlags2::NONE, vk::ImageLayout::UNDEFINED),
-            (
-                vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT,
-                vk::AccessFlags2::COLOR_ATTACHMENT_WRITE,
-                vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
-            ),
-        );
-        let tests = vk::PipelineStageFlags2::EARLY_FRAGMENT_TESTS | vk::PipelineStageFlags2::LATE_FRAGMENT_TESTS;
-        let stencil_attachment = stencil.map(|s| {
-            // The previous frame's tests are done with it; its contents go.
-            let range = Image::full_range(1).aspect_mask(crate::gpu::aspect_of(s.desc.format));
-            image_range_barrier(
-                ctx,
-                cmd,
-                s.raw,
-                range,
-                (tests, vk::AccessFlags2::NONE, vk::ImageLayout::UNDEFINED),
-                (
-                    tests,
-                    vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_READ | vk::AccessFlags2::DEPTH_STENCIL_ATTACHMENT_WRITE,
-                    vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL,
-                ),
-            );
+        let images = io.images();
+        images.require(ctx, cmd);
+        images.check_sampled(&self.sampled.get());
+        let stencil_attachment = io.stencil.filter(|_| routed).map(|s| {
             vk::RenderingAttachmentInfo::default()
                 .image_view(s.view)
                 .image_layout(vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL)
@@ -241,7 +262,7 @@ impl RaycastPass {
                 .store_op(vk::AttachmentStoreOp::DONT_CARE)
                 .clear_value(vk::ClearValue { depth_stencil: vk::ClearDepthStencilValue { depth: 0.0, stencil: 0 } })
         });
-        let e = area;
+        let (output, e) = (io.output, io.area);
         let attachments = [vk::RenderingAttachmentInfo::default()
             .image_view(output.view)
             .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)

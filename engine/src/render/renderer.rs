@@ -8,8 +8,7 @@ use std::time::Instant;
 use ash::vk;
 use gpu_allocator::MemoryLocation;
 
-use crate::gpu::pipeline::image_barrier;
-use crate::gpu::{check, Buffer, Context, GpuError, Image, ImageDesc, PassTime, Timestamps};
+use crate::gpu::{check, Buffer, Context, GpuError, Image, ImageDesc, ImageState, PassTime, SavedStates, Timestamps};
 use glam::{DMat3, DMat4, DVec3};
 
 use crate::edit::{EditMode, Footprint, Rect, Redraw, View};
@@ -24,7 +23,7 @@ use super::frame::{
 };
 use super::mask::build_mask;
 use super::prepass::{MeshBuffers, Partial as PartialDraw, PrePass, PrepassDraw, PrepassIo, LAYER_FORMAT};
-use super::raycast::{roofline_budget, RaycastInputs, RaycastPass, OUTPUT_FORMAT};
+use super::raycast::{roofline_budget, RaycastInputs, RaycastIo, RaycastPass, OUTPUT_FORMAT};
 use super::textures::{create_3d, create_luts, upload_volume, write_lut, VolumeTexture};
 
 /// One rendered frame, read back to the host.
@@ -79,18 +78,11 @@ pub fn write_png_rgb8(path: &Path, width: u32, height: u32, rgb: &[u8]) -> std::
     })
 }
 
-/// Copies every layer of `image` (coming from the stage, access and layout
-/// `from`) into `buffer` and makes the copy visible to the host.
-fn record_copy_to_host(
-    ctx: &Context,
-    cmd: vk::CommandBuffer,
-    image: &Image,
-    from: (vk::PipelineStageFlags2, vk::AccessFlags2, vk::ImageLayout),
-    buffer: &Buffer,
-) {
+/// Copies every layer of `image` (from whatever state its last user left)
+/// into `buffer` and makes the copy visible to the host.
+fn record_copy_to_host(ctx: &Context, cmd: vk::CommandBuffer, image: &Image, buffer: &Buffer) {
     let layers = image.desc.layers;
-    let to = (vk::PipelineStageFlags2::COPY, vk::AccessFlags2::TRANSFER_READ, vk::ImageLayout::TRANSFER_SRC_OPTIMAL);
-    image_barrier(ctx, cmd, image.raw, layers, from, to);
+    image.require(ctx, cmd, ImageState::COPY_SOURCE);
     let region = vk::BufferImageCopy::default()
         .image_subresource(
             vk::ImageSubresourceLayers::default().aspect_mask(vk::ImageAspectFlags::COLOR).layer_count(layers),
@@ -151,6 +143,13 @@ struct RegionDraw {
     push: PrepassPush,
     reflected: bool,
     redraw: Option<Redraw>,
+}
+
+/// A view [`Renderer::record_view`] recorded, until the caller says
+/// whether it submitted it ([`Renderer::view_submitted`]).
+#[must_use = "tell the renderer whether the recording was submitted"]
+pub struct RecordedView {
+    saved: SavedStates,
 }
 
 /// How the raycast decides which region owns each part of the ray.
@@ -627,45 +626,33 @@ impl Renderer {
             height,
         };
         r.bind(ctx);
-        // The layers are sampled (by a stroke's brush) before any frame has
-        // drawn them: give them their sampled layout now.
-        let layers = &r.layers;
-        let ready = ctx.submit_and_wait("layers.init", |cmd| {
-            image_barrier(
-                ctx,
-                cmd,
-                layers.raw,
-                layers.desc.layers,
-                (vk::PipelineStageFlags2::NONE, vk::AccessFlags2::NONE, vk::ImageLayout::UNDEFINED),
-                (
-                    vk::PipelineStageFlags2::FRAGMENT_SHADER | vk::PipelineStageFlags2::COMPUTE_SHADER,
-                    vk::AccessFlags2::SHADER_SAMPLED_READ,
-                    vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-                ),
-            );
-        });
-        match ready {
-            Ok(()) => Ok(r),
-            Err(e) => {
-                r.destroy(ctx);
-                Err(e)
-            }
+        Ok(r)
+    }
+
+    /// What the raycast samples (unused dataset slots: the placeholder).
+    fn raycast_inputs(&self) -> RaycastInputs<'_> {
+        let vol = |i: usize| self.datasets.get(i).map(|d| &d.1.image).unwrap_or(&self.placeholder);
+        RaycastInputs {
+            uniforms: &self.uniforms,
+            volumes: [vol(0), vol(1), vol(2), vol(3)],
+            luts: &self.luts,
+            layers: &self.layers,
+            mask: &self.mask,
+            planes: &self.planes,
         }
     }
 
     fn bind(&self, ctx: &Context) {
-        let vol = |i: usize| self.datasets.get(i).map(|d| &d.1.image).unwrap_or(&self.placeholder);
-        self.raycast.bind(
-            ctx,
-            &RaycastInputs {
-                uniforms: &self.uniforms,
-                volumes: [vol(0), vol(1), vol(2), vol(3)],
-                luts: &self.luts,
-                layers: &self.layers,
-                mask: &self.mask,
-                planes: &self.planes,
-            },
-        );
+        self.raycast.bind(ctx, &self.raycast_inputs());
+    }
+
+    /// Every image the renderer holds, whose recorded states a failed
+    /// submit puts back.
+    fn images(&self) -> Vec<&Image> {
+        let mut images: Vec<&Image> = self.datasets.iter().map(|(_, t)| &t.image).collect();
+        images.extend([&self.placeholder, &self.luts, &self.layers, &self.output, &self.mask]);
+        images.extend(self.stencil.as_ref());
+        images
     }
 
     pub fn size(&self) -> (u32, u32) {
@@ -751,23 +738,21 @@ impl Renderer {
         self.uniforms.write(0, plan.uniforms.as_bytes())?;
         let draws = Self::draws(&self.regions, &plan.pushes);
         let (pieces, ortho, area) = (&plan.pieces, plan.variant.ortho, vk::Extent2D { width: w, height: h });
-        let (timestamps, prepass, raycast) = (&mut self.timestamps, &self.prepass, &self.raycast);
-        let (layers, output, readback, stencil) = (&self.layers, &self.output, &self.readback, self.stencil.as_ref());
-        ctx.submit_and_wait("frame", |cmd| {
+        let inputs = self.raycast_inputs();
+        let raycast_io =
+            RaycastIo { inputs: &inputs, pieces, output: &self.output, stencil: self.stencil.as_ref(), area };
+        let (timestamps, prepass, raycast) = (&self.timestamps, &self.prepass, &self.raycast);
+        let (layers, readback) = (&self.layers, &self.readback);
+        ctx.submit_tracked("frame", &self.images(), |cmd| {
             timestamps.reset(ctx, cmd);
             timestamps.begin(ctx, cmd, "prepass");
             prepass.record(ctx, cmd, &PrepassIo { draws: &draws, orthographic: ortho, layers, area });
             timestamps.end(ctx, cmd);
             timestamps.begin(ctx, cmd, "raycast");
-            raycast.record(ctx, cmd, pieces, output, stencil, area);
+            raycast.record(ctx, cmd, &raycast_io);
             timestamps.end(ctx, cmd);
             timestamps.begin(ctx, cmd, "readback");
-            let from = (
-                vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT,
-                vk::AccessFlags2::COLOR_ATTACHMENT_WRITE,
-                vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
-            );
-            record_copy_to_host(ctx, cmd, output, from, readback);
+            record_copy_to_host(ctx, cmd, raycast_io.output, readback);
             timestamps.end(ctx, cmd);
         })?;
         let times = self.timestamps.read(ctx)?;
@@ -777,14 +762,12 @@ impl Renderer {
     }
 
     /// Records pre-pass and raycast into `cmd`, for a display that submits
-    /// and presents itself (the kiosk; if the recording is never submitted,
-    /// call [`Renderer::invalidate_layers`]): only the top-left `width`×`height`
-    /// pixels of the output are drawn (at most the renderer's size), and the
-    /// uniforms are written in the command stream, so frames still in
-    /// flight keep theirs. Leaves `output()` in COLOR_ATTACHMENT_OPTIMAL,
-    /// written at COLOR_ATTACHMENT_OUTPUT; whoever reads it next must wait
-    /// for that, and put an execution dependency on COPY (the stage the next
-    /// frame's first barrier waits for) after its own reads.
+    /// and presents itself (the kiosk), which then hands the returned
+    /// [`RecordedView`] to [`Renderer::view_submitted`]: only the top-left
+    /// `width`×`height` pixels of the output are drawn (at most the
+    /// renderer's size), and the uniforms are written in the command
+    /// stream, so frames still in flight keep theirs. Whoever reads
+    /// `output()` next asks for the state it needs (`gpu::Image::require`).
     pub fn record_view(
         &mut self,
         ctx: &Context,
@@ -792,9 +775,23 @@ impl Renderer {
         camera: &Camera,
         quality: &Quality,
         size: (u32, u32),
-    ) -> Result<(), GpuError> {
+    ) -> Result<RecordedView, GpuError> {
+        let saved = SavedStates::of(&self.images());
         let recorded = self.record_frame(ctx, cmd, camera, quality, size);
-        self.or_invalidate(recorded)
+        if recorded.is_err() {
+            saved.restore(&self.images());
+        }
+        self.or_invalidate(recorded).map(|()| RecordedView { saved })
+    }
+
+    /// Whether the command buffer `record_view` recorded into was
+    /// submitted: if not, the images' recorded states go back to what they
+    /// were before it, and the selections' layers are not taken as drawn.
+    pub fn view_submitted(&mut self, view: RecordedView, submitted: bool) {
+        if !submitted {
+            view.saved.restore(&self.images());
+            self.invalidate_layers();
+        }
     }
 
     fn record_frame(
@@ -835,7 +832,15 @@ impl Renderer {
         uniform_barrier(write, read);
         let ortho = plan.variant.ortho;
         self.prepass.record(ctx, cmd, &PrepassIo { draws: &draws, orthographic: ortho, layers: &self.layers, area });
-        self.raycast.record(ctx, cmd, &plan.pieces, &self.output, self.stencil.as_ref(), area);
+        let inputs = self.raycast_inputs();
+        let io = RaycastIo {
+            inputs: &inputs,
+            pieces: &plan.pieces,
+            output: &self.output,
+            stencil: self.stencil.as_ref(),
+            area,
+        };
+        self.raycast.record(ctx, cmd, &io);
         Ok(())
     }
 
@@ -1020,8 +1025,8 @@ impl Renderer {
         let pushes = self.plan_prepass(ctx, camera, ortho, w, h)?;
         let draws = Self::draws(&self.regions, &pushes);
         let area = vk::Extent2D { width: w, height: h };
-        let (timestamps, prepass, layers) = (&mut self.timestamps, &self.prepass, &self.layers);
-        ctx.submit_and_wait("prepass_only", |cmd| {
+        let (timestamps, prepass, layers) = (&self.timestamps, &self.prepass, &self.layers);
+        ctx.submit_tracked("prepass_only", &[layers], |cmd| {
             timestamps.reset(ctx, cmd);
             timestamps.begin(ctx, cmd, "prepass");
             prepass.record(ctx, cmd, &PrepassIo { draws: &draws, orthographic: ortho, layers, area });
@@ -1044,23 +1049,7 @@ impl Renderer {
             MemoryLocation::GpuToCpu,
         )?;
         let layers = &self.layers;
-        let result = ctx.submit_and_wait("read_intervals", |cmd| {
-            let from = (
-                vk::PipelineStageFlags2::FRAGMENT_SHADER,
-                vk::AccessFlags2::SHADER_SAMPLED_READ,
-                vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-            );
-            record_copy_to_host(ctx, cmd, layers, from, &buf);
-            // Back to where the brush's descriptor expects the layers.
-            image_barrier(
-                ctx,
-                cmd,
-                layers.raw,
-                layers.desc.layers,
-                (vk::PipelineStageFlags2::COPY, vk::AccessFlags2::TRANSFER_READ, vk::ImageLayout::TRANSFER_SRC_OPTIMAL),
-                from,
-            );
-        });
+        let result = ctx.submit_tracked("read_intervals", &[layers], |cmd| record_copy_to_host(ctx, cmd, layers, &buf));
         let pixels = result.and_then(|_| {
             buf.mapped().map(decode_rgba32f).ok_or_else(|| GpuError::Unsupported("readback is not mapped".into()))
         });

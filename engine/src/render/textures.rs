@@ -4,8 +4,7 @@
 
 use ash::vk;
 
-use crate::gpu::pipeline::image_barrier;
-use crate::gpu::{Buffer, Context, GpuError, Image, ImageDesc};
+use crate::gpu::{Buffer, Context, GpuError, Image, ImageDesc, ImageState};
 use crate::scene::{TransferFunction, LUT_SIZE};
 use crate::volume::{Volume, Voxels};
 
@@ -87,23 +86,14 @@ pub fn upload_layers(
 ) -> Result<(), GpuError> {
     let staging = Buffer::with_data(ctx, &format!("{name}.staging"), bytes, vk::BufferUsageFlags::TRANSFER_SRC)?;
     let e = image.desc.extent;
-    let layers = image.desc.layers;
-    let keep = first > 0 || count < layers;
-    let result = ctx.submit_and_wait(name, |cmd| {
-        image_barrier(
-            ctx,
-            cmd,
-            image.raw,
-            layers,
-            // Waits on earlier sampling, so re-uploading a table in use is safe;
-            // a partial upload keeps the other layers.
-            (
-                vk::PipelineStageFlags2::FRAGMENT_SHADER,
-                vk::AccessFlags2::NONE,
-                if keep { vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL } else { vk::ImageLayout::UNDEFINED },
-            ),
-            (vk::PipelineStageFlags2::COPY, vk::AccessFlags2::TRANSFER_WRITE, vk::ImageLayout::TRANSFER_DST_OPTIMAL),
-        );
+    let keep = first > 0 || count < image.desc.layers;
+    let result = ctx.submit_tracked(name, &[image], |cmd| {
+        // A partial upload keeps the other layers.
+        if keep {
+            image.require(ctx, cmd, ImageState::COPY_DESTINATION);
+        } else {
+            image.require_discarding(ctx, cmd, ImageState::COPY_DESTINATION);
+        }
         let region = vk::BufferImageCopy::default()
             .image_subresource(
                 vk::ImageSubresourceLayers::default()
@@ -121,18 +111,7 @@ pub fn upload_layers(
                 &[region],
             )
         };
-        image_barrier(
-            ctx,
-            cmd,
-            image.raw,
-            layers,
-            (vk::PipelineStageFlags2::COPY, vk::AccessFlags2::TRANSFER_WRITE, vk::ImageLayout::TRANSFER_DST_OPTIMAL),
-            (
-                vk::PipelineStageFlags2::FRAGMENT_SHADER,
-                vk::AccessFlags2::SHADER_SAMPLED_READ,
-                vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-            ),
-        );
+        image.require(ctx, cmd, ImageState::FRAGMENT_SAMPLED);
     });
     staging.destroy(ctx);
     result

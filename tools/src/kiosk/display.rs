@@ -88,8 +88,9 @@ impl Gpu {
             self.renderer.set_lens(region, lens)?;
         }
         let (renderer, ctx) = (&mut self.renderer, &self.ctx);
+        let (before, mut recorded) = (self.presenter.frames(), None);
         let outcome = self.presenter.frame(ctx, |io| {
-            renderer.record_view(ctx, io.cmd, f.camera, f.quality, f.render_size)?;
+            recorded = Some(renderer.record_view(ctx, io.cmd, f.camera, f.quality, f.render_size)?);
             let n = f.overlay.len().min(io.overlay.size as usize);
             io.overlay.write(0, &f.overlay[..n])?;
             compose(
@@ -105,10 +106,9 @@ impl Gpu {
             );
             Ok(())
         });
-        // A frame that failed may have been recorded but not run: the
-        // selections' layers must not be taken as drawn.
-        if outcome.is_err() {
-            self.renderer.invalidate_layers();
+        // A frame that failed may have been recorded but not submitted.
+        if let Some(view) = recorded {
+            renderer.view_submitted(view, self.presenter.frames() > before);
         }
         outcome
     }
