@@ -3,8 +3,8 @@
 //!
 //! Design rules:
 //! - `gpu` is the only module that calls Vulkan; `render` builds the passes on
-//!   it. `volume`, `mesh`, `scene`, `reference`, `edit`, `kinect`, `input` and `kiosk`
-//!   are plain data and maths, testable without a GPU, and import nothing
+//!   it. `volume`, `mesh`, `scene`, `reference`, `edit`, `kinect`, `input`, `screen` and
+//!   `kiosk` are plain data and maths, testable without a GPU, and import nothing
 //!   from `gpu` or `render`; `kinect` runs on its own thread and hands poses
 //!   over through a lock-free ring.
 //! - Geometry is in patient millimetres, f64 on the CPU. What reaches the GPU
@@ -23,4 +23,5 @@ pub mod mesh;
 pub mod reference;
 pub mod render;
 pub mod scene;
+pub mod screen;
 pub mod volume;

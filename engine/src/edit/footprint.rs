@@ -20,59 +20,62 @@ use crate::mesh::Mesh;
 /// A half-open pixel rectangle `[x0, x1) × [y0, y1)`; empty when either
 /// side is.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct Rect {
+pub struct PixelRect {
     pub x0: u32,
     pub y0: u32,
     pub x1: u32,
     pub y1: u32,
 }
 
-impl Rect {
-    pub const EMPTY: Rect = Rect { x0: 0, y0: 0, x1: 0, y1: 0 };
+impl PixelRect {
+    pub const EMPTY: PixelRect = PixelRect { x0: 0, y0: 0, x1: 0, y1: 0 };
 
-    pub fn full(width: u32, height: u32) -> Rect {
-        Rect { x0: 0, y0: 0, x1: width, y1: height }
+    pub fn full(width: u32, height: u32) -> PixelRect {
+        PixelRect { x0: 0, y0: 0, x1: width, y1: height }
     }
 
     pub fn is_empty(&self) -> bool {
         self.x0 >= self.x1 || self.y0 >= self.y1
     }
 
-    pub fn union(&self, o: &Rect) -> Rect {
+    pub fn union(&self, o: &PixelRect) -> PixelRect {
         match (self.is_empty(), o.is_empty()) {
             (true, _) => *o,
             (_, true) => *self,
-            _ => Rect { x0: self.x0.min(o.x0), y0: self.y0.min(o.y0), x1: self.x1.max(o.x1), y1: self.y1.max(o.y1) },
+            _ => {
+                PixelRect { x0: self.x0.min(o.x0), y0: self.y0.min(o.y0), x1: self.x1.max(o.x1), y1: self.y1.max(o.y1) }
+            }
         }
     }
 
-    pub fn intersect(&self, o: &Rect) -> Rect {
-        let r = Rect { x0: self.x0.max(o.x0), y0: self.y0.max(o.y0), x1: self.x1.min(o.x1), y1: self.y1.min(o.y1) };
+    pub fn intersect(&self, o: &PixelRect) -> PixelRect {
+        let r =
+            PixelRect { x0: self.x0.max(o.x0), y0: self.y0.max(o.y0), x1: self.x1.min(o.x1), y1: self.y1.min(o.y1) };
         if r.is_empty() {
-            Rect::EMPTY
+            PixelRect::EMPTY
         } else {
             r
         }
     }
 
     /// Whether every pixel of `o` is in `self` (an empty `o` always is).
-    pub fn contains(&self, o: &Rect) -> bool {
+    pub fn contains(&self, o: &PixelRect) -> bool {
         o.is_empty() || (!self.is_empty() && self.x0 <= o.x0 && self.y0 <= o.y0 && self.x1 >= o.x1 && self.y1 >= o.y1)
     }
 
     /// The bounds of the pixels of `self` outside `o`.
-    pub fn outside(&self, o: &Rect) -> Rect {
+    pub fn outside(&self, o: &PixelRect) -> PixelRect {
         let inner = self.intersect(o);
         if inner.is_empty() {
             return *self;
         }
         let strips = [
-            Rect { x1: inner.x0, ..*self },
-            Rect { x0: inner.x1, ..*self },
-            Rect { y1: inner.y0, ..*self },
-            Rect { y0: inner.y1, ..*self },
+            PixelRect { x1: inner.x0, ..*self },
+            PixelRect { x0: inner.x1, ..*self },
+            PixelRect { y1: inner.y0, ..*self },
+            PixelRect { y0: inner.y1, ..*self },
         ];
-        strips.iter().fold(Rect::EMPTY, |acc, s| if s.is_empty() { acc } else { acc.union(s) })
+        strips.iter().fold(PixelRect::EMPTY, |acc, s| if s.is_empty() { acc } else { acc.union(s) })
     }
 
     pub fn area(&self) -> u64 {
@@ -88,15 +91,15 @@ impl Rect {
 /// pre-pass's push constants hold it) and the viewport in pixels. Any
 /// change in it (camera, size, far plane) starts the layer afresh.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct View {
+pub struct ScreenProjection {
     pub clip: [[f32; 4]; 4],
     pub width: u32,
     pub height: u32,
 }
 
-impl View {
-    fn same(&self, o: &View) -> bool {
-        let bits = |v: &View| v.clip.map(|c| c.map(f32::to_bits));
+impl ScreenProjection {
+    fn same(&self, o: &ScreenProjection) -> bool {
+        let bits = |v: &ScreenProjection| v.clip.map(|c| c.map(f32::to_bits));
         self.width == o.width && self.height == o.height && bits(self) == bits(o)
     }
 
@@ -148,19 +151,19 @@ impl Bounds {
 
     /// The pixels whose centres these bounds may cover, with a pixel of
     /// margin for the rasterizer's own rounding, clipped to the viewport.
-    fn pixels(&self, width: u32, height: u32) -> Rect {
+    fn pixels(&self, width: u32, height: u32) -> PixelRect {
         let b = self.0;
         if b[0] > b[2] || b[1] > b[3] || b.iter().any(|v| v.is_nan()) {
-            return Rect::EMPTY;
+            return PixelRect::EMPTY;
         }
         let lo = |v: f32, n: u32| (v.floor() - 1.0).clamp(0.0, n as f32) as u32;
         let hi = |v: f32, n: u32| (v.ceil() + 1.0).clamp(0.0, n as f32) as u32;
-        Rect { x0: lo(b[0], width), y0: lo(b[1], height), x1: hi(b[2], width), y1: hi(b[3], height) }
-            .intersect(&Rect::full(width, height))
+        PixelRect { x0: lo(b[0], width), y0: lo(b[1], height), x1: hi(b[2], width), y1: hi(b[3], height) }
+            .intersect(&PixelRect::full(width, height))
     }
 
     /// Whether these bounds may cover a pixel centre in `r` (conservative).
-    fn overlaps(&self, r: &Rect) -> bool {
+    fn overlaps(&self, r: &PixelRect) -> bool {
         let b = self.0;
         b[0] <= r.x1 as f32 + 1.0 && b[2] >= r.x0 as f32 - 1.0 && b[1] <= r.y1 as f32 + 1.0 && b[3] >= r.y0 as f32 - 1.0
     }
@@ -171,14 +174,23 @@ impl Bounds {
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Redraw {
     /// The pixels of the layer to clear and draw again (often empty).
-    pub rect: Rect,
+    pub rect: PixelRect,
     /// Where the selection may be non-empty: outside it, the raycast skips it.
-    pub edited: Rect,
+    pub edited: PixelRect,
     /// The deformable mesh's triangles (3 indices each) that may cover
     /// `rect`, in their original order.
     pub deformed: Vec<u32>,
     /// The same for the kept mesh, when asked for.
     pub kept: Vec<u32>,
+}
+
+/// What a planned draw leaves a selection's layer holding, for
+/// [`Footprint::drawn`] once the draw has run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LayerContents {
+    view: ScreenProjection,
+    valid: PixelRect,
+    generation: u64,
 }
 
 /// One selection's screen bookkeeping.
@@ -195,15 +207,18 @@ pub struct Footprint {
     pending: Vec<(u32, [f32; 3])>,
     /// So many changed that the whole edited rectangle is drawn again.
     pending_all: bool,
-    view: Option<View>,
-    /// The layer's pixels that hold this selection's surfaces for `view`.
-    valid: Rect,
+    /// The view the projections below are for.
+    view: Option<ScreenProjection>,
+    /// The layer's pixels that hold this selection's surfaces for
+    /// `valid_view`, as the last draw that ran left them.
+    valid: PixelRect,
+    valid_view: Option<ScreenProjection>,
     /// `current` projected with `view` (`None`: behind the eye).
     screen: Vec<Option<[f32; 2]>>,
     /// The kept positions projected with `view`, once asked for.
     screen_kept: Vec<Option<[f32; 2]>>,
     /// The edited rectangle for `view`, while nothing moves.
-    edited: Option<Rect>,
+    edited: Option<PixelRect>,
     /// Counts the changes of position.
     generation: u64,
 }
@@ -240,7 +255,8 @@ impl Footprint {
             pending: Vec::new(),
             pending_all: false,
             view: None,
-            valid: Rect::EMPTY,
+            valid: PixelRect::EMPTY,
+            valid_view: None,
             screen: Vec::new(),
             screen_kept: Vec::new(),
             edited: None,
@@ -296,12 +312,6 @@ impl Footprint {
         }
     }
 
-    /// Forgets what the layer holds: the next plan draws all it needs (the
-    /// renderer calls this when a recorded frame may not have run).
-    pub fn invalidate(&mut self) {
-        self.valid = Rect::EMPTY;
-    }
-
     fn triangle(&self, kept: &Mesh, t: usize, screen: &[Option<[f32; 2]>]) -> Bounds {
         let mut b = Bounds::NONE;
         for &i in &kept.indices[3 * t..3 * t + 3] {
@@ -319,7 +329,7 @@ impl Footprint {
 
     /// The screen rectangle of every triangle with a displaced vertex, in
     /// the kept mesh and in the deformed one.
-    fn edited_rect(&mut self, kept: &Mesh) -> Rect {
+    fn edited_rect(&mut self, kept: &Mesh) -> PixelRect {
         if let Some(e) = self.edited {
             return e;
         }
@@ -340,7 +350,7 @@ impl Footprint {
 
     /// The pixels under the triangles of every vertex changed since the
     /// last draw, as they were and as they are.
-    fn dirty_rect(&self, kept: &Mesh) -> Rect {
+    fn dirty_rect(&self, kept: &Mesh) -> PixelRect {
         let view = self.view.expect("a view");
         let mut b = Bounds::NONE;
         for &(v, old) in &self.pending {
@@ -357,39 +367,59 @@ impl Footprint {
     /// What the pre-pass draws next with `view`, and where the raycast
     /// reads the selection; `with_kept` also culls the kept mesh (a
     /// selection that draws its own). Assumes the draw it plans happens.
-    pub fn plan(&mut self, kept: &Mesh, view: View, with_kept: bool) -> Redraw {
+    pub fn plan(&mut self, kept: &Mesh, view: ScreenProjection, with_kept: bool) -> Redraw {
+        let (redraw, drawn) = self.plan_draw(kept, view, with_kept);
+        self.drawn(drawn);
+        redraw
+    }
+
+    /// As [`Footprint::plan`], but what the layer holds changes only when
+    /// the caller says the draw ran ([`Footprint::drawn`]); a plan that
+    /// never runs leaves the footprint as it was.
+    pub fn plan_draw(&mut self, kept: &Mesh, view: ScreenProjection, with_kept: bool) -> (Redraw, LayerContents) {
         if self.view.is_none_or(|v| !v.same(&view)) {
             self.view = Some(view);
-            self.valid = Rect::EMPTY;
             self.screen = self.current.iter().map(|&p| view.project(p)).collect();
             self.screen_kept.clear();
             self.edited = None;
         }
+        let valid = if self.valid_view.is_some_and(|v| v.same(&view)) { self.valid } else { PixelRect::EMPTY };
         let edited = self.edited_rect(kept);
         let changed = self.pending_all || !self.pending.is_empty();
-        let rect = if edited.is_empty() {
+        let (rect, valid) = if edited.is_empty() {
             // Nothing to read; what changed is not drawn, so not valid.
-            if changed {
-                self.valid = Rect::EMPTY;
-            }
-            Rect::EMPTY
-        } else if self.pending_all || self.valid.intersect(&edited).is_empty() {
-            self.valid = edited;
-            edited
-        } else if !self.valid.contains(&edited) {
+            (PixelRect::EMPTY, if changed { PixelRect::EMPTY } else { valid })
+        } else if self.pending_all || valid.intersect(&edited).is_empty() {
+            (edited, edited)
+        } else if !valid.contains(&edited) {
             // Grown (a stroke moving on): the new part, and what changed.
-            let grown = edited.outside(&self.valid);
-            let dirty = if changed { self.dirty_rect(kept).intersect(&edited) } else { Rect::EMPTY };
-            self.valid = edited;
-            grown.union(&dirty)
+            let grown = edited.outside(&valid);
+            let dirty = if changed { self.dirty_rect(kept).intersect(&edited) } else { PixelRect::EMPTY };
+            (grown.union(&dirty), edited)
         } else if changed {
-            self.dirty_rect(kept).intersect(&self.valid)
+            (self.dirty_rect(kept).intersect(&valid), valid)
         } else {
-            Rect::EMPTY
+            (PixelRect::EMPTY, valid)
         };
-        self.pending.clear();
-        self.pending_all = false;
-        let mut redraw = Redraw { rect, edited, deformed: Vec::new(), kept: Vec::new() };
+        let drawn = LayerContents { view, valid, generation: self.generation };
+        let redraw = self.culled(kept, Redraw { rect, edited, deformed: Vec::new(), kept: Vec::new() }, with_kept);
+        (redraw, drawn)
+    }
+
+    /// The draw [`Footprint::plan_draw`] planned has run: the layer holds
+    /// what it drew. Changes since the plan stay pending.
+    pub fn drawn(&mut self, drawn: LayerContents) {
+        self.valid = drawn.valid;
+        self.valid_view = Some(drawn.view);
+        if drawn.generation == self.generation {
+            self.pending.clear();
+            self.pending_all = false;
+        }
+    }
+
+    /// Fills in the triangles that may cover `redraw.rect`.
+    fn culled(&mut self, kept: &Mesh, mut redraw: Redraw, with_kept: bool) -> Redraw {
+        let rect = redraw.rect;
         if rect.is_empty() {
             return redraw;
         }
@@ -434,13 +464,13 @@ mod tests {
     }
 
     /// Orthographic: x, y in [-1, 1] fill a 100×100 viewport.
-    fn ortho() -> View {
+    fn ortho() -> ScreenProjection {
         let mut clip = [[0.0; 4]; 4];
         clip[0][0] = 1.0;
         clip[1][1] = 1.0;
         clip[2][2] = 0.5;
         clip[3][3] = 1.0;
-        View { clip, width: 100, height: 100 }
+        ScreenProjection { clip, width: 100, height: 100 }
     }
 
     #[test]
@@ -462,8 +492,8 @@ mod tests {
         let r = f.plan(&mesh, ortho(), false);
         // Its six triangles span x, y in [-0.2, 0.2]: pixels 40..60, plus margins.
         let e = r.edited;
-        assert!(e.contains(&Rect { x0: 40, y0: 40, x1: 60, y1: 60 }), "{e:?}");
-        assert!(Rect { x0: 38, y0: 38, x1: 62, y1: 62 }.contains(&e), "{e:?}");
+        assert!(e.contains(&PixelRect { x0: 40, y0: 40, x1: 60, y1: 60 }), "{e:?}");
+        assert!(PixelRect { x0: 38, y0: 38, x1: 62, y1: 62 }.contains(&e), "{e:?}");
         assert_eq!(r.rect, r.edited);
         let tris = r.deformed.len() / 3;
         assert!((6..=32).contains(&tris), "{tris} triangles");
@@ -541,7 +571,7 @@ mod tests {
         f.plan(&mesh, v, false);
         f.moved(&mesh, &[(12, [0.0, 0.0, 2.0])]);
         let r = f.plan(&mesh, v, false);
-        assert_eq!(r.edited, Rect::full(100, 100));
+        assert_eq!(r.edited, PixelRect::full(100, 100));
     }
 
     #[test]
@@ -552,23 +582,23 @@ mod tests {
         let lifted: Vec<[f32; 3]> = mesh.positions.iter().map(|p| [p[0], p[1], 0.25]).collect();
         f.set_positions(&mesh, &lifted);
         let r = f.plan(&mesh, ortho(), false);
-        assert_eq!(r.edited, Rect::full(100, 100));
+        assert_eq!(r.edited, PixelRect::full(100, 100));
         assert_eq!(r.rect, r.edited);
         assert_eq!(r.deformed.len(), mesh.indices.len());
     }
 
     #[test]
     fn rectangles() {
-        let a = Rect { x0: 0, y0: 0, x1: 10, y1: 10 };
-        let b = Rect { x0: 5, y0: 5, x1: 20, y1: 8 };
-        assert_eq!(a.union(&b), Rect { x0: 0, y0: 0, x1: 20, y1: 10 });
-        assert_eq!(a.intersect(&b), Rect { x0: 5, y0: 5, x1: 10, y1: 8 });
-        assert!(a.contains(&Rect::EMPTY) && !Rect::EMPTY.contains(&a) && !a.contains(&b));
-        assert_eq!(Rect { x0: 3, y0: 0, x1: 3, y1: 9 }.area(), 0);
+        let a = PixelRect { x0: 0, y0: 0, x1: 10, y1: 10 };
+        let b = PixelRect { x0: 5, y0: 5, x1: 20, y1: 8 };
+        assert_eq!(a.union(&b), PixelRect { x0: 0, y0: 0, x1: 20, y1: 10 });
+        assert_eq!(a.intersect(&b), PixelRect { x0: 5, y0: 5, x1: 10, y1: 8 });
+        assert!(a.contains(&PixelRect::EMPTY) && !PixelRect::EMPTY.contains(&a) && !a.contains(&b));
+        assert_eq!(PixelRect { x0: 3, y0: 0, x1: 3, y1: 9 }.area(), 0);
         // What of a lies outside c: the strip to the right.
-        let c = Rect { x0: 0, y0: 0, x1: 7, y1: 10 };
-        assert_eq!(a.outside(&c), Rect { x0: 7, y0: 0, x1: 10, y1: 10 });
-        assert_eq!(a.outside(&a), Rect::EMPTY);
-        assert_eq!(a.outside(&Rect::EMPTY), a);
+        let c = PixelRect { x0: 0, y0: 0, x1: 7, y1: 10 };
+        assert_eq!(a.outside(&c), PixelRect { x0: 7, y0: 0, x1: 10, y1: 10 });
+        assert_eq!(a.outside(&a), PixelRect::EMPTY);
+        assert_eq!(a.outside(&PixelRect::EMPTY), a);
     }
 }

@@ -13,7 +13,7 @@ mod state;
 mod stroke;
 mod undo;
 
-pub use footprint::{Footprint, Rect, Redraw, View};
+pub use footprint::{Footprint, LayerContents, PixelRect, Redraw, ScreenProjection};
 pub use keyframes::{
     interpolate, interpolate_camera, interpolate_positions, Frame, FrameTime, Keyframe, KeyframeError, SelectionFrame,
     Sequence, MAX_FRAMES,

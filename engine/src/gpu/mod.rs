@@ -11,6 +11,7 @@
 
 mod context;
 mod error;
+mod owned;
 pub mod pipeline;
 pub mod present;
 mod resources;
@@ -19,6 +20,7 @@ mod timestamps;
 
 pub use context::{Capabilities, Context, ContextOptions};
 pub use error::{check, GpuError};
+pub use owned::{Destroy, Guard};
 pub use resources::{aspect_of, Buffer, Image, ImageDesc};
 pub use sync::{ImageState, PassImages, SavedStates};
 pub use timestamps::{PassTime, Timestamps};

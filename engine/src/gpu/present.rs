@@ -21,6 +21,7 @@ use super::error::{check, GpuError};
 use super::pipeline::image_barrier;
 use super::resources::{Buffer, Image};
 use super::sync::ImageState;
+use crate::screen::WindowRect;
 
 /// Frames the CPU may record ahead of the GPU.
 pub const FRAMES_IN_FLIGHT: usize = 2;
@@ -482,10 +483,6 @@ impl Presenter {
     }
 }
 
-/// A rectangle of the window, in pixels from its top-left corner: the
-/// kiosk layout's own, which the composition draws as it is.
-pub use crate::kiosk::layout::Rect;
-
 /// What goes on the swapchain image: a background, the renderer's output
 /// (its top-left `source_area`) scaled into `view`, and rectangles of the
 /// overlay buffer (already written, laid out as the window) copied as they are.
@@ -493,8 +490,8 @@ pub struct Compose<'a> {
     pub background: [f32; 4],
     pub source: &'a Image,
     pub source_area: (u32, u32),
-    pub view: Rect,
-    pub overlays: &'a [Rect],
+    pub view: WindowRect,
+    pub overlays: &'a [WindowRect],
 }
 
 /// Records the composition (see `Compose`) into a frame. The source moves

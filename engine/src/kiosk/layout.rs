@@ -2,30 +2,10 @@
 //! four-quadrant layout (3D view top left, axial top right, coronal bottom
 //! left, sagittal bottom right), above the heads-up strip.
 
+pub use crate::screen::WindowRect;
+
 use super::hud::bar_height;
 use super::slices::Plane;
-
-/// A rectangle of the window, in pixels from its top-left corner.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Rect {
-    pub x: u32,
-    pub y: u32,
-    pub width: u32,
-    pub height: u32,
-}
-
-impl Rect {
-    pub fn new(x: u32, y: u32, width: u32, height: u32) -> Rect {
-        Rect { x, y, width, height }
-    }
-
-    pub fn contains(&self, x: f64, y: f64) -> bool {
-        x >= self.x as f64
-            && y >= self.y as f64
-            && x < (self.x + self.width) as f64
-            && y < (self.y + self.height) as f64
-    }
-}
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Arrangement {
@@ -45,28 +25,28 @@ impl Arrangement {
 
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Layout {
-    pub view: Rect,
-    pub slices: Vec<(Plane, Rect)>,
-    pub hud: Rect,
+    pub view: WindowRect,
+    pub slices: Vec<(Plane, WindowRect)>,
+    pub hud: WindowRect,
 }
 
 /// The layout of a `width`×`height` window; every rectangle is at least 1×1.
 pub fn layout(arrangement: Arrangement, width: u32, height: u32) -> Layout {
     let (w, h) = (width.max(2), height.max(2));
     let hud_h = bar_height(h).min(h - 1);
-    let hud = Rect::new(0, h - hud_h, w, hud_h);
+    let hud = WindowRect::new(0, h - hud_h, w, hud_h);
     let area_h = h - hud_h;
     match arrangement {
-        Arrangement::Single => Layout { view: Rect::new(0, 0, w, area_h), slices: Vec::new(), hud },
+        Arrangement::Single => Layout { view: WindowRect::new(0, 0, w, area_h), slices: Vec::new(), hud },
         Arrangement::Quadrants => {
             let (lw, th) = ((w / 2).max(1), (area_h / 2).max(1));
             let (rw, bh) = ((w - lw).max(1), (area_h - th).max(1));
             Layout {
-                view: Rect::new(0, 0, lw, th),
+                view: WindowRect::new(0, 0, lw, th),
                 slices: vec![
-                    (Plane::Axial, Rect::new(lw, 0, rw, th)),
-                    (Plane::Coronal, Rect::new(0, th, lw, bh)),
-                    (Plane::Sagittal, Rect::new(lw, th, rw, bh)),
+                    (Plane::Axial, WindowRect::new(lw, 0, rw, th)),
+                    (Plane::Coronal, WindowRect::new(0, th, lw, bh)),
+                    (Plane::Sagittal, WindowRect::new(lw, th, rw, bh)),
                 ],
                 hud,
             }
@@ -88,7 +68,7 @@ mod tests {
         assert_eq!(area, 1281 * hud.y as u64, "no gaps, no overlaps");
         assert!(l.slices.iter().all(|(_, r)| r.x + r.width <= 1281 && r.y + r.height <= hud.y));
         let single = layout(Arrangement::Single, 160, 120);
-        assert_eq!(single.view, Rect::new(0, 0, 160, 120 - single.hud.height));
+        assert_eq!(single.view, WindowRect::new(0, 0, 160, 120 - single.hud.height));
         assert!(single.view.contains(0.0, 0.0) && !single.view.contains(160.0, 0.0));
         assert!(Arrangement::parse("grid").is_err());
     }

@@ -19,7 +19,7 @@ pub use chord::{Chord, Modifiers};
 pub use controller::{Controller, ControllerConfig, Level};
 pub use hud::{HudState, Mode, PixelOrder};
 pub use input::{Active, Failover, InputSpec};
-pub use layout::{layout, Arrangement, Layout, Rect};
+pub use layout::{layout, Arrangement, Layout, WindowRect};
 pub use log::{FrameTimes, KioskLog, Percentiles};
 pub use slices::Plane;
 pub use view::ViewState;

@@ -7,7 +7,7 @@
 use glam::DVec3;
 
 use super::hud::{draw_text, PixelOrder};
-use super::layout::Rect;
+use super::layout::WindowRect;
 use crate::scene::Lens;
 use crate::volume::Volume;
 
@@ -86,7 +86,7 @@ pub fn draw_slice(
     lens: Option<&Lens>,
     pixels: &mut [u8],
     stride: u32,
-    rect: Rect,
+    rect: WindowRect,
     order: PixelOrder,
 ) {
     let f = slice_frame(volume, plane, through, rect.width, rect.height);
@@ -190,7 +190,7 @@ mod tests {
             center: DVec3::new(9.5, 14.5, 19.5),
             rotation: DQuat::IDENTITY,
         };
-        let rect = Rect::new(0, 0, w, h);
+        let rect = WindowRect::new(0, 0, w, h);
         draw_slice(&v, Plane::Coronal, lens.center, (0.0, 39.0), Some(&lens), &mut px, w, rect, PixelOrder::Rgba);
         let at = |x: u32, y: u32| {
             let o = ((y * w + x) * 4) as usize;

@@ -16,8 +16,8 @@ use crate::gpu::pipeline::memory_barrier;
 use crate::gpu::{check, Buffer, Context, GpuError, Image, ImageState, PassImages, Timestamps};
 use crate::scene::{Camera, Lens, Projection, Shape};
 
-use super::frame::view_from_patient;
 use super::shaders;
+use super::uniforms::view_from_patient;
 
 /// std140 layout of `Brush` in glsl/brush.comp.
 #[repr(C)]

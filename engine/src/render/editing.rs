@@ -152,7 +152,7 @@ impl Renderer {
             lens,
             camera,
             test,
-            layers: &self.layers,
+            layers: &self.targets.layers,
             lens_layer: lens_region.unwrap_or(0) as u32,
         };
         let old = self.brush.as_mut().expect("built above").apply(ctx, &io)?;

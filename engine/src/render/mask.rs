@@ -8,7 +8,7 @@ use glam::DVec3;
 
 use crate::volume::Volume;
 
-use super::renderer::RegionDesc;
+use super::regions::RegionDesc;
 
 /// Label volume dimensions (longest side `resolution`) and contents.
 pub fn build_mask(datasets: &[&Volume], regions: &[RegionDesc], resolution: u32) -> ([u32; 3], Vec<u8>) {

@@ -2,19 +2,36 @@
 //! pre-pass (proxy mesh → interval layers), raycast (layers → image),
 //! readback, and the brush (edit pass) with the editing on top of it.
 //! Built on `gpu`; reads `scene`, `volume`, meshes and `edit`.
+//!
+//! `Renderer` (renderer.rs: construction and entry points) owns three
+//! groups that build and free themselves: `SceneTextures` (what the
+//! raycast samples of the scene), `FrameTargets` (what a frame draws into
+//! and reads back) and the regions (`RegionGpu`). A frame is planned
+//! without side effects (plan.rs), recorded by one function for every
+//! caller (record.rs), and its plan committed once the submit succeeded.
+//! Each pass declares the images it uses (`gpu::PassImages`) and asks them
+//! for the state it needs.
 
 pub mod brush;
 mod editing;
-pub mod frame;
 mod mask;
+mod plan;
 pub mod prepass;
 pub mod proxy;
 pub mod raycast;
+mod readback;
+mod record;
+mod regions;
 mod renderer;
+mod scene_textures;
 pub mod shaders;
+mod targets;
 pub mod textures;
+pub mod uniforms;
 
 pub use brush::InsideTest;
 pub use editing::{EditError, StrokeReport};
 pub use proxy::{hull_for, proxy_mesh, region_descs, scene_datasets, LENS_TESSELLATION};
-pub use renderer::{write_png_rgb8, Deformable, Frame, Method, RecordedView, RegionDesc, RegionMemory, Renderer};
+pub use readback::{write_png_rgb8, Frame};
+pub use regions::{Deformable, RegionDesc, RegionMemory};
+pub use renderer::{Method, RecordedView, Renderer};

@@ -3,7 +3,7 @@
 //! the nearest back-face t (G) and the farthest t (A), with blending and no
 //! depth test. One draw per region; the image has one layer per region.
 //!
-//! A selection's layer may be drawn only in part ([`Partial`]): the pixels
+//! A selection's layer may be drawn only in part ([`PartialDraw`]): the pixels
 //! of a rectangle are cleared and drawn with the triangles that cover them,
 //! and the rest keeps what earlier frames drew (`edit::Footprint` decides).
 //!
@@ -16,10 +16,10 @@
 use ash::vk;
 
 use crate::gpu::pipeline::{graphics_pipeline, memory_barrier, set_viewport, Blend, GraphicsDesc};
-use crate::gpu::{check, Buffer, Context, GpuError, Image, ImageState, PassImages};
+use crate::gpu::{check, Buffer, Context, Destroy, GpuError, Image, ImageState, PassImages};
 
-use super::frame::PrepassPush;
 use super::shaders;
+use super::uniforms::PrepassPush;
 
 pub const LAYER_FORMAT: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
 /// Clear value: no surface (matches FAR_T in glsl/common.glsl).
@@ -54,6 +54,12 @@ impl MeshBuffers {
     }
 }
 
+impl Destroy for MeshBuffers {
+    fn destroy(self, ctx: &Context) {
+        MeshBuffers::destroy(self, ctx);
+    }
+}
+
 /// One region's draw.
 pub struct PrepassDraw<'a> {
     pub mesh: &'a MeshBuffers,
@@ -70,13 +76,13 @@ pub struct PrepassDraw<'a> {
     /// shares its kept mesh's indices).
     pub vertices: Option<vk::Buffer>,
     /// Only part of the layer; `None` draws all of it.
-    pub partial: Option<Partial<'a>>,
+    pub partial: Option<PartialDraw<'a>>,
 }
 
 /// Clear and draw only the pixels of `rect`, with the triangles `indices`
 /// (written into `buffer` at byte `offset` in the command stream, so frames
 /// in flight keep theirs) instead of the whole mesh.
-pub struct Partial<'a> {
+pub struct PartialDraw<'a> {
     pub rect: vk::Rect2D,
     pub indices: &'a [u32],
     pub buffer: vk::Buffer,
@@ -238,5 +244,11 @@ impl PrePass {
             }
             ctx.device.destroy_pipeline_layout(self.layout, None);
         }
+    }
+}
+
+impl Destroy for PrePass {
+    fn destroy(self, ctx: &Context) {
+        PrePass::destroy(self, ctx);
     }
 }

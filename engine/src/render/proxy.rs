@@ -1,14 +1,13 @@
-//! The interval geometry a scene asks for, and a renderer built for a scene:
-//! lens meshes at their poses, hulls of region datasets, and the context's
-//! proxy hull (or bounding box) last.
+//! The interval geometry a scene asks for (what `Renderer::for_scene`
+//! builds): lens meshes at their poses, hulls of region datasets, and the
+//! context's proxy hull (or bounding box) last.
 
-use crate::gpu::{Context, GpuError};
 use crate::mesh::lens::lens_mesh;
 use crate::mesh::{box_mesh, hull_for_vertex_target, Mesh};
 use crate::scene::{IntervalSource, Proxy, Scene, TransferFunction};
 use crate::volume::Volume;
 
-use super::renderer::{Deformable, Method, RegionDesc, Renderer};
+use super::regions::{Deformable, RegionDesc};
 
 /// Segments around a lens mesh: an inscribed sphere of radius r is then
 /// within r·(1 - cos(π/96)) ≈ 5e-4 r of the true surface, far below a voxel.
@@ -96,22 +95,4 @@ pub fn region_descs(scene: &Scene, progress: &dyn Fn(u64, u64)) -> Vec<RegionDes
 /// Dataset 0 (the context's volume), then the scene's further datasets.
 pub fn scene_datasets(scene: &Scene) -> Vec<&Volume> {
     std::iter::once(&scene.volume).chain(scene.datasets.iter()).collect()
-}
-
-impl Renderer {
-    /// Uploads the scene's datasets, transfer functions and meshes.
-    pub fn for_scene(ctx: &Context, scene: &Scene, progress: &dyn Fn(u64, u64)) -> Result<Renderer, GpuError> {
-        Renderer::for_scene_with(ctx, scene, Method::Segmented, progress)
-    }
-
-    /// As `for_scene`, with a chosen region method (the baselines).
-    pub fn for_scene_with(
-        ctx: &Context,
-        scene: &Scene,
-        method: Method,
-        progress: &dyn Fn(u64, u64),
-    ) -> Result<Renderer, GpuError> {
-        let regions = region_descs(scene, progress);
-        Renderer::with_regions(ctx, &scene_datasets(scene), regions, scene.width, scene.height, method)
-    }
 }

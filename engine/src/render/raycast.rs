@@ -21,10 +21,10 @@ use std::cell::Cell;
 use ash::vk;
 
 use crate::gpu::pipeline::{graphics_pipeline, set_viewport, Blend, GraphicsDesc, Stencil};
-use crate::gpu::{check, Buffer, Context, GpuError, Image, ImageState, PassImages};
+use crate::gpu::{check, Buffer, Context, Destroy, GpuError, Image, ImageState, PassImages};
 
-use super::frame::{Route, Variant};
 use super::shaders;
+use super::uniforms::{Route, Variant};
 
 pub const OUTPUT_FORMAT: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
 
@@ -303,5 +303,11 @@ impl RaycastPass {
             d.destroy_pipeline_layout(self.layout, None);
             d.destroy_descriptor_set_layout(self.set_layout, None);
         }
+    }
+}
+
+impl Destroy for RaycastPass {
+    fn destroy(self, ctx: &Context) {
+        RaycastPass::destroy(self, ctx);
     }
 }

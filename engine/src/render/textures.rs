@@ -4,15 +4,21 @@
 
 use ash::vk;
 
-use crate::gpu::{Buffer, Context, GpuError, Image, ImageDesc, ImageState};
+use crate::gpu::{Buffer, Context, Destroy, GpuError, Image, ImageDesc, ImageState};
 use crate::scene::{TransferFunction, LUT_SIZE};
 use crate::volume::{Volume, Voxels};
 
-use super::frame::ValueMap;
+use super::uniforms::ValueMap;
 
 pub struct VolumeTexture {
     pub image: Image,
     pub map: ValueMap,
+}
+
+impl Destroy for VolumeTexture {
+    fn destroy(self, ctx: &Context) {
+        self.image.destroy(ctx);
+    }
 }
 
 /// Texture format, texel bytes and value map for a volume's voxel type.

@@ -8,7 +8,7 @@
 use anyhow::{Context as _, Result};
 use loupe_engine::gpu::present::{compose, surface_extensions, Compose, DirectDisplay, FrameOutcome, Presenter};
 use loupe_engine::gpu::{Context, ContextOptions, GpuError};
-use loupe_engine::kiosk::Rect;
+use loupe_engine::kiosk::WindowRect;
 use loupe_engine::render::{scene_datasets, Method, RegionDesc, Renderer};
 use loupe_engine::scene::{Camera, Lens, Quality, Scene};
 use raw_window_handle::{HasDisplayHandle, HasWindowHandle};
@@ -32,10 +32,10 @@ pub struct FrameSpec<'a> {
     /// The lens region's index and pose.
     pub lens: Option<(usize, &'a Lens)>,
     /// The 3D view on the window, and the size it is rendered at.
-    pub view: Rect,
+    pub view: WindowRect,
     pub render_size: (u32, u32),
     /// Overlay rectangles and the full-window overlay image (4 bytes a pixel, swapchain order).
-    pub overlays: &'a [Rect],
+    pub overlays: &'a [WindowRect],
     pub overlay: &'a [u8],
 }
 

@@ -1,0 +1,249 @@
+//! Planning a frame (the planning half of `Renderer`): from the camera,
+//! the quality and the view's size, what each pass draws — each region's
+//! pre-pass draw (for a selection only what of its layer changed), the
+//! raycast's variants and pieces, the uniforms — and what the selections'
+//! layers hold once it has run. Planning builds the pipelines the frame
+//! needs and changes nothing else: the caller commits the plan
+//! ([`Renderer::commit`]) only after its submit succeeded, so a frame that
+//! never ran leaves nothing to undo.
+
+use ash::vk;
+use glam::DMat3;
+
+use crate::edit::{LayerContents, PixelRect, Redraw, ScreenProjection};
+use crate::gpu::{Context, GpuError};
+use crate::scene::{Camera, Projection, Quality};
+
+use super::prepass::{PartialDraw, PrepassDraw};
+use super::regions::RegionGpu;
+use super::renderer::Renderer;
+use super::uniforms::{
+    far_distance, frame_uniforms, prepass_push, variant, DatasetParams, FrameUniforms, PrepassPush, RegionParams,
+    Route, Variant, MARK_MODE,
+};
+
+/// What one submit draws, planned before anything is recorded.
+pub(super) struct FramePlan {
+    /// The pixels drawn: the top-left part of the targets.
+    pub(super) area: vk::Extent2D,
+    pub(super) orthographic: bool,
+    /// Each region's pre-pass draw, in region order.
+    pub(super) regions: Vec<RegionDraw>,
+    /// The raycast's part; `None` for a pre-pass alone.
+    pub(super) raycast: Option<RaycastPlan>,
+}
+
+pub(super) struct RaycastPlan {
+    /// The raycast's draws: a variant and the pixels it draws.
+    pub(super) pieces: Vec<(Variant, vk::Rect2D)>,
+    pub(super) uniforms: FrameUniforms,
+}
+
+/// One region's pre-pass draw this frame: its push constants, whether its
+/// mesh is reflected (its winding flips), and for a selection what of its
+/// layer to draw again and what the layer holds once that has run.
+pub(super) struct RegionDraw {
+    push: PrepassPush,
+    reflected: bool,
+    redraw: Option<Redraw>,
+    contents: Option<LayerContents>,
+}
+
+fn vk_rect(r: PixelRect) -> vk::Rect2D {
+    vk::Rect2D {
+        offset: vk::Offset2D { x: r.x0 as i32, y: r.y0 as i32 },
+        extent: vk::Extent2D { width: r.x1.saturating_sub(r.x0), height: r.y1.saturating_sub(r.y0) },
+    }
+}
+
+impl Renderer {
+    /// Plans a frame of `width`×`height` pixels (at most the renderer's
+    /// size) with this camera: the pre-pass alone without `quality`, else
+    /// pre-pass and raycast.
+    pub(super) fn plan(
+        &mut self,
+        ctx: &Context,
+        camera: &Camera,
+        quality: Option<&Quality>,
+        (width, height): (u32, u32),
+    ) -> Result<FramePlan, GpuError> {
+        let (w, h) = self.size();
+        if width == 0 || height == 0 || width > w || height > h {
+            return Err(GpuError::Limit(format!(
+                "a view of {width}×{height} pixels does not fit this renderer's {w}×{h}"
+            )));
+        }
+        let orthographic = matches!(camera.projection, Projection::Orthographic { .. });
+        let regions = self.plan_prepass(ctx, camera, orthographic, width, height)?;
+        let raycast = match quality {
+            Some(q) => Some(self.plan_raycast(ctx, camera, q, &regions, width, height)?),
+            None => None,
+        };
+        Ok(FramePlan { area: vk::Extent2D { width, height }, orthographic, regions, raycast })
+    }
+
+    /// The plan's draws have run: the selections' layers hold what it drew.
+    pub(super) fn commit(&mut self, plan: FramePlan) {
+        for (r, draw) in self.regions.iter_mut().zip(plan.regions) {
+            if let (Some(f), Some(c)) = (r.footprint.as_mut(), draw.contents) {
+                f.drawn(c);
+            }
+        }
+    }
+
+    fn plan_raycast(
+        &mut self,
+        ctx: &Context,
+        camera: &Camera,
+        quality: &Quality,
+        draws: &[RegionDraw],
+        width: u32,
+        height: u32,
+    ) -> Result<RaycastPlan, GpuError> {
+        let last = self.regions.len() - 1;
+        let params: Vec<RegionParams> = self
+            .regions
+            .iter()
+            .enumerate()
+            .map(|(i, r)| RegionParams {
+                dataset: r.desc.dataset,
+                tf: &r.desc.tf,
+                shading: if i == last { quality.shading } else { r.desc.shading },
+                lens: r.desc.lens.as_ref(),
+                planes: r.planes,
+                selection: match (&r.deformed, r.kept_shared) {
+                    (None, _) => 0,
+                    (Some(_), false) => 1,
+                    (Some(_), true) => 2,
+                },
+                rect: draws[i].redraw.as_ref().map_or([0; 4], |d| {
+                    let e = d.edited;
+                    [e.x0 as i32, e.y0 as i32, e.x1 as i32, e.y1 as i32]
+                }),
+            })
+            .collect();
+        let datasets = &self.scene.datasets;
+        let dparams: Vec<DatasetParams> =
+            datasets.iter().map(|(v, t)| DatasetParams { volume: v, map: t.map }).collect();
+        let full = variant(camera, quality, &params, datasets.len(), self.method.mode());
+        let uniforms = frame_uniforms(&dparams, &params, camera, quality, width, height);
+        drop(params);
+        let pieces = self.raycast_pieces(full, draws, width, height);
+        for &(v, _) in &pieces {
+            self.raycast.prepare(ctx, v)?;
+        }
+        Ok(RaycastPlan { pieces, uniforms })
+    }
+
+    /// The raycast's draws. Where no selection's edited rectangle reaches,
+    /// no selection is open; inside the bounds of those rectangles a first
+    /// draw marks the pixels where one is. The full variant draws the
+    /// marked pixels, a variant that skips the selections (they come
+    /// first) all others, so a selection costs only the pixels it covers.
+    /// The baselines draw in one piece.
+    fn raycast_pieces(
+        &self,
+        full: Variant,
+        plans: &[RegionDraw],
+        width: u32,
+        height: u32,
+    ) -> Vec<(Variant, vk::Rect2D)> {
+        let whole = PixelRect::full(width, height);
+        let leading = self.regions.iter().take_while(|r| r.deformed.is_some()).count();
+        let routed = self.routing && self.targets.stencil.is_some();
+        if leading == 0 || leading != self.selection_count() || leading >= self.regions.len() || !routed {
+            return vec![(full, vk_rect(whole))];
+        }
+        let union =
+            plans[..leading].iter().filter_map(|p| p.redraw.as_ref()).fold(PixelRect::EMPTY, |u, d| u.union(&d.edited));
+        let outside = Variant { first: leading as u32, ..full };
+        let u = union.intersect(&whole);
+        if u.is_empty() {
+            return vec![(outside, vk_rect(whole))];
+        }
+        vec![
+            (Variant { mode: MARK_MODE, route: Route::Mark, ..full }, vk_rect(u)),
+            (Variant { route: Route::Marked, ..full }, vk_rect(u)),
+            (Variant { route: Route::Unmarked, ..outside }, vk_rect(whole)),
+        ]
+    }
+
+    /// Builds the pre-pass pipelines the regions need and plans each
+    /// region's draw: its push constants and winding, and for a selection
+    /// what of its layer to draw again.
+    fn plan_prepass(
+        &mut self,
+        ctx: &Context,
+        camera: &Camera,
+        ortho: bool,
+        width: u32,
+        height: u32,
+    ) -> Result<Vec<RegionDraw>, GpuError> {
+        let far = self.far_distance(camera);
+        let mut plans = Vec::new();
+        for r in &mut self.regions {
+            let reflected = DMat3::from_mat4(r.desc.mesh_to_patient).determinant() < 0.0;
+            for role in if r.deformed.is_some() { 1..3 } else { 0..1 } {
+                self.prepass.prepare(ctx, ortho, reflected, role)?;
+            }
+            let push = prepass_push(r.desc.mesh_to_patient, camera, width, height, far);
+            let view = ScreenProjection { clip: push.index_to_clip, width, height };
+            let planned = r.footprint.as_mut().map(|f| f.plan_draw(&r.desc.mesh, view, !r.kept_shared));
+            let (redraw, contents) = planned.map_or((None, None), |(r, c)| (Some(r), Some(c)));
+            plans.push(RegionDraw { push, reflected, redraw, contents });
+        }
+        Ok(plans)
+    }
+
+    /// Farthest distance the pre-pass must keep (orthographic depth range).
+    fn far_distance(&self, camera: &Camera) -> f64 {
+        let mut far: f64 = 1.0;
+        for (v, _) in &self.scene.datasets {
+            far = far.max(far_distance(v, camera));
+        }
+        for r in &self.regions {
+            for c in r.corners {
+                far = far.max((r.desc.mesh_to_patient.transform_point3(c) - camera.eye).length());
+            }
+        }
+        far * 1.01 + 1.0
+    }
+}
+
+/// The pre-pass draws, in region order: one per region; per selection,
+/// none when nothing of its layer changes, else its kept mesh (unless it
+/// is the context's proxy) and its deformed mesh, in part.
+pub(super) fn prepass_draws<'a>(
+    regions: &'a [RegionGpu],
+    layer_views: &[vk::ImageView],
+    plans: &'a [RegionDraw],
+) -> Vec<PrepassDraw<'a>> {
+    let mut draws: Vec<PrepassDraw> = Vec::new();
+    for ((r, plan), &layer_view) in regions.iter().zip(plans).zip(layer_views) {
+        let draw = |role, vertices, partial| PrepassDraw {
+            mesh: &r.buffers,
+            push: plan.push,
+            reflected: plan.reflected,
+            layer_view,
+            role,
+            vertices,
+            partial,
+        };
+        match (&r.deformed, &plan.redraw, &r.culled) {
+            (Some(b), Some(redraw), Some(culled)) => {
+                if redraw.rect.is_empty() {
+                    continue;
+                }
+                let rect = vk_rect(redraw.rect);
+                let part = |indices: &'a [u32], offset| PartialDraw { rect, indices, buffer: culled.raw, offset };
+                if !r.kept_shared {
+                    let half = 4 * r.desc.mesh.indices.len() as u64;
+                    draws.push(draw(1, None, Some(part(&redraw.kept, half))));
+                }
+                draws.push(draw(2, Some(b.raw), Some(part(&redraw.deformed, 0))));
+            }
+            _ => draws.push(draw(0, None, None)),
+        }
+    }
+    draws
+}

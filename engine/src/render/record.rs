@@ -1,0 +1,83 @@
+//! Recording a planned frame (the recording half of `Renderer`): one
+//! function, [`Renderer::record`], records the passes for every caller —
+//! the headless frame (pre-pass, raycast, readback), the kiosk's view
+//! (pre-pass, raycast; the kiosk composes and presents), and the
+//! pre-pass alone (the depth brush's lens) — with or without a timestamp
+//! around each pass. Each pass asks its images for the state it needs.
+
+use ash::vk;
+
+use crate::gpu::{Buffer, Context};
+
+use super::plan::{prepass_draws, FramePlan};
+use super::prepass::PrepassIo;
+use super::raycast::RaycastIo;
+use super::readback::record_copy_to_host;
+use super::renderer::Renderer;
+use super::uniforms::FrameUniforms;
+
+impl Renderer {
+    /// Records `plan` into `cmd`: the pre-pass, then (if planned) the
+    /// uniforms and the raycast, then (if `readback`) the copy of the
+    /// output to the host; `timed` puts the renderer's timestamps around
+    /// each pass.
+    pub(super) fn record(&self, ctx: &Context, cmd: vk::CommandBuffer, plan: &FramePlan, readback: bool, timed: bool) {
+        let timestamps = timed.then_some(&self.timestamps);
+        if let Some(t) = timestamps {
+            t.reset(ctx, cmd);
+        }
+        let pass = |name: &'static str, record: &dyn Fn()| {
+            if let Some(t) = timestamps {
+                t.begin(ctx, cmd, name);
+            }
+            record();
+            if let Some(t) = timestamps {
+                t.end(ctx, cmd);
+            }
+        };
+        let t = &self.targets;
+        if let Some(r) = &plan.raycast {
+            write_uniforms(ctx, cmd, &t.uniforms, &r.uniforms);
+        }
+        let draws = prepass_draws(&self.regions, &t.layer_views.0, &plan.regions);
+        let io = PrepassIo { draws: &draws, orthographic: plan.orthographic, layers: &t.layers, area: plan.area };
+        pass("prepass", &|| self.prepass.record(ctx, cmd, &io));
+        let Some(r) = &plan.raycast else { return };
+        let inputs = self.scene.raycast_inputs(&t.uniforms, &t.layers);
+        let io = RaycastIo {
+            inputs: &inputs,
+            pieces: &r.pieces,
+            output: &t.output,
+            stencil: t.stencil.as_ref(),
+            area: plan.area,
+        };
+        pass("raycast", &|| self.raycast.record(ctx, cmd, &io));
+        if readback {
+            pass("readback", &|| record_copy_to_host(ctx, cmd, &t.output, &t.readback));
+        }
+    }
+}
+
+/// Writes the frame's uniforms in the command stream, so that frames still
+/// in flight keep theirs.
+fn write_uniforms(ctx: &Context, cmd: vk::CommandBuffer, buffer: &Buffer, uniforms: &FrameUniforms) {
+    let d = &ctx.device;
+    let barrier = |src: (vk::PipelineStageFlags2, vk::AccessFlags2), dst: (_, _)| {
+        let b = [vk::BufferMemoryBarrier2::default()
+            .src_stage_mask(src.0)
+            .src_access_mask(src.1)
+            .dst_stage_mask(dst.0)
+            .dst_access_mask(dst.1)
+            .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+            .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+            .buffer(buffer.raw)
+            .size(vk::WHOLE_SIZE)];
+        unsafe { d.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().buffer_memory_barriers(&b)) };
+    };
+    let read = (vk::PipelineStageFlags2::FRAGMENT_SHADER, vk::AccessFlags2::UNIFORM_READ);
+    let write = (vk::PipelineStageFlags2::ALL_TRANSFER, vk::AccessFlags2::TRANSFER_WRITE);
+    // The previous frame's raycast read these uniforms.
+    barrier(read, write);
+    unsafe { d.cmd_update_buffer(cmd, buffer.raw, 0, uniforms.as_bytes()) };
+    barrier(write, read);
+}
