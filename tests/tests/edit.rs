@@ -466,3 +466,39 @@ fn partial_redraws_match_a_fresh_renderer() {
     r.destroy(ctx);
     v.finish();
 }
+
+/// A display that records a view and then fails to submit it hands the
+/// recording back unsubmitted: the renderer's images keep the states they
+/// had and the selection's layer is not taken as drawn, so the next frame
+/// draws the stroke as a renderer that never saw the recording would.
+#[test]
+fn a_view_never_submitted_leaves_the_renderer_as_it_was() {
+    use ash::vk;
+    let v = Validated::new();
+    let ctx = v.ctx();
+    let scene = sized_scene(64, 96, vec![Selection::erase("erased", 8000)], vec![]);
+    let mut r = Renderer::for_scene(ctx, &scene, &|_, _| {}).unwrap();
+    let camera = scene.camera;
+    render(ctx, &mut r, &scene);
+    let stroke: Vec<Lens> = (0..3).map(|k| sphere(30.0, DVec3::new(-40.0 + 8.0 * k as f64, -80.0, 10.0))).collect();
+    r.apply_stroke(ctx, 0, &stroke, &camera, InsideTest::Analytic).unwrap();
+    let d = &ctx.device;
+    let info = vk::CommandPoolCreateInfo::default().queue_family_index(ctx.queue_family);
+    let pool = unsafe { d.create_command_pool(&info, None) }.unwrap();
+    let alloc = vk::CommandBufferAllocateInfo::default().command_pool(pool).command_buffer_count(1);
+    let cmd = unsafe { d.allocate_command_buffers(&alloc) }.unwrap()[0];
+    unsafe { d.begin_command_buffer(cmd, &vk::CommandBufferBeginInfo::default()) }.unwrap();
+    let view = r.record_view(ctx, cmd, &camera, &scene.quality, r.size()).unwrap();
+    unsafe { d.end_command_buffer(cmd) }.unwrap();
+    r.view_submitted(view, false);
+    unsafe { d.destroy_command_pool(pool, None) };
+    let frame = render(ctx, &mut r, &scene);
+    let mut fresh = Renderer::for_scene(ctx, &scene, &|_, _| {}).unwrap();
+    fresh.set_routing(false);
+    fresh.set_selection_positions(0, &r.selection_positions(0).unwrap()).unwrap();
+    let expected = fresh.render(ctx, &camera, &scene.quality).unwrap();
+    fresh.destroy(ctx);
+    assert_same(&frame, &expected, "after a view that was never submitted");
+    r.destroy(ctx);
+    v.finish();
+}

@@ -482,6 +482,22 @@ mod tests {
     }
 
     #[test]
+    fn a_plan_that_never_ran_changes_nothing() {
+        let mesh = grid(10);
+        let mut f = Footprint::new(&mesh);
+        f.plan(&mesh, ortho(), false);
+        f.moved(&mesh, &[(60, [0.0, 0.0, 0.5])]);
+        let (first, _) = f.plan_draw(&mesh, ortho(), false);
+        assert!(!first.rect.is_empty());
+        // Not drawn: the next plan draws the same again.
+        let (again, contents) = f.plan_draw(&mesh, ortho(), false);
+        assert_eq!(again, first);
+        f.drawn(contents);
+        let (after, _) = f.plan_draw(&mesh, ortho(), false);
+        assert!(after.rect.is_empty() && after.edited == first.edited, "{after:?}");
+    }
+
+    #[test]
     fn a_moved_vertex_redraws_its_triangles_once_then_nothing() {
         let mesh = grid(10);
         let mut f = Footprint::new(&mesh);

@@ -202,6 +202,27 @@ pub fn memory_barrier(
     unsafe { ctx.device.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().memory_barriers(&m)) };
 }
 
+/// A barrier on all of `buffer`: what `src` (stages, accesses) did to it is
+/// made visible to `dst`.
+pub fn buffer_barrier(
+    ctx: &Context,
+    cmd: vk::CommandBuffer,
+    buffer: vk::Buffer,
+    src: (vk::PipelineStageFlags2, vk::AccessFlags2),
+    dst: (vk::PipelineStageFlags2, vk::AccessFlags2),
+) {
+    let b = [vk::BufferMemoryBarrier2::default()
+        .src_stage_mask(src.0)
+        .src_access_mask(src.1)
+        .dst_stage_mask(dst.0)
+        .dst_access_mask(dst.1)
+        .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+        .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+        .buffer(buffer)
+        .size(vk::WHOLE_SIZE)];
+    unsafe { ctx.device.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().buffer_memory_barriers(&b)) };
+}
+
 /// A layout transition with the stages and accesses on both sides.
 #[allow(clippy::too_many_arguments)]
 pub fn image_barrier(

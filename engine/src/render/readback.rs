@@ -10,6 +10,7 @@ use std::path::Path;
 
 use ash::vk;
 
+use crate::gpu::pipeline::buffer_barrier;
 use crate::gpu::{Buffer, Context, Image, ImageState, PassTime};
 
 /// One rendered frame, read back to the host.
@@ -83,16 +84,13 @@ pub(super) fn record_copy_to_host(ctx: &Context, cmd: vk::CommandBuffer, image: 
             &[region],
         )
     };
-    let bb = [vk::BufferMemoryBarrier2::default()
-        .src_stage_mask(vk::PipelineStageFlags2::COPY)
-        .src_access_mask(vk::AccessFlags2::TRANSFER_WRITE)
-        .dst_stage_mask(vk::PipelineStageFlags2::HOST)
-        .dst_access_mask(vk::AccessFlags2::HOST_READ)
-        .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-        .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-        .buffer(buffer.raw)
-        .size(vk::WHOLE_SIZE)];
-    unsafe { ctx.device.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().buffer_memory_barriers(&bb)) };
+    buffer_barrier(
+        ctx,
+        cmd,
+        buffer.raw,
+        (vk::PipelineStageFlags2::COPY, vk::AccessFlags2::TRANSFER_WRITE),
+        (vk::PipelineStageFlags2::HOST, vk::AccessFlags2::HOST_READ),
+    );
 }
 
 pub(super) fn decode_rgba32f(bytes: &[u8]) -> Vec<[f32; 4]> {

@@ -7,6 +7,7 @@
 
 use ash::vk;
 
+use crate::gpu::pipeline::buffer_barrier;
 use crate::gpu::{Buffer, Context};
 
 use super::plan::{prepass_draws, FramePlan};
@@ -61,23 +62,11 @@ impl Renderer {
 /// Writes the frame's uniforms in the command stream, so that frames still
 /// in flight keep theirs.
 fn write_uniforms(ctx: &Context, cmd: vk::CommandBuffer, buffer: &Buffer, uniforms: &FrameUniforms) {
-    let d = &ctx.device;
-    let barrier = |src: (vk::PipelineStageFlags2, vk::AccessFlags2), dst: (_, _)| {
-        let b = [vk::BufferMemoryBarrier2::default()
-            .src_stage_mask(src.0)
-            .src_access_mask(src.1)
-            .dst_stage_mask(dst.0)
-            .dst_access_mask(dst.1)
-            .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-            .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-            .buffer(buffer.raw)
-            .size(vk::WHOLE_SIZE)];
-        unsafe { d.cmd_pipeline_barrier2(cmd, &vk::DependencyInfo::default().buffer_memory_barriers(&b)) };
-    };
+    let barrier = |src, dst| buffer_barrier(ctx, cmd, buffer.raw, src, dst);
     let read = (vk::PipelineStageFlags2::FRAGMENT_SHADER, vk::AccessFlags2::UNIFORM_READ);
     let write = (vk::PipelineStageFlags2::ALL_TRANSFER, vk::AccessFlags2::TRANSFER_WRITE);
     // The previous frame's raycast read these uniforms.
     barrier(read, write);
-    unsafe { d.cmd_update_buffer(cmd, buffer.raw, 0, uniforms.as_bytes()) };
+    unsafe { ctx.device.cmd_update_buffer(cmd, buffer.raw, 0, uniforms.as_bytes()) };
     barrier(write, read);
 }
