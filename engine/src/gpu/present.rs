@@ -20,7 +20,7 @@ use super::context::Context;
 use super::error::{check, GpuError};
 use super::pipeline::image_barrier;
 use super::resources::{Buffer, Image};
-use super::sync::ImageState;
+use super::sync::{ImageState, PassImages};
 use crate::screen::WindowRect;
 
 /// Frames the CPU may record ahead of the GPU.
@@ -511,7 +511,7 @@ pub fn compose(ctx: &Context, io: &FrameIo, c: &Compose) {
     let src = c.source;
     // From whatever its renderer left; the renderer's next frame asks for
     // its own state from this one.
-    src.require(ctx, io.cmd, ImageState::BLIT_SOURCE);
+    PassImages::new("compose").read(src, ImageState::BLIT_SOURCE).require(ctx, io.cmd);
     let layers = vk::ImageSubresourceLayers::default().aspect_mask(vk::ImageAspectFlags::COLOR).layer_count(1);
     let (sw, sh) = c.source_area;
     // Never past the image, whatever the caller laid out.

@@ -11,7 +11,7 @@ use std::path::Path;
 use ash::vk;
 
 use crate::gpu::pipeline::buffer_barrier;
-use crate::gpu::{Buffer, Context, Image, ImageState, PassTime};
+use crate::gpu::{Buffer, Context, Image, ImageState, PassImages, PassTime};
 
 /// One rendered frame, read back to the host.
 pub struct Frame {
@@ -69,7 +69,7 @@ pub fn write_png_rgb8(path: &Path, width: u32, height: u32, rgb: &[u8]) -> std::
 /// into `buffer` and makes the copy visible to the host.
 pub(super) fn record_copy_to_host(ctx: &Context, cmd: vk::CommandBuffer, image: &Image, buffer: &Buffer) {
     let layers = image.desc.layers;
-    image.require(ctx, cmd, ImageState::COPY_SOURCE);
+    PassImages::new("readback").read(image, ImageState::COPY_SOURCE).require(ctx, cmd);
     let region = vk::BufferImageCopy::default()
         .image_subresource(
             vk::ImageSubresourceLayers::default().aspect_mask(vk::ImageAspectFlags::COLOR).layer_count(layers),
