@@ -2,8 +2,9 @@
 //! writes `shaders.rs`, which embeds them. A shader error fails the build
 //! with glslc's own message. Each is compiled a second time unoptimized,
 //! keeping the names glslc -O drops, for the test of the uniform blocks'
-//! layouts (render/block_layouts.rs); only the optimized one is embedded. The codes Rust and GLSL share come from
-//! src/codes.rs, written to OUT_DIR/codes.glsl for the shaders to include.
+//! layouts (render/block_layouts.rs); only the optimized one is embedded.
+//! The codes Rust and GLSL share come from src/codes.rs, written to
+//! OUT_DIR/codes.glsl for the shaders to include.
 
 use std::path::Path;
 use std::process::Command;
@@ -14,10 +15,13 @@ use std::process::Command;
 mod codes;
 
 fn main() {
-    let glsl = Path::new(env!("CARGO_MANIFEST_DIR")).join("../glsl");
+    // Read at run time: a build script binary reused from another checkout
+    // (a copied target folder) must still compile this checkout's shaders.
+    let manifest = std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR");
+    let glsl = Path::new(&manifest).join("../glsl");
     let out = std::env::var("OUT_DIR").expect("cargo sets OUT_DIR");
     println!("cargo:rerun-if-changed={}", glsl.display());
-    println!("cargo:rerun-if-changed={}", Path::new(env!("CARGO_MANIFEST_DIR")).join("src/codes.rs").display());
+    println!("cargo:rerun-if-changed={}", Path::new(&manifest).join("src/codes.rs").display());
     std::fs::write(Path::new(&out).join("codes.glsl"), codes::glsl()).expect("write codes.glsl");
     let mut entries: Vec<_> = std::fs::read_dir(&glsl)
         .unwrap_or_else(|e| panic!("cannot read {}: {e}", glsl.display()))

@@ -48,7 +48,6 @@ fn gpu_free_modules_import_no_gpu_code() {
 }
 
 #[test]
-#[ignore = "enabled when gpu::present stops importing kiosk"]
 fn gpu_imports_nothing_from_kiosk() {
     let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
     let found: Vec<String> =

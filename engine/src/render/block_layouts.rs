@@ -10,8 +10,8 @@ use std::collections::HashMap;
 use std::mem::{offset_of, size_of};
 
 use super::brush::BrushUniforms;
-use super::frame::{FrameUniforms, PrepassPush};
 use super::shaders;
+use super::uniforms::{FrameUniforms, PrepassPush};
 
 // SPIR-V opcodes, decorations and storage classes (the SPIR-V spec, 3.x).
 const OP_NAME: u32 = 5;

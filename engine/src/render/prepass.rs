@@ -3,23 +3,23 @@
 //! the nearest back-face t (G) and the farthest t (A), with blending and no
 //! depth test. One draw per region; the image has one layer per region.
 //!
-//! A selection's layer may be drawn only in part ([`Partial`]): the pixels
+//! A selection's layer may be drawn only in part ([`PartialDraw`]): the pixels
 //! of a rectangle are cleared and drawn with the triangles that cover them,
 //! and the rest keeps what earlier frames drew (`edit::Footprint` decides).
 //!
 //! Reads: each mesh's vertex and index buffers, its push constants.
-//! Writes: the layers of `layers` it draws, contents kept elsewhere; the
-//! layers start and end in SHADER_READ_ONLY_OPTIMAL, for the raycast's
-//! fragments and the brush's compute; the partial draws' index buffers,
-//! written in the command stream.
+//! Writes: the layers of `layers` it draws, contents kept elsewhere (it
+//! asks for them as colour attachments, from whatever state their last
+//! user left; whoever samples them next asks for that); the partial
+//! draws' index buffers, written in the command stream.
 
 use ash::vk;
 
-use crate::gpu::pipeline::{graphics_pipeline, image_barrier, memory_barrier, set_viewport, Blend, GraphicsDesc};
-use crate::gpu::{check, Buffer, Context, GpuError, Image};
+use crate::gpu::pipeline::{graphics_pipeline, memory_barrier, set_viewport, Blend, GraphicsDesc};
+use crate::gpu::{check, Buffer, Context, Destroy, GpuError, Image, ImageState, PassImages};
 
-use super::frame::PrepassPush;
 use super::shaders;
+use super::uniforms::PrepassPush;
 use crate::codes::{PrepassRole, FAR_T};
 
 pub const LAYER_FORMAT: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
@@ -53,6 +53,12 @@ impl MeshBuffers {
     }
 }
 
+impl Destroy for MeshBuffers {
+    fn destroy(self, ctx: &Context) {
+        MeshBuffers::destroy(self, ctx);
+    }
+}
+
 /// One region's draw.
 pub struct PrepassDraw<'a> {
     pub mesh: &'a MeshBuffers,
@@ -69,13 +75,13 @@ pub struct PrepassDraw<'a> {
     /// shares its kept mesh's indices).
     pub vertices: Option<vk::Buffer>,
     /// Only part of the layer; `None` draws all of it.
-    pub partial: Option<Partial<'a>>,
+    pub partial: Option<PartialDraw<'a>>,
 }
 
 /// Clear and draw only the pixels of `rect`, with the triangles `indices`
 /// (written into `buffer` at byte `offset` in the command stream, so frames
 /// in flight keep theirs) instead of the whole mesh.
-pub struct Partial<'a> {
+pub struct PartialDraw<'a> {
     pub rect: vk::Rect2D,
     pub indices: &'a [u32],
     pub buffer: vk::Buffer,
@@ -92,6 +98,14 @@ pub struct PrepassIo<'a> {
     pub layers: &'a Image,
     /// The pixels drawn: the top-left part of each layer.
     pub area: vk::Extent2D,
+}
+
+impl PrepassIo<'_> {
+    /// The images the pre-pass uses: it blends into the layers it draws
+    /// and keeps the others.
+    pub fn images(&self) -> PassImages<'_> {
+        PassImages::new("prepass").write(self.layers, ImageState::COLOR_READ_WRITE)
+    }
 }
 
 pub struct PrePass {
@@ -166,33 +180,10 @@ impl PrePass {
     pub fn record(&self, ctx: &Context, cmd: vk::CommandBuffer, io: &PrepassIo) {
         let d = &ctx.device;
         let e = io.area;
-        // The previous frame's raycast, a brush or a readback read the
-        // layers; their contents stay (a partial draw keeps the rest).
-        image_barrier(
-            ctx,
-            cmd,
-            io.layers.raw,
-            io.layers.desc.layers,
-            (
-                vk::PipelineStageFlags2::FRAGMENT_SHADER
-                    | vk::PipelineStageFlags2::COMPUTE_SHADER
-                    | vk::PipelineStageFlags2::COPY,
-                vk::AccessFlags2::NONE,
-                vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-            ),
-            (
-                vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT,
-                vk::AccessFlags2::COLOR_ATTACHMENT_WRITE | vk::AccessFlags2::COLOR_ATTACHMENT_READ,
-                vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
-            ),
-        );
+        // Whoever used the layers last, their contents stay (a partial
+        // draw keeps the rest).
+        io.images().require(ctx, cmd);
         self.upload_partial_indices(ctx, cmd, io.draws);
-        // What a draw leaves: the layer it wrote, as an attachment.
-        let drawn = (
-            vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT,
-            vk::AccessFlags2::COLOR_ATTACHMENT_WRITE,
-            vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
-        );
         let mut previous: Option<vk::ImageView> = None;
         for draw in io.draws {
             // A layer's first draw clears it; a later one (a selection's
@@ -201,18 +192,7 @@ impl PrePass {
             previous = Some(draw.layer_view);
             if !first {
                 // The deformed mesh blends into what the kept mesh just wrote.
-                image_barrier(
-                    ctx,
-                    cmd,
-                    io.layers.raw,
-                    io.layers.desc.layers,
-                    drawn,
-                    (
-                        vk::PipelineStageFlags2::COLOR_ATTACHMENT_OUTPUT,
-                        vk::AccessFlags2::COLOR_ATTACHMENT_WRITE | vk::AccessFlags2::COLOR_ATTACHMENT_READ,
-                        vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
-                    ),
-                );
+                io.layers.require(ctx, cmd, ImageState::COLOR_READ_WRITE);
             }
             let attachments = [vk::RenderingAttachmentInfo::default()
                 .image_view(draw.layer_view)
@@ -247,19 +227,6 @@ impl PrePass {
                 d.cmd_end_rendering(cmd);
             }
         }
-        // Sampled next: by the raycast, or by the brush's depth test.
-        image_barrier(
-            ctx,
-            cmd,
-            io.layers.raw,
-            io.layers.desc.layers,
-            drawn,
-            (
-                vk::PipelineStageFlags2::FRAGMENT_SHADER | vk::PipelineStageFlags2::COMPUTE_SHADER,
-                vk::AccessFlags2::SHADER_SAMPLED_READ,
-                vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-            ),
-        );
     }
 
     /// Writes the partial draws' index lists into their buffers, after the
@@ -292,5 +259,11 @@ impl PrePass {
             }
             ctx.device.destroy_pipeline_layout(self.layout, None);
         }
+    }
+}
+
+impl Destroy for PrePass {
+    fn destroy(self, ctx: &Context) {
+        PrePass::destroy(self, ctx);
     }
 }
