@@ -36,17 +36,21 @@ pub fn proxy_mesh(scene: &Scene, progress: &dyn Fn(u64, u64)) -> Mesh {
 /// regions, the context last.
 pub fn region_descs(scene: &Scene, progress: &dyn Fn(u64, u64)) -> Vec<RegionDesc> {
     let datasets = scene_datasets(scene);
+    // The context's hulls by vertex budget: selections are built on them,
+    // and the context's own proxy is often one of them, so each budget's
+    // marching cubes runs once.
     let mut hulls: Vec<(u32, Mesh)> = Vec::new();
+    let mut context_hull = |vertices: u32| match hulls.iter().find(|(v, _)| *v == vertices) {
+        Some((_, m)) => m.clone(),
+        None => {
+            let m = hull_for(&scene.volume, &scene.tf, vertices, progress);
+            hulls.push((vertices, m.clone()));
+            m
+        }
+    };
     let mut out: Vec<RegionDesc> = Vec::new();
     for s in &scene.selections {
-        let mesh = match hulls.iter().find(|(v, _)| *v == s.vertices) {
-            Some((_, m)) => m.clone(),
-            None => {
-                let m = hull_for(&scene.volume, &scene.tf, s.vertices, progress);
-                hulls.push((s.vertices, m.clone()));
-                m
-            }
-        };
+        let mesh = context_hull(s.vertices);
         out.push(RegionDesc {
             name: s.name.clone(),
             deformed: Deformable::of(&mesh, s.mode),
@@ -81,7 +85,10 @@ pub fn region_descs(scene: &Scene, progress: &dyn Fn(u64, u64)) -> Vec<RegionDes
     }));
     out.push(RegionDesc {
         name: "context".into(),
-        mesh: proxy_mesh(scene, progress),
+        mesh: match scene.proxy {
+            Proxy::Box => box_mesh(&scene.volume),
+            Proxy::Hull { vertices } => context_hull(vertices),
+        },
         mesh_to_patient: scene.volume.index_to_patient,
         dataset: 0,
         tf: scene.tf.clone(),
@@ -95,4 +102,41 @@ pub fn region_descs(scene: &Scene, progress: &dyn Fn(u64, u64)) -> Vec<RegionDes
 /// Dataset 0 (the context's volume), then the scene's further datasets.
 pub fn scene_datasets(scene: &Scene) -> Vec<&Volume> {
     std::iter::once(&scene.volume).chain(scene.datasets.iter()).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use std::cell::Cell;
+    use std::path::Path;
+
+    use super::*;
+    use crate::scene::parse_scene;
+
+    /// How many marching-cubes runs `region_descs` made: within one hull
+    /// build the reported progress never goes back, so each fall starts a
+    /// new run.
+    fn hull_runs(selection_vertices: u32) -> u32 {
+        let text = format!(
+            "[dataset]\nphantom = {{ dims = [24, 24, 24] }}\n[transfer]\npreset = \"CT-Bone\"\n\
+             [quality]\nhull_vertices = 2000\n\
+             [[selection]]\nname = \"s\"\nmode = \"erase\"\nvertices = {selection_vertices}\n"
+        );
+        let scene = parse_scene(&text, Path::new("."), "test.toml").unwrap();
+        let (runs, last) = (Cell::new(0), Cell::new(u64::MAX));
+        let descs = region_descs(&scene, &|done, _| {
+            if done < last.get() || runs.get() == 0 {
+                runs.set(runs.get() + 1);
+            }
+            last.set(done);
+        });
+        assert_eq!(descs.len(), 2);
+        assert!(!descs[1].mesh.positions.is_empty());
+        runs.get()
+    }
+
+    #[test]
+    fn a_selection_on_the_contexts_hull_shares_its_marching_cubes_run() {
+        assert_eq!(hull_runs(2000), 1);
+        assert_eq!(hull_runs(1000), 2);
+    }
 }
