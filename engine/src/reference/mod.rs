@@ -6,8 +6,14 @@
 //! # Image model
 //!
 //! - **Rays.** The image is `w × h` pixels, pixel `(px, py)`, row 0 at the
-//!   top. Its ray is `camera.ray(px, py, w, h)`: origin `o`, unit direction
-//!   `d`, in patient mm. `t` is the distance along the ray in mm (from the
+//!   top, pixels square. Its ray goes through the pixel's centre: from the
+//!   camera's eye, target, up and vertical field of view (perspective: from
+//!   the eye, the image plane at distance 1 spanning `2 · tan(fov / 2)`
+//!   vertically) or view height (orthographic: parallel to the view axis
+//!   from the plane through the eye), with the image's centre on the axis
+//!   from eye to target; origin `o`, unit direction `d`, in patient mm. The
+//!   reference builds these rays itself (`raycast::camera`), not with
+//!   `scene::Camera`'s functions that also build the GPU's matrices. `t` is the distance along the ray in mm (from the
 //!   eye plane for orthographic cameras).
 //! - **Datasets and regions.** A scene has up to four datasets, dataset 0
 //!   the context's volume, each with its own `index_to_patient` (any

@@ -4,11 +4,12 @@
 //!
 //! This file holds the entry points and the regions as the reference sees
 //! them (`Layer`, `Owner`); `setup` sanitizes what every ray of an image
-//! shares, `sampler` reads a dataset's values, `pixels` casts the camera's
-//! rays row by row, `segments` cuts a ray into its datasets' intervals and
-//! cells, and `march` traces one ray. None of it touches the GPU side: it is
+//! shares, `sampler` reads a dataset's values, `camera` is the reference's
+//! own camera model, `pixels` casts its rays row by row, `segments` cuts a
+//! ray into its datasets' intervals and cells, and `march` traces one ray. None of it touches the GPU side: it is
 //! the oracle the GPU is measured against.
 
+mod camera;
 mod march;
 mod pixels;
 mod sampler;
@@ -19,8 +20,9 @@ mod tests;
 
 use crate::scene::{Camera, IntervalSource, Lens, Quality, Scene, Shading, TransferFunction};
 use crate::volume::Volume;
+use camera::ViewRays;
 use march::clamp01;
-use pixels::{render_rows, PixelRays};
+use pixels::render_rows;
 use setup::Setup;
 
 /// The most samples one ray takes; the rest of a longer ray is dropped and
@@ -187,7 +189,7 @@ fn render_layers(
     let Some(setup) = Setup::new(volumes, layers, quality, camera.near, grid_offset) else {
         return image;
     };
-    let rays = PixelRays { camera, width, height };
-    image.truncated_rays = render_rows(&setup, &rays, &mut image.pixels);
+    let rays = ViewRays::new(camera, width, height);
+    image.truncated_rays = render_rows(&setup, &rays, width, &mut image.pixels);
     image
 }
