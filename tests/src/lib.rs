@@ -1,5 +1,6 @@
 //! Shared helpers for the end-to-end tests: a validated GPU context that
-//! fails the test on any validation message, and small synthetic volumes.
+//! fails the test on any validation message, small synthetic volumes, and
+//! the GPU-against-reference comparison with its bounds.
 
 use std::sync::{Arc, Mutex};
 
@@ -192,6 +193,33 @@ pub fn gpu_scene(ctx: &Context, scene: &Scene, method: Method) -> Frame {
     let f = r.render(ctx, &scene.camera, &scene.quality).expect("frame");
     r.destroy(ctx);
     f
+}
+
+/// What a comparison must stay under: the mean and the 99th percentile of
+/// the absolute error over every channel of every pixel, and the worst
+/// error per channel (r, g, b, a) over the pixels the volume covers
+/// ([`ImageError::max_covered`]).
+#[derive(Clone, Copy, Debug)]
+pub struct Bounds {
+    pub mean: f64,
+    pub p99: f64,
+    pub max: [f64; 4],
+}
+
+impl Bounds {
+    /// Prints the measured error (`cargo test -- --nocapture` shows what a
+    /// bound was chosen from) and fails the test if any bound is reached.
+    pub fn check(&self, e: &ImageError, what: &str) {
+        println!(
+            "{what}: mean {:.3e} p99 {:.3e} max rgba {} over {} covered px",
+            e.mean_abs,
+            e.p99_abs,
+            e.max_covered.map(|m| format!("{m:.2e}")).join(" "),
+            e.covered_pixels
+        );
+        let max_ok = e.max_covered.iter().zip(&self.max).all(|(m, b)| m < b);
+        assert!(e.mean_abs < self.mean && e.p99_abs < self.p99 && max_ok, "{what}: {e:?} against {self:?}");
+    }
 }
 
 /// The scene's GPU frame against the reference at `ref_step` voxels.

@@ -8,7 +8,7 @@ use loupe_engine::scene::{
     TransferFunction,
 };
 use loupe_engine::volume::{shepp_logan, Volume, Voxels};
-use loupe_tests::{gpu_scene, scene_of, scene_vs_reference, Validated};
+use loupe_tests::{gpu_scene, scene_of, scene_vs_reference, Bounds, Validated};
 
 fn lens_region(name: &str, shape: Shape, center: DVec3, tf: TransferFunction) -> Region {
     Region {
@@ -97,7 +97,10 @@ fn a_lens_with_the_context_transfer_function_leaves_no_seam() {
     assert!(e.max_abs < 1e-4, "{e:?}");
     let r = scene_vs_reference(&b, &with, with.quality.step_voxels);
     println!("lens scene vs reference: {r:?}");
-    assert!(r.mean_abs < 3e-3 && r.p99_abs < 4e-2, "{r:?}");
+    // Max per channel: 2x the worst pixel measured on lavapipe, rounded up
+    // (`LOUPE_VALIDATION=1 cargo test -p loupe-tests --test lens -- --nocapture`):
+    // measured 2.85e-4 3.65e-4 1.62e-4 4.46e-4.
+    Bounds { mean: 3e-3, p99: 4e-2, max: [6e-4, 8e-4, 4e-4, 9e-4] }.check(&r, "lens scene");
     v.finish();
 }
 
@@ -105,7 +108,10 @@ fn a_lens_with_the_context_transfer_function_leaves_no_seam() {
 /// The step (voxels) of the GPU-vs-reference lens comparisons.
 const FINE: f64 = 0.1;
 
-fn lens_case(v: &Validated, name: &str, shape: Shape, center: DVec3, camera: Option<Camera>) {
+/// `max` bounds the worst pixel per channel: 2x the value measured on
+/// lavapipe, rounded up (`LOUPE_VALIDATION=1 cargo test -p loupe-tests
+/// --test lens -- --nocapture` prints it), given beside each case.
+fn lens_case(v: &Validated, name: &str, shape: Shape, center: DVec3, camera: Option<Camera>, max: [f64; 4]) {
     let vol = shepp_logan([40; 3], [4.0; 3]);
     let lens = lens_region(name, shape, center, bone());
     let mut scene = scene_of(vol, demo_transfer_function(), vec![lens], vec![], 40);
@@ -120,7 +126,7 @@ fn lens_case(v: &Validated, name: &str, shape: Shape, center: DVec3, camera: Opt
     assert_eq!(f.nonfinite_count(), 0, "{name}");
     let e = scene_vs_reference(&f, &scene, FINE);
     println!("{name}: {e:?}");
-    assert!(e.mean_abs < 1e-3 && e.p99_abs < 1e-2, "{name}: {e:?}");
+    Bounds { mean: 1e-3, p99: 1e-2, max }.check(&e, name);
 }
 
 #[test]
@@ -128,14 +134,25 @@ fn lens_extremes_agree_with_the_reference() {
     let v = Validated::new();
     let half = 80.0; // the phantom volume spans ±80 mm
     let s = |r: f64| Shape::Sphere { radius: r };
-    lens_case(&v, "central", s(40.0), DVec3::ZERO, None);
-    lens_case(&v, "tangent to the volume", s(30.0), DVec3::new(half + 30.0, 0.0, 0.0), None);
-    lens_case(&v, "partly outside", s(40.0), DVec3::new(half, 0.0, 10.0), None);
-    lens_case(&v, "wholly outside", s(20.0), DVec3::new(3.0 * half, 0.0, 0.0), None);
-    lens_case(&v, "larger than the volume", s(4.0 * half), DVec3::ZERO, None);
-    lens_case(&v, "very flat box", Shape::Box { half_size: DVec3::new(50.0, 0.05, 50.0) }, DVec3::ZERO, None);
-    lens_case(&v, "cylinder", Shape::Cylinder { radius: 25.0, half_height: 60.0 }, DVec3::ZERO, None);
-    lens_case(&v, "ellipsoid", Shape::Ellipsoid { semi_axes: DVec3::new(50.0, 20.0, 30.0) }, DVec3::ZERO, None);
+    // Measured 7.00e-3 8.12e-3 3.79e-3 9.89e-3.
+    lens_case(&v, "central", s(40.0), DVec3::ZERO, None, [0.02, 0.02, 8e-3, 0.02]);
+    // Measured 9.55e-5 8.34e-5 4.01e-5 1.11e-4 (as "wholly outside").
+    let clear = [2e-4, 2e-4, 9e-5, 3e-4];
+    lens_case(&v, "tangent to the volume", s(30.0), DVec3::new(half + 30.0, 0.0, 0.0), None, clear);
+    // Measured 2.82e-2 2.74e-2 2.77e-2 2.72e-2.
+    lens_case(&v, "partly outside", s(40.0), DVec3::new(half, 0.0, 10.0), None, [0.06; 4]);
+    lens_case(&v, "wholly outside", s(20.0), DVec3::new(3.0 * half, 0.0, 0.0), None, clear);
+    // Measured 1.02e-5 9.68e-6 8.97e-6 1.02e-5.
+    lens_case(&v, "larger than the volume", s(4.0 * half), DVec3::ZERO, None, [3e-5, 2e-5, 2e-5, 3e-5]);
+    // Measured 2.50e-2 2.35e-2 2.22e-2 2.41e-2.
+    let flat_box = Shape::Box { half_size: DVec3::new(50.0, 0.05, 50.0) };
+    lens_case(&v, "very flat box", flat_box, DVec3::ZERO, None, [0.05; 4]);
+    // Measured 2.72e-3 1.64e-3 3.06e-4 2.36e-3.
+    let cylinder = Shape::Cylinder { radius: 25.0, half_height: 60.0 };
+    lens_case(&v, "cylinder", cylinder, DVec3::ZERO, None, [6e-3, 4e-3, 7e-4, 5e-3]);
+    // Measured 8.48e-4 8.87e-4 6.65e-4 1.29e-3.
+    let ellipsoid = Shape::Ellipsoid { semi_axes: DVec3::new(50.0, 20.0, 30.0) };
+    lens_case(&v, "ellipsoid", ellipsoid, DVec3::ZERO, None, [2e-3, 2e-3, 2e-3, 3e-3]);
     let inside = Camera {
         eye: DVec3::new(0.0, -60.0, 0.0),
         target: DVec3::ZERO,
@@ -143,7 +160,9 @@ fn lens_extremes_agree_with_the_reference() {
         projection: Projection::Perspective { fov_y_deg: 70.0 },
         near: 0.5,
     };
-    lens_case(&v, "containing the camera", s(40.0), DVec3::new(0.0, -55.0, 0.0), Some(inside));
+    // Measured 3.54e-4 2.72e-4 2.16e-4 4.52e-4.
+    let max = [8e-4, 6e-4, 5e-4, 1e-3];
+    lens_case(&v, "containing the camera", s(40.0), DVec3::new(0.0, -55.0, 0.0), Some(inside), max);
     let grazing = Camera {
         eye: DVec3::new(-400.0, -30.0, 0.0),
         target: DVec3::new(0.0, -30.0, 0.0),
@@ -157,6 +176,8 @@ fn lens_extremes_agree_with_the_reference() {
         Shape::Box { half_size: DVec3::new(60.0, 10.0, 60.0) },
         DVec3::new(0.0, -40.0, 0.0),
         Some(grazing),
+        // Measured 5.50e-4 4.28e-4 2.14e-4 5.97e-4.
+        [2e-3, 9e-4, 5e-4, 2e-3],
     );
     v.finish();
 }
@@ -174,7 +195,10 @@ fn a_lens_far_from_the_origin() {
     assert_eq!(f.nonfinite_count(), 0);
     let e = scene_vs_reference(&f, &scene, FINE);
     println!("far lens: {e:?}");
-    assert!(e.mean_abs < 1e-3 && e.p99_abs < 1e-2, "{e:?}");
+    // Max per channel: 2x the worst pixel measured on lavapipe, rounded up
+    // (`LOUPE_VALIDATION=1 cargo test -p loupe-tests --test lens -- --nocapture`):
+    // measured 7.00e-3 8.12e-3 3.79e-3 9.89e-3.
+    Bounds { mean: 1e-3, p99: 1e-2, max: [0.02, 0.02, 8e-3, 0.02] }.check(&e, "far lens");
     v.finish();
 }
 
@@ -223,7 +247,10 @@ fn eight_regions_with_coincident_endpoints() {
     assert_eq!(f.nonfinite_count(), 0);
     let e = scene_vs_reference(&f, &scene, FINE);
     println!("8 regions: {e:?}");
-    assert!(e.mean_abs < 1e-3 && e.p99_abs < 1e-2, "{e:?}");
+    // Max per channel: 2x the worst pixel measured on lavapipe, rounded up
+    // (`LOUPE_VALIDATION=1 cargo test -p loupe-tests --test lens -- --nocapture`):
+    // measured 1.67e-2 1.53e-2 1.74e-2 1.39e-2.
+    Bounds { mean: 1e-3, p99: 1e-2, max: [0.04, 0.04, 0.04, 0.03] }.check(&e, "8 regions");
     v.finish();
 }
 
@@ -305,7 +332,10 @@ fn two_registered_datasets_line_up() {
     assert_eq!(f.nonfinite_count(), 0);
     let e = scene_vs_reference(&f, &scene, FINE);
     println!("two datasets: {e:?}");
-    assert!(e.mean_abs < 1e-3 && e.p99_abs < 1e-2, "{e:?}");
+    // Max per channel: 2x the worst pixel measured on lavapipe, rounded up
+    // (`LOUPE_VALIDATION=1 cargo test -p loupe-tests --test lens -- --nocapture`):
+    // measured 4.80e-3 4.80e-3 4.80e-3 1.23e-3.
+    Bounds { mean: 1e-3, p99: 1e-2, max: [0.01, 0.01, 0.01, 3e-3] }.check(&e, "two datasets");
     // Lined up: the silhouette is one round ball, symmetric left to right.
     let row = 24 * 48;
     let lit: Vec<usize> = (0..48).filter(|&x| f.pixels[row + x][3] > 0.5).collect();
@@ -339,6 +369,41 @@ fn a_dataset_shaped_region_on_a_second_dataset_matches_the_reference() {
     assert_eq!(f.nonfinite_count(), 0);
     let e = scene_vs_reference(&f, &scene, FINE);
     println!("hull region on a second dataset: {e:?}");
-    assert!(e.mean_abs < 1e-3 && e.p99_abs < 1e-2, "{e:?}");
+    // Max per channel: 2x the worst pixel measured on lavapipe, rounded up
+    // (`LOUPE_VALIDATION=1 cargo test -p loupe-tests --test lens -- --nocapture`):
+    // measured 2.88e-5 2.88e-5 2.88e-5 2.84e-5.
+    Bounds { mean: 1e-3, p99: 1e-2, max: [6e-5; 4] }.check(&e, "hull region on a second dataset");
+    v.finish();
+}
+
+#[test]
+fn overlapping_lenses_with_different_transfer_functions_match_the_reference() {
+    let v = Validated::new();
+    let vol = shepp_logan([40; 3], [4.0; 3]);
+    // A bone sphere spanning x in [-55, 15] mm and a faint grey box spanning
+    // [-10, 50]: the first in priority order owns the overlap.
+    let sphere = lens_region("sphere", Shape::Sphere { radius: 35.0 }, DVec3::new(-20.0, 0.0, 0.0), bone());
+    let cube = lens_region(
+        "box",
+        Shape::Box { half_size: DVec3::new(30.0, 30.0, 20.0) },
+        DVec3::new(20.0, 0.0, 10.0),
+        flat(0.3, 0.05),
+    );
+    let mut frames = Vec::new();
+    for (name, regions) in [("sphere first", vec![sphere.clone(), cube.clone()]), ("box first", vec![cube, sphere])] {
+        let mut scene = scene_of(vol.clone(), demo_transfer_function(), regions, vec![], 40);
+        scene.quality.step_voxels = FINE;
+        let f = gpu_scene(v.ctx(), &scene, Method::Segmented);
+        assert_eq!(f.nonfinite_count(), 0, "{name}");
+        let e = scene_vs_reference(&f, &scene, FINE);
+        // Mean and p99 as for the single lenses; max per channel 2x the
+        // worse order measured (1.42e-2 7.40e-3 1.51e-3 1.10e-2), rounded up.
+        Bounds { mean: 1e-3, p99: 1e-2, max: [0.03, 0.02, 4e-3, 0.03] }.check(&e, name);
+        frames.push(f);
+    }
+    // The order decides the overlap, so the test sees who owns it.
+    let swapped = loupe_engine::reference::compare(&frames[0].pixels, &frames[1].pixels).unwrap();
+    println!("sphere first vs box first: {swapped:?}");
+    assert!(swapped.max_abs > 0.1, "the lenses do not overlap in the image: {swapped:?}");
     v.finish();
 }

@@ -11,7 +11,7 @@ use loupe_engine::scene::{
     TransferFunction,
 };
 use loupe_engine::volume::{shepp_logan, Volume, Voxels};
-use loupe_tests::{against_reference, gpu_frame, hull, Validated};
+use loupe_tests::{against_reference, gpu_frame, hull, Bounds, Validated};
 
 #[test]
 fn steps_from_a_hundredth_to_eight_voxels_converge_without_nan() {
@@ -31,6 +31,11 @@ fn steps_from_a_hundredth_to_eight_voxels_converge_without_nan() {
             if !jitter {
                 let e = against_reference(&f, &vol, &tf, &cam, &reference, reference.step_voxels);
                 println!("step {step:>5}: mean {:.5} p99 {:.5}", e.mean_abs, e.p99_abs);
+                if step == 0.01 {
+                    // 2x measured (p99 2.29e-3, max 2.67e-3 3.89e-3 1.52e-3
+                    // 4.74e-3 per channel), rounded up; the mean is the bound below.
+                    Bounds { mean: 1e-3, p99: 5e-3, max: [6e-3, 8e-3, 4e-3, 0.01] }.check(&e, "step 0.01");
+                }
                 errors.push((step, e.mean_abs));
             }
         }

@@ -1,6 +1,7 @@
 //! Image comparison: error statistics between two RGBA images of the same
 //! size (typically a GPU readback against the f64 reference), over every
-//! channel of every pixel. No GPU code here.
+//! channel of every pixel, and the worst error per channel over the pixels
+//! the volume covers. No GPU code here.
 
 use serde::Serialize;
 
@@ -44,6 +45,13 @@ pub struct ImageError {
     /// (serde_json writes it as null).
     pub psnr: f64,
     pub nan_count: u64,
+    /// The largest |a - b| per channel (r, g, b, a) over the covered pixels:
+    /// those where either image's alpha is not 0 (a NaN alpha counts as
+    /// covered). The background both images leave clear is excluded, so a
+    /// test's bound speaks of the volume's pixels only.
+    pub max_covered: [f64; 4],
+    /// How many pixels are covered.
+    pub covered_pixels: u64,
 }
 
 #[derive(Debug, thiserror::Error, PartialEq, Eq)]
@@ -59,30 +67,56 @@ pub fn compare<A: Channel, B: Channel>(a: &[[A; 4]], b: &[[B; 4]]) -> Result<Ima
     }
     let mut errors = Vec::with_capacity(a.len() * 4);
     let mut nan_count = 0u64;
+    let mut max_covered = [0.0f64; 4];
+    let mut covered_pixels = 0u64;
     for (pa, pb) in a.iter().zip(b) {
-        for (&ca, &cb) in pa.iter().zip(pb) {
+        let covered = pa[3].to_f64() != 0.0 || pb[3].to_f64() != 0.0;
+        covered_pixels += covered as u64;
+        for (c, (&ca, &cb)) in pa.iter().zip(pb).enumerate() {
             let (x, y) = (ca.to_f64(), cb.to_f64());
-            if x.is_finite() && y.is_finite() {
-                errors.push((x - y).abs());
+            let e = if x.is_finite() && y.is_finite() {
+                (x - y).abs()
             } else {
                 nan_count += 1;
-                errors.push(1.0);
+                1.0
+            };
+            errors.push(e);
+            if covered {
+                max_covered[c] = max_covered[c].max(e);
             }
         }
     }
-    Ok(stats(&errors, nan_count))
+    Ok(ImageError { max_covered, covered_pixels, ..stats(&errors, nan_count) })
 }
 
 fn stats(errors: &[f64], nan_count: u64) -> ImageError {
     if errors.is_empty() {
-        return ImageError { mean_abs: 0.0, p99_abs: 0.0, max_abs: 0.0, rmse: 0.0, psnr: f64::INFINITY, nan_count };
+        return ImageError {
+            mean_abs: 0.0,
+            p99_abs: 0.0,
+            max_abs: 0.0,
+            rmse: 0.0,
+            psnr: f64::INFINITY,
+            nan_count,
+            max_covered: [0.0; 4],
+            covered_pixels: 0,
+        };
     }
     let n = errors.len() as f64;
     let mean_abs = errors.iter().sum::<f64>() / n;
     let mse = errors.iter().map(|e| e * e).sum::<f64>() / n;
     let max_abs = errors.iter().copied().fold(0.0, f64::max);
     let psnr = if mse > 0.0 { -10.0 * mse.log10() } else { f64::INFINITY };
-    ImageError { mean_abs, p99_abs: percentile(errors, 99.0), max_abs, rmse: mse.sqrt(), psnr, nan_count }
+    ImageError {
+        mean_abs,
+        p99_abs: percentile(errors, 99.0),
+        max_abs,
+        rmse: mse.sqrt(),
+        psnr,
+        nan_count,
+        max_covered: [0.0; 4],
+        covered_pixels: 0,
+    }
 }
 
 /// The `p`-th percentile (p in [0, 100], clamped) of `values`, linearly
@@ -143,6 +177,24 @@ mod tests {
         // errors lies between the zeros.
         assert_eq!(e.p99_abs, 0.0);
         assert_eq!(e.nan_count, 0);
+        assert_eq!(e.max_covered, [0.0, 0.0, 0.25, 0.0]);
+        assert_eq!(e.covered_pixels, 100);
+    }
+
+    #[test]
+    fn the_worst_pixel_is_taken_per_channel_over_covered_pixels_only() {
+        // Pixel 0 is background in both; pixel 1 covered in `b` only; pixel
+        // 2 in both. A colour error in the background would be a bug of the
+        // comparison's callers, but it is not the volume's: it is left out.
+        let a = [[0.3f64, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0], [0.5, 0.4, 0.1, 0.9]];
+        let b = [[0.0f64, 0.0, 0.0, 0.0], [0.0, 0.2, 0.0, 0.5], [0.5, 0.1, 0.1, 1.0]];
+        let e = compare(&a, &b).unwrap();
+        assert_eq!(e.covered_pixels, 2);
+        assert_eq!(e.max_covered[0], 0.0);
+        assert!((e.max_covered[1] - 0.3).abs() < 1e-12);
+        assert_eq!(e.max_covered[2], 0.0);
+        assert!((e.max_covered[3] - 0.5).abs() < 1e-12);
+        assert!((e.max_abs - 0.5).abs() < 1e-12);
     }
 
     #[test]
