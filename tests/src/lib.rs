@@ -217,9 +217,16 @@ impl Bounds {
             e.max_covered.map(|m| format!("{m:.2e}")).join(" "),
             e.covered_pixels
         );
-        let max_ok = e.max_covered.iter().zip(&self.max).all(|(m, b)| m < b);
-        assert!(e.mean_abs < self.mean && e.p99_abs < self.p99 && max_ok, "{what}: {e:?} against {self:?}");
+        assert!(e.mean_abs < self.mean && e.p99_abs < self.p99, "{what}: {e:?} against {self:?}");
+        assert_worst_pixel(e, self.max, what);
     }
+}
+
+/// Fails unless the worst error per channel (r, g, b, a) over the covered
+/// pixels ([`ImageError::max_covered`]) is below `max`.
+pub fn assert_worst_pixel(e: &ImageError, max: [f64; 4], what: &str) {
+    let over = e.max_covered.iter().zip(&max).any(|(m, b)| m >= b);
+    assert!(!over, "{what}: worst pixel per channel {:?} against the bound {max:?} ({e:?})", e.max_covered);
 }
 
 /// The scene's GPU frame against the reference at `ref_step` voxels.

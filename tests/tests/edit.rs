@@ -12,7 +12,7 @@ use loupe_engine::scene::{
     TransferFunction,
 };
 use loupe_engine::volume::shepp_logan;
-use loupe_tests::{scene_of, Validated};
+use loupe_tests::{assert_worst_pixel, scene_of, Validated};
 
 const SIZE: u32 = 160;
 
@@ -89,7 +89,18 @@ fn erase_matches_the_reference_and_converges_with_vertex_count() {
     let ctx = v.ctx();
     let brush = surface_brush();
     let mut errors = Vec::new();
-    for vertices in [4_000u32, 7_000, 16_000, 64_000] {
+    // The worst pixel per channel, bounded by 2x the value measured on
+    // lavapipe, rounded up to two digits (`LOUPE_VALIDATION=1 cargo test -p
+    // loupe-tests --test edit -- --nocapture`): measured 0.139 0.161 0.0898
+    // 0.189 (4176 vertices), 0.132 0.114 0.0898 0.131 (7382), 0.0960 0.116
+    // 0.0878 0.149 (16122), 0.0742 0.0777 0.0747 0.0737 (64026).
+    let bounds = [
+        (4_000u32, [0.28, 0.33, 0.18, 0.38]),
+        (7_000, [0.27, 0.23, 0.18, 0.27]),
+        (16_000, [0.20, 0.24, 0.18, 0.30]),
+        (64_000, [0.15, 0.16, 0.15, 0.15]),
+    ];
+    for (vertices, max) in bounds {
         let scene = phantom_scene(vec![Selection::erase("erased", vertices)], vec![]);
         let mut r = Renderer::for_scene(ctx, &scene, &|_, _| {}).unwrap();
         let report = r.apply_stroke(ctx, 0, std::slice::from_ref(&brush), &scene.camera, InsideTest::Analytic).unwrap();
@@ -108,6 +119,8 @@ fn erase_matches_the_reference_and_converges_with_vertex_count() {
         );
         assert!(report.record.len() > 50, "{n} vertices: the brush moved only {}", report.record.len());
         assert!(whole.mean_abs < 5e-4, "{n} vertices: image mean error {:.2e}", whole.mean_abs);
+        println!("{n} vertices: worst pixel {:?}", whole.max_covered);
+        assert_worst_pixel(&whole, max, &format!("{n} vertices"));
         errors.push((n, edited));
         r.destroy(ctx);
     }
@@ -143,6 +156,10 @@ fn both_inside_tests_match_the_reference() {
             whole.mean_abs
         );
         assert!(whole.mean_abs < 1e-3 && edited < 0.02, "{test:?}: {whole:?}, edited {edited}");
+        println!("{test:?}: worst pixel {:?}", whole.max_covered);
+        // 2x the worst pixel measured (0.0503 0.0583 0.0299 0.0660, either
+        // test), rounded up to two digits.
+        assert_worst_pixel(&whole, [0.11, 0.12, 0.06, 0.14], &format!("{test:?}"));
         moved.push(report.record.indices().to_vec());
         r.destroy(ctx);
     }
@@ -188,6 +205,10 @@ fn successive_strokes_dig_deeper() {
     let e2 = error(&two, &reference(&scene, &[vec![first.clone(), second.clone()]]));
     println!("one stroke: {e1:?}\ntwo strokes: {e2:?}");
     assert!(e1.mean_abs < 1e-3 && e2.mean_abs < 1e-3, "{e1:?} {e2:?}");
+    // 2x the worst pixel measured (0.0503 0.0583 0.0284 0.0660 after either
+    // stroke), rounded up to two digits.
+    assert_worst_pixel(&e1, [0.11, 0.12, 0.06, 0.14], "one stroke");
+    assert_worst_pixel(&e2, [0.11, 0.12, 0.06, 0.14], "two strokes");
     // Where the second stroke changes the reference, the GPU follows it.
     let (r1, r12) = (reference(&scene, &[vec![first.clone()]]), reference(&scene, &[vec![first, second]]));
     let (to_deeper, n) = error_where_edited(&two, &r1, &r12);
@@ -286,16 +307,26 @@ fn strokes_at_the_edge_outside_and_larger_than_the_volume() {
     let v = Validated::new();
     let ctx = v.ctx();
     let scene = sized_scene(48, 48, vec![Selection::erase("erased", 8000)], vec![]);
+    // The last of each case bounds the worst pixel per channel: 2x the value
+    // measured on lavapipe, rounded up (`--nocapture` prints it): edge
+    // 5.53e-4 3.65e-4 3.05e-4 6.55e-4, top 0.202 0.176 0.0468 0.236, outside
+    // 2.85e-4 3.65e-4 1.62e-4 4.46e-4; larger and larger-box measured 0,
+    // bounded by 1e-5.
     let cases = [
         // Half outside the volume's box, across its front face, still
         // cutting the phantom's surface; and across its top face.
-        ("edge", sphere(20.0, DVec3::new(0.0, -100.0, 0.0)), false),
-        ("top", sphere(30.0, DVec3::new(0.0, -60.0, 96.0)), false),
-        ("outside", sphere(30.0, DVec3::new(400.0, 0.0, 0.0)), true),
-        ("larger", sphere(400.0, DVec3::new(0.0, 0.0, 0.0)), false),
-        ("larger-box", Lens { shape: Shape::Box { half_size: DVec3::splat(300.0) }, ..surface_brush() }, false),
+        ("edge", sphere(20.0, DVec3::new(0.0, -100.0, 0.0)), false, [2e-3, 8e-4, 7e-4, 2e-3]),
+        ("top", sphere(30.0, DVec3::new(0.0, -60.0, 96.0)), false, [0.5, 0.4, 0.1, 0.5]),
+        ("outside", sphere(30.0, DVec3::new(400.0, 0.0, 0.0)), true, [6e-4, 8e-4, 4e-4, 9e-4]),
+        ("larger", sphere(400.0, DVec3::new(0.0, 0.0, 0.0)), false, [1e-5; 4]),
+        (
+            "larger-box",
+            Lens { shape: Shape::Box { half_size: DVec3::splat(300.0) }, ..surface_brush() },
+            false,
+            [1e-5; 4],
+        ),
     ];
-    for (name, lens, none) in cases {
+    for (name, lens, none, max) in cases {
         let mut r = Renderer::for_scene(ctx, &scene, &|_, _| {}).unwrap();
         let before = render(ctx, &mut r, &scene);
         let report = r.apply_stroke(ctx, 0, std::slice::from_ref(&lens), &scene.camera, InsideTest::Analytic).unwrap();
@@ -311,6 +342,7 @@ fn strokes_at_the_edge_outside_and_larger_than_the_volume() {
             assert!(!report.record.is_empty(), "{name}: moved nothing");
         }
         assert!(e.mean_abs < 2e-3, "{name}: {e:?}");
+        assert_worst_pixel(&e, max, name);
         r.destroy(ctx);
     }
     v.finish();
@@ -357,6 +389,8 @@ fn a_selection_showing_a_second_dataset_matches_the_reference() {
     let red_px = frame.pixels.iter().filter(|p| reddish(p.map(f64::from))).count();
     assert!(red_px > n / 2, "{red_px} red pixels of {n}");
     assert!(e.mean_abs < 1e-3 && edited < 0.03, "{e:?}, edited {edited}");
+    // 2x the worst pixel measured (0.337 0.323 0.101 0.317), rounded up.
+    assert_worst_pixel(&e, [0.7, 0.7, 0.3, 0.7], "select");
     r.destroy(ctx);
     v.finish();
 }
@@ -391,6 +425,10 @@ fn two_selections_keep_their_priority() {
     // Rim pixels, where the mesh decides per vertex, differ most (red
     // against erased); the swapped priority is an order of magnitude worse.
     assert!(e.mean_abs < 2e-3, "{e:?}");
+    // The worst pixel measured is 0.864 0.594 0.150 0.844 (a rim pixel red
+    // against erased): blue 2x rounded up, the others halfway to 1 (where 2x
+    // would bound nothing), rounded up.
+    assert_worst_pixel(&e, [0.94, 0.8, 0.3, 0.93], "two selections");
     assert!(swapped.mean_abs > 5.0 * e.mean_abs, "the test cannot tell the selections apart");
     r.destroy(ctx);
     v.finish();
