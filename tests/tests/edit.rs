@@ -6,7 +6,7 @@
 use glam::{DQuat, DVec3};
 use loupe_engine::edit::{load_state, save_state, EditMode, UndoLog};
 use loupe_engine::reference::{compare, render_edited, ImageError};
-use loupe_engine::render::{Frame, InsideTest, Renderer};
+use loupe_engine::render::{Frame, InsideTest, Renderer, Repeat};
 use loupe_engine::scene::{
     demo_transfer_function, ColorPoint, IntervalSource, Lens, OpacityPoint, Quality, Region, Scene, Selection, Shape,
     TransferFunction,
@@ -194,6 +194,48 @@ fn successive_strokes_dig_deeper() {
     let to_shallow = error_where_edited(&two, &r12, &r1).0;
     println!("over the {n} pixels the second stroke changes: error {to_deeper:.4}, against one stroke {to_shallow:.4}");
     assert!(n > 20 && to_shallow > 3.0 * to_deeper, "the second stroke dug no deeper");
+    r.destroy(ctx);
+    v.finish();
+}
+
+/// A brush held at one pose moves vertices for a few applications, then
+/// nothing: from then on it is skipped, and run anyway (`Repeat::Run`, the
+/// benchmark's edit-N) it still moves nothing, so the positions and the
+/// image stay the skipped brush's, bit for bit.
+#[test]
+fn a_held_brush_run_again_moves_nothing_and_keeps_the_image() {
+    let v = Validated::new();
+    let ctx = v.ctx();
+    let scene = sized_scene(64, 64, vec![Selection::erase("erased", 8000)], vec![]);
+    let mut r = Renderer::for_scene(ctx, &scene, &|_, _| {}).unwrap();
+    let unedited = render(ctx, &mut r, &scene);
+    let brush = surface_brush();
+    let apply = |r: &mut Renderer, repeat| {
+        r.brush_with(ctx, 0, &brush, None, &scene.camera, InsideTest::Analytic, repeat).unwrap()
+    };
+    let first = apply(&mut r, Repeat::Skip).expect("a first application runs");
+    assert!(!first.is_empty(), "the brush cuts the surface");
+    let mut skipped_after = None;
+    for k in 1..10 {
+        if apply(&mut r, Repeat::Skip).is_none() {
+            skipped_after = Some(k);
+            break;
+        }
+        render(ctx, &mut r, &scene);
+    }
+    assert!(skipped_after.is_some(), "the held brush still moved vertices after 10 applications");
+    let held = render(ctx, &mut r, &scene);
+    assert!(changed_pixels(&unedited, &held) > 20);
+    let positions = r.selection_positions(0).unwrap();
+    let bits = |p: &[[f32; 3]]| p.iter().map(|v| v.map(f32::to_bits)).collect::<Vec<_>>();
+    for k in 0..3 {
+        let moved = apply(&mut r, Repeat::Run).expect("run anyway");
+        assert!(moved.is_empty(), "run again {k}: moved {} vertices", moved.len());
+        assert_eq!(bits(&r.selection_positions(0).unwrap()), bits(&positions), "run again {k}");
+        assert_same(&render(ctx, &mut r, &scene), &held, &format!("run again {k}"));
+    }
+    // Having run again, it is still a brush that moved nothing.
+    assert!(apply(&mut r, Repeat::Skip).is_none());
     r.destroy(ctx);
     v.finish();
 }

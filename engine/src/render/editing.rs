@@ -58,6 +58,19 @@ pub(super) struct IdleBrush {
     generation: u64,
 }
 
+/// What [`Renderer::brush_with`] does with a brush held where its last
+/// application moved nothing (the analytic test: the same lens, camera and
+/// positions).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Repeat {
+    /// Skips the pass: it would move nothing again. What a user holding
+    /// the brush still gets.
+    Skip,
+    /// Runs the pass anyway (it moves nothing, so the image stays the
+    /// skipped brush's): a benchmark timing the brush at work.
+    Run,
+}
+
 /// What one stroke did.
 #[derive(Clone, Debug)]
 pub struct StrokeReport {
@@ -114,6 +127,8 @@ impl Renderer {
     /// moved vertices' old positions, as the brush pass gathered them. The
     /// depth test reads the interval layer of lens region `lens_region` as
     /// the last frame or pre-pass left it, which must have used `camera`.
+    /// A brush held where it last moved nothing is skipped
+    /// ([`Repeat::Skip`]).
     pub fn brush(
         &mut self,
         ctx: &Context,
@@ -123,6 +138,23 @@ impl Renderer {
         camera: &Camera,
         test: InsideTest,
     ) -> Result<Vec<(u32, [f32; 3])>, EditError> {
+        let applied = self.brush_with(ctx, selection, lens, lens_region, camera, test, Repeat::Skip)?;
+        Ok(applied.unwrap_or_default())
+    }
+
+    /// [`Renderer::brush`], with the choice of what a brush held where it
+    /// last moved nothing does; `None` when its pass was skipped.
+    #[allow(clippy::too_many_arguments)]
+    pub fn brush_with(
+        &mut self,
+        ctx: &Context,
+        selection: usize,
+        lens: &Lens,
+        lens_region: Option<usize>,
+        camera: &Camera,
+        test: InsideTest,
+        repeat: Repeat,
+    ) -> Result<Option<Vec<(u32, [f32; 3])>>, EditError> {
         let index = self.selection_region(selection)?;
         if test == InsideTest::Depth && lens_region.is_none_or(|l| l >= self.regions.len()) {
             return Err(EditError::NoLensRegion { shape: format!("{:?}", lens.shape) });
@@ -134,11 +166,11 @@ impl Renderer {
         // changed since, so it always runs.
         let generation = self.regions[index].footprint.as_ref().map_or(0, |f| f.generation());
         let key = IdleBrush { selection, lens: lens.clone(), camera: *camera, size: self.size(), generation };
-        if test == InsideTest::Analytic && self.idle_brush.as_ref() == Some(&key) {
+        if repeat == Repeat::Skip && test == InsideTest::Analytic && self.idle_brush.as_ref() == Some(&key) {
             if let Some(b) = self.brush.as_mut() {
                 b.last_ms = None;
             }
-            return Ok(Vec::new());
+            return Ok(None);
         }
         if self.brush.is_none() {
             self.brush = Some(BrushPass::new(ctx)?);
@@ -172,7 +204,7 @@ impl Renderer {
             fp.moved(&region.desc.mesh, &moved);
         }
         self.idle_brush = (old.is_empty() && test == InsideTest::Analytic).then_some(key);
-        Ok(old)
+        Ok(Some(old))
     }
 
     /// The lens region the depth test draws a stroke's lens with: the
