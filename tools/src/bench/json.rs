@@ -195,6 +195,11 @@ pub struct FrameRecord {
     /// GPU time of each pass, ms.
     pub gpu_ms: BTreeMap<String, f64>,
     pub nonfinite: u64,
+    /// Whether the frame ran the brush pass, in every frame of a scenario
+    /// with a brush (edit-N, held-N, stroke-N, brush-SIZE) and absent in
+    /// the others' (and in files written before it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub brush_ran: Option<bool>,
 }
 
 impl FrameRecord {
@@ -326,6 +331,14 @@ fn check(b: &BenchFile, file: &str) -> Result<(), SchemaError> {
                     None => return Err(invalid(at("metrics"), &format!("an entry for {m}"), "none".into())),
                 }
             }
+            let with_brush = res.frames.iter().filter(|f| f.brush_ran.is_some()).count();
+            if with_brush != 0 && with_brush != res.frames.len() {
+                return Err(invalid(
+                    at("frames[].brush_ran"),
+                    "in every frame or in none",
+                    format!("in {with_brush} of {}", res.frames.len()),
+                ));
+            }
             let nonfinite: u64 = res.frames.iter().map(|f| f.nonfinite).sum();
             if nonfinite != res.nonfinite_pixels {
                 return Err(invalid(
@@ -411,6 +424,7 @@ mod tests {
             cpu_ms: 9.0,
             gpu_ms: [("prepass".to_string(), 1.0), ("raycast".to_string(), 5.0)].into_iter().collect(),
             nonfinite: 0,
+            brush_ran: None,
         };
         assert_eq!(f.metric(GPU_FRAME), Some(6.0));
         assert_eq!(f.metric(CPU_FRAME), Some(9.0));
@@ -427,6 +441,27 @@ mod tests {
         let e = parse(r#"{"schema": "loupe-bench/1", "groups": 3}"#, "y.json").unwrap_err();
         assert!(matches!(e, SchemaError::Shape { .. }), "{e}");
         assert!(matches!(parse("nope", "z.json").unwrap_err(), SchemaError::Json { .. }));
+    }
+
+    #[test]
+    fn brush_ran_is_in_every_frame_or_in_none() {
+        let mut b = super::tests_support::synthetic(&[("edit-8k", vec![1.0, 1.1, 1.2])]);
+        let text = |b: &BenchFile| serde_json::to_string(b).unwrap();
+        assert!(!text(&b).contains("brush_ran"), "absent where no brush runs");
+        parse(&text(&b), "a.json").unwrap();
+        b.groups[0].results[0].frames[1].brush_ran = Some(true);
+        let e = parse(&text(&b), "b.json").unwrap_err().to_string();
+        assert!(
+            e.contains(
+                "b.json: groups[0].results[0].frames[].brush_ran: expected in every frame or in none, found in 1 of 3"
+            ),
+            "{e}"
+        );
+        for f in &mut b.groups[0].results[0].frames {
+            f.brush_ran = Some(false);
+        }
+        let back = parse(&text(&b), "c.json").unwrap();
+        assert!(back.groups[0].results[0].frames.iter().all(|f| f.brush_ran == Some(false)));
     }
 }
 
@@ -479,6 +514,7 @@ pub(crate) mod tests_support {
                             .into_iter()
                             .collect(),
                         nonfinite: 0,
+                        brush_ran: None,
                     })
                     .collect();
                 let scene = scene_info(if k == 0 { Proxy::Hull { vertices: 100 } } else { Proxy::Box });

@@ -145,6 +145,7 @@ fn run_group(
                 cpu_ms: frame.cpu_ms,
                 gpu_ms: frame.times.iter().map(|t| (t.pass.to_string(), t.ms)).collect(),
                 nonfinite: frame.nonfinite_count() as u64,
+                brush_ran: r.workload.brush_ran(),
             });
         },
     );

@@ -3,7 +3,7 @@
 //! as `name/base`), and a [`Recipe`]: which builder of
 //! [`super::workloads`] turns the dataset's scene into something that
 //! renders frames, with what parameters. The families that run at each
-//! proxy hull size (plain-N, edit-N, stroke-N) and each brush size are
+//! proxy hull size (plain-N, edit-N, stroke-N, held-N) and each brush size are
 //! generated from [`HULL_SIZES`] and [`BRUSH_SIZES`], one constructor per
 //! family. Scenarios the issue names whose features do not exist yet are
 //! listed in [`PLANNED`] with what they need, so `--help` and the error
@@ -17,7 +17,7 @@ use loupe_engine::render::Method;
 use loupe_engine::scene::{Scene, SceneError};
 
 use super::datasets::DATASETS;
-use super::workloads::{self, Built};
+use super::workloads::{self, Built, Motion};
 
 /// How a scenario is built: the builder and its parameters.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -40,7 +40,7 @@ pub enum Recipe {
     Edit {
         vertices: u32,
         radius_frac: f64,
-        moving: bool,
+        motion: Motion,
     },
 }
 
@@ -76,8 +76,8 @@ impl Scenario {
             Recipe::PlainHull { vertices } => {
                 workloads::build_plain(ctx, workloads::with_hull(scene, vertices), progress)
             }
-            Recipe::Edit { vertices, radius_frac, moving } => {
-                workloads::build_edit(ctx, scene, progress, vertices, radius_frac, moving)
+            Recipe::Edit { vertices, radius_frac, motion } => {
+                workloads::build_edit(ctx, scene, progress, vertices, radius_frac, motion)
             }
         }
     }
@@ -184,6 +184,7 @@ pub fn table() -> Vec<Scenario> {
     for &(size, vertices) in &HULL_SIZES {
         t.push(edit(size, vertices));
         t.push(stroke(size, vertices));
+        t.push(held(size, vertices));
     }
     t.extend(BRUSH_SIZES.iter().map(|&(size, radius_frac)| brush(size, radius_frac)));
     t
@@ -206,10 +207,24 @@ fn edit(size: &str, vertices: u32) -> Scenario {
         Some(&format!("plain-{size}")),
         format!(
             "editing on a {vertices}-vertex proxy hull, as the dissertation measured it: every frame a medium brush \
-             at one fixed pose on the front surface is applied to the selection built on the hull, then the frame \
-             renders (the selection shows the context's transfer function, so the image is plain-{size}'s)"
+             at one fixed pose on the front surface is applied to the selection built on the hull (its pass runs \
+             although it moves nothing more), then the frame renders (the selection shows the context's transfer \
+             function, so the image is plain-{size}'s)"
         ),
-        Recipe::Edit { vertices, radius_frac: EDIT_RADIUS, moving: false },
+        Recipe::Edit { vertices, radius_frac: EDIT_RADIUS, motion: Motion::Held },
+    )
+}
+
+/// held-N: edit-N's brush held still as a user holds it: its pass skipped.
+fn held(size: &str, vertices: u32) -> Scenario {
+    Scenario::new(
+        &format!("held-{size}"),
+        Some(&format!("plain-{size}")),
+        format!(
+            "edit-{size} with the brush held still as a user holds it: its pass is skipped (it would move nothing), \
+             so the frame is plain-{size}'s with the selection drawn"
+        ),
+        Recipe::Edit { vertices, radius_frac: EDIT_RADIUS, motion: Motion::HeldSkipped },
     )
 }
 
@@ -222,7 +237,7 @@ fn stroke(size: &str, vertices: u32) -> Scenario {
             "a stroke in progress on a {vertices}-vertex proxy hull: every frame the medium brush moves on along a \
              path across the front surface and carves, then the frame renders (the image is plain-{size}'s)"
         ),
-        Recipe::Edit { vertices, radius_frac: EDIT_RADIUS, moving: true },
+        Recipe::Edit { vertices, radius_frac: EDIT_RADIUS, motion: Motion::Moving },
     )
 }
 
@@ -235,7 +250,7 @@ fn brush(size: &str, radius_frac: f64) -> Scenario {
         format!(
             "a stroke on the {hull}-vertex selection with a brush of radius {radius_frac} × the volume's smallest extent"
         ),
-        Recipe::Edit { vertices, radius_frac, moving: true },
+        Recipe::Edit { vertices, radius_frac, motion: Motion::Moving },
     )
 }
 
@@ -476,12 +491,16 @@ mod tests {
             ("plain-95k", None, false),
             ("edit-8k", Some("plain-8k"), false),
             ("stroke-8k", Some("plain-8k"), false),
+            ("held-8k", Some("plain-8k"), false),
             ("edit-30k", Some("plain-30k"), false),
             ("stroke-30k", Some("plain-30k"), false),
+            ("held-30k", Some("plain-30k"), false),
             ("edit-59k", Some("plain-59k"), false),
             ("stroke-59k", Some("plain-59k"), false),
+            ("held-59k", Some("plain-59k"), false),
             ("edit-95k", Some("plain-95k"), false),
             ("stroke-95k", Some("plain-95k"), false),
+            ("held-95k", Some("plain-95k"), false),
             ("brush-small", Some("stroke-30k"), false),
             ("brush-medium", Some("stroke-30k"), false),
             ("brush-large", Some("stroke-30k"), false),
@@ -489,10 +508,11 @@ mod tests {
         assert_eq!(t, expected);
         let recipe = |n: &str| find(n).unwrap().recipe;
         assert_eq!(recipe("plain-59k"), Recipe::PlainHull { vertices: 59042 });
-        assert_eq!(recipe("edit-95k"), Recipe::Edit { vertices: 95000, radius_frac: 0.2, moving: false });
-        assert_eq!(recipe("stroke-8k"), Recipe::Edit { vertices: 7800, radius_frac: 0.2, moving: true });
-        assert_eq!(recipe("brush-small"), Recipe::Edit { vertices: 30218, radius_frac: 0.05, moving: true });
-        assert_eq!(recipe("brush-large"), Recipe::Edit { vertices: 30218, radius_frac: 0.45, moving: true });
+        assert_eq!(recipe("edit-95k"), Recipe::Edit { vertices: 95000, radius_frac: 0.2, motion: Motion::Held });
+        assert_eq!(recipe("stroke-8k"), Recipe::Edit { vertices: 7800, radius_frac: 0.2, motion: Motion::Moving });
+        assert_eq!(recipe("held-59k"), Recipe::Edit { vertices: 59042, radius_frac: 0.2, motion: Motion::HeldSkipped });
+        assert_eq!(recipe("brush-small"), Recipe::Edit { vertices: 30218, radius_frac: 0.05, motion: Motion::Moving });
+        assert_eq!(recipe("brush-large"), Recipe::Edit { vertices: 30218, radius_frac: 0.45, motion: Motion::Moving });
         assert_eq!(recipe("mask-3"), Recipe::Regions { lenses: 2, method: Method::Mask { resolution: 256 } });
         assert_eq!(recipe("branching-8"), Recipe::Regions { lenses: 7, method: Method::Branching });
         assert!(find("brush-medium").unwrap().about.contains("radius 0.2 × the volume"));

@@ -11,7 +11,7 @@ use loupe_engine::edit::EditMode;
 use loupe_engine::gpu::PassTime;
 use loupe_engine::gpu::{Context, GpuError};
 use loupe_engine::render::{
-    proxy_mesh, region_descs, scene_datasets, EditError, Frame, InsideTest, Method, RegionDesc, Renderer,
+    proxy_mesh, region_descs, scene_datasets, EditError, Frame, InsideTest, Method, RegionDesc, Renderer, Repeat,
 };
 use loupe_engine::scene::{
     Camera, IntervalSource, Lens, OpacityPoint, Proxy, Quality, Region, Scene, Selection, Shape, TransferFunction,
@@ -21,6 +21,11 @@ use loupe_engine::scene::{
 pub trait Workload {
     /// Renders one frame (a scenario that animates advances here).
     fn render(&mut self, ctx: &Context) -> Result<Frame, GpuError>;
+    /// Whether the last frame ran the brush pass; `None` where the
+    /// scenario has no brush.
+    fn brush_ran(&self) -> Option<bool> {
+        None
+    }
     fn destroy(self: Box<Self>, ctx: &Context);
 }
 
@@ -115,26 +120,45 @@ pub fn build_regions(
     Ok(Built { proxy_size, params, workload, scene })
 }
 
+/// How the edit scenarios' brush goes from frame to frame.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Motion {
+    /// Along a line across the front surface, carving as it goes
+    /// (stroke-N, brush-SIZE).
+    Moving,
+    /// Held at one pose, its pass run in every frame although it moves
+    /// nothing more (edit-N, as the dissertation measured).
+    Held,
+    /// Held at one pose, its pass skipped, as a user holding the brush
+    /// still gets it (held-N).
+    HeldSkipped,
+}
+
+/// The most applications a held brush gets at setup to stop moving vertices.
+const SETTLE_MAX: u32 = 64;
+
 /// Editing while rendering, on a proxy hull of `vertices` vertices: a
 /// selection built on that hull (its kept copy is the proxy itself, so the
 /// pre-pass draws only what the brush changed of the deformable copy)
 /// brushed every frame by a sphere of radius `radius_frac` × the volume's
-/// smallest extent. The sphere sits on the middle of the front surface or,
-/// `moving`, moves along a line across it. The brush pass's GPU time is the
-/// frame's `edit`, its wall time part of `cpu_frame`. The selection shows
-/// the context's own transfer function, so the image stays plain-N's and
-/// the ratio to it is the cost of editing itself (the brush pass, the
+/// smallest extent. The sphere sits on the middle of the front surface or
+/// moves along a line across it ([`Motion`]). The brush pass's GPU time is
+/// the frame's `edit`, its wall time part of `cpu_frame`. The selection
+/// shows the context's own transfer function, so the image stays plain-N's
+/// and the ratio to it is the cost of editing itself (the brush pass, the
 /// redrawn part of the deformable mesh, the selection's segments in the
 /// raycast), not of what an erase would expose (deeper rays through the
-/// interior). A brush held still stops moving vertices after a few frames,
-/// and from then on its application is skipped (`Renderer::brush`).
+/// interior). A held brush stops moving vertices after a few applications;
+/// it is applied at setup until it does, so every timed frame of edit-N
+/// runs the same pass (moving nothing, the image held-N's) and every one of
+/// held-N skips it (`Renderer::brush_with`).
 pub fn build_edit(
     ctx: &Context,
     scene: Scene,
     progress: &dyn Fn(u64, u64),
     vertices: u32,
     radius_frac: f64,
-    moving: bool,
+    motion: Motion,
 ) -> Result<Built, GpuError> {
     // The selection is built on the proxy hull itself (the kept copy is
     // the proxy), as in the dissertation, so plain-N is the fair base.
@@ -150,7 +174,7 @@ pub fn build_edit(
             vertices,
         },
     );
-    let renderer = Renderer::for_scene(ctx, &scene, progress)?;
+    let mut renderer = Renderer::for_scene(ctx, &scene, progress)?;
     let hull = renderer.selection_mesh(0).expect("one selection");
     let proxy_size = (hull.vertex_count(), hull.triangle_count());
     let path = BrushPath::of(&scene, radius_frac);
@@ -160,17 +184,46 @@ pub fn build_edit(
     params.insert("selection_shares_proxy".into(), serde_json::json!(renderer.selection_shares_proxy(0)));
     params.insert("brush_radius_mm".into(), serde_json::json!(radius));
     params.insert("inside_test".into(), serde_json::json!("analytic"));
-    params.insert("brush_moving".into(), serde_json::json!(moving));
+    params.insert("brush_moving".into(), serde_json::json!(motion == Motion::Moving));
+    if motion == Motion::Held {
+        // Only edit-N's parameters change: held-N's hash stays that of the
+        // edit-N of before, which measured the same.
+        params.insert("brush_pass_every_frame".into(), serde_json::json!(true));
+    }
+    let repeat = if motion == Motion::HeldSkipped { Repeat::Skip } else { Repeat::Run };
+    if motion != Motion::Moving {
+        if let Err(e) = settle(ctx, &mut renderer, &Editing::lens_at(path.start, radius), &scene.camera) {
+            renderer.destroy(ctx);
+            return Err(e);
+        }
+    }
     let workload = Box::new(Editing {
         renderer,
         camera: scene.camera,
         quality: scene.quality,
         start: path.start,
-        step: if moving { path.step } else { DVec3::ZERO },
+        step: if motion == Motion::Moving { path.step } else { DVec3::ZERO },
         radius,
+        repeat,
         frame: 0,
+        ran: None,
     });
     Ok(Built { proxy_size, params, workload, scene })
+}
+
+/// Applies the held brush until its pass is skipped (it moved nothing), at
+/// most [`SETTLE_MAX`] times. Should it not settle, held-N's frames'
+/// `brush_ran` says so.
+fn settle(ctx: &Context, renderer: &mut Renderer, lens: &Lens, camera: &Camera) -> Result<(), GpuError> {
+    for _ in 0..SETTLE_MAX {
+        let applied = renderer
+            .brush_with(ctx, 0, lens, None, camera, InsideTest::Analytic, Repeat::Skip)
+            .map_err(EditError::into_gpu)?;
+        if applied.is_none() {
+            break;
+        }
+    }
+    Ok(())
 }
 
 /// Where the edit scenarios' brush (and the sweep's brush knob) goes: a
@@ -204,7 +257,16 @@ struct Editing {
     start: DVec3,
     step: DVec3,
     radius: f64,
+    repeat: Repeat,
     frame: u32,
+    /// Whether the last frame ran the brush pass.
+    ran: Option<bool>,
+}
+
+impl Editing {
+    fn lens_at(center: DVec3, radius: f64) -> Lens {
+        Lens { shape: Shape::Sphere { radius }, center, rotation: DQuat::IDENTITY }
+    }
 }
 
 impl Workload for Editing {
@@ -213,13 +275,13 @@ impl Workload for Editing {
         let k = (self.frame % 40) as f64;
         let offset = if k < 20.0 { k - 10.0 } else { 30.0 - k };
         self.frame += 1;
-        let lens = Lens {
-            shape: Shape::Sphere { radius: self.radius },
-            center: self.start + self.step * offset,
-            rotation: DQuat::IDENTITY,
-        };
+        let lens = Editing::lens_at(self.start + self.step * offset, self.radius);
         let start = std::time::Instant::now();
-        self.renderer.brush(ctx, 0, &lens, None, &self.camera, InsideTest::Analytic).map_err(EditError::into_gpu)?;
+        let applied = self
+            .renderer
+            .brush_with(ctx, 0, &lens, None, &self.camera, InsideTest::Analytic, self.repeat)
+            .map_err(EditError::into_gpu)?;
+        self.ran = Some(applied.is_some());
         let brush_wall_ms = start.elapsed().as_secs_f64() * 1e3;
         // Skipped (held still on what it carved): no GPU time.
         let edit_ms = self.renderer.last_edit_ms().unwrap_or(0.0);
@@ -227,6 +289,10 @@ impl Workload for Editing {
         f.times.insert(0, PassTime { pass: "edit", ms: edit_ms });
         f.cpu_ms += brush_wall_ms;
         Ok(f)
+    }
+
+    fn brush_ran(&self) -> Option<bool> {
+        self.ran
     }
 
     fn destroy(self: Box<Self>, ctx: &Context) {
