@@ -238,6 +238,12 @@ fn check_schema(v: &Value) {
                     &at,
                 );
                 assert_eq!(f["index"], i);
+                // In every frame of a scenario with a brush, in none of the others'.
+                match f.get("brush_ran") {
+                    Some(b) => assert!(b.is_boolean(), "{at}.frames[{i}].brush_ran: expected bool, found {b}"),
+                    None => assert!(!passes.contains(&"edit"), "{at}.frames[{i}]: missing brush_ran"),
+                }
+                assert_eq!(f.get("brush_ran").is_some(), frames[0].get("brush_ran").is_some(), "{at}.frames[{i}]");
                 for p in &passes {
                     assert!(f["gpu_ms"][p].as_f64().unwrap() >= 0.0, "{at}.frames[{i}].gpu_ms.{p}");
                 }
@@ -337,6 +343,43 @@ fn bench_writes_a_result_that_follows_the_schema_and_a_trace() {
     let events = t["traceEvents"].as_array().unwrap();
     assert_eq!(events.iter().filter(|e| e["ph"] == "X" && e["cat"] == "gpu").count(), 2 * 3 * 3);
     assert!(events.iter().all(|e| e["ts"].is_number() && e["pid"].is_number() && e["tid"].is_number()));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// edit-N times the brush at work: its pass runs in every timed frame, as
+/// in stroke-N (the brush moving); held-N, the brush held as a user holds
+/// it, runs it in none.
+#[test]
+fn the_brush_runs_in_every_frame_of_edit_and_stroke_and_in_none_of_held() {
+    let dir = tmp("brush-ran");
+    let (out, json) = tiny_bench(
+        &dir,
+        "e",
+        "32x32x32",
+        &["--scenario", "edit-8k", "--scenario", "stroke-8k", "--scenario", "held-8k"],
+    );
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v = read_json(&json);
+    check_schema(&v);
+    assert_eq!(v["validation_messages"], json!([]));
+    let g = &v["groups"][0];
+    assert_eq!(g["members"], json!(["plain-8k", "edit-8k", "stroke-8k", "held-8k"]));
+    let ran =
+        |r: &Value| -> Vec<Value> { r["frames"].as_array().unwrap().iter().map(|f| f["brush_ran"].clone()).collect() };
+    let results = g["results"].as_array().unwrap();
+    assert!(results[0]["frames"][0].get("brush_ran").is_none(), "plain-8k has no brush");
+    for (r, expected) in results[1..].iter().zip([true, true, false]) {
+        assert_eq!(r["passes"][0], "edit", "{}", r["scenario"]);
+        assert_eq!(ran(r), vec![json!(expected); 3], "{}", r["scenario"]);
+    }
+    assert_eq!(results[1]["params"]["brush_pass_every_frame"], true);
+    assert!(results[3]["params"].get("brush_pass_every_frame").is_none());
+    if v["device"]["timestamps"] == true {
+        for (r, busy) in results[1..].iter().zip([true, true, false]) {
+            let edit = r["metrics"]["edit"]["min"].as_f64().unwrap();
+            assert_eq!(edit > 0.0, busy, "{}: edit pass min {edit} ms", r["scenario"]);
+        }
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
 
