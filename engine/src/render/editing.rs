@@ -58,6 +58,9 @@ pub(super) struct IdleBrush {
     generation: u64,
 }
 
+/// The vertices a brush application moved, each with its position before.
+pub type OldPositions = Vec<(u32, [f32; 3])>;
+
 /// What [`Renderer::brush_with`] does with a brush held where its last
 /// application moved nothing (the analytic test: the same lens, camera and
 /// positions).
@@ -154,7 +157,7 @@ impl Renderer {
         camera: &Camera,
         test: InsideTest,
         repeat: Repeat,
-    ) -> Result<Option<Vec<(u32, [f32; 3])>>, EditError> {
+    ) -> Result<Option<OldPositions>, EditError> {
         let index = self.selection_region(selection)?;
         if test == InsideTest::Depth && lens_region.is_none_or(|l| l >= self.regions.len()) {
             return Err(EditError::NoLensRegion { shape: format!("{:?}", lens.shape) });

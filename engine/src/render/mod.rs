@@ -35,7 +35,7 @@ pub mod textures;
 pub mod uniforms;
 
 pub use brush::InsideTest;
-pub use editing::{EditError, Repeat, StrokeReport};
+pub use editing::{EditError, OldPositions, Repeat, StrokeReport};
 pub use proxy::{hull_for, proxy_mesh, region_descs, scene_datasets, LENS_TESSELLATION};
 pub use readback::{write_png_rgb8, Frame};
 pub use regions::{Deformable, RegionDesc, RegionMemory};
