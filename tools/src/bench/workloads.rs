@@ -186,8 +186,8 @@ pub fn build_edit(
     params.insert("inside_test".into(), serde_json::json!("analytic"));
     params.insert("brush_moving".into(), serde_json::json!(motion == Motion::Moving));
     if motion == Motion::Held {
-        // Only edit-N's parameters change: held-N's hash stays that of the
-        // edit-N of before, which measured the same.
+        // Only edit-N's parameters change: held-N keeps those of the
+        // edit-N of before, which measured what held-N measures.
         params.insert("brush_pass_every_frame".into(), serde_json::json!(true));
     }
     let repeat = if motion == Motion::HeldSkipped { Repeat::Skip } else { Repeat::Run };
