@@ -136,6 +136,7 @@ fn check_schema(v: &Value) {
         ],
         "settings",
     );
+    assert_eq!(v["settings"]["order"], "alternating");
     for (g, group) in v["groups"].as_array().unwrap().iter().enumerate() {
         let at = format!("groups[{g}]");
         has(
@@ -234,10 +235,15 @@ fn check_schema(v: &Value) {
                         ("cpu_ms", "number"),
                         ("gpu_ms", "object"),
                         ("nonfinite", "number"),
+                        ("slot", "number"),
                     ],
                     &at,
                 );
                 assert_eq!(f["index"], i);
+                // Timed round i runs the members as listed when i is even, reversed when odd.
+                let members = group["results"].as_array().unwrap().len();
+                let slot = if i % 2 == 0 { r } else { members - 1 - r };
+                assert_eq!(f["slot"], slot, "{at}.frames[{i}].slot");
                 for p in &passes {
                     assert!(f["gpu_ms"][p].as_f64().unwrap() >= 0.0, "{at}.frames[{i}].gpu_ms.{p}");
                 }
@@ -329,9 +335,10 @@ fn bench_writes_a_result_that_follows_the_schema_and_a_trace() {
         r["frames"].as_array().unwrap().iter().map(|f| f["start_ms"].as_f64().unwrap()).collect()
     };
     let (a, b) = (starts(plain), starts(boxed));
-    for i in 0..3 {
-        assert!(a[i] < b[i] && (i + 1 == 3 || b[i] < a[i + 1]), "A B A B order: {a:?} {b:?}");
-    }
+    assert!(
+        a[0] < b[0] && b[0] < b[1] && b[1] < a[1] && a[1] < a[2] && a[2] < b[2],
+        "A B, B A, A B order: {a:?} {b:?}"
+    );
     assert!(g["ratios"]["plain-box/plain"]["raycast"].is_object());
     let t = read_json(&trace);
     let events = t["traceEvents"].as_array().unwrap();

@@ -86,7 +86,9 @@ pub struct Settings {
     pub builtin: Option<String>,
     pub scenarios: Vec<String>,
     pub datasets: Vec<String>,
-    /// How the members of a group take turns: "interleaved" (A B A B …).
+    /// How the members of a group take turns: "alternating" (timed round k
+    /// runs them as listed when k is even, reversed when odd: A B, B A, …);
+    /// "interleaved" in older files (every round as listed).
     pub order: String,
     pub overrides: BTreeMap<String, serde_json::Value>,
 }
@@ -195,6 +197,11 @@ pub struct FrameRecord {
     /// GPU time of each pass, ms.
     pub gpu_ms: BTreeMap<String, f64>,
     pub nonfinite: u64,
+    /// Its place in the round's order (0 = ran first; see
+    /// `measure::round_order`). Absent in files from before the order
+    /// alternated, when every round ran the members as listed.
+    #[serde(default)]
+    pub slot: Option<usize>,
 }
 
 impl FrameRecord {
@@ -411,6 +418,7 @@ mod tests {
             cpu_ms: 9.0,
             gpu_ms: [("prepass".to_string(), 1.0), ("raycast".to_string(), 5.0)].into_iter().collect(),
             nonfinite: 0,
+            slot: Some(0),
         };
         assert_eq!(f.metric(GPU_FRAME), Some(6.0));
         assert_eq!(f.metric(CPU_FRAME), Some(9.0));
@@ -470,15 +478,17 @@ pub(crate) mod tests_support {
                 let frames: Vec<FrameRecord> = raycast
                     .iter()
                     .enumerate()
-                    .map(|(i, &r)| FrameRecord {
+                    .map(|(i, &r)| (i, r, if i % 2 == 0 { k } else { members.len() - 1 - k }))
+                    .map(|(i, r, slot)| FrameRecord {
                         index: i,
-                        start_ms: (i * members.len() + k) as f64 * 20.0,
+                        start_ms: (i * members.len() + slot) as f64 * 20.0,
                         cpu_ms: r + 2.0,
                         gpu_ms: [("prepass", 0.5), ("raycast", r), ("readback", 0.1)]
                             .map(|(p, t)| (p.to_string(), t))
                             .into_iter()
                             .collect(),
                         nonfinite: 0,
+                        slot: Some(slot),
                     })
                     .collect();
                 let scene = scene_info(if k == 0 { Proxy::Hull { vertices: 100 } } else { Proxy::Box });
@@ -532,7 +542,7 @@ pub(crate) mod tests_support {
                 builtin: None,
                 scenarios: members.iter().map(|m| m.0.to_string()).collect(),
                 datasets: vec!["phantom".into()],
-                order: "interleaved".into(),
+                order: "alternating".into(),
                 overrides: BTreeMap::new(),
             },
             groups: vec![Group {

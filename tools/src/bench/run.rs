@@ -83,7 +83,8 @@ fn destroy_all(ctx: &Context, running: Vec<Running>) {
 }
 
 /// Builds a group's members and runs them interleaved: each round renders
-/// every member once, in order; rounds before `warmup` are not recorded.
+/// every member once, in the alternating order of `measure::round_order`
+/// (listed, reversed, listed, …); rounds before `warmup` are not recorded.
 fn run_group(
     ctx: &Context,
     dataset: &str,
@@ -145,6 +146,7 @@ fn run_group(
                 cpu_ms: frame.cpu_ms,
                 gpu_ms: frame.times.iter().map(|t| (t.pass.to_string(), t.ms)).collect(),
                 nonfinite: frame.nonfinite_count() as u64,
+                slot: Some(at.slot),
             });
         },
     );
@@ -258,7 +260,7 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
         builtin: args.builtin.clone(),
         scenarios: list.iter().map(|s| s.name.clone()).collect(),
         datasets: dataset_names.clone(),
-        order: "interleaved".into(),
+        order: "alternating".into(),
         overrides,
     };
     let created = now_unix_s();
