@@ -72,7 +72,7 @@ pub struct Timed {
 /// the place in the round (a cache the previous member warmed) does not
 /// bias a ratio.
 pub fn round_order(round: u64, warmup: u32, members: usize) -> Vec<usize> {
-    let listed = (round + warmup as u64) % 2 == 0;
+    let listed = (round + warmup as u64).is_multiple_of(2);
     if listed {
         (0..members).collect()
     } else {
