@@ -530,6 +530,27 @@ fn compare_exit_status_gates_on_slowdowns_and_refuses_bad_input() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// The base and every setting were timed in each of the `rounds` rounds,
+/// and each setting's ratio to the base is paired by round.
+fn check_sweep_rounds(v: &Value, rounds: u64) {
+    assert_eq!((v["rounds"].as_u64(), v["order"].as_str()), (Some(rounds), Some("alternating")));
+    assert_eq!((v["base"]["knob"].as_str(), &v["base"]["ratio"]), (Some("base"), &json!({})));
+    assert_eq!(v["base"]["times"]["cpu_frame"]["n"], rounds);
+    for x in v["settings"].as_array().unwrap() {
+        assert_eq!(x["times"]["cpu_frame"]["n"], rounds, "{}", x["value"]);
+        let ratio = x["ratio"].as_object().unwrap();
+        assert!(ratio.contains_key("gpu_frame") && ratio.contains_key("cpu_frame"), "{}", x["value"]);
+        for (m, r) in ratio {
+            assert_eq!(r["per_pair"].as_array().unwrap().len() as u64, rounds, "{m}");
+            let pairs: Vec<f64> = r["per_pair"].as_array().unwrap().iter().map(|p| p.as_f64().unwrap()).collect();
+            let median = r["median"].as_f64().unwrap();
+            assert!(close(median, percentile(&pairs, 50.0)), "{m}: {r}");
+            let (lo, hi) = (r["ci95"][0].as_f64().unwrap(), r["ci95"][1].as_f64().unwrap());
+            assert!(lo <= median && median <= hi, "{m}: {r}");
+        }
+    }
+}
+
 #[test]
 fn sweep_error_falls_as_the_step_shrinks() {
     let dir = tmp("sweep");
@@ -542,15 +563,16 @@ fn sweep_error_falls_as_the_step_shrinks() {
         "--steps",
         "2,1,0.5,0.25",
         "--frames",
-        "1",
+        "2",
         "--warmup",
-        "0",
+        "1",
         "--out",
         s(&dir),
     ]);
     assert!(out.status.success());
     let v = read_json(&dir.join("sweep.json"));
-    assert_eq!(v["schema"], "loupe-sweep/1");
+    assert_eq!(v["schema"], "loupe-sweep/2");
+    check_sweep_rounds(&v, 2);
     assert_eq!(v["reference"]["step_voxels"], 0.05);
     let settings = v["settings"].as_array().unwrap();
     assert_eq!(settings.len(), 4);
@@ -564,9 +586,17 @@ fn sweep_error_falls_as_the_step_shrinks() {
         assert!(x["times"]["raycast"]["median"].as_f64().unwrap() >= 0.0);
     }
     assert!(settings.iter().any(|x| x["pareto"] == true));
+    // Step 0.5 is the base's: timed again in frames of its own (checked
+    // above), rendering the base's image.
+    let again = settings.iter().find(|x| x["value"] == "0.5").unwrap();
+    assert_eq!(again["step_voxels"], v["base"]["step_voxels"]);
+    let (a, b) = (again["error"]["rmse"].as_f64().unwrap(), v["base"]["error"]["rmse"].as_f64().unwrap());
+    assert!((a - b).abs() <= 1e-6 * b, "the base's image twice: {a} {b}");
     let csv = std::fs::read_to_string(dir.join("sweep.csv")).unwrap();
-    assert_eq!(csv.lines().count(), 5);
+    assert_eq!(csv.lines().count(), 6);
     assert!(csv.starts_with("knob,value,step_voxels"));
+    assert!(csv.lines().next().unwrap().ends_with(",frame_ratio,frame_ratio_ci95_lo,frame_ratio_ci95_hi"));
+    assert!(csv.lines().nth(1).unwrap().starts_with("base,"), "{csv}");
     assert!(std::fs::metadata(dir.join("pareto.png")).unwrap().len() > 1000);
     let bad = loupe(&["sweep", "--steps", "0", "--out", s(&dir)]);
     assert!(!bad.status.success());
@@ -594,6 +624,7 @@ fn sweep_brush_knob_measures_both_inside_tests_against_the_exact_brush() {
     ]);
     assert!(out.status.success());
     let v = read_json(&dir.join("sweep.json"));
+    check_sweep_rounds(&v, 2);
     let settings = v["settings"].as_array().unwrap();
     assert_eq!(settings.len(), 2);
     let (depth, analytic) = (&settings[0]["brush"], &settings[1]["brush"]);
@@ -611,8 +642,8 @@ fn sweep_brush_knob_measures_both_inside_tests_against_the_exact_brush() {
     assert!(depth["position_rmse_mm"].as_f64().unwrap() > 10.0 * analytic["position_rmse_mm"].as_f64().unwrap());
     assert!(settings[1]["error"]["rmse"].as_f64().unwrap() < settings[0]["error"]["rmse"].as_f64().unwrap());
     let csv = std::fs::read_to_string(dir.join("sweep.csv")).unwrap();
-    assert!(csv.lines().next().unwrap().ends_with("inside_test,edit_ms,misclassified_vertices,position_rmse_mm"));
-    assert!(csv.lines().nth(2).unwrap().contains(",analytic,"), "{csv}");
+    assert!(csv.lines().next().unwrap().contains(",inside_test,edit_ms,misclassified_vertices,position_rmse_mm,"));
+    assert!(csv.lines().nth(3).unwrap().contains(",analytic,"), "{csv}");
     assert!(std::fs::metadata(dir.join("brush.png")).unwrap().len() > 1000);
     assert!(!dir.join("pareto.png").exists(), "no rendering setting, no rendering plot");
     let bad = loupe(&["sweep", "--brush", "exact", "--out", s(&dir)]);

@@ -121,27 +121,35 @@ pub fn markdown_table(rows: &[Row], threshold: f64) -> String {
     s
 }
 
-/// The sweep's table on standard output.
+/// The sweep's table on standard output: the base first, then each
+/// setting with its frame-time ratio to the base.
 pub fn print_sweep_table(f: &SweepFile) {
     println!(
-        "{}: {} settings, {} frames each, against the f64 reference at step {} (no early termination)",
+        "{}: {} settings and the base, {} rounds of every one ({} order), against the f64 reference at step {} \
+         (no early termination)",
         f.device.identity(),
         f.settings.len(),
-        f.frames,
+        f.rounds,
+        f.order,
         f.reference.step_voxels
     );
     println!(
-        "  {:<9} {:<10} {:>10} {:>10} {:>10} {:>9} {:>9} {:>7} {:>6}",
-        "knob", "value", "gpu ms", "raycast", "rmse", "psnr dB", "max", "ssim", "front"
+        "  {:<9} {:<10} {:>10} {:>10} {:>7} {:>15} {:>10} {:>9} {:>9} {:>7} {:>6}",
+        "knob", "value", "gpu ms", "raycast", "/base", "95% CI", "rmse", "psnr dB", "max", "ssim", "front"
     );
-    for r in &f.settings {
+    for r in std::iter::once(&f.base).chain(&f.settings) {
         let t = |m: &str| r.times.get(m).map_or(f64::NAN, |s| s.median);
+        let (ratio, ci) = r.frame_ratio().map_or((String::new(), String::new()), |q| {
+            (format!("{:.3}", q.median), format!("[{:.3}, {:.3}]", q.ci95[0], q.ci95[1]))
+        });
         println!(
-            "  {:<9} {:<10} {:>10.3} {:>10.3} {:>10.2e} {:>9} {:>9.4} {:>7.4} {:>6}",
+            "  {:<9} {:<10} {:>10.3} {:>10.3} {:>7} {:>15} {:>10.2e} {:>9} {:>9.4} {:>7.4} {:>6}",
             r.knob,
             r.value,
             t(json::GPU_FRAME),
             t("raycast"),
+            ratio,
+            ci,
             r.error.rmse,
             r.error.psnr_db.map_or("inf".into(), |p| format!("{p:.2}")),
             r.error.max_abs,
@@ -167,18 +175,23 @@ pub fn print_sweep_table(f: &SweepFile) {
     }
 }
 
-/// The sweep as CSV, one row per setting (sweep.csv).
+/// The sweep as CSV (sweep.csv): the base's row first (knob "base"), then
+/// one row per setting; `frame_ratio` and its interval are the frame time's
+/// ratio to the base (empty on the base's row).
 pub fn sweep_csv(f: &SweepFile) -> String {
     let mut s = String::from(
         "knob,value,step_voxels,proxy,vertex_target,proxy_vertices,ert_threshold,jitter,width,height,\
          gpu_frame_ms,raycast_ms,prepass_ms,cpu_frame_ms,rmse,psnr_db,max_abs,mean_abs,ssim,nonfinite,pareto,\
-         inside_test,edit_ms,misclassified_vertices,position_rmse_mm\n",
+         inside_test,edit_ms,misclassified_vertices,position_rmse_mm,frame_ratio,frame_ratio_ci95_lo,\
+         frame_ratio_ci95_hi\n",
     );
-    for r in &f.settings {
+    for r in std::iter::once(&f.base).chain(&f.settings) {
         let t = |m: &str| r.times.get(m).map_or(String::new(), |s| format!("{:.4}", s.median));
+        let q =
+            |k: usize| r.frame_ratio().map_or(String::new(), |q| format!("{:.5}", [q.median, q.ci95[0], q.ci95[1]][k]));
         let _ = writeln!(
             s,
-            "{},\"{}\",{},{},{},{},{},{},{},{},{},{},{},{},{:.6e},{},{:.6e},{:.6e},{:.6},{},{},{},{},{},{}",
+            "{},\"{}\",{},{},{},{},{},{},{},{},{},{},{},{},{:.6e},{},{:.6e},{:.6e},{:.6},{},{},{},{},{},{},{},{},{}",
             r.knob,
             r.value,
             r.step_voxels,
@@ -204,6 +217,9 @@ pub fn sweep_csv(f: &SweepFile) -> String {
             if r.brush.is_some() { t("edit") } else { String::new() },
             r.brush.as_ref().map_or(String::new(), |b| b.misclassified_vertices.to_string()),
             r.brush.as_ref().map_or(String::new(), |b| format!("{:.6e}", b.position_rmse_mm)),
+            q(0),
+            q(1),
+            q(2),
         );
     }
     s

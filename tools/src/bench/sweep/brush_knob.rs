@@ -8,20 +8,16 @@
 //! the exact brush puts them, and the image of the erased region against
 //! the image of the exactly erased one.
 
-use std::collections::{BTreeMap, BTreeSet};
-use std::time::Instant;
+use std::collections::BTreeSet;
 
 use anyhow::{Context as _, Result};
 use glam::{DMat4, DQuat, DVec3};
-use indicatif::ProgressBar;
 use loupe_engine::gpu::{Context, PassTime};
-use loupe_engine::render::{Frame, InsideTest, Renderer};
+use loupe_engine::render::{InsideTest, Renderer};
 use loupe_engine::scene::{Camera, IntervalSource, Lens, Projection, Region, Scene, Selection, Shape};
 use serde::{Deserialize, Serialize};
 
 use crate::bench::image_metrics::{image_error, ErrorInfo};
-use crate::bench::measure::{self, Budget, Series};
-use crate::bench::stats::Summary;
 use crate::bench::workloads::BrushPath;
 
 /// The selection mesh's vertex budget (the `edit-30k` scenario's).
@@ -68,7 +64,6 @@ pub struct BrushInfo {
 }
 
 pub struct BrushMeasured {
-    pub times: BTreeMap<String, Summary>,
     pub error: ErrorInfo,
     pub info: BrushInfo,
 }
@@ -122,117 +117,136 @@ pub fn exact_stroke(positions: &mut [DVec3], mesh_to_patient: DMat4, camera: &Ca
     moved
 }
 
-/// Runs `warmup + frames` strokes with `test` on `scene` and compares the
-/// result with the exact strokes.
-pub fn measure(
-    ctx: &Context,
-    scene: &Scene,
+/// One brush setting under way: the scene with the brush region and the
+/// erased selection, its renderer, the poses, and the exact strokes so far.
+/// One stroke per round of the sweep's loop ([`BrushRun::stroke`]), then
+/// [`BrushRun::finish`] judges the result against the exact strokes.
+pub struct BrushRun {
     test: InsideTest,
-    frames: u32,
-    warmup: u32,
-    bar: &ProgressBar,
-) -> Result<BrushMeasured> {
-    let n = warmup + frames;
-    let (radius, lenses) = strokes(scene, n);
-    // The brush is also a region (drawn with the context's colours, so it
-    // changes nothing visible): the depth test reads its interval layer.
-    let mut sc = scene.clone();
-    sc.regions.push(Region {
-        name: "brush".into(),
-        source: IntervalSource::Lens(lenses[0].clone()),
-        dataset: 0,
-        tf: scene.tf.clone(),
-        shading: scene.quality.shading,
-    });
-    sc.selections.insert(0, Selection::erase("erased", SELECTION_VERTICES));
-    let mut renderer = Renderer::for_scene(ctx, &sc, &|_, _| {})?;
-    let hull = renderer.selection_mesh(0).expect("one selection").clone();
-    let run = run_strokes(ctx, &mut renderer, &sc, &lenses, test, warmup, bar);
-    renderer.destroy(ctx);
-    let (series, gpu, gpu_moved, frame, exact_frame, exact, exact_moved) = run?;
-    let m = sc.volume.index_to_patient;
-    let mut sq = 0.0;
-    let mut max: f64 = 0.0;
-    let either: BTreeSet<usize> = gpu_moved.union(&exact_moved).copied().collect();
-    for &i in &either {
-        let g = DVec3::from_array(gpu[i].map(f64::from));
-        let d = (m.transform_point3(g) - m.transform_point3(exact[i])).length();
-        sq += d * d;
-        max = max.max(d);
-    }
-    Ok(BrushMeasured {
-        times: series.summaries(),
-        error: image_error(&frame, &exact_frame.pixels)?,
-        info: BrushInfo {
-            inside_test: test_name(test).into(),
-            selection_vertices: hull.vertex_count(),
-            strokes: n,
-            brush_radius_mm: radius,
-            moved_vertices: gpu_moved.len(),
-            reference_moved_vertices: exact_moved.len(),
-            misclassified_vertices: gpu_moved.symmetric_difference(&exact_moved).count(),
-            position_rmse_mm: if either.is_empty() { 0.0 } else { (sq / either.len() as f64).sqrt() },
-            position_max_mm: max,
-        },
-    })
+    radius: f64,
+    lenses: Vec<Lens>,
+    scene: Scene,
+    renderer: Renderer,
+    lens_region: usize,
+    selection_vertices: usize,
+    original: Vec<[f32; 3]>,
+    exact: Vec<DVec3>,
+    exact_moved: BTreeSet<usize>,
 }
 
-type Strokes = (Series, Vec<[f32; 3]>, BTreeSet<usize>, Frame, Frame, Vec<DVec3>, BTreeSet<usize>);
+impl BrushRun {
+    /// Builds the setting for `strokes` strokes (warm-up and timed) with `test`.
+    pub fn new(ctx: &Context, scene: &Scene, test: InsideTest, strokes: u32) -> Result<BrushRun> {
+        let (radius, lenses) = self::strokes(scene, strokes);
+        // The brush is also a region (drawn with the context's colours, so it
+        // changes nothing visible): the depth test reads its interval layer.
+        let mut sc = scene.clone();
+        sc.regions.push(Region {
+            name: "brush".into(),
+            source: IntervalSource::Lens(lenses[0].clone()),
+            dataset: 0,
+            tf: scene.tf.clone(),
+            shading: scene.quality.shading,
+        });
+        sc.selections.insert(0, Selection::erase("erased", SELECTION_VERTICES));
+        let renderer = Renderer::for_scene(ctx, &sc, &|_, _| {})?;
+        let hull = renderer.selection_mesh(0).map(|m| m.vertex_count());
+        let original = renderer.selection_positions(0);
+        let (Some(selection_vertices), Some(original)) = (hull, original) else {
+            renderer.destroy(ctx);
+            anyhow::bail!("the brush setting's selection has no deformable positions");
+        };
+        let exact = original.iter().map(|p| DVec3::from_array(p.map(f64::from))).collect();
+        let lens_region = renderer.region_count() - 2;
+        Ok(BrushRun {
+            test,
+            radius,
+            lenses,
+            scene: sc,
+            renderer,
+            lens_region,
+            selection_vertices,
+            original,
+            exact,
+            exact_moved: BTreeSet::new(),
+        })
+    }
 
-/// Each stroke: the brush region moves to the pose, a frame renders (the
-/// depth test's layer), the brush applies. Then the final image, and the
-/// image with the exact strokes' positions.
-fn run_strokes(
-    ctx: &Context,
-    r: &mut Renderer,
-    sc: &Scene,
-    lenses: &[Lens],
-    test: InsideTest,
-    warmup: u32,
-    bar: &ProgressBar,
-) -> Result<Strokes> {
-    let original = r.selection_positions(0).context("the selection has no deformable positions")?;
-    let mut exact: Vec<DVec3> = original.iter().map(|p| DVec3::from_array(p.map(f64::from))).collect();
-    let mut exact_moved = BTreeSet::new();
-    let lens_region = r.region_count() - 2;
-    let mut series = Series::default();
-    let budget = Budget::frames(lenses.len() as u32 - warmup, warmup);
-    measure::run_rounds(
-        std::slice::from_mut(&mut series),
-        budget,
-        Instant::now(),
-        bar,
-        |_, round| -> Result<(Frame, f64)> {
-            let lens = &lenses[round as usize];
-            r.set_lens(lens_region, lens)?;
-            let f = r.render(ctx, &sc.camera, &sc.quality)?;
-            r.brush(ctx, 0, lens, Some(lens_region), &sc.camera, test)?;
-            exact_moved.extend(exact_stroke(&mut exact, sc.volume.index_to_patient, &sc.camera, lens));
-            Ok((f, r.last_edit_ms().unwrap_or(0.0)))
-        },
-        |series, _, (f, edit)| {
-            // The brush pass counts in the frame's GPU time, last.
-            let mut times = f.times;
-            times.push(PassTime { pass: "edit", ms: edit });
-            series.push(&times, f.cpu_ms);
-        },
-    )
-    .map_err(|(_, e)| e)?;
-    let gpu = r.selection_positions(0).context("the selection has no deformable positions")?;
-    let moved_mm = |a: [f32; 3], b: [f32; 3]| {
-        let d = DVec3::from_array(a.map(f64::from)) - DVec3::from_array(b.map(f64::from));
-        sc.volume.index_to_patient.transform_vector3(d).length() > MOVED_MM
-    };
-    let gpu_moved: BTreeSet<usize> = (0..gpu.len()).filter(|&i| moved_mm(gpu[i], original[i])).collect();
-    // Strokes that moved a vertex back onto its start (none do: a vertex
-    // only moves away from the eye) would hide it from both sets alike.
-    let exact_moved: BTreeSet<usize> =
-        exact_moved.into_iter().filter(|&i| moved_mm(exact[i].as_vec3().to_array(), original[i])).collect();
-    let frame = r.render(ctx, &sc.camera, &sc.quality)?;
-    let exact_f32: Vec<[f32; 3]> = exact.iter().map(|p| p.as_vec3().to_array()).collect();
-    r.set_selection_positions(0, &exact_f32)?;
-    let exact_frame = r.render(ctx, &sc.camera, &sc.quality)?;
-    Ok((series, gpu, gpu_moved, frame, exact_frame, exact, exact_moved))
+    /// Stroke `round`: the brush region moves to the pose, a frame renders
+    /// (the depth test's layer), the brush applies, and so does the exact
+    /// stroke. Returns the frame's pass times with the brush pass last, as
+    /// `edit`, and its CPU time.
+    pub fn stroke(&mut self, ctx: &Context, round: u64) -> Result<(Vec<PassTime>, f64)> {
+        let lens = self.lenses.get(round as usize).context("more rounds than strokes")?;
+        let (r, sc) = (&mut self.renderer, &self.scene);
+        r.set_lens(self.lens_region, lens)?;
+        let f = r.render(ctx, &sc.camera, &sc.quality)?;
+        r.brush(ctx, 0, lens, Some(self.lens_region), &sc.camera, self.test)?;
+        self.exact_moved.extend(exact_stroke(&mut self.exact, sc.volume.index_to_patient, &sc.camera, lens));
+        let mut times = f.times;
+        times.push(PassTime { pass: "edit", ms: r.last_edit_ms().unwrap_or(0.0) });
+        Ok((times, f.cpu_ms))
+    }
+
+    /// Compares the strokes applied with the exact ones and frees the renderer.
+    pub fn finish(mut self, ctx: &Context) -> Result<BrushMeasured> {
+        let judged = self.judge(ctx);
+        self.renderer.destroy(ctx);
+        judged
+    }
+
+    pub fn destroy(self, ctx: &Context) {
+        self.renderer.destroy(ctx);
+    }
+
+    /// The final image, and the image with the exact strokes' positions.
+    fn judge(&mut self, ctx: &Context) -> Result<BrushMeasured> {
+        let (r, sc) = (&mut self.renderer, &self.scene);
+        let original = &self.original;
+        let gpu = r.selection_positions(0).context("the selection has no deformable positions")?;
+        let moved_mm = |a: [f32; 3], b: [f32; 3]| {
+            let d = DVec3::from_array(a.map(f64::from)) - DVec3::from_array(b.map(f64::from));
+            sc.volume.index_to_patient.transform_vector3(d).length() > MOVED_MM
+        };
+        let gpu_moved: BTreeSet<usize> = (0..gpu.len()).filter(|&i| moved_mm(gpu[i], original[i])).collect();
+        // Strokes that moved a vertex back onto its start (none do: a vertex
+        // only moves away from the eye) would hide it from both sets alike.
+        let exact = &self.exact;
+        let exact_moved: BTreeSet<usize> = self
+            .exact_moved
+            .iter()
+            .copied()
+            .filter(|&i| moved_mm(exact[i].as_vec3().to_array(), original[i]))
+            .collect();
+        let frame = r.render(ctx, &sc.camera, &sc.quality)?;
+        let exact_f32: Vec<[f32; 3]> = exact.iter().map(|p| p.as_vec3().to_array()).collect();
+        r.set_selection_positions(0, &exact_f32)?;
+        let exact_frame = r.render(ctx, &sc.camera, &sc.quality)?;
+        let m = sc.volume.index_to_patient;
+        let mut sq = 0.0;
+        let mut max: f64 = 0.0;
+        let either: BTreeSet<usize> = gpu_moved.union(&exact_moved).copied().collect();
+        for &i in &either {
+            let g = DVec3::from_array(gpu[i].map(f64::from));
+            let d = (m.transform_point3(g) - m.transform_point3(exact[i])).length();
+            sq += d * d;
+            max = max.max(d);
+        }
+        Ok(BrushMeasured {
+            error: image_error(&frame, &exact_frame.pixels)?,
+            info: BrushInfo {
+                inside_test: test_name(self.test).into(),
+                selection_vertices: self.selection_vertices,
+                strokes: self.lenses.len() as u32,
+                brush_radius_mm: self.radius,
+                moved_vertices: gpu_moved.len(),
+                reference_moved_vertices: exact_moved.len(),
+                misclassified_vertices: gpu_moved.symmetric_difference(&exact_moved).count(),
+                position_rmse_mm: if either.is_empty() { 0.0 } else { (sq / either.len() as f64).sqrt() },
+                position_max_mm: max,
+            },
+        })
+    }
 }
 
 #[cfg(test)]

@@ -1,22 +1,25 @@
 //! `loupe sweep`: the speed-vs-accuracy trade made visible. Each setting of
 //! the quality knobs (sample step, proxy vertex count, early-ray-termination
-//! threshold, image size, jitter) is rendered on the GPU, timed, and its
-//! last frame compared with the f64 CPU reference rendered with a fine step
+//! threshold, image size, jitter) is rendered on the GPU and timed together
+//! with the dataset's own setting, the base, round by round in the
+//! alternating order `loupe bench` uses ([`members`]), each setting's time
+//! reported as a ratio to the base's with a bootstrap interval; its last
+//! frame is compared with the f64 CPU reference rendered with a fine step
 //! and no early termination: RMSE, PSNR, max error, and SSIM on luminance.
 //! The brush's inside test (depth image or analytic) is the editing knob:
 //! its settings run erase strokes and are judged against the same strokes
 //! applied exactly (see [`brush_knob`]), by brush time.
-//! Output: a table, sweep.csv, sweep.json (schema `loupe-sweep/1`),
+//! Output: a table, sweep.csv, sweep.json (schema `loupe-sweep/2`),
 //! pareto.png (error against frame time, the non-dominated settings
 //! joined) and, with brush settings, brush.png (position error against
 //! brush time). The settings are made in [`mod@settings`], the file's schema
 //! is [`schema`], its table and CSV are written by `super::report`.
 
 pub mod brush_knob;
+pub mod members;
 pub mod schema;
 pub mod settings;
 
-use std::collections::hash_map::Entry;
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -26,21 +29,20 @@ use indicatif::ProgressBar;
 use loupe_engine::gpu::{Context, ContextOptions};
 use loupe_engine::mesh::Mesh;
 use loupe_engine::reference::{self, RefImage};
-use loupe_engine::render::{proxy_mesh, InsideTest, Renderer};
+use loupe_engine::render::{proxy_mesh, InsideTest};
 use loupe_engine::scene::{Proxy, Quality, Scene, STEP_LIMITS};
 
-use brush_knob::{parse_inside_test, test_name, BrushInfo};
-pub use schema::{ReferenceInfo, SettingResult, SweepFile, SCHEMA};
+use brush_knob::parse_inside_test;
+use members::{Measured, Member};
+pub use schema::{ReferenceInfo, SettingResult, SweepFile, ORDER, SCHEMA};
 pub use settings::{on_off, parse_on_off, settings, Knobs, Setting};
 
 use super::datasets;
-use super::image_metrics::{image_error, ErrorInfo};
 use super::json::{self, SceneInfo};
-use super::measure::{self, Budget, Series};
 use super::plot::{self, ParetoPoint};
 use super::report;
 use super::scene_info::{proxy_kind, vertex_target};
-use super::stats::{pareto_front, Summary};
+use super::stats::pareto_front;
 use super::{parse_dims, parse_size};
 
 #[derive(clap::Args, Debug)]
@@ -102,50 +104,6 @@ fn error_of(r: &SettingResult) -> f64 {
     r.brush.as_ref().map_or(r.error.rmse, |b| b.position_rmse_mm)
 }
 
-struct Measured {
-    times: BTreeMap<String, Summary>,
-    error: ErrorInfo,
-    proxy_vertices: usize,
-    brush: Option<BrushInfo>,
-}
-
-/// Renders `warmup + frames` frames of the plain renderer over `mesh`
-/// and compares the last with the reference.
-fn measure(
-    ctx: &Context,
-    scene: &Scene,
-    mesh: &Mesh,
-    reference: &RefImage,
-    frames: u32,
-    warmup: u32,
-    bar: &ProgressBar,
-) -> Result<Measured> {
-    let mut renderer =
-        Renderer::new(ctx, &scene.volume, &scene.tf, &mesh.positions, &mesh.indices, scene.width, scene.height)?;
-    let mut kept = (Series::default(), None);
-    let run = measure::run_rounds(
-        std::slice::from_mut(&mut kept),
-        Budget::frames(frames, warmup),
-        Instant::now(),
-        bar,
-        |_, _| renderer.render(ctx, &scene.camera, &scene.quality),
-        |(series, last), _, f| {
-            series.push(&f.times, f.cpu_ms);
-            *last = Some(f);
-        },
-    );
-    renderer.destroy(ctx);
-    run.map_err(|(_, e)| e)?;
-    let (series, last) = kept;
-    let frame = last.context("no frame rendered")?;
-    Ok(Measured {
-        times: series.summaries(),
-        error: image_error(&frame, &reference.pixels)?,
-        proxy_vertices: mesh.vertex_count(),
-        brush: None,
-    })
-}
-
 /// `loupe sweep`.
 pub fn sweep(a: &SweepArgs) -> Result<()> {
     let knobs = Knobs::from_args(a)?;
@@ -174,15 +132,15 @@ pub fn sweep(a: &SweepArgs) -> Result<()> {
         None => (finest / 4.0).min(0.05).max(STEP_LIMITS.0),
     };
     let ctx = Context::new(&ContextOptions::from_env()).context("creating the Vulkan device")?;
-    let result = run_settings(&ctx, &scene, &list, ref_step, a);
+    let result = run_settings(&ctx, &scene, &base, &list, ref_step, a);
     let messages = ctx.messages();
     let device = super::device_info(&ctx);
     drop(ctx);
     for m in &messages {
         eprintln!("validation: {m}");
     }
-    let (results, base_vertices, truncated) = result?;
-    let base_scene = SceneInfo::of(&scene, base_vertices.0, base_vertices.1);
+    let run = result?;
+    let base_scene = SceneInfo::of(&scene, run.base_mesh.0, run.base_mesh.1);
     let file = SweepFile {
         schema: SCHEMA.into(),
         created_unix_s: super::now_unix_s(),
@@ -196,12 +154,15 @@ pub fn sweep(a: &SweepArgs) -> Result<()> {
             step_voxels: ref_step,
             ert_threshold: 1.0,
             grid_offset: 0.0,
-            truncated_rays: truncated,
+            truncated_rays: run.truncated,
         },
         frames: a.frames,
         warmup: a.warmup,
+        rounds: run.rounds,
+        order: ORDER.into(),
         mode: if a.grid { "grid".into() } else { "one-at-a-time".into() },
-        settings: results,
+        base: run.base,
+        settings: run.settings,
     };
     report::print_sweep_table(&file);
     let csv_path = a.out.join("sweep.csv");
@@ -236,7 +197,11 @@ fn write_plots(file: &SweepFile, base: &Setting, out: &Path) {
             && (r.width, r.height) == base.size
     };
     let mut points: Vec<ParetoPoint> = Vec::new();
-    for r in file.settings.iter().filter(|r| r.brush.is_none()) {
+    // The base is timed on its own; a setting equal to it plots as "base"
+    // once. Brush settings alone make no rendering plot.
+    let rendering = file.settings.iter().any(|r| r.brush.is_none());
+    let with_base = rendering.then_some(&file.base);
+    for r in with_base.into_iter().chain(&file.settings).filter(|r| r.brush.is_none()) {
         let (knob, label) =
             if is_base(r) { ("base".to_string(), "base".to_string()) } else { (r.knob.clone(), r.value.clone()) };
         if knob == "base" && points.iter().any(|p| p.knob == "base") {
@@ -283,80 +248,108 @@ fn write_plots(file: &SweepFile, base: &Setting, out: &Path) {
     }
 }
 
-type Run = (Vec<SettingResult>, (usize, usize), u64);
+/// The settings' results, the base's, the base proxy's vertex and triangle
+/// counts, the reference's truncated rays, and the timed rounds.
+struct Run {
+    settings: Vec<SettingResult>,
+    base: SettingResult,
+    base_mesh: (usize, usize),
+    truncated: u64,
+    rounds: usize,
+}
 
-fn run_settings(ctx: &Context, scene: &Scene, list: &[Setting], ref_step: f64, a: &SweepArgs) -> Result<Run> {
-    let bar = ProgressBar::new(list.len() as u64 * (a.warmup + a.frames) as u64);
-    bar.set_style(super::bar_style());
+/// The scene of setting `s`: `scene` with its knob values.
+fn scene_of(scene: &Scene, s: &Setting) -> Scene {
+    let mut sc = scene.clone();
+    sc.quality =
+        Quality { step_voxels: s.step_voxels, ert_threshold: s.ert_threshold, jitter: s.jitter, ..scene.quality };
+    sc.proxy = s.proxy;
+    (sc.width, sc.height) = s.size;
+    sc
+}
+
+/// Renders the reference of every size the rendering settings use, then
+/// times the base and every setting together, round by round
+/// ([`members::run_members`]), and computes each one's ratio to the base.
+fn run_settings(
+    ctx: &Context,
+    scene: &Scene,
+    base: &Setting,
+    list: &[Setting],
+    ref_step: f64,
+    a: &SweepArgs,
+) -> Result<Run> {
     let mut meshes: HashMap<String, Mesh> = HashMap::new();
-    let mut references: HashMap<(u32, u32), RefImage> = HashMap::new();
-    let mut measured: HashMap<String, Measured> = HashMap::new();
-    let mut out = Vec::new();
-    let mut truncated = 0;
-    let mut mesh_for = |s: &Scene| -> (usize, usize, Mesh) {
+    let mut mesh_for = |s: &Scene| -> Mesh {
         let key = format!("{:?}", s.proxy);
-        let m = meshes.entry(key).or_insert_with(|| proxy_mesh(s, &|_, _| {})).clone();
-        (m.vertex_count(), m.triangle_count(), m)
+        meshes.entry(key).or_insert_with(|| proxy_mesh(s, &|_, _| {})).clone()
     };
     let base_mesh = mesh_for(scene);
-    for s in list {
-        let mut sc = scene.clone();
-        sc.quality =
-            Quality { step_voxels: s.step_voxels, ert_threshold: s.ert_threshold, jitter: s.jitter, ..scene.quality };
-        sc.proxy = s.proxy;
-        (sc.width, sc.height) = s.size;
-        bar.set_message(format!("{}={}", s.knob, s.value));
-        if let Some(test) = s.brush {
-            let m = brush_knob::measure(ctx, &sc, test, a.frames, a.warmup, &bar)
-                .with_context(|| format!("brush setting {}", test_name(test)))?;
-            let vertices = base_mesh.0;
-            measured.insert(
-                s.key(),
-                Measured { times: m.times, error: m.error, proxy_vertices: vertices, brush: Some(m.info) },
-            );
-        } else if let Entry::Vacant(slot) = references.entry(s.size) {
-            bar.set_message(format!("reference {}x{}", s.size.0, s.size.1));
-            let rq = Quality { step_voxels: ref_step, ert_threshold: 1.0, jitter: false, ..scene.quality };
-            let t = Instant::now();
-            let r = reference::render(&sc.volume, &sc.tf, &sc.camera, &rq, s.size.0, s.size.1, 0.0);
-            truncated += r.truncated_rays;
-            bar.println(format!(
-                "reference {}x{} at step {ref_step}: {:.1} s",
-                s.size.0,
-                s.size.1,
-                t.elapsed().as_secs_f64()
-            ));
-            slot.insert(r);
+    let all = members::lineup(base, list);
+    let mut references: BTreeMap<(u32, u32), RefImage> = BTreeMap::new();
+    let mut truncated = 0;
+    for (_, s) in all.iter().filter(|(_, s)| s.brush.is_none()) {
+        if references.contains_key(&s.size) {
+            continue;
         }
-        let key = s.key();
-        if s.brush.is_some() {
-            // Measured above, once per setting.
-        } else if !measured.contains_key(&key) {
-            let (_, _, mesh) = mesh_for(&sc);
-            let m = measure(ctx, &sc, &mesh, &references[&s.size], a.frames, a.warmup, &bar)?;
-            measured.insert(key.clone(), m);
-        } else {
-            bar.inc((a.warmup + a.frames) as u64);
-        }
-        let m = &measured[&key];
-        out.push(SettingResult {
-            knob: s.knob.clone(),
-            value: s.value.clone(),
-            step_voxels: s.step_voxels,
-            proxy: proxy_kind(s.proxy).into(),
-            vertex_target: vertex_target(s.proxy),
-            proxy_vertices: m.proxy_vertices,
-            ert_threshold: s.ert_threshold,
-            jitter: s.jitter,
-            width: s.size.0,
-            height: s.size.1,
-            times: m.times.clone(),
-            error: m.error.clone(),
-            pareto: false,
-            brush: m.brush.clone(),
-        });
+        let sc = scene_of(scene, s);
+        let rq = Quality { step_voxels: ref_step, ert_threshold: 1.0, jitter: false, ..scene.quality };
+        let t = Instant::now();
+        let r = reference::render(&sc.volume, &sc.tf, &sc.camera, &rq, s.size.0, s.size.1, 0.0);
+        truncated += r.truncated_rays;
+        eprintln!("reference {}x{} at step {ref_step}: {:.1} s", s.size.0, s.size.1, t.elapsed().as_secs_f64());
+        references.insert(s.size, r);
     }
+    let mut members = Vec::new();
+    for (label, s) in all {
+        let sc = scene_of(scene, s);
+        let built = match s.brush {
+            Some(test) => Member::brush(ctx, label, &sc, test, a.warmup + a.frames, base_mesh.vertex_count()),
+            None => Member::render(ctx, label, sc.clone(), &mesh_for(&sc)),
+        };
+        match built {
+            Ok(m) => members.push(m),
+            Err(e) => {
+                for m in members {
+                    m.destroy(ctx);
+                }
+                return Err(e);
+            }
+        }
+    }
+    let bar = ProgressBar::new(members.len() as u64 * (a.warmup + a.frames) as u64);
+    bar.set_style(super::bar_style());
+    bar.set_message(format!("{} settings and the base, interleaved", list.len()));
+    let run = members::run_members(ctx, members, a.frames, a.warmup, &references, &bar);
     bar.finish_and_clear();
+    let (measured, rounds) = run?;
+    let result = |s: &Setting, m: &Measured, ratio| SettingResult {
+        knob: s.knob.clone(),
+        value: s.value.clone(),
+        step_voxels: s.step_voxels,
+        proxy: proxy_kind(s.proxy).into(),
+        vertex_target: vertex_target(s.proxy),
+        proxy_vertices: m.proxy_vertices,
+        ert_threshold: s.ert_threshold,
+        jitter: s.jitter,
+        width: s.size.0,
+        height: s.size.1,
+        times: m.times.clone(),
+        ratio,
+        error: m.error.clone(),
+        pareto: false,
+        brush: m.brush.clone(),
+    };
+    let base_series = &measured[0].series;
+    let mut out: Vec<SettingResult> = list
+        .iter()
+        .zip(&measured[1..])
+        .enumerate()
+        .map(|(i, (s, m))| {
+            let name = format!("{i}:{}={}", s.knob, s.value);
+            result(s, m, members::ratios_to_base(&m.series, base_series, &name))
+        })
+        .collect();
     // Each kind has its own front: their times and errors measure different things.
     for brush in [false, true] {
         let idx: Vec<usize> = (0..out.len()).filter(|&i| out[i].brush.is_some() == brush).collect();
@@ -365,5 +358,11 @@ fn run_settings(ctx: &Context, scene: &Scene, list: &[Setting], ref_step: f64, a
             out[i].pareto = on;
         }
     }
-    Ok((out, (base_mesh.0, base_mesh.1), truncated))
+    Ok(Run {
+        base: result(base, &measured[0], BTreeMap::new()),
+        settings: out,
+        base_mesh: (base_mesh.vertex_count(), base_mesh.triangle_count()),
+        truncated,
+        rounds,
+    })
 }

@@ -35,15 +35,6 @@ pub struct Setting {
     pub brush: Option<InsideTest>,
 }
 
-impl Setting {
-    pub(super) fn key(&self) -> String {
-        format!(
-            "{}|{:?}|{}|{}|{:?}|{:?}",
-            self.step_voxels, self.proxy, self.ert_threshold, self.jitter, self.size, self.brush
-        )
-    }
-}
-
 fn proxy_label(p: Proxy) -> String {
     match p {
         Proxy::Hull { vertices } => vertices.to_string(),
@@ -218,7 +209,8 @@ mod tests {
                 ("brush", "depth", Some(InsideTest::Depth))
             );
             assert_eq!(s[2].step_voxels, 0.5);
-            assert!(s[0].brush.is_none() && s[0].key() != s[1].key() && s[1].key() != s[2].key());
+            assert!(s[0].brush.is_none() && (s[0].step_voxels, s[0].brush) != (s[1].step_voxels, s[1].brush));
+            assert_ne!(s[1].brush, s[2].brush);
         }
         assert!(settings(&base(), &Knobs { brush: vec![InsideTest::Depth], ..Default::default() }, true).len() == 1);
     }
