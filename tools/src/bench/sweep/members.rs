@@ -185,23 +185,13 @@ pub fn ratios_to_base(setting: &Series, base: &Series, name: &str) -> BTreeMap<S
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::bench::sweep::settings::{settings, Knobs};
-    use loupe_engine::scene::Proxy;
+    use crate::bench::sweep::settings::{settings, test_base, Knobs};
 
     /// The sweep's schedule: every (round, member) pair of a small sweep
     /// whose step 0.5 repeats the base's, with one warm-up round.
     #[test]
     fn a_sweep_times_the_base_and_every_setting_in_every_round_alternating() {
-        let base = Setting {
-            knob: "base".into(),
-            value: String::new(),
-            step_voxels: 0.5,
-            proxy: Proxy::Hull { vertices: 30000 },
-            ert_threshold: 0.99,
-            jitter: true,
-            size: (32, 32),
-            brush: None,
-        };
+        let base = test_base();
         let list = settings(&base, &Knobs { steps: vec![1.0, 0.5], ..Default::default() }, false);
         let mut members: Vec<String> = lineup(&base, &list).into_iter().map(|(l, _)| l).collect();
         assert_eq!(members, ["base", "step=1", "step=0.5"]);

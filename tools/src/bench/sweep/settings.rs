@@ -171,21 +171,27 @@ pub fn on_off(b: bool) -> &'static str {
     }
 }
 
+/// The tests' base: the phantom scene's knob values.
+#[cfg(test)]
+pub(super) fn test_base() -> Setting {
+    Setting {
+        knob: "base".into(),
+        value: String::new(),
+        step_voxels: 0.5,
+        proxy: Proxy::Hull { vertices: 30000 },
+        ert_threshold: 0.99,
+        jitter: true,
+        size: (128, 128),
+        brush: None,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     fn base() -> Setting {
-        Setting {
-            knob: "base".into(),
-            value: String::new(),
-            step_voxels: 0.5,
-            proxy: Proxy::Hull { vertices: 30000 },
-            ert_threshold: 0.99,
-            jitter: true,
-            size: (128, 128),
-            brush: None,
-        }
+        test_base()
     }
 
     #[test]
