@@ -86,7 +86,9 @@ pub struct Settings {
     pub builtin: Option<String>,
     pub scenarios: Vec<String>,
     pub datasets: Vec<String>,
-    /// How the members of a group take turns: "interleaved" (A B A B …).
+    /// How the members of a group take turns: "alternating" (timed round k
+    /// runs them as listed when k is even, reversed when odd: A B, B A, …);
+    /// "interleaved" in older files (every round as listed).
     pub order: String,
     pub overrides: BTreeMap<String, serde_json::Value>,
 }
@@ -200,6 +202,11 @@ pub struct FrameRecord {
     /// the others' (and in files written before it).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub brush_ran: Option<bool>,
+    /// Its place in the round's order (0 = ran first; see
+    /// `measure::round_order`). Absent in files from before the order
+    /// alternated, when every round ran the members as listed.
+    #[serde(default)]
+    pub slot: Option<usize>,
 }
 
 impl FrameRecord {
@@ -425,6 +432,7 @@ mod tests {
             gpu_ms: [("prepass".to_string(), 1.0), ("raycast".to_string(), 5.0)].into_iter().collect(),
             nonfinite: 0,
             brush_ran: None,
+            slot: Some(0),
         };
         assert_eq!(f.metric(GPU_FRAME), Some(6.0));
         assert_eq!(f.metric(CPU_FRAME), Some(9.0));
@@ -505,9 +513,10 @@ pub(crate) mod tests_support {
                 let frames: Vec<FrameRecord> = raycast
                     .iter()
                     .enumerate()
-                    .map(|(i, &r)| FrameRecord {
+                    .map(|(i, &r)| (i, r, if i % 2 == 0 { k } else { members.len() - 1 - k }))
+                    .map(|(i, r, slot)| FrameRecord {
                         index: i,
-                        start_ms: (i * members.len() + k) as f64 * 20.0,
+                        start_ms: (i * members.len() + slot) as f64 * 20.0,
                         cpu_ms: r + 2.0,
                         gpu_ms: [("prepass", 0.5), ("raycast", r), ("readback", 0.1)]
                             .map(|(p, t)| (p.to_string(), t))
@@ -515,6 +524,7 @@ pub(crate) mod tests_support {
                             .collect(),
                         nonfinite: 0,
                         brush_ran: None,
+                        slot: Some(slot),
                     })
                     .collect();
                 let scene = scene_info(if k == 0 { Proxy::Hull { vertices: 100 } } else { Proxy::Box });
@@ -568,7 +578,7 @@ pub(crate) mod tests_support {
                 builtin: None,
                 scenarios: members.iter().map(|m| m.0.to_string()).collect(),
                 datasets: vec!["phantom".into()],
-                order: "interleaved".into(),
+                order: "alternating".into(),
                 overrides: BTreeMap::new(),
             },
             groups: vec![Group {
