@@ -10,8 +10,14 @@ use std::process::{Command, Output};
 use serde_json::{json, Value};
 
 fn loupe(args: &[&str]) -> Output {
+    loupe_in(Path::new("."), args)
+}
+
+/// `loupe` run in the folder `dir`.
+fn loupe_in(dir: &Path, args: &[&str]) -> Output {
     let out = Command::new(env!("CARGO_BIN_EXE_loupe"))
         .args(args)
+        .current_dir(dir)
         .env("LOUPE_VALIDATION", "1")
         .output()
         .expect("running the loupe binary");
@@ -505,6 +511,147 @@ fn synthetic(template: &Value, raycast: &[f64]) -> Value {
     v["groups"] = json!([{"dataset": "phantom", "members": [scenario], "rounds": raycast.len(), "results": [res],
         "ratios": {}, "efficiency": {}}]);
     v
+}
+
+/// A tiny scene with two lens regions and one selection.
+const TWO_REGIONS_ONE_SELECTION: &str = r#"
+[image]
+width = 32
+height = 32
+
+[dataset]
+phantom = { dims = [32, 32, 32], spacing = [4.0, 4.0, 4.0] }
+
+[transfer]
+color = [[0.0, 0.0, 0.0, 0.0], [1.0, 0.95, 0.92, 0.85]]
+opacity = [[0.0, 0.0], [0.12, 0.0], [0.13, 0.01], [1.0, 0.5]]
+
+[camera]
+view = "anterior"
+distance = 300
+
+[[selection]]
+name = "marked"
+mode = "select"
+vertices = 2000
+
+[selection.transfer]
+color = [[0.0, 0.0, 0.0, 0.0], [1.0, 0.3, 0.8, 0.4]]
+opacity = [[0.0, 0.0], [0.12, 0.0], [0.13, 0.05], [1.0, 0.6]]
+
+[[region]]
+name = "near"
+lens = { shape = "sphere", radius = 20 }
+
+[region.transfer]
+color = [[0.0, 0.0, 0.0, 0.0], [1.0, 1.0, 0.5, 0.2]]
+opacity = [[0.0, 0.0], [0.12, 0.0], [0.13, 0.1], [1.0, 0.9]]
+
+[[region]]
+name = "far"
+lens = { shape = "sphere", radius = 15, center = [30, 0, 0] }
+
+[region.transfer]
+color = [[0.0, 0.0, 0.0, 0.0], [1.0, 0.2, 0.5, 1.0]]
+opacity = [[0.0, 0.0], [0.12, 0.0], [0.13, 0.1], [1.0, 0.9]]
+"#;
+
+/// Every timing of a result file times `factor` (its summaries too, so it
+/// still validates).
+fn slowed(v: &Value, factor: f64) -> Value {
+    let mut v = v.clone();
+    let scale = |x: &mut Value| *x = json!(x.as_f64().unwrap() * factor);
+    for g in v["groups"].as_array_mut().unwrap() {
+        for r in g["results"].as_array_mut().unwrap() {
+            for f in r["frames"].as_array_mut().unwrap() {
+                scale(&mut f["cpu_ms"]);
+                f["gpu_ms"].as_object_mut().unwrap().values_mut().for_each(scale);
+            }
+            for m in r["metrics"].as_object_mut().unwrap().values_mut() {
+                for k in ["median", "p5", "p95", "min", "max", "mean"] {
+                    scale(&mut m[k]);
+                }
+            }
+        }
+    }
+    v
+}
+
+#[test]
+fn bench_scene_derives_every_scenario_and_compare_refuses_another_scene_file() {
+    let dir = tmp("scene");
+    std::fs::write(dir.join("scene.toml"), TWO_REGIONS_ONE_SELECTION).unwrap();
+    std::fs::write(dir.join("other.toml"), TWO_REGIONS_ONE_SELECTION.replace("radius = 15", "radius = 10")).unwrap();
+    let bench = |scene: &str, json: &str, extra: &[&str]| {
+        let mut args = vec!["bench", "--scene", scene, "--frames", "2", "--warmup", "1", "--json", json];
+        args.extend_from_slice(extra);
+        let out = loupe_in(&dir, &args);
+        assert!(out.status.success());
+        read_json(&dir.join(json))
+    };
+    let a = bench("scene.toml", "a.json", &[]);
+    check_schema(&a);
+    assert_eq!(a["validation_messages"], json!([]));
+    assert_eq!(a["settings"]["scene_files"], json!(["scene.toml"]));
+    let mut ran: Vec<&str> = Vec::new();
+    for g in a["groups"].as_array().unwrap() {
+        assert_eq!(g["dataset"], "scene.toml");
+        assert_eq!(g["scene_file"]["path"], "scene.toml");
+        assert!(g["scene_file"]["hash"].as_str().unwrap().starts_with("fnv1a64:"), "{}", g["scene_file"]);
+        ran.extend(g["members"].as_array().unwrap().iter().map(|m| m.as_str().unwrap()));
+    }
+    ran.sort_unstable();
+    let mut expected = [
+        "plain",
+        "plain-box",
+        "lens",
+        "regions-3",
+        "branching",
+        "mask",
+        "plain-2k",
+        "edit-2k",
+        "stroke-2k",
+        "held-2k",
+        "roofline",
+    ];
+    expected.sort_unstable();
+    assert_eq!(ran, expected);
+    let result = |v: &Value, name: &str| -> Value {
+        let all = v["groups"].as_array().unwrap().iter().flat_map(|g| g["results"].as_array().unwrap().clone());
+        all.into_iter().find(|r| r["scenario"] == name).unwrap()
+    };
+    // The scene's own lenses, its regions as written, none of them in plain.
+    assert_eq!(result(&a, "lens")["params"]["regions_of_scene"], 2);
+    assert_eq!(result(&a, "regions-3")["params"]["regions_of_scene"], 2);
+    assert_eq!(result(&a, "plain")["scene"]["volume"]["dims"], json!([32, 32, 32]));
+    for name in ["edit-2k", "stroke-2k"] {
+        let frames = result(&a, name)["frames"].as_array().unwrap().clone();
+        assert!(frames.iter().all(|f| f["brush_ran"] == true), "{name}: {frames:?}");
+    }
+
+    let b = bench("scene.toml", "b.json", &[]);
+    assert_eq!(b["groups"][0]["scene_file"], a["groups"][0]["scene_file"]);
+    let code = |x: &str, y: &str, extra: &[&str]| {
+        let mut args = vec!["compare", x, y];
+        args.extend_from_slice(extra);
+        let o = loupe_in(&dir, &args);
+        (o.status.code(), String::from_utf8_lossy(&o.stderr).into_owned())
+    };
+    // Two runs of 2 frames each: the same scene, whatever the noise.
+    assert_eq!(code("a.json", "b.json", &["--threshold", "900%"]).0, Some(0));
+    std::fs::write(dir.join("slow.json"), serde_json::to_string_pretty(&slowed(&a, 10.0)).unwrap()).unwrap();
+    assert_eq!(code("a.json", "slow.json", &[]).0, Some(1), "ten times slower must fail the gate");
+    bench("other.toml", "other.json", &["--scenario", "plain"]);
+    let (status, err) = code("a.json", "other.json", &[]);
+    assert_eq!(status, Some(2));
+    assert!(
+        err.contains("a.json")
+            && err.contains("other.json")
+            && err.contains("scene.toml")
+            && err.contains("other.toml"),
+        "{err}"
+    );
+    assert!(err.contains("different scene files"), "{err}");
 }
 
 /// Log-normal frame times around `median` (2 % spread), from a fixed seed.

@@ -117,6 +117,10 @@ pub enum CompareError {
     Device { base: String, new: String },
     #[error(transparent)]
     Scene(Box<SceneMismatch>),
+    #[error(
+        "{base_file} and {new_file} ran on different scene files (base: {base}; new: {new}); results of different scene files do not compare (--force to compare anyway)"
+    )]
+    SceneFiles { base_file: String, new_file: String, base: String, new: String },
     #[error("{base_file} and {new_file} have no scenario on the same dataset in common (base: {base}; new: {new})")]
     Disjoint { base_file: String, new_file: String, base: String, new: String },
     #[error("{dir}: {why}")]
@@ -150,6 +154,27 @@ pub struct SceneMismatch {
 
 fn results(b: &BenchFile) -> BTreeMap<(String, String), &ScenarioResult> {
     b.groups.iter().flat_map(|g| g.results.iter().map(move |r| ((g.dataset.clone(), r.scenario.clone()), r))).collect()
+}
+
+/// Both runs' `--scene` files must be the same files with the same
+/// contents, where both ran on scene files.
+fn scene_files_agree(base: &BenchFile, new: &BenchFile, names: (&str, &str)) -> Result<(), CompareError> {
+    let files = |b: &BenchFile| -> BTreeMap<String, String> {
+        b.groups.iter().filter_map(|g| g.scene_file.as_ref()).map(|f| (f.path.clone(), f.hash.clone())).collect()
+    };
+    let (fb, fnw) = (files(base), files(new));
+    let same_paths_differ = fb.iter().any(|(p, h)| fnw.get(p).is_some_and(|n| n != h));
+    if same_paths_differ || (!fb.is_empty() && !fnw.is_empty() && fb != fnw) {
+        let list =
+            |m: &BTreeMap<String, String>| m.iter().map(|(p, h)| format!("{p} {h}")).collect::<Vec<_>>().join(", ");
+        return Err(CompareError::SceneFiles {
+            base_file: names.0.into(),
+            new_file: names.1.into(),
+            base: list(&fb),
+            new: list(&fnw),
+        });
+    }
+    Ok(())
 }
 
 /// Up to three paths where two JSON values differ, "path: a vs b".
@@ -203,6 +228,9 @@ pub fn compare_runs(
 ) -> Result<Vec<Row>, CompareError> {
     if !force && base.device.identity() != new.device.identity() {
         return Err(CompareError::Device { base: base.device.identity(), new: new.device.identity() });
+    }
+    if !force {
+        scene_files_agree(base, new, names)?;
     }
     let (rb, rn) = (results(base), results(new));
     let keys: Vec<&(String, String)> = rb.keys().filter(|k| rn.contains_key(*k)).collect();

@@ -4,9 +4,11 @@
 
 use std::path::{Path, PathBuf};
 
-use loupe_engine::scene::{parse_scene_spec, DatasetSpec, Proxy, Scene, SceneError};
+use loupe_engine::scene::{load_scene, parse_scene_spec, DatasetSpec, Proxy, Scene, SceneError};
 
+use super::json::SceneFile;
 use super::scenarios::ScenarioError;
+use super::scene_info::file_hash;
 
 /// Settings that replace the dataset scene's own.
 #[derive(Clone, Debug, Default)]
@@ -80,7 +82,25 @@ pub fn load_dataset(d: &Dataset, o: &DatasetOptions) -> Result<Scene, ScenarioEr
             }
         }
     }
-    let mut scene = spec.resolve(&scenes_dir()).map_err(wrap)?;
+    let scene = spec.resolve(&scenes_dir()).map_err(wrap)?;
+    Ok(apply_options(scene, o))
+}
+
+/// A `--scene` file loaded with the overrides applied (but
+/// `phantom_dims`, which is the built-in phantom's), and its record: the
+/// path relative to the working folder, the hash of its bytes.
+pub fn load_scene_file(path: &Path, o: &DatasetOptions) -> Result<(Scene, SceneFile), SceneError> {
+    let bytes = std::fs::read(path).map_err(|source| SceneError::Read { file: path.display().to_string(), source })?;
+    let scene = load_scene(path)?;
+    let relative = std::env::current_dir()
+        .ok()
+        .and_then(|cwd| std::path::absolute(path).ok()?.strip_prefix(cwd).ok().map(Path::to_path_buf))
+        .unwrap_or_else(|| path.to_path_buf());
+    let file = SceneFile { path: relative.display().to_string(), hash: file_hash(&bytes) };
+    Ok((apply_options(scene, o), file))
+}
+
+fn apply_options(mut scene: Scene, o: &DatasetOptions) -> Scene {
     if let Some((w, h)) = o.size {
         scene.width = w;
         scene.height = h;
@@ -97,7 +117,7 @@ pub fn load_dataset(d: &Dataset, o: &DatasetOptions) -> Result<Scene, ScenarioEr
     if let Some(t) = o.ert_threshold {
         scene.quality.ert_threshold = t;
     }
-    Ok(scene)
+    scene
 }
 
 #[cfg(test)]

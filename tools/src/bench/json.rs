@@ -86,6 +86,9 @@ pub struct Settings {
     pub builtin: Option<String>,
     pub scenarios: Vec<String>,
     pub datasets: Vec<String>,
+    /// The `--scene` files, as given; absent when none was.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub scene_files: Vec<String>,
     /// How the members of a group take turns: "alternating" (timed round k
     /// runs them as listed when k is even, reversed when odd: A B, B A, …);
     /// "interleaved" in older files (every round as listed).
@@ -104,7 +107,11 @@ pub struct Skipped {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Group {
+    /// The built-in dataset's name, or the scene file's path for `--scene`.
     pub dataset: String,
+    /// The `--scene` file the group ran on; absent for built-in datasets.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scene_file: Option<SceneFile>,
     /// Run order inside a round.
     pub members: Vec<String>,
     /// Timed rounds; every member has this many frames.
@@ -118,6 +125,16 @@ pub struct Group {
     /// from before the roofline existed.
     #[serde(default)]
     pub efficiency: BTreeMap<String, RatioStats>,
+}
+
+/// A `--scene` file: its path relative to the working folder (as given
+/// when it lies outside it) and the FNV-1a 64 hash of its bytes, so that
+/// `loupe compare` refuses results of different scene files.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneFile {
+    pub path: String,
+    pub hash: String,
 }
 
 /// Every variant's ratio to its base, per metric both have, paired by
@@ -578,10 +595,12 @@ pub(crate) mod tests_support {
                 builtin: None,
                 scenarios: members.iter().map(|m| m.0.to_string()).collect(),
                 datasets: vec!["phantom".into()],
+                scene_files: Vec::new(),
                 order: "alternating".into(),
                 overrides: BTreeMap::new(),
             },
             groups: vec![Group {
+                scene_file: None,
                 dataset: "phantom".into(),
                 members: members.iter().map(|m| m.0.to_string()).collect(),
                 rounds,

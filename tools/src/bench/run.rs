@@ -12,7 +12,7 @@ use anyhow::{bail, Context as _, Result};
 use indicatif::ProgressBar;
 use loupe_engine::gpu::{Context, ContextOptions};
 
-use super::json::{self, BenchFile, FrameRecord, Group, ScenarioResult, SceneInfo, Settings, Skipped};
+use super::json::{self, BenchFile, FrameRecord, Group, ScenarioResult, SceneFile, SceneInfo, Settings, Skipped};
 use super::measure::{self, Budget, DEFAULT_FRAMES};
 use super::scenarios::{self, GroupPlan, Scenario};
 use super::workloads::Workload;
@@ -30,6 +30,11 @@ pub struct BenchArgs {
     /// A named set of scenarios: `dissertation` (on phantom and head-ct unless --dataset is given).
     #[arg(long, value_name = "NAME")]
     pub builtin: Option<String>,
+    /// A scene file to benchmark (repeatable): every scenario it derives
+    /// (listed under "Scene files" below) runs on it, or those --scenario
+    /// names. Without --dataset or --builtin, only the scene files run.
+    #[arg(long = "scene", value_name = "FILE.toml")]
+    pub scene_files: Vec<PathBuf>,
     /// Dataset to run on (repeatable): phantom, head-ct [default: phantom; with --builtin, both].
     #[arg(long = "dataset", value_name = "NAME")]
     pub datasets: Vec<String>,
@@ -88,6 +93,7 @@ fn destroy_all(ctx: &Context, running: Vec<Running>) {
 fn run_group(
     ctx: &Context,
     dataset: &str,
+    scene_file: Option<&SceneFile>,
     base_scene: &loupe_engine::scene::Scene,
     plan: &GroupPlan,
     budget: Budget,
@@ -181,6 +187,7 @@ fn run_group(
     let ratios = json::ratios_of(dataset, &results);
     let mut group = Group {
         dataset: dataset.into(),
+        scene_file: scene_file.cloned(),
         members: names.iter().map(|s| s.to_string()).collect(),
         rounds: timed_rounds,
         results,
@@ -224,7 +231,8 @@ fn requested(args: &BenchArgs) -> Result<(Vec<&'static Scenario>, Vec<Skipped>)>
 
 /// `loupe bench`.
 pub fn bench(args: &BenchArgs) -> Result<()> {
-    let (list, skipped) = requested(args)?;
+    let on_datasets = args.scene_files.is_empty() || !args.datasets.is_empty() || args.builtin.is_some();
+    let (list, skipped) = if on_datasets { requested(args)? } else { (Vec::new(), Vec::new()) };
     let budget = Budget::new(args.frames, args.warmup, args.time)?;
     let opts =
         dataset_options(args.size, args.phantom_dims, args.step, args.hull_vertices, args.no_jitter.then_some(false))?;
@@ -232,9 +240,19 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
         args.datasets.clone()
     } else if args.builtin.is_some() {
         datasets::DATASETS.iter().map(|d| d.name.to_string()).collect()
-    } else {
+    } else if on_datasets {
         vec!["phantom".into()]
+    } else {
+        Vec::new()
     };
+    // Scene files load (and their scenarios are checked) before the device starts.
+    let mut scene_runs = Vec::new();
+    for path in &args.scene_files {
+        let (scene, file) = datasets::load_scene_file(path, &opts)?;
+        let table = scenarios::for_scene(&scene);
+        let wanted = scenarios::find_in(table, &args.scenarios, &file.path)?;
+        scene_runs.push((scene, file, scenarios::plan_in(table, &wanted)));
+    }
     let datasets: Vec<_> = dataset_names.iter().map(|n| datasets::find_dataset(n)).collect::<Result<_, _>>()?;
     for s in &skipped {
         eprintln!("loupe bench: skipping {} (not yet available: needs {})", s.scenario, s.needs);
@@ -259,8 +277,9 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
         time_budget_s: args.time,
         size: args.size.map(|(w, h)| [w, h]),
         builtin: args.builtin.clone(),
-        scenarios: list.iter().map(|s| s.name.clone()).collect(),
+        scenarios: if on_datasets { list.iter().map(|s| s.name.clone()).collect() } else { args.scenarios.clone() },
         datasets: dataset_names.clone(),
+        scene_files: args.scene_files.iter().map(|p| p.display().to_string()).collect(),
         order: "alternating".into(),
         overrides,
     };
@@ -280,11 +299,22 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
             }
         };
         for p in &plans {
-            match run_group(&ctx, d.name, &scene, p, budget, run_start) {
+            match run_group(&ctx, d.name, None, &scene, p, budget, run_start) {
                 Ok(g) => groups.push(g),
                 Err(e) => {
                     failure = Some(e);
                     break 'datasets;
+                }
+            }
+        }
+    }
+    'scenes: for (scene, file, plans) in scene_runs.iter().filter(|_| failure.is_none()) {
+        for p in plans {
+            match run_group(&ctx, &file.path, Some(file), scene, p, budget, run_start) {
+                Ok(g) => groups.push(g),
+                Err(e) => {
+                    failure = Some(e);
+                    break 'scenes;
                 }
             }
         }

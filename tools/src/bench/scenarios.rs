@@ -14,7 +14,7 @@ use std::sync::LazyLock;
 
 use loupe_engine::gpu::{Context, GpuError};
 use loupe_engine::render::Method;
-use loupe_engine::scene::{Scene, SceneError};
+use loupe_engine::scene::{IntervalSource, Scene, SceneError};
 
 use super::datasets::DATASETS;
 use super::workloads::{self, Built, Motion};
@@ -42,8 +42,20 @@ pub enum Recipe {
         radius_frac: f64,
         motion: Motion,
     },
+    /// A scene file's own regions (only its lenses if `lenses_only`), its
+    /// selections removed, drawn with `method`.
+    SceneRegions {
+        lenses_only: bool,
+        method: Method,
+    },
+    /// A scene file's first selection, its regions removed, brushed every
+    /// frame by the medium brush.
+    SceneEdit {
+        motion: Motion,
+    },
 }
 
+#[derive(Clone)]
 pub struct Scenario {
     pub name: String,
     /// The scenario this one is a variant of.
@@ -66,9 +78,16 @@ impl Scenario {
         Scenario { name: name.into(), base: base.map(String::from), about: about.into(), with_base: false, recipe }
     }
 
-    /// Builds the scenario's workload on the dataset's scene.
+    /// Builds the scenario's workload on the dataset's scene; the recipes
+    /// that add their own lenses or selection get it without the scene's.
     pub fn build(&self, ctx: &Context, scene: Scene, progress: &dyn Fn(u64, u64)) -> Result<Built, GpuError> {
+        let own = matches!(self.recipe, Recipe::SceneRegions { .. } | Recipe::SceneEdit { .. });
+        let scene = if own { scene } else { workloads::stripped(scene) };
         match self.recipe {
+            Recipe::SceneRegions { lenses_only, method } => {
+                workloads::build_scene_regions(ctx, scene, progress, lenses_only, method)
+            }
+            Recipe::SceneEdit { motion } => workloads::build_scene_edit(ctx, scene, progress, EDIT_RADIUS, motion),
             Recipe::Plain => workloads::build_plain(ctx, scene, progress),
             Recipe::PlainBox => workloads::build_plain_box(ctx, scene, progress),
             Recipe::Regions { lenses, method } => workloads::build_regions(ctx, scene, progress, lenses, method),
@@ -188,6 +207,83 @@ pub fn table() -> Vec<Scenario> {
     }
     t.extend(BRUSH_SIZES.iter().map(|&(size, radius_frac)| brush(size, radius_frac)));
     t
+}
+
+/// The scenarios `--scene FILE` derives from a scene file: `plain` (its
+/// regions and selections removed), `plain-box`, `lens` (its own lenses,
+/// or one added at the volume centre), `regions-N` (the scene's regions as
+/// written, N counting the context) when it has regions, `branching` and
+/// `mask` (over its lenses) when it has lenses, `plain-S`, `edit-S`,
+/// `stroke-S`, `held-S` (S its first selection's vertex budget) when it
+/// has selections, and the `roofline`. Leaked: the table lives as long as
+/// the run, like [`SCENARIOS`].
+pub fn for_scene(scene: &Scene) -> &'static [Scenario] {
+    let t = table();
+    let fixed = |n: &str| t.iter().find(|s| s.name == n).cloned();
+    let mut out: Vec<Scenario> = ["plain", "plain-box"].into_iter().filter_map(fixed).collect();
+    let lenses = scene.regions.iter().filter(|r| matches!(r.source, IntervalSource::Lens(_))).count();
+    let own = |method| Recipe::SceneRegions { lenses_only: true, method };
+    if lenses > 0 {
+        out.push(Scenario::new(
+            "lens",
+            Some("plain"),
+            format!("the scene's {lenses} lens region(s) over the context, segmented raycast"),
+            own(Method::Segmented),
+        ));
+    } else {
+        out.extend(fixed("lens"));
+    }
+    if !scene.regions.is_empty() {
+        let n = scene.regions.len() + 1;
+        out.push(Scenario::new(
+            &format!("regions-{n}"),
+            Some("plain"),
+            format!("the scene's {n} regions as written (selections removed), segmented raycast"),
+            Recipe::SceneRegions { lenses_only: false, method: Method::Segmented },
+        ));
+    }
+    if lenses > 0 {
+        out.push(Scenario::new(
+            "branching",
+            Some("lens"),
+            "the lens scene, per-sample analytic inside tests instead of segments",
+            own(Method::Branching),
+        ));
+        out.push(Scenario::new(
+            "mask",
+            Some("lens"),
+            format!("the lens scene, a {MASK_RESOLUTION}-voxel label volume looked up per sample"),
+            own(Method::Mask { resolution: MASK_RESOLUTION }),
+        ));
+    }
+    if let Some(sel) = scene.selections.first() {
+        let size = size_label(sel.vertices);
+        let on = format!("the scene's selection {} ({} vertices)", sel.name, sel.vertices);
+        out.push(plain_hull(&size, sel.vertices));
+        for (family, motion, what) in [
+            ("edit", Motion::Held, "the medium brush held at one pose, its pass run every frame"),
+            ("stroke", Motion::Moving, "the medium brush moving across the front surface"),
+            ("held", Motion::HeldSkipped, "the medium brush held still, its pass skipped"),
+        ] {
+            out.push(Scenario::new(
+                &format!("{family}-{size}"),
+                Some(&format!("plain-{size}")),
+                format!("{on}: {what}"),
+                Recipe::SceneEdit { motion },
+            ));
+        }
+    }
+    out.extend(fixed(ROOFLINE));
+    out.leak()
+}
+
+/// A vertex budget as the families' names give it: 59042 → 59k.
+fn size_label(vertices: u32) -> String {
+    if vertices >= 1000 {
+        format!("{}k", (vertices + 500) / 1000)
+    } else {
+        vertices.to_string()
+    }
 }
 
 /// plain-N: the plain scene over an N-vertex hull, the base of edit-N.
@@ -336,6 +432,29 @@ pub fn find(name: &str) -> Result<&'static Scenario, ScenarioError> {
     Err(ScenarioError::Unknown { name: name.into(), why, available: available_names() })
 }
 
+/// The scenarios of a derived table ([`for_scene`]) that `names` asks for
+/// (all of them when it is empty).
+pub fn find_in(
+    table: &'static [Scenario],
+    names: &[String],
+    scene_file: &str,
+) -> Result<Vec<&'static Scenario>, ScenarioError> {
+    if names.is_empty() {
+        return Ok(table.iter().collect());
+    }
+    let available = || table.iter().map(|s| s.name.as_str()).collect::<Vec<_>>().join(", ");
+    names
+        .iter()
+        .map(|n| {
+            table.iter().find(|s| &s.name == n).ok_or_else(|| ScenarioError::Unknown {
+                name: n.clone(),
+                why: format!("not derived from {scene_file}"),
+                available: available(),
+            })
+        })
+        .collect()
+}
+
 /// The text under `loupe bench --help`.
 pub fn help_text() -> String {
     let mut s = String::from("Scenarios:\n");
@@ -357,6 +476,10 @@ pub fn help_text() -> String {
     for d in DATASETS {
         s += &format!("  {:<14} {}\n", d.name, d.about);
     }
+    s += "Scene files (--scene FILE.toml): plain (the scene without its regions and selections), plain-box, \
+          lens (the scene's lenses, else one at the volume centre), regions-N (its regions as written, N counting \
+          the context) if it has regions, branching and mask (over its lenses) if it has lenses, plain-S, edit-S, \
+          stroke-S, held-S (on its first selection, S its vertex budget) if it has selections, roofline\n";
     s += "Builtins:\n  dissertation   every scenario above on phantom and head-ct (those not yet available are skipped and listed)\n";
     s
 }
@@ -371,9 +494,14 @@ pub struct GroupPlan {
 /// mention, and every `with_base` variant of a group's base joins too;
 /// duplicates are dropped.
 pub fn plan(requested: &[&'static Scenario]) -> Vec<GroupPlan> {
+    plan_in(&SCENARIOS, requested)
+}
+
+/// [`plan`] over another table (a scene file's, [`for_scene`]).
+pub fn plan_in(table: &'static [Scenario], requested: &[&'static Scenario]) -> Vec<GroupPlan> {
     let mut groups: Vec<GroupPlan> = Vec::new();
     for &s in requested {
-        let root = root_of(s);
+        let root = root_of(table, s);
         let gi = match groups.iter().position(|g| g.members[0].name == root.name) {
             Some(i) => i,
             None => {
@@ -384,8 +512,7 @@ pub fn plan(requested: &[&'static Scenario]) -> Vec<GroupPlan> {
         // The whole chain of bases joins too (branching-8 needs regions-8),
         // each before its variants.
         let mut chain = vec![s];
-        while let Some(b) =
-            chain.last().and_then(|c| c.base.as_ref()).and_then(|b| SCENARIOS.iter().find(|x| &x.name == b))
+        while let Some(b) = chain.last().and_then(|c| c.base.as_ref()).and_then(|b| table.iter().find(|x| &x.name == b))
         {
             chain.push(b);
         }
@@ -399,7 +526,7 @@ pub fn plan(requested: &[&'static Scenario]) -> Vec<GroupPlan> {
         let mut i = 0;
         while i < g.members.len() {
             let name = g.members[i].name.as_str();
-            for v in SCENARIOS.iter().filter(|v| v.with_base && v.base.as_deref() == Some(name)) {
+            for v in table.iter().filter(|v| v.with_base && v.base.as_deref() == Some(name)) {
                 if !g.members.iter().any(|m| m.name == v.name) {
                     g.members.push(v);
                 }
@@ -410,11 +537,11 @@ pub fn plan(requested: &[&'static Scenario]) -> Vec<GroupPlan> {
     groups
 }
 
-fn root_of(s: &'static Scenario) -> &'static Scenario {
+fn root_of(table: &'static [Scenario], s: &'static Scenario) -> &'static Scenario {
     let mut cur = s;
     // The table is small and acyclic; the bound guards a mistaken entry.
-    for _ in 0..SCENARIOS.len() {
-        match cur.base.as_ref().and_then(|b| SCENARIOS.iter().find(|x| &x.name == b)) {
+    for _ in 0..table.len() {
+        match cur.base.as_ref().and_then(|b| table.iter().find(|x| &x.name == b)) {
             Some(b) => cur = b,
             None => break,
         }

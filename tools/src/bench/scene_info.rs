@@ -39,6 +39,11 @@ pub fn hex(h: u64) -> String {
     format!("fnv1a64:{h:016x}")
 }
 
+/// The hash of a file's bytes as written (a `--scene` file's).
+pub fn file_hash(bytes: &[u8]) -> String {
+    hex(fnv1a64(bytes, FNV_OFFSET))
+}
+
 /// Every parameter of a scene that determines its image.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

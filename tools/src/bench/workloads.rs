@@ -106,6 +106,42 @@ pub fn build_regions(
     }
     params.insert("lenses".into(), serde_json::json!(lenses));
     params.insert("lens_radius_mm".into(), serde_json::json!(radius));
+    regions_workload(ctx, scene, progress, method, params)
+}
+
+/// The scene with its regions and selections removed.
+pub fn stripped(mut scene: Scene) -> Scene {
+    scene.regions.clear();
+    scene.selections.clear();
+    scene
+}
+
+/// A scene file's own regions (only its lenses if `lenses_only`), its
+/// selections removed, rendered with `method`.
+pub fn build_scene_regions(
+    ctx: &Context,
+    mut scene: Scene,
+    progress: &dyn Fn(u64, u64),
+    lenses_only: bool,
+    method: Method,
+) -> Result<Built, GpuError> {
+    scene.selections.clear();
+    if lenses_only {
+        scene.regions.retain(|r| matches!(r.source, IntervalSource::Lens(_)));
+    }
+    let mut params = BTreeMap::new();
+    params.insert("regions_of_scene".into(), serde_json::json!(scene.regions.len()));
+    regions_workload(ctx, scene, progress, method, params)
+}
+
+/// The region renderer for the scene's regions over its context.
+fn regions_workload(
+    ctx: &Context,
+    scene: Scene,
+    progress: &dyn Fn(u64, u64),
+    method: Method,
+    mut params: BTreeMap<String, serde_json::Value>,
+) -> Result<Built, GpuError> {
     params.insert("method".into(), serde_json::json!(format!("{method:?}")));
     let regions = region_descs(&scene, progress);
     // The context comes last, its mesh is the proxy drawn: its size needs
@@ -174,6 +210,32 @@ pub fn build_edit(
             vertices,
         },
     );
+    edit_workload(ctx, scene, progress, radius_frac, motion)
+}
+
+/// Editing on a scene file's first selection (its regions removed), on a
+/// proxy hull of the selection's vertex budget, so that its plain-N is the
+/// fair base as for edit-N.
+pub fn build_scene_edit(
+    ctx: &Context,
+    mut scene: Scene,
+    progress: &dyn Fn(u64, u64),
+    radius_frac: f64,
+    motion: Motion,
+) -> Result<Built, GpuError> {
+    scene.regions.clear();
+    let vertices = scene.selections.first().map_or(0, |s| s.vertices);
+    edit_workload(ctx, with_hull(scene, vertices), progress, radius_frac, motion)
+}
+
+/// Brushes the scene's first selection every frame as `motion` says.
+fn edit_workload(
+    ctx: &Context,
+    scene: Scene,
+    progress: &dyn Fn(u64, u64),
+    radius_frac: f64,
+    motion: Motion,
+) -> Result<Built, GpuError> {
     let mut renderer = Renderer::for_scene(ctx, &scene, progress)?;
     let hull = renderer.selection_mesh(0).expect("one selection");
     let proxy_size = (hull.vertex_count(), hull.triangle_count());
