@@ -871,6 +871,13 @@ fn ci_bench_plans_interleaved_blocks_and_gates_on_pooled_blocks() {
     }
     assert!(plan.contains("git worktree add --detach"), "{plan}");
     assert_eq!(ci_bench(&["no-such-commit", "--dry-run"], false).status.code(), Some(2));
+    // Scene files go to both builds' loupe bench.
+    let o = ci_bench(&["HEAD", "--dry-run", "--scene", "tools/scenes/phantom-lens.toml"], false);
+    assert!(o.status.success());
+    let plan = String::from_utf8_lossy(&o.stdout);
+    assert!(plan.contains("each side: loupe bench --scene tools/scenes/phantom-lens.toml --frames 10"), "{plan}");
+    assert!(plan.contains("scenarios every one derived from the scene files"), "{plan}");
+    assert_eq!(ci_bench(&["HEAD", "--dry-run", "--scene", "no-such.toml"], false).status.code(), Some(2));
 
     // The compare stage on real blocks: two per side, pooled per side.
     let dir = tmp("ci-bench");
