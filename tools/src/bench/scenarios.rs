@@ -595,6 +595,57 @@ mod tests {
     }
 
     #[test]
+    fn a_scene_file_derives_its_scenarios_from_its_regions_and_selections() {
+        let scene = |extra: &str| {
+            let text = format!(
+                "[dataset]\nphantom = {{ dims = [8, 8, 8], spacing = [1.0, 1.0, 1.0] }}\n\
+                 [transfer]\ncolor = [[0.0, 0.0, 0.0, 0.0], [1.0, 1.0, 1.0, 1.0]]\nopacity = [[0.0, 0.0], [1.0, 1.0]]\n{extra}"
+            );
+            loupe_engine::scene::parse_scene(&text, std::path::Path::new("."), "t.toml").unwrap()
+        };
+        let names = |s: &Scene| for_scene(s).iter().map(|x| x.name.as_str()).collect::<Vec<_>>();
+        let tf = "color = [[0.0, 0.0, 0.0, 0.0], [1.0, 1.0, 1.0, 1.0]]\nopacity = [[0.0, 0.0], [1.0, 1.0]]\n";
+        let lens =
+            format!("[[region]]\nname = \"l\"\nlens = {{ shape = \"sphere\", radius = 2 }}\n[region.transfer]\n{tf}");
+        let selection =
+            format!("[[selection]]\nname = \"s\"\nmode = \"select\"\nvertices = 59042\n[selection.transfer]\n{tf}");
+        // Nothing to derive from: the built-in lens at the volume centre.
+        let bare = scene("");
+        assert_eq!(names(&bare), ["plain", "plain-box", "lens", "roofline"]);
+        assert_eq!(for_scene(&bare)[2].recipe, find("lens").unwrap().recipe);
+        let s = scene(&format!("{lens}{lens}{selection}"));
+        assert_eq!(
+            names(&s),
+            [
+                "plain",
+                "plain-box",
+                "lens",
+                "regions-3",
+                "branching",
+                "mask",
+                "plain-59k",
+                "edit-59k",
+                "stroke-59k",
+                "held-59k",
+                "roofline"
+            ]
+        );
+        let t = for_scene(&s);
+        assert_eq!(t[2].recipe, Recipe::SceneRegions { lenses_only: true, method: Method::Segmented });
+        assert_eq!(t[7].recipe, Recipe::SceneEdit { motion: Motion::Held });
+        assert_eq!(t[6].recipe, Recipe::PlainHull { vertices: 59042 });
+        // Groups as the built-in table's: plain-box with plain, the editing family on plain-S.
+        let all: Vec<_> = t.iter().collect();
+        let groups: Vec<Vec<&str>> =
+            plan_in(t, &all).iter().map(|g| g.members.iter().map(|m| m.name.as_str()).collect()).collect();
+        assert_eq!(groups[0][..2], ["plain", "plain-box"]);
+        assert_eq!(groups[1], ["plain-59k", "edit-59k", "stroke-59k", "held-59k"]);
+        let e = find_in(t, &["edit-30k".into()], "t.toml").unwrap_err().to_string();
+        assert!(e.contains("not derived from t.toml") && e.contains("held-59k"), "{e}");
+        assert!(help_text().contains("--scene FILE.toml"));
+    }
+
+    #[test]
     fn the_generated_table_keeps_its_names_bases_and_recipes_in_order() {
         let t: Vec<(&str, Option<&str>, bool)> =
             SCENARIOS.iter().map(|s| (s.name.as_str(), s.base.as_deref(), s.with_base)).collect();
