@@ -157,6 +157,12 @@ fn check_schema(v: &Value) {
             ],
             &at,
         );
+        // Present on --scene groups only: the file's path and its bytes' hash.
+        if let Some(f) = group.get("scene_file") {
+            has(f, &[("path", "string"), ("hash", "string")], &format!("{at}.scene_file"));
+            assert_eq!(group["dataset"], f["path"], "{at}: a scene file's group is named by its path");
+            assert!(v["settings"]["scene_files"].is_array(), "{at}: settings.scene_files missing");
+        }
         let rounds = group["rounds"].as_u64().unwrap() as usize;
         for (r, res) in group["results"].as_array().unwrap().iter().enumerate() {
             let at = format!("{at}.results[{r}]");
@@ -652,6 +658,15 @@ fn bench_scene_derives_every_scenario_and_compare_refuses_another_scene_file() {
         "{err}"
     );
     assert!(err.contains("different scene files"), "{err}");
+    // The same path with other contents is another scene file too.
+    let mut edited = a.clone();
+    for g in edited["groups"].as_array_mut().unwrap() {
+        g["scene_file"]["hash"] = json!("fnv1a64:0000000000000000");
+    }
+    std::fs::write(dir.join("edited.json"), serde_json::to_string_pretty(&edited).unwrap()).unwrap();
+    let (status, err) = code("a.json", "edited.json", &[]);
+    assert_eq!(status, Some(2));
+    assert!(err.contains("fnv1a64:0000000000000000") && err.contains("--force"), "{err}");
 }
 
 /// Log-normal frame times around `median` (2 % spread), from a fixed seed.

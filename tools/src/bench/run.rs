@@ -50,7 +50,7 @@ pub struct BenchArgs {
     /// Time budget in seconds for the timed frames (stops after the round that crosses it).
     #[arg(long, value_name = "SECONDS")]
     pub time: Option<f64>,
-    /// Phantom voxels per axis, XxYxZ, keeping its physical size [default: 512x512x345].
+    /// Phantom voxels per axis, XxYxZ, keeping its physical size [default: 512x512x345] (the built-in phantom's; a --scene file keeps its own).
     #[arg(long, value_name = "XxYxZ", value_parser = parse_dims)]
     pub phantom_dims: Option<[u32; 3]>,
     /// Sample step in voxels (overrides the dataset's scene).
