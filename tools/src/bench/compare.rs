@@ -8,8 +8,8 @@
 //! interval lies wholly above 1 (the change is real) and the ratio exceeds
 //! 1 + threshold (it matters); **faster** symmetrically; **same** otherwise.
 //! Exit status: 1 when any metric is slower, 0 otherwise, 2 on bad input
-//! (unreadable files, other schemas, different scenes or devices without
-//! `--force`, nothing in common). BASE or NEW may be a folder of results
+//! (unreadable files, other schemas, different scenes, `--scene` files or
+//! devices without `--force`, nothing in common). BASE or NEW may be a folder of results
 //! of one build (ci/bench's blocks), whose frames are pooled first.
 
 use std::collections::BTreeMap;

@@ -1,6 +1,8 @@
 //! The datasets `loupe bench` and `loupe sweep` run on (the phantom at the
 //! dissertation's CT size, the real head CT), each a scene file shipped in
-//! tools/scenes, and the command-line overrides applied to its scene.
+//! tools/scenes, and the command-line overrides applied to its scene or to
+//! a user's `--scene` file ([`load_scene_file`], which also records the
+//! file's path and hash).
 
 use std::path::{Path, PathBuf};
 

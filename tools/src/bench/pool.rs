@@ -4,7 +4,8 @@
 //! pools that folder's files before it compares.
 //!
 //! Only like with like is pooled: one device, one commit, and per dataset
-//! and scenario one scene hash and one list of passes. Groups with the same
+//! and scenario one scene hash and one list of passes, per dataset one
+//! `--scene` file (path and hash). Groups with the same
 //! dataset and members are joined round after round (their variant/base
 //! ratios stay paired within a round); other groups are kept as they are.
 
@@ -70,7 +71,21 @@ pub fn pool(files: Vec<BenchFile>, dir: &str) -> Result<BenchFile, PoolError> {
                 out.settings.scenarios.push(s);
             }
         }
+        for p in f.settings.scene_files {
+            if !out.settings.scene_files.contains(&p) {
+                out.settings.scene_files.push(p);
+            }
+        }
         for g in f.groups {
+            if let Some(o) = out.groups.iter().find(|o| o.dataset == g.dataset && o.scene_file != g.scene_file) {
+                let hash = |x: &Group| x.scene_file.as_ref().map_or("none".to_string(), |f| f.hash.clone());
+                return Err(err(format!(
+                    "{}: the scene file differs between files ({} vs {})",
+                    g.dataset,
+                    hash(o),
+                    hash(&g)
+                )));
+            }
             for r in &g.results {
                 let same = out.groups.iter().filter(|o| o.dataset == g.dataset).flat_map(|o| &o.results);
                 if let Some(o) = same.into_iter().find(|o| o.scenario == r.scenario) {
@@ -143,6 +158,14 @@ mod tests {
         c.groups[0].results[0].scene_hash = "fnv1a64:0".into();
         let e = pool(vec![a.clone(), c], "d").unwrap_err().to_string();
         assert!(e.contains("d: cannot pool") && e.contains("phantom/plain"), "{e}");
+        // So is another --scene file's contents under the same path.
+        let scene_file = |hash: &str| Some(json::SceneFile { path: "s.toml".into(), hash: hash.into() });
+        let (mut c, mut d) = (a.clone(), a.clone());
+        c.groups[0].scene_file = scene_file("fnv1a64:1");
+        d.groups[0].scene_file = scene_file("fnv1a64:2");
+        assert!(pool(vec![c.clone(), c.clone()], "d").is_ok());
+        let e = pool(vec![c, d], "d").unwrap_err().to_string();
+        assert!(e.contains("scene file differs") && e.contains("fnv1a64:2"), "{e}");
         // Groups of other members are kept beside each other.
         let other = synthetic(&[("plain", vec![9.0])]);
         let p = pool(vec![a, other], "d").unwrap();

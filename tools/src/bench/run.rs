@@ -1,5 +1,6 @@
 //! `loupe bench`: the scenarios asked for, grouped with their bases, built
-//! on each dataset and run interleaved by the measuring loop
+//! on each dataset (or on each `--scene` file, with the scenarios derived
+//! from it, [`super::scenarios::for_scene`]) and run interleaved by the measuring loop
 //! ([`super::measure::run_rounds`]); every timed frame is kept, summarised,
 //! and each variant's ratio to its base computed round by round. Writes the
 //! result (schema `loupe-bench/1`) and, if asked, a Chrome trace.

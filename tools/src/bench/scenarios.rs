@@ -8,7 +8,9 @@
 //! family. Scenarios the issue names whose features do not exist yet are
 //! listed in [`PLANNED`] with what they need, so `--help` and the error
 //! for an unknown name can say so; adding one is adding its entry to
-//! [`table`] and removing it from [`PLANNED`].
+//! [`table`] and removing it from [`PLANNED`]. A `--scene` file gets a
+//! table of its own, derived from its regions and selections
+//! ([`for_scene`]).
 
 use std::sync::LazyLock;
 
