@@ -1,12 +1,16 @@
 //! The datasets `loupe bench` and `loupe sweep` run on (the phantom at the
 //! dissertation's CT size, the real head CT), each a scene file shipped in
-//! tools/scenes, and the command-line overrides applied to its scene.
+//! tools/scenes, and the command-line overrides applied to its scene or to
+//! a user's `--scene` file ([`load_scene_file`], which also records the
+//! file's path and hash).
 
 use std::path::{Path, PathBuf};
 
-use loupe_engine::scene::{parse_scene_spec, DatasetSpec, Proxy, Scene, SceneError};
+use loupe_engine::scene::{load_scene, parse_scene_spec, DatasetSpec, Proxy, Scene, SceneError};
 
+use super::json::SceneFile;
 use super::scenarios::ScenarioError;
+use super::scene_info::file_hash;
 
 /// Settings that replace the dataset scene's own.
 #[derive(Clone, Debug, Default)]
@@ -80,7 +84,25 @@ pub fn load_dataset(d: &Dataset, o: &DatasetOptions) -> Result<Scene, ScenarioEr
             }
         }
     }
-    let mut scene = spec.resolve(&scenes_dir()).map_err(wrap)?;
+    let scene = spec.resolve(&scenes_dir()).map_err(wrap)?;
+    Ok(apply_options(scene, o))
+}
+
+/// A `--scene` file loaded with the overrides applied (but
+/// `phantom_dims`, which is the built-in phantom's), and its record: the
+/// path relative to the working folder, the hash of its bytes.
+pub fn load_scene_file(path: &Path, o: &DatasetOptions) -> Result<(Scene, SceneFile), SceneError> {
+    let bytes = std::fs::read(path).map_err(|source| SceneError::Read { file: path.display().to_string(), source })?;
+    let scene = load_scene(path)?;
+    let relative = std::env::current_dir()
+        .ok()
+        .and_then(|cwd| std::path::absolute(path).ok()?.strip_prefix(cwd).ok().map(Path::to_path_buf))
+        .unwrap_or_else(|| path.to_path_buf());
+    let file = SceneFile { path: relative.display().to_string(), hash: file_hash(&bytes) };
+    Ok((apply_options(scene, o), file))
+}
+
+fn apply_options(mut scene: Scene, o: &DatasetOptions) -> Scene {
     if let Some((w, h)) = o.size {
         scene.width = w;
         scene.height = h;
@@ -97,7 +119,7 @@ pub fn load_dataset(d: &Dataset, o: &DatasetOptions) -> Result<Scene, ScenarioEr
     if let Some(t) = o.ert_threshold {
         scene.quality.ert_threshold = t;
     }
-    Ok(scene)
+    scene
 }
 
 #[cfg(test)]
