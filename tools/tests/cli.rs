@@ -643,8 +643,14 @@ fn bench_scene_derives_every_scenario_and_compare_refuses_another_scene_file() {
         let o = loupe_in(&dir, &args);
         (o.status.code(), String::from_utf8_lossy(&o.stderr).into_owned())
     };
-    // Two runs of 2 frames each: the same scene, whatever the noise.
-    assert_eq!(code("a.json", "b.json", &["--threshold", "900%"]).0, Some(0));
+    // Two runs of the same scene file are compared, not refused; their
+    // 2-frame timings may differ by any factor on a loaded machine (a
+    // sub-millisecond readback has measured 10x), so only a run against an
+    // exact copy of itself must pass the gate.
+    let (status, err) = code("a.json", "b.json", &[]);
+    assert!(matches!(status, Some(0) | Some(1)), "a second run of the same scene file was refused: {err}");
+    std::fs::copy(dir.join("a.json"), dir.join("a-copy.json")).unwrap();
+    assert_eq!(code("a.json", "a-copy.json", &[]).0, Some(0));
     std::fs::write(dir.join("slow.json"), serde_json::to_string_pretty(&slowed(&a, 10.0)).unwrap()).unwrap();
     assert_eq!(code("a.json", "slow.json", &[]).0, Some(1), "ten times slower must fail the gate");
     bench("other.toml", "other.json", &["--scenario", "plain"]);
