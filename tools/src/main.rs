@@ -1,10 +1,11 @@
 //! `loupe`: the command line of the Loupe engine (demo, render, animate,
-//! info, mesh, kinect, bench, compare, sweep, kiosk).
+//! info, mesh, kinect, bench, compare, sweep, history, kiosk).
 //! Errors end here as anyhow reports; the engine's own errors name the file
 //! and field.
 
 mod bench;
 mod edit_cmd;
+mod history;
 mod kinect_cmd;
 mod kiosk;
 
@@ -135,6 +136,11 @@ enum Command {
     Compare(bench::CompareArgs),
     /// Sweep quality knobs: frame time against error versus the f64 reference, with a Pareto plot.
     Sweep(bench::SweepArgs),
+    /// Regression history across commits and machines: file results, write a static site, check for steps.
+    History {
+        #[command(subcommand)]
+        command: history::HistoryCommand,
+    },
     /// The operating-room display: full screen, gestures or mouse, adaptive quality, locked down.
     Kiosk(kiosk::KioskArgs),
 }
@@ -387,6 +393,7 @@ fn run() -> Result<()> {
         Command::Bench(args) => bench::bench(&args)?,
         Command::Compare(args) => std::process::exit(bench::compare::run(&args)),
         Command::Sweep(args) => bench::sweep::sweep(&args)?,
+        Command::History { command } => std::process::exit(history::run(&command)),
         Command::Kiosk(args) => kiosk::run(&args)?,
     }
     Ok(())

@@ -260,32 +260,47 @@ pub fn compare_runs(
                 diff: json_diff(&to(b), &to(n)),
             })));
         }
-        for metric in json::metric_names(&b.passes) {
-            if !n.metrics.contains_key(&metric) || !b.metrics.contains_key(&metric) {
-                continue;
-            }
-            let (xb, xn) = (b.series(&metric), n.series(&metric));
-            let (mb, mn) = (median(&xb), median(&xn));
-            if !(mb > 0.0 && mn.is_finite()) {
-                continue;
-            }
-            let seed = seed_for(&format!("{}/{}:{metric}", key.0, key.1));
-            let ci = bootstrap_ratio_ci(&xb, &xn, RESAMPLES, CONFIDENCE, seed);
-            let ratio = mn / mb;
-            rows.push(Row {
-                dataset: key.0.clone(),
-                scenario: key.1.clone(),
-                metric,
-                base_median: mb,
-                new_median: mn,
-                ratio,
-                ci,
-                p: mann_whitney(&xn, &xb).p,
-                verdict: verdict(ratio, ci, threshold),
-            });
-        }
+        rows.extend(compare_results(&key.0, &key.1, b, n, threshold));
     }
     Ok(rows)
+}
+
+/// Rows for every metric that both results of one dataset/scenario have:
+/// median(new) / median(base), its bootstrap interval, the Mann–Whitney p
+/// and the verdict (the scenes are the caller's to check).
+pub fn compare_results(
+    dataset: &str,
+    scenario: &str,
+    b: &ScenarioResult,
+    n: &ScenarioResult,
+    threshold: f64,
+) -> Vec<Row> {
+    let mut rows = Vec::new();
+    for metric in json::metric_names(&b.passes) {
+        if !n.metrics.contains_key(&metric) || !b.metrics.contains_key(&metric) {
+            continue;
+        }
+        let (xb, xn) = (b.series(&metric), n.series(&metric));
+        let (mb, mn) = (median(&xb), median(&xn));
+        if !(mb > 0.0 && mn.is_finite()) {
+            continue;
+        }
+        let seed = seed_for(&format!("{dataset}/{scenario}:{metric}"));
+        let ci = bootstrap_ratio_ci(&xb, &xn, RESAMPLES, CONFIDENCE, seed);
+        let ratio = mn / mb;
+        rows.push(Row {
+            dataset: dataset.into(),
+            scenario: scenario.into(),
+            metric,
+            base_median: mb,
+            new_median: mn,
+            ratio,
+            ci,
+            p: mann_whitney(&xn, &xb).p,
+            verdict: verdict(ratio, ci, threshold),
+        });
+    }
+    rows
 }
 
 fn two_runs(args: &CompareArgs, base: &Path, new: &Path) -> Result<i32, CompareError> {

@@ -41,7 +41,7 @@ pub enum PlotError {
 
 static FONT: OnceLock<Result<(), String>> = OnceLock::new();
 
-fn ensure_font() -> Result<(), PlotError> {
+pub(crate) fn ensure_font() -> Result<(), PlotError> {
     let r = FONT.get_or_init(|| {
         let mut tried: Vec<String> = Vec::new();
         let candidates = std::env::var("LOUPE_FONT").ok().into_iter().chain(FONT_PATHS.iter().map(|s| s.to_string()));
@@ -86,7 +86,7 @@ fn render_png(
     loupe_engine::render::write_png_rgb8(path, SIZE.0, SIZE.1, &buf).map_err(|source| PlotError::Write { file, source })
 }
 
-fn color(i: usize) -> RGBColor {
+pub(crate) fn color(i: usize) -> RGBColor {
     let (r, g, b) = Palette99::pick(i).rgb();
     RGBColor(r, g, b)
 }
