@@ -8,6 +8,8 @@ mod edit_cmd;
 mod history;
 mod kinect_cmd;
 mod kiosk;
+#[cfg(test)]
+mod workflow_tests;
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
