@@ -97,13 +97,15 @@ pub struct Judged<'a> {
     pub points: Vec<Option<Point>>,
     /// Steps, indices into `entries`.
     pub steps: Vec<Step>,
-    /// Per entry, the metrics `compare` against the previous commit finds slower.
+    /// Per entry, the metrics `compare` against the previous commit finds
+    /// slower (empty unless asked for: it costs a bootstrap per metric).
     pub compare_slower: Vec<Vec<String>>,
     /// The step that makes the latest commit a regression.
     pub regression: Option<Step>,
 }
 
-pub fn judge<'a>(series: &'a Series, j: &JudgeArgs) -> Judged<'a> {
+/// Judges a series; with `pairwise`, also what `compare` says of each commit.
+pub fn judge<'a>(series: &'a Series, j: &JudgeArgs, pairwise: bool) -> Judged<'a> {
     let e = &series.entries;
     let points: Vec<Option<Point>> = e
         .iter()
@@ -126,7 +128,7 @@ pub fn judge<'a>(series: &'a Series, j: &JudgeArgs) -> Judged<'a> {
     let k = &series.key;
     let compare_slower = (0..e.len())
         .map(|i| {
-            if i == 0 {
+            if i == 0 || !pairwise {
                 return Vec::new();
             }
             compare_results(&k.dataset, &k.scenario, &e[i - 1].result, &e[i].result, j.threshold)
@@ -177,7 +179,7 @@ fn check(a: &CheckArgs) -> Result<i32, StoreError> {
     }
     let mut regressed = Vec::new();
     for s in &all {
-        let j = judge(s, &a.judge);
+        let j = judge(s, &a.judge, false);
         let latest = s.entries.last().map_or("none".into(), |e| e.commit.chars().take(12).collect::<String>());
         match &j.regression {
             Some(st) => {
@@ -223,5 +225,44 @@ pub fn run(c: &HistoryCommand) -> i32 {
             eprintln!("loupe history: {e}");
             2
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::history::store::tests::{small_store, temp_dir};
+
+    fn judge_args() -> JudgeArgs {
+        JudgeArgs { threshold: 0.05, z: changepoint::DEFAULT_Z, window: 20, metric: GPU_FRAME.into() }
+    }
+
+    fn check_status(store: &std::path::Path, window: usize) -> i32 {
+        run(&HistoryCommand::Check(CheckArgs { store: store.into(), judge: JudgeArgs { window, ..judge_args() } }))
+    }
+
+    #[test]
+    fn check_exits_1_on_a_regressed_latest_commit_0_on_a_steady_series_2_on_bad_input() {
+        let dir = temp_dir("history-check");
+        small_store(&dir.join("slow"), 1.15);
+        assert_eq!(check_status(&dir.join("slow"), 20), 1);
+        // The same step, older than the window, is no longer the latest commit's.
+        assert_eq!(check_status(&dir.join("slow"), 3), 0);
+        small_store(&dir.join("steady"), 1.0);
+        assert_eq!(check_status(&dir.join("steady"), 20), 0);
+        small_store(&dir.join("faster"), 0.8);
+        assert_eq!(check_status(&dir.join("faster"), 20), 0);
+        assert_eq!(check_status(&dir.join("missing"), 20), 2);
+        let add = |results: Vec<PathBuf>| {
+            run(&HistoryCommand::Add(AddArgs {
+                results,
+                store: dir.join("slow"),
+                git: ".".into(),
+                date: None,
+                replace: false,
+            }))
+        };
+        assert_eq!(add(vec![dir.join("missing.json")]), 2);
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

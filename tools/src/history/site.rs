@@ -299,7 +299,7 @@ fn write(dir: &Path, name: &str, text: &str) -> Result<(), SiteError> {
 /// Renders every series of `store` into `out`; returns the pages written.
 pub fn render(store_dir: &Path, out: &Path, judge_args: &JudgeArgs) -> Result<Vec<String>, SiteError> {
     let all = store::load(store_dir)?;
-    let judged: Vec<Judged> = all.iter().map(|s| judge(s, judge_args)).collect();
+    let judged: Vec<Judged> = all.iter().map(|s| judge(s, judge_args, true)).collect();
     let names: Vec<String> = all.iter().map(page_name).collect();
     let pages: BTreeMap<(String, String, String), String> = all
         .iter()

@@ -1,29 +1,10 @@
 use super::*;
-use crate::bench::stats::Rng;
-use crate::history::store::tests::{result_at, temp_dir};
+use crate::history::store::tests::{small_store, temp_dir};
 use std::path::PathBuf;
 use std::process::Command;
 
 fn judge_args() -> JudgeArgs {
     JudgeArgs { threshold: 0.05, z: crate::history::changepoint::DEFAULT_Z, window: 20, metric: json::GPU_FRAME.into() }
-}
-
-/// A store of 12 commits of plain and plain-box; plain gets 15 % slower
-/// from commit 8 on.
-fn small_store(dir: &Path) {
-    let mut rng = Rng::new(12);
-    for i in 0..12 {
-        let ms = if i >= 8 { 11.5 } else { 10.0 };
-        let b = result_at(&mut rng, &format!("{i:02}{}", "c0ffee".repeat(6)), ms);
-        store::add(
-            dir,
-            &b,
-            &format!("r{i}.json"),
-            (1_700_000_000 + i * 3600, format!("2023-11-14T{i:02}:00:00Z")),
-            false,
-        )
-        .unwrap();
-    }
 }
 
 /// The browser the site test drives: `LOUPE_CHROMIUM`, else Debian's `chromium`.
@@ -102,7 +83,7 @@ fn crawl(browser: &Path, dir: &Path) -> Vec<String> {
 fn site_renders_from_a_small_store_and_marks_the_step() {
     let dir = temp_dir("site-render");
     let store_dir = dir.join("store");
-    small_store(&store_dir);
+    small_store(&store_dir, 1.15);
     let pages = render(&store_dir, &dir.join("site"), &judge_args()).unwrap();
     assert_eq!(pages.len(), 3);
     let all = store::load(&store_dir).unwrap();
@@ -137,7 +118,7 @@ fn site_opens_in_headless_chromium_with_plots_and_working_links() {
         return;
     };
     let dir = temp_dir("site-chromium");
-    small_store(&dir.join("store"));
+    small_store(&dir.join("store"), 1.15);
     render(&dir.join("store"), &dir.join("site"), &judge_args()).unwrap();
     let report = crawl(&browser, &dir);
     let pages: Vec<&String> = report.iter().filter(|l| l.starts_with("PAGE ")).collect();

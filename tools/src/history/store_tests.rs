@@ -16,6 +16,18 @@ pub(crate) fn result_at(rng: &mut Rng, commit: &str, plain_ms: f64) -> BenchFile
     b
 }
 
+/// A store of 12 commits of plain and plain-box; plain's times are
+/// multiplied by `step` from commit 8 on.
+pub(crate) fn small_store(dir: &Path, step: f64) {
+    let mut rng = Rng::new(12);
+    for i in 0..12 {
+        let ms = if i >= 8 { 10.0 * step } else { 10.0 };
+        let b = result_at(&mut rng, &format!("{i:02}{}", "c0ffee".repeat(6)), ms);
+        add(dir, &b, &format!("r{i}.json"), (1_700_000_000 + i * 3600, format!("2023-11-14T{i:02}:00:00Z")), false)
+            .unwrap();
+    }
+}
+
 fn date(i: i64) -> (i64, String) {
     (1_700_000_000 + i * 3600, format!("2023-11-14T{:02}:00:00+00:00", i % 24))
 }
