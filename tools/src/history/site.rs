@@ -45,7 +45,8 @@ fn short(c: &str) -> String {
 
 /// The page of a series, relative to the site's root.
 pub fn page_name(s: &Series) -> String {
-    format!("{}.html", store::slug(&s.key.label()))
+    let k = &s.key;
+    format!("{}--{}--{}.html", store::slug(&k.scenario), store::slug(&k.dataset), store::slug(&k.device))
 }
 
 const STYLE: &str =
