@@ -11,6 +11,7 @@
 use std::path::Path;
 use std::sync::OnceLock;
 
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::{register_font, FontStyle};
 
@@ -91,6 +92,74 @@ pub(crate) fn color(i: usize) -> RGBColor {
     RGBColor(r, g, b)
 }
 
+/// The label of the run or commit at a whole x; none between them.
+pub(crate) fn index_label(labels: &[String], x: f64) -> String {
+    let i = x.round();
+    if (x - i).abs() < 1e-6 && i >= 0.0 {
+        labels.get(i as usize).cloned().unwrap_or_default()
+    } else {
+        String::new()
+    }
+}
+
+/// A chart with a labelled whole x per run or commit (-0.5 to n - 0.5)
+/// and `y` up, its mesh drawn.
+pub(crate) type IndexChart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+pub(crate) fn index_chart<'a, DB: DrawingBackend>(
+    root: &'a DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+    labels: &[String],
+    y: std::ops::Range<f64>,
+    x_desc: &str,
+    y_desc: &str,
+) -> Result<IndexChart<'a, DB>, String> {
+    let e = |e: &dyn std::fmt::Display| e.to_string();
+    let n = labels.len().max(1);
+    let mut chart = ChartBuilder::on(root)
+        .caption(title, ("sans-serif", 22))
+        .margin(16)
+        .x_label_area_size(60)
+        .y_label_area_size(70)
+        .build_cartesian_2d(-0.5f64..(n as f64 - 0.5), y)
+        .map_err(|x| e(&x))?;
+    chart
+        .configure_mesh()
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .x_labels(n.min(12))
+        .x_label_formatter(&|x| index_label(labels, *x))
+        .draw()
+        .map_err(|x| e(&x))?;
+    Ok(chart)
+}
+
+/// A line in the legend under `name`.
+pub(crate) fn named_line<DB: DrawingBackend>(
+    chart: &mut IndexChart<'_, DB>,
+    name: &str,
+    points: impl IntoIterator<Item = (f64, f64)>,
+    c: RGBColor,
+) -> Result<(), String> {
+    chart
+        .draw_series(LineSeries::new(points, c.stroke_width(2)))
+        .map_err(|x| x.to_string())?
+        .label(name)
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+    Ok(())
+}
+
+/// The legend of the named lines, upper left.
+pub(crate) fn legend<'a, DB: DrawingBackend + 'a>(chart: &mut IndexChart<'a, DB>) -> Result<(), String> {
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::UpperLeft)
+        .draw()
+        .map_err(|x| x.to_string())
+}
+
 /// (run index, median, p5, p95).
 pub type HistoryPoint = (usize, f64, f64, f64);
 
@@ -113,32 +182,10 @@ pub fn history_png(
     if series.iter().all(|s| s.points.is_empty()) || !(ymax.is_finite() && ymax > 0.0) {
         return Err(PlotError::Empty { file: path.display().to_string(), why: "no run has this metric".into() });
     }
-    let n = run_labels.len().max(1);
     render_png(path, |root| {
         let e = |e: &dyn std::fmt::Display| e.to_string();
         root.fill(&WHITE).map_err(|x| e(&x))?;
-        let mut chart = ChartBuilder::on(root)
-            .caption(title, ("sans-serif", 22))
-            .margin(16)
-            .x_label_area_size(60)
-            .y_label_area_size(70)
-            .build_cartesian_2d(-0.5f64..(n as f64 - 0.5), 0.0..ymax * 1.1)
-            .map_err(|x| e(&x))?;
-        chart
-            .configure_mesh()
-            .x_desc("run (oldest first)")
-            .y_desc(y_desc)
-            .x_labels(n.min(12))
-            .x_label_formatter(&|x| {
-                let i = x.round();
-                if (x - i).abs() < 1e-6 && i >= 0.0 {
-                    run_labels.get(i as usize).cloned().unwrap_or_default()
-                } else {
-                    String::new()
-                }
-            })
-            .draw()
-            .map_err(|x| e(&x))?;
+        let mut chart = index_chart(root, title, run_labels, 0.0..ymax * 1.1, "run (oldest first)", y_desc)?;
         for (k, s) in series.iter().enumerate() {
             let c = color(k);
             let band: Vec<(f64, f64)> = s
@@ -148,23 +195,12 @@ pub fn history_png(
                 .chain(s.points.iter().rev().map(|p| (p.0 as f64, p.2)))
                 .collect();
             chart.draw_series(std::iter::once(Polygon::new(band, c.mix(0.15)))).map_err(|x| e(&x))?;
-            chart
-                .draw_series(LineSeries::new(s.points.iter().map(|p| (p.0 as f64, p.1)), c.stroke_width(2)))
-                .map_err(|x| e(&x))?
-                .label(&s.name)
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+            named_line(&mut chart, &s.name, s.points.iter().map(|p| (p.0 as f64, p.1)), c)?;
             chart
                 .draw_series(s.points.iter().map(|p| Circle::new((p.0 as f64, p.1), 4, c.filled())))
                 .map_err(|x| e(&x))?;
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .position(SeriesLabelPosition::UpperLeft)
-            .draw()
-            .map_err(|x| e(&x))?;
-        Ok(())
+        legend(&mut chart)
     })
 }
 

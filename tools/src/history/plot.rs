@@ -8,7 +8,7 @@
 use plotters::prelude::*;
 
 use crate::bench::compare::Verdict;
-use crate::bench::plot::{color, ensure_font, PlotError};
+use crate::bench::plot::{color, ensure_font, index_chart, legend, named_line, PlotError};
 
 const SIZE: (u32, u32) = (900, 400);
 
@@ -59,28 +59,9 @@ pub fn commits_svg(
         let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
         let e = |e: &dyn std::fmt::Display| PlotError::Draw { file: title.into(), message: e.to_string() };
         root.fill(&WHITE).map_err(|x| e(&x))?;
-        let mut chart = ChartBuilder::on(&root)
-            .caption(title, ("sans-serif", 18))
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(64)
-            .build_cartesian_2d(-0.5f64..(n as f64 - 0.5), (lo - pad).max(0.0)..hi + pad)
-            .map_err(|x| e(&x))?;
-        chart
-            .configure_mesh()
-            .x_desc("commit (oldest first)")
-            .y_desc(y_desc)
-            .x_labels(n.min(10))
-            .x_label_formatter(&|x| {
-                let i = x.round();
-                if (x - i).abs() < 1e-6 && i >= 0.0 {
-                    labels.get(i as usize).cloned().unwrap_or_default()
-                } else {
-                    String::new()
-                }
-            })
-            .draw()
-            .map_err(|x| e(&x))?;
+        let y = (lo - pad).max(0.0)..hi + pad;
+        let mut chart = index_chart(&root, title, labels, y, "commit (oldest first)", y_desc)
+            .map_err(|m| PlotError::Draw { file: title.into(), message: m })?;
         if let Some(r) = marks.reference {
             let line = vec![(-0.5, r), (n as f64 - 0.5, r)];
             chart.draw_series(LineSeries::new(line, BLACK.mix(0.4))).map_err(|x| e(&x))?;
@@ -94,11 +75,7 @@ pub fn commits_svg(
             chart
                 .draw_series(l.points.iter().map(|p| ErrorBar::new_vertical(p.0 as f64, p.2, p.1, p.3, c.filled(), 6)))
                 .map_err(|x| e(&x))?;
-            chart
-                .draw_series(LineSeries::new(l.points.iter().map(|p| (p.0 as f64, p.1)), c.stroke_width(2)))
-                .map_err(|x| e(&x))?
-                .label(&l.name)
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+            named_line(&mut chart, &l.name, l.points.iter().map(|p| (p.0 as f64, p.1)), c).map_err(|m| e(&m))?;
         }
         for &(at, v) in &marks.steps {
             let c = if v == Verdict::Slower { RED } else { GREEN };
@@ -112,13 +89,7 @@ pub fn commits_svg(
             .draw_series(marks.failed.iter().map(|&(i, v)| Cross::new((i as f64, v), 7, RED.stroke_width(3))))
             .map_err(|x| e(&x))?;
         if lines.len() > 1 || lines.first().is_some_and(|l| !l.name.is_empty()) {
-            chart
-                .configure_series_labels()
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .position(SeriesLabelPosition::UpperLeft)
-                .draw()
-                .map_err(|x| e(&x))?;
+            legend(&mut chart).map_err(|m| e(&m))?;
         }
         root.present().map_err(|x| e(&x))?;
     }
