@@ -159,15 +159,13 @@ fn add(a: &AddArgs) -> Result<i32, StoreError> {
         };
         loaded.push((name, b, date));
     }
-    for (name, b, date) in loaded {
-        for (key, filed) in store::add(&a.store, &b, &name, date, a.replace)? {
-            let what = match filed {
-                store::Filed::New => "filed",
-                store::Filed::Replaced => "replaced",
-                store::Filed::Unchanged => "already filed",
-            };
-            println!("{what}: {} @ {}", key.label(), &b.git_commit[..b.git_commit.len().min(12)]);
-        }
+    for (key, filed) in store::add_all(&a.store, &loaded, a.replace)? {
+        let what = match filed {
+            store::Filed::New => "filed",
+            store::Filed::Replaced => "replaced",
+            store::Filed::Unchanged => "already filed",
+        };
+        println!("{what}: {}", key.label());
     }
     Ok(0)
 }

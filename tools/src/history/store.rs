@@ -221,59 +221,68 @@ pub enum Filed {
     Unchanged,
 }
 
-/// Files a result (already loaded) into the store: every key is checked
-/// before anything is written, so a refused result leaves the store as it was.
-pub fn add(
+/// Files results (source name, result, commit date) into the store. Every
+/// key of every result is checked, against the store and against the
+/// results before it, before anything is written, so a refused result
+/// leaves the store as it was.
+pub fn add_all(
     store: &Path,
-    b: &BenchFile,
-    source: &str,
-    date: (i64, String),
+    results: &[(String, BenchFile, (i64, String))],
     replace: bool,
 ) -> Result<Vec<(SeriesKey, Filed)>, StoreError> {
-    if b.git_commit == "unknown" {
-        return Err(StoreError::NoCommit { file: source.into() });
-    }
     check_marker(store)?;
-    let mut plan = Vec::new();
-    for (key, entry) in entries_of(b, source, date) {
-        let dir = series_dir(store, &key.device, &key.dataset, &key.scenario);
-        let key_file = dir.join("key.json");
-        if key_file.exists() {
-            let stored: SeriesKey = read_json(&key_file)?;
-            if let Some((field, s, f)) = key_mismatch(&stored, &key) {
+    // What the store will hold once the results before are filed.
+    let mut keys: BTreeMap<PathBuf, SeriesKey> = BTreeMap::new();
+    let mut planned: BTreeMap<PathBuf, (Entry, Filed, SeriesKey)> = BTreeMap::new();
+    for (source, b, date) in results {
+        if b.git_commit == "unknown" {
+            return Err(StoreError::NoCommit { file: source.clone() });
+        }
+        for (key, entry) in entries_of(b, source, date.clone()) {
+            let dir = series_dir(store, &key.device, &key.dataset, &key.scenario);
+            let key_file = dir.join("key.json");
+            let stored = match keys.get(&dir) {
+                Some(k) => Some(k.clone()),
+                None if key_file.exists() => Some(read_json::<SeriesKey>(&key_file)?),
+                None => None,
+            };
+            if let Some((field, s, f)) = stored.as_ref().and_then(|st| key_mismatch(st, &key)) {
                 return Err(StoreError::Mismatch {
-                    file: source.into(),
+                    file: source.clone(),
                     key: key.label(),
                     field: field.into(),
                     stored: s,
                     found: f,
                 });
             }
+            let entry_file = dir.join("commits").join(format!("{}.json", entry.commit));
+            let old = match planned.get(&entry_file) {
+                Some(p) => Some(p.0.clone()),
+                None if entry_file.exists() => Some(read_json::<Entry>(&entry_file)?),
+                None => None,
+            };
+            let filed = match old {
+                None => Filed::New,
+                Some(o) if o.result == entry.result && o.created_unix_s == entry.created_unix_s => Filed::Unchanged,
+                Some(_) if replace => Filed::Replaced,
+                Some(_) => {
+                    return Err(StoreError::Duplicate { file: source.clone(), key: key.label(), commit: entry.commit })
+                }
+            };
+            keys.insert(dir, key.clone());
+            planned.insert(entry_file, (entry, filed, key));
         }
-        let entry_file = dir.join("commits").join(format!("{}.json", entry.commit));
-        let filed = if entry_file.exists() {
-            let old: Entry = read_json(&entry_file)?;
-            if old.result == entry.result && old.created_unix_s == entry.created_unix_s {
-                Filed::Unchanged
-            } else if replace {
-                Filed::Replaced
-            } else {
-                return Err(StoreError::Duplicate { file: source.into(), key: key.label(), commit: entry.commit });
-            }
-        } else {
-            Filed::New
-        };
-        plan.push((dir, key, entry, filed));
     }
     let marker = store.join(MARKER);
     if !marker.exists() {
         write_json(&marker, &serde_json::json!({ "schema": STORE_SCHEMA }))?;
     }
     let mut done = Vec::new();
-    for (dir, key, entry, filed) in plan {
+    for (entry_file, (entry, filed, key)) in planned {
         if filed != Filed::Unchanged {
+            let dir = entry_file.parent().and_then(Path::parent).expect("DIR/commits/COMMIT.json");
             write_json(&dir.join("key.json"), &key)?;
-            write_json(&dir.join("commits").join(format!("{}.json", entry.commit)), &entry)?;
+            write_json(&entry_file, &entry)?;
         }
         done.push((key, filed));
     }

@@ -9,6 +9,17 @@ pub(crate) fn temp_dir(name: &str) -> PathBuf {
     d
 }
 
+/// Files one result.
+pub(crate) fn add(
+    store: &Path,
+    b: &BenchFile,
+    source: &str,
+    date: (i64, String),
+    replace: bool,
+) -> Result<Vec<(SeriesKey, Filed)>, StoreError> {
+    add_all(store, &[(source.to_string(), b.clone(), date)], replace)
+}
+
 /// A synthetic result of "plain" and its variant "plain-box" at `commit`.
 pub(crate) fn result_at(rng: &mut Rng, commit: &str, plain_ms: f64) -> BenchFile {
     let mut b = synthetic(&[("plain", noisy(rng, 12, plain_ms)), ("plain-box", noisy(rng, 12, plain_ms * 1.4))]);
@@ -85,6 +96,19 @@ fn a_mismatched_result_is_refused_naming_the_key_and_leaves_the_store_alone() {
         after.iter().map(|s| s.entries.len()).collect::<Vec<_>>(),
         before.iter().map(|s| s.entries.len()).collect::<Vec<_>>()
     );
+    // Refused within one batch too: the first result's entries are not written either.
+    let fine = result_at(&mut rng, "b2", 10.0);
+    let batch = [("fine.json".to_string(), fine, date(1)), ("other.json".to_string(), other.clone(), date(1))];
+    let e = add_all(&store, &batch, false).unwrap_err().to_string();
+    assert!(e.starts_with("other.json: ") && e.contains("plain-box: scene_hash"), "{e}");
+    assert_eq!(load(&store).unwrap()[0].entries.len(), 1);
+    // And a result that disagrees with an earlier one of the same batch.
+    let fresh = temp_dir("store-batch");
+    let first = result_at(&mut rng, "b3", 10.0);
+    let batch = [("first.json".to_string(), first, date(1)), ("other.json".to_string(), other.clone(), date(2))];
+    let e = add_all(&fresh, &batch, false).unwrap_err().to_string();
+    assert!(e.starts_with("other.json: ") && e.contains("plain-box: scene_hash"), "{e}");
+    assert!(!fresh.exists(), "nothing written");
     // Another schema of the series (a pass more) is refused by name too.
     let mut passes = result_at(&mut rng, "cc", 10.0);
     passes.groups[0].results[0].passes.push("edit".into());
@@ -106,6 +130,7 @@ fn a_mismatched_result_is_refused_naming_the_key_and_leaves_the_store_alone() {
     assert!(load(&not_store).is_err());
     let _ = std::fs::remove_dir_all(&store);
     let _ = std::fs::remove_dir_all(&not_store);
+    let _ = std::fs::remove_dir_all(&fresh);
 }
 
 #[test]
