@@ -280,10 +280,14 @@ fn index_page(judged: &[Judged], names: &[String], judge: &JudgeArgs) -> String 
                 Some(v) => format!("<span class=\"slower\">fails: {}</span>", esc(&v.join(", "))),
                 None => "–".into(),
             };
+            // The device is the table's heading: the link names dataset and scenario.
+            let k = &j.series.key;
             let _ = writeln!(
                 body,
-                "<tr><td>{}</td><td>{n}</td><td><code>{}</code></td><td>{med}</td><td>{cmp}</td></tr>",
-                link(i),
+                "<tr><td><a href=\"{}\">{} / {}</a></td><td>{n}</td><td><code>{}</code></td><td>{med}</td><td>{cmp}</td></tr>",
+                esc(&names[i]),
+                esc(&k.dataset),
+                esc(&k.scenario),
                 esc(&latest)
             );
         }
