@@ -155,11 +155,13 @@ fn series_page(
     };
     let m = &judge.metric;
     let _ = write!(body, "<h2>{} per commit</h2>\n<p>Median of the frames with its 95 % bootstrap interval; grey: the level between steps; dashed: a step (red slower, green faster); red ×: <code>loupe compare</code> with the previous commit fails (threshold {:.1} %).</p>\n", esc(m), judge.threshold * 100.0);
-    let _ = writeln!(
-        body,
-        "<div class=\"plot\">{}</div>",
-        commits_svg(&format!("{m} — {}", k.scenario), &labels, &[main], &marks, &format!("{m} (ms)"))?
-    );
+    if main.points.is_empty() {
+        // A device without timestamps has no GPU metrics: say so, draw nothing.
+        let _ = writeln!(body, "<p>No commit of this series has <code>{}</code> (see --metric).</p>", esc(m));
+    } else {
+        let svg = commits_svg(&format!("{m} — {}", k.scenario), &labels, &[main], &marks, &format!("{m} (ms)"))?;
+        let _ = writeln!(body, "<div class=\"plot\">{svg}</div>");
+    }
     // Every ratio to the base, one line per metric.
     let mut ratio_lines: BTreeMap<String, Line> = BTreeMap::new();
     for (i, e) in s.entries.iter().enumerate() {

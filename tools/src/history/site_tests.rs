@@ -99,6 +99,11 @@ fn site_renders_from_a_small_store_and_marks_the_step() {
     let text = std::fs::read_to_string(dir.join("site").join(page_name(boxed))).unwrap();
     assert_eq!(text.matches("<svg").count(), 2, "the variant has its ratios too");
     assert!(text.contains(&format!("<a href=\"{}\">plain</a>", page_name(plain))), "links its base");
+    // A metric no commit has leaves its plot out, and the site still renders.
+    let other = JudgeArgs { metric: "edit".into(), ..judge_args() };
+    render(&store_dir, &dir.join("site-edit"), &other).unwrap();
+    let text = std::fs::read_to_string(dir.join("site-edit").join(page_name(plain))).unwrap();
+    assert!(text.contains("No commit of this series has <code>edit</code>") && !text.contains("<svg"));
     let index = std::fs::read_to_string(dir.join("site/index.html")).unwrap();
     assert!(index.contains("Latest regressions and improvements") && index.contains(&page_name(plain)));
     assert!(!index.contains("<script"), "no script on the pages");
