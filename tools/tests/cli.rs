@@ -1,4 +1,4 @@
-//! End-to-end tests of `loupe bench`, `loupe compare` and `loupe sweep`:
+//! End-to-end tests of `loupe bench`, `loupe compare`, `loupe history` and `loupe sweep`:
 //! the binary is run on tiny scenes (a 32³ phantom, 32×32 pixels, a few
 //! frames) with the validation layer on, and its files are checked against
 //! the schema documented in README.md (Benchmark results). Results and structure
@@ -738,6 +738,62 @@ fn compare_exit_status_gates_on_slowdowns_and_refuses_bad_input() {
     let o = loupe(&["compare", "--history", s(&dir), "-o", s(&png)]);
     assert_eq!(o.status.code(), Some(0));
     assert!(std::fs::metadata(&png).unwrap().len() > 1000);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `loupe history`: a real result filed and dated from this checkout's
+/// git history; a synthetic series of commits on its scene (`--date`) whose
+/// last three are 12 % slower fails `check` (exit 1) until the step is
+/// older than `--window`; another scene under the same key is refused
+/// (exit 2) naming it; the site is written.
+#[test]
+fn history_files_results_by_commit_renders_a_site_and_checks_the_latest_commit() {
+    let dir = tmp("history");
+    let (out, real) = tiny_bench(&dir, "real", "32x32x32", &["--scenario", "plain"]);
+    assert!(out.status.success());
+    let repo = env!("CARGO_MANIFEST_DIR");
+    let dated = dir.join("dated");
+    let add = |file: &Path, store: &Path, extra: &[&str]| {
+        let mut args = vec!["history", "add", s(file), "--store", s(store), "--git", repo];
+        args.extend_from_slice(extra);
+        loupe(&args)
+    };
+    let o = add(&real, &dated, &[]);
+    assert_eq!(o.status.code(), Some(0));
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("filed: ")
+            && String::from_utf8_lossy(&o.stdout).contains("/ phantom / plain")
+    );
+    assert!(String::from_utf8_lossy(&add(&real, &dated, &[]).stdout).contains("already filed"));
+
+    let store = dir.join("store");
+    let template = read_json(&real);
+    for i in 0..8u64 {
+        let mut v = synthetic(&template, &frames(40 + i, 20, if i >= 5 { 22.4 } else { 20.0 }));
+        v["git_commit"] = json!(format!("{i:040x}"));
+        let p = dir.join(format!("c{i}.json"));
+        std::fs::write(&p, serde_json::to_string(&v).unwrap()).unwrap();
+        let date = (1_700_000_000 + i * 600).to_string();
+        assert_eq!(add(&p, &store, &["--date", &date]).status.code(), Some(0));
+    }
+    let o = loupe(&["history", "check", "--store", s(&store)]);
+    assert_eq!(o.status.code(), Some(1), "the latest commits regressed");
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("REGRESSED") && text.contains(&format!("since {}", &format!("{:040x}", 5)[..12])), "{text}");
+    assert_eq!(loupe(&["history", "check", "--store", s(&store), "--window", "2"]).status.code(), Some(0));
+    assert_eq!(loupe(&["history", "check", "--store", s(&dir.join("none"))]).status.code(), Some(2));
+
+    let (out, other) = tiny_bench(&dir, "other", "16x16x16", &["--scenario", "plain"]);
+    assert!(out.status.success());
+    let o = add(&other, &dated, &[]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("other.json: ") && err.contains("/ phantom / plain: scene_hash is"), "{err}");
+
+    let site = dir.join("site");
+    assert_eq!(loupe(&["history", "site", "--store", s(&store), "-o", s(&site)]).status.code(), Some(0));
+    let index = std::fs::read_to_string(site.join("index.html")).unwrap();
+    assert!(index.contains("Latest commit regressed") && index.contains("class=\"slower\""), "{index}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 
