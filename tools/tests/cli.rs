@@ -759,6 +759,12 @@ fn history_files_results_by_commit_renders_a_site_and_checks_the_latest_commit()
         loupe(&args)
     };
     let o = add(&real, &dated, &[]);
+    if read_json(&real)["git_commit"] == "unknown" {
+        // Outside a git checkout nothing dates the result: refused, saying so.
+        assert_eq!(o.status.code(), Some(2));
+        assert!(String::from_utf8_lossy(&o.stderr).contains("git_commit"));
+        return;
+    }
     assert_eq!(o.status.code(), Some(0));
     assert!(
         String::from_utf8_lossy(&o.stdout).contains("filed: ")
