@@ -4,6 +4,7 @@
 //! and field.
 
 mod bench;
+mod dicom_cmd;
 mod edit_cmd;
 mod kinect_cmd;
 mod kiosk;
@@ -109,8 +110,17 @@ enum Command {
     },
     /// Render the transition between keyframes (saved states + cameras) to numbered PNG frames.
     Animate(edit_cmd::AnimateArgs),
-    /// Print a volume's header, value range and histogram summary.
-    Info { file: PathBuf },
+    /// Print a volume's header, value range and histogram summary; for a
+    /// DICOM folder, DICOMDIR or file, its series first.
+    Info {
+        file: PathBuf,
+        /// Which DICOM series: its number in the listing or its Series Instance UID.
+        #[arg(long, value_parser = dicom_cmd::parse_series)]
+        series: Option<volume::SeriesPick>,
+        /// Also print the patient's name, ID and birth date (hidden by default).
+        #[arg(long)]
+        show_identity: bool,
+    },
     /// Build the proxy hull of a scene's volume (or of a volume file at --iso) and write it as OBJ in patient mm.
     Mesh {
         /// A scene file (.toml) or a volume file.
@@ -318,6 +328,7 @@ fn report(scene: &Scene, frame: &Frame, output: &Path) {
 
 fn run() -> Result<()> {
     let cli = Cli::parse();
+    dicom_cmd::install_progress();
     match cli.command {
         Command::Demo { output, overrides } => {
             let mut scene = default_demo_scene();
@@ -333,10 +344,7 @@ fn run() -> Result<()> {
             report(&s, &frame, &output);
         }
         Command::Animate(args) => edit_cmd::animate(&args)?,
-        Command::Info { file } => {
-            let v = volume::load(&file)?;
-            println!("{}", volume::summary(&v));
-        }
+        Command::Info { file, series, show_identity } => dicom_cmd::info(&file, series, show_identity)?,
         Command::Mesh { input, output, vertices, iso } => {
             let is_scene = input.extension().map(|e| e == "toml").unwrap_or(false);
             let (vol, scene_iso) = if is_scene {

@@ -9,12 +9,14 @@
 //! - raw + JSON: already LPS by definition (Loupe's own format).
 //! - InVesalius `.inv3`: no orientation recorded; its rows are stored
 //!   flipped from DICOM's, so j maps to -y (anterior), i to +x, k to +z.
+//! - DICOM (a folder, a DICOMDIR or one file of a series): LPS already.
 //!
 //! Loaders never panic on bad input and allocate voxel memory only after the
 //! file is known to hold what its header declares; dimensions are limited to
 //! 16384 per axis and 2^31 voxels in all. Writers replace files atomically.
 
 mod common;
+pub mod dicom;
 mod error;
 mod info;
 mod inv3;
@@ -28,6 +30,7 @@ mod tests;
 
 use std::path::Path;
 
+pub use dicom::{load_dicom, load_dicom_with, DicomOptions, SeriesPick};
 pub use error::VolumeError;
 pub use info::summary;
 pub use inv3::load_inv3;
@@ -41,7 +44,8 @@ pub use phantom::{
 pub use raw_json::{load_raw_json, save_raw_json};
 
 /// Loads a volume, choosing the reader by the file name's ending: `.json`
-/// (raw + JSON header), `.nrrd`/`.nhdr`, `.nii`/`.nii.gz`, `.inv3`.
+/// (raw + JSON header), `.nrrd`/`.nhdr`, `.nii`/`.nii.gz`, `.inv3`; a
+/// folder, a DICOMDIR, a `.dcm` or any file with the DICOM preamble is DICOM.
 pub fn load(path: &Path) -> Result<Volume, VolumeError> {
     let name = path.file_name().map(|n| n.to_string_lossy().to_ascii_lowercase()).unwrap_or_default();
     if name.ends_with(".json") {
@@ -52,6 +56,8 @@ pub fn load(path: &Path) -> Result<Volume, VolumeError> {
         load_nifti(path)
     } else if name.ends_with(".inv3") {
         load_inv3(path)
+    } else if dicom::is_dicom(path) {
+        load_dicom(path)
     } else {
         Err(VolumeError::UnknownFormat { path: error::path_str(path) })
     }

@@ -77,9 +77,9 @@ pub fn load_dataset(d: &Dataset, o: &DatasetOptions) -> Result<Scene, ScenarioEr
                 *dims = n;
             }
         }
-        DatasetSpec::Path(p) => {
+        DatasetSpec::Path(p) | DatasetSpec::Dicom { path: p, .. } => {
             let full = scenes_dir().join(&*p);
-            if !full.is_file() {
+            if !full.exists() {
                 return Err(ScenarioError::Missing { dataset: d.name.into(), path: full.display().to_string() });
             }
         }

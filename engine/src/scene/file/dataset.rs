@@ -8,8 +8,9 @@ use glam::{DMat3, DMat4};
 use toml::Spanned;
 
 use super::check::{fmt_list, Checker, FieldError};
-use super::raw::{Field, RawDataset, RawPhantom};
+use super::raw::{Field, RawDataset, RawPhantom, RawSeries};
 use crate::scene::region::MAX_DATASETS;
+use crate::volume::{DicomOptions, SeriesPick};
 
 /// Largest phantom side, and most phantom voxels in all (2 GiB of u16).
 pub const PHANTOM_SIDE_MAX: u32 = 4096;
@@ -25,6 +26,9 @@ pub enum DatasetSpec {
     Path(PathBuf),
     /// The built-in Shepp–Logan phantom.
     Phantom { dims: [u32; 3], spacing: [f64; 3] },
+    /// DICOM data (a folder, DICOMDIR or file) with `series` or
+    /// `allow_irregular` given; a plain `path` to DICOM data is a `Path`.
+    Dicom { path: PathBuf, options: DicomOptions },
 }
 
 /// A further dataset of a scene (dataset 1, 2, …), before it is loaded.
@@ -47,7 +51,7 @@ pub(super) struct CheckedDataset {
 /// `key` is how messages name the table (`dataset`, `datasets[1]`).
 pub(super) fn dataset(cx: &Checker, raw: Spanned<RawDataset>, key: &str) -> Result<CheckedDataset, FieldError> {
     let span = raw.span();
-    let RawDataset { name, path, phantom, registration: reg } = raw.into_inner();
+    let RawDataset { name, path, phantom, registration: reg, series, allow_irregular } = raw.into_inner();
     let name = match name {
         None => None,
         Some(n) if n.get_ref().trim().is_empty() => {
@@ -57,7 +61,45 @@ pub(super) fn dataset(cx: &Checker, raw: Spanned<RawDataset>, key: &str) -> Resu
     };
     let registration = reg.as_ref().map(|r| registration(cx, r, &format!("{key}.registration"))).transpose()?;
     let source = dataset_source(cx, span, path, phantom, key)?;
+    let source = dicom_options(cx, source, series, allow_irregular, key)?;
     Ok(CheckedDataset { name, source, registration })
+}
+
+/// `series` and `allow_irregular`: keys of a DICOM `path` only.
+fn dicom_options(
+    cx: &Checker,
+    source: DatasetSpec,
+    series: Field<RawSeries>,
+    allow_irregular: Field<bool>,
+    key: &str,
+) -> Result<DatasetSpec, FieldError> {
+    let given = match (&series, &allow_irregular) {
+        (Some(s), _) => ("series", s.span()),
+        (None, Some(a)) => ("allow_irregular", a.span()),
+        (None, None) => return Ok(source),
+    };
+    let path = match source {
+        DatasetSpec::Path(path) => path,
+        _ => {
+            let (k, span) = given;
+            return Err(cx.error(Some(span), &format!("{key}.{k}"), "a `path` to DICOM data beside it", "a phantom"));
+        }
+    };
+    let series = match series {
+        None => None,
+        Some(s) => Some(match s.get_ref() {
+            RawSeries::Number(n) if *n >= 1 => SeriesPick::Number(*n as usize),
+            RawSeries::Uid(u) if !u.trim().is_empty() => SeriesPick::Uid(u.trim().to_string()),
+            RawSeries::Number(n) => {
+                return Err(cx.at(&s, &format!("{key}.series"), "a series number from 1 (see `loupe info`)", n))
+            }
+            RawSeries::Uid(u) => {
+                return Err(cx.at(&s, &format!("{key}.series"), "a Series Instance UID", format!("{u:?}")))
+            }
+        }),
+    };
+    let allow_irregular = allow_irregular.is_some_and(|a| *a.get_ref());
+    Ok(DatasetSpec::Dicom { path, options: DicomOptions { series, allow_irregular } })
 }
 
 fn dataset_source(

@@ -37,6 +37,17 @@ pub struct RawDataset {
     pub path: Field<String>,
     pub phantom: Field<RawPhantom>,
     pub registration: Field<Vec<Spanned<Vec<f64>>>>,
+    /// DICOM only: which series (`"UID"` or its number in `loupe info`).
+    pub series: Field<RawSeries>,
+    /// DICOM only: resample unevenly spaced slices instead of refusing them.
+    pub allow_irregular: Field<bool>,
+}
+
+#[derive(Deserialize)]
+#[serde(untagged)]
+pub enum RawSeries {
+    Number(i64),
+    Uid(String),
 }
 
 #[derive(Deserialize)]

@@ -83,6 +83,12 @@ impl SceneSpec {
                     key: key.into(),
                     source: Box::new(e),
                 })?,
+                DatasetSpec::Dicom { path, options } => volume::load_dicom_with(&base_dir.join(path), options)
+                    .map_err(|e| SceneError::Volume {
+                        file: self.source.clone(),
+                        key: key.into(),
+                        source: Box::new(e),
+                    })?,
                 DatasetSpec::Phantom { dims, spacing } => volume::shepp_logan(*dims, *spacing),
             };
             if let Some(r) = registration {
