@@ -200,8 +200,8 @@ def frame_geometry(ds):
 
 
 def cmd_samples(files, out):
-    """Copies each sample and writes its values as pydicom decodes them:
-    NAME.f64 (little-endian float64, frames x rows x columns, the stored
+    """Copies each sample to NAME/ and writes its values as pydicom decodes
+    them: NAME.f64 (little-endian float64, frames x rows x columns, the stored
     values with each frame's rescale applied) and NAME.json."""
     os.makedirs(out, exist_ok=True)
     index = []
@@ -218,8 +218,12 @@ def cmd_samples(files, out):
             values = apply_modality_lut(raw, ds).astype(np.float64).reshape(raw.shape)
         if ds.PhotometricInterpretation == "MONOCHROME1":
             raise SystemExit(f"{name}: MONOCHROME1 samples are not exported (their inversion is Loupe's)")
-        shutil.copyfile(src, os.path.join(out, name))
+        # Each in a folder of its own: several samples are one image in
+        # several encodings, with one Series UID and one position.
         stem = os.path.splitext(name)[0]
+        folder = os.path.join(out, stem)
+        os.makedirs(folder)
+        shutil.copyfile(src, os.path.join(folder, name))
         values.astype("<f8").tofile(os.path.join(out, stem + ".f64"))
         info = {"file": name, "transfer_syntax": str(ds.file_meta.TransferSyntaxUID),
                 "transfer_syntax_name": ds.file_meta.TransferSyntaxUID.name, "shape": list(values.shape),

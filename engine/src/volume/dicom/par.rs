@@ -47,3 +47,12 @@ pub(super) fn map<T: Sync, R: Send>(items: &[T], stage: &str, f: impl Fn(&T) -> 
     });
     results.into_inner().unwrap_or_else(|p| p.into_inner()).into_iter().flatten().collect()
 }
+
+/// Runs `f`, turning a panic inside dicom-rs on bad input into the panic's
+/// message: no input file may bring the process down.
+pub(super) fn no_panic<R>(f: impl FnOnce() -> R) -> Result<R, String> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).map_err(|p| {
+        let why = p.downcast_ref::<String>().cloned().or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()));
+        format!("the DICOM reader failed: {}", why.unwrap_or_default())
+    })
+}

@@ -85,9 +85,10 @@ fn walk(dir: &Path, depth: usize, out: &mut Vec<PathBuf>) -> Result<(), VolumeEr
 
 /// The files a DICOMDIR references, each checked to lie inside its folder.
 fn dicomdir_files(path: &Path) -> Result<Vec<PathBuf>, VolumeError> {
-    let obj = OpenFileOptions::new()
-        .open_file(path)
-        .map_err(|e| VolumeError::bad_value(path, "DICOMDIR", "a readable DICOM directory", e.to_string()))?;
+    let unreadable = |why: String| VolumeError::bad_value(path, "DICOMDIR", "a readable DICOM directory", why);
+    let obj = par::no_panic(|| OpenFileOptions::new().open_file(path))
+        .map_err(unreadable)?
+        .map_err(|e| unreadable(e.to_string()))?;
     let r = Reader::new(path, &obj);
     let base = path.parent().unwrap_or(Path::new("."));
     let root = std::fs::canonicalize(if base.as_os_str().is_empty() { Path::new(".") } else { base })
@@ -137,10 +138,10 @@ pub(super) fn read_header(path: &Path) -> Result<Option<Vec<Image>>, VolumeError
     if !is_dicom_file(path) {
         return Ok(None);
     }
-    let obj = OpenFileOptions::new()
-        .read_until(tags::PIXEL_DATA)
-        .open_file(path)
-        .map_err(|e| VolumeError::bad_value(path, "header", "a readable DICOM file", e.to_string()))?;
+    let unreadable = |why: String| VolumeError::bad_value(path, "header", "a readable DICOM file", why);
+    let obj = par::no_panic(|| OpenFileOptions::new().read_until(tags::PIXEL_DATA).open_file(path))
+        .map_err(unreadable)?
+        .map_err(|e| unreadable(e.to_string()))?;
     if obj.get(tags::ROWS).is_none() {
         return Ok(None);
     }
@@ -213,7 +214,7 @@ pub(super) fn scan(path: &Path) -> Result<Scan, VolumeError> {
 }
 
 fn series_of(path: &Path) -> Option<String> {
-    let obj = OpenFileOptions::new().read_until(tags::PIXEL_DATA).open_file(path).ok()?;
+    let obj = par::no_panic(|| OpenFileOptions::new().read_until(tags::PIXEL_DATA).open_file(path)).ok()?.ok()?;
     let uid = obj.get(tags::SERIES_INSTANCE_UID)?.to_str().ok()?.trim_end_matches(['\0', ' ']).to_string();
     (!uid.is_empty()).then_some(uid)
 }

@@ -177,19 +177,69 @@ fn zero_padded_end(bytes: &[u8]) -> Option<usize> {
 /// its data set ends.
 fn open_whole(file: &Path) -> Result<dicom_object::DefaultDicomObject, VolumeError> {
     let field = a::PIXEL_DATA.to_string();
-    let first = match OpenFileOptions::new().open_file(file) {
-        Ok(obj) => return Ok(obj),
-        Err(e) => e,
+    let first = match par::no_panic(|| OpenFileOptions::new().open_file(file)) {
+        Ok(Ok(obj)) => return Ok(obj),
+        Ok(Err(e)) => e.to_string(),
+        Err(why) => return Err(VolumeError::bad_value(file, &field, "a readable DICOM file", why)),
     };
     let bytes = std::fs::read(file).map_err(|e| VolumeError::io(file, e))?;
     let unreadable =
         |e: &dyn std::fmt::Display| VolumeError::bad_value(file, &field, "a readable DICOM file", e.to_string());
     match zero_padded_end(&bytes) {
-        Some(end) => OpenFileOptions::new()
-            .read_preamble(dicom_object::file::ReadPreamble::Always)
-            .from_reader(&bytes[..end])
-            .map_err(|e| unreadable(&e)),
+        Some(end) => par::no_panic(|| {
+            OpenFileOptions::new().read_preamble(dicom_object::file::ReadPreamble::Always).from_reader(&bytes[..end])
+        })
+        .map_err(|why| unreadable(&why))?
+        .map_err(|e| unreadable(&e)),
         None => Err(unreadable(&first)),
+    }
+}
+
+const RLE: &str = "1.2.840.10008.1.2.5";
+
+/// Checks each RLE fragment's header (PS3.5 G.5: a segment count of 1 to 15
+/// and increasing offsets inside the fragment) before dicom-rs reads it:
+/// its decoder trusts the offsets.
+fn check_rle(file: &Path, obj: &dicom_object::DefaultDicomObject) -> Result<(), VolumeError> {
+    let Some(fragments) = obj.get(dicom_dictionary_std::tags::PIXEL_DATA).and_then(|e| e.fragments()) else {
+        return Err(VolumeError::bad_value(file, &a::PIXEL_DATA.to_string(), "encapsulated RLE fragments", "none"));
+    };
+    for (n, f) in fragments.iter().enumerate() {
+        let word = |i: usize| f.get(4 * i..4 * i + 4).map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize);
+        let segments = word(0).unwrap_or(0);
+        let ok = (1..=15).contains(&segments) && f.len() >= 64 && {
+            let offsets: Vec<usize> = (1..=segments).filter_map(word).collect();
+            offsets.first() == Some(&64)
+                && offsets.windows(2).all(|w| w[0] < w[1])
+                && offsets.iter().all(|&o| o < f.len())
+        };
+        if !ok {
+            return Err(VolumeError::bad_value(
+                file,
+                &a::PIXEL_DATA.to_string(),
+                "RLE fragments with a 64-byte header of 1 to 15 increasing segment offsets",
+                format!("fragment {} of {} bytes, {segments} segments", n + 1, f.len()),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// dicom-pixeldata's decode, with a decoder's panic on bad data turned
+/// into an error naming the file.
+fn decode_guarded<'o>(
+    file: &Path,
+    obj: &'o dicom_object::DefaultDicomObject,
+) -> Result<dicom_pixeldata::DecodedPixelData<'o>, VolumeError> {
+    let field = a::PIXEL_DATA.to_string();
+    if obj.meta().transfer_syntax().trim_end_matches('\0') == RLE {
+        check_rle(file, obj)?;
+    }
+    let bad = |why: String| VolumeError::bad_value(file, &field, "pixel data its transfer syntax can decode", why);
+    match par::no_panic(|| obj.decode_pixel_data()) {
+        Ok(Ok(d)) => Ok(d),
+        Ok(Err(e)) => Err(bad(e.to_string())),
+        Err(why) => Err(bad(why)),
     }
 }
 
@@ -204,9 +254,7 @@ fn decode_file<T: Sample>(
 ) -> Result<Option<T>, VolumeError> {
     let field = a::PIXEL_DATA.to_string();
     let obj = open_whole(file)?;
-    let decoded = obj.decode_pixel_data().map_err(|e| {
-        VolumeError::bad_value(file, &field, "pixel data its transfer syntax can decode", e.to_string())
-    })?;
+    let decoded = decode_guarded(file, &obj)?;
     let data = decoded.data();
     let mut lowest: Option<T> = None;
     for &(frame, k) in frames {

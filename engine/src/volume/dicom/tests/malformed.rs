@@ -1,0 +1,161 @@
+//! Bad DICOM, each refused with a message naming the file and the field.
+
+use dicom_core::{DataElement, PrimitiveValue, VR};
+use dicom_dictionary_std::tags;
+use dicom_object::InMemDicomObject;
+
+use super::write::{encapsulated, save, save_as, seq, series, temp_dir, text, u16v, Slice};
+use crate::volume::dicom::load_dicom;
+
+/// A two-slice series whose second file is changed by `edit` (written
+/// with `syntax`); loading must fail naming that file (or the folder, for
+/// what only the series shows) and `field`.
+fn refused(name: &str, field: &str, edit: impl Fn(&mut InMemDicomObject), syntax: &str) -> String {
+    let dir = temp_dir(&format!("bad-{name}"));
+    series(&dir, "1.2.3", 1, |_, _| {});
+    let mut obj = Slice::new("1.2.3", 1, 4, 3).object();
+    edit(&mut obj);
+    let bad = dir.join("BAD");
+    save_as(obj, &bad, syntax);
+    let e = load_dicom(&dir).expect_err(name).to_string();
+    let named = e.contains(&bad.display().to_string()) || e.starts_with(&dir.display().to_string());
+    assert!(named && e.contains(field), "{name}: {e}");
+    e
+}
+
+const LE: &str = super::write::EXPLICIT_LE;
+
+#[test]
+fn bad_pixel_formats_are_refused_naming_the_field() {
+    refused("bits-stored", "BitsStored", |o| u16v(o, tags::BITS_STORED, 17), LE);
+    refused("bits-allocated", "BitsAllocated", |o| u16v(o, tags::BITS_ALLOCATED, 12), LE);
+    refused("high-bit", "HighBit", |o| u16v(o, tags::HIGH_BIT, 3), LE);
+    refused("pixel-representation", "PixelRepresentation", |o| u16v(o, tags::PIXEL_REPRESENTATION, 2), LE);
+    refused("samples", "SamplesPerPixel", |o| u16v(o, tags::SAMPLES_PER_PIXEL, 3), LE);
+    refused(
+        "photometric",
+        "PhotometricInterpretation",
+        |o| text(o, tags::PHOTOMETRIC_INTERPRETATION, VR::CS, "RGB"),
+        LE,
+    );
+    refused("rows", "Rows", |o| u16v(o, tags::ROWS, 0), LE);
+    refused(
+        "padding",
+        "PixelPaddingValue",
+        |o| {
+            u16v(o, tags::BITS_STORED, 12);
+            u16v(o, tags::HIGH_BIT, 11);
+            u16v(o, tags::PIXEL_PADDING_VALUE, 5000);
+        },
+        LE,
+    );
+    refused(
+        "modality-lut",
+        "ModalityLUTSequence",
+        |o| seq(o, tags::MODALITY_LUT_SEQUENCE, vec![InMemDicomObject::new_empty()]),
+        LE,
+    );
+    let e = refused(
+        "pixel-data",
+        "PixelData",
+        |o| {
+            o.put(DataElement::new(tags::PIXEL_DATA, VR::OW, PrimitiveValue::U16(vec![1u16; 5].into())));
+        },
+        LE,
+    );
+    assert!(e.contains("24"), "the expected size is named: {e}");
+}
+
+#[test]
+fn bad_geometry_is_refused_naming_the_field() {
+    let o6 = |v: &'static str| move |o: &mut InMemDicomObject| text(o, tags::IMAGE_ORIENTATION_PATIENT, VR::DS, v);
+    refused("orientation-unit", "ImageOrientationPatient", o6("2\\0\\0\\0\\1\\0"), LE);
+    refused("orientation-orthogonal", "ImageOrientationPatient", o6("1\\0\\0\\0.7071\\0.7071\\0"), LE);
+    refused("orientation-count", "ImageOrientationPatient", o6("1\\0\\0\\0\\1"), LE);
+    refused("position-text", "ImagePositionPatient", |o| text(o, tags::IMAGE_POSITION_PATIENT, VR::DS, "a\\b\\c"), LE);
+    refused("spacing", "PixelSpacing", |o| text(o, tags::PIXEL_SPACING, VR::DS, "0.5\\-1"), LE);
+    refused(
+        "no-position",
+        "ImagePositionPatient",
+        |o| {
+            o.remove_element(tags::IMAGE_POSITION_PATIENT);
+        },
+        LE,
+    );
+    refused(
+        "same-position",
+        "ImagePositionPatient",
+        |o| text(o, tags::IMAGE_POSITION_PATIENT, VR::DS, "-10\\-20\\0"),
+        LE,
+    );
+    refused("other-spacing", "PixelSpacing", |o| text(o, tags::PIXEL_SPACING, VR::DS, "0.5\\0.6"), LE);
+}
+
+#[test]
+fn bad_values_and_syntaxes_are_refused_naming_the_field() {
+    refused("slope", "RescaleSlope", |o| text(o, tags::RESCALE_SLOPE, VR::DS, "0"), LE);
+    refused("slopes-disagree", "RescaleSlope", |o| text(o, tags::RESCALE_SLOPE, VR::DS, "1.5"), LE);
+    refused(
+        "no-series",
+        "SeriesInstanceUID",
+        |o| {
+            o.remove_element(tags::SERIES_INSTANCE_UID);
+        },
+        LE,
+    );
+    let e = refused(
+        "jpeg-baseline",
+        "TransferSyntaxUID",
+        |o| encapsulated(o, vec![0xff, 0xd8, 0xff, 0xd9]),
+        "1.2.840.10008.1.2.4.50",
+    );
+    assert!(e.contains("1.2.840.10008.1.2.4.50") && e.contains("Baseline"), "the syntax is named: {e}");
+    refused("rle-garbage", "PixelData", |o| encapsulated(o, vec![1, 2, 3, 4]), "1.2.840.10008.1.2.5");
+    refused(
+        "frames",
+        "PerFrameFunctionalGroupsSequence",
+        |o| {
+            text(o, tags::NUMBER_OF_FRAMES, VR::IS, "3");
+            seq(o, tags::PER_FRAME_FUNCTIONAL_GROUPS_SEQUENCE, vec![InMemDicomObject::new_empty()]);
+        },
+        LE,
+    );
+}
+
+#[test]
+fn dicomdir_references_stay_in_its_folder() {
+    for (name, id) in [("parent", "..\\OUT"), ("absolute", "/etc/passwd"), ("missing", "IMG\\NONE")] {
+        let dir = temp_dir(&format!("dicomdir-{name}"));
+        std::fs::create_dir_all(dir.join("IMG")).unwrap();
+        let mut r = InMemDicomObject::new_empty();
+        text(&mut r, tags::REFERENCED_FILE_ID, VR::CS, id);
+        let mut d = InMemDicomObject::new_empty();
+        seq(&mut d, tags::DIRECTORY_RECORD_SEQUENCE, vec![r]);
+        save(d, &dir.join("DICOMDIR"));
+        let e = load_dicom(&dir.join("DICOMDIR")).unwrap_err().to_string();
+        assert!(e.contains("DICOMDIR") && e.contains("ReferencedFileID"), "{name}: {e}");
+    }
+    // A link inside the folder that leads out of it is refused too.
+    let dir = temp_dir("dicomdir-link");
+    let outside = temp_dir("dicomdir-outside");
+    series(&outside, "1.2.3", 1, |_, _| {});
+    std::os::unix::fs::symlink(outside.join("S0"), dir.join("LINK")).unwrap();
+    let mut r = InMemDicomObject::new_empty();
+    text(&mut r, tags::REFERENCED_FILE_ID, VR::CS, "LINK");
+    let mut d = InMemDicomObject::new_empty();
+    seq(&mut d, tags::DIRECTORY_RECORD_SEQUENCE, vec![r]);
+    save(d, &dir.join("DICOMDIR"));
+    let e = load_dicom(&dir.join("DICOMDIR")).unwrap_err().to_string();
+    assert!(e.contains("ReferencedFileID") && e.contains("leads to"), "{e}");
+}
+
+#[test]
+fn a_file_that_is_not_dicom_is_refused_by_name() {
+    let dir = temp_dir("not-dicom");
+    let p = dir.join("x.dcm");
+    std::fs::write(&p, b"not a DICOM file at all").unwrap();
+    let e = load_dicom(&p).unwrap_err().to_string();
+    assert!(e.contains("x.dcm") && e.contains("header"), "{e}");
+    let e = load_dicom(&dir).unwrap_err().to_string();
+    assert!(e.contains("no DICOM images"), "{e}");
+}
