@@ -13,6 +13,7 @@ use crate::scene::quality::{Mode, Quality, Shading};
 use crate::scene::transfer::{ColorPoint, OpacityPoint, TransferFunction};
 use crate::volume::Volume;
 
+mod dicom_keys;
 mod regions;
 
 const MINIMAL: &str = "[dataset]\nphantom = { dims = [8, 8, 8] }\n[transfer]\npreset = \"CT-Bone\"\n";
