@@ -90,29 +90,22 @@ fn plan(path: &Path, images: &[&Image]) -> Result<Plan, VolumeError> {
     Ok(Plan { out, slope, intercept, per_slice })
 }
 
+/// A voxel type the plan may choose; `of` takes a value the plan has
+/// checked to fit.
 trait Sample: Copy + Send + Sync + Default + PartialOrd {
     fn of(v: i64) -> Self;
 }
-impl Sample for u8 {
-    fn of(v: i64) -> Self {
-        v as u8
-    }
+
+macro_rules! sample {
+    ($($t:ty),*) => {
+        $(impl Sample for $t {
+            fn of(v: i64) -> Self {
+                v as $t
+            }
+        })*
+    };
 }
-impl Sample for i16 {
-    fn of(v: i64) -> Self {
-        v as i16
-    }
-}
-impl Sample for u16 {
-    fn of(v: i64) -> Self {
-        v as u16
-    }
-}
-impl Sample for f32 {
-    fn of(v: i64) -> Self {
-        v as f32
-    }
-}
+sample!(u8, i16, u16, f32);
 
 /// The stored value of sample `n` in native bytes of `bytes_per` bytes.
 #[inline]

@@ -25,6 +25,13 @@ fn refused(name: &str, field: &str, edit: impl Fn(&mut InMemDicomObject), syntax
 
 const LE: &str = super::write::EXPLICIT_LE;
 
+/// An edit that removes one attribute.
+fn without(tag: dicom_core::Tag) -> impl Fn(&mut InMemDicomObject) {
+    move |o| {
+        o.remove_element(tag);
+    }
+}
+
 #[test]
 fn bad_pixel_formats_are_refused_naming_the_field() {
     refused("bits-stored", "BitsStored", |o| u16v(o, tags::BITS_STORED, 17), LE);
@@ -74,14 +81,7 @@ fn bad_geometry_is_refused_naming_the_field() {
     refused("orientation-count", "ImageOrientationPatient", o6("1\\0\\0\\0\\1"), LE);
     refused("position-text", "ImagePositionPatient", |o| text(o, tags::IMAGE_POSITION_PATIENT, VR::DS, "a\\b\\c"), LE);
     refused("spacing", "PixelSpacing", |o| text(o, tags::PIXEL_SPACING, VR::DS, "0.5\\-1"), LE);
-    refused(
-        "no-position",
-        "ImagePositionPatient",
-        |o| {
-            o.remove_element(tags::IMAGE_POSITION_PATIENT);
-        },
-        LE,
-    );
+    refused("no-position", "ImagePositionPatient", without(tags::IMAGE_POSITION_PATIENT), LE);
     refused(
         "same-position",
         "ImagePositionPatient",
@@ -95,14 +95,7 @@ fn bad_geometry_is_refused_naming_the_field() {
 fn bad_values_and_syntaxes_are_refused_naming_the_field() {
     refused("slope", "RescaleSlope", |o| text(o, tags::RESCALE_SLOPE, VR::DS, "0"), LE);
     refused("slopes-disagree", "RescaleSlope", |o| text(o, tags::RESCALE_SLOPE, VR::DS, "1.5"), LE);
-    refused(
-        "no-series",
-        "SeriesInstanceUID",
-        |o| {
-            o.remove_element(tags::SERIES_INSTANCE_UID);
-        },
-        LE,
-    );
+    refused("no-series", "SeriesInstanceUID", without(tags::SERIES_INSTANCE_UID), LE);
     let e = refused(
         "jpeg-baseline",
         "TransferSyntaxUID",
@@ -122,17 +115,22 @@ fn bad_values_and_syntaxes_are_refused_naming_the_field() {
     );
 }
 
+/// Writes a DICOMDIR in `dir` with one record naming `id`; the error of loading it.
+fn dicomdir_naming(dir: &std::path::Path, id: &str) -> String {
+    let mut r = InMemDicomObject::new_empty();
+    text(&mut r, tags::REFERENCED_FILE_ID, VR::CS, id);
+    let mut d = InMemDicomObject::new_empty();
+    seq(&mut d, tags::DIRECTORY_RECORD_SEQUENCE, vec![r]);
+    save(d, &dir.join("DICOMDIR"));
+    load_dicom(&dir.join("DICOMDIR")).unwrap_err().to_string()
+}
+
 #[test]
 fn dicomdir_references_stay_in_its_folder() {
     for (name, id) in [("parent", "..\\OUT"), ("absolute", "/etc/passwd"), ("missing", "IMG\\NONE")] {
         let dir = temp_dir(&format!("dicomdir-{name}"));
         std::fs::create_dir_all(dir.join("IMG")).unwrap();
-        let mut r = InMemDicomObject::new_empty();
-        text(&mut r, tags::REFERENCED_FILE_ID, VR::CS, id);
-        let mut d = InMemDicomObject::new_empty();
-        seq(&mut d, tags::DIRECTORY_RECORD_SEQUENCE, vec![r]);
-        save(d, &dir.join("DICOMDIR"));
-        let e = load_dicom(&dir.join("DICOMDIR")).unwrap_err().to_string();
+        let e = dicomdir_naming(&dir, id);
         assert!(e.contains("DICOMDIR") && e.contains("ReferencedFileID"), "{name}: {e}");
     }
     // A link inside the folder that leads out of it is refused too.
@@ -140,12 +138,7 @@ fn dicomdir_references_stay_in_its_folder() {
     let outside = temp_dir("dicomdir-outside");
     series(&outside, "1.2.3", 1, |_, _| {});
     std::os::unix::fs::symlink(outside.join("S0"), dir.join("LINK")).unwrap();
-    let mut r = InMemDicomObject::new_empty();
-    text(&mut r, tags::REFERENCED_FILE_ID, VR::CS, "LINK");
-    let mut d = InMemDicomObject::new_empty();
-    seq(&mut d, tags::DIRECTORY_RECORD_SEQUENCE, vec![r]);
-    save(d, &dir.join("DICOMDIR"));
-    let e = load_dicom(&dir.join("DICOMDIR")).unwrap_err().to_string();
+    let e = dicomdir_naming(&dir, "LINK");
     assert!(e.contains("ReferencedFileID") && e.contains("leads to"), "{e}");
 }
 
