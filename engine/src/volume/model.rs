@@ -63,7 +63,8 @@ pub struct Volume {
     pub dims: [u32; 3],
     pub voxels: Voxels,
     /// Index-to-patient affine (mm). Its columns are the spacing-scaled axis
-    /// directions and the origin.
+    /// directions and the origin. The axes need not be orthogonal: a DICOM
+    /// series with a gantry tilt keeps its slice step as acquired, a shear.
     pub index_to_patient: DMat4,
     pub slope: f64,
     pub intercept: f64,
