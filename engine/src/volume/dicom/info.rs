@@ -9,7 +9,7 @@ use std::fmt::Write;
 use std::path::Path;
 
 use super::image::SYNTAXES;
-use super::{group, open_series, scan, DicomOptions, DicomSeries};
+use super::{group, open_scanned, scan, DicomOptions, DicomSeries};
 use crate::volume::error::VolumeError;
 use crate::volume::info::summary;
 
@@ -31,20 +31,17 @@ fn syntax_name(uid: &str) -> String {
 /// The text of `loupe info` for a DICOM path.
 pub fn describe(path: &Path, opts: &DicomOptions, show_identity: bool) -> Result<String, VolumeError> {
     let mut s = String::new();
-    if opts.series.is_none() {
-        let mut scan = scan::scan(path)?;
-        let list = group::list(&mut scan);
-        if list.len() > 1 && scan.named_series.is_none() {
-            let _ = writeln!(s, "{}: {} DICOM series", path.display(), list.len());
-            for l in &list {
-                let _ = writeln!(s, "  {l}");
-            }
-            let _ =
-                writeln!(s, "pick one with `loupe info --series N` (or `series = N` / `series = \"UID\"` in a scene)");
-            return Ok(s);
+    let mut scan = scan::scan(path)?;
+    let list = group::list(&mut scan);
+    if opts.series.is_none() && list.len() > 1 && scan.named_series.is_none() {
+        let _ = writeln!(s, "{}: {} DICOM series", path.display(), list.len());
+        for l in &list {
+            let _ = writeln!(s, "  {l}");
         }
+        let _ = writeln!(s, "pick one with `loupe info --series N` (or `series = N` / `series = \"UID\"` in a scene)");
+        return Ok(s);
     }
-    let d = open_series(path, opts)?;
+    let d = open_scanned(path, scan, list, opts)?;
     series_text(&mut s, &d, show_identity);
     s.push_str(&summary(&d.volume));
     Ok(s)

@@ -81,6 +81,16 @@ pub fn list_series(path: &Path) -> Result<Vec<SeriesSummary>, VolumeError> {
 pub fn open_series(path: &Path, opts: &DicomOptions) -> Result<DicomSeries, VolumeError> {
     let mut scan = scan::scan(path)?;
     let list = group::list(&mut scan);
+    open_scanned(path, scan, list, opts)
+}
+
+/// The chosen series of a scan already listed.
+fn open_scanned(
+    path: &Path,
+    mut scan: scan::Scan,
+    list: Vec<SeriesSummary>,
+    opts: &DicomOptions,
+) -> Result<DicomSeries, VolumeError> {
     let idx = group::choose(path, &scan, &list, opts.series.as_ref())?;
     let uid = list[idx].uid.clone();
     if let Some(e) = scan.errors.remove(&uid) {
