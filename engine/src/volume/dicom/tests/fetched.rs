@@ -65,7 +65,8 @@ fn the_cranium_series_is_the_inv3_and_its_localizer_is_left_out() {
 
 #[test]
 fn the_rle_series_is_the_inv3() {
-    assert_same_as_inv3(&load_dicom(&data("dicom/cranium-rle")).expect("loads"), "RLE");
+    // Through volume::load, as a scene's plain `path` to a folder goes.
+    assert_same_as_inv3(&crate::volume::load(&data("dicom/cranium-rle")).expect("loads"), "RLE");
 }
 
 #[test]
