@@ -188,7 +188,8 @@ pub fn read_exact_vec(path: &Path, r: &mut impl Read, expected: u64, field: &str
 
 /// Reads a decompressing stream that should hold exactly `expected` bytes.
 /// Memory grows with what the stream really yields, never beyond
-/// `expected + 1`, so a header declaring a huge size allocates nothing big.
+/// `expected + 1`, so a header declaring a huge size allocates nothing big;
+/// a stream that yields more is cut there and refused, unread beyond.
 pub fn read_stream_exact(
     path: &Path,
     field: &str,
@@ -198,13 +199,30 @@ pub fn read_stream_exact(
 ) -> Result<Vec<u8>, VolumeError> {
     let mut buf = Vec::new();
     r.by_ref().take(expected.saturating_add(1)).read_to_end(&mut buf).map_err(&wrap)?;
-    let mut found = buf.len() as u64;
-    if found > expected {
-        // Count the rest without keeping it, so the message gives the real size.
-        found += std::io::copy(&mut r, &mut std::io::sink()).map_err(&wrap)?;
+    if buf.len() as u64 > expected {
+        return Err(VolumeError::Inflated { path: path_str(path), field: field.to_string(), expected });
     }
-    check_size(path, field, expected, found)?;
+    check_size(path, field, expected, buf.len() as u64)?;
     Ok(buf)
+}
+
+/// Deflate expands at most 1032 times (RFC 1951's longest match from a
+/// 2-bit code); gzip and zlib framing add a few bytes.
+const MAX_INFLATE_RATIO: u64 = 1032;
+
+/// Refuses a compressed stream of `compressed` bytes that cannot inflate to
+/// the `expected` bytes its header declares, before anything is read.
+pub fn check_inflatable(path: &Path, field: &str, expected: u64, compressed: u64) -> Result<(), VolumeError> {
+    let most = compressed.saturating_mul(MAX_INFLATE_RATIO);
+    if expected > most {
+        return Err(VolumeError::bad_value(
+            path,
+            field,
+            format!("compressed data that can inflate to the {expected} bytes the header declares"),
+            format!("{compressed} compressed bytes, which inflate to at most {most}"),
+        ));
+    }
+    Ok(())
 }
 
 /// Bytes of voxel data that `dims` samples of `st` take.

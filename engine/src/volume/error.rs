@@ -62,7 +62,25 @@ pub enum VolumeError {
     #[error("{path}: invalid JSON header: {message}")]
     Json { path: String, message: String },
 
-    #[error("{path}: unknown volume format; expected a name ending in .json, .nrrd, .nhdr, .nii, .nii.gz or .inv3")]
+    /// A compressed stream that yields more than its header declares: it is
+    /// cut at the declared size and not read further.
+    #[error(
+        "{path}: field `{field}`: the compressed data inflate past the {expected} bytes the header declares \
+         (cut there)"
+    )]
+    Inflated { path: String, field: String, expected: u64 },
+
+    /// A data-file field naming a file outside the header's folder.
+    #[error(
+        "{path}: field `{field}`: `{found}` lies outside the header's folder; expected a file name relative to \
+         it (pass --allow-outside-data to allow)"
+    )]
+    OutsideFolder { path: String, field: String, found: String },
+
+    #[error(
+        "{path}: unknown volume format; expected a name ending in .json, .nrrd, .nhdr, .nii, .nii.gz, .inv3, .mha \
+         or .mhd"
+    )]
     UnknownFormat { path: String },
 }
 

@@ -24,6 +24,7 @@ use flate2::read::GzDecoder;
 use super::common::{self, Endian, SampleType};
 use super::error::{path_str, VolumeError};
 use super::model::Volume;
+use super::options::LoadOptions;
 
 /// `main.plist` is a few kilobytes.
 const MAX_PLIST_BYTES: u64 = 16 << 20;
@@ -316,22 +317,21 @@ fn strip_padding(bytes: &[u8], dims: [u32; 3], size: usize) -> Vec<u8> {
 }
 
 pub fn load_inv3(path: &Path) -> Result<Volume, VolumeError> {
-    let (file, _) = common::open(path)?;
-    let wrap = |e| VolumeError::Decompress { path: path_str(path), field: "archive".into(), source: e };
-    let mut archive = tar::Archive::new(GzDecoder::new(std::io::BufReader::new(file)));
+    load_inv3_with(path, &LoadOptions::default())
+}
 
+/// [`load_inv3`] under the caller's [`LoadOptions`] (its size limit).
+///
+/// The matrix is read only once `main.plist` has said how big it is, so a
+/// member's own size field can never make Loupe read more: when the matrix
+/// comes first in the archive, the archive is read a second time for it.
+pub fn load_inv3_with(path: &Path, opts: &LoadOptions) -> Result<Volume, VolumeError> {
+    let file_len = common::open(path)?.1;
     let mut info: Option<MatrixInfo> = None;
-    // A matrix met before main.plist is kept under its default name.
-    let mut early_matrix: Option<Vec<u8>> = None;
-    let mut matrix: Option<(Vec<u8>, bool)> = None;
-
-    for entry in archive.entries().map_err(wrap)? {
-        let mut entry = entry.map_err(wrap)?;
-        let name = match entry.path() {
-            Ok(p) => p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(),
-            Err(_) => continue,
-        };
-        if name == "main.plist" {
+    let mut seen_before_plist: Vec<String> = Vec::new();
+    let mut matrix = None;
+    read_members(path, |name, entry| {
+        if name == "main.plist" && info.is_none() {
             if entry.size() > MAX_PLIST_BYTES {
                 return Err(VolumeError::bad_value(
                     path,
@@ -341,34 +341,28 @@ pub fn load_inv3(path: &Path) -> Result<Volume, VolumeError> {
                 ));
             }
             let mut text = String::new();
-            entry.read_to_string(&mut text).map_err(wrap)?;
-            info = Some(matrix_info(path, &text)?);
-            if let Some(bytes) = early_matrix.take() {
-                if let Some(i) = &info {
-                    if i.file == "matrix.dat" {
-                        let padded = check_matrix_size(path, i, bytes.len() as u64)?;
-                        matrix = Some((bytes, padded));
-                    }
-                }
-            }
+            entry.read_to_string(&mut text).map_err(|e| archive_error(path, e))?;
+            let i = matrix_info(path, &text)?;
+            opts.check_declared(path, "matrix.shape", common::data_bytes(i.dims, i.st))?;
+            info = Some(i);
         } else if let Some(i) = &info {
             if name == i.file && matrix.is_none() {
-                // The tar header gives the size before anything is read.
-                let padded = check_matrix_size(path, i, entry.size())?;
-                let mut bytes = Vec::new();
-                entry.read_to_end(&mut bytes).map_err(wrap)?;
-                check_matrix_size(path, i, bytes.len() as u64)?;
-                matrix = Some((bytes, padded));
+                matrix = Some(read_matrix(path, i, entry, file_len)?);
             }
-        } else if name == "matrix.dat" && early_matrix.is_none() {
-            let mut bytes = Vec::new();
-            // The entry yields at most what the archive holds; memory follows it.
-            entry.read_to_end(&mut bytes).map_err(wrap)?;
-            early_matrix = Some(bytes);
+        } else {
+            seen_before_plist.push(name.to_string());
         }
-    }
-
+        Ok(())
+    })?;
     let info = info.ok_or_else(|| VolumeError::missing(path, "main.plist"))?;
+    if matrix.is_none() && seen_before_plist.contains(&info.file) {
+        read_members(path, |name, entry| {
+            if name == info.file && matrix.is_none() {
+                matrix = Some(read_matrix(path, &info, entry, file_len)?);
+            }
+            Ok(())
+        })?;
+    }
     let (bytes, padded) = matrix.ok_or_else(|| VolumeError::missing(path, &info.file))?;
     let bytes = if padded { strip_padding(&bytes, info.dims, info.st.size()) } else { bytes };
 
@@ -377,6 +371,45 @@ pub fn load_inv3(path: &Path) -> Result<Volume, VolumeError> {
     v.index_to_patient.y_axis = -v.index_to_patient.y_axis;
     v.source = path_str(path);
     Ok(v)
+}
+
+fn archive_error(path: &Path, e: std::io::Error) -> VolumeError {
+    VolumeError::Decompress { path: path_str(path), field: "archive".into(), source: e }
+}
+
+type Entry<'a> = tar::Entry<'a, GzDecoder<std::io::BufReader<std::fs::File>>>;
+
+/// Calls `each` with every member's file name, in archive order.
+fn read_members(
+    path: &Path,
+    mut each: impl FnMut(&str, &mut Entry) -> Result<(), VolumeError>,
+) -> Result<(), VolumeError> {
+    let (file, _) = common::open(path)?;
+    let mut archive = tar::Archive::new(GzDecoder::new(std::io::BufReader::new(file)));
+    for entry in archive.entries().map_err(|e| archive_error(path, e))? {
+        let mut entry = entry.map_err(|e| archive_error(path, e))?;
+        let name = match entry.path() {
+            Ok(p) => p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(),
+            Err(_) => continue,
+        };
+        each(&name, &mut entry)?;
+    }
+    Ok(())
+}
+
+/// Reads the matrix member after checking, from its tar header, that it
+/// holds what `main.plist` declares; the member yields no more than that.
+fn read_matrix(
+    path: &Path,
+    info: &MatrixInfo,
+    entry: &mut Entry,
+    file_len: u64,
+) -> Result<(Vec<u8>, bool), VolumeError> {
+    let declared = entry.size();
+    let padded = check_matrix_size(path, info, declared)?;
+    common::check_inflatable(path, &info.file, declared, file_len)?;
+    let bytes = common::read_stream_exact(path, &info.file, entry, declared, |e| archive_error(path, e))?;
+    Ok((bytes, padded))
 }
 
 #[cfg(test)]

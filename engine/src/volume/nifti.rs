@@ -21,6 +21,7 @@ use glam::{DMat3, DMat4, DVec3, DVec4};
 use super::common::{self, Endian, SampleType};
 use super::error::{path_str, VolumeError};
 use super::model::Volume;
+use super::options::LoadOptions;
 
 const HEADER_BYTES: usize = 348;
 
@@ -50,6 +51,11 @@ impl Fields<'_> {
 }
 
 pub fn load_nifti(path: &Path) -> Result<Volume, VolumeError> {
+    load_nifti_with(path, &LoadOptions::default())
+}
+
+/// [`load_nifti`] under the caller's [`LoadOptions`] (its size limit).
+pub fn load_nifti_with(path: &Path, opts: &LoadOptions) -> Result<Volume, VolumeError> {
     let (file, file_len) = common::open(path)?;
     let gz = path.to_string_lossy().to_ascii_lowercase().ends_with(".gz");
     let wrap = |e| VolumeError::Decompress { path: path_str(path), field: "gzip".into(), source: e };
@@ -176,7 +182,9 @@ pub fn load_nifti(path: &Path) -> Result<Volume, VolumeError> {
     let m = affine(path, &f)?;
 
     let expected = common::data_bytes(dims, st);
+    opts.check_declared(path, "dim", expected)?;
     let bytes = if gz {
+        common::check_inflatable(path, "dim", expected.saturating_add(vox_offset), file_len)?;
         // Skip the extensions between the header and the voxels.
         let gap = vox_offset - HEADER_BYTES as u64;
         let skipped = std::io::copy(&mut reader.by_ref().take(gap), &mut std::io::sink()).map_err(wrap)?;

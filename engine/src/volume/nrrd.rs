@@ -22,6 +22,7 @@ use glam::{DMat4, DVec3, DVec4};
 use super::common::{self, Endian, SampleType};
 use super::error::{path_str, VolumeError};
 use super::model::{Volume, Voxels};
+use super::options::LoadOptions;
 
 /// A header is text; past this the file is not a NRRD header.
 const MAX_HEADER_BYTES: u64 = 1 << 20;
@@ -166,6 +167,11 @@ fn parse_vectors(path: &Path, field: &str, text: &str) -> Result<Vec<Option<DVec
 }
 
 pub fn load_nrrd(path: &Path) -> Result<Volume, VolumeError> {
+    load_nrrd_with(path, &LoadOptions::default())
+}
+
+/// [`load_nrrd`] under the caller's [`LoadOptions`] (where `data file` may point).
+pub fn load_nrrd_with(path: &Path, opts: &LoadOptions) -> Result<Volume, VolumeError> {
     let (file, file_len) = common::open(path)?;
     let mut reader = BufReader::new(file);
     let (h, header_len) = read_header(path, &mut reader)?;
@@ -250,13 +256,14 @@ pub fn load_nrrd(path: &Path) -> Result<Volume, VolumeError> {
     }
 
     let expected = common::data_bytes(dims, st);
+    opts.check_declared(path, "sizes", expected)?;
     let bytes = match h.get("data file").or_else(|| h.get("datafile")) {
         Some(name) => {
             let name = name.trim();
             if name.starts_with("LIST") || name.contains('%') || name.split_whitespace().count() > 1 {
                 return Err(VolumeError::bad_value(path, "data file", "a single file name", name));
             }
-            let data_path = path.parent().unwrap_or(Path::new("")).join(name);
+            let data_path = opts.data_path(path, "data file", name)?;
             let (f, len) = common::open(&data_path)?;
             read_data(&data_path, BufReader::new(f), 0, len, encoding, byte_skip, expected)?
         }
@@ -306,6 +313,7 @@ fn read_data<R: Read + Seek>(
             common::read_exact_vec(path, &mut r, expected, "sizes")
         }
         NrrdEncoding::Gzip => {
+            common::check_inflatable(path, "sizes", expected.saturating_add(byte_skip.max(0) as u64), available)?;
             r.seek(SeekFrom::Start(start)).map_err(|e| VolumeError::io(path, e))?;
             let wrap = |e| VolumeError::Decompress { path: path_str(path), field: "encoding".into(), source: e };
             let mut gz = MultiGzDecoder::new(r);

@@ -24,6 +24,7 @@ use serde_json::Value;
 use super::common::{self, Endian, SampleType};
 use super::error::{path_str, VolumeError};
 use super::model::Volume;
+use super::options::LoadOptions;
 
 /// A JSON header is a few hundred bytes; anything past this is not one.
 const MAX_HEADER_BYTES: u64 = 1 << 20;
@@ -103,6 +104,11 @@ fn string<'a>(path: &Path, field: &str, v: &'a Value) -> Result<&'a str, VolumeE
 }
 
 pub fn load_raw_json(path: &Path) -> Result<Volume, VolumeError> {
+    load_raw_json_with(path, &LoadOptions::default())
+}
+
+/// [`load_raw_json`] under the caller's [`LoadOptions`] (where `data` may point).
+pub fn load_raw_json_with(path: &Path, opts: &LoadOptions) -> Result<Volume, VolumeError> {
     let (file, len) = common::open(path)?;
     if len > MAX_HEADER_BYTES {
         return Err(VolumeError::bad_value(path, "header", "a JSON header under 1 MiB", format!("{len} bytes")));
@@ -197,9 +203,10 @@ pub fn load_raw_json(path: &Path) -> Result<Volume, VolumeError> {
     common::check_affine(path, "directions", &m)?;
 
     let data_name = string(path, "data", &h.data)?;
-    let data_path = path.parent().unwrap_or(Path::new("")).join(data_name);
-    let (mut data_file, data_len) = common::open(&data_path)?;
     let expected = common::data_bytes(dims, st);
+    opts.check_declared(path, "dims", expected)?;
+    let data_path = opts.data_path(path, "data", data_name)?;
+    let (mut data_file, data_len) = common::open(&data_path)?;
     common::check_size(&data_path, "data", expected, data_len)?;
     let bytes = common::read_exact_vec(&data_path, &mut data_file, expected, "data")?;
 

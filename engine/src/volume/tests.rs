@@ -9,21 +9,21 @@ use glam::{DMat4, DVec3, DVec4};
 use super::*;
 
 /// A per-test folder under the temp dir, removed on drop.
-struct TempDir(PathBuf);
+pub(crate) struct TempDir(pub(crate) PathBuf);
 
 impl TempDir {
-    fn new(test: &str) -> TempDir {
+    pub(crate) fn new(test: &str) -> TempDir {
         let dir = std::env::temp_dir().join(format!("loupe-volume-tests-{}", std::process::id())).join(test);
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).expect("create temp dir");
         TempDir(dir)
     }
 
-    fn path(&self, name: &str) -> PathBuf {
+    pub(crate) fn path(&self, name: &str) -> PathBuf {
         self.0.join(name)
     }
 
-    fn write(&self, name: &str, bytes: &[u8]) -> PathBuf {
+    pub(crate) fn write(&self, name: &str, bytes: &[u8]) -> PathBuf {
         let p = self.path(name);
         std::fs::write(&p, bytes).expect("write test file");
         p
@@ -40,7 +40,7 @@ impl Drop for TempDir {
 
 /// Asserts the load failed with a message naming the file and holding every needle.
 #[track_caller]
-fn expect_err(path: &Path, result: Result<Volume, VolumeError>, needles: &[&str]) -> VolumeError {
+pub(crate) fn expect_err(path: &Path, result: Result<Volume, VolumeError>, needles: &[&str]) -> VolumeError {
     let err = match result {
         Ok(v) => panic!("{} loaded ({:?}) but should have failed", path.display(), v.dims),
         Err(e) => e,
@@ -55,7 +55,7 @@ fn expect_err(path: &Path, result: Result<Volume, VolumeError>, needles: &[&str]
 }
 
 /// An oblique affine: rotated about z by 30°, anisotropic spacing, off-origin.
-fn oblique() -> DMat4 {
+pub(crate) fn oblique() -> DMat4 {
     let (s, c) = 30f64.to_radians().sin_cos();
     DMat4::from_cols(
         DVec4::new(c * 0.7, s * 0.7, 0.0, 0.0),
@@ -65,11 +65,11 @@ fn oblique() -> DMat4 {
     )
 }
 
-fn volume_with(voxels: Voxels, dims: [u32; 3]) -> Volume {
+pub(crate) fn volume_with(voxels: Voxels, dims: [u32; 3]) -> Volume {
     Volume { dims, voxels, index_to_patient: oblique(), slope: 1.0, intercept: 0.0, source: String::new() }
 }
 
-fn all_types(dims: [u32; 3]) -> Vec<Volume> {
+pub(crate) fn all_types(dims: [u32; 3]) -> Vec<Volume> {
     let n = (dims[0] * dims[1] * dims[2]) as usize;
     let mut out = vec![
         volume_with(Voxels::U8((0..n).map(|i| (i * 7 % 256) as u8).collect()), dims),
@@ -83,7 +83,7 @@ fn all_types(dims: [u32; 3]) -> Vec<Volume> {
 }
 
 #[track_caller]
-fn assert_same(a: &Volume, b: &Volume) {
+pub(crate) fn assert_same(a: &Volume, b: &Volume) {
     assert_eq!(a.dims, b.dims);
     assert_eq!(a.voxels, b.voxels);
     let (x, y) = (a.index_to_patient.to_cols_array(), b.index_to_patient.to_cols_array());
@@ -248,7 +248,7 @@ impl Nifti {
     }
 }
 
-fn gzip(bytes: &[u8]) -> Vec<u8> {
+pub(crate) fn gzip(bytes: &[u8]) -> Vec<u8> {
     let mut e = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::fast());
     e.write_all(bytes).unwrap();
     e.finish().unwrap()
@@ -507,7 +507,8 @@ fn nrrd_gzip_holding_more_than_declared() {
     let mut f = nrrd_header("type: uchar\ndimension: 3\nsizes: 2 2 2\nencoding: gzip\n");
     f.extend_from_slice(&gzip(&[7u8; 20]));
     let p = t.write("more.nrrd", &f);
-    expect_err(&p, load(&p), &["field `sizes`", "lies about its size", "8 bytes", "found 20"]);
+    let e = expect_err(&p, load(&p), &["field `sizes`", "inflate past the 8 bytes", "cut there"]);
+    assert!(matches!(e, VolumeError::Inflated { expected: 8, .. }));
 }
 
 #[test]
@@ -578,7 +579,7 @@ fn nifti_truncated_and_oversize() {
     let p = t.write("long.nii", &n.bytes(&[0; 70]));
     expect_err(&p, load(&p), &["field `dim`", "lies about its size"]);
     let p = t.write("long.nii.gz", &gzip(&n.bytes(&[0; 70])));
-    expect_err(&p, load(&p), &["field `dim`", "lies about its size"]);
+    expect_err(&p, load(&p), &["field `dim`", "inflate past the 64 bytes"]);
 }
 
 #[test]
@@ -674,7 +675,7 @@ fn inv3_missing_matrix_and_truncated_matrix() {
 #[test]
 fn unknown_extension_and_missing_file() {
     let t = TempDir::new("dispatch");
-    let p = t.write("scan.mha", b"ObjectType = Image\n");
+    let p = t.write("scan.mnc", b"MINC\n");
     let e = expect_err(&p, load(&p), &["unknown volume format", ".nii.gz"]);
     assert!(matches!(e, VolumeError::UnknownFormat { .. }));
     let p = t.path("absent.nrrd");
@@ -888,5 +889,43 @@ fn truncated_and_corrupted_files_never_panic() {
             let _ = load(&target);
         }
         std::fs::write(t.path(name), &good).unwrap();
+    }
+}
+
+#[test]
+fn inv3_matrix_before_main_plist_is_read_only_once_its_size_is_known() {
+    let t = TempDir::new("inv3_order");
+    let pl = plist("int16", [2, 3, 4], [1.0, 1.0, 1.5]);
+    let m: Vec<u8> = (0..48).collect();
+    let p = t.write("late.inv3", &inv3(&[("matrix.dat", &m), ("main.plist", pl.as_bytes())]));
+    let v = load(&p).unwrap();
+    assert_eq!(v.voxels, Voxels::I16(m.chunks(2).map(|c| i16::from_le_bytes([c[0], c[1]])).collect()));
+    // A first member bigger than main.plist declares is refused from its tar
+    // header, never read into memory.
+    let p = t.write("bomb.inv3", &inv3(&[("matrix.dat", &vec![0u8; 1 << 20]), ("main.plist", pl.as_bytes())]));
+    expect_err(&p, load(&p), &["field `matrix.dat`", "48 bytes", "1048576"]);
+}
+
+#[test]
+fn data_file_fields_stay_in_the_header_folder_unless_allowed() {
+    let t = TempDir::new("confined");
+    std::fs::create_dir_all(t.path("inner")).unwrap();
+    t.write("x.raw", &[1u8; 8]);
+    let nhdr = t.write(
+        "inner/up.nhdr",
+        &nrrd_header("type: uchar\ndimension: 3\nsizes: 2 2 2\nencoding: raw\ndata file: ../x.raw\n"),
+    );
+    let json =
+        t.write("inner/up.json", br#"{"data": "../x.raw", "dims": [2, 2, 2], "type": "u8", "spacing": [1, 1, 1]}"#);
+    let abs = t.path("x.raw").display().to_string();
+    let abs_json = t.write(
+        "inner/abs.json",
+        format!(r#"{{"data": "{abs}", "dims": [2, 2, 2], "type": "u8", "spacing": [1, 1, 1]}}"#).as_bytes(),
+    );
+    let allow = LoadOptions::allowing_outside_data(true);
+    for (p, field) in [(&nhdr, "data file"), (&json, "data"), (&abs_json, "data")] {
+        let e = expect_err(p, load(p), &[&format!("field `{field}`"), "outside the header's folder"]);
+        assert!(matches!(e, VolumeError::OutsideFolder { .. }));
+        assert_eq!(load_with(p, &allow).unwrap().voxels, Voxels::U8(vec![1; 8]));
     }
 }
