@@ -1,5 +1,5 @@
 //! `loupe`: the command line of the Loupe engine (demo, render, animate,
-//! info, mesh, kinect, bench, compare, sweep, kiosk).
+//! info, convert, mesh, kinect, bench, compare, sweep, kiosk).
 //! Errors end here as anyhow reports; the engine's own errors name the file
 //! and field.
 
@@ -18,7 +18,7 @@ use loupe_engine::gpu::{Context, ContextOptions};
 use loupe_engine::mesh::{hull_for_vertex_target, write_obj};
 use loupe_engine::render::{Frame, Method, Renderer};
 use loupe_engine::scene::{
-    default_demo_scene, load_scene, parse_lens_arg, preset, IntervalSource, Proxy, Region, Scene, MAX_REGIONS,
+    default_demo_scene, load_scene_with, parse_lens_arg, preset, IntervalSource, Proxy, Region, Scene, MAX_REGIONS,
     PRESET_NAMES,
 };
 use loupe_engine::volume;
@@ -71,6 +71,21 @@ struct Overrides {
     mask_resolution: u32,
 }
 
+/// Where a volume's header may send the loader.
+#[derive(clap::Args)]
+struct DataArgs {
+    /// Let a header's data-file field (NRRD `data file`, raw+JSON `data`, MetaImage `ElementDataFile`)
+    /// name a file outside the header's folder (absolute, or climbing with ..).
+    #[arg(long)]
+    allow_outside_data: bool,
+}
+
+impl DataArgs {
+    fn options(&self) -> volume::LoadOptions {
+        volume::LoadOptions::allowing_outside_data(self.allow_outside_data)
+    }
+}
+
 #[derive(Clone, Copy, ValueEnum)]
 enum MethodArg {
     Segmented,
@@ -103,6 +118,8 @@ enum Command {
         #[arg(short, long)]
         output: PathBuf,
         #[command(flatten)]
+        data: DataArgs,
+        #[command(flatten)]
         overrides: Overrides,
         #[command(flatten)]
         edit: edit_cmd::EditArgs,
@@ -110,7 +127,21 @@ enum Command {
     /// Render the transition between keyframes (saved states + cameras) to numbered PNG frames.
     Animate(edit_cmd::AnimateArgs),
     /// Print a volume's header, value range and histogram summary.
-    Info { file: PathBuf },
+    Info {
+        file: PathBuf,
+        #[command(flatten)]
+        data: DataArgs,
+    },
+    /// Convert any volume Loupe reads to MetaImage (.mha, .mhd), NRRD (.nrrd) or raw + JSON (.json), geometry kept.
+    Convert {
+        input: PathBuf,
+        output: PathBuf,
+        /// Compress the voxels (zlib for MetaImage, gzip for NRRD).
+        #[arg(long)]
+        compress: bool,
+        #[command(flatten)]
+        data: DataArgs,
+    },
     /// Build the proxy hull of a scene's volume (or of a volume file at --iso) and write it as OBJ in patient mm.
     Mesh {
         /// A scene file (.toml) or a volume file.
@@ -123,6 +154,8 @@ enum Command {
         /// Iso value (physical units); default: where the scene's transfer function becomes visible.
         #[arg(long)]
         iso: Option<f64>,
+        #[command(flatten)]
+        data: DataArgs,
     },
     /// Depth camera: probe, record, replay, track.
     Kinect {
@@ -326,25 +359,42 @@ fn run() -> Result<()> {
                 render_scene(&scene, overrides.frames, overrides.method(), &output, &edit_cmd::EditArgs::default())?;
             report(&scene, &frame, &output);
         }
-        Command::Render { scene, output, overrides, edit } => {
-            let mut s = load_scene(&scene)?;
+        Command::Render { scene, output, data, overrides, edit } => {
+            let mut s = load_scene_with(&scene, &data.options())?;
             apply(&mut s, &overrides)?;
             let frame = render_scene(&s, overrides.frames, overrides.method(), &output, &edit)?;
             report(&s, &frame, &output);
         }
         Command::Animate(args) => edit_cmd::animate(&args)?,
-        Command::Info { file } => {
-            let v = volume::load(&file)?;
+        Command::Info { file, data } => {
+            let v = volume::load_with(&file, &data.options())?;
             println!("{}", volume::summary(&v));
         }
-        Command::Mesh { input, output, vertices, iso } => {
+        Command::Convert { input, output, compress, data } => {
+            let v = volume::load_with(&input, &data.options())?;
+            volume::save(&v, &output, compress)?;
+            let rescaled = (v.slope, v.intercept) != (1.0, 0.0);
+            let metaimage =
+                output.extension().is_some_and(|e| e.eq_ignore_ascii_case("mha") || e.eq_ignore_ascii_case("mhd"));
+            println!(
+                "{} -> {}: {}×{}×{} {}{}",
+                input.display(),
+                output.display(),
+                v.dims[0],
+                v.dims[1],
+                v.dims[2],
+                if rescaled && metaimage { "f32" } else { v.voxels.type_name() },
+                if rescaled && metaimage { " (physical values: MetaImage has no rescale)" } else { "" }
+            );
+        }
+        Command::Mesh { input, output, vertices, iso, data } => {
             let is_scene = input.extension().map(|e| e == "toml").unwrap_or(false);
             let (vol, scene_iso) = if is_scene {
-                let s = load_scene(&input)?;
+                let s = load_scene_with(&input, &data.options())?;
                 let iso = s.tf.transparent_below();
                 (s.volume, iso)
             } else {
-                (volume::load(&input)?, None)
+                (volume::load_with(&input, &data.options())?, None)
             };
             let iso = match (iso, scene_iso) {
                 (Some(i), _) => i,

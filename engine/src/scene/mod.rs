@@ -15,10 +15,11 @@ mod transfer;
 pub use animation::{load_animation, parse_animation, AnimationSpec, KeyframeSpec, DEFAULT_FPS, FPS_LIMITS};
 pub use camera::{Basis, Camera, Projection};
 pub use file::{
-    camera_for, default_demo_scene, demo_transfer_function, load_scene, parse_lens_arg, parse_scene, parse_scene_spec,
-    CameraSpec, DatasetEntry, DatasetSpec, FieldError, KioskSpec, LensShapeSpec, Placement, ProjectionSpec, Proxy,
-    RegionSourceSpec, RegionSpec, Scene, SceneError, SceneSpec, ViewPreset, CONTEXT_DATASET_NAME, HULL_VERTEX_LIMITS,
-    IMAGE_SIZE_LIMITS, MAX_REGION_TABLES, OBJ_TOLERANCE_MM, PHANTOM_SIDE_MAX, PHANTOM_VOXELS_MAX, STEP_LIMITS,
+    camera_for, default_demo_scene, demo_transfer_function, load_scene, load_scene_with, parse_lens_arg, parse_scene,
+    parse_scene_spec, CameraSpec, DatasetEntry, DatasetSpec, FieldError, KioskSpec, LensShapeSpec, Placement,
+    ProjectionSpec, Proxy, RegionSourceSpec, RegionSpec, Scene, SceneError, SceneSpec, ViewPreset,
+    CONTEXT_DATASET_NAME, HULL_VERTEX_LIMITS, IMAGE_SIZE_LIMITS, MAX_REGION_TABLES, OBJ_TOLERANCE_MM, PHANTOM_SIDE_MAX,
+    PHANTOM_VOXELS_MAX, STEP_LIMITS,
 };
 pub(crate) use file::{lens_shape, lens_table, one_of, Checker, Field, LensKeys};
 pub use presets::{preset, preset_info, Preset, PRESET_NAMES};

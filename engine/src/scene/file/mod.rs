@@ -50,7 +50,7 @@ pub use region::{RegionSourceSpec, RegionSpec, MAX_REGION_TABLES};
 pub use resolve::{Scene, SceneSpec};
 
 use crate::scene::region::MAX_REGIONS;
-use crate::volume::VolumeError;
+use crate::volume::{LoadOptions, VolumeError};
 use raw::RawScene;
 
 #[derive(Debug, thiserror::Error)]
@@ -97,10 +97,16 @@ pub enum SceneError {
 /// Reads, checks and resolves a scene file; relative dataset paths are
 /// relative to the file's folder.
 pub fn load_scene(path: &Path) -> Result<Scene, SceneError> {
+    load_scene_with(path, &LoadOptions::default())
+}
+
+/// [`load_scene`], loading the datasets under `opts` (the command line's
+/// `--allow-outside-data`).
+pub fn load_scene_with(path: &Path, opts: &LoadOptions) -> Result<Scene, SceneError> {
     let file = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(|source| SceneError::Read { file: file.clone(), source })?;
     let base = path.parent().unwrap_or(Path::new(""));
-    parse_scene(&text, base, &file)
+    parse_scene_spec(&text, &file)?.resolve_with(base, opts)
 }
 
 /// Checks and resolves scene text; `base_dir` anchors relative dataset

@@ -17,7 +17,7 @@ use crate::scene::camera::Camera;
 use crate::scene::quality::Quality;
 use crate::scene::region::{IntervalSource, Lens, Region, Selection};
 use crate::scene::transfer::TransferFunction;
-use crate::volume::{self, Volume};
+use crate::volume::{self, LoadOptions, Volume};
 
 /// A checked scene file whose datasets are not loaded yet.
 #[derive(Clone, Debug, PartialEq)]
@@ -76,15 +76,19 @@ impl SceneSpec {
     /// `index_to_patient`) and the lens meshes, and places the camera and
     /// the lenses.
     pub fn resolve(self, base_dir: &Path) -> Result<Scene, SceneError> {
+        self.resolve_with(base_dir, &LoadOptions::default())
+    }
+
+    /// [`Self::resolve`], loading the datasets under `opts`.
+    pub fn resolve_with(self, base_dir: &Path, opts: &LoadOptions) -> Result<Scene, SceneError> {
         let load = |spec: &DatasetSpec, registration: Option<DMat4>, key: &str| {
-            let mut volume = match spec {
-                DatasetSpec::Path(p) => volume::load(&base_dir.join(p)).map_err(|e| SceneError::Volume {
-                    file: self.source.clone(),
-                    key: key.into(),
-                    source: Box::new(e),
-                })?,
-                DatasetSpec::Phantom { dims, spacing } => volume::shepp_logan(*dims, *spacing),
-            };
+            let mut volume =
+                match spec {
+                    DatasetSpec::Path(p) => volume::load_with(&base_dir.join(p), opts).map_err(|e| {
+                        SceneError::Volume { file: self.source.clone(), key: key.into(), source: Box::new(e) }
+                    })?,
+                    DatasetSpec::Phantom { dims, spacing } => volume::shepp_logan(*dims, *spacing),
+                };
             if let Some(r) = registration {
                 volume.index_to_patient = r * volume.index_to_patient;
             }
