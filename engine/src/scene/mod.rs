@@ -10,6 +10,7 @@ mod file;
 mod presets;
 mod quality;
 mod region;
+mod slicer_presets;
 mod transfer;
 
 pub use animation::{load_animation, parse_animation, AnimationSpec, KeyframeSpec, DEFAULT_FPS, FPS_LIMITS};
@@ -22,7 +23,7 @@ pub use file::{
     PHANTOM_VOXELS_MAX, STEP_LIMITS,
 };
 pub(crate) use file::{lens_shape, lens_table, one_of, Checker, Field, LensKeys};
-pub use presets::{preset, preset_info, Preset, PRESET_NAMES};
+pub use presets::{preset, preset_info, Interpolation, Preset, PRESET_NAMES};
 pub use quality::{corrected_opacity, Mode, Quality, Shading};
 pub use region::{transparent, IntervalSource, Lens, Region, Selection, Shape, MAX_DATASETS, MAX_REGIONS};
 pub use transfer::{ColorPoint, OpacityPoint, TransferFunction, LUT_SIZE};

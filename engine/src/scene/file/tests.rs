@@ -165,7 +165,10 @@ fn transfer_errors_name_the_point() {
     let e = err(&format!("{base}preset = \"CT-Skin\"\n"));
     assert_has(
         &e,
-        &["head.toml:4: transfer.preset: expected one of \"CT-Bone\", \"CT-Soft-Tissue\", \"MR-Default\", found \"CT-Skin\""],
+        &[
+            "head.toml:4: transfer.preset: expected one of \"CT-AAA\", \"CT-AAA2\", \"CT-Bone\"",
+            "\"uCT-Skull\", found \"CT-Skin\"",
+        ],
     );
     let e = err(&format!("{base}color = [\n  [0, 0, 0, 0],\n  [10, 0, 1.5, 0],\n]\nopacity = [[0, 0]]\n"));
     assert_has(

@@ -256,7 +256,7 @@ fn region_errors() {
         (sphere, &["head.toml:8: region[0].transfer: expected a transfer function", "found none"]),
         (
             "lens = { shape = \"sphere\", radius = 5 }\ntransfer = { preset = \"CT-Skin\" }",
-            &["head.toml:10: region[0].transfer.preset: expected one of \"CT-Bone\""],
+            &["head.toml:10: region[0].transfer.preset: expected one of \"CT-AAA\"", "\"CT-Bone\""],
         ),
         (
             "lens = { shape = \"sphere\", radius = 5 }\n[region.transfer]\ncolor = [[0, 2, 0, 0]]\nopacity = [[0, 1]]",
