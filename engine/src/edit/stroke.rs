@@ -127,7 +127,7 @@ pub fn load_strokes(path: &Path) -> Result<Vec<Stroke>, StrokeError> {
 pub fn parse_strokes(text: &str, base_dir: &Path, name_for_errors: &str) -> Result<Vec<Stroke>, StrokeError> {
     let raw: RawFile = toml::from_str(text)
         .map_err(|e| StrokeError::Toml { file: name_for_errors.to_string(), source: Box::new(e) })?;
-    let cx = Checker { file: name_for_errors, text };
+    let cx = Checker { file: name_for_errors, text, base: base_dir };
     let strokes = raw.stroke.unwrap_or_default();
     if strokes.is_empty() {
         return Err(cx.error(None, "stroke", "at least one [[stroke]] table", "none").into());

@@ -64,7 +64,7 @@ pub fn load_animation(path: &Path) -> Result<AnimationSpec, SceneError> {
 pub fn parse_animation(text: &str, base_dir: &Path, name_for_errors: &str) -> Result<AnimationSpec, SceneError> {
     let raw: RawAnimation = toml::from_str(text)
         .map_err(|e| SceneError::Toml { file: name_for_errors.to_string(), source: Box::new(e) })?;
-    let cx = Checker { file: name_for_errors, text };
+    let cx = Checker { file: name_for_errors, text, base: base_dir };
     let scene = match raw.scene {
         Some(s) if !s.get_ref().trim().is_empty() => base_dir.join(s.get_ref()),
         Some(s) => return Err(cx.at(&s, "scene", "a scene file name", "\"\"").into()),

@@ -5,6 +5,7 @@
 
 use std::fmt::Display;
 use std::ops::Range;
+use std::path::Path;
 
 use glam::{DQuat, DVec3};
 use toml::Spanned;
@@ -28,10 +29,12 @@ fn line_suffix(line: &Option<usize>) -> String {
     line.map(|l| format!(":{l}")).unwrap_or_default()
 }
 
-/// The text being checked, for messages.
+/// The text being checked, for messages, and the folder its relative file
+/// names (a transfer table's `slicer_vp`, `color_map`) are read from.
 pub(crate) struct Checker<'a> {
     pub(crate) file: &'a str,
     pub(crate) text: &'a str,
+    pub(crate) base: &'a Path,
 }
 
 impl Checker<'_> {

@@ -106,20 +106,27 @@ pub fn load_scene_with(path: &Path, opts: &LoadOptions) -> Result<Scene, SceneEr
     let file = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(|source| SceneError::Read { file: file.clone(), source })?;
     let base = path.parent().unwrap_or(Path::new(""));
-    parse_scene_spec(&text, &file)?.resolve_with(base, opts)
+    parse_scene_spec_in(&text, base, &file)?.resolve_with(base, opts)
 }
 
 /// Checks and resolves scene text; `base_dir` anchors relative dataset
 /// paths, `name_for_errors` names the text in messages.
 pub fn parse_scene(text: &str, base_dir: &Path, name_for_errors: &str) -> Result<Scene, SceneError> {
-    parse_scene_spec(text, name_for_errors)?.resolve(base_dir)
+    parse_scene_spec_in(text, base_dir, name_for_errors)?.resolve(base_dir)
 }
 
-/// Checks scene text without loading its dataset.
+/// Checks scene text without loading its dataset; the transfer tables'
+/// files (`slicer_vp`, `color_map`) are read from the folder of
+/// `name_for_errors`, the scene file's path.
 pub fn parse_scene_spec(text: &str, name_for_errors: &str) -> Result<SceneSpec, SceneError> {
+    parse_scene_spec_in(text, Path::new(name_for_errors).parent().unwrap_or(Path::new("")), name_for_errors)
+}
+
+/// [`parse_scene_spec`] with the transfer tables' files read from `base_dir`.
+pub fn parse_scene_spec_in(text: &str, base_dir: &Path, name_for_errors: &str) -> Result<SceneSpec, SceneError> {
     let raw: RawScene = toml::from_str(text)
         .map_err(|e| SceneError::Toml { file: name_for_errors.to_string(), source: Box::new(e) })?;
-    let cx = Checker { file: name_for_errors, text };
+    let cx = Checker { file: name_for_errors, text, base: base_dir };
 
     let (width, height) = image::image(&cx, raw.image)?;
     let context = match raw.dataset {

@@ -126,7 +126,11 @@ pub struct RawPhantom {
 #[serde(deny_unknown_fields)]
 pub struct RawTransfer {
     pub preset: Field<String>,
+    pub slicer_vp: Field<String>,
     pub color: Field<Vec<Spanned<Vec<f64>>>>,
+    pub color_map: Field<String>,
+    pub color_map_name: Field<String>,
+    pub color_map_range: Field<Vec<f64>>,
     pub opacity: Field<Vec<Spanned<Vec<f64>>>>,
     pub shift: Field<f64>,
 }

@@ -184,7 +184,7 @@ fn transfer_errors_name_the_point() {
     assert_has(&err(&format!("{base}color = []\nopacity = [[0, 0]]\n")), &["transfer.color: expected at least one"]);
     assert_has(
         &err(&format!("{base}shift = 3\n")),
-        &["transfer: expected `preset` or `color` + `opacity`, found neither"],
+        &["transfer: expected `preset` or `color` + `opacity`", "found neither"],
     );
     let both = format!("{base}preset = \"MR-Default\"\ncolor = [[0, 0, 0, 0]]\nopacity = [[0, 0]]\n");
     assert_has(&err(&both), &["transfer: expected either `preset` or `color` + `opacity`, found both"]);
@@ -406,4 +406,74 @@ fn examples_in_the_documentation_parse() {
             panic!("{e}\n{b}");
         }
     }
+}
+
+#[test]
+fn transfer_from_a_slicer_vp_file_and_a_paraview_color_map() {
+    let dir = std::env::temp_dir().join(format!("loupe-scene-transfer-files-{}", std::process::id()));
+    std::fs::create_dir_all(dir.join("presets")).unwrap();
+    let vp = "1\n1\n0.42\n0.44\n0.46\n38.5\n8 -17 0 13 0 103 1 235 1\n4 -17 1 235 1\n8 -17 1 0 0 235 0 0 1\n";
+    std::fs::write(dir.join("presets/mine.vp"), vp).unwrap();
+    std::fs::write(dir.join("bad.vp"), vp.replace("8 -17 0 13", "7 -17 0 13")).unwrap();
+    let map =
+        r#"[{"Name": "Blue", "RGBPoints": [0, 0, 0, 1, 1, 0, 0.5, 1]}, {"Name": "Red", "RGBPoints": [0, 1, 0, 0]}]"#;
+    std::fs::write(dir.join("maps.json"), map).unwrap();
+    let spec = |transfer: &str| {
+        let text = format!("[dataset]\npath = \"a.nii\"\n[transfer]\n{transfer}\n[quality]\nshading = true\n");
+        parse_scene_spec_in(&text, &dir, "s.toml").map_err(|e| e.to_string())
+    };
+
+    let s = spec("slicer_vp = \"presets/mine.vp\"\nshift = 10").unwrap();
+    let want = crate::scene::load_slicer_vp(&dir.join("presets/mine.vp")).unwrap();
+    assert_eq!(s.tf.opacity.iter().map(|p| p.x).collect::<Vec<_>>(), [-7.0, 23.0, 113.0, 245.0]);
+    assert_eq!(s.tf.color[1].rgb, want.tf.color[1].rgb);
+    assert_eq!(s.quality.shading, Some(Shading { ambient: 0.44, diffuse: 0.42, specular: 0.46, shininess: 38.5 }));
+
+    let s = spec(
+        "preset = \"CT-Bone\"\ncolor_map = \"maps.json\"\ncolor_map_name = \"Blue\"\ncolor_map_range = [-1000, 1000]",
+    )
+    .unwrap();
+    assert_eq!(s.tf.opacity, preset_info("CT-Bone").unwrap().transfer_function().opacity);
+    assert_eq!(
+        s.tf.color,
+        [ColorPoint { x: -1000.0, rgb: [0.0, 0.0, 1.0] }, ColorPoint { x: 1000.0, rgb: [0.0, 0.5, 1.0] }]
+    );
+    let s = spec("color_map = \"maps.json\"\ncolor_map_name = \"Red\"\nopacity = [[0, 0], [100, 1]]").unwrap();
+    assert_eq!(s.tf.color, [ColorPoint { x: 0.0, rgb: [1.0, 0.0, 0.0] }]);
+    assert_eq!(s.tf.opacity[1], OpacityPoint { x: 100.0, a: 1.0 });
+
+    let missing = dir.join("none.vp").display().to_string();
+    for (transfer, want) in [
+        ("slicer_vp = \"none.vp\"", vec![missing.as_str(), "file: expected a readable Slicer volume property file"]),
+        ("slicer_vp = \"bad.vp\"", vec!["bad.vp:7: scalarOpacity: expected a count N"]),
+        (
+            "preset = \"CT-Bone\"\nslicer_vp = \"bad.vp\"",
+            vec!["s.toml:4: transfer: expected either `preset` or `slicer_vp`, found both"],
+        ),
+        (
+            "slicer_vp = \"presets/mine.vp\"\nopacity = [[0, 0]]",
+            vec!["transfer: expected either `slicer_vp` or `color` + `opacity`"],
+        ),
+        ("color_map = \"maps.json\"\nopacity = [[0, 0]]", vec!["maps.json: Name: expected one map, or color_map_name"]),
+        (
+            "color_map = \"maps.json\"\ncolor = [[0, 0, 0, 0]]\nopacity = [[0, 0]]",
+            vec!["transfer: expected either `color` or `color_map`, found both"],
+        ),
+        (
+            "preset = \"CT-Bone\"\ncolor_map_name = \"Red\"",
+            vec!["s.toml:5: transfer.color_map_name: expected a `color_map` file"],
+        ),
+        (
+            "color_map = \"maps.json\"\ncolor_map_name = \"Red\"\ncolor_map_range = [5, 1]\nopacity = [[0, 0]]",
+            vec!["transfer.color_map_range: expected [lo, hi], finite, lo < hi, found [5, 1]"],
+        ),
+        (
+            "color_map = \"maps.json\"\ncolor_map_name = \"Red\"",
+            vec!["transfer: expected `preset` or `color` + `opacity`", "found neither"],
+        ),
+    ] {
+        let e = spec(transfer).unwrap_err();
+        assert_has(&e, &want);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
 }
