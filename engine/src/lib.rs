@@ -19,6 +19,7 @@
 pub mod codes;
 pub mod edit;
 pub mod files;
+pub mod fuzz;
 pub mod gpu;
 pub mod input;
 pub mod kinect;

@@ -33,11 +33,15 @@ pub fn load_color_map(
         expected: "a readable ParaView colour-map JSON file under 16 MiB".into(),
         found,
     };
-    let len = std::fs::metadata(path).map_err(|e| unreadable(e.to_string()))?.len();
-    if len > MAX_BYTES {
-        return Err(unreadable(format!("{len} bytes")));
+    // Read through a limit, so a device or a growing file cannot hold us.
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)
+        .and_then(|f| std::io::Read::read_to_end(&mut std::io::Read::take(f, MAX_BYTES + 1), &mut bytes))
+        .map_err(|e| unreadable(e.to_string()))?;
+    if bytes.len() as u64 > MAX_BYTES {
+        return Err(unreadable("a longer file".into()));
     }
-    let text = std::fs::read_to_string(path).map_err(|e| unreadable(e.to_string()))?;
+    let text = String::from_utf8(bytes).map_err(|_| unreadable("text that is not UTF-8".into()))?;
     parse_color_map(&text, &file, name, range)
 }
 

@@ -1,0 +1,225 @@
+//! A seeded mutation fuzzer for every format Loupe reads, on stable Rust.
+//! One table, [`TARGETS`]: a format's name, a corpus of valid files made in
+//! code ([`corpus`]) and the loader; a new format is one more entry.
+//!
+//! A case takes one corpus sample, applies one to four mutations
+//! ([`mutate`]) to one of its files, writes the files to a scratch folder
+//! and loads. It passes when the loader returns (a value or an error)
+//! without panicking, within the time bound, having allocated no more than
+//! the memory bound (measured by the caller's [`HeapMeter`]: the fuzz test
+//! binary counts its allocations). Loads run under [`LoadOptions`] with a
+//! declared-size limit, so no mutated header can make a loader allocate
+//! past it. Case `i` of a run with seed `s` depends on `(s, i)` alone, so a
+//! failure is replayed from the two numbers it reports.
+//!
+//! Plain data: no GPU code here.
+
+pub mod corpus;
+pub mod mutate;
+
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use crate::volume::{self, LoadOptions};
+use mutate::{mutate, Rng};
+
+/// A set of files that load together; the first is the one the loader opens.
+#[derive(Clone, Debug)]
+pub struct Sample {
+    pub files: Vec<(String, Vec<u8>)>,
+}
+
+/// One fuzzed format.
+pub struct Target {
+    pub name: &'static str,
+    /// Valid samples; `scratch` is a folder writers may use.
+    pub corpus: fn(scratch: &Path) -> Vec<Sample>,
+    /// Loads the first file of a sample; `Err` is a refusal, which passes.
+    pub load: fn(path: &Path, opts: &LoadOptions) -> Result<(), String>,
+}
+
+fn load_volume(path: &Path, opts: &LoadOptions) -> Result<(), String> {
+    volume::load_with(path, opts).map(|_| ()).map_err(|e| e.to_string())
+}
+
+fn load_scene(path: &Path, _: &LoadOptions) -> Result<(), String> {
+    let text = String::from_utf8_lossy(&std::fs::read(path).map_err(|e| e.to_string())?).into_owned();
+    let base = path.parent().unwrap_or(Path::new(""));
+    crate::scene::parse_scene_spec_in(&text, base, "s.toml").map(|_| ()).map_err(|e| e.to_string())
+}
+
+fn load_strokes(path: &Path, _: &LoadOptions) -> Result<(), String> {
+    let text = String::from_utf8_lossy(&std::fs::read(path).map_err(|e| e.to_string())?).into_owned();
+    let base = path.parent().unwrap_or(Path::new(""));
+    crate::edit::parse_strokes(&text, base, "s.toml").map(|_| ()).map_err(|e| e.to_string())
+}
+
+/// Every format Loupe reads.
+pub const TARGETS: &[Target] = &[
+    Target { name: "raw+json", corpus: corpus::raw_json, load: load_volume },
+    Target { name: "nrrd", corpus: corpus::nrrd, load: load_volume },
+    Target { name: "nifti", corpus: corpus::nifti_samples, load: load_volume },
+    Target { name: "inv3", corpus: corpus::inv3, load: load_volume },
+    Target { name: "metaimage", corpus: corpus::metaimage, load: load_volume },
+    Target { name: "scene", corpus: corpus::scene, load: load_scene },
+    Target { name: "strokes", corpus: corpus::strokes, load: load_strokes },
+];
+
+/// Reads the heap use of the process: `start` begins case `case`'s
+/// measure, `peak` is the most bytes held since above what was held then.
+pub trait HeapMeter {
+    fn start(&self, case: u64);
+    fn peak(&self) -> u64;
+}
+
+/// What a case may take.
+#[derive(Clone, Copy, Debug)]
+pub struct Bounds {
+    pub time: Duration,
+    /// The declared voxel data a loader accepts ([`LoadOptions::max_voxel_bytes`]).
+    pub max_voxel_bytes: u64,
+}
+
+impl Default for Bounds {
+    fn default() -> Self {
+        Bounds { time: Duration::from_secs(2), max_voxel_bytes: 16 << 20 }
+    }
+}
+
+impl Bounds {
+    /// The heap a case may use: its decoded voxels a few times over (file
+    /// bytes, decoded samples, a type conversion) and the input itself a few
+    /// times over (headers and text kept as strings), plus a fixed margin.
+    pub fn heap_bytes(&self, input_bytes: u64) -> u64 {
+        4 * self.max_voxel_bytes + 16 * input_bytes + (4 << 20)
+    }
+}
+
+/// A case that panicked, ran too long or took too much memory.
+#[derive(Clone, Debug)]
+pub struct Failure {
+    pub target: &'static str,
+    pub seed: u64,
+    pub case: u64,
+    pub what: String,
+}
+
+#[derive(Clone, Debug)]
+pub struct Report {
+    pub target: &'static str,
+    pub cases: u64,
+    /// Cases whose mutated files still loaded.
+    pub loaded: u64,
+    pub elapsed: Duration,
+    pub slowest: Duration,
+    pub peak_heap: u64,
+    pub failures: Vec<Failure>,
+}
+
+/// Runs cases `0..cases` of `target` with `seed` in `scratch` (created,
+/// and emptied of the files it writes).
+pub fn run(
+    target: &Target,
+    seed: u64,
+    cases: u64,
+    scratch: &Path,
+    bounds: Bounds,
+    heap: Option<&dyn HeapMeter>,
+) -> std::io::Result<Report> {
+    std::fs::create_dir_all(scratch)?;
+    let samples = (target.corpus)(scratch);
+    let opts = LoadOptions { allow_outside_data: false, max_voxel_bytes: Some(bounds.max_voxel_bytes) };
+    let mut report = Report {
+        target: target.name,
+        cases,
+        loaded: 0,
+        elapsed: Duration::ZERO,
+        slowest: Duration::ZERO,
+        peak_heap: 0,
+        failures: Vec::new(),
+    };
+    let start = Instant::now();
+    for case in 0..cases {
+        let files = case_files(&samples, seed, case);
+        for (name, bytes) in &files {
+            std::fs::write(scratch.join(name), bytes)?;
+        }
+        let input: u64 = files.iter().map(|(_, b)| b.len() as u64).sum();
+        if let Some(h) = heap {
+            h.start(case);
+        }
+        let t = Instant::now();
+        let result = catch_unwind(AssertUnwindSafe(|| (target.load)(&scratch.join(&files[0].0), &opts)));
+        let took = t.elapsed();
+        let used = heap.map_or(0, |h| h.peak());
+        report.slowest = report.slowest.max(took);
+        report.peak_heap = report.peak_heap.max(used);
+        let fail = |what: String| Failure { target: target.name, seed, case, what };
+        match result {
+            Ok(Ok(())) => report.loaded += 1,
+            Ok(Err(_)) => {}
+            Err(p) => {
+                let msg =
+                    p.downcast_ref::<String>().cloned().or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()));
+                report.failures.push(fail(format!("panicked: {}", msg.unwrap_or_default())));
+            }
+        }
+        if took > bounds.time {
+            report.failures.push(fail(format!("took {took:?}, over the bound of {:?}", bounds.time)));
+        }
+        if used > bounds.heap_bytes(input) {
+            report
+                .failures
+                .push(fail(format!("allocated {used} bytes, over the bound of {}", bounds.heap_bytes(input))));
+        }
+        for (name, _) in &files {
+            let _ = std::fs::remove_file(scratch.join(name));
+        }
+    }
+    report.elapsed = start.elapsed();
+    Ok(report)
+}
+
+/// The files of case `case`: a sample, one of its files mutated 1 to 4 times.
+pub fn case_files(samples: &[Sample], seed: u64, case: u64) -> Vec<(String, Vec<u8>)> {
+    let mut rng = Rng::new(seed ^ case.wrapping_mul(0x2545_f491_4f6c_dd1d));
+    let mut files = rng.pick(samples).files.clone();
+    // Mostly the header (the first file), where the fields are.
+    let which = if rng.below(4) == 0 { rng.below(files.len()) } else { 0 };
+    for _ in 0..1 + rng.below(4) {
+        mutate(&mut rng, &mut files[which].1);
+    }
+    files
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_corpus_sample_loads_unmutated() {
+        let scratch = std::env::temp_dir().join(format!("loupe-fuzz-corpus-{}", std::process::id()));
+        std::fs::create_dir_all(&scratch).unwrap();
+        for t in TARGETS {
+            let samples = (t.corpus)(&scratch);
+            assert!(!samples.is_empty(), "{}", t.name);
+            for (i, s) in samples.iter().enumerate() {
+                let dir = scratch.join(format!("{}-{i}", t.name));
+                std::fs::create_dir_all(&dir).unwrap();
+                for (name, bytes) in &s.files {
+                    std::fs::write(dir.join(name), bytes).unwrap();
+                }
+                let r = (t.load)(&dir.join(&s.files[0].0), &LoadOptions::default());
+                assert!(r.is_ok(), "{} sample {i} ({}): {r:?}", t.name, s.files[0].0);
+            }
+        }
+        let _ = std::fs::remove_dir_all(&scratch);
+    }
+
+    #[test]
+    fn cases_replay_from_seed_and_index() {
+        let samples = vec![Sample { files: vec![("a".into(), b"NRRD0004\nsizes: 1 2 3\n".to_vec())] }];
+        assert_eq!(case_files(&samples, 5, 17)[0].1, case_files(&samples, 5, 17)[0].1);
+    }
+}
