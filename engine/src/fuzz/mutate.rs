@@ -12,7 +12,7 @@ impl Rng {
         Rng(seed)
     }
 
-    pub fn next(&mut self) -> u64 {
+    pub fn next_u64(&mut self) -> u64 {
         self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
         let mut z = self.0;
         z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
@@ -22,7 +22,7 @@ impl Rng {
 
     /// Uniform in `0..n` (`n > 0`).
     pub fn below(&mut self, n: usize) -> usize {
-        (self.next() % n as u64) as usize
+        (self.next_u64() % n as u64) as usize
     }
 
     pub fn pick<'a, T>(&mut self, items: &'a [T]) -> &'a T {
@@ -58,7 +58,7 @@ const BINARY_NUMBERS: [i64; 12] =
 /// One mutation of `data`, chosen by `rng`.
 pub fn mutate(rng: &mut Rng, data: &mut Vec<u8>) {
     if data.is_empty() {
-        data.push(rng.next() as u8);
+        data.push(rng.next_u64() as u8);
         return;
     }
     match rng.below(10) {
@@ -68,12 +68,12 @@ pub fn mutate(rng: &mut Rng, data: &mut Vec<u8>) {
         }
         1 => {
             let at = rng.below(data.len());
-            data[at] = rng.next() as u8;
+            data[at] = rng.next_u64() as u8;
         }
         2 => {
             let at = rng.below(data.len() + 1);
             let n = 1 + rng.below(16);
-            let bytes: Vec<u8> = (0..n).map(|_| rng.next() as u8).collect();
+            let bytes: Vec<u8> = (0..n).map(|_| rng.next_u64() as u8).collect();
             data.splice(at..at, bytes);
         }
         3 => {
