@@ -222,4 +222,42 @@ mod tests {
         let samples = vec![Sample { files: vec![("a".into(), b"NRRD0004\nsizes: 1 2 3\n".to_vec())] }];
         assert_eq!(case_files(&samples, 5, 17)[0].1, case_files(&samples, 5, 17)[0].1);
     }
+
+    #[test]
+    fn panics_slow_cases_and_heavy_cases_are_failures() {
+        fn corpus(_: &Path) -> Vec<Sample> {
+            vec![Sample { files: vec![("a".into(), b"abc".to_vec())] }]
+        }
+        fn panics(_: &Path, _: &LoadOptions) -> Result<(), String> {
+            panic!("boom")
+        }
+        fn slow(_: &Path, _: &LoadOptions) -> Result<(), String> {
+            std::thread::sleep(Duration::from_millis(2));
+            Err("refused".into())
+        }
+        fn fine(_: &Path, _: &LoadOptions) -> Result<(), String> {
+            Ok(())
+        }
+        struct Heavy;
+        impl HeapMeter for Heavy {
+            fn start(&self, _: u64) {}
+            fn peak(&self) -> u64 {
+                1 << 40
+            }
+        }
+        let scratch = std::env::temp_dir().join(format!("loupe-fuzz-self-{}", std::process::id()));
+        let b = Bounds::default();
+        let r = run(&Target { name: "p", corpus, load: panics }, 1, 3, &scratch, b, None).unwrap();
+        assert_eq!(r.failures.len(), 3);
+        assert!(r.failures.iter().all(|f| f.what == "panicked: boom"), "{:?}", r.failures);
+        let quick = Bounds { time: Duration::from_millis(1), ..b };
+        let r = run(&Target { name: "s", corpus, load: slow }, 1, 2, &scratch, quick, None).unwrap();
+        assert!(r.failures.len() == 2 && r.failures[1].what.starts_with("took"), "{:?}", r.failures);
+        let r = run(&Target { name: "h", corpus, load: fine }, 1, 2, &scratch, b, Some(&Heavy)).unwrap();
+        assert_eq!((r.loaded, r.failures.len()), (2, 2));
+        assert!(r.failures[0].what.starts_with("allocated 1099511627776 bytes, over the bound"), "{:?}", r.failures);
+        let r = run(&Target { name: "f", corpus, load: fine }, 1, 2, &scratch, b, None).unwrap();
+        assert!(r.failures.is_empty());
+        let _ = std::fs::remove_dir_all(&scratch);
+    }
 }
