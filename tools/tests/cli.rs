@@ -1,4 +1,5 @@
-//! End-to-end tests of `loupe bench`, `loupe compare` and `loupe sweep`:
+//! End-to-end tests of `loupe bench`, `loupe compare` and `loupe sweep`
+//! (and, without a GPU, of `loupe convert` and `--allow-outside-data`):
 //! the binary is run on tiny scenes (a 32³ phantom, 32×32 pixels, a few
 //! frames) with the validation layer on, and its files are checked against
 //! the schema documented in README.md (Benchmark results). Results and structure
@@ -935,4 +936,73 @@ fn ci_bench_plans_interleaved_blocks_and_gates_on_pooled_blocks() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("cannot pool"), "blocks of one side with other scenes");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+// ---------------------------------------------------------------- convert (no GPU)
+
+#[test]
+fn convert_keeps_voxels_and_geometry_through_every_written_format() {
+    let d = tmp("chain");
+    let (sn, cs) = 20f64.to_radians().sin_cos();
+    let m = glam::DMat4::from_cols(
+        glam::DVec4::new(cs * 0.6, sn * 0.6, 0.0, 0.0),
+        glam::DVec4::new(-sn * 0.9, cs * 0.9, 0.0, 0.0),
+        glam::DVec4::new(0.0, 0.0, 2.5, 0.0),
+        glam::DVec4::new(-100.25, 40.5, -12.0, 1.0),
+    );
+    let voxels = loupe_engine::volume::Voxels::I16((0..7 * 5 * 3).map(|i| (i * 41 - 1500) as i16).collect());
+    let v = loupe_engine::volume::Volume {
+        dims: [7, 5, 3],
+        voxels,
+        index_to_patient: m,
+        slope: 1.0,
+        intercept: 0.0,
+        source: String::new(),
+    };
+    let start = d.join("start.nrrd");
+    loupe_engine::volume::save(&v, &start, false).unwrap();
+    let chain = ["a.mha", "b.mhd", "c.nrrd", "d.json", "e.mha"];
+    let mut from = start;
+    for (i, name) in chain.iter().enumerate() {
+        let to = d.join(name);
+        let compress = i % 2 == 1 && !name.ends_with(".json");
+        let mut args = vec!["convert", s(&from), s(&to)];
+        if compress {
+            args.push("--compress");
+        }
+        let out = loupe(&args);
+        assert!(out.status.success(), "convert to {name} failed");
+        let back = loupe_engine::volume::load(&to).unwrap();
+        assert_eq!(back.voxels, v.voxels, "{name}");
+        let (a, b) = (v.index_to_patient.to_cols_array(), back.index_to_patient.to_cols_array());
+        assert!(a.iter().zip(&b).all(|(x, y)| (x - y).abs() < 1e-9), "{name}: {a:?} vs {b:?}");
+        from = to;
+    }
+    let out = loupe(&["convert", s(&from), s(&d.join("x.png"))]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("a name ending in .mha, .mhd, .nrrd or .json"));
+}
+
+#[test]
+fn data_files_outside_the_header_folder_need_the_flag() {
+    let d = tmp("outside");
+    std::fs::create_dir_all(d.join("inner")).unwrap();
+    std::fs::write(d.join("x.raw"), [5u8; 8]).unwrap();
+    let mhd = d.join("inner/up.mhd");
+    std::fs::write(
+        &mhd,
+        "ObjectType = Image\nNDims = 3\nDimSize = 2 2 2\nElementType = MET_UCHAR\nElementDataFile = ../x.raw\n",
+    )
+    .unwrap();
+    let out = loupe(&["info", s(&mhd)]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("up.mhd") && err.contains("`ElementDataFile`") && err.contains("--allow-outside-data"));
+    let out = loupe(&["info", s(&mhd), "--allow-outside-data"]);
+    assert!(out.status.success());
+    assert!(String::from_utf8_lossy(&out.stdout).contains("2 x 2 x 2"));
+    let copy = d.join("copy.mha");
+    assert!(!loupe(&["convert", s(&mhd), s(&copy)]).status.success());
+    assert!(loupe(&["convert", s(&mhd), s(&copy), "--allow-outside-data"]).status.success());
+    assert_eq!(loupe_engine::volume::load(&copy).unwrap().voxels, loupe_engine::volume::Voxels::U8(vec![5; 8]));
 }

@@ -13,6 +13,7 @@ use std::path::Path;
 use serde_json::Value;
 
 use super::file::FieldError;
+use super::slicer_vp::read_text_file;
 use super::transfer::ColorPoint;
 
 /// Colour-map files are kilobytes; ParaView's whole preset list is ~1 MiB.
@@ -25,24 +26,8 @@ pub fn load_color_map(
     name: Option<&str>,
     range: Option<(f64, f64)>,
 ) -> Result<Vec<ColorPoint>, FieldError> {
-    let file = path.display().to_string();
-    let unreadable = |found: String| FieldError {
-        file: file.clone(),
-        line: None,
-        key: "file".into(),
-        expected: "a readable ParaView colour-map JSON file under 16 MiB".into(),
-        found,
-    };
-    // Read through a limit, so a device or a growing file cannot hold us.
-    let mut bytes = Vec::new();
-    std::fs::File::open(path)
-        .and_then(|f| std::io::Read::read_to_end(&mut std::io::Read::take(f, MAX_BYTES + 1), &mut bytes))
-        .map_err(|e| unreadable(e.to_string()))?;
-    if bytes.len() as u64 > MAX_BYTES {
-        return Err(unreadable("a longer file".into()));
-    }
-    let text = String::from_utf8(bytes).map_err(|_| unreadable("text that is not UTF-8".into()))?;
-    parse_color_map(&text, &file, name, range)
+    let text = read_text_file(path, MAX_BYTES, "a readable ParaView colour-map JSON file under 16 MiB")?;
+    parse_color_map(&text, &path.display().to_string(), name, range)
 }
 
 /// [`load_color_map`] on JSON text; `name_for_errors` names it in messages.

@@ -46,24 +46,29 @@ const FIELDS: [&str; 9] = [
 const MAX_BYTES: u64 = 1 << 20;
 
 pub fn load_slicer_vp(path: &Path) -> Result<VolumeProperty, FieldError> {
-    let file = path.display().to_string();
+    let text = read_text_file(path, MAX_BYTES, "a readable Slicer volume property file (.vp) under 1 MiB")?;
+    parse_slicer_vp(&text, &path.display().to_string())
+}
+
+/// Reads a small text file that a scene names (a `.vp`, a colour map)
+/// through a limit, so a device or a growing file cannot hold the reader;
+/// what goes wrong is a [`FieldError`] on the file's `file` field.
+pub(super) fn read_text_file(path: &Path, max: u64, expected: &str) -> Result<String, FieldError> {
     let unreadable = |found: String| FieldError {
-        file: file.clone(),
+        file: path.display().to_string(),
         line: None,
         key: "file".into(),
-        expected: "a readable Slicer volume property file (.vp) under 1 MiB".into(),
+        expected: expected.into(),
         found,
     };
-    // Read through a limit, so a device or a growing file cannot hold us.
     let mut bytes = Vec::new();
     std::fs::File::open(path)
-        .and_then(|f| std::io::Read::read_to_end(&mut std::io::Read::take(f, MAX_BYTES + 1), &mut bytes))
+        .and_then(|f| std::io::Read::read_to_end(&mut std::io::Read::take(f, max + 1), &mut bytes))
         .map_err(|e| unreadable(e.to_string()))?;
-    if bytes.len() as u64 > MAX_BYTES {
+    if bytes.len() as u64 > max {
         return Err(unreadable("a longer file".into()));
     }
-    let text = String::from_utf8(bytes).map_err(|_| unreadable("text that is not UTF-8".into()))?;
-    parse_slicer_vp(&text, &file)
+    String::from_utf8(bytes).map_err(|_| unreadable("text that is not UTF-8".into()))
 }
 
 /// Parses `.vp` text; `name_for_errors` names it in messages.
