@@ -358,3 +358,33 @@ fn declared_sizes_over_the_callers_limit_are_refused_before_reading() {
     // Without the limit, 64 compressed bytes cannot inflate to 4 GB: refused unread.
     expect_err(&p, load(&p), &["field `CompressedData`", "can inflate to the 4000000000 bytes"]);
 }
+
+/// The header SimpleITK 2.5.8 (ITK 5.4) writes for a 5×4×3 int16 image with
+/// spacing (0.7, 0.8, 1.9), origin (-120.5, 33.25, 1000) and a 30° rotation
+/// about z; ITK maps index (1, 0, 0) to (-119.89378221735089, 33.6, 1000)
+/// and (0, 1, 0) to (-120.9, 33.942820323027554, 1000).
+const ITK_HEADER: &str = "ObjectType = Image\nNDims = 3\nBinaryData = True\nBinaryDataByteOrderMSB = False\n\
+CompressedData = False\nTransformMatrix = 0.86602540378443871 0.49999999999999994 0 -0.49999999999999994 \
+0.86602540378443871 0 0 0 1\nOffset = -120.5 33.25 1000\nCenterOfRotation = 0 0 0\nAnatomicalOrientation = RAI\n\
+ElementSpacing = 0.69999999999999996 0.80000000000000004 1.8999999999999999\nDimSize = 5 4 3\n\
+ElementType = MET_SHORT\nElementDataFile = itk.raw\n";
+
+#[test]
+fn itks_own_header_maps_indices_where_itk_does() {
+    let t = TempDir::new("metaimage_itk");
+    let vals: Vec<i16> = (0..60).map(|i| i * 7 - 100).collect();
+    t.write("itk.raw", &vals.iter().flat_map(|v| v.to_le_bytes()).collect::<Vec<u8>>());
+    let p = t.write("itk.mhd", ITK_HEADER.as_bytes());
+    let v = load(&p).unwrap();
+    assert_eq!(v.voxels, Voxels::I16(vals));
+    let near = |a: DVec3, b: DVec3| (a - b).length() < 1e-9;
+    let at = |i: f64, j: f64, k: f64| v.index_to_patient.transform_point3(DVec3::new(i, j, k));
+    assert!(near(at(1.0, 0.0, 0.0), DVec3::new(-119.89378221735089, 33.6, 1000.0)), "{}", at(1.0, 0.0, 0.0));
+    assert!(near(at(0.0, 1.0, 0.0), DVec3::new(-120.9, 33.942820323027554, 1000.0)), "{}", at(0.0, 1.0, 0.0));
+    // Written back, the header keeps ITK's geometry and orientation code.
+    let back = t.path("back.mhd");
+    save_metaimage(&v, &back, false).unwrap();
+    let text = std::fs::read_to_string(&back).unwrap();
+    assert!(text.contains("AnatomicalOrientation = RAI\n") && text.contains("Offset = -120.5 33.25 1000\n"), "{text}");
+    assert_same(&v, &load(&back).unwrap());
+}

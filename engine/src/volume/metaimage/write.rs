@@ -86,9 +86,10 @@ pub fn save_metaimage(v: &Volume, path: &Path, compress: bool) -> Result<(), Vol
     if compress {
         h += &format!("CompressedDataSize = {}\n", data.len());
     }
-    let axes: Vec<String> = dirs.iter().map(|a| format!("{} {} {}", a.x, a.y, a.z)).collect();
-    h += &format!("TransformMatrix = {}\n", axes.join(" "));
-    h += &format!("Offset = {} {} {}\n", o.x, o.y, o.z);
+    // Adding 0 turns -0 into 0, so a flipped axis writes "0", not "-0".
+    let v3 = |a: DVec3| format!("{} {} {}", a.x + 0.0, a.y + 0.0, a.z + 0.0);
+    h += &format!("TransformMatrix = {}\n", dirs.map(v3).join(" "));
+    h += &format!("Offset = {}\n", v3(o));
     h += "CenterOfRotation = 0 0 0\n";
     h += &format!("AnatomicalOrientation = {}\n", orientation_code(dirs));
     h += &format!("ElementSpacing = {} {} {}\n", sp[0], sp[1], sp[2]);
