@@ -17,7 +17,7 @@
 use std::path::{Path, PathBuf};
 
 /// The modules that must stay free of GPU code.
-const GPU_FREE: [&str; 5] = ["kinect", "volume", "mesh", "edit", "reference"];
+const GPU_FREE: [&str; 6] = ["kinect", "volume", "mesh", "edit", "reference", "fuzz"];
 
 /// Crates only GPU code may name.
 const GPU_CRATES: [&str; 3] = ["ash", "gpu_allocator", "ash_window"];

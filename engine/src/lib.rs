@@ -3,10 +3,10 @@
 //!
 //! Design rules:
 //! - `gpu` is the only module that calls Vulkan; `render` builds the passes on
-//!   it. `volume`, `mesh`, `scene`, `reference`, `edit`, `kinect`, `input`, `screen` and
-//!   `kiosk` are plain data and maths, testable without a GPU, and import nothing
-//!   from `gpu` or `render`; `kinect` runs on its own thread and hands poses
-//!   over through a lock-free ring.
+//!   it. `volume`, `mesh`, `scene`, `reference`, `edit`, `kinect`, `input`, `screen`,
+//!   `kiosk` and `fuzz` (the loaders' fuzzer) are plain data and maths, testable
+//!   without a GPU, and import nothing from `gpu` or `render`; `kinect` runs
+//!   on its own thread and hands poses over through a lock-free ring.
 //! - A number the shaders must agree on (a mode, a shape kind, a limit) is
 //!   written once, in `codes`, which `build.rs` turns into the shaders'
 //!   `codes.glsl`.
