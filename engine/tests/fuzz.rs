@@ -9,7 +9,9 @@
 //!
 //! Past a hard cap (1 GiB held at once) the allocator refuses, so a case
 //! that would exhaust the machine aborts the run, after writing which case
-//! it was, instead.
+//! it was, instead; and a watchdog ends the run, naming the case, when one
+//! case runs past `HANG` (the per-case time bound fails a case that
+//! returns late; this catches one that never returns).
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::io::Write;
@@ -26,6 +28,9 @@ static BASE: AtomicUsize = AtomicUsize::new(0);
 /// The case now running, for the message when the cap is hit.
 static CASE: AtomicU64 = AtomicU64::new(u64::MAX);
 const HARD_CAP: usize = 1 << 30;
+/// When the running case started (ms since the run began), for the watchdog.
+static STARTED_MS: AtomicU64 = AtomicU64::new(u64::MAX);
+const HANG: Duration = Duration::from_secs(30);
 
 fn over_cap() {
     // No allocation here: the message is assembled on the stack.
@@ -90,6 +95,7 @@ struct Meter;
 impl HeapMeter for Meter {
     fn start(&self, case: u64) {
         CASE.store(case, Ordering::Relaxed);
+        STARTED_MS.store(epoch().elapsed().as_millis() as u64, Ordering::Relaxed);
         let now = HELD.load(Ordering::Relaxed);
         BASE.store(now, Ordering::Relaxed);
         PEAK.store(now, Ordering::Relaxed);
@@ -98,6 +104,25 @@ impl HeapMeter for Meter {
     fn peak(&self) -> u64 {
         PEAK.load(Ordering::Relaxed).saturating_sub(BASE.load(Ordering::Relaxed)) as u64
     }
+}
+
+fn epoch() -> std::time::Instant {
+    static EPOCH: std::sync::OnceLock<std::time::Instant> = std::sync::OnceLock::new();
+    *EPOCH.get_or_init(std::time::Instant::now)
+}
+
+/// Ends the process, naming the case, when a case runs past [`HANG`].
+fn watchdog(target: &'static std::sync::Mutex<&'static str>) {
+    std::thread::spawn(move || loop {
+        std::thread::sleep(Duration::from_millis(200));
+        let started = STARTED_MS.load(Ordering::Relaxed);
+        let now = epoch().elapsed().as_millis() as u64;
+        if started != u64::MAX && now.saturating_sub(started) > HANG.as_millis() as u64 {
+            let name = *target.lock().unwrap_or_else(|e| e.into_inner());
+            eprintln!("fuzz: {name} case {} has run past {HANG:?}: a hang", CASE.load(Ordering::Relaxed));
+            std::process::exit(1);
+        }
+    });
 }
 
 fn env_u64(name: &str, default: u64) -> u64 {
@@ -109,13 +134,15 @@ fn env_u64(name: &str, default: u64) -> u64 {
 
 #[test]
 fn no_format_panics_hangs_or_overallocates_on_mutated_files() {
-    let cases = env_u64("LOUPE_FUZZ_CASES", 400);
+    let cases = env_u64("LOUPE_FUZZ_CASES", 2000);
     let seed = env_u64("LOUPE_FUZZ_SEED", 0x10_0e);
     let only = std::env::var("LOUPE_FUZZ_TARGET").ok();
     let scratch = std::env::temp_dir().join(format!("loupe-fuzz-{}", std::process::id()));
     let bounds = Bounds { time: Duration::from_secs(2), ..Bounds::default() };
     // A panicking case is caught and reported; keep its message off stderr.
     std::panic::set_hook(Box::new(|_| {}));
+    static TARGET: std::sync::Mutex<&'static str> = std::sync::Mutex::new("");
+    watchdog(&TARGET);
     let mut failures = Vec::new();
     let mut ran = 0;
     for target in fuzz::TARGETS {
@@ -123,6 +150,7 @@ fn no_format_panics_hangs_or_overallocates_on_mutated_files() {
             continue;
         }
         ran += 1;
+        *TARGET.lock().unwrap_or_else(|e| e.into_inner()) = target.name;
         let dir = scratch.join(target.name.replace('+', "_"));
         let r = fuzz::run(target, seed, cases, &dir, bounds, Some(&Meter)).expect("scratch folder writable");
         println!(
@@ -137,6 +165,7 @@ fn no_format_panics_hangs_or_overallocates_on_mutated_files() {
         );
         failures.extend(r.failures);
     }
+    STARTED_MS.store(u64::MAX, Ordering::Relaxed);
     let _ = std::panic::take_hook();
     let _ = std::fs::remove_dir_all(&scratch);
     assert!(ran > 0, "LOUPE_FUZZ_TARGET={only:?} names no format");
