@@ -1,12 +1,16 @@
 //! `loupe`: the command line of the Loupe engine (demo, render, animate,
-//! info, convert, mesh, kinect, bench, compare, sweep, kiosk).
+//! info, convert, mesh, kinect, bench, compare, sweep, history, kiosk).
 //! Errors end here as anyhow reports; the engine's own errors name the file
 //! and field.
 
 mod bench;
+mod dicom_cmd;
 mod edit_cmd;
+mod history;
 mod kinect_cmd;
 mod kiosk;
+#[cfg(test)]
+mod workflow_tests;
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -126,9 +130,16 @@ enum Command {
     },
     /// Render the transition between keyframes (saved states + cameras) to numbered PNG frames.
     Animate(edit_cmd::AnimateArgs),
-    /// Print a volume's header, value range and histogram summary.
+    /// Print a volume's header, value range and histogram summary; for a
+    /// DICOM folder, DICOMDIR or file, its series first.
     Info {
         file: PathBuf,
+        /// Which DICOM series: its number in the listing or its Series Instance UID.
+        #[arg(long, value_parser = dicom_cmd::parse_series)]
+        series: Option<volume::SeriesPick>,
+        /// Also print the patient's name, ID and birth date (hidden by default).
+        #[arg(long)]
+        show_identity: bool,
         #[command(flatten)]
         data: DataArgs,
     },
@@ -168,6 +179,11 @@ enum Command {
     Compare(bench::CompareArgs),
     /// Sweep quality knobs: frame time against error versus the f64 reference, with a Pareto plot.
     Sweep(bench::SweepArgs),
+    /// Regression history across commits and machines: file results, write a static site, check for steps.
+    History {
+        #[command(subcommand)]
+        command: history::HistoryCommand,
+    },
     /// The operating-room display: full screen, gestures or mouse, adaptive quality, locked down.
     Kiosk(kiosk::KioskArgs),
 }
@@ -351,6 +367,7 @@ fn report(scene: &Scene, frame: &Frame, output: &Path) {
 
 fn run() -> Result<()> {
     let cli = Cli::parse();
+    dicom_cmd::install_progress();
     match cli.command {
         Command::Demo { output, overrides } => {
             let mut scene = default_demo_scene();
@@ -366,9 +383,8 @@ fn run() -> Result<()> {
             report(&s, &frame, &output);
         }
         Command::Animate(args) => edit_cmd::animate(&args)?,
-        Command::Info { file, data } => {
-            let v = volume::load_with(&file, &data.options())?;
-            println!("{}", volume::summary(&v));
+        Command::Info { file, series, show_identity, data } => {
+            dicom_cmd::info(&file, series, show_identity, &data.options())?
         }
         Command::Convert { input, output, compress, data } => {
             let v = volume::load_with(&input, &data.options())?;
@@ -437,6 +453,7 @@ fn run() -> Result<()> {
         Command::Bench(args) => bench::bench(&args)?,
         Command::Compare(args) => std::process::exit(bench::compare::run(&args)),
         Command::Sweep(args) => bench::sweep::sweep(&args)?,
+        Command::History { command } => std::process::exit(history::run(&command)),
         Command::Kiosk(args) => kiosk::run(&args)?,
     }
     Ok(())

@@ -79,7 +79,7 @@ pub enum VolumeError {
 
     #[error(
         "{path}: unknown volume format; expected a name ending in .json, .nrrd, .nhdr, .nii, .nii.gz, .inv3, .mha \
-         or .mhd"
+         or .mhd, or a DICOM folder, DICOMDIR or file"
     )]
     UnknownFormat { path: String },
 }

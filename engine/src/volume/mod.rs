@@ -10,6 +10,7 @@
 //! - InVesalius `.inv3`: no orientation recorded; its rows are stored
 //!   flipped from DICOM's, so j maps to -y (anterior), i to +x, k to +z.
 //! - MetaImage `.mha`/`.mhd`: ITK's LPS, kept as it is.
+//! - DICOM (a folder, a DICOMDIR or one file of a series): LPS already.
 //!
 //! Loaders never panic on bad input and allocate voxel memory only after the
 //! file is known to hold what its header declares; dimensions are limited to
@@ -19,6 +20,7 @@
 //! replace files atomically.
 
 mod common;
+pub mod dicom;
 mod error;
 mod info;
 mod inv3;
@@ -34,6 +36,7 @@ mod tests;
 
 use std::path::Path;
 
+pub use dicom::{load_dicom, load_dicom_with, DicomOptions, SeriesPick};
 pub use error::VolumeError;
 pub use info::summary;
 pub use inv3::{load_inv3, load_inv3_with};
@@ -50,7 +53,9 @@ pub use raw_json::{load_raw_json, load_raw_json_with, save_raw_json};
 
 /// Loads a volume, choosing the reader by the file name's ending: `.json`
 /// (raw + JSON header), `.nrrd`/`.nhdr`, `.nii`/`.nii.gz`, `.inv3`,
-/// `.mha`/`.mhd`. Data files named in headers must lie in the header's folder.
+/// `.mha`/`.mhd`; a folder, a DICOMDIR, a `.dcm` or any file with the DICOM
+/// preamble is DICOM. Data files named in headers must lie in the header's
+/// folder.
 pub fn load(path: &Path) -> Result<Volume, VolumeError> {
     load_with(path, &LoadOptions::default())
 }
@@ -68,6 +73,8 @@ pub fn load_with(path: &Path, opts: &LoadOptions) -> Result<Volume, VolumeError>
         load_inv3_with(path, opts)
     } else if name.ends_with(".mha") || name.ends_with(".mhd") {
         load_metaimage_with(path, opts)
+    } else if dicom::is_dicom(path) {
+        load_dicom(path)
     } else {
         Err(VolumeError::UnknownFormat { path: error::path_str(path) })
     }
