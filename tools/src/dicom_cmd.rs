@@ -22,12 +22,12 @@ pub fn parse_series(s: &str) -> Result<SeriesPick, String> {
 
 /// Prints what `loupe info` shows for `file`: a DICOM path's series and
 /// summary, any other volume's summary.
-pub fn info(file: &Path, series: Option<SeriesPick>, show_identity: bool) -> Result<()> {
+pub fn info(file: &Path, series: Option<SeriesPick>, show_identity: bool, load: &volume::LoadOptions) -> Result<()> {
     if dicom::is_dicom(file) {
         let opts = DicomOptions { series, ..DicomOptions::default() };
         print!("{}", dicom::describe(file, &opts, show_identity)?);
     } else {
-        let v = volume::load(file)?;
+        let v = volume::load_with(file, load)?;
         println!("{}", volume::summary(&v));
     }
     Ok(())
