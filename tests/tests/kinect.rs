@@ -12,10 +12,11 @@ use std::time::{Duration, Instant};
 use glam::DVec3;
 use loupe_engine::input::{Command, GestureConfig, GestureMapper, GestureView, RightHand};
 use loupe_engine::kinect::fakenect::{self, FakenectReader};
+use loupe_engine::kinect::recording;
 use loupe_engine::kinect::{
-    measure, pose_ring, DepthFrame, DepthSource, FakenectSource, Gesture, Ingest, IngestConfig, OpenNi, OpenNiSource,
-    Pace, PixelFormat, Pose, RecordingReader, RecordingSource, RecordingWriter, Subject, SubjectConfig, SubjectSource,
-    Tracker, TrackerConfig, TrackingState, Unpluggable, DUMMY_URI,
+    measure, pose_ring, DepthFrame, DepthSource, FakenectSource, Gesture, Ingest, IngestConfig, Intrinsics, OpenNi,
+    OpenNiSource, Pace, PixelFormat, Pose, RecordingReader, RecordingSource, RecordingWriter, Subject, SubjectConfig,
+    SubjectSource, Tracker, TrackerConfig, TrackingState, Unpluggable, DUMMY_URI,
 };
 use loupe_engine::scene::Camera;
 
@@ -125,7 +126,8 @@ fn record_and_replay_round_trip_bit_exact() {
     let dir = scratch("roundtrip");
     let path = dir.join("take.ldr");
     let frames: Vec<DepthFrame> = subject(Gesture::RightSweep).take(8).map(|(f, _)| f).collect();
-    let mut w = RecordingWriter::create(&path, 320, 240, PixelFormat::Depth1Mm).unwrap();
+    let k = Intrinsics::kinect_v1(320, 240);
+    let mut w = RecordingWriter::create(&path, 320, 240, PixelFormat::Depth1Mm, &k).unwrap();
     for f in &frames {
         w.write(f).unwrap();
     }
@@ -153,7 +155,7 @@ fn record_and_replay_round_trip_bit_exact() {
     // Truncated inside frame 5: frames 0-4 come first, then the error names frame 5.
     let bytes = std::fs::read(&path).unwrap();
     let cut = dir.join("cut.ldr");
-    let mut offset = 28;
+    let mut offset = recording::FIRST_FRAME_OFFSET as usize;
     for _ in 0..5 {
         let len = u32::from_le_bytes(bytes[offset + 16..offset + 20].try_into().unwrap()) as usize;
         offset += 20 + len + 4;
@@ -167,7 +169,7 @@ fn record_and_replay_round_trip_bit_exact() {
 
     // One flipped bit in frame 2's payload: the checksum catches it there.
     let mut bad = bytes.clone();
-    let mut offset = 28;
+    let mut offset = recording::FIRST_FRAME_OFFSET as usize;
     for _ in 0..2 {
         let len = u32::from_le_bytes(bad[offset + 16..offset + 20].try_into().unwrap()) as usize;
         offset += 20 + len + 4;
@@ -196,7 +198,8 @@ fn dummy_frames_record_and_replay_exactly() {
     let mut src = OpenNiSource::open(ni, Some(DUMMY_URI), None).unwrap();
     let frames: Vec<DepthFrame> = (0..3).map(|_| src.next_frame().unwrap().unwrap()).collect();
     drop(src);
-    let mut w = RecordingWriter::create(&path, frames[0].width, frames[0].height, frames[0].format).unwrap();
+    let k = Intrinsics::kinect_v1(frames[0].width, frames[0].height);
+    let mut w = RecordingWriter::create(&path, frames[0].width, frames[0].height, frames[0].format, &k).unwrap();
     frames.iter().for_each(|f| w.write(f).unwrap());
     w.finish().unwrap();
     let back: Vec<DepthFrame> = RecordingReader::open(&path).unwrap().map(|r| r.unwrap()).collect();

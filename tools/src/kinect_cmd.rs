@@ -10,9 +10,9 @@ use anyhow::{bail, Context as _, Result};
 use glam::DVec3;
 use loupe_engine::input::{GestureConfig, GestureMapper, GestureView};
 use loupe_engine::kinect::{
-    measure, usb, AccuracyReport, DepthSource, FakenectSource, Gesture, Ingest, IngestConfig, OpenNi, OpenNiSource,
-    Pace, Pose, RecordingSource, RecordingWriter, Subject, SubjectConfig, SubjectSource, Tracker, TrackerConfig,
-    TrackingState, DUMMY_URI,
+    csv_row, measure, usb, AccuracyReport, DepthSource, FakenectSource, Gesture, Ingest, IngestConfig, Intrinsics,
+    OpenNi, OpenNiSource, Pace, Pose, RecordingSource, RecordingWriter, Subject, SubjectConfig, SubjectSource, Tracker,
+    TrackerConfig, TrackingState, CSV_HEADER, DUMMY_URI,
 };
 use loupe_engine::scene::Camera;
 
@@ -22,8 +22,9 @@ pub enum KinectCommand {
     Probe,
     /// Record `frames` depth frames from `uri` (default device when `None`; `Dummy` works anywhere).
     Record { output: PathBuf, uri: Option<String>, frames: u32, size: Option<(u32, u32)> },
-    /// Replay a `.ldr` recording or a fakenect folder, printing joints and commands.
-    Replay { input: PathBuf, fast: bool },
+    /// Replay a `.ldr` recording or a fakenect folder, printing joints and
+    /// commands, and one CSV row per depth frame to `csv`.
+    Replay { input: PathBuf, fast: bool, csv: Option<PathBuf> },
     /// Track a synthetic gesture (or `all`) at `width` x 3/4 width and print the accuracy.
     Track { gesture: String, width: u32, json: Option<PathBuf> },
 }
@@ -32,7 +33,7 @@ pub fn run(cmd: KinectCommand) -> Result<()> {
     match cmd {
         KinectCommand::Probe => probe(),
         KinectCommand::Record { output, uri, frames, size } => record(&output, uri.as_deref(), frames, size),
-        KinectCommand::Replay { input, fast } => replay(&input, fast),
+        KinectCommand::Replay { input, fast, csv } => replay(&input, fast, csv.as_deref()),
         KinectCommand::Track { gesture, width, json } => track(&gesture, width, json.as_deref()),
     }
 }
@@ -80,7 +81,11 @@ fn record(output: &Path, uri: Option<&str>, frames: u32, size: Option<(u32, u32)
         let f = src.next_frame()?.context("the device ended its stream")?;
         let w = match &mut writer {
             Some(w) => w,
-            None => writer.insert(RecordingWriter::create(output, f.width, f.height, f.format)?),
+            None => {
+                let camera = src.camera(f.width, f.height);
+                println!("{}", camera.describe());
+                writer.insert(RecordingWriter::create(output, f.width, f.height, f.format, &camera.intrinsics)?)
+            }
         };
         w.write(&f)?;
         if n == 0 {
@@ -102,7 +107,7 @@ fn default_view() -> GestureView {
     }
 }
 
-fn replay(input: &Path, fast: bool) -> Result<()> {
+fn replay(input: &Path, fast: bool, csv: Option<&Path>) -> Result<()> {
     let pace = if fast { Pace::Fast } else { Pace::Recorded };
     let mut src: Box<dyn DepthSource> = if input.join("INDEX.txt").is_file() {
         Box::new(FakenectSource::open(input, pace)?)
@@ -113,17 +118,34 @@ fn replay(input: &Path, fast: bool) -> Result<()> {
     let mut mapper = GestureMapper::new(GestureConfig::default());
     let view = default_view();
     let mut seq = 0;
+    let mut camera: Option<(u32, u32, Intrinsics)> = None;
+    let mut rows = vec![CSV_HEADER.to_string()];
     let fmt = |p: DVec3| format!("({:.0}, {:.0}, {:.0})", p.x, p.y, p.z);
+    println!(
+        "joints in camera mm: x to the image's right, y up, z away from the camera; left/right are the person's own"
+    );
     while let Some(f) = src.next_frame()? {
-        let body = tracker.track(&f);
+        let k = match camera {
+            Some((w, h, k)) if (w, h) == (f.width, f.height) => k,
+            _ => {
+                let model = src.camera(f.width, f.height);
+                println!("{}", model.describe());
+                camera = Some((f.width, f.height, model.intrinsics));
+                model.intrinsics
+            }
+        };
+        let body = tracker.track_with(&f, &k);
         let state = if body.is_some() { TrackingState::Tracking } else { TrackingState::Lost };
         let pose = Pose { seq, timestamp_us: f.timestamp_us, arrived: Instant::now(), state, body };
+        rows.push(csv_row(seq, f.index, f.timestamp_us, state, body.as_ref()));
         seq += 1;
         let commands = mapper.update(&pose, &view);
         let joints = match body {
             Some(b) => format!(
-                "torso {} width {:.0} left {} right {}",
+                "torso {} shoulders L {} R {} width {:.0} left {} right {}",
                 fmt(b.torso),
+                fmt(b.left_shoulder),
+                fmt(b.right_shoulder),
                 b.shoulder_width_mm,
                 b.left.map_or("lost".into(), |h| fmt(h.position)),
                 b.right.map_or("lost".into(), |h| fmt(h.position))
@@ -133,6 +155,12 @@ fn replay(input: &Path, fast: bool) -> Result<()> {
         println!("frame {} t {:.3} s: {joints} | {commands:?}", f.index, f.timestamp_us as f64 * 1e-6);
     }
     println!("{seq} frames");
+    if let Some(path) = csv {
+        rows.push(String::new());
+        loupe_engine::files::write_atomic(path, rows.join("\n").as_bytes())
+            .with_context(|| format!("writing {}", path.display()))?;
+        println!("wrote {} ({seq} rows)", path.display());
+    }
     Ok(())
 }
 

@@ -161,6 +161,9 @@ enum KinectArgs {
         input: PathBuf,
         #[arg(long)]
         fast: bool,
+        /// Also write one CSV row per depth frame (index, timestamps, state, joints in mm; empty when lost).
+        #[arg(long)]
+        csv: Option<PathBuf>,
     },
     /// Track a synthetic gesture (right-sweep, left-raise, two-hand-rotate, leave-box, all) and print accuracy.
     Track {
@@ -379,7 +382,7 @@ fn run() -> Result<()> {
             KinectArgs::Record { output, uri, frames, size } => {
                 kinect_cmd::KinectCommand::Record { output, uri, frames, size }
             }
-            KinectArgs::Replay { input, fast } => kinect_cmd::KinectCommand::Replay { input, fast },
+            KinectArgs::Replay { input, fast, csv } => kinect_cmd::KinectCommand::Replay { input, fast, csv },
             KinectArgs::Track { synthetic, width, json } => {
                 kinect_cmd::KinectCommand::Track { gesture: synthetic, width, json }
             }

@@ -6,15 +6,19 @@
 //! values in the recording machine's byte order (little-endian on x86, as
 //! fakenect's `fwrite` leaves them, not PGM's big-endian), holding the
 //! Kinect's 11-bit disparity (2047 = no reading), converted here to mm.
+//!
+//! Newer dumps carry the camera's registration in `device.json`; its zero
+//! plane gives both the millimetres (libfreenect's `freenect_raw_to_mm`) and
+//! the focal length. Only a dump without it falls back to the published
+//! Kinect v1 values, and says so once (`camera()`'s origin).
 
 use std::path::{Path, PathBuf};
 
 use thiserror::Error;
 
-use super::frame::{DepthFrame, PixelFormat};
-
-/// The raw value the Kinect v1 reports where it has no depth.
-pub const KINECT_NO_DEPTH: u16 = 2047;
+pub use super::calibration::KINECT_NO_DEPTH;
+use super::calibration::{CalibrationError, ZeroPlane};
+use super::frame::{CameraModel, CameraOrigin, DepthFrame, PixelFormat};
 
 #[derive(Debug, Error)]
 pub enum FakenectError {
@@ -24,30 +28,24 @@ pub enum FakenectError {
     IndexLine { path: PathBuf, line: usize, found: String },
     #[error("{path} (depth frame {frame}): {field} is {found}, expected {expected}")]
     Pgm { path: PathBuf, frame: u64, field: &'static str, found: String, expected: String },
+    #[error(transparent)]
+    Calibration(#[from] CalibrationError),
 }
 
-/// Kinect v1 raw disparity to millimetres (the tangent fit libfreenect's
-/// examples use, Magnenat 2010); 0 where the sensor saw nothing.
+/// Raw disparity to mm with the published Kinect v1 zero plane (for dumps
+/// without `device.json`); 0 where the sensor saw nothing.
 pub fn raw_to_mm(raw: u16) -> u16 {
-    if raw >= KINECT_NO_DEPTH {
-        return 0;
-    }
-    let m = 0.1236 * (raw as f64 / 2842.5 + 1.1863).tan();
-    if !(0.0..=10.0).contains(&m) || m < 0.3 {
-        0
-    } else {
-        (m * 1000.0).round() as u16
-    }
+    ZeroPlane::KINECT_V1_DEFAULT.raw_to_mm(raw)
 }
 
 /// The inverse of `raw_to_mm`, for writing dumps of synthetic subjects.
 pub fn mm_to_raw(mm: u16) -> u16 {
-    if mm == 0 {
-        return KINECT_NO_DEPTH;
-    }
-    let raw = ((mm as f64 / 1000.0 / 0.1236).atan() - 1.1863) * 2842.5;
-    raw.round().clamp(0.0, (KINECT_NO_DEPTH - 1) as f64) as u16
+    ZeroPlane::KINECT_V1_DEFAULT.mm_to_raw(mm)
 }
+
+/// The largest wall-clock second accepted in a file name (year 5138):
+/// anything beyond is a corrupt name, not a time.
+const MAX_WALL_S: f64 = 1e11;
 
 struct Entry {
     file: String,
@@ -61,6 +59,13 @@ pub struct FakenectReader {
     entries: Vec<Entry>,
     next: usize,
     first_wall_s: Option<f64>,
+    /// From `device.json`, or the default when the dump has none.
+    zero_plane: ZeroPlane,
+    /// Where `zero_plane` came from.
+    origin: CameraOrigin,
+    /// The last timestamp handed out, so that time never runs backwards.
+    last_ts: u64,
+    warnings: Vec<String>,
 }
 
 impl FakenectReader {
@@ -77,7 +82,12 @@ impl FakenectReader {
             let bad = || FakenectError::IndexLine { path: index.clone(), line: n + 1, found: line.to_string() };
             let mut parts = line.splitn(3, '-');
             let kind = parts.next().ok_or_else(bad)?;
-            let wall: f64 = parts.next().and_then(|s| s.parse().ok()).ok_or_else(bad)?;
+            // A time, not "nan", "inf" or a number past any clock.
+            let wall: f64 = parts
+                .next()
+                .and_then(|s| s.parse().ok())
+                .filter(|w: &f64| w.is_finite() && (0.0..MAX_WALL_S).contains(w))
+                .ok_or_else(bad)?;
             let rest = parts.next().ok_or_else(bad)?;
             let ts: u32 = rest.split('.').next().and_then(|s| s.parse().ok()).ok_or_else(bad)?;
             if kind == "d" {
@@ -86,7 +96,43 @@ impl FakenectReader {
                 return Err(bad());
             }
         }
-        Ok(FakenectReader { dir: dir.to_path_buf(), entries, next: 0, first_wall_s: None })
+        let json = dir.join("device.json");
+        let (zero_plane, origin) = if json.is_file() {
+            (ZeroPlane::from_device_json(&json)?, CameraOrigin::Source(json.display().to_string()))
+        } else {
+            (
+                ZeroPlane::KINECT_V1_DEFAULT,
+                CameraOrigin::KinectV1Default(format!(
+                    "fakenect dump {} has no device.json (an older recording)",
+                    dir.display()
+                )),
+            )
+        };
+        Ok(FakenectReader {
+            dir: dir.to_path_buf(),
+            entries,
+            next: 0,
+            first_wall_s: None,
+            zero_plane,
+            origin,
+            last_ts: 0,
+            warnings: Vec::new(),
+        })
+    }
+
+    /// The zero plane depth is converted with.
+    pub fn zero_plane(&self) -> ZeroPlane {
+        self.zero_plane
+    }
+
+    /// The camera of a `width` x `height` frame of this dump.
+    pub fn camera(&self, width: u32, height: u32) -> CameraModel {
+        CameraModel { intrinsics: self.zero_plane.intrinsics(width, height), origin: self.origin.clone() }
+    }
+
+    /// What was clamped so far (timestamps running backwards).
+    pub fn warnings(&self) -> &[String] {
+        &self.warnings
     }
 
     /// Number of depth frames listed in the index.
@@ -139,10 +185,19 @@ impl FakenectReader {
                     "an 11-bit Kinect disparity (0..2047) in little-endian order".into(),
                 ));
             }
-            depth.push(raw_to_mm(raw));
+            depth.push(self.zero_plane.raw_to_mm(raw));
         }
         let first = *self.first_wall_s.get_or_insert(e.wall_s);
-        let ts = ((e.wall_s - first).max(0.0) * 1e6).round() as u64;
+        let mut ts = ((e.wall_s - first).max(0.0) * 1e6).round() as u64;
+        if ts < self.last_ts {
+            self.warnings.push(format!(
+                "{}: depth frame {frame_no} ({}) is earlier than the frame before it; clamped to its time",
+                self.dir.display(),
+                e.file
+            ));
+            ts = self.last_ts;
+        }
+        self.last_ts = ts;
         self.next += 1;
         Ok(Some(DepthFrame {
             width: w,
@@ -179,8 +234,20 @@ fn parse_pgm_header(bytes: &[u8]) -> Option<(u32, u32, u32, &[u8])> {
 }
 
 /// Writes frames as a fakenect dump (11-bit raw, little-endian), as
-/// fakenect's `record` would; for tests and for exporting synthetic subjects.
+/// fakenect's `record` would, converting mm with the default zero plane
+/// and writing no `device.json` (an older dump); for tests and exports.
 pub fn write_dump(dir: &Path, frames: &[DepthFrame], start_wall_s: f64) -> Result<(), FakenectError> {
+    write_dump_with(dir, frames, start_wall_s, None)
+}
+
+/// `write_dump` for a camera with its own zero plane, stored in `device.json`.
+pub fn write_dump_with(
+    dir: &Path,
+    frames: &[DepthFrame],
+    start_wall_s: f64,
+    zero_plane: Option<&ZeroPlane>,
+) -> Result<(), FakenectError> {
+    let plane = zero_plane.copied().unwrap_or(ZeroPlane::KINECT_V1_DEFAULT);
     let io = |path: &Path| {
         let path = path.to_path_buf();
         move |source| FakenectError::Io { path, source }
@@ -192,7 +259,7 @@ pub fn write_dump(dir: &Path, frames: &[DepthFrame], start_wall_s: f64) -> Resul
         let name = format!("d-{wall:.6}-{}.pgm", f.index);
         let mut bytes = format!("P5 {} {} 65535\n", f.width, f.height).into_bytes();
         for &d in &f.depth {
-            bytes.extend_from_slice(&mm_to_raw(d).to_le_bytes());
+            bytes.extend_from_slice(&plane.mm_to_raw(d).to_le_bytes());
         }
         let path = dir.join(&name);
         std::fs::write(&path, bytes).map_err(io(&path))?;
@@ -201,6 +268,10 @@ pub fn write_dump(dir: &Path, frames: &[DepthFrame], start_wall_s: f64) -> Resul
         // fakenect interleaves accelerometer snapshots; they must be skipped.
         index.push_str(&format!("a-{wall:.6}-{}.dump\n", f.index));
         std::fs::write(dir.join(format!("a-{wall:.6}-{}.dump", f.index)), [0u8; 20]).map_err(io(dir))?;
+    }
+    if let Some(z) = zero_plane {
+        let path = dir.join("device.json");
+        std::fs::write(&path, z.to_device_json()).map_err(io(&path))?;
     }
     let path = dir.join("INDEX.txt");
     std::fs::write(&path, index).map_err(io(&path))
@@ -212,8 +283,8 @@ mod tests {
 
     #[test]
     fn raw_disparity_maps_to_known_distances() {
-        // Values of the tangent fit; 2047 is the Kinect's "no reading".
-        assert_eq!(raw_to_mm(0), 305);
+        // libfreenect's formula with the default zero plane; 2047 is the Kinect's "no reading".
+        assert_eq!(raw_to_mm(0), 317);
         assert_eq!(raw_to_mm(2047), 0);
         let d800 = raw_to_mm(800);
         let d1000 = raw_to_mm(1000);

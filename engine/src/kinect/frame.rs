@@ -104,6 +104,69 @@ impl Intrinsics {
     pub fn pixel_mm(&self, z_mm: f64) -> f64 {
         z_mm / self.fx
     }
+
+    /// A camera with these horizontal and vertical fields of view (radians,
+    /// as OpenNI2 reports them) at `width` x `height`, centred.
+    pub fn from_fov(width: u32, height: u32, hfov: f64, vfov: f64) -> Self {
+        Intrinsics {
+            fx: width as f64 * 0.5 / (hfov * 0.5).tan(),
+            fy: height as f64 * 0.5 / (vfov * 0.5).tan(),
+            cx: width as f64 * 0.5,
+            cy: height as f64 * 0.5,
+        }
+    }
+
+    /// The same camera at another resolution of the same sensor (scaled about the image corner).
+    pub fn scaled(&self, from: (u32, u32), to: (u32, u32)) -> Self {
+        let (sx, sy) = (to.0 as f64 / from.0.max(1) as f64, to.1 as f64 / from.1.max(1) as f64);
+        Intrinsics { fx: self.fx * sx, fy: self.fy * sy, cx: self.cx * sx, cy: self.cy * sy }
+    }
+
+    /// Whether every field is a usable number (positive focal lengths).
+    pub fn is_valid(&self) -> bool {
+        [self.fx, self.fy, self.cx, self.cy].iter().all(|v| v.is_finite()) && self.fx > 1.0 && self.fy > 1.0
+    }
+}
+
+/// Where a camera model came from.
+#[derive(Clone, Debug, PartialEq)]
+pub enum CameraOrigin {
+    /// The source's own calibration: a dump's device.json, OpenNI2's fields
+    /// of view, a recording's header, a synthetic camera.
+    Source(String),
+    /// The source says nothing: the published Kinect v1 values, and why.
+    KinectV1Default(String),
+}
+
+/// The camera model of a source's frames, and where it came from.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CameraModel {
+    pub intrinsics: Intrinsics,
+    pub origin: CameraOrigin,
+}
+
+impl CameraModel {
+    /// The published Kinect v1 model, with the reason it is used.
+    pub fn kinect_v1_default(width: u32, height: u32, why: impl Into<String>) -> Self {
+        CameraModel {
+            intrinsics: Intrinsics::kinect_v1(width, height),
+            origin: CameraOrigin::KinectV1Default(why.into()),
+        }
+    }
+
+    /// One line for reports: the focal lengths and their origin; the
+    /// fallback reads as a warning.
+    pub fn describe(&self) -> String {
+        let k = &self.intrinsics;
+        match &self.origin {
+            CameraOrigin::Source(from) => {
+                format!("camera fx {:.1} fy {:.1} cx {:.1} cy {:.1} px from {from}", k.fx, k.fy, k.cx, k.cy)
+            }
+            CameraOrigin::KinectV1Default(why) => {
+                format!("warning: {why}; using the published Kinect v1 defaults (fx {:.1} fy {:.1} px)", k.fx, k.fy)
+            }
+        }
+    }
 }
 
 /// Why a source delivered no frame.
@@ -132,6 +195,11 @@ pub trait DepthSource: Send {
     fn reopen(&mut self) -> Result<(), SourceError>;
     /// A short name for messages ("openni2 Dummy", "recording a.ldr").
     fn name(&self) -> String;
+    /// The camera model of its `width` x `height` frames, from what the
+    /// source itself says; the Kinect v1 defaults, marked as such, where it says nothing.
+    fn camera(&self, width: u32, height: u32) -> CameraModel {
+        CameraModel::kinect_v1_default(width, height, format!("{} carries no camera calibration", self.name()))
+    }
 }
 
 #[cfg(test)]

@@ -9,7 +9,7 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use super::frame::{DepthSource, Intrinsics, SourceError};
+use super::frame::{CameraOrigin, DepthSource, Intrinsics, SourceError};
 use super::pose::{Pose, TrackingState};
 use super::ring::{pose_ring, PoseReader, PoseWriter};
 use super::tracker::{Tracker, TrackerConfig};
@@ -23,7 +23,9 @@ pub struct IngestConfig {
     /// Wait between reopen attempts of a disconnected source.
     pub reconnect_every: Duration,
     pub tracker: TrackerConfig,
-    /// The depth camera's model; the Kinect v1 at the frame's size when `None`.
+    /// Overrides the depth camera's model; when `None`, the source's own
+    /// (`DepthSource::camera`), which falls back to the Kinect v1 defaults
+    /// with one warning.
     pub intrinsics: Option<Intrinsics>,
 }
 
@@ -50,6 +52,7 @@ pub struct IngestStats {
     pub latency_ns_sum: AtomicU64,
     pub latency_ns_max: AtomicU64,
     last_error: Mutex<Option<String>>,
+    camera: Mutex<Option<String>>,
 }
 
 impl IngestStats {
@@ -57,6 +60,11 @@ impl IngestStats {
     pub fn mean_latency(&self) -> Duration {
         let n = self.frames.load(Ordering::Relaxed).max(1);
         Duration::from_nanos(self.latency_ns_sum.load(Ordering::Relaxed) / n)
+    }
+
+    /// The camera model in use and where it came from (`CameraModel::describe`).
+    pub fn camera(&self) -> Option<String> {
+        self.camera.lock().map(|e| e.clone()).unwrap_or(None)
     }
 
     /// The last source error, if any.
@@ -122,6 +130,8 @@ fn run(
     stats: &IngestStats,
 ) {
     let mut tracker = Tracker::new(config.tracker);
+    // The camera per frame size, asked of the source once per size.
+    let mut camera: Option<(u32, u32, Intrinsics)> = None;
     let mut seq = 0u64;
     let mut publish = |state: TrackingState, timestamp_us: u64, arrived: Instant, body| {
         out.push(Pose { seq, timestamp_us, arrived, state, body });
@@ -136,10 +146,22 @@ fn run(
         match source.next_frame() {
             Ok(Some(frame)) => {
                 let arrived = Instant::now();
-                let body = match config.intrinsics {
-                    Some(k) => tracker.track_with(&frame, &k),
-                    None => tracker.track(&frame),
+                let k = match (config.intrinsics, camera) {
+                    (Some(k), _) => k,
+                    (None, Some((w, h, k))) if (w, h) == (frame.width, frame.height) => k,
+                    (None, _) => {
+                        let model = source.camera(frame.width, frame.height);
+                        if matches!(model.origin, CameraOrigin::KinectV1Default(_)) {
+                            eprintln!("{}", model.describe());
+                        }
+                        if let Ok(mut c) = stats.camera.lock() {
+                            *c = Some(model.describe());
+                        }
+                        camera = Some((frame.width, frame.height, model.intrinsics));
+                        model.intrinsics
+                    }
                 };
+                let body = tracker.track_with(&frame, &k);
                 let state = if body.is_some() { TrackingState::Tracking } else { TrackingState::Lost };
                 publish(state, frame.timestamp_us, arrived, body);
                 let ns = arrived.elapsed().as_nanos().min(u64::MAX as u128) as u64;

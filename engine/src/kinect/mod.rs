@@ -8,6 +8,7 @@
 //! made from these poses).
 
 pub mod accuracy;
+pub mod calibration;
 pub mod fakenect;
 pub mod frame;
 mod grid;
@@ -23,13 +24,14 @@ pub mod tracker;
 pub mod usb;
 
 pub use accuracy::{measure, AccuracyReport, ErrorStats};
+pub use calibration::{CalibrationError, ZeroPlane};
 pub use fakenect::{FakenectError, FakenectReader};
-pub use frame::{DepthFrame, DepthSource, Intrinsics, PixelFormat, SourceError};
+pub use frame::{CameraModel, CameraOrigin, DepthFrame, DepthSource, Intrinsics, PixelFormat, SourceError};
 pub use ingest::{Ingest, IngestConfig, IngestStats};
 pub use openni::{
     DeviceInfo, OpenNi, OpenNiError, OpenNiSource, VideoMode, DUMMY_URI, OPENNI2_DEBIAN_PACKAGE, OPENNI2_LIBRARY,
 };
-pub use pose::{Body, Hand, Pose, TrackingState};
+pub use pose::{csv_row, Body, Hand, Pose, TrackingState, CSV_HEADER};
 pub use recording::{RecordingError, RecordingReader, RecordingWriter};
 pub use replay::{Cable, FakenectSource, FileSource, FrameFile, Pace, Paced, RecordingSource, Unpluggable};
 pub use ring::{pose_ring, PoseReader, PoseWriter};

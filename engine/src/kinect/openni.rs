@@ -13,7 +13,7 @@ use std::sync::Arc;
 
 use thiserror::Error;
 
-use super::frame::{DepthFrame, DepthSource, PixelFormat, SourceError};
+use super::frame::{CameraModel, CameraOrigin, DepthFrame, DepthSource, Intrinsics, PixelFormat, SourceError};
 use super::openni_ffi::{self as ffi, Api, LoadFailure};
 use super::usb;
 
@@ -473,6 +473,22 @@ impl DepthStream {
     pub fn uri(&self) -> &str {
         &self.device.info.uri
     }
+
+    /// The depth stream's horizontal and vertical fields of view (radians),
+    /// as the driver reports them; `None` where it reports none or nonsense.
+    pub fn fov(&self) -> Option<(f64, f64)> {
+        let api = &self.device.rt.api;
+        let get = |id: c_int| {
+            let mut v: f32 = 0.0;
+            let mut size = std::mem::size_of::<f32>() as c_int;
+            // SAFETY: a valid stream handle; both FOV properties are one float.
+            let status =
+                unsafe { (api.stream_get_property)(self.handle, id, &mut v as *mut f32 as *mut c_void, &mut size) };
+            let ok = status == ffi::ONI_STATUS_OK && size == std::mem::size_of::<f32>() as c_int;
+            (ok && v.is_finite() && v > 0.05 && v < 3.0).then_some(v as f64)
+        };
+        Some((get(ffi::ONI_STREAM_PROPERTY_HORIZONTAL_FOV)?, get(ffi::ONI_STREAM_PROPERTY_VERTICAL_FOV)?))
+    }
 }
 
 /// OpenNI2 as a `DepthSource`: opens `uri` (or the default device), reads
@@ -524,5 +540,22 @@ impl DepthSource for OpenNiSource {
 
     fn name(&self) -> String {
         format!("openni2 {}", self.uri.as_deref().unwrap_or("(default device)"))
+    }
+
+    fn camera(&self, width: u32, height: u32) -> CameraModel {
+        match self.stream.as_ref().and_then(DepthStream::fov) {
+            Some((h, v)) => CameraModel {
+                intrinsics: Intrinsics::from_fov(width, height, h, v),
+                origin: CameraOrigin::Source(format!(
+                    "{}'s depth stream fields of view ({:.1} x {:.1} degrees)",
+                    self.name(),
+                    h.to_degrees(),
+                    v.to_degrees()
+                )),
+            },
+            None => {
+                CameraModel::kinect_v1_default(width, height, format!("{} reports no depth field of view", self.name()))
+            }
+        }
     }
 }

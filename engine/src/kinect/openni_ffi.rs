@@ -20,6 +20,8 @@ pub const ONI_STATUS_TIME_OUT: c_int = 102;
 pub const ONI_SENSOR_DEPTH: c_int = 3;
 pub const ONI_PIXEL_FORMAT_DEPTH_1_MM: c_int = 100;
 pub const ONI_PIXEL_FORMAT_DEPTH_100_UM: c_int = 101;
+pub const ONI_STREAM_PROPERTY_HORIZONTAL_FOV: c_int = 1;
+pub const ONI_STREAM_PROPERTY_VERTICAL_FOV: c_int = 2;
 pub const ONI_STREAM_PROPERTY_VIDEO_MODE: c_int = 3;
 /// `ONI_CREATE_API_VERSION(2, 2)`.
 pub const ONI_API_VERSION: c_int = 2 * 1000 + 2;
@@ -125,6 +127,7 @@ pub struct Api {
     pub stream_start: unsafe extern "C" fn(StreamHandle) -> OniStatus,
     pub stream_stop: unsafe extern "C" fn(StreamHandle),
     pub stream_set_property: unsafe extern "C" fn(StreamHandle, c_int, *const c_void, c_int) -> OniStatus,
+    pub stream_get_property: unsafe extern "C" fn(StreamHandle, c_int, *mut c_void, *mut c_int) -> OniStatus,
     pub stream_read_frame: unsafe extern "C" fn(StreamHandle, *mut *mut OniFrame) -> OniStatus,
     pub wait_for_any_stream: unsafe extern "C" fn(*mut StreamHandle, c_int, *mut c_int, c_int) -> OniStatus,
     pub frame_release: unsafe extern "C" fn(*mut OniFrame),
@@ -169,6 +172,7 @@ impl Api {
             stream_start: sym!("oniStreamStart"),
             stream_stop: sym!("oniStreamStop"),
             stream_set_property: sym!("oniStreamSetProperty"),
+            stream_get_property: sym!("oniStreamGetProperty"),
             stream_read_frame: sym!("oniStreamReadFrame"),
             wait_for_any_stream: sym!("oniWaitForAnyStream"),
             frame_release: sym!("oniFrameRelease"),

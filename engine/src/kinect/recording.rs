@@ -4,9 +4,13 @@
 //! the frames before it have been delivered.
 //!
 //! Layout (little-endian):
-//! - header, 28 bytes: magic `LOUPEDR\0`, version u16 (1), codec u16 (1),
+//! - header, 28 bytes: magic `LOUPEDR\0`, version u16 (2), codec u16 (1),
 //!   width u32, height u32, pixel format u16 (OpenNI2 code), reserved u16,
 //!   CRC-32 u32 of the 24 bytes before it.
+//! - camera (version 2 on), 40 bytes: tag `CAM\0`, the intrinsics the
+//!   frames were made with as f64 fx, fy, cx, cy (pixels), CRC-32 u32 of
+//!   the 32 bytes. Version 1 files have none and read with the Kinect v1
+//!   defaults, marked as such.
 //! - frame: tag `FRM\0`, index u32, timestamp µs u64, payload length u32,
 //!   payload, CRC-32 u32 of index..payload.
 //! - end: tag `END\0`, frame count u32, CRC-32 u32 of the count.
@@ -24,14 +28,20 @@ use flate2::write::DeflateEncoder;
 use flate2::{Compression, Crc};
 use thiserror::Error;
 
-use super::frame::{DepthFrame, PixelFormat};
+use super::frame::{CameraModel, CameraOrigin, DepthFrame, Intrinsics, PixelFormat};
 
 pub const MAGIC: [u8; 8] = *b"LOUPEDR\0";
-pub const VERSION: u16 = 1;
+pub const VERSION: u16 = 2;
+/// The first version, without the camera block; still read.
+pub const VERSION_WITHOUT_CAMERA: u16 = 1;
 pub const CODEC_DELTA_DEFLATE: u16 = 1;
 const FRAME_TAG: [u8; 4] = *b"FRM\0";
 const END_TAG: [u8; 4] = *b"END\0";
+const CAMERA_TAG: [u8; 4] = *b"CAM\0";
 const HEADER_LEN: u64 = 28;
+const CAMERA_LEN: u64 = 40;
+/// Where the first frame starts in a file this version writes.
+pub const FIRST_FRAME_OFFSET: u64 = HEADER_LEN + CAMERA_LEN;
 /// Larger than any depth camera's frame; guards allocations on corrupt input.
 pub const MAX_SIDE: u32 = 4096;
 
@@ -121,7 +131,14 @@ pub struct RecordingWriter {
 }
 
 impl RecordingWriter {
-    pub fn create(path: &Path, width: u32, height: u32, format: PixelFormat) -> Result<Self, RecordingError> {
+    /// A recording of `width` x `height` frames made with the camera `k`.
+    pub fn create(
+        path: &Path,
+        width: u32,
+        height: u32,
+        format: PixelFormat,
+        k: &Intrinsics,
+    ) -> Result<Self, RecordingError> {
         let io = |source| RecordingError::Io { path: path.to_path_buf(), source };
         if width == 0 || height == 0 || width > MAX_SIDE || height > MAX_SIDE {
             return Err(RecordingError::Header {
@@ -129,6 +146,14 @@ impl RecordingWriter {
                 field: "width x height",
                 found: format!("{width}x{height}"),
                 expected: format!("1..{MAX_SIDE} each"),
+            });
+        }
+        if !k.is_valid() {
+            return Err(RecordingError::Header {
+                path: path.to_path_buf(),
+                field: "camera intrinsics",
+                found: format!("{k:?}"),
+                expected: "finite values, focal lengths above 1 px".into(),
             });
         }
         let mut out = BufWriter::new(File::create(path).map_err(io)?);
@@ -142,6 +167,13 @@ impl RecordingWriter {
         h.extend_from_slice(&0u16.to_le_bytes());
         let c = crc(&[&h]);
         h.extend_from_slice(&c.to_le_bytes());
+        h.extend_from_slice(&CAMERA_TAG);
+        let mut cam = Vec::with_capacity(32);
+        for v in [k.fx, k.fy, k.cx, k.cy] {
+            cam.extend_from_slice(&v.to_le_bytes());
+        }
+        h.extend_from_slice(&cam);
+        h.extend_from_slice(&crc(&[&cam]).to_le_bytes());
         out.write_all(&h).map_err(io)?;
         Ok(RecordingWriter { path: path.to_path_buf(), out, width, height, frames: 0 })
     }
@@ -198,6 +230,8 @@ pub struct RecordingReader {
     pub width: u32,
     pub height: u32,
     pub format: PixelFormat,
+    /// The stored camera; `None` in a version 1 file.
+    pub intrinsics: Option<Intrinsics>,
     offset: u64,
     frame: u64,
     done: bool,
@@ -252,8 +286,9 @@ impl RecordingReader {
         if stored != actual {
             return Err(header("crc32", format!("{stored:08x}"), format!("{actual:08x} (the header's checksum)")));
         }
-        if u16_at(8) != VERSION {
-            return Err(header("version", u16_at(8).to_string(), format!("{VERSION}")));
+        let version = u16_at(8);
+        if version != VERSION && version != VERSION_WITHOUT_CAMERA {
+            return Err(header("version", version.to_string(), format!("{VERSION_WITHOUT_CAMERA} or {VERSION}")));
         }
         if u16_at(10) != CODEC_DELTA_DEFLATE {
             return Err(header("codec", u16_at(10).to_string(), format!("{CODEC_DELTA_DEFLATE} (delta + deflate)")));
@@ -264,7 +299,46 @@ impl RecordingReader {
         }
         let format = PixelFormat::from_code(u16_at(20))
             .ok_or_else(|| header("pixel format", u16_at(20).to_string(), "100, 101 or 1011".into()))?;
-        Ok(RecordingReader { path: p, input, width, height, format, offset: HEADER_LEN, frame: 0, done: false })
+        let mut offset = HEADER_LEN;
+        let mut intrinsics = None;
+        if version >= VERSION {
+            let mut cam = [0u8; CAMERA_LEN as usize];
+            if !read_full(&mut input, &mut cam).map_err(io)? {
+                return Err(RecordingError::Truncated { path: p, frame: 0, offset, field: "camera block" });
+            }
+            if cam[..4] != CAMERA_TAG {
+                return Err(header("camera tag", format!("{:?}", &cam[..4]), format!("{CAMERA_TAG:?}")));
+            }
+            let stored = u32::from_le_bytes([cam[36], cam[37], cam[38], cam[39]]);
+            let actual = crc(&[&cam[4..36]]);
+            if stored != actual {
+                return Err(header("camera crc32", format!("{stored:08x}"), format!("{actual:08x}")));
+            }
+            let f = |i: usize| f64::from_le_bytes(cam[4 + 8 * i..12 + 8 * i].try_into().unwrap_or_default());
+            let k = Intrinsics { fx: f(0), fy: f(1), cx: f(2), cy: f(3) };
+            if !k.is_valid() {
+                return Err(header("camera intrinsics", format!("{k:?}"), "finite, focal lengths above 1 px".into()));
+            }
+            intrinsics = Some(k);
+            offset += CAMERA_LEN;
+        }
+        Ok(RecordingReader { path: p, input, width, height, format, intrinsics, offset, frame: 0, done: false })
+    }
+
+    /// The camera the frames were made with; a version 1 file says nothing,
+    /// and gets the Kinect v1 defaults, marked as such.
+    pub fn camera(&self) -> CameraModel {
+        match self.intrinsics {
+            Some(k) => CameraModel {
+                intrinsics: k,
+                origin: CameraOrigin::Source(format!("the header of {}", self.path.display())),
+            },
+            None => CameraModel::kinect_v1_default(
+                self.width,
+                self.height,
+                format!("recording {} is version 1 and stores no camera", self.path.display()),
+            ),
+        }
     }
 
     fn truncated(&self, field: &'static str) -> RecordingError {
@@ -412,7 +486,8 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("loupe-rec-unit-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("t.ldr");
-        let mut w = RecordingWriter::create(&path, 16, 8, PixelFormat::Depth1Mm).unwrap();
+        let k = Intrinsics::kinect_v1(16, 8);
+        let mut w = RecordingWriter::create(&path, 16, 8, PixelFormat::Depth1Mm, &k).unwrap();
         for i in 0..3 {
             w.write(&frame(i, 16, 8)).unwrap();
         }
@@ -425,8 +500,43 @@ mod tests {
         }
         let err = got[3].as_ref().unwrap_err().to_string();
         assert!(err.contains("frame 3") && err.contains("end marker is missing"), "{err}");
-        let mut w = RecordingWriter::create(&path, 16, 8, PixelFormat::Depth1Mm).unwrap();
+        let mut w = RecordingWriter::create(&path, 16, 8, PixelFormat::Depth1Mm, &k).unwrap();
         assert!(w.write(&frame(0, 8, 8)).unwrap_err().to_string().contains("8x8"));
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn the_camera_is_stored_and_version_1_files_still_read() {
+        let dir = std::env::temp_dir().join(format!("loupe-rec-cam-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("cam.ldr");
+        let k = Intrinsics { fx: 301.25, fy: 299.5, cx: 161.0, cy: 118.75 };
+        let mut w = RecordingWriter::create(&path, 16, 8, PixelFormat::Depth1Mm, &k).unwrap();
+        w.write(&frame(0, 16, 8)).unwrap();
+        w.finish().unwrap();
+        let r = RecordingReader::open(&path).unwrap();
+        assert_eq!(r.intrinsics, Some(k));
+        assert!(matches!(r.camera().origin, CameraOrigin::Source(_)));
+        // The same file as version 1 wrote it: no camera block.
+        let bytes = std::fs::read(&path).unwrap();
+        let mut v1 = bytes[..24].to_vec();
+        v1[8..10].copy_from_slice(&VERSION_WITHOUT_CAMERA.to_le_bytes());
+        let c = crc(&[&v1]);
+        v1.extend_from_slice(&c.to_le_bytes());
+        v1.extend_from_slice(&bytes[FIRST_FRAME_OFFSET as usize..]);
+        let old = dir.join("old.ldr");
+        std::fs::write(&old, v1).unwrap();
+        let mut r = RecordingReader::open(&old).unwrap();
+        assert_eq!(r.intrinsics, None);
+        let cam = r.camera();
+        assert!(cam.describe().contains("version 1") && cam.describe().contains("Kinect v1 defaults"));
+        assert_eq!(cam.intrinsics, Intrinsics::kinect_v1(16, 8));
+        assert_eq!(r.next_frame().unwrap().unwrap(), frame(0, 16, 8));
+        assert!(r.next_frame().unwrap().is_none());
+        // Nonsense intrinsics are refused when writing.
+        let bad = Intrinsics { fx: f64::NAN, ..k };
+        let e = RecordingWriter::create(&path, 16, 8, PixelFormat::Depth1Mm, &bad).err().unwrap().to_string();
+        assert!(e.contains("camera intrinsics"), "{e}");
         std::fs::remove_dir_all(&dir).ok();
     }
 }

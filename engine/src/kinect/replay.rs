@@ -2,6 +2,10 @@
 //! they were recorded or as fast as possible, and `Unpluggable`, a wrapper
 //! that closes any source under its reader as an unplugged cable would, for
 //! fault tests of the ingest.
+//!
+//! Pacing trusts no timestamp: a frame earlier than the one before it
+//! leaves at once, and a jump longer than `MAX_GAP_US` (a corrupt or
+//! saturated timestamp) waits one camera period, each with a message.
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -9,7 +13,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use super::fakenect::{FakenectError, FakenectReader};
-use super::frame::{DepthFrame, DepthSource, SourceError};
+use super::frame::{CameraModel, DepthFrame, DepthSource, SourceError};
 use super::recording::{RecordingError, RecordingReader};
 
 /// How fast a replay delivers frames.
@@ -21,23 +25,70 @@ pub enum Pace {
     Fast,
 }
 
-/// Sleeps so that frames leave at their timestamps' spacing.
+/// The longest wait between two frames a replay accepts; a longer gap is
+/// a broken timestamp, replayed as one camera period.
+pub const MAX_GAP_US: u64 = 2_000_000;
+/// One frame at 30 Hz.
+const PERIOD_US: u64 = 33_333;
+/// Messages kept (and printed) per replay; later ones are only counted.
+const MAX_WARNINGS: usize = 8;
+
+/// Sleeps so that frames leave at their timestamps' spacing, clamped.
 struct Pacer {
     pace: Pace,
-    origin: Option<(Instant, u64)>,
+    /// The previous frame's timestamp and when it was due.
+    last: Option<(u64, Instant)>,
+    frames: u64,
+    warnings: Vec<String>,
 }
 
 impl Pacer {
-    fn wait(&mut self, timestamp_us: u64) {
-        if self.pace == Pace::Fast {
-            return;
+    fn new(pace: Pace) -> Pacer {
+        Pacer { pace, last: None, frames: 0, warnings: Vec::new() }
+    }
+
+    fn warn(&mut self, message: String) {
+        if self.warnings.len() < MAX_WARNINGS {
+            eprintln!("warning: {message}");
+            self.warnings.push(message);
         }
-        let (start, first) = *self.origin.get_or_insert((Instant::now(), timestamp_us));
-        let due = start + Duration::from_micros(timestamp_us.saturating_sub(first));
+    }
+
+    /// The wait before a frame stamped `timestamp_us`, after the previous one.
+    fn gap(&mut self, name: &str, timestamp_us: u64) -> Duration {
+        let frame = self.frames;
+        self.frames += 1;
+        let Some((prev, _)) = self.last else { return Duration::ZERO };
+        let gap = if timestamp_us < prev {
+            self.warn(format!(
+                "{name}: frame {frame} is stamped {timestamp_us} us, before the frame before it ({prev} us); replayed at once"
+            ));
+            0
+        } else if timestamp_us - prev > MAX_GAP_US {
+            self.warn(format!(
+                "{name}: frame {frame} is stamped {timestamp_us} us, {:.1} s after the frame before it; replayed one period later",
+                (timestamp_us - prev) as f64 * 1e-6
+            ));
+            PERIOD_US
+        } else {
+            timestamp_us - prev
+        };
+        Duration::from_micros(gap)
+    }
+
+    fn wait(&mut self, name: &str, timestamp_us: u64) {
+        let gap = self.gap(name, timestamp_us);
         let now = Instant::now();
-        if due > now {
+        let due = self.last.map_or(now, |(_, d)| d + gap);
+        self.last = Some((timestamp_us, due));
+        if self.pace == Pace::Recorded && due > now {
             std::thread::sleep(due - now);
         }
+    }
+
+    fn restart(&mut self) {
+        self.last = None;
+        self.frames = 0;
     }
 }
 
@@ -50,7 +101,7 @@ pub struct Paced<S: DepthSource> {
 
 impl<S: DepthSource> Paced<S> {
     pub fn new(inner: S) -> Self {
-        Paced { inner, pacer: Pacer { pace: Pace::Recorded, origin: None } }
+        Paced { inner, pacer: Pacer::new(Pace::Recorded) }
     }
 }
 
@@ -58,7 +109,8 @@ impl<S: DepthSource> DepthSource for Paced<S> {
     fn next_frame(&mut self) -> Result<Option<DepthFrame>, SourceError> {
         let f = self.inner.next_frame()?;
         if let Some(f) = &f {
-            self.pacer.wait(f.timestamp_us);
+            let name = self.inner.name();
+            self.pacer.wait(&name, f.timestamp_us);
         }
         Ok(f)
     }
@@ -68,12 +120,16 @@ impl<S: DepthSource> DepthSource for Paced<S> {
     }
 
     fn reopen(&mut self) -> Result<(), SourceError> {
-        self.pacer.origin = None;
+        self.pacer.restart();
         self.inner.reopen()
     }
 
     fn name(&self) -> String {
         self.inner.name()
+    }
+
+    fn camera(&self, width: u32, height: u32) -> CameraModel {
+        self.inner.camera(width, height)
     }
 }
 
@@ -84,6 +140,8 @@ pub trait FrameFile: Sized {
     const KIND: &'static str;
     fn open_file(path: &Path) -> Result<Self, Self::Error>;
     fn read_frame(&mut self) -> Result<Option<DepthFrame>, Self::Error>;
+    /// The camera the file says its frames were made with.
+    fn file_camera(&self, width: u32, height: u32) -> CameraModel;
 }
 
 impl FrameFile for RecordingReader {
@@ -95,6 +153,9 @@ impl FrameFile for RecordingReader {
     fn read_frame(&mut self) -> Result<Option<DepthFrame>, RecordingError> {
         self.next_frame()
     }
+    fn file_camera(&self, _width: u32, _height: u32) -> CameraModel {
+        self.camera()
+    }
 }
 
 impl FrameFile for FakenectReader {
@@ -105,6 +166,9 @@ impl FrameFile for FakenectReader {
     }
     fn read_frame(&mut self) -> Result<Option<DepthFrame>, FakenectError> {
         self.next_frame()
+    }
+    fn file_camera(&self, width: u32, height: u32) -> CameraModel {
+        self.camera(width, height)
     }
 }
 
@@ -123,7 +187,12 @@ pub type FakenectSource = FileSource<FakenectReader>;
 impl<R: FrameFile> FileSource<R> {
     pub fn open(path: &Path, pace: Pace) -> Result<Self, R::Error> {
         let reader = R::open_file(path)?;
-        Ok(FileSource { path: path.to_path_buf(), reader: Some(reader), pacer: Pacer { pace, origin: None } })
+        Ok(FileSource { path: path.to_path_buf(), reader: Some(reader), pacer: Pacer::new(pace) })
+    }
+
+    /// The messages about clamped timestamps so far.
+    pub fn warnings(&self) -> &[String] {
+        &self.pacer.warnings
     }
 }
 
@@ -136,7 +205,7 @@ impl<R: FrameFile + Send> DepthSource for FileSource<R> {
             .ok_or_else(|| SourceError::Disconnected { source_name: name.clone(), reason: "closed".into() })?;
         match reader.read_frame() {
             Ok(Some(f)) => {
-                self.pacer.wait(f.timestamp_us);
+                self.pacer.wait(&name, f.timestamp_us);
                 Ok(Some(f))
             }
             Ok(None) => Ok(None),
@@ -152,12 +221,19 @@ impl<R: FrameFile + Send> DepthSource for FileSource<R> {
         let reader = R::open_file(&self.path)
             .map_err(|e| SourceError::Broken { source_name: self.name(), reason: e.to_string() })?;
         self.reader = Some(reader);
-        self.pacer.origin = None;
+        self.pacer.restart();
         Ok(())
     }
 
     fn name(&self) -> String {
         format!("{} {}", R::KIND, self.path.display())
+    }
+
+    fn camera(&self, width: u32, height: u32) -> CameraModel {
+        match &self.reader {
+            Some(r) => r.file_camera(width, height),
+            None => CameraModel::kinect_v1_default(width, height, format!("{} is closed", self.name())),
+        }
     }
 }
 
@@ -225,5 +301,9 @@ impl<S: DepthSource> DepthSource for Unpluggable<S> {
 
     fn name(&self) -> String {
         self.inner.name()
+    }
+
+    fn camera(&self, width: u32, height: u32) -> CameraModel {
+        self.inner.camera(width, height)
     }
 }

@@ -13,7 +13,7 @@ use glam::DVec3;
 use thiserror::Error;
 
 use super::fakenect::raw_to_mm;
-use super::frame::{DepthFrame, DepthSource, Intrinsics, PixelFormat, SourceError};
+use super::frame::{CameraModel, CameraOrigin, DepthFrame, DepthSource, Intrinsics, PixelFormat, SourceError};
 use super::pose::{Body, Hand};
 
 /// The scripted gestures.
@@ -572,6 +572,14 @@ impl DepthSource for SubjectSource {
 
     fn name(&self) -> String {
         format!("synthetic {}", self.subject.gesture.name())
+    }
+
+    fn camera(&self, width: u32, height: u32) -> CameraModel {
+        let own = (self.subject.config.width, self.subject.config.height);
+        CameraModel {
+            intrinsics: self.subject.intrinsics.scaled(own, (width, height)),
+            origin: CameraOrigin::Source("the synthetic camera".into()),
+        }
     }
 }
 
