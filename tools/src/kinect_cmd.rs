@@ -9,6 +9,7 @@ use std::time::{Duration, Instant};
 use anyhow::{bail, Context as _, Result};
 use glam::DVec3;
 use loupe_engine::input::{GestureConfig, GestureMapper, GestureView};
+use loupe_engine::kinect::population::{draw, format_report, measure_population, SeedSet};
 use loupe_engine::kinect::{
     csv_row, measure, usb, AccuracyReport, DepthSource, FakenectSource, Gesture, Ingest, IngestConfig, Intrinsics,
     OpenNi, OpenNiSource, Pace, Pose, RecordingSource, RecordingWriter, Subject, SubjectConfig, SubjectSource, Tracker,
@@ -27,6 +28,10 @@ pub enum KinectCommand {
     Replay { input: PathBuf, fast: bool, csv: Option<PathBuf> },
     /// Track a synthetic gesture (or `all`) at `width` x 3/4 width and print the accuracy.
     Track { gesture: String, width: u32, json: Option<PathBuf> },
+    /// The tracker over `seeds` drawn subjects per gesture from a seed set, by gesture and condition.
+    Accuracy { set: String, seeds: usize, fps: f64, gesture: Option<String>, threads: usize, json: Option<PathBuf> },
+    /// Tracker time per frame at `width` x 3/4 width on one thread, and frame-to-pose latency.
+    Bench { width: u32, frames: u32 },
 }
 
 pub fn run(cmd: KinectCommand) -> Result<()> {
@@ -35,6 +40,10 @@ pub fn run(cmd: KinectCommand) -> Result<()> {
         KinectCommand::Record { output, uri, frames, size } => record(&output, uri.as_deref(), frames, size),
         KinectCommand::Replay { input, fast, csv } => replay(&input, fast, csv.as_deref()),
         KinectCommand::Track { gesture, width, json } => track(&gesture, width, json.as_deref()),
+        KinectCommand::Accuracy { set, seeds, fps, gesture, threads, json } => {
+            accuracy(&set, seeds, fps, gesture.as_deref(), threads, json.as_deref())
+        }
+        KinectCommand::Bench { width, frames } => bench(width, frames),
     }
 }
 
@@ -222,5 +231,78 @@ fn track(gesture: &str, width: u32, json: Option<&Path>) -> Result<()> {
             .with_context(|| format!("writing {}", path.display()))?;
         println!("wrote {}", path.display());
     }
+    Ok(())
+}
+
+fn accuracy(
+    set: &str,
+    seeds: usize,
+    fps: f64,
+    gesture: Option<&str>,
+    threads: usize,
+    json: Option<&Path>,
+) -> Result<()> {
+    let Some(seed_set) = SeedSet::parse(set) else { bail!("--set {set:?}: expected tuning or heldout") };
+    if seeds == 0 || !(1.0..=60.0).contains(&fps) {
+        bail!("--seeds {seeds} --fps {fps}: expected at least one seed and 1..60 fps");
+    }
+    let gestures = match gesture {
+        Some(g) => vec![Gesture::parse(g)?],
+        None => Gesture::ALL.to_vec(),
+    };
+    let start = Instant::now();
+    let r = measure_population(seed_set, &gestures, seeds, fps, TrackerConfig::default(), threads)?;
+    print!("{}", format_report(&r));
+    println!("({:.1} s)", start.elapsed().as_secs_f64());
+    if let Some(path) = json {
+        loupe_engine::files::write_atomic(path, serde_json::to_string_pretty(&r)?.as_bytes())
+            .with_context(|| format!("writing {}", path.display()))?;
+        println!("wrote {}", path.display());
+    }
+    Ok(())
+}
+
+fn bench(width: u32, frames: u32) -> Result<()> {
+    if !(64..=4096).contains(&width) || frames == 0 {
+        bail!("--width {width} --frames {frames}: expected 64..4096 and at least one frame");
+    }
+    let height = width * 3 / 4;
+    // Frames of drawn subjects (tuning seeds), rendered before any timing.
+    let mut clips = Vec::new();
+    let mut seed = 0;
+    while clips.len() < frames as usize {
+        let g = Gesture::ALL[seed % Gesture::ALL.len()];
+        let (cfg, _) = draw(SeedSet::Tuning.seeds(seed + 1)[seed], g, 10.0);
+        let s = Subject::new(g, SubjectConfig { width, height, ..cfg })?;
+        for i in (0..s.len()).step_by(3) {
+            clips.push((s.render(i).0, s.intrinsics));
+        }
+        seed += 1;
+    }
+    clips.truncate(frames as usize);
+    let mut tracker = Tracker::new(TrackerConfig::default());
+    let mut ms: Vec<f64> = Vec::with_capacity(clips.len());
+    for (f, k) in &clips {
+        let start = Instant::now();
+        std::hint::black_box(tracker.track_with(f, k));
+        ms.push(start.elapsed().as_secs_f64() * 1e3);
+    }
+    ms.sort_unstable_by(f64::total_cmp);
+    let pick = |q: f64| ms[((ms.len() as f64 * q).ceil() as usize).clamp(1, ms.len()) - 1];
+    println!(
+        "tracker {width}x{height}, {} frames on one thread ({} build): mean {:.2} ms, median {:.2}, p95 {:.2}, max {:.2}",
+        ms.len(),
+        if cfg!(debug_assertions) { "debug" } else { "release" },
+        ms.iter().sum::<f64>() / ms.len() as f64,
+        pick(0.5),
+        pick(0.95),
+        ms[ms.len() - 1]
+    );
+    let (cfg, _) = draw(SeedSet::Tuning.seeds(1)[0], Gesture::RightSweep, 30.0);
+    let latency = ingest_latency(Gesture::RightSweep, SubjectConfig { width, height, ..cfg })?;
+    println!(
+        "frame-to-pose latency through the ingest (frame arrival to pose in the ring): mean {:.2} ms",
+        latency.as_secs_f64() * 1e3
+    );
     Ok(())
 }

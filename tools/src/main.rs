@@ -174,6 +174,31 @@ enum KinectArgs {
         #[arg(long)]
         json: Option<PathBuf>,
     },
+    /// The tracker's accuracy over a population of synthetic subjects, by gesture and by condition.
+    Accuracy {
+        /// Seed set: tuning (for adjusting the tracker) or heldout (the reported figures).
+        #[arg(long, default_value = "heldout")]
+        set: String,
+        /// Clips (subjects) per gesture.
+        #[arg(long, default_value_t = 16)]
+        seeds: usize,
+        #[arg(long, default_value_t = 8.0)]
+        fps: f64,
+        /// One gesture only (default: all).
+        #[arg(long)]
+        gesture: Option<String>,
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
+        #[arg(long)]
+        json: Option<PathBuf>,
+    },
+    /// Time the tracker per frame on one thread (population subjects), and the frame-to-pose latency.
+    Bench {
+        #[arg(long, default_value_t = 640)]
+        width: u32,
+        #[arg(long, default_value_t = 120)]
+        frames: u32,
+    },
 }
 
 fn parse_size(s: &str) -> Result<(u32, u32), String> {
@@ -386,6 +411,10 @@ fn run() -> Result<()> {
             KinectArgs::Track { synthetic, width, json } => {
                 kinect_cmd::KinectCommand::Track { gesture: synthetic, width, json }
             }
+            KinectArgs::Accuracy { set, seeds, fps, gesture, threads, json } => {
+                kinect_cmd::KinectCommand::Accuracy { set, seeds, fps, gesture, threads, json }
+            }
+            KinectArgs::Bench { width, frames } => kinect_cmd::KinectCommand::Bench { width, frames },
         })?,
         Command::Bench(args) => bench::bench(&args)?,
         Command::Compare(args) => std::process::exit(bench::compare::run(&args)),

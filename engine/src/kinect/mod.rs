@@ -15,10 +15,12 @@ mod grid;
 pub mod ingest;
 pub mod openni;
 mod openni_ffi;
+pub mod population;
 pub mod pose;
 pub mod recording;
 pub mod replay;
 pub mod ring;
+mod shapes;
 pub mod synthetic;
 pub mod tracker;
 pub mod usb;
@@ -35,6 +37,8 @@ pub use pose::{csv_row, Body, Hand, Pose, TrackingState, CSV_HEADER};
 pub use recording::{RecordingError, RecordingReader, RecordingWriter};
 pub use replay::{Cable, FakenectSource, FileSource, FrameFile, Pace, Paced, RecordingSource, Unpluggable};
 pub use ring::{pose_ring, PoseReader, PoseWriter};
-pub use synthetic::{Gesture, SensorModel, Subject, SubjectConfig, SubjectSource, Truth};
+pub use synthetic::{
+    Gesture, HandsSeen, Physique, Placement, Prop, SensorModel, Subject, SubjectConfig, SubjectSource, Truth,
+};
 pub use tracker::{Tracker, TrackerConfig};
 pub use usb::{UsbCamera, UsbError};

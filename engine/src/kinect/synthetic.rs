@@ -1,25 +1,30 @@
 //! Synthetic subjects: depth frames of a person built from capsules,
-//! spheres and ellipsoids, standing in front of a wall and performing a
-//! scripted gesture, with the true joint positions of every frame. The
-//! sensor model adds what a Kinect v1 does to depth: disparity noise and
-//! quantization (steps of about 12 mm at 2 m), projector shadows beside
-//! near objects, dropped pixels on depth edges, and random holes.
+//! spheres and ellipsoids, standing in front of a wall on a floor and
+//! performing a scripted gesture, with the true joint positions of every
+//! frame. The person's build (`Physique`), where they stand and how the
+//! camera sees them (`Placement`), an object beside them (`Prop`), the
+//! camera's calibration and the sensor model all come from the config, so
+//! `population` can draw subjects from ranges. The sensor model adds what a
+//! Kinect v1 does to depth: disparity noise and quantization (steps of about
+//! 12 mm at 2 m), projector shadows beside near objects, dropped pixels on
+//! depth edges, and random holes.
 //!
 //! Coordinates are camera millimetres (x to the image's right, y up, z away
-//! from the camera). The person faces the camera, so their right side has
-//! the smaller x.
+//! from the camera). A person facing the camera has their right side at the
+//! smaller x.
 
-use glam::DVec3;
+use glam::{DMat3, DVec3};
 use thiserror::Error;
 
-use super::fakenect::raw_to_mm;
+use super::calibration::ZeroPlane;
 use super::frame::{CameraModel, CameraOrigin, DepthFrame, DepthSource, Intrinsics, PixelFormat, SourceError};
 use super::pose::{Body, Hand};
+use super::shapes::{Rng, Shape};
 
 /// The scripted gestures.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Gesture {
-    /// The right hand sweeps left and right in front of the chest.
+    /// The right hand sweeps left and right in front of the chest; the left rests by the thigh.
     RightSweep,
     /// The right hand stays in front; the left hand is raised above the shoulder twice.
     LeftRaise,
@@ -27,10 +32,24 @@ pub enum Gesture {
     TwoHandRotate,
     /// Both hands start in the interaction box and drop to the sides.
     LeaveBox,
+    /// The left hand rests against the thigh all along; the right comes up from rest and works.
+    RestThigh,
+    /// Both hands in front cross over each other and back.
+    HandsCross,
+    /// The right hand moves close in front of the chest; the left rests.
+    FrontTorso,
 }
 
 impl Gesture {
-    pub const ALL: [Gesture; 4] = [Gesture::RightSweep, Gesture::LeftRaise, Gesture::TwoHandRotate, Gesture::LeaveBox];
+    pub const ALL: [Gesture; 7] = [
+        Gesture::RightSweep,
+        Gesture::LeftRaise,
+        Gesture::TwoHandRotate,
+        Gesture::LeaveBox,
+        Gesture::RestThigh,
+        Gesture::HandsCross,
+        Gesture::FrontTorso,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -38,6 +57,9 @@ impl Gesture {
             Gesture::LeftRaise => "left-raise",
             Gesture::TwoHandRotate => "two-hand-rotate",
             Gesture::LeaveBox => "leave-box",
+            Gesture::RestThigh => "rest-thigh",
+            Gesture::HandsCross => "hands-cross",
+            Gesture::FrontTorso => "front-torso",
         }
     }
 
@@ -51,15 +73,17 @@ impl Gesture {
     /// Length of the script in seconds.
     pub fn duration_s(self) -> f64 {
         match self {
-            Gesture::RightSweep | Gesture::LeaveBox => 3.0,
-            Gesture::LeftRaise | Gesture::TwoHandRotate => 4.0,
+            Gesture::RightSweep | Gesture::LeaveBox | Gesture::FrontTorso => 3.0,
+            Gesture::LeftRaise | Gesture::TwoHandRotate | Gesture::RestThigh | Gesture::HandsCross => 4.0,
         }
     }
 }
 
 #[derive(Debug, Error)]
 pub enum SyntheticError {
-    #[error("unknown gesture {found:?}; expected one of right-sweep, left-raise, two-hand-rotate, leave-box")]
+    #[error(
+        "unknown gesture {found:?}; expected one of right-sweep, left-raise, two-hand-rotate, leave-box, rest-thigh, hands-cross, front-torso"
+    )]
     UnknownGesture { found: String },
     #[error("synthetic frame size {width}x{height} is out of range; expected 16..4096 each")]
     Size { width: u32, height: u32 },
@@ -102,13 +126,133 @@ impl Truth {
     }
 }
 
-/// Body dimensions (mm), an adult of average build.
-const SHOULDER_HALF: f64 = 190.0;
-const SHOULDER_UP: f64 = 230.0;
-const UPPER_ARM: f64 = 300.0;
-/// Elbow to the centre of the hand.
-const FOREARM: f64 = 330.0;
-pub const HAND_RADIUS: f64 = 50.0;
+/// A person's build (mm). Offsets are from the torso centre (mid-chest),
+/// in the person's own frame: x to their left, y up, z to their back.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Physique {
+    /// Standing height (top of the head).
+    pub height: f64,
+    /// Torso centre above the floor.
+    pub torso_up: f64,
+    /// Shoulder joints: half the distance between them, and their height above the torso centre.
+    pub shoulder_half: f64,
+    pub shoulder_up: f64,
+    /// Shoulder to elbow, and elbow to the centre of the hand: [right, left].
+    pub upper_arm: [f64; 2],
+    pub forearm: [f64; 2],
+    pub hand_radius: f64,
+    /// Semi-axes of the chest ellipsoid.
+    pub chest: DVec3,
+    /// Radius of the capsule across the shoulders.
+    pub shoulder_radius: f64,
+    /// Pelvis centre below the torso centre, and its semi-axes.
+    pub pelvis_drop: f64,
+    pub pelvis: DVec3,
+    /// Head centre above the torso centre, and its radius.
+    pub head_up: f64,
+    pub head_radius: f64,
+    pub neck_radius: f64,
+    pub leg_radius: f64,
+    /// Hip joints' half distance.
+    pub hip_half: f64,
+    pub upper_arm_radius: f64,
+    pub forearm_radius: f64,
+}
+
+impl Physique {
+    /// The project's original subject (about 1.5 m), kept for the old tests.
+    pub const REFERENCE: Physique = Physique {
+        height: 1495.0,
+        torso_up: 950.0,
+        shoulder_half: 190.0,
+        shoulder_up: 230.0,
+        upper_arm: [300.0, 300.0],
+        forearm: [330.0, 330.0],
+        hand_radius: 50.0,
+        chest: DVec3::new(170.0, 300.0, 110.0),
+        shoulder_radius: 65.0,
+        pelvis_drop: 300.0,
+        pelvis: DVec3::new(165.0, 130.0, 105.0),
+        head_up: 450.0,
+        head_radius: 95.0,
+        neck_radius: 55.0,
+        leg_radius: 75.0,
+        hip_half: 95.0,
+        upper_arm_radius: 50.0,
+        forearm_radius: 40.0,
+    };
+
+    /// Shoulder-to-hand-centre length of an arm (0 right, 1 left).
+    pub fn reach(&self, side: usize) -> f64 {
+        self.upper_arm[side] + self.forearm[side]
+    }
+}
+
+/// Where the person stands and how the camera looks at them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Placement {
+    /// Horizontal distance from the camera to the torso centre.
+    pub distance: f64,
+    /// Sideways offset of the torso centre (camera x).
+    pub offset: f64,
+    /// Turn of the person about the vertical, degrees (> 0: their left shoulder goes back).
+    pub yaw_deg: f64,
+    /// Camera height above the floor, and its downward tilt in degrees.
+    pub camera_height: f64,
+    pub tilt_deg: f64,
+    /// Horizontal distance from the camera to the wall behind.
+    pub wall: f64,
+}
+
+impl Placement {
+    /// The original setup: 2 m away, camera 1.1 m up and level, a wall at 3.3 m.
+    pub const REFERENCE: Placement =
+        Placement { distance: 2000.0, offset: 0.0, yaw_deg: 0.0, camera_height: 1100.0, tilt_deg: 0.0, wall: 3300.0 };
+
+    /// The person's frame (x to their left, y up, z to their back) in world axes.
+    fn body_rot(&self) -> DMat3 {
+        DMat3::from_rotation_y(-self.yaw_deg.to_radians())
+    }
+
+    /// World (x right, y up from the floor, z away horizontally) to camera axes.
+    fn camera_rot(&self) -> DMat3 {
+        // The camera's up and forward tilted down by `tilt`.
+        DMat3::from_rotation_x(-self.tilt_deg.to_radians()).transpose()
+    }
+
+    fn world_to_camera(&self, w: DVec3) -> DVec3 {
+        self.camera_rot() * (w - DVec3::new(0.0, self.camera_height, 0.0))
+    }
+}
+
+/// Something else in the room, beside the person.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Prop {
+    None,
+    /// A cabinet standing on the floor: centre x and z (world, mm), width, height, depth, turn.
+    Cabinet {
+        x: f64,
+        z: f64,
+        size: DVec3,
+        yaw_deg: f64,
+    },
+    /// A second person standing still, arms down.
+    Person {
+        x: f64,
+        z: f64,
+        physique: Physique,
+    },
+}
+
+impl Prop {
+    pub fn name(&self) -> &'static str {
+        match self {
+            Prop::None => "none",
+            Prop::Cabinet { .. } => "cabinet",
+            Prop::Person { .. } => "second person",
+        }
+    }
+}
 
 /// How a frame is degraded.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -134,16 +278,22 @@ impl SensorModel {
         SensorModel { disparity_sigma: 0.0, quantize: false, shadows: false, edge_dropout: 0.0, hole_rate: 0.0 };
 }
 
-/// A scripted subject: frame size, rate, distance and sensor model.
+/// A scripted subject: frame size, rate, the person, the room, the camera and the sensor.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SubjectConfig {
     pub width: u32,
     pub height: u32,
     pub fps: f64,
-    /// Distance of the torso centre from the camera.
+    /// Distance of the torso centre from the camera (overrides `placement.distance`).
     pub distance_mm: f64,
     pub sensor: SensorModel,
     pub seed: u64,
+    pub physique: Physique,
+    pub placement: Placement,
+    pub prop: Prop,
+    /// The camera's calibration; `None`: the Kinect v1's published field of view
+    /// and zero plane.
+    pub zero_plane: Option<ZeroPlane>,
 }
 
 impl Default for SubjectConfig {
@@ -155,6 +305,10 @@ impl Default for SubjectConfig {
             distance_mm: 2000.0,
             sensor: SensorModel::KINECT_V1,
             seed: 1,
+            physique: Physique::REFERENCE,
+            placement: Placement::REFERENCE,
+            prop: Prop::None,
+            zero_plane: None,
         }
     }
 }
@@ -165,11 +319,11 @@ fn smoothstep(a: f64, b: f64, t: f64) -> f64 {
 }
 
 /// The elbow of a two-bone arm reaching from `s` to `h`, bending towards `pole`.
-fn elbow(s: DVec3, h: DVec3, pole: DVec3) -> DVec3 {
-    let d = (h - s).length().clamp(1.0, UPPER_ARM + FOREARM - 1e-6);
+fn elbow(s: DVec3, h: DVec3, pole: DVec3, upper: f64, fore: f64) -> DVec3 {
+    let d = (h - s).length().clamp(1.0, upper + fore - 1e-6);
     let u = (h - s) / (h - s).length().max(1e-9);
-    let a = (UPPER_ARM * UPPER_ARM - FOREARM * FOREARM + d * d) / (2.0 * d);
-    let r = (UPPER_ARM * UPPER_ARM - a * a).max(0.0).sqrt();
+    let a = (upper * upper - fore * fore + d * d) / (2.0 * d);
+    let r = (upper * upper - a * a).max(0.0).sqrt();
     let mut v = pole - u * pole.dot(u);
     if v.length_squared() < 1e-12 {
         v = DVec3::NEG_Y - u * u.y;
@@ -177,53 +331,92 @@ fn elbow(s: DVec3, h: DVec3, pole: DVec3) -> DVec3 {
     s + u * a + v.normalize() * r
 }
 
-/// The joints at time `t` (seconds) of a gesture, for a torso `distance` mm away.
-pub fn truth_at(gesture: Gesture, t: f64, distance: f64) -> Truth {
+/// Keeps a hand target within reach of its shoulder.
+fn reachable(s: DVec3, h: DVec3, reach: f64) -> DVec3 {
+    let d = h - s;
+    if d.length() > reach * 0.995 {
+        s + d.normalize() * reach * 0.995
+    } else {
+        h
+    }
+}
+
+/// The joints at time `t` (seconds) of a gesture, in the person's frame
+/// (torso centre at the origin; x to the camera's right when facing it,
+/// y up, z away from the camera), for a build `p`.
+fn local_pose(gesture: Gesture, t: f64, p: &Physique) -> Truth {
     use std::f64::consts::TAU;
-    // A little sway, so the tracker has to follow the body.
-    let torso = DVec3::new(35.0 * (0.7 * t).sin(), -150.0 + 10.0 * (1.3 * t).sin(), distance + 25.0 * (0.5 * t).sin());
-    let rs = torso + DVec3::new(-SHOULDER_HALF, SHOULDER_UP, 0.0);
-    let ls = torso + DVec3::new(SHOULDER_HALF, SHOULDER_UP, 0.0);
-    let rest = |s: DVec3, side: f64| s + DVec3::new(side * 60.0, -560.0, -40.0);
-    let front = torso + DVec3::new(0.0, 30.0, -420.0);
+    // Gesture sizes scale with the arms; the original subject's are 630 mm.
+    let k = (p.reach(0) + p.reach(1)) / 2.0 / 630.0;
+    let torso = DVec3::ZERO;
+    let rs = DVec3::new(-p.shoulder_half, p.shoulder_up, 0.0);
+    let ls = DVec3::new(p.shoulder_half, p.shoulder_up, 0.0);
+    // Hanging beside the thigh: out past the hips and the hand's own width, the arm nearly straight.
+    let rest = |side: usize| {
+        let sign = if side == 0 { -1.0 } else { 1.0 };
+        let s = if side == 0 { rs } else { ls };
+        let out = (p.pelvis.x + p.hand_radius + 35.0 - p.shoulder_half).max(40.0 * k);
+        s + DVec3::new(sign * out, -0.89 * p.reach(side), -40.0 * k)
+    };
+    let front = DVec3::new(0.0, 30.0 * k, -420.0 * k);
     let (mut yaw, mut pitch) = (0.0, 0.0);
     let (rh, lh) = match gesture {
         Gesture::RightSweep => {
-            let x = -125.0 - 275.0 * (TAU * t / 3.0).cos();
-            (torso + DVec3::new(x, 40.0, -430.0 + 40.0 * (TAU * t / 1.5).sin()), rest(ls, 1.0))
+            let x = -125.0 * k - 275.0 * k * (TAU * t / 3.0).cos();
+            (DVec3::new(x, 40.0 * k, -430.0 * k + 40.0 * k * (TAU * t / 1.5).sin()), rest(1))
         }
         Gesture::LeftRaise => {
             let up =
                 smoothstep(0.5, 1.0, t) - smoothstep(1.5, 2.0, t) + smoothstep(2.5, 3.0, t) - smoothstep(3.5, 4.0, t);
             // Out to the side and up, on an arc about the shoulder, as people raise a hand.
-            let (from, to) = (rest(ls, 1.0) - ls, DVec3::new(120.0, 330.0, -80.0));
+            let (from, to) = (rest(1) - ls, DVec3::new(120.0, 330.0, -80.0) * k);
             let angle = from.angle_between(to) * up;
             let axis = from.cross(to).normalize();
             let dir = glam::DQuat::from_axis_angle(axis, angle) * from.normalize();
             let lh = ls + dir * (from.length() + (to.length() - from.length()) * up);
-            (torso + DVec3::new(-150.0 + 60.0 * (TAU * t / 4.0).sin(), 20.0, -420.0), lh)
+            (DVec3::new(-150.0 * k + 60.0 * k * (TAU * t / 4.0).sin(), 20.0 * k, -420.0 * k), lh)
         }
         Gesture::TwoHandRotate => {
             yaw = 35.0 * (TAU * t / 4.0).sin();
             pitch = 25.0 * (TAU * t / 2.0).sin();
-            let (y, p) = (f64::to_radians(yaw), f64::to_radians(pitch));
+            let (y, q) = (f64::to_radians(yaw), f64::to_radians(pitch));
             // The person's right hand holds the object's side at -x; a positive
             // yaw pushes it towards the camera, a positive pitch raises it.
-            let half = DVec3::new(-220.0 * y.cos() * p.cos(), 220.0 * p.sin(), -220.0 * y.sin() * p.cos());
+            let half = DVec3::new(-y.cos() * q.cos(), q.sin(), -y.sin() * q.cos()) * 220.0 * k;
             (front + half, front - half)
         }
         Gesture::LeaveBox => {
             let drop = smoothstep(1.0, 2.0, t);
-            let rin = front + DVec3::new(-200.0, 0.0, 0.0);
-            let lin = front + DVec3::new(200.0, 0.0, 0.0);
-            (rin.lerp(rest(rs, -1.0), drop), lin.lerp(rest(ls, 1.0), drop))
+            let rin = front + DVec3::new(-200.0 * k, 0.0, 0.0);
+            let lin = front + DVec3::new(200.0 * k, 0.0, 0.0);
+            (rin.lerp(rest(0), drop), lin.lerp(rest(1), drop))
+        }
+        Gesture::RestThigh => {
+            let up = smoothstep(0.6, 1.6, t);
+            let work = front
+                + DVec3::new(-150.0 * k + 90.0 * k * (TAU * t / 2.0).sin(), 60.0 * k * (TAU * t / 2.0).cos(), 0.0);
+            (rest(0).lerp(work, up), rest(1))
+        }
+        Gesture::HandsCross => {
+            // Out, across each other and back; the right hand passes nearer the camera.
+            let c = (1.0 - (TAU * t / 4.0).cos()) * 0.5;
+            let r = front + DVec3::new(-200.0 * k + 420.0 * k * c, -20.0 * k, -60.0 * k);
+            let l = front + DVec3::new(200.0 * k - 420.0 * k * c, 20.0 * k, 60.0 * k);
+            (r, l)
+        }
+        Gesture::FrontTorso => {
+            // The hand's surface 150-250 mm before the chest's, moving across it.
+            let gap = p.chest.z + p.hand_radius + 200.0 * k + 50.0 * k * (TAU * t / 1.5).sin();
+            (DVec3::new(-80.0 * k + 110.0 * k * (TAU * t / 3.0).sin(), 0.0, -gap), rest(1))
         }
     };
-    let re = elbow(rs, rh, DVec3::new(-0.4, -1.0, 0.3));
-    let le = elbow(ls, lh, DVec3::new(0.4, -1.0, 0.3));
+    let rh = reachable(rs, rh, p.reach(0));
+    let lh = reachable(ls, lh, p.reach(1));
+    let re = elbow(rs, rh, DVec3::new(-0.4, -1.0, 0.3), p.upper_arm[0], p.forearm[0]);
+    let le = elbow(ls, lh, DVec3::new(0.4, -1.0, 0.3), p.upper_arm[1], p.forearm[1]);
     Truth {
         torso,
-        head: torso + DVec3::new(0.0, 450.0, 0.0),
+        head: DVec3::new(0.0, p.head_up, 0.0),
         left_shoulder: ls,
         right_shoulder: rs,
         left_elbow: le,
@@ -235,152 +428,135 @@ pub fn truth_at(gesture: Gesture, t: f64, distance: f64) -> Truth {
     }
 }
 
-#[derive(Clone, Copy)]
-enum Shape {
-    Sphere { c: DVec3, r: f64 },
-    Capsule { a: DVec3, b: DVec3, r: f64 },
-    Ellipsoid { c: DVec3, axes: DVec3 },
+/// A subject's pose and shapes in camera space.
+struct Posed {
+    truth: Truth,
+    shapes: Vec<(Shape, Owner)>,
 }
 
-impl Shape {
-    fn bounds(&self) -> (DVec3, f64) {
-        match *self {
-            Shape::Sphere { c, r } => (c, r),
-            Shape::Capsule { a, b, r } => ((a + b) * 0.5, (a - b).length() * 0.5 + r),
-            Shape::Ellipsoid { c, axes } => (c, axes.max_element()),
-        }
-    }
-
-    /// Nearest positive hit distance along the unit ray from the origin.
-    fn hit(&self, d: DVec3) -> Option<f64> {
-        match *self {
-            Shape::Sphere { c, r } => sphere_hit(DVec3::ZERO, d, c, r),
-            Shape::Ellipsoid { c, axes } => {
-                // Scale space so the ellipsoid becomes the unit sphere.
-                let o = -c / axes;
-                let ds = d / axes;
-                let len = ds.length();
-                sphere_hit(o, ds / len, DVec3::ZERO, 1.0).map(|t| t / len)
-            }
-            Shape::Capsule { a, b, r } => capsule_hit(d, a, b, r),
-        }
-    }
+/// Which part of the scene a pixel sees, for the hands' visibility.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Owner {
+    Other,
+    RightHand,
+    LeftHand,
 }
 
-fn sphere_hit(o: DVec3, d: DVec3, c: DVec3, r: f64) -> Option<f64> {
-    let oc = o - c;
-    let b = oc.dot(d);
-    let disc = b * b - (oc.length_squared() - r * r);
-    if disc < 0.0 {
-        return None;
-    }
-    let t = -b - disc.sqrt();
-    (t > 0.0).then_some(t)
+/// Places a local pose: yaw about the torso, the torso at its place (with a little sway), into camera space.
+fn place(local: &Truth, p: &Physique, at: &Placement, t: f64, sway: bool) -> (Truth, impl Fn(DVec3) -> DVec3) {
+    let s = if sway { 1.0 } else { 0.0 };
+    let centre = DVec3::new(
+        at.offset + s * 35.0 * (0.7 * t).sin(),
+        p.torso_up + s * 10.0 * (1.3 * t).sin(),
+        at.distance + s * 25.0 * (0.5 * t).sin(),
+    );
+    let (body, cam) = (at.body_rot(), at.camera_rot());
+    let cam_pos = DVec3::new(0.0, at.camera_height, 0.0);
+    let to_cam = move |q: DVec3| cam * (centre + body * q - cam_pos);
+    let out = Truth {
+        torso: to_cam(local.torso),
+        head: to_cam(local.head),
+        left_shoulder: to_cam(local.left_shoulder),
+        right_shoulder: to_cam(local.right_shoulder),
+        left_elbow: to_cam(local.left_elbow),
+        right_elbow: to_cam(local.right_elbow),
+        left_hand: to_cam(local.left_hand),
+        right_hand: to_cam(local.right_hand),
+        held_yaw_deg: local.held_yaw_deg,
+        held_pitch_deg: local.held_pitch_deg,
+    };
+    (out, to_cam)
 }
 
-/// Ray (origin 0, unit `d`) against a capsule (Quilez's closed form).
-fn capsule_hit(d: DVec3, a: DVec3, b: DVec3, r: f64) -> Option<f64> {
-    let ba = b - a;
-    let oa = -a;
-    let baba = ba.dot(ba);
-    let bard = ba.dot(d);
-    let baoa = ba.dot(oa);
-    let rdoa = d.dot(oa);
-    let oaoa = oa.dot(oa);
-    let qa = baba - bard * bard;
-    let qb = baba * rdoa - baoa * bard;
-    let qc = baba * oaoa - baoa * baoa - r * r * baba;
-    let h = qb * qb - qa * qc;
-    if h >= 0.0 && qa > 1e-12 {
-        let t = (-qb - h.sqrt()) / qa;
-        let y = baoa + t * bard;
-        if y > 0.0 && y < baba && t > 0.0 {
-            return Some(t);
-        }
-    }
-    // The body was missed: the ray can only meet the rounded ends.
-    match (sphere_hit(DVec3::ZERO, d, a, r), sphere_hit(DVec3::ZERO, d, b, r)) {
-        (Some(x), Some(y)) => Some(x.min(y)),
-        (x, y) => x.or(y),
-    }
-}
-
-fn body_shapes(j: &Truth) -> Vec<Shape> {
-    let t = j.torso;
-    let mut s = vec![
-        Shape::Ellipsoid { c: t, axes: DVec3::new(170.0, 300.0, 110.0) },
-        Shape::Capsule {
-            a: j.right_shoulder + DVec3::new(20.0, -20.0, 0.0),
-            b: j.left_shoulder + DVec3::new(-20.0, -20.0, 0.0),
-            r: 65.0,
-        },
-        Shape::Ellipsoid { c: t + DVec3::new(0.0, -300.0, 0.0), axes: DVec3::new(165.0, 130.0, 105.0) },
-        Shape::Capsule { a: t + DVec3::new(0.0, 290.0, 0.0), b: t + DVec3::new(0.0, 370.0, 0.0), r: 55.0 },
-        Shape::Sphere { c: j.head, r: 95.0 },
-    ];
+/// The shapes of a person in local pose `j` (build `p`), mapped to camera space by `to_cam` with rotation `rot`.
+fn body_shapes(j: &Truth, p: &Physique, to_cam: &dyn Fn(DVec3) -> DVec3, rot: DMat3, out: &mut Vec<(Shape, Owner)>) {
+    let o = Owner::Other;
+    let ell = |c: DVec3, axes: DVec3| Shape::Ellipsoid { c: to_cam(c), axes, rot };
+    let cap = |a: DVec3, b: DVec3, r: f64| Shape::Capsule { a: to_cam(a), b: to_cam(b), r };
+    let floor_y = -p.torso_up;
+    out.push((ell(j.torso, p.chest), o));
+    out.push((
+        cap(
+            j.right_shoulder + DVec3::new(20.0, -20.0, 0.0),
+            j.left_shoulder + DVec3::new(-20.0, -20.0, 0.0),
+            p.shoulder_radius,
+        ),
+        o,
+    ));
+    out.push((ell(DVec3::new(0.0, -p.pelvis_drop, 0.0), p.pelvis), o));
+    let neck_top = p.head_up - 0.85 * p.head_radius;
+    out.push((cap(DVec3::new(0.0, neck_top - 80.0, 0.0), DVec3::new(0.0, neck_top, 0.0), p.neck_radius), o));
+    out.push((Shape::Sphere { c: to_cam(j.head), r: p.head_radius }, o));
     for side in [-1.0, 1.0] {
-        s.push(Shape::Capsule {
-            a: t + DVec3::new(side * 90.0, -380.0, 0.0),
-            b: t + DVec3::new(side * 100.0, -1400.0, 0.0),
-            r: 75.0,
-        });
+        let hip = DVec3::new(side * p.hip_half, -p.pelvis_drop - 0.6 * p.pelvis.y, 0.0);
+        let foot = DVec3::new(side * (p.hip_half + 10.0), floor_y + p.leg_radius * 0.5, 0.0);
+        out.push((cap(hip, foot, p.leg_radius), o));
     }
-    for (sh, el, h) in [(j.right_shoulder, j.right_elbow, j.right_hand), (j.left_shoulder, j.left_elbow, j.left_hand)] {
-        s.push(Shape::Capsule { a: sh, b: el, r: 50.0 });
-        s.push(Shape::Capsule { a: el, b: h, r: 40.0 });
-        s.push(Shape::Sphere { c: h, r: HAND_RADIUS });
-    }
-    s
-}
-
-/// SplitMix64: small, deterministic, good enough for sensor noise.
-struct Rng(u64);
-
-impl Rng {
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    fn uniform(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-
-    fn gaussian(&mut self) -> f64 {
-        let u = self.uniform().max(1e-300);
-        let v = self.uniform();
-        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+    for (sh, el, h, owner) in [
+        (j.right_shoulder, j.right_elbow, j.right_hand, Owner::RightHand),
+        (j.left_shoulder, j.left_elbow, j.left_hand, Owner::LeftHand),
+    ] {
+        out.push((cap(sh, el, p.upper_arm_radius), o));
+        out.push((cap(el, h, p.forearm_radius), o));
+        out.push((Shape::Sphere { c: to_cam(h), r: p.hand_radius }, owner));
     }
 }
 
-/// Wall behind the subject and the floor under it (camera 1.1 m up).
-const WALL_Z: f64 = 3300.0;
-const FLOOR_Y: f64 = -1100.0;
+/// The truth and shapes of a config's scene at time `t`.
+fn pose_scene(gesture: Gesture, t: f64, c: &SubjectConfig) -> Posed {
+    let at = Placement { distance: c.distance_mm, ..c.placement };
+    let local = local_pose(gesture, t, &c.physique);
+    let (truth, to_cam) = place(&local, &c.physique, &at, t, true);
+    let mut shapes = Vec::with_capacity(24);
+    let rot = at.camera_rot() * at.body_rot();
+    body_shapes(&local, &c.physique, &to_cam, rot, &mut shapes);
+    match c.prop {
+        Prop::None => {}
+        Prop::Cabinet { x, z, size, yaw_deg } => {
+            let centre = at.world_to_camera(DVec3::new(x, size.y * 0.5, z));
+            let rot = at.camera_rot() * DMat3::from_rotation_y(yaw_deg.to_radians());
+            shapes.push((Shape::Cuboid { c: centre, half: size * 0.5, rot }, Owner::Other));
+        }
+        Prop::Person { x, z, physique } => {
+            let still = Placement { distance: z, offset: x, yaw_deg: 0.0, ..at };
+            let local = local_pose(Gesture::LeaveBox, 3.0, &physique);
+            let (_, to_cam) = place(&local, &physique, &still, 0.0, false);
+            body_shapes(&local, &physique, &to_cam, at.camera_rot(), &mut shapes);
+        }
+    }
+    Posed { truth, shapes }
+}
+
+/// The joints at time `t` (seconds) of a gesture of the original subject, for a torso `distance` mm away.
+pub fn truth_at(gesture: Gesture, t: f64, distance: f64) -> Truth {
+    let c = SubjectConfig { distance_mm: distance, ..SubjectConfig::default() };
+    pose_scene(gesture, t, &c).truth
+}
+
 /// The Kinect's working range.
 const RANGE_MM: (f64, f64) = (500.0, 4500.0);
 
-/// Renders the true depth (mm along the optical axis, 0 = nothing) of a pose.
-fn render_exact(j: &Truth, k: &Intrinsics, width: u32, height: u32) -> Vec<f64> {
+/// The exact depth of each pixel (mm along the optical axis) and what it sees.
+fn render_exact(scene: &Posed, at: &Placement, k: &Intrinsics, width: u32, height: u32) -> (Vec<f64>, Vec<Owner>) {
     let (w, h) = (width as usize, height as usize);
     let mut z = vec![f64::INFINITY; w * h];
-    // Background: the wall and the floor, analytically.
+    let mut owner = vec![Owner::Other; w * h];
+    // Background: the wall and the floor, analytically (planes in camera space).
+    let rot = at.camera_rot();
+    let (floor_n, wall_n) = (rot * DVec3::Y, rot * DVec3::Z);
+    let floor_d = at.camera_height;
     for y in 0..h {
         for x in 0..w {
             let d = k.unproject(x as f64, y as f64, 1.0);
-            let mut best = WALL_Z;
-            if d.y < 0.0 {
-                let zf = FLOOR_Y / d.y;
-                if zf < best {
-                    best = zf;
-                }
+            let mut best = at.wall / wall_n.dot(d).max(1e-9);
+            let down = floor_n.dot(d);
+            if down < 0.0 {
+                best = best.min(floor_d / -down);
             }
-            z[x + w * y] = best;
+            z[x + w * y] = best * d.z;
         }
     }
-    for shape in body_shapes(j) {
+    for &(shape, who) in &scene.shapes {
         let (c, r) = shape.bounds();
         if c.z - r <= 1.0 {
             continue;
@@ -413,12 +589,31 @@ fn render_exact(j: &Truth, k: &Intrinsics, width: u32, height: u32) -> Vec<f64> 
                     let i = x + w * y;
                     if depth < z[i] {
                         z[i] = depth;
+                        owner[i] = who;
                     }
                 }
             }
         }
     }
-    z
+    (z, owner)
+}
+
+/// Whether each hand (right, left) can be seen in a frame: enough of its
+/// disc shows, unhidden and inside the image, for a tracker to find it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct HandsSeen {
+    pub right: bool,
+    pub left: bool,
+}
+
+fn hands_seen(truth: &Truth, owner: &[Owner], k: &Intrinsics, radius: f64) -> HandsSeen {
+    let count = |who: Owner| owner.iter().filter(|&&o| o == who).count() as f64;
+    // A third of the disc a hand shows when nothing hides it.
+    let expect = |p: DVec3| std::f64::consts::PI * (radius * k.fx / p.z.max(1.0)).powi(2) / 3.0;
+    HandsSeen {
+        right: count(Owner::RightHand) >= expect(truth.right_hand),
+        left: count(Owner::LeftHand) >= expect(truth.left_hand),
+    }
 }
 
 /// A gesture script rendered frame by frame, with the truth of each frame.
@@ -437,7 +632,11 @@ impl Subject {
             return Err(SyntheticError::Size { width: w, height: h });
         }
         let frames = (gesture.duration_s() * config.fps.clamp(1.0, 1000.0)).round() as u32;
-        Ok(Subject { gesture, config, intrinsics: Intrinsics::kinect_v1(w, h), frame: 0, frames })
+        let intrinsics = match config.zero_plane {
+            Some(z) => z.intrinsics(w, h),
+            None => Intrinsics::kinect_v1(w, h),
+        };
+        Ok(Subject { gesture, config, intrinsics, frame: 0, frames })
     }
 
     /// Frames in the script.
@@ -451,12 +650,21 @@ impl Subject {
 
     /// Frame `i` of the script and its truth.
     pub fn render(&self, i: u32) -> (DepthFrame, Truth) {
+        let (f, t, _) = self.render_seen(i);
+        (f, t)
+    }
+
+    /// Frame `i`, its truth, and which hands can be seen in it.
+    pub fn render_seen(&self, i: u32) -> (DepthFrame, Truth, HandsSeen) {
         let c = &self.config;
         let t = i as f64 / c.fps.clamp(1.0, 1000.0);
-        let truth = truth_at(self.gesture, t, c.distance_mm);
-        let exact = render_exact(&truth, &self.intrinsics, c.width, c.height);
+        let scene = pose_scene(self.gesture, t, c);
+        let at = Placement { distance: c.distance_mm, ..c.placement };
+        let (exact, owner) = render_exact(&scene, &at, &self.intrinsics, c.width, c.height);
+        let seen = hands_seen(&scene.truth, &owner, &self.intrinsics, c.physique.hand_radius);
         let mut rng = Rng(c.seed.wrapping_mul(0x2545_F491_4F6C_DD1D) ^ (i as u64 + 1).wrapping_mul(0x9E37_79B9));
-        let depth = degrade(&exact, c.width, c.height, &self.intrinsics, &c.sensor, &mut rng);
+        let plane = c.zero_plane.unwrap_or(ZeroPlane::KINECT_V1_DEFAULT);
+        let depth = degrade(&exact, c.width, c.height, &self.intrinsics, &plane, &c.sensor, &mut rng);
         let frame = DepthFrame {
             width: c.width,
             height: c.height,
@@ -465,7 +673,7 @@ impl Subject {
             format: PixelFormat::Depth1Mm,
             depth,
         };
-        (frame, truth)
+        (frame, scene.truth, seen)
     }
 }
 
@@ -482,12 +690,20 @@ impl Iterator for Subject {
     }
 }
 
-/// Applies the sensor model to exact depth.
-fn degrade(exact: &[f64], width: u32, height: u32, k: &Intrinsics, s: &SensorModel, rng: &mut Rng) -> Vec<u16> {
+/// Applies the sensor model to exact depth, through the camera's own zero plane.
+fn degrade(
+    exact: &[f64],
+    width: u32,
+    height: u32,
+    k: &Intrinsics,
+    plane: &ZeroPlane,
+    s: &SensorModel,
+    rng: &mut Rng,
+) -> Vec<u16> {
     let (w, h) = (width as usize, height as usize);
     let mut out = vec![0u16; w * h];
-    // The IR projector sits 75 mm to the camera's right.
-    const BASELINE: f64 = 75.0;
+    // The IR projector sits this far to the camera's right (cm in the zero plane).
+    let baseline = plane.dcmos_emitter_dist * 10.0;
     for y in 0..h {
         for x in 0..w {
             let i = x + w * y;
@@ -499,7 +715,7 @@ fn degrade(exact: &[f64], width: u32, height: u32, k: &Intrinsics, s: &SensorMod
                 let shadowed = (1..=12).any(|kx| {
                     x + kx < w && {
                         let zn = exact[i + kx];
-                        zn < z - 20.0 && (kx as f64) <= k.fx * BASELINE * (1.0 / zn - 1.0 / z)
+                        zn < z - 20.0 && (kx as f64) <= k.fx * baseline * (1.0 / zn - 1.0 / z)
                     }
                 });
                 if shadowed {
@@ -524,12 +740,11 @@ fn degrade(exact: &[f64], width: u32, height: u32, k: &Intrinsics, s: &SensorMod
                 continue;
             }
             let mm = if s.quantize || s.disparity_sigma > 0.0 {
-                let raw = ((z / 1000.0 / 0.1236).atan() - 1.1863) * 2842.5 + s.disparity_sigma * rng.gaussian();
-                let raw = if s.quantize { raw.round() } else { raw };
+                let raw = plane.mm_to_raw_f64(z) + s.disparity_sigma * rng.gaussian();
                 if s.quantize {
-                    raw_to_mm(raw.clamp(0.0, 2046.0) as u16) as f64
+                    plane.raw_to_mm(raw.round().clamp(0.0, 2046.0) as u16) as f64
                 } else {
-                    0.1236 * (raw / 2842.5 + 1.1863).tan() * 1000.0
+                    plane.raw_to_mm_f64(raw)
                 }
             } else {
                 z
@@ -589,21 +804,30 @@ mod tests {
 
     #[test]
     fn arms_keep_their_length_in_every_gesture() {
+        let p = Physique::REFERENCE;
         for g in Gesture::ALL {
             for i in 0..40 {
                 let j = truth_at(g, i as f64 * 0.1, 2000.0);
-                for (s, e, h) in
+                for (side, (s, e, h)) in
                     [(j.right_shoulder, j.right_elbow, j.right_hand), (j.left_shoulder, j.left_elbow, j.left_hand)]
+                        .into_iter()
+                        .enumerate()
                 {
-                    assert!(((e - s).length() - UPPER_ARM).abs() < 1e-6, "{g:?} t {i}: upper arm");
-                    assert!(((h - e).length() - FOREARM).abs() < 1e-6, "{g:?} t {i}: forearm, hand out of reach");
+                    assert!(((e - s).length() - p.upper_arm[side]).abs() < 1e-6, "{g:?} t {i}: upper arm");
+                    assert!(
+                        ((h - e).length() - p.forearm[side]).abs() < 1e-6,
+                        "{g:?} t {i}: forearm, hand out of reach"
+                    );
                 }
                 assert!(
-                    j.right_hand.x < j.left_hand.x || g == Gesture::RightSweep,
+                    j.right_hand.x < j.left_hand.x || matches!(g, Gesture::RightSweep | Gesture::HandsCross),
                     "{g:?}: the right hand is at smaller x"
                 );
             }
         }
+        // The crossing gesture really crosses.
+        let mid = truth_at(Gesture::HandsCross, 2.0, 2000.0);
+        assert!(mid.right_hand.x > mid.left_hand.x + 200.0, "{mid:?}");
     }
 
     #[test]
@@ -618,10 +842,33 @@ mod tests {
         // A corner sees the wall or the floor, far behind.
         assert!(f.at(2, 2) as f64 > 3000.0);
         // The hand in front of the body at frame 0 is nearer than the torso.
-        let (f0, t0) = s.render(0);
+        let (f0, t0, seen) = s.render_seen(0);
         let (hx, hy) = s.intrinsics.project(t0.right_hand);
         let dh = f0.at(hx as u32, hy as u32) as f64;
-        assert!((dh - (t0.right_hand.z - HAND_RADIUS)).abs() < 3.0, "hand front {dh}, truth {}", t0.right_hand.z);
+        assert!((dh - (t0.right_hand.z - 50.0)).abs() < 3.0, "hand front {dh}, truth {}", t0.right_hand.z);
+        assert!(seen.left && seen.right);
+    }
+
+    #[test]
+    fn a_turned_tilted_subject_keeps_its_truth_on_its_image() {
+        let placement =
+            Placement { yaw_deg: 30.0, offset: 400.0, tilt_deg: 8.0, camera_height: 1400.0, ..Placement::REFERENCE };
+        let cfg = SubjectConfig { sensor: SensorModel::IDEAL, placement, ..SubjectConfig::default() };
+        let s = Subject::new(Gesture::TwoHandRotate, cfg).unwrap();
+        let (f, truth, seen) = s.render_seen(10);
+        assert!(seen.left && seen.right);
+        for hand in [truth.left_hand, truth.right_hand] {
+            let (x, y) = s.intrinsics.project(hand);
+            let d = f.at(x as u32, y as u32) as f64;
+            assert!((d - (hand.z - 50.0)).abs() < 15.0, "the hand's front at {d}, its centre at {}", hand.z);
+        }
+        // Turned by +30 degrees the left shoulder is farther than the right.
+        assert!(truth.left_shoulder.z > truth.right_shoulder.z + 150.0, "{truth:?}");
+        // A hand hidden behind the body is not seen.
+        let behind = Placement { yaw_deg: 80.0, ..Placement::REFERENCE };
+        let s = Subject::new(Gesture::RightSweep, SubjectConfig { placement: behind, ..cfg }).unwrap();
+        let (_, _, seen) = s.render_seen(0);
+        assert!(!seen.left, "the far hand of a body turned side-on is hidden");
     }
 
     #[test]
@@ -637,17 +884,5 @@ mod tests {
         assert!(near2m.len() < 40, "{} distinct values near 2 m", near2m.len());
         // Same seed, same frame.
         assert_eq!(s.render(3).0, f);
-    }
-
-    #[test]
-    fn capsule_hit_matches_its_sphere_ends() {
-        let a = DVec3::new(0.0, 0.0, 1000.0);
-        let b = DVec3::new(0.0, 200.0, 1000.0);
-        let t = capsule_hit(DVec3::Z, a, b, 50.0).unwrap();
-        assert!((t - 950.0).abs() < 1e-9);
-        let d = DVec3::new(0.0, 0.1, 1.0).normalize();
-        let t = capsule_hit(d, a, b, 50.0).unwrap();
-        assert!((t * d.z - 950.0).abs() < 1.0, "cylinder body at 950: {}", t * d.z);
-        assert!(capsule_hit(DVec3::new(1.0, 0.0, 1.0).normalize(), a, b, 50.0).is_none());
     }
 }
