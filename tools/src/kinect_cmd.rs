@@ -250,8 +250,14 @@ fn accuracy(
         Some(g) => vec![Gesture::parse(g)?],
         None => Gesture::ALL.to_vec(),
     };
+    if let Ok(spec) = std::env::var("LOUPE_KINECT_DEBUG") {
+        return debug_clip(&spec);
+    }
     let start = Instant::now();
     let r = measure_population(seed_set, &gestures, seeds, fps, TrackerConfig::default(), threads)?;
+    if std::env::var_os("LOUPE_KINECT_CLIPS").is_some() {
+        r.clips.iter().for_each(|c| println!("{c}"));
+    }
     print!("{}", format_report(&r));
     println!("({:.1} s)", start.elapsed().as_secs_f64());
     if let Some(path) = json {
@@ -304,5 +310,40 @@ fn bench(width: u32, frames: u32) -> Result<()> {
         "frame-to-pose latency through the ingest (frame arrival to pose in the ring): mean {:.2} ms",
         latency.as_secs_f64() * 1e3
     );
+    Ok(())
+}
+
+/// Debug: per-frame truth and tracking of one drawn clip (`LOUPE_KINECT_DEBUG=gesture:seed`).
+pub fn debug_clip(spec: &str) -> Result<()> {
+    let (g, seed) = spec.split_once(':').context("gesture:seed")?;
+    let g = Gesture::parse(g)?;
+    let (cfg, cond) = draw(seed.parse()?, g, 5.0);
+    println!("{cond:?}\n{:?}", cfg.physique);
+    let s = Subject::new(g, cfg)?;
+    let mut t = Tracker::new(TrackerConfig::default());
+    let f = |p: DVec3| format!("({:.0},{:.0},{:.0})", p.x, p.y, p.z);
+    for i in 0..s.len() {
+        let (frame, truth, seen) = s.render_seen(i);
+        let b = t.track_with(&frame, &s.intrinsics);
+        println!(
+            "{i}: truth torso {} R {} L {} seen {:?} | {}",
+            f(truth.torso),
+            f(truth.right_hand),
+            f(truth.left_hand),
+            (seen.right, seen.left),
+            match b {
+                Some(b) => format!(
+                    "{:?} torso {} sw {:.0} (true {:.0}) R {} L {}",
+                    t.refusals(),
+                    f(b.torso),
+                    b.shoulder_width_mm,
+                    truth.shoulder_width(),
+                    b.right.map_or("-".into(), |h| f(h.position)),
+                    b.left.map_or("-".into(), |h| f(h.position))
+                ),
+                None => format!("none: {:?}", t.refusals()),
+            }
+        );
+    }
     Ok(())
 }

@@ -2,8 +2,8 @@
 //! Each seed draws a person (height 1.50-1.95 m with proportions to match,
 //! shoulder width, arm lengths with a left/right difference, clothing
 //! bulk), where they stand (1.2-3.5 m away, up to 0.6 m to the side as far
-//! as the view allows, turned up to 35 degrees), the camera (height, a tilt
-//! aimed at the chest, its own zero plane), sometimes a cabinet or a second
+//! as the view allows, turned up to 35 degrees), the camera (0.8-1.6 m up,
+//! a tilt of up to 15 degrees aimed near the chest, its own zero plane), sometimes a cabinet or a second
 //! person beside them, and the sensor's noise, shadows and dropout, at
 //! 320x240 or (one clip in five) 640x480.
 //!
@@ -100,7 +100,8 @@ pub fn draw_physique(rng: &mut Rng) -> Physique {
     let bulk = rng.range(0.0, 40.0);
     let (width, depth, hips) = (rng.range(0.88, 1.15), rng.range(0.85, 1.25), rng.range(0.9, 1.15));
     let torso_up = h * 0.72 * rng.range(0.98, 1.02);
-    let head_radius = h * 0.058 * rng.range(0.92, 1.08);
+    // Head breadth about 0.088 H, height 0.13 H, length 0.11 H.
+    let head = DVec3::new(0.044, 0.065, 0.055) * h * rng.range(0.92, 1.08);
     let arm = |rng: &mut Rng, ratio: f64| {
         let base = h * ratio * rng.range(0.94, 1.06);
         let asym = rng.range(-0.03, 0.03);
@@ -120,8 +121,8 @@ pub fn draw_physique(rng: &mut Rng) -> Physique {
         shoulder_radius: h * 0.036 + bulk * 0.7,
         pelvis_drop: h * 0.17,
         pelvis: DVec3::new(h * 0.095 * hips + bulk * 0.7, h * 0.075, h * 0.06 * depth + bulk * 0.7),
-        head_up: h - head_radius - torso_up,
-        head_radius,
+        head_up: h - head.y - torso_up,
+        head,
         neck_radius: h * 0.03,
         leg_radius: h * 0.045 + bulk * 0.5,
         hip_half: h * 0.055 * hips,
@@ -148,8 +149,9 @@ pub fn draw(seed: u64, gesture: Gesture, fps: f64) -> (SubjectConfig, Condition)
     let offset = rng.range(-1.0, 1.0) * 600f64.min(0.55 * half_view);
     let yaw = rng.range(-35.0, 35.0);
     let camera_height = rng.range(800.0, 1600.0);
+    // Aimed near the chest, as installers do, within what a mount allows.
     let aim = ((camera_height - physique.torso_up) / distance).atan().to_degrees();
-    let tilt = aim + rng.range(-5.0, 5.0);
+    let tilt = (aim + rng.range(-5.0, 5.0)).clamp(-15.0, 15.0);
     let wall = distance + rng.range(700.0, 1600.0);
     let side = if offset > 0.0 { -1.0 } else { 1.0 };
     let prop = match rng.uniform() {
@@ -218,10 +220,35 @@ impl Tally {
 /// One clip's result.
 #[derive(Clone, Debug)]
 pub struct ClipResult {
+    pub seed: u64,
     pub gesture: Gesture,
     pub condition: Condition,
     tally: Tally,
     pub frames: usize,
+}
+
+impl ClipResult {
+    /// One line: the seed, the conditions and the clip's own figures.
+    pub fn describe(&self) -> String {
+        let r = row(String::new(), &[self]);
+        let c = &self.condition;
+        format!(
+            "{} seed {}: {:.2} m, offset {:.2} m, yaw {:.0}, height {:.2} m, {}, {}x{}: hand mean {:.1} p95 {:.1} mm, lost {:.1} %, torso {:.1} mm",
+            self.gesture.name(),
+            self.seed,
+            c.distance_mm * 1e-3,
+            c.offset_mm * 1e-3,
+            c.yaw_deg,
+            c.height_mm * 1e-3,
+            c.prop,
+            c.width,
+            c.width * 3 / 4,
+            r.hand.mean_mm,
+            r.hand.p95_mm,
+            r.lost_share * 100.0,
+            r.torso_mean_mm
+        )
+    }
 }
 
 /// Runs the tracker over one drawn clip.
@@ -250,7 +277,7 @@ pub fn run_clip(seed: u64, gesture: Gesture, fps: f64, tracker: TrackerConfig) -
             }
         }
     }
-    Ok(ClipResult { gesture, condition, tally, frames: s.len() as usize })
+    Ok(ClipResult { seed, gesture, condition, tally, frames: s.len() as usize })
 }
 
 /// One row of a table: a group of clips.
@@ -295,6 +322,8 @@ pub struct PopulationReport {
     pub by_prop: Vec<Row>,
     pub by_resolution: Vec<Row>,
     pub all: Row,
+    /// Each clip's line (`ClipResult::describe`).
+    pub clips: Vec<String>,
 }
 
 /// Groups clip results into the report's tables.
@@ -328,6 +357,7 @@ pub fn report(set: SeedSet, seeds: usize, fps: f64, clips: &[ClipResult]) -> Pop
         by_prop: split(&|c| c.condition.prop.clone()),
         by_resolution: split(&|c| format!("{}x{}", c.condition.width, c.condition.width * 3 / 4)),
         all: row("all".into(), &clips.iter().collect::<Vec<_>>()),
+        clips: clips.iter().map(ClipResult::describe).collect(),
     }
 }
 

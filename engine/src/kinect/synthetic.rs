@@ -148,9 +148,9 @@ pub struct Physique {
     /// Pelvis centre below the torso centre, and its semi-axes.
     pub pelvis_drop: f64,
     pub pelvis: DVec3,
-    /// Head centre above the torso centre, and its radius.
+    /// Head centre above the torso centre, and its semi-axes (half its breadth, height, length).
     pub head_up: f64,
-    pub head_radius: f64,
+    pub head: DVec3,
     pub neck_radius: f64,
     pub leg_radius: f64,
     /// Hip joints' half distance.
@@ -174,7 +174,7 @@ impl Physique {
         pelvis_drop: 300.0,
         pelvis: DVec3::new(165.0, 130.0, 105.0),
         head_up: 450.0,
-        head_radius: 95.0,
+        head: DVec3::new(95.0, 95.0, 95.0),
         neck_radius: 55.0,
         leg_radius: 75.0,
         hip_half: 95.0,
@@ -216,8 +216,9 @@ impl Placement {
 
     /// World (x right, y up from the floor, z away horizontally) to camera axes.
     fn camera_rot(&self) -> DMat3 {
-        // The camera's up and forward tilted down by `tilt`.
-        DMat3::from_rotation_x(-self.tilt_deg.to_radians()).transpose()
+        // Camera to world is a turn about x by the tilt (forward goes to
+        // (0, -sin t, cos t)); world to camera is its inverse.
+        DMat3::from_rotation_x(self.tilt_deg.to_radians()).transpose()
     }
 
     fn world_to_camera(&self, w: DVec3) -> DVec3 {
@@ -440,6 +441,9 @@ enum Owner {
     Other,
     RightHand,
     LeftHand,
+    /// The forearms: their end inside the hand counts as hand.
+    RightForearm,
+    LeftForearm,
 }
 
 /// Places a local pose: yaw about the torso, the torso at its place (with a little sway), into camera space.
@@ -484,20 +488,20 @@ fn body_shapes(j: &Truth, p: &Physique, to_cam: &dyn Fn(DVec3) -> DVec3, rot: DM
         o,
     ));
     out.push((ell(DVec3::new(0.0, -p.pelvis_drop, 0.0), p.pelvis), o));
-    let neck_top = p.head_up - 0.85 * p.head_radius;
+    let neck_top = p.head_up - 0.85 * p.head.y;
     out.push((cap(DVec3::new(0.0, neck_top - 80.0, 0.0), DVec3::new(0.0, neck_top, 0.0), p.neck_radius), o));
-    out.push((Shape::Sphere { c: to_cam(j.head), r: p.head_radius }, o));
+    out.push((ell(j.head, p.head), o));
     for side in [-1.0, 1.0] {
         let hip = DVec3::new(side * p.hip_half, -p.pelvis_drop - 0.6 * p.pelvis.y, 0.0);
         let foot = DVec3::new(side * (p.hip_half + 10.0), floor_y + p.leg_radius * 0.5, 0.0);
         out.push((cap(hip, foot, p.leg_radius), o));
     }
-    for (sh, el, h, owner) in [
-        (j.right_shoulder, j.right_elbow, j.right_hand, Owner::RightHand),
-        (j.left_shoulder, j.left_elbow, j.left_hand, Owner::LeftHand),
+    for (sh, el, h, owner, arm) in [
+        (j.right_shoulder, j.right_elbow, j.right_hand, Owner::RightHand, Owner::RightForearm),
+        (j.left_shoulder, j.left_elbow, j.left_hand, Owner::LeftHand, Owner::LeftForearm),
     ] {
         out.push((cap(sh, el, p.upper_arm_radius), o));
-        out.push((cap(el, h, p.forearm_radius), o));
+        out.push((cap(el, h, p.forearm_radius), arm));
         out.push((Shape::Sphere { c: to_cam(h), r: p.hand_radius }, owner));
     }
 }
@@ -606,13 +610,27 @@ pub struct HandsSeen {
     pub left: bool,
 }
 
-fn hands_seen(truth: &Truth, owner: &[Owner], k: &Intrinsics, radius: f64) -> HandsSeen {
-    let count = |who: Owner| owner.iter().filter(|&&o| o == who).count() as f64;
+fn hands_seen(truth: &Truth, exact: &[f64], owner: &[Owner], k: &Intrinsics, width: u32, radius: f64) -> HandsSeen {
+    let w = width as usize;
+    // The forearm's capsule ends at the hand's centre: its pixels within the hand are the hand's.
+    let count = |who: Owner, arm: Owner, c: DVec3| {
+        owner
+            .iter()
+            .enumerate()
+            .filter(|&(i, &o)| {
+                o == who
+                    || (o == arm && {
+                        let q = k.unproject((i % w) as f64, (i / w) as f64, exact[i]);
+                        (q - c).length() < radius * 1.2
+                    })
+            })
+            .count() as f64
+    };
     // A third of the disc a hand shows when nothing hides it.
     let expect = |p: DVec3| std::f64::consts::PI * (radius * k.fx / p.z.max(1.0)).powi(2) / 3.0;
     HandsSeen {
-        right: count(Owner::RightHand) >= expect(truth.right_hand),
-        left: count(Owner::LeftHand) >= expect(truth.left_hand),
+        right: count(Owner::RightHand, Owner::RightForearm, truth.right_hand) >= expect(truth.right_hand),
+        left: count(Owner::LeftHand, Owner::LeftForearm, truth.left_hand) >= expect(truth.left_hand),
     }
 }
 
@@ -661,7 +679,7 @@ impl Subject {
         let scene = pose_scene(self.gesture, t, c);
         let at = Placement { distance: c.distance_mm, ..c.placement };
         let (exact, owner) = render_exact(&scene, &at, &self.intrinsics, c.width, c.height);
-        let seen = hands_seen(&scene.truth, &owner, &self.intrinsics, c.physique.hand_radius);
+        let seen = hands_seen(&scene.truth, &exact, &owner, &self.intrinsics, c.width, c.physique.hand_radius);
         let mut rng = Rng(c.seed.wrapping_mul(0x2545_F491_4F6C_DD1D) ^ (i as u64 + 1).wrapping_mul(0x9E37_79B9));
         let plane = c.zero_plane.unwrap_or(ZeroPlane::KINECT_V1_DEFAULT);
         let depth = degrade(&exact, c.width, c.height, &self.intrinsics, &plane, &c.sensor, &mut rng);

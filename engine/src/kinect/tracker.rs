@@ -1,19 +1,24 @@
-//! Torso and hand tracking from one depth frame, without NiTE: segment the
-//! nearest person-sized surface, take the part at torso depth and open it
-//! with a square wider than an arm and a head (what survives is the torso),
-//! then treat every other part of the person (arms beside the body, arms
-//! and hands in front of it) as limbs: each limb goes to the shoulder it
-//! starts nearest to, and its hand is the end farthest from that shoulder.
+//! Torso and hand tracking from one depth frame, without NiTE: find the
+//! person (a person-sized surface with a head above its shoulders, the one
+//! tracked before if it is still there), take the part at torso depth and
+//! open it with a square wider than an arm and a head (what survives is the
+//! torso), fit the torso's front plane (its turn and the camera's tilt), and
+//! treat every other part of the person (arms beside the body, arms and
+//! hands in front of it) as limbs: each limb goes to the shoulder it is
+//! attached to, or, when it floats free of both, to the hand it continues
+//! from the frame before, and its hand is the end farthest from that shoulder.
 //!
+//! Every body measure is a ratio of the person's own shoulder breadth, as
+//! anthropometry gives it, so that no constant belongs to one build.
 //! What cannot be seen is reported as lost (`None`), never predicted.
 
-use glam::DVec3;
+use glam::{DMat3, DVec3};
 
 use super::frame::{DepthFrame, Intrinsics};
 use super::grid::{self, Grid};
 use super::pose::{Body, Hand};
 
-/// Tuning of the tracker; the defaults are an adult 1-3.5 m from a Kinect v1.
+/// Tuning of the tracker; the defaults are adults 1-3.5 m from a Kinect v1.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TrackerConfig {
     /// Readings beyond this are background.
@@ -26,72 +31,87 @@ pub struct TrackerConfig {
     pub max_person_area_m2: f64,
     /// Widths across the shoulders accepted for a person.
     pub shoulder_span_mm: (f64, f64),
-    /// Half-thickness of the torso-depth band around the person's median depth.
+    /// Half-thickness of the first torso-depth band around the person's median depth.
     pub torso_band_mm: f64,
+    /// Half-thickness of the band about the fitted torso plane.
+    pub plane_band_mm: f64,
     /// Half-side of the opening square; wider than an arm's and a head's half-width.
     pub opening_mm: f64,
-    /// Height of the torso from the top of the shoulders: the part averaged for its centre.
-    pub torso_height_mm: f64,
-    /// The torso centre (mid-chest) lies this far below the top of the shoulders.
-    pub torso_drop_mm: f64,
-    /// The torso centre lies this far behind its visible front.
-    pub torso_depth_mm: f64,
+    /// The part averaged for the torso's centre line reaches this many shoulder breadths below its top.
+    pub torso_window: f64,
+    /// Mid-chest lies this many shoulder breadths below the top of the shoulders
+    /// (acromion about 0.82 H and mid-chest 0.72 H in adults, bideltoid breadth about 0.26 H).
+    pub torso_drop: f64,
+    /// The torso centre lies this many shoulder breadths behind its visible front
+    /// (chest depth is about 0.45 of bideltoid breadth).
+    pub torso_depth: f64,
     /// Shoulder-joint distance over the width across the shoulders
     /// (biacromial over bideltoid breadth is about 0.8 in adults).
     pub shoulder_joint_ratio: f64,
-    /// Shoulder joints lie this far below the top of the shoulders.
-    pub shoulder_drop_mm: f64,
+    /// Shoulder joints lie this many shoulder breadths below the top of the shoulders.
+    pub shoulder_drop: f64,
     /// Depth of the cap at a limb's end that is averaged into the hand.
     pub hand_cap_mm: f64,
     /// Distance from the cap's centroid back along the limb to the hand's centre.
     pub hand_centre_mm: f64,
-    /// Depth from the visible front of a hand to its centre (2r/3 for a ball of radius r).
+    /// Depth from the visible front of a hand to its centre (an adult hand is about 60 mm thick).
     pub hand_depth_mm: f64,
     /// A limb whose end is nearer its shoulder than this is no arm.
     pub min_reach_mm: f64,
     /// Smaller pieces are noise (a hand seen end-on covers about 8000 mm²).
     pub min_limb_area_mm2: f64,
+    /// A head above the shoulders covers at least this much (m²), unless it leaves the image.
+    pub min_head_area_m2: f64,
 }
 
 impl Default for TrackerConfig {
     fn default() -> Self {
         TrackerConfig {
-            max_range_mm: 4000.0,
+            max_range_mm: 4200.0,
             continuity_mm: 60.0,
             min_person_area_m2: 0.08,
-            max_person_area_m2: 1.6,
+            max_person_area_m2: 1.8,
             shoulder_span_mm: (250.0, 800.0),
             torso_band_mm: 170.0,
+            plane_band_mm: 150.0,
             opening_mm: 115.0,
-            torso_height_mm: 600.0,
-            torso_drop_mm: 270.0,
-            torso_depth_mm: 80.0,
+            torso_window: 1.3,
+            torso_drop: 0.54,
+            torso_depth: 0.17,
             shoulder_joint_ratio: 0.82,
-            shoulder_drop_mm: 45.0,
+            shoulder_drop: 0.1,
             hand_cap_mm: 40.0,
-            hand_centre_mm: 35.0,
-            hand_depth_mm: 33.0,
+            hand_centre_mm: 33.0,
+            hand_depth_mm: 30.0,
             min_reach_mm: 180.0,
             min_limb_area_mm2: 5000.0,
+            min_head_area_m2: 0.004,
         }
     }
 }
 
-/// The tracker with its scratch buffers (reused between frames) and the
-/// previous body, used only to tell which hand is which when a hand floats
-/// in front of the chest.
+/// The tracker with its scratch buffers (reused between frames), the
+/// estimate of the vertical (the camera does not move), and the previous
+/// body, used to keep the person and to tell which hand is which when a
+/// hand floats free of both arms.
 pub struct Tracker {
     pub config: TrackerConfig,
     grid: Grid,
+    /// Grid points in the levelled frame (y along the vertical).
+    q: Vec<DVec3>,
     labels: Vec<u32>,
+    person_labels: Vec<u32>,
     stack: Vec<usize>,
     mask: Vec<bool>,
     torso: Vec<bool>,
     tmp: Vec<bool>,
     table: Vec<u32>,
-    members: Vec<usize>,
     floor: Vec<bool>,
+    in_person: Vec<bool>,
+    /// The vertical in camera coordinates, smoothed over frames.
+    up: Option<DVec3>,
     previous: Option<Body>,
+    refusals: Vec<&'static str>,
 }
 
 struct Limb {
@@ -101,20 +121,33 @@ struct Limb {
     centroid: DVec3,
 }
 
+/// Per-component sums for choosing the person.
+#[derive(Clone, Copy, Default)]
+struct Blob {
+    area: f64,
+    zsum: f64,
+    sum: DVec3,
+    count: usize,
+}
+
 impl Tracker {
     pub fn new(config: TrackerConfig) -> Tracker {
         Tracker {
             config,
             grid: Grid::new(),
+            q: Vec::new(),
             labels: Vec::new(),
+            person_labels: Vec::new(),
             stack: Vec::new(),
             mask: Vec::new(),
             torso: Vec::new(),
             tmp: Vec::new(),
             table: Vec::new(),
-            members: Vec::new(),
             floor: Vec::new(),
+            in_person: Vec::new(),
+            up: None,
             previous: None,
+            refusals: Vec::new(),
         }
     }
 
@@ -122,6 +155,16 @@ impl Tracker {
     pub fn track(&mut self, frame: &DepthFrame) -> Option<Body> {
         let k = Intrinsics::kinect_v1(frame.width, frame.height);
         self.track_with(frame, &k)
+    }
+
+    /// Why the surfaces tried in the last frame were not taken for a person, in order (for reports).
+    pub fn refusals(&self) -> &[&'static str] {
+        &self.refusals
+    }
+
+    fn refuse(&mut self, why: &'static str) -> Option<Body> {
+        self.refusals.push(why);
+        None
     }
 
     pub fn track_with(&mut self, frame: &DepthFrame, k: &Intrinsics) -> Option<Body> {
@@ -132,87 +175,167 @@ impl Tracker {
 
     fn track_inner(&mut self, frame: &DepthFrame, k: &Intrinsics) -> Option<Body> {
         let c = self.config;
+        self.refusals.clear();
         if frame.depth.len() != (frame.width * frame.height) as usize || frame.width < 16 || frame.height < 16 {
-            return None;
+            return self.refuse("a frame whose pixels do not match its size");
         }
         self.grid.fill(frame, k, c.max_range_mm);
-        let g = &self.grid;
-        let (w, h, n) = (g.w, g.h, g.w * g.h);
+        let (w, h) = (self.grid.w, self.grid.h);
+        let n = w * h;
 
-        // 1. The nearest person-sized surface. Floor cells are left out first,
-        //    or the feet would join the person to the floor and the room.
-        let plane = floor_plane(g);
+        // 1. Floor cells are left out first, or the feet would join the person
+        //    to the floor and the room; the floor also gives the vertical.
+        let plane = floor_plane(&self.grid);
+        if let Some((nrm, _)) = plane {
+            self.up = Some(match self.up {
+                Some(u) => (u * 0.8 + nrm * 0.2).normalize(),
+                None => nrm,
+            });
+        }
+        let g = &self.grid;
         self.floor.clear();
         self.floor
             .extend((0..n).map(|i| g.z[i] > 0.0 && plane.is_some_and(|(nrm, d)| (nrm.dot(g.p[i]) + d).abs() < 50.0)));
         self.mask.clear();
         self.mask.extend((0..n).map(|i| g.z[i] > 0.0 && !self.floor[i]));
         let sizes = grid::components(w, h, &self.mask, &g.z, c.continuity_mm, &mut self.labels, &mut self.stack);
-        let mut area = vec![0.0; sizes.len()];
-        let mut zsum = vec![0.0; sizes.len()];
+        let mut blobs = vec![Blob::default(); sizes.len()];
         for i in 0..n {
             let l = self.labels[i];
             if l != u32::MAX {
                 let s = g.cell_mm(k, g.z[i]);
-                area[l as usize] += s * s * 1e-6;
-                zsum[l as usize] += g.z[i];
+                let b = &mut blobs[l as usize];
+                b.area += s * s * 1e-6;
+                b.zsum += g.z[i];
+                b.sum += g.p[i];
+                b.count += 1;
             }
         }
-        let person = (0..sizes.len())
-            .filter(|&l| area[l] >= c.min_person_area_m2 && area[l] <= c.max_person_area_m2)
-            .min_by(|&a, &b| (zsum[a] / sizes[a] as f64).total_cmp(&(zsum[b] / sizes[b] as f64)))?;
-        self.members.clear();
-        self.members.extend((0..n).filter(|&i| self.labels[i] == person as u32));
-        let mut depths: Vec<f64> = self.members.iter().map(|&i| g.z[i]).collect();
+        // The person tracked before, if a surface is still where they were;
+        // otherwise the nearest person-sized surface.
+        let mut candidates: Vec<usize> = (0..blobs.len())
+            .filter(|&l| blobs[l].area >= c.min_person_area_m2 && blobs[l].area <= c.max_person_area_m2)
+            .collect();
+        let prev = self.previous.map(|b| b.torso);
+        let key = |l: usize| {
+            let b = &blobs[l];
+            match prev {
+                Some(t) => (b.sum / b.count as f64 - t).length(),
+                None => b.zsum / b.count as f64,
+            }
+        };
+        candidates.sort_by(|&a, &b| key(a).total_cmp(&key(b)));
+        std::mem::swap(&mut self.labels, &mut self.person_labels);
+        for &cand in candidates.iter().take(4) {
+            if let Some(body) = self.person(k, cand, &blobs, plane) {
+                return Some(body);
+            }
+        }
+        None
+    }
+
+    /// The body of component `person` (labels in `person_labels`), if it is one.
+    fn person(&mut self, k: &Intrinsics, person: usize, blobs: &[Blob], plane: Option<(DVec3, f64)>) -> Option<Body> {
+        let c = self.config;
+        let g = &self.grid;
+        let (w, h, n) = (g.w, g.h, g.w * g.h);
+        let labels = &self.person_labels;
+        let mut depths: Vec<f64> = (0..n).filter(|&i| labels[i] == person as u32).map(|i| g.z[i]).collect();
         depths.sort_unstable_by(f64::total_cmp);
         let z_person = depths[depths.len() / 2];
-        let centre = self.members.iter().fold(DVec3::ZERO, |a, &i| a + g.p[i]) / self.members.len() as f64;
+        let centre = blobs[person].sum / blobs[person].count as f64;
 
-        // 2. Everything near enough to be part of that person, and the part at torso depth.
-        let floor = &self.floor;
-        let in_person = |i: usize| {
-            let p = g.p[i];
-            g.z[i] > 0.0
-                && !floor[i]
-                && p.z > z_person - 900.0
-                && p.z < z_person + c.torso_band_mm + 100.0
-                && (p.x - centre.x).abs() < 1100.0
-                && (p.y - centre.y).abs() < 1300.0
+        // 2. The person: their own surface and the limb-sized pieces before
+        //    it (a hand held out is often cut off by a depth jump), not the
+        //    room or furniture beside them.
+        let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+        for i in (0..n).filter(|&i| labels[i] == person as u32) {
+            lo = lo.min(g.p[i]);
+            hi = hi.max(g.p[i]);
+        }
+        let margin = DVec3::new(300.0, 300.0, 0.0);
+        let near_piece = |l: usize| {
+            let b = &blobs[l];
+            let m = b.sum / b.count as f64;
+            b.area < 0.12
+                && b.zsum / (b.count as f64) < z_person + 100.0
+                && m.x > lo.x - margin.x
+                && m.x < hi.x + margin.x
+                && m.y > lo.y - margin.y
+                && m.y < hi.y + margin.y
         };
+        let near: Vec<bool> = (0..blobs.len()).map(|l| l == person || near_piece(l)).collect();
+        let floor = &self.floor;
+        self.in_person.clear();
+        self.in_person.extend((0..n).map(|i| {
+            let l = labels[i];
+            l != u32::MAX
+                && near[l as usize]
+                && !floor[i]
+                && g.z[i] > z_person - 1000.0
+                && g.z[i] < z_person + c.torso_band_mm + 250.0
+                && (g.p[i].x - centre.x).abs() < 1200.0
+        }));
+        let inp = &self.in_person;
         self.mask.clear();
-        self.mask.extend((0..n).map(|i| in_person(i) && (g.z[i] - z_person).abs() < c.torso_band_mm));
-
-        // 3. Open the torso-depth part: arms, head and legs are thinner than the
-        //    square. Cells in front of the torso (arms and hands held before it)
-        //    count as torso for the erosion, so they do not cut it apart.
+        self.mask.extend((0..n).map(|i| inp[i] && (g.z[i] - z_person).abs() < c.torso_band_mm));
         let cell_mm = g.cell_mm(k, z_person);
         let r = ((c.opening_mm / cell_mm).round() as usize).max(1);
-        self.torso.clear();
-        self.torso.extend((0..n).map(|i| self.mask[i] || (in_person(i) && g.z[i] <= z_person - c.torso_band_mm)));
-        let body = &self.torso;
-        // Holes between person cells (projector shadows beside an arm, dropped
-        // edge pixels) count too: they hide the torso, they are not background.
-        let hole_inside = |i: usize| {
-            let (x, y) = (i % w, i / w);
-            let near = |dx: isize, dy: isize| {
-                (1..=3).any(|s| {
-                    let (nx, ny) = (x as isize + dx * s, y as isize + dy * s);
-                    nx >= 0 && ny >= 0 && (nx as usize) < w && (ny as usize) < h && body[nx as usize + w * ny as usize]
-                })
-            };
-            g.z[i] == 0.0 && ((near(-1, 0) && near(1, 0)) || (near(0, -1) && near(0, 1)))
+        open_torso(
+            w,
+            h,
+            &g.z,
+            inp,
+            &self.mask,
+            z_person - c.torso_band_mm,
+            r,
+            &mut self.tmp,
+            &mut self.torso,
+            &mut self.table,
+        );
+        for i in 0..n {
+            self.torso[i] &= self.mask[i];
+        }
+
+        // 3. The torso's front plane (camera space) gives the camera's tilt where
+        //    no floor shows, and the person's turn.
+        let Some(fit) = fit_plane((0..n).filter(|&i| self.torso[i]).map(|i| g.p[i])) else {
+            return self.refuse("no torso to fit");
         };
+        if self.up.is_none() || plane.is_none() {
+            // z = a + b x + c y: an upright front seen by a camera tilted down
+            // by t has dz/dy = -tan t, so the vertical is (0, 1, -c).
+            let est = DVec3::new(0.0, 1.0, -fit.2.clamp(-0.5, 0.5)).normalize();
+            self.up = Some(match (self.up, plane) {
+                (Some(u), None) => (u * 0.9 + est * 0.1).normalize(),
+                (Some(u), Some(_)) => u,
+                (None, _) => est,
+            });
+        }
+        let up = self.up.unwrap_or(DVec3::Y);
+        let level = levelling(up);
+        self.q.clear();
+        self.q.extend(g.p.iter().map(|&p| level * p));
+        let q = &self.q;
+        // Refit in the levelled frame: z = a + b x (the turn), over the opened torso.
+        let Some(front) = fit_plane((0..n).filter(|&i| self.torso[i]).map(|i| q[i])) else {
+            return self.refuse("no torso to fit");
+        };
+        let surface = |p: DVec3| front.0 + front.1 * p.x + front.2.clamp(-0.3, 0.3) * p.y;
+        self.mask.clear();
+        self.mask.extend((0..n).map(|i| inp[i] && (q[i].z - surface(q[i])).abs() < c.plane_band_mm));
+        // Cells well before the plane are arms and hands held before the body.
         self.tmp.clear();
-        self.tmp.extend((0..n).map(|i| body[i] || hole_inside(i)));
-        grid::erode(w, h, &self.tmp, r, &mut self.table, &mut self.torso);
-        std::mem::swap(&mut self.tmp, &mut self.torso);
-        grid::dilate(w, h, &self.tmp, r, &mut self.table, &mut self.torso);
+        self.tmp.extend((0..n).map(|i| inp[i] && q[i].z <= surface(q[i]) - c.plane_band_mm));
+        let before = std::mem::take(&mut self.tmp);
+        open_torso_split(w, h, &g.z, &self.mask, &before, r, &mut self.tmp, &mut self.torso, &mut self.table);
+        self.tmp = before;
         for i in 0..n {
             self.torso[i] &= self.mask[i];
         }
         // Keep the opened pieces of some size (the torso may be cut by an arm held before it).
         let torso_sizes = grid::components(w, h, &self.torso, &g.z, c.continuity_mm, &mut self.labels, &mut self.stack);
-        let largest = torso_sizes.iter().copied().max()?;
+        let Some(largest) = torso_sizes.iter().copied().max() else { return self.refuse("no torso") };
         let mut tcount = 0;
         for i in 0..n {
             let l = self.labels[i];
@@ -221,32 +344,49 @@ impl Tracker {
         }
         let torso_area = tcount as f64 * cell_mm * cell_mm * 1e-6;
         if torso_area < c.min_person_area_m2 * 0.5 {
-            return None;
+            return self.refuse("torso too small");
         }
-        let top = (0..n).filter(|&i| self.torso[i]).map(|i| g.p[i].y).fold(f64::NEG_INFINITY, f64::max);
-        let (mut sum, mut cnt, mut front) = (DVec3::ZERO, 0usize, Vec::new());
-        for i in (0..n).filter(|&i| self.torso[i] && g.p[i].y > top - c.torso_height_mm) {
-            sum += g.p[i];
-            cnt += 1;
-            front.push(g.z[i]);
+        let Some(top_cell) = (0..n).filter(|&i| self.torso[i]).max_by(|&a, &b| q[a].y.total_cmp(&q[b].y)) else {
+            return self.refuse("no torso");
+        };
+        let top = q[top_cell].y;
+        if std::env::var_os("LOUPE_TRACKER_TRACE").is_some() {
+            eprintln!(
+                "person {person}: z {z_person:.0} top cell ({}, {}) q {:?} p {:?} up {:?} tcount {tcount}",
+                top_cell % w,
+                top_cell / w,
+                q[top_cell],
+                g.p[top_cell],
+                self.up
+            );
         }
-        if cnt == 0 {
-            return None;
+        if top_cell / w == 0 {
+            // The shoulders leave the image: no top to measure from.
+            return self.refuse("shoulders leave the image");
         }
-        front.sort_unstable_by(f64::total_cmp);
-        let mid = sum / cnt as f64;
-        let torso = DVec3::new(mid.x, top - c.torso_drop_mm, front[front.len() / 2] + c.torso_depth_mm);
 
         // Width across the shoulders, just below their top, from the unopened
-        // torso-depth part (the opening rounds the shoulders off). Each side is
-        // walked out from the centre line, and the narrower side counts twice,
-        // so an arm raised or held out on one side does not widen the body.
-        let (cx, _) = k.project(torso);
-        let gcx = ((cx / g.cell as f64) as usize).min(w - 1);
+        // torso-depth part. Each side is walked out from the centre line along
+        // the turned front, and the narrower side counts twice, so an arm
+        // raised or held out on one side does not widen the body.
+        let mut xs: Vec<f64> = (0..n).filter(|&i| self.torso[i] && q[i].y > top - 250.0).map(|i| q[i].x).collect();
+        if xs.is_empty() {
+            return self.refuse("no torso top");
+        }
+        xs.sort_unstable_by(f64::total_cmp);
+        let mid_x = xs[xs.len() / 2];
+        let slope = front.1.clamp(-1.5, 1.5);
+        let stretch = (1.0 + slope * slope).sqrt();
         let (mut left_half, mut right_half) = (Vec::new(), Vec::new());
+        let centre_col = |gy: usize| {
+            (0..w)
+                .filter(|&gx| self.torso[gx + w * gy])
+                .min_by(|&a, &b| (q[a + w * gy].x - mid_x).abs().total_cmp(&(q[b + w * gy].x - mid_x).abs()))
+        };
         for gy in 0..h {
+            let Some(gcx) = centre_col(gy) else { continue };
             let i0 = gcx + w * gy;
-            if !self.torso[i0] || g.p[i0].y > top - 30.0 || g.p[i0].y < top - 110.0 {
+            if (q[i0].x - mid_x).abs() > 2.0 * cell_mm || q[i0].y > top - 30.0 || q[i0].y < top - 110.0 {
                 continue;
             }
             for (dir, out) in [(1isize, &mut left_half), (-1isize, &mut right_half)] {
@@ -260,60 +400,116 @@ impl Tracker {
                     }
                     gx += dir;
                 }
-                out.push((g.p[last + w * gy].x - torso.x).abs() + cell_mm * 0.5);
+                out.push((q[last + w * gy].x - mid_x).abs() * stretch + cell_mm * 0.5);
             }
         }
-        if left_half.is_empty() {
-            return None;
+        if left_half.is_empty() || right_half.is_empty() {
+            return self.refuse("no shoulder rows");
         }
         left_half.sort_unstable_by(f64::total_cmp);
         right_half.sort_unstable_by(f64::total_cmp);
         let outer = 2.0 * left_half[left_half.len() / 2].min(right_half[right_half.len() / 2]);
         if outer < c.shoulder_span_mm.0 || outer > c.shoulder_span_mm.1 {
-            return None;
+            return self.refuse("shoulder span out of range");
         }
+        // A head (or a neck running out of the image) above the shoulders'
+        // middle, and nothing as wide as the shoulders just above them.
+        let (mut head_area, mut head_edge, mut above_wide) = (0.0, false, 0usize);
+        for i in (0..n).filter(|&i| inp[i] && q[i].y > top + 20.0 && q[i].y < top + 0.6 * outer) {
+            let dx = (q[i].x - mid_x).abs();
+            if dx < 0.3 * outer {
+                let s = g.cell_mm(k, g.z[i]);
+                head_area += s * s * 1e-6;
+                head_edge |= i / w == 0;
+            } else if dx < 0.45 * outer && q[i].y < top + 0.25 * outer {
+                above_wide += 1;
+            }
+        }
+        if head_area < c.min_head_area_m2 && !head_edge {
+            return self.refuse("no head");
+        }
+        let head_cells = head_area / (cell_mm * cell_mm * 1e-6);
+        if above_wide as f64 > head_cells {
+            return self.refuse("as wide above the shoulders as below");
+        }
+        let (mut sum, mut cnt) = (0.0, 0usize);
+        for i in (0..n).filter(|&i| self.torso[i] && q[i].y > top - c.torso_window * outer) {
+            sum += q[i].x;
+            cnt += 1;
+        }
+        if cnt == 0 {
+            return self.refuse("no torso window");
+        }
+        let tx = sum / cnt as f64;
+        let ty = top - c.torso_drop * outer;
+        // Along the turned front (x, z), and into the body along its normal.
+        let along = DVec3::new(1.0, 0.0, slope).normalize();
+        let inward = DVec3::new(-slope, 0.0, 1.0).normalize();
+        let torso = DVec3::new(tx, ty, surface(DVec3::new(tx, ty, 0.0))) + inward * c.torso_depth * outer;
         let sw = outer * c.shoulder_joint_ratio;
-        let sy = top - c.shoulder_drop_mm;
-        let right_shoulder = DVec3::new(torso.x - sw * 0.5, sy, torso.z);
-        let left_shoulder = DVec3::new(torso.x + sw * 0.5, sy, torso.z);
+        let sy = top - c.shoulder_drop * outer;
+        let joint_line = torso + DVec3::Y * (sy - ty);
+        let right_shoulder = joint_line - along * sw * 0.5;
+        let left_shoulder = joint_line + along * sw * 0.5;
 
         // 4. Limbs: the rest of the person, less the torso, the head above it
         //    and the legs that run from below it out of the image or to the floor.
         grid::dilate(w, h, &self.torso, 1, &mut self.table, &mut self.tmp);
         self.mask.clear();
         for i in 0..n {
-            let p = g.p[i];
+            let p = q[i];
             let head = (p.x - torso.x).abs() < 0.32 * sw && p.y > top - 40.0;
-            self.mask.push(in_person(i) && !self.tmp[i] && !head);
+            self.mask.push(inp[i] && !self.tmp[i] && !head);
         }
         let limb_sizes = grid::components(w, h, &self.mask, &g.z, c.continuity_mm, &mut self.labels, &mut self.stack);
+        let mut members: Vec<Vec<usize>> = vec![Vec::new(); limb_sizes.len()];
+        for i in 0..n {
+            let l = self.labels[i];
+            if l != u32::MAX {
+                members[l as usize].push(i);
+            }
+        }
+        let floor_level = plane.map(|(nrm, d)| (level * nrm, d));
         let mut limbs: Vec<Limb> = Vec::new();
-        for (l, &size) in limb_sizes.iter().enumerate() {
-            if (size as f64) * cell_mm * cell_mm < c.min_limb_area_mm2 {
+        for cells in members {
+            if (cells.len() as f64) * cell_mm * cell_mm < c.min_limb_area_mm2 {
                 continue;
             }
-            let cells: Vec<usize> = (0..n).filter(|&i| self.labels[i] == l as u32).collect();
             // Legs run out of the image or down to the floor below the torso.
-            let grounded = |i: usize| i / w == h - 1 || plane.is_some_and(|(nrm, d)| nrm.dot(g.p[i]) + d < 150.0);
-            let leg = cells.iter().any(|&i| grounded(i)) && cells.iter().all(|&i| g.p[i].y < torso.y);
+            let grounded = |i: usize| i / w == h - 1 || floor_level.is_some_and(|(nrm, d)| nrm.dot(q[i]) + d < 150.0);
+            let leg = cells.iter().any(|&i| grounded(i)) && cells.iter().all(|&i| q[i].y < torso.y);
             if leg {
                 continue;
             }
-            let root = |s: DVec3| cells.iter().map(|&i| (g.p[i] - s).length()).fold(f64::INFINITY, f64::min);
-            let centroid = cells.iter().fold(DVec3::ZERO, |a, &i| a + g.p[i]) / cells.len() as f64;
+            let root = |s: DVec3| cells.iter().map(|&i| (q[i] - s).length()).fold(f64::INFINITY, f64::min);
+            let centroid = cells.iter().fold(DVec3::ZERO, |a, &i| a + q[i]) / cells.len() as f64;
             limbs.push(Limb { root_right: root(right_shoulder), root_left: root(left_shoulder), cells, centroid });
         }
 
-        // 5. Each limb to a side; the hand is the far end of that side's limbs.
+        // 5. Each limb to a side: by the shoulder it is attached to; when it is
+        //    free of both, by the hand it continues from; the hand is the far
+        //    end of that side's limbs.
+        let previous = self.previous.map(|b| {
+            let hand = |x: Option<Hand>| x.map(|x| level * x.position);
+            (hand(b.right), hand(b.left))
+        });
+        let attach = 0.25 * sw;
         let mut right_cells = Vec::new();
         let mut left_cells = Vec::new();
         for limb in &limbs {
-            let right = if (limb.root_right - limb.root_left).abs() > 60.0 {
-                limb.root_right < limb.root_left
-            } else if let Some((pr, pl)) = self.previous.and_then(|b| Some((b.right?.position, b.left?.position))) {
-                (limb.centroid - pr).length() < (limb.centroid - pl).length()
+            let attached_right = limb.root_right < attach && limb.root_right + 40.0 < limb.root_left;
+            let attached_left = limb.root_left < attach && limb.root_left + 40.0 < limb.root_right;
+            let right = if attached_right || attached_left {
+                attached_right
             } else {
-                limb.centroid.x < torso.x
+                match previous {
+                    Some((Some(pr), Some(pl))) => (limb.centroid - pr).length() < (limb.centroid - pl).length(),
+                    Some((Some(pr), None)) => (limb.centroid - pr).length() < 250.0 || limb.root_right < limb.root_left,
+                    Some((None, Some(pl))) => {
+                        (limb.centroid - pl).length() >= 250.0 && limb.root_right < limb.root_left
+                    }
+                    _ => limb.root_right < limb.root_left,
+                }
             };
             if right {
                 right_cells.extend_from_slice(&limb.cells);
@@ -322,14 +518,14 @@ impl Tracker {
             }
         }
         let hand = |cells: &[usize], s: DVec3| -> Option<Hand> {
-            let far = cells.iter().map(|&i| (g.p[i] - s).length()).fold(0.0, f64::max);
+            let far = cells.iter().map(|&i| (q[i] - s).length()).fold(0.0, f64::max);
             if far < c.min_reach_mm {
                 return None;
             }
             let (mut sum, mut cnt) = (DVec3::ZERO, 0usize);
             for &i in cells {
-                if (g.p[i] - s).length() > far - c.hand_cap_mm {
-                    sum += g.p[i];
+                if (q[i] - s).length() > far - c.hand_cap_mm {
+                    sum += q[i];
                     cnt += 1;
                 }
             }
@@ -345,16 +541,109 @@ impl Tracker {
             let confidence = (cnt as f64 / expected).clamp(0.0, 1.0) * (cells.len() as f64 / (2.0 * expected)).min(1.0);
             Some(Hand { position: centre, confidence })
         };
+        let back = level.transpose();
+        let to_camera = |x: Option<Hand>| x.map(|x| Hand { position: back * x.position, ..x });
         Some(Body {
-            torso,
-            left_shoulder,
-            right_shoulder,
+            torso: back * torso,
+            left_shoulder: back * left_shoulder,
+            right_shoulder: back * right_shoulder,
             shoulder_width_mm: sw,
             torso_confidence: (torso_area / 0.15).clamp(0.0, 1.0),
-            left: hand(&left_cells, left_shoulder),
-            right: hand(&right_cells, right_shoulder),
+            left: to_camera(hand(&left_cells, left_shoulder)),
+            right: to_camera(hand(&right_cells, right_shoulder)),
         })
     }
+}
+
+/// The rotation taking camera coordinates to a frame whose y is `up`
+/// (the camera's x kept as level as it can be).
+fn levelling(up: DVec3) -> DMat3 {
+    let y = up.normalize_or_zero();
+    if y.length_squared() < 0.5 {
+        return DMat3::IDENTITY;
+    }
+    let x = (DVec3::X - y * y.x).normalize_or_zero();
+    let z = x.cross(y);
+    DMat3::from_cols(x, y, z).transpose()
+}
+
+/// Least-squares plane z = a + b x + c y through points; `None` for fewer than 10.
+fn fit_plane(points: impl Iterator<Item = DVec3>) -> Option<(f64, f64, f64)> {
+    let (mut sxx, mut syy, mut sxy, mut sxz, mut syz) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    let pts: Vec<DVec3> = points.collect();
+    if pts.len() < 10 {
+        return None;
+    }
+    let m = pts.iter().fold(DVec3::ZERO, |a, &p| a + p) / pts.len() as f64;
+    for p in &pts {
+        let d = *p - m;
+        sxx += d.x * d.x;
+        syy += d.y * d.y;
+        sxy += d.x * d.y;
+        sxz += d.x * d.z;
+        syz += d.y * d.z;
+    }
+    let det = sxx * syy - sxy * sxy;
+    if det.abs() < 1e-9 {
+        return None;
+    }
+    let b = (sxz * syy - syz * sxy) / det;
+    let c = (syz * sxx - sxz * sxy) / det;
+    Some((m.z - b * m.x - c * m.y, b, c))
+}
+
+/// Opens the torso-depth `mask` with a (2r+1)² square into `out`. Cells
+/// before the torso (`z <= before_z`, in the person) count as torso for the
+/// erosion, so arms held before it do not cut it apart; holes between
+/// person cells (projector shadows, dropped edge pixels) count too.
+#[allow(clippy::too_many_arguments)]
+fn open_torso(
+    w: usize,
+    h: usize,
+    z: &[f64],
+    in_person: &[bool],
+    mask: &[bool],
+    before_z: f64,
+    r: usize,
+    tmp: &mut Vec<bool>,
+    out: &mut Vec<bool>,
+    table: &mut Vec<u32>,
+) {
+    let before: Vec<bool> = (0..w * h).map(|i| in_person[i] && z[i] > 0.0 && z[i] <= before_z).collect();
+    open_torso_split(w, h, z, mask, &before, r, tmp, out, table);
+}
+
+/// `open_torso` with the cells before the torso given.
+#[allow(clippy::too_many_arguments)]
+fn open_torso_split(
+    w: usize,
+    h: usize,
+    z: &[f64],
+    mask: &[bool],
+    before: &[bool],
+    r: usize,
+    tmp: &mut Vec<bool>,
+    out: &mut Vec<bool>,
+    table: &mut Vec<u32>,
+) {
+    out.clear();
+    out.extend((0..w * h).map(|i| mask[i] || before[i]));
+    let body = &*out;
+    let hole_inside = |i: usize| {
+        let (x, y) = (i % w, i / w);
+        let near = |dx: isize, dy: isize| {
+            (1..=3).any(|s| {
+                let (nx, ny) = (x as isize + dx * s, y as isize + dy * s);
+                nx >= 0 && ny >= 0 && (nx as usize) < w && (ny as usize) < h && body[nx as usize + w * ny as usize]
+            })
+        };
+        z[i] == 0.0 && ((near(-1, 0) && near(1, 0)) || (near(0, -1) && near(0, 1)))
+    };
+    tmp.clear();
+    tmp.extend((0..w * h).map(|i| body[i] || hole_inside(i)));
+    grid::erode(w, h, tmp, r, table, out);
+    std::mem::swap(tmp, out);
+    grid::dilate(w, h, tmp, r, table, out);
 }
 
 /// The floor, if the bottom of the image shows one: of planes through three
@@ -422,5 +711,20 @@ mod tests {
         assert!(t.track(&blank).is_none());
         let wrong = DepthFrame { depth: vec![1000; 10], ..f };
         assert!(t.track(&wrong).is_none(), "a frame whose pixels do not match its size is refused");
+    }
+
+    #[test]
+    fn levelling_maps_the_vertical_to_y_and_keeps_lengths() {
+        let t: f64 = 0.2;
+        let up = DVec3::new(0.0, t.cos(), t.sin());
+        let l = levelling(up);
+        assert!((l * up - DVec3::Y).length() < 1e-12);
+        assert!(((l * DVec3::new(3.0, 4.0, 5.0)).length() - 50f64.sqrt()).abs() < 1e-12);
+        let (a, b, c) = fit_plane((0..50).map(|i| {
+            let (x, y) = ((i % 7) as f64 * 10.0, (i / 7) as f64 * 10.0);
+            DVec3::new(x, y, 2000.0 + 0.5 * x - 0.25 * y)
+        }))
+        .unwrap();
+        assert!((a - 2000.0).abs() < 1e-9 && (b - 0.5).abs() < 1e-12 && (c + 0.25).abs() < 1e-12);
     }
 }
