@@ -111,8 +111,13 @@ pub struct Tracker {
     /// The vertical in camera coordinates, smoothed over frames.
     up: Option<DVec3>,
     previous: Option<Body>,
+    /// Where the person's torso was last seen, and how many frames ago.
+    last_torso: Option<(DVec3, u32)>,
     refusals: Vec<&'static str>,
 }
+
+/// Frames (about a second) a person's place is kept for them while they are not found.
+const MEMORY_FRAMES: u32 = 30;
 
 struct Limb {
     cells: Vec<usize>,
@@ -147,6 +152,7 @@ impl Tracker {
             in_person: Vec::new(),
             up: None,
             previous: None,
+            last_torso: None,
             refusals: Vec::new(),
         }
     }
@@ -170,6 +176,11 @@ impl Tracker {
     pub fn track_with(&mut self, frame: &DepthFrame, k: &Intrinsics) -> Option<Body> {
         let body = self.track_inner(frame, k);
         self.previous = body;
+        self.last_torso = match (body, self.last_torso) {
+            (Some(b), _) => Some((b.torso, 0)),
+            (None, Some((t, age))) => Some((t, age.saturating_add(1))),
+            (None, None) => None,
+        };
         body
     }
 
@@ -216,7 +227,12 @@ impl Tracker {
         let mut candidates: Vec<usize> = (0..blobs.len())
             .filter(|&l| blobs[l].area >= c.min_person_area_m2 && blobs[l].area <= c.max_person_area_m2)
             .collect();
-        let prev = self.previous.map(|b| b.torso);
+        // The person seen lately: other surfaces are not taken for them until
+        // they have been gone a while.
+        let prev = self.last_torso.filter(|&(_, age)| age <= MEMORY_FRAMES).map(|(t, _)| t);
+        if let Some(t) = prev {
+            candidates.retain(|&l| (blobs[l].sum / blobs[l].count as f64 - t).length() < 800.0);
+        }
         let key = |l: usize| {
             let b = &blobs[l];
             match prev {
@@ -346,7 +362,15 @@ impl Tracker {
         if torso_area < c.min_person_area_m2 * 0.5 {
             return self.refuse("torso too small");
         }
-        let Some(top_cell) = (0..n).filter(|&i| self.torso[i]).max_by(|&a, &b| q[a].y.total_cmp(&q[b].y)) else {
+        // The top of the shoulders over the torso's middle third (by x), so that
+        // an arm or a stray cell at one side does not set it.
+        let mut all_x: Vec<f64> = (0..n).filter(|&i| self.torso[i]).map(|i| q[i].x).collect();
+        all_x.sort_unstable_by(f64::total_cmp);
+        let (x_lo, x_hi) = (all_x[all_x.len() / 3], all_x[all_x.len() * 2 / 3]);
+        let Some(top_cell) = (0..n)
+            .filter(|&i| self.torso[i] && q[i].x >= x_lo && q[i].x <= x_hi)
+            .max_by(|&a, &b| q[a].y.total_cmp(&q[b].y))
+        else {
             return self.refuse("no torso");
         };
         let top = q[top_cell].y;
@@ -392,7 +416,9 @@ impl Tracker {
             for (dir, out) in [(1isize, &mut left_half), (-1isize, &mut right_half)] {
                 let (mut gx, mut gap, mut last) = (gcx as isize, 0, gcx);
                 while gx >= 0 && (gx as usize) < w && gap <= 2 {
-                    if self.mask[gx as usize + w * gy] {
+                    let j = gx as usize + w * gy;
+                    // Arms held before the chest hide it; they count as body here.
+                    if self.mask[j] || self.tmp[j] {
                         last = gx as usize;
                         gap = 0;
                     } else {
