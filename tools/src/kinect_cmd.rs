@@ -317,7 +317,12 @@ fn bench(width: u32, frames: u32) -> Result<()> {
 pub fn debug_clip(spec: &str) -> Result<()> {
     let (g, seed) = spec.split_once(':').context("gesture:seed")?;
     let g = Gesture::parse(g)?;
-    let (cfg, cond) = draw(seed.parse()?, g, 5.0);
+    let (cfg, cond) = if seed == "ref" {
+        let (_, c) = draw(0, g, 5.0);
+        (SubjectConfig { fps: 5.0, ..SubjectConfig::default() }, c)
+    } else {
+        draw(seed.parse()?, g, 5.0)
+    };
     println!("{cond:?}\n{:?}", cfg.physique);
     let s = Subject::new(g, cfg)?;
     let mut t = Tracker::new(TrackerConfig::default());

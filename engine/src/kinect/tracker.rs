@@ -40,7 +40,7 @@ pub struct TrackerConfig {
     /// The part averaged for the torso's centre line reaches this many shoulder breadths below its top.
     pub torso_window: f64,
     /// Mid-chest lies this many shoulder breadths below the top of the shoulders
-    /// (acromion about 0.82 H and mid-chest 0.72 H in adults, bideltoid breadth about 0.26 H).
+    /// (the shoulders' top about 0.84 H and mid-chest 0.72 H in adults, bideltoid breadth about 0.26 H).
     pub torso_drop: f64,
     /// The torso centre lies this many shoulder breadths behind its visible front
     /// (chest depth is about 0.45 of bideltoid breadth).
@@ -76,7 +76,7 @@ impl Default for TrackerConfig {
             plane_band_mm: 150.0,
             opening_mm: 115.0,
             torso_window: 1.3,
-            torso_drop: 0.54,
+            torso_drop: 0.57,
             torso_depth: 0.17,
             shoulder_joint_ratio: 0.82,
             shoulder_drop: 0.1,
@@ -434,14 +434,22 @@ impl Tracker {
         }
         left_half.sort_unstable_by(f64::total_cmp);
         right_half.sort_unstable_by(f64::total_cmp);
-        let outer = 2.0 * left_half[left_half.len() / 2].min(right_half[right_half.len() / 2]);
-        if outer < c.shoulder_span_mm.0 || outer > c.shoulder_span_mm.1 {
+        let measured = 2.0 * left_half[left_half.len() / 2].min(right_half[right_half.len() / 2]);
+        if measured < c.shoulder_span_mm.0 || measured > c.shoulder_span_mm.1 {
             return self.refuse("shoulder span out of range");
         }
+        // A person's breadth does not change from frame to frame; arms and
+        // noise at the shoulders' edge do: follow it slowly.
+        let outer = match self.previous {
+            Some(b) => 0.85 * b.shoulder_width_mm / c.shoulder_joint_ratio + 0.15 * measured,
+            None => measured,
+        };
         // A head (or a neck running out of the image) above the shoulders'
         // middle, and nothing as wide as the shoulders just above them.
         let (mut head_area, mut head_edge, mut above_wide) = (0.0, false, 0usize);
-        for i in (0..n).filter(|&i| inp[i] && q[i].y > top + 20.0 && q[i].y < top + 0.6 * outer) {
+        // The head is of one piece with the shoulders.
+        let own = |i: usize| inp[i] && labels[i] == person as u32;
+        for i in (0..n).filter(|&i| own(i) && q[i].y > top + 20.0 && q[i].y < top + 0.6 * outer) {
             let dx = (q[i].x - mid_x).abs();
             if dx < 0.3 * outer {
                 let s = g.cell_mm(k, g.z[i]);
@@ -458,20 +466,24 @@ impl Tracker {
         if above_wide as f64 > head_cells {
             return self.refuse("as wide above the shoulders as below");
         }
-        let (mut sum, mut cnt) = (0.0, 0usize);
+        let (mut sum, mut cnt, mut ahead) = (0.0, 0usize, Vec::new());
         for i in (0..n).filter(|&i| self.torso[i] && q[i].y > top - c.torso_window * outer) {
             sum += q[i].x;
             cnt += 1;
+            // The front's depth off the turned plane, so a turn does not skew the median.
+            ahead.push(q[i].z - surface(q[i]));
         }
         if cnt == 0 {
             return self.refuse("no torso window");
         }
+        ahead.sort_unstable_by(f64::total_cmp);
         let tx = sum / cnt as f64;
         let ty = top - c.torso_drop * outer;
         // Along the turned front (x, z), and into the body along its normal.
         let along = DVec3::new(1.0, 0.0, slope).normalize();
         let inward = DVec3::new(-slope, 0.0, 1.0).normalize();
-        let torso = DVec3::new(tx, ty, surface(DVec3::new(tx, ty, 0.0))) + inward * c.torso_depth * outer;
+        let front_z = surface(DVec3::new(tx, ty, 0.0)) + ahead[ahead.len() / 2];
+        let torso = DVec3::new(tx, ty, front_z) + inward * c.torso_depth * outer;
         let sw = outer * c.shoulder_joint_ratio;
         let sy = top - c.shoulder_drop * outer;
         let joint_line = torso + DVec3::Y * (sy - ty);
