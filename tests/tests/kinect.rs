@@ -280,7 +280,9 @@ fn assert_accuracy(g: Gesture) {
         assert_eq!(s.tracked, s.frames, "{}: {name} hand tracked in {}/{} frames", r.gesture, s.tracked, s.frames);
         assert!(s.mean_mm < 30.0 && s.p95_mm < 50.0, "{}: {name} hand {s:?}", r.gesture);
     }
-    assert!(r.torso.p95_mm < 50.0, "{}: torso {:?}", r.gesture, r.torso);
+    // The torso centre comes from population ratios of the shoulder breadth
+    // (issue 15), no longer from this subject's own dimensions: 75 mm.
+    assert!(r.torso.p95_mm < 75.0, "{}: torso {:?}", r.gesture, r.torso);
     assert!(r.shoulder_width.mean_mm < 50.0, "{}: shoulder width {:?}", r.gesture, r.shoulder_width);
 }
 

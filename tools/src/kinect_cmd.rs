@@ -29,7 +29,16 @@ pub enum KinectCommand {
     /// Track a synthetic gesture (or `all`) at `width` x 3/4 width and print the accuracy.
     Track { gesture: String, width: u32, json: Option<PathBuf> },
     /// The tracker over `seeds` drawn subjects per gesture from a seed set, by gesture and condition.
-    Accuracy { set: String, seeds: usize, fps: f64, gesture: Option<String>, threads: usize, json: Option<PathBuf> },
+    Accuracy {
+        set: String,
+        seeds: usize,
+        fps: f64,
+        gesture: Option<String>,
+        threads: usize,
+        json: Option<PathBuf>,
+        clips: bool,
+        frames_of: Option<String>,
+    },
     /// Tracker time per frame at `width` x 3/4 width on one thread, and frame-to-pose latency.
     Bench { width: u32, frames: u32 },
 }
@@ -40,8 +49,9 @@ pub fn run(cmd: KinectCommand) -> Result<()> {
         KinectCommand::Record { output, uri, frames, size } => record(&output, uri.as_deref(), frames, size),
         KinectCommand::Replay { input, fast, csv } => replay(&input, fast, csv.as_deref()),
         KinectCommand::Track { gesture, width, json } => track(&gesture, width, json.as_deref()),
-        KinectCommand::Accuracy { set, seeds, fps, gesture, threads, json } => {
-            accuracy(&set, seeds, fps, gesture.as_deref(), threads, json.as_deref())
+        KinectCommand::Accuracy { frames_of: Some(spec), fps, .. } => frames_of(&spec, fps),
+        KinectCommand::Accuracy { set, seeds, fps, gesture, threads, json, clips, frames_of: None } => {
+            accuracy(&set, seeds, fps, gesture.as_deref(), threads, json.as_deref(), clips)
         }
         KinectCommand::Bench { width, frames } => bench(width, frames),
     }
@@ -241,6 +251,7 @@ fn accuracy(
     gesture: Option<&str>,
     threads: usize,
     json: Option<&Path>,
+    clips: bool,
 ) -> Result<()> {
     let Some(seed_set) = SeedSet::parse(set) else { bail!("--set {set:?}: expected tuning or heldout") };
     if seeds == 0 || !(1.0..=60.0).contains(&fps) {
@@ -250,12 +261,9 @@ fn accuracy(
         Some(g) => vec![Gesture::parse(g)?],
         None => Gesture::ALL.to_vec(),
     };
-    if let Ok(spec) = std::env::var("LOUPE_KINECT_DEBUG") {
-        return debug_clip(&spec);
-    }
     let start = Instant::now();
     let r = measure_population(seed_set, &gestures, seeds, fps, TrackerConfig::default(), threads)?;
-    if std::env::var_os("LOUPE_KINECT_CLIPS").is_some() {
+    if clips {
         r.clips.iter().for_each(|c| println!("{c}"));
     }
     print!("{}", format_report(&r));
@@ -313,15 +321,15 @@ fn bench(width: u32, frames: u32) -> Result<()> {
     Ok(())
 }
 
-/// Debug: per-frame truth and tracking of one drawn clip (`LOUPE_KINECT_DEBUG=gesture:seed`).
-pub fn debug_clip(spec: &str) -> Result<()> {
-    let (g, seed) = spec.split_once(':').context("gesture:seed")?;
+/// Every frame of one drawn clip: the truth, what was tracked, and why a surface was refused.
+fn frames_of(spec: &str, fps: f64) -> Result<()> {
+    let (g, seed) = spec.split_once(':').with_context(|| format!("--frames-of {spec:?}: expected GESTURE:SEED"))?;
     let g = Gesture::parse(g)?;
     let (cfg, cond) = if seed == "ref" {
-        let (_, c) = draw(0, g, 5.0);
-        (SubjectConfig { fps: 5.0, ..SubjectConfig::default() }, c)
+        let (_, c) = draw(0, g, fps);
+        (SubjectConfig { fps, ..SubjectConfig::default() }, c)
     } else {
-        draw(seed.parse()?, g, 5.0)
+        draw(seed.parse().with_context(|| format!("--frames-of {spec:?}: the seed is not a number"))?, g, fps)
     };
     println!("{cond:?}\n{:?}", cfg.physique);
     let s = Subject::new(g, cfg)?;

@@ -191,6 +191,12 @@ enum KinectArgs {
         threads: usize,
         #[arg(long)]
         json: Option<PathBuf>,
+        /// Also print one line per clip (seed, conditions, its figures).
+        #[arg(long)]
+        clips: bool,
+        /// Instead, print every frame of one clip: GESTURE:SEED (SEED "ref" = the original subject).
+        #[arg(long)]
+        frames_of: Option<String>,
     },
     /// Time the tracker per frame on one thread (population subjects), and the frame-to-pose latency.
     Bench {
@@ -411,8 +417,8 @@ fn run() -> Result<()> {
             KinectArgs::Track { synthetic, width, json } => {
                 kinect_cmd::KinectCommand::Track { gesture: synthetic, width, json }
             }
-            KinectArgs::Accuracy { set, seeds, fps, gesture, threads, json } => {
-                kinect_cmd::KinectCommand::Accuracy { set, seeds, fps, gesture, threads, json }
+            KinectArgs::Accuracy { set, seeds, fps, gesture, threads, json, clips, frames_of } => {
+                kinect_cmd::KinectCommand::Accuracy { set, seeds, fps, gesture, threads, json, clips, frames_of }
             }
             KinectArgs::Bench { width, frames } => kinect_cmd::KinectCommand::Bench { width, frames },
         })?,

@@ -189,7 +189,7 @@ impl FakenectReader {
         }
         let first = *self.first_wall_s.get_or_insert(e.wall_s);
         let mut ts = ((e.wall_s - first).max(0.0) * 1e6).round() as u64;
-        if ts < self.last_ts {
+        if ts < self.last_ts || e.wall_s < first {
             self.warnings.push(format!(
                 "{}: depth frame {frame_no} ({}) is earlier than the frame before it; clamped to its time",
                 self.dir.display(),

@@ -374,16 +374,6 @@ impl Tracker {
             return self.refuse("no torso");
         };
         let top = q[top_cell].y;
-        if std::env::var_os("LOUPE_TRACKER_TRACE").is_some() {
-            eprintln!(
-                "person {person}: z {z_person:.0} top cell ({}, {}) q {:?} p {:?} up {:?} tcount {tcount}",
-                top_cell % w,
-                top_cell / w,
-                q[top_cell],
-                g.p[top_cell],
-                self.up
-            );
-        }
         if top_cell / w == 0 {
             // The shoulders leave the image: no top to measure from.
             return self.refuse("shoulders leave the image");
