@@ -20,6 +20,7 @@ pub mod pose;
 pub mod recording;
 pub mod replay;
 pub mod ring;
+mod sensor;
 mod shapes;
 pub mod synthetic;
 pub mod tracker;
