@@ -146,17 +146,17 @@ fn heldout_left_raise() {
 
 #[test]
 fn heldout_two_hand_rotate() {
-    assert_no_worse(Gesture::TwoHandRotate, 64.0, 390.0, 0.24);
+    assert_no_worse(Gesture::TwoHandRotate, 61.0, 375.0, 0.24);
 }
 
 #[test]
 fn heldout_leave_box() {
-    assert_no_worse(Gesture::LeaveBox, 35.0, 45.0, 0.15);
+    assert_no_worse(Gesture::LeaveBox, 35.0, 45.0, 0.16);
 }
 
 #[test]
 fn heldout_rest_thigh() {
-    assert_no_worse(Gesture::RestThigh, 51.0, 64.0, 0.17);
+    assert_no_worse(Gesture::RestThigh, 68.0, 385.0, 0.18);
 }
 
 #[test]

@@ -527,7 +527,21 @@ impl Tracker {
         for limb in &limbs {
             let attached_right = limb.root_right < attach && limb.root_right + 40.0 < limb.root_left;
             let attached_left = limb.root_left < attach && limb.root_left + 40.0 < limb.root_right;
-            let right = if attached_right || attached_left {
+            // A piece attached to neither shoulder is an arm only where arms
+            // are: before the body, near a hand of the last frame, or within
+            // an upper arm of a shoulder (a forearm hanging at the side);
+            // slivers at the hips and legs are not.
+            let free = !(attached_right || attached_left);
+            if free {
+                let before = limb.cells.iter().filter(|&&i| q[i].z < surface(q[i]) - c.plane_band_mm).count();
+                let near_hand = previous
+                    .is_some_and(|(r, l)| [r, l].into_iter().flatten().any(|h| (limb.centroid - h).length() < 250.0));
+                let near_shoulder = limb.root_right.min(limb.root_left) < sw;
+                if before * 3 < limb.cells.len() && !near_hand && !near_shoulder {
+                    continue;
+                }
+            }
+            let right = if !free {
                 attached_right
             } else {
                 match previous {
