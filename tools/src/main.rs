@@ -165,7 +165,7 @@ enum KinectArgs {
         #[arg(long)]
         csv: Option<PathBuf>,
     },
-    /// Track a synthetic gesture (right-sweep, left-raise, two-hand-rotate, leave-box, all) and print accuracy.
+    /// Track a synthetic gesture of the original subject (right-sweep, left-raise, two-hand-rotate, leave-box, rest-thigh, hands-cross, front-torso, all) and print accuracy.
     Track {
         #[arg(long)]
         synthetic: String,
