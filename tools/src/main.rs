@@ -210,8 +210,11 @@ enum KinectArgs {
         input: PathBuf,
         #[arg(long)]
         fast: bool,
+        /// Also write one CSV row per depth frame (index, timestamps, state, joints in mm; empty when lost).
+        #[arg(long)]
+        csv: Option<PathBuf>,
     },
-    /// Track a synthetic gesture (right-sweep, left-raise, two-hand-rotate, leave-box, all) and print accuracy.
+    /// Track a synthetic gesture of the original subject (right-sweep, left-raise, two-hand-rotate, leave-box, rest-thigh, hands-cross, front-torso, all) and print accuracy.
     Track {
         #[arg(long)]
         synthetic: String,
@@ -219,6 +222,37 @@ enum KinectArgs {
         width: u32,
         #[arg(long)]
         json: Option<PathBuf>,
+    },
+    /// The tracker's accuracy over a population of synthetic subjects, by gesture and by condition.
+    Accuracy {
+        /// Seed set: tuning (for adjusting the tracker) or heldout (the reported figures).
+        #[arg(long, default_value = "heldout")]
+        set: String,
+        /// Clips (subjects) per gesture.
+        #[arg(long, default_value_t = 16)]
+        seeds: usize,
+        #[arg(long, default_value_t = 8.0)]
+        fps: f64,
+        /// One gesture only (default: all).
+        #[arg(long)]
+        gesture: Option<String>,
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
+        #[arg(long)]
+        json: Option<PathBuf>,
+        /// Also print one line per clip (seed, conditions, its figures).
+        #[arg(long)]
+        clips: bool,
+        /// Instead, print every frame of one clip: GESTURE:SEED (SEED "ref" = the original subject).
+        #[arg(long)]
+        frames_of: Option<String>,
+    },
+    /// Time the tracker per frame on one thread (population subjects), and the frame-to-pose latency.
+    Bench {
+        #[arg(long, default_value_t = 640)]
+        width: u32,
+        #[arg(long, default_value_t = 120)]
+        frames: u32,
     },
 }
 
@@ -445,10 +479,14 @@ fn run() -> Result<()> {
             KinectArgs::Record { output, uri, frames, size } => {
                 kinect_cmd::KinectCommand::Record { output, uri, frames, size }
             }
-            KinectArgs::Replay { input, fast } => kinect_cmd::KinectCommand::Replay { input, fast },
+            KinectArgs::Replay { input, fast, csv } => kinect_cmd::KinectCommand::Replay { input, fast, csv },
             KinectArgs::Track { synthetic, width, json } => {
                 kinect_cmd::KinectCommand::Track { gesture: synthetic, width, json }
             }
+            KinectArgs::Accuracy { set, seeds, fps, gesture, threads, json, clips, frames_of } => {
+                kinect_cmd::KinectCommand::Accuracy { set, seeds, fps, gesture, threads, json, clips, frames_of }
+            }
+            KinectArgs::Bench { width, frames } => kinect_cmd::KinectCommand::Bench { width, frames },
         })?,
         Command::Bench(args) => bench::bench(&args)?,
         Command::Compare(args) => std::process::exit(bench::compare::run(&args)),
