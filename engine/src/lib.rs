@@ -29,6 +29,7 @@ mod layering;
 pub mod mesh;
 pub mod reference;
 pub mod render;
+pub mod rng;
 pub mod scene;
 pub mod screen;
 pub mod volume;

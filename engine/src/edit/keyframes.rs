@@ -299,7 +299,7 @@ impl Sequence {
 #[cfg(test)]
 mod tests {
     use super::super::state::SelectionState;
-    use super::super::test_rng::Rng;
+    use super::super::test_rng::{Rng, TestValues};
     use super::*;
     use crate::scene::Projection;
 

@@ -64,39 +64,32 @@ impl InsideTest {
 
 #[cfg(test)]
 mod test_rng {
-    /// SplitMix64: deterministic test data without a dependency.
-    pub(crate) struct Rng(pub u64);
+    /// Test data from the project's one seeded generator.
+    pub(crate) use crate::rng::SplitMix64 as Rng;
 
-    impl Rng {
-        pub fn next_u64(&mut self) -> u64 {
-            self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-            let mut z = self.0;
-            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-            z ^ (z >> 31)
-        }
-
-        pub fn below(&mut self, n: usize) -> usize {
-            (self.next_u64() % n as u64) as usize
-        }
-
+    /// The vertex data the undo log and state files are tested on.
+    pub(crate) trait TestValues {
         /// Any finite f32 bit pattern: subnormals, -0.0 and huge values
         /// included, so exactness is tested on every kind of value.
-        pub fn finite_f32(&mut self) -> f32 {
+        fn finite_f32(&mut self) -> f32;
+
+        fn position(&mut self) -> [f32; 3] {
+            [self.finite_f32(), self.finite_f32(), self.finite_f32()]
+        }
+
+        fn buffer(&mut self, n: usize) -> Vec<[f32; 3]> {
+            (0..n).map(|_| self.position()).collect()
+        }
+    }
+
+    impl TestValues for Rng {
+        fn finite_f32(&mut self) -> f32 {
             loop {
                 let x = f32::from_bits(self.next_u64() as u32);
                 if x.is_finite() {
                     return x;
                 }
             }
-        }
-
-        pub fn position(&mut self) -> [f32; 3] {
-            [self.finite_f32(), self.finite_f32(), self.finite_f32()]
-        }
-
-        pub fn buffer(&mut self, n: usize) -> Vec<[f32; 3]> {
-            (0..n).map(|_| self.position()).collect()
         }
     }
 }

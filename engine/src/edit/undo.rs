@@ -346,7 +346,7 @@ impl UndoLog {
 
 #[cfg(test)]
 mod tests {
-    use super::super::test_rng::Rng;
+    use super::super::test_rng::{Rng, TestValues};
     use super::*;
 
     fn bits(buf: &[[f32; 3]]) -> Vec<[u32; 3]> {

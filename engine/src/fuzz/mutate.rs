@@ -4,31 +4,8 @@
 //! big-endian binary fields (NIfTI's header), replaced by values that sit on
 //! the edges loaders must handle.
 
-/// splitmix64: tiny, fast, and good enough to spread cases.
-pub struct Rng(u64);
-
-impl Rng {
-    pub fn new(seed: u64) -> Rng {
-        Rng(seed)
-    }
-
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in `0..n` (`n > 0`).
-    pub fn below(&mut self, n: usize) -> usize {
-        (self.next_u64() % n as u64) as usize
-    }
-
-    pub fn pick<'a, T>(&mut self, items: &'a [T]) -> &'a T {
-        &items[self.below(items.len())]
-    }
-}
+/// Cases draw from the project's one seeded generator.
+pub use crate::rng::SplitMix64 as Rng;
 
 /// Numbers that sit on the edges of what a header may say.
 const TEXT_NUMBERS: [&str; 18] = [

@@ -5,6 +5,7 @@
 //! deterministic for a given seed.
 
 use loupe_engine::reference::{percentile, percentile_of_sorted};
+use loupe_engine::rng::SplitMix64;
 use serde::{Deserialize, Serialize};
 
 /// Bootstrap resamples behind every confidence interval.
@@ -12,29 +13,24 @@ pub const RESAMPLES: usize = 2000;
 /// The confidence level of every interval.
 pub const CONFIDENCE: f64 = 0.95;
 
-/// SplitMix64: tiny, fast and statistically sound enough for resampling;
-/// written here so that a seed gives the same intervals on every platform
-/// and crate version.
+/// The engine's SplitMix64, so a seed gives the same intervals on every
+/// platform and crate version, with the index map resampling uses.
 #[derive(Clone, Debug)]
-pub struct Rng(u64);
+pub struct Rng(SplitMix64);
 
 impl Rng {
     pub fn new(seed: u64) -> Self {
-        Rng(seed)
+        Rng(SplitMix64::new(seed))
     }
 
     pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
+        self.0.next_u64()
     }
 
     /// Uniform in [0, 1).
     #[cfg(test)]
     pub fn next_f64(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+        self.0.uniform()
     }
 
     /// Uniform in 0..n (n > 0), by the multiply-shift map (bias below 2⁻³²

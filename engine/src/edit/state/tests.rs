@@ -3,7 +3,7 @@
 //! old file whole when a write fails at any stage.
 
 use super::*;
-use crate::edit::test_rng::Rng;
+use crate::edit::test_rng::{Rng, TestValues};
 use crate::files::{write_hooked, Stage};
 use std::io::Write;
 use std::path::PathBuf;
