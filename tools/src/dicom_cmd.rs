@@ -24,7 +24,7 @@ pub fn parse_series(s: &str) -> Result<SeriesPick, String> {
 /// summary, any other volume's summary.
 pub fn info(file: &Path, series: Option<SeriesPick>, show_identity: bool, load: &volume::LoadOptions) -> Result<()> {
     if dicom::is_dicom(file) {
-        let opts = DicomOptions { series, ..DicomOptions::default() };
+        let opts = DicomOptions { series, load: *load, ..DicomOptions::default() };
         print!("{}", dicom::describe(file, &opts, show_identity)?);
     } else {
         let v = volume::load_with(file, load)?;

@@ -78,8 +78,8 @@ struct Overrides {
 /// Where a volume's header may send the loader.
 #[derive(clap::Args)]
 struct DataArgs {
-    /// Let a header's data-file field (NRRD `data file`, raw+JSON `data`, MetaImage `ElementDataFile`)
-    /// name a file outside the header's folder (absolute, or climbing with ..).
+    /// Let a header's data-file field (NRRD `data file`, raw+JSON `data`, MetaImage `ElementDataFile`,
+    /// a DICOMDIR's references) name a file outside the header's folder (absolute, or climbing with ..).
     #[arg(long)]
     allow_outside_data: bool,
 }

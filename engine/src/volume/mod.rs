@@ -54,8 +54,8 @@ pub use raw_json::{load_raw_json, load_raw_json_with, save_raw_json};
 /// Loads a volume, choosing the reader by the file name's ending: `.json`
 /// (raw + JSON header), `.nrrd`/`.nhdr`, `.nii`/`.nii.gz`, `.inv3`,
 /// `.mha`/`.mhd`; a folder, a DICOMDIR, a `.dcm` or any file with the DICOM
-/// preamble is DICOM. Data files named in headers must lie in the header's
-/// folder.
+/// preamble is DICOM. Data files named in headers (a DICOMDIR's references
+/// too) must lie in the header's folder.
 pub fn load(path: &Path) -> Result<Volume, VolumeError> {
     load_with(path, &LoadOptions::default())
 }
@@ -74,7 +74,7 @@ pub fn load_with(path: &Path, opts: &LoadOptions) -> Result<Volume, VolumeError>
     } else if name.ends_with(".mha") || name.ends_with(".mhd") {
         load_metaimage_with(path, opts)
     } else if dicom::is_dicom(path) {
-        load_dicom(path)
+        load_dicom_with(path, &DicomOptions { load: *opts, ..DicomOptions::default() })
     } else {
         Err(VolumeError::UnknownFormat { path: error::path_str(path) })
     }

@@ -99,7 +99,7 @@ fn dicom_options(
         }),
     };
     let allow_irregular = allow_irregular.is_some_and(|a| *a.get_ref());
-    Ok(DatasetSpec::Dicom { path, options: DicomOptions { series, allow_irregular } })
+    Ok(DatasetSpec::Dicom { path, options: DicomOptions { series, allow_irregular, ..DicomOptions::default() } })
 }
 
 fn dataset_source(

@@ -17,7 +17,7 @@ use crate::scene::camera::Camera;
 use crate::scene::quality::Quality;
 use crate::scene::region::{IntervalSource, Lens, Region, Selection};
 use crate::scene::transfer::TransferFunction;
-use crate::volume::{self, LoadOptions, Volume};
+use crate::volume::{self, DicomOptions, LoadOptions, Volume};
 
 /// A checked scene file whose datasets are not loaded yet.
 #[derive(Clone, Debug, PartialEq)]
@@ -87,12 +87,14 @@ impl SceneSpec {
                     DatasetSpec::Path(p) => volume::load_with(&base_dir.join(p), opts).map_err(|e| {
                         SceneError::Volume { file: self.source.clone(), key: key.into(), source: Box::new(e) }
                     })?,
-                    DatasetSpec::Dicom { path, options } => volume::load_dicom_with(&base_dir.join(path), options)
-                        .map_err(|e| SceneError::Volume {
-                            file: self.source.clone(),
-                            key: key.into(),
-                            source: Box::new(e),
-                        })?,
+                    DatasetSpec::Dicom { path, options } => {
+                        volume::load_dicom_with(&base_dir.join(path), &DicomOptions { load: *opts, ..options.clone() })
+                            .map_err(|e| SceneError::Volume {
+                                file: self.source.clone(),
+                                key: key.into(),
+                                source: Box::new(e),
+                            })?
+                    }
                     DatasetSpec::Phantom { dims, spacing } => volume::shepp_logan(*dims, *spacing),
                 };
             if let Some(r) = registration {

@@ -31,7 +31,7 @@ fn syntax_name(uid: &str) -> String {
 /// The text of `loupe info` for a DICOM path.
 pub fn describe(path: &Path, opts: &DicomOptions, show_identity: bool) -> Result<String, VolumeError> {
     let mut s = String::new();
-    let mut scan = scan::scan(path)?;
+    let mut scan = scan::scan(path, &opts.load)?;
     let list = group::list(&mut scan);
     if opts.series.is_none() && list.len() > 1 && scan.named_series.is_none() {
         let _ = writeln!(s, "{}: {} DICOM series", path.display(), list.len());

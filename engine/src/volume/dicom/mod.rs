@@ -12,6 +12,7 @@
 //! - `geometry`: sorting, spacing from positions, tilt as a shear, gaps.
 //! - `values`: decoding, bits stored and sign, padding, MONOCHROME1, rescale.
 //! - `info`: what `loupe info` prints; patient identity only on request.
+//! - `synth`: a DICOM writer, for the tests and the fuzzer's corpus.
 //!
 //! Patient space is LPS, as in DICOM: the affine needs no conversion.
 
@@ -23,6 +24,7 @@ mod image;
 mod info;
 mod par;
 mod scan;
+pub mod synth;
 mod values;
 
 use std::path::Path;
@@ -35,6 +37,7 @@ pub use scan::is_dicom;
 use super::common;
 use super::error::{path_str, VolumeError};
 use super::model::Volume;
+use super::options::LoadOptions;
 use image::FileInfo;
 
 /// What a scene's `[dataset]` (or `loupe info`) says about a DICOM path.
@@ -45,6 +48,9 @@ pub struct DicomOptions {
     /// Resample unevenly spaced slices onto a uniform grid instead of
     /// refusing them.
     pub allow_irregular: bool,
+    /// What the command line allows: a DICOMDIR's references outside its
+    /// folder (`--allow-outside-data`), the declared-size limit.
+    pub load: LoadOptions,
 }
 
 /// A loaded series and what was learnt on the way, for `loupe info`.
@@ -74,12 +80,12 @@ pub fn load_dicom_with(path: &Path, opts: &DicomOptions) -> Result<Volume, Volum
 
 /// The series `path` holds, in listing order (what `series = N` counts).
 pub fn list_series(path: &Path) -> Result<Vec<SeriesSummary>, VolumeError> {
-    let mut scan = scan::scan(path)?;
+    let mut scan = scan::scan(path, &LoadOptions::default())?;
     Ok(group::list(&mut scan))
 }
 
 pub fn open_series(path: &Path, opts: &DicomOptions) -> Result<DicomSeries, VolumeError> {
-    let mut scan = scan::scan(path)?;
+    let mut scan = scan::scan(path, &opts.load)?;
     let list = group::list(&mut scan);
     open_scanned(path, scan, list, opts)
 }
@@ -101,6 +107,8 @@ fn open_scanned(
     let geo = geometry::build(path, &kept, opts.allow_irregular)?;
     let d = geo.dims.map(|x| x as i64);
     let dims = common::check_dims(path, "Rows/Columns/slices", d, &format!("{} x {} x {}", d[0], d[1], d[2]))?;
+    let bytes = kept[0].format.bits_allocated as u64 / 8 * dims.iter().map(|&n| n as u64).product::<u64>();
+    opts.load.check_declared(path, "Rows/Columns/slices", bytes)?;
     let v = values::read(path, &kept, &geo)?;
     let window = geo.order.iter().find_map(|&i| kept[i].window);
     let volume = Volume {

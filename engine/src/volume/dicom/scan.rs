@@ -1,12 +1,13 @@
 //! Finding the files of a study: what a `path` names (a folder, a DICOMDIR
 //! or one file of a series), which files are DICOM images, and their
 //! headers, read in parallel without the pixel data. A DICOMDIR's file
-//! references are confined to its folder: an absolute one, one that climbs
-//! out with `..`, or one that leaves through a link is refused.
+//! references go through [`LoadOptions::data_path`], the rule every
+//! format's data-file fields follow: inside its folder unless the command
+//! line allows otherwise.
 
 use std::collections::HashMap;
 use std::io::Read;
-use std::path::{Component, Path, PathBuf};
+use std::path::{Path, PathBuf};
 
 use dicom_dictionary_std::tags;
 use dicom_object::OpenFileOptions;
@@ -15,6 +16,7 @@ use super::attrs::{self as a, Reader};
 use super::image::{self, Image};
 use super::par;
 use crate::volume::error::VolumeError;
+use crate::volume::LoadOptions;
 
 /// Deepest folder nesting searched below the folder named (scanners and
 /// PACS exports nest patient/study/series folders a few levels deep).
@@ -83,41 +85,24 @@ fn walk(dir: &Path, depth: usize, out: &mut Vec<PathBuf>) -> Result<(), VolumeEr
     Ok(())
 }
 
-/// The files a DICOMDIR references, each checked to lie inside its folder.
-fn dicomdir_files(path: &Path) -> Result<Vec<PathBuf>, VolumeError> {
+/// The files a DICOMDIR references, each confined by `load`.
+fn dicomdir_files(path: &Path, load: &LoadOptions) -> Result<Vec<PathBuf>, VolumeError> {
     let unreadable = |why: String| VolumeError::bad_value(path, "DICOMDIR", "a readable DICOM directory", why);
     let obj = par::no_panic(|| OpenFileOptions::new().open_file(path))
         .map_err(unreadable)?
         .map_err(|e| unreadable(e.to_string()))?;
     let r = Reader::new(path, &obj);
-    let base = path.parent().unwrap_or(Path::new("."));
-    let root = std::fs::canonicalize(if base.as_os_str().is_empty() { Path::new(".") } else { base })
-        .map_err(|e| VolumeError::io(base, e))?;
     let field = a::REFERENCED_FILE_ID.to_string();
-    let outside = |shown: &str| {
-        VolumeError::bad_value(path, &field, "a relative path inside the DICOMDIR's folder", shown.to_string())
-    };
     let mut out = Vec::new();
     for item in r.items(a::DIRECTORY_RECORDS) {
         let Some(e) = item.get(tags::REFERENCED_FILE_ID) else { continue };
-        let parts = e.to_multi_str().map_err(|_| outside("unreadable"))?;
-        let shown = parts.join("\\");
-        let mut rel = PathBuf::new();
-        for p in parts.iter().map(|p| p.trim()) {
-            let mut comps = Path::new(p).components();
-            match (comps.next(), comps.next()) {
-                (Some(Component::Normal(c)), None) if !p.contains(['/', '\\', ':']) => rel.push(c),
-                _ => return Err(outside(&shown)),
-            }
-        }
-        if rel.as_os_str().is_empty() {
-            return Err(outside(&shown));
-        }
-        let full = base.join(&rel);
-        let real = std::fs::canonicalize(&full)
-            .map_err(|e| VolumeError::bad_value(path, &field, "a file that exists", format!("{shown} ({e})")))?;
-        if !real.starts_with(&root) {
-            return Err(outside(&format!("{shown} (leads to {})", real.display())));
+        let parts = e.to_multi_str().map_err(|_| VolumeError::bad_value(path, &field, "text", "unreadable"))?;
+        // Components are separated by backslashes (PS3.10 8.5); a component
+        // holding a separator of its own is read as the path it spells.
+        let name = parts.iter().map(|p| p.trim()).collect::<Vec<_>>().join("/");
+        let full = load.data_path(path, &field, &name)?;
+        if !full.is_file() {
+            return Err(VolumeError::bad_value(path, &field, "a file that exists", parts.join("\\")));
         }
         out.push(full);
     }
@@ -151,13 +136,13 @@ pub(super) fn read_header(path: &Path) -> Result<Option<Vec<Image>>, VolumeError
 
 /// Reads what `path` names. A single file brings in the other files of
 /// its folder, so that naming one slice opens its series.
-pub(super) fn scan(path: &Path) -> Result<Scan, VolumeError> {
+pub(super) fn scan(path: &Path, load: &LoadOptions) -> Result<Scan, VolumeError> {
     let (files, named) = if path.is_dir() {
         let mut files = Vec::new();
         walk(path, 0, &mut files)?;
         (files, None)
     } else if is_dicomdir(path) {
-        (dicomdir_files(path)?, None)
+        (dicomdir_files(path, load)?, None)
     } else {
         if !path.is_file() {
             return Err(VolumeError::io(path, std::io::Error::new(std::io::ErrorKind::NotFound, "no such file")));

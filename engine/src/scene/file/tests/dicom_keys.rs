@@ -12,10 +12,15 @@ fn spec(dataset: &str) -> Result<SceneSpec, String> {
 #[test]
 fn series_and_allow_irregular_make_a_dicom_dataset() {
     let s = spec("path = \"study\"\nseries = 2\nallow_irregular = true").expect("parses");
-    let options = DicomOptions { series: Some(SeriesPick::Number(2)), allow_irregular: true };
+    let options =
+        DicomOptions { series: Some(SeriesPick::Number(2)), allow_irregular: true, ..DicomOptions::default() };
     assert_eq!(s.dataset, DatasetSpec::Dicom { path: "study".into(), options });
     let s = spec("path = \"study/DICOMDIR\"\nseries = \"1.2.840.99\"").expect("parses");
-    let options = DicomOptions { series: Some(SeriesPick::Uid("1.2.840.99".into())), allow_irregular: false };
+    let options = DicomOptions {
+        series: Some(SeriesPick::Uid("1.2.840.99".into())),
+        allow_irregular: false,
+        ..DicomOptions::default()
+    };
     assert_eq!(s.dataset, DatasetSpec::Dicom { path: "study/DICOMDIR".into(), options });
     // Without either key a DICOM folder is a plain path, loaded by volume::load.
     assert_eq!(spec("path = \"study\"").expect("parses").dataset, DatasetSpec::Path("study".into()));

@@ -5,7 +5,8 @@ use dicom_dictionary_std::tags;
 use dicom_object::InMemDicomObject;
 
 use super::write::{encapsulated, save, save_as, seq, series, temp_dir, text, u16v, Slice};
-use crate::volume::dicom::load_dicom;
+use crate::volume::dicom::{load_dicom, load_dicom_with, DicomOptions};
+use crate::volume::LoadOptions;
 
 /// A two-slice series whose second file is changed by `edit` (written
 /// with `syntax`); loading must fail naming that file (or the folder, for
@@ -115,14 +116,14 @@ fn bad_values_and_syntaxes_are_refused_naming_the_field() {
     );
 }
 
-/// Writes a DICOMDIR in `dir` with one record naming `id`; the error of loading it.
-fn dicomdir_naming(dir: &std::path::Path, id: &str) -> String {
+/// Writes a DICOMDIR in `dir` with one record naming `id`.
+fn dicomdir_naming(dir: &std::path::Path, id: &str) -> std::path::PathBuf {
     let mut r = InMemDicomObject::new_empty();
     text(&mut r, tags::REFERENCED_FILE_ID, VR::CS, id);
     let mut d = InMemDicomObject::new_empty();
     seq(&mut d, tags::DIRECTORY_RECORD_SEQUENCE, vec![r]);
     save(d, &dir.join("DICOMDIR"));
-    load_dicom(&dir.join("DICOMDIR")).unwrap_err().to_string()
+    dir.join("DICOMDIR")
 }
 
 #[test]
@@ -130,16 +131,32 @@ fn dicomdir_references_stay_in_its_folder() {
     for (name, id) in [("parent", "..\\OUT"), ("absolute", "/etc/passwd"), ("missing", "IMG\\NONE")] {
         let dir = temp_dir(&format!("dicomdir-{name}"));
         std::fs::create_dir_all(dir.join("IMG")).unwrap();
-        let e = dicomdir_naming(&dir, id);
+        let e = load_dicom(&dicomdir_naming(&dir, id)).unwrap_err().to_string();
         assert!(e.contains("DICOMDIR") && e.contains("ReferencedFileID"), "{name}: {e}");
     }
-    // A link inside the folder that leads out of it is refused too.
+    // Confinement is LoadOptions::data_path's lexical rule, as for every
+    // format: a link inside the folder is the folder owner's choice.
     let dir = temp_dir("dicomdir-link");
     let outside = temp_dir("dicomdir-outside");
     series(&outside, "1.2.3", 1, |_, _| {});
     std::os::unix::fs::symlink(outside.join("S0"), dir.join("LINK")).unwrap();
-    let e = dicomdir_naming(&dir, "LINK");
-    assert!(e.contains("ReferencedFileID") && e.contains("leads to"), "{e}");
+    assert_eq!(load_dicom(&dicomdir_naming(&dir, "LINK")).expect("a link inside").dims, [3, 4, 1]);
+}
+
+#[test]
+fn allow_outside_data_lets_a_dicomdir_reference_reach_out() {
+    let root = temp_dir("dicomdir-reach");
+    std::fs::create_dir_all(root.join("media")).unwrap();
+    std::fs::create_dir_all(root.join("elsewhere")).unwrap();
+    series(&root.join("elsewhere"), "1.2.3", 2, |_, _| {});
+    let dicomdir = dicomdir_naming(&root.join("media"), "..\\elsewhere\\S1");
+    let e = load_dicom(&dicomdir).unwrap_err().to_string();
+    assert!(e.contains("ReferencedFileID") && e.contains("--allow-outside-data"), "{e}");
+    let allowed = DicomOptions { load: LoadOptions::allowing_outside_data(true), ..DicomOptions::default() };
+    assert_eq!(load_dicom_with(&dicomdir, &allowed).expect("allowed").dims, [3, 4, 1]);
+    // The same through the dispatching loader the command line uses.
+    assert!(crate::volume::load_with(&dicomdir, &LoadOptions::allowing_outside_data(true)).is_ok());
+    assert!(crate::volume::load(&dicomdir).is_err());
 }
 
 #[test]

@@ -7,7 +7,7 @@ use dicom_dictionary_std::tags;
 use dicom_object::InMemDicomObject;
 use glam::DVec3;
 
-use super::write::{self, save, seq, series, temp_dir, text, u16v, Slice};
+use super::write::{self, enhanced, save, seq, series, temp_dir, text, u16v, Slice};
 use crate::volume::dicom::{describe, list_series, load_dicom, load_dicom_with, open_series, DicomOptions, SeriesPick};
 use crate::volume::Voxels;
 
@@ -166,55 +166,6 @@ fn a_localizer_is_left_out_and_counted() {
     save(obj, &dir.join("SCOUT"));
     let d = open_series(&dir, &DicomOptions::default()).expect("loads");
     assert_eq!((d.volume.dims, d.left_out), ([3, 4, 3], 1));
-}
-
-fn item(f: impl FnOnce(&mut InMemDicomObject)) -> InMemDicomObject {
-    let mut i = InMemDicomObject::new_empty();
-    f(&mut i);
-    i
-}
-
-/// An Enhanced CT object: `n` frames whose Per-Frame Functional Groups
-/// give positions in reverse order and a rescale per frame.
-fn enhanced(n: usize) -> InMemDicomObject {
-    let mut s = Slice::new("1.2.77", 0, 2, 2);
-    s.samples = (0..4 * n as u16).collect();
-    let mut o = s.object();
-    for t in [tags::IMAGE_POSITION_PATIENT, tags::IMAGE_ORIENTATION_PATIENT, tags::PIXEL_SPACING] {
-        o.remove_element(t);
-    }
-    text(&mut o, tags::NUMBER_OF_FRAMES, VR::IS, &n.to_string());
-    let shared = item(|i| {
-        seq(
-            i,
-            tags::PLANE_ORIENTATION_SEQUENCE,
-            vec![item(|o| text(o, tags::IMAGE_ORIENTATION_PATIENT, VR::DS, "1\\0\\0\\0\\1\\0"))],
-        );
-        seq(i, tags::PIXEL_MEASURES_SEQUENCE, vec![item(|o| text(o, tags::PIXEL_SPACING, VR::DS, "0.5\\0.5"))]);
-    });
-    seq(&mut o, tags::SHARED_FUNCTIONAL_GROUPS_SEQUENCE, vec![shared]);
-    let per: Vec<InMemDicomObject> = (0..n)
-        .map(|f| {
-            item(|i| {
-                let z = 3.0 * (n - 1 - f) as f64;
-                seq(
-                    i,
-                    tags::PLANE_POSITION_SEQUENCE,
-                    vec![item(|o| text(o, tags::IMAGE_POSITION_PATIENT, VR::DS, &format!("0\\0\\{z}")))],
-                );
-                seq(
-                    i,
-                    tags::PIXEL_VALUE_TRANSFORMATION_SEQUENCE,
-                    vec![item(|o| {
-                        text(o, tags::RESCALE_SLOPE, VR::DS, "1");
-                        text(o, tags::RESCALE_INTERCEPT, VR::DS, &format!("{}", -100 * f as i64));
-                    })],
-                );
-            })
-        })
-        .collect();
-    seq(&mut o, tags::PER_FRAME_FUNCTIONAL_GROUPS_SEQUENCE, per);
-    o
 }
 
 #[test]
