@@ -54,7 +54,7 @@ fn collect(dir: &Path, main: &str) -> Sample {
 }
 
 /// Runs a writer in a fresh folder under `scratch` and keeps what it wrote.
-fn written(scratch: &Path, main: &str, write: impl FnOnce(&Path)) -> Sample {
+pub(super) fn written(scratch: &Path, main: &str, write: impl FnOnce(&Path)) -> Sample {
     let dir = scratch.join(format!("corpus-{main}"));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).expect("corpus folder");

@@ -15,6 +15,7 @@
 //! Plain data: no GPU code here.
 
 pub mod corpus;
+pub mod dicom_corpus;
 pub mod mutate;
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -43,6 +44,11 @@ fn load_volume(path: &Path, opts: &LoadOptions) -> Result<(), String> {
     volume::load_with(path, opts).map(|_| ()).map_err(|e| e.to_string())
 }
 
+fn load_dicom(path: &Path, opts: &LoadOptions) -> Result<(), String> {
+    let dicom = volume::DicomOptions { load: *opts, ..volume::DicomOptions::default() };
+    volume::load_dicom_with(path, &dicom).map(|_| ()).map_err(|e| e.to_string())
+}
+
 fn load_scene(path: &Path, _: &LoadOptions) -> Result<(), String> {
     let text = String::from_utf8_lossy(&std::fs::read(path).map_err(|e| e.to_string())?).into_owned();
     let base = path.parent().unwrap_or(Path::new(""));
@@ -62,6 +68,7 @@ pub const TARGETS: &[Target] = &[
     Target { name: "nifti", corpus: corpus::nifti_samples, load: load_volume },
     Target { name: "inv3", corpus: corpus::inv3, load: load_volume },
     Target { name: "metaimage", corpus: corpus::metaimage, load: load_volume },
+    Target { name: "dicom", corpus: dicom_corpus::dicom, load: load_dicom },
     Target { name: "scene", corpus: corpus::scene, load: load_scene },
     Target { name: "strokes", corpus: corpus::strokes, load: load_strokes },
 ];
@@ -117,8 +124,10 @@ pub struct Report {
     pub failures: Vec<Failure>,
 }
 
-/// Runs cases `0..cases` of `target` with `seed` in `scratch` (created,
-/// and emptied of the files it writes).
+/// Runs cases `0..cases` of `target` with `seed` in `scratch` (created;
+/// each case is written to a fresh folder in it, removed after the case, so
+/// a loader that reads a file's neighbours, as DICOM does, sees only the
+/// case's own files).
 pub fn run(
     target: &Target,
     seed: u64,
@@ -142,15 +151,18 @@ pub fn run(
     let start = Instant::now();
     for case in 0..cases {
         let files = case_files(&samples, seed, case);
+        let dir = scratch.join("case");
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir(&dir)?;
         for (name, bytes) in &files {
-            std::fs::write(scratch.join(name), bytes)?;
+            std::fs::write(dir.join(name), bytes)?;
         }
         let input: u64 = files.iter().map(|(_, b)| b.len() as u64).sum();
         if let Some(h) = heap {
             h.start(case);
         }
         let t = Instant::now();
-        let result = catch_unwind(AssertUnwindSafe(|| (target.load)(&scratch.join(&files[0].0), &opts)));
+        let result = catch_unwind(AssertUnwindSafe(|| (target.load)(&dir.join(&files[0].0), &opts)));
         let took = t.elapsed();
         let used = heap.map_or(0, |h| h.peak());
         report.slowest = report.slowest.max(took);
@@ -173,9 +185,7 @@ pub fn run(
                 .failures
                 .push(fail(format!("allocated {used} bytes, over the bound of {}", bounds.heap_bytes(input))));
         }
-        for (name, _) in &files {
-            let _ = std::fs::remove_file(scratch.join(name));
-        }
+        let _ = std::fs::remove_dir_all(&dir);
     }
     report.elapsed = start.elapsed();
     Ok(report)

@@ -3,6 +3,8 @@
 //! decodes); the series assembly is Loupe's own. Plain data; no GPU code.
 //!
 //! The steps, one module each:
+//! - `lengths`: element lengths checked against the file before dicom-rs
+//!   allocates them.
 //! - `scan`: which files, their headers (in parallel, without pixels);
 //!   DICOMDIR references confined to its folder.
 //! - `image` / `enhanced`: one `Image` per frame, every field the volume
@@ -22,6 +24,7 @@ mod geometry;
 mod group;
 mod image;
 mod info;
+mod lengths;
 mod par;
 mod scan;
 pub mod synth;

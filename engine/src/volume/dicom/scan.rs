@@ -14,6 +14,7 @@ use dicom_object::OpenFileOptions;
 
 use super::attrs::{self as a, Reader};
 use super::image::{self, Image};
+use super::lengths;
 use super::par;
 use crate::volume::error::VolumeError;
 use crate::volume::LoadOptions;
@@ -88,6 +89,7 @@ fn walk(dir: &Path, depth: usize, out: &mut Vec<PathBuf>) -> Result<(), VolumeEr
 /// The files a DICOMDIR references, each confined by `load`.
 fn dicomdir_files(path: &Path, load: &LoadOptions) -> Result<Vec<PathBuf>, VolumeError> {
     let unreadable = |why: String| VolumeError::bad_value(path, "DICOMDIR", "a readable DICOM directory", why);
+    lengths::check(path)?;
     let obj = par::no_panic(|| OpenFileOptions::new().open_file(path))
         .map_err(unreadable)?
         .map_err(|e| unreadable(e.to_string()))?;
@@ -124,6 +126,7 @@ pub(super) fn read_header(path: &Path) -> Result<Option<Vec<Image>>, VolumeError
         return Ok(None);
     }
     let unreadable = |why: String| VolumeError::bad_value(path, "header", "a readable DICOM file", why);
+    lengths::check(path)?;
     let obj = par::no_panic(|| OpenFileOptions::new().read_until(tags::PIXEL_DATA).open_file(path))
         .map_err(unreadable)?
         .map_err(|e| unreadable(e.to_string()))?;
@@ -199,6 +202,7 @@ pub(super) fn scan(path: &Path, load: &LoadOptions) -> Result<Scan, VolumeError>
 }
 
 fn series_of(path: &Path) -> Option<String> {
+    lengths::check(path).ok()?;
     let obj = par::no_panic(|| OpenFileOptions::new().read_until(tags::PIXEL_DATA).open_file(path)).ok()?.ok()?;
     let uid = obj.get(tags::SERIES_INSTANCE_UID)?.to_str().ok()?.trim_end_matches(['\0', ' ']).to_string();
     (!uid.is_empty()).then_some(uid)

@@ -170,6 +170,7 @@ fn zero_padded_end(bytes: &[u8]) -> Option<usize> {
 /// its data set ends.
 fn open_whole(file: &Path) -> Result<dicom_object::DefaultDicomObject, VolumeError> {
     let field = a::PIXEL_DATA.to_string();
+    super::lengths::check(file)?;
     let first = match par::no_panic(|| OpenFileOptions::new().open_file(file)) {
         Ok(Ok(obj)) => return Ok(obj),
         Ok(Err(e)) => e.to_string(),
