@@ -132,6 +132,23 @@ fn env_u64(name: &str, default: u64) -> u64 {
     }
 }
 
+/// A loader that catches a panic of its own code and returns an error
+/// fails the fuzz; only a panic located in dicom-rs may become a refusal.
+fn a_panic_caught_in_loupe_code_still_fails(scratch: &std::path::Path) {
+    fn corpus(_: &std::path::Path) -> Vec<fuzz::Sample> {
+        vec![fuzz::Sample { files: vec![("a".into(), b"abc".to_vec())] }]
+    }
+    fn hides_a_panic(_: &std::path::Path, _: &loupe_engine::volume::LoadOptions) -> Result<(), String> {
+        std::panic::catch_unwind(|| panic!("a bug")).map_err(|_| "refused".to_string())
+    }
+    let t = fuzz::Target { name: "hides", corpus, load: hides_a_panic };
+    let r = fuzz::run(&t, 1, 2, &scratch.join("hides"), Bounds::default(), None).expect("scratch folder writable");
+    assert_eq!((r.failures.len(), r.caught), (2, 0), "{:?}", r.failures);
+    assert!(r.failures[0].what.contains("tests/fuzz.rs") && r.failures[0].what.contains("a bug"), "{:?}", r.failures);
+    assert!(fuzz::in_dicom_rs("/root/.cargo/registry/src/x/dicom-parser-0.10.1/src/stateful/decode.rs:482"));
+    assert!(!fuzz::in_dicom_rs("engine/src/volume/dicom/values.rs:10"));
+}
+
 #[test]
 fn no_format_panics_hangs_or_overallocates_on_mutated_files() {
     let cases = std::env::var("LOUPE_FUZZ_CASES").ok().map(|_| env_u64("LOUPE_FUZZ_CASES", 0));
@@ -139,8 +156,10 @@ fn no_format_panics_hangs_or_overallocates_on_mutated_files() {
     let only = std::env::var("LOUPE_FUZZ_TARGET").ok();
     let scratch = std::env::temp_dir().join(format!("loupe-fuzz-{}", std::process::id()));
     let bounds = Bounds { time: Duration::from_secs(2), ..Bounds::default() };
-    // A panicking case is caught and reported; keep its message off stderr.
-    std::panic::set_hook(Box::new(|_| {}));
+    // A panicking case is caught and reported; keep its message off stderr,
+    // and its location for telling dicom-rs's panics from Loupe's.
+    let quiet = fuzz::quiet_panics();
+    a_panic_caught_in_loupe_code_still_fails(&scratch);
     static TARGET: std::sync::Mutex<&'static str> = std::sync::Mutex::new("");
     watchdog(&TARGET);
     let mut failures = Vec::new();
@@ -158,19 +177,21 @@ fn no_format_panics_hangs_or_overallocates_on_mutated_files() {
         let r = fuzz::run(target, seed, cases.unwrap_or(brief), &dir, bounds, Some(&Meter))
             .expect("scratch folder writable");
         println!(
-            "fuzz {:<10} {:>7} cases in {:>8.2} s ({:>6.1} µs/case), {:>6} still loaded, slowest {:?}, peak heap {} KiB",
+            "fuzz {:<10} {:>7} cases in {:>8.2} s ({:>6.1} µs/case), {:>6} still loaded, {} dicom-rs panics refused, \
+             slowest {:?}, peak heap {} KiB",
             r.target,
             r.cases,
             r.elapsed.as_secs_f64(),
             r.elapsed.as_secs_f64() * 1e6 / r.cases.max(1) as f64,
             r.loaded,
+            r.caught,
             r.slowest,
             r.peak_heap / 1024
         );
         failures.extend(r.failures);
     }
     STARTED_MS.store(u64::MAX, Ordering::Relaxed);
-    let _ = std::panic::take_hook();
+    drop(quiet);
     let _ = std::fs::remove_dir_all(&scratch);
     assert!(ran > 0, "LOUPE_FUZZ_TARGET={only:?} names no format");
     for f in failures.iter().take(20) {

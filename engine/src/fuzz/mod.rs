@@ -12,14 +12,20 @@
 //! past it. Case `i` of a run with seed `s` depends on `(s, i)` alone, so a
 //! failure is replayed from the two numbers it reports.
 //!
+//! A panic inside dicom-rs on bad input is caught by the DICOM loader and
+//! becomes a refusal; any other panic is a failure, caught or not. Under
+//! [`quiet_panics`] (the fuzz binary's hook) panics print nothing and their
+//! locations are kept, so a caught one is told apart by where it happened.
+//!
 //! Plain data: no GPU code here.
 
 pub mod corpus;
 pub mod dicom_corpus;
 pub mod mutate;
 
-use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::panic::{catch_unwind, AssertUnwindSafe, PanicHookInfo};
 use std::path::Path;
+use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use crate::volume::{self, LoadOptions};
@@ -59,6 +65,45 @@ fn load_strokes(path: &Path, _: &LoadOptions) -> Result<(), String> {
     let text = String::from_utf8_lossy(&std::fs::read(path).map_err(|e| e.to_string())?).into_owned();
     let base = path.parent().unwrap_or(Path::new(""));
     crate::edit::parse_strokes(&text, base, "s.toml").map(|_| ()).map_err(|e| e.to_string())
+}
+
+/// Panics seen under [`quiet_panics`]: where (`file:line`) and the message.
+static SEEN: Mutex<Vec<(String, String)>> = Mutex::new(Vec::new());
+
+type Hook = Box<dyn Fn(&PanicHookInfo<'_>) + Sync + Send + 'static>;
+
+/// While held, panics print nothing and are kept for [`run`] to judge;
+/// dropping it puts the previous hook back. For a process running one
+/// fuzz at a time (the hook is the process's).
+pub struct QuietPanics(Option<Hook>);
+
+pub fn quiet_panics() -> QuietPanics {
+    let previous = std::panic::take_hook();
+    std::panic::set_hook(Box::new(|info| {
+        let at = info.location().map(|l| format!("{}:{}", l.file(), l.line())).unwrap_or_default();
+        let what = payload_text(info.payload());
+        SEEN.lock().unwrap_or_else(|p| p.into_inner()).push((at, what));
+    }));
+    QuietPanics(Some(previous))
+}
+
+impl Drop for QuietPanics {
+    fn drop(&mut self) {
+        if let Some(previous) = self.0.take() {
+            let _ = std::panic::take_hook();
+            std::panic::set_hook(previous);
+        }
+    }
+}
+
+fn payload_text(p: &(dyn std::any::Any + Send)) -> String {
+    p.downcast_ref::<String>().cloned().or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string())).unwrap_or_default()
+}
+
+/// Whether a panic's `file:line` lies in a dicom-rs crate's sources
+/// (`…/dicom-parser-0.10.1/src/…`), not in Loupe's or the standard library's.
+pub fn in_dicom_rs(at: &str) -> bool {
+    at.split(['/', '\\']).any(|c| c.starts_with("dicom-"))
 }
 
 /// Every format Loupe reads.
@@ -118,6 +163,8 @@ pub struct Report {
     pub cases: u64,
     /// Cases whose mutated files still loaded.
     pub loaded: u64,
+    /// Panics inside dicom-rs that the loader caught and refused with.
+    pub caught: u64,
     pub elapsed: Duration,
     pub slowest: Duration,
     pub peak_heap: u64,
@@ -143,6 +190,7 @@ pub fn run(
         target: target.name,
         cases,
         loaded: 0,
+        caught: 0,
         elapsed: Duration::ZERO,
         slowest: Duration::ZERO,
         peak_heap: 0,
@@ -161,6 +209,7 @@ pub fn run(
         if let Some(h) = heap {
             h.start(case);
         }
+        SEEN.lock().unwrap_or_else(|p| p.into_inner()).clear();
         let t = Instant::now();
         let result = catch_unwind(AssertUnwindSafe(|| (target.load)(&dir.join(&files[0].0), &opts)));
         let took = t.elapsed();
@@ -168,13 +217,21 @@ pub fn run(
         report.slowest = report.slowest.max(took);
         report.peak_heap = report.peak_heap.max(used);
         let fail = |what: String| Failure { target: target.name, seed, case, what };
+        let seen = std::mem::take(&mut *SEEN.lock().unwrap_or_else(|p| p.into_inner()));
         match result {
-            Ok(Ok(())) => report.loaded += 1,
-            Ok(Err(_)) => {}
+            Ok(r) => {
+                report.loaded += r.is_ok() as u64;
+                for (at, what) in seen {
+                    if in_dicom_rs(&at) {
+                        report.caught += 1;
+                    } else {
+                        report.failures.push(fail(format!("panicked at {at} (caught inside the loader): {what}")));
+                    }
+                }
+            }
             Err(p) => {
-                let msg =
-                    p.downcast_ref::<String>().cloned().or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()));
-                report.failures.push(fail(format!("panicked: {}", msg.unwrap_or_default())));
+                let at = seen.last().map(|(at, _)| format!(" at {at}")).unwrap_or_default();
+                report.failures.push(fail(format!("panicked{at}: {}", payload_text(&*p))));
             }
         }
         if took > bounds.time {

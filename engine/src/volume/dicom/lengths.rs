@@ -35,14 +35,14 @@ pub(super) fn check(path: &Path) -> Result<(), VolumeError> {
         _ => (true, false),
     };
     if !deflated {
-        return w.data_set(explicit, big).map_err(|e| bad(path, e));
+        return w.data_set(explicit, big, false).map_err(|e| bad(path, e));
     }
     let start = w.pos;
     let inflated = inflate(&mut w.r, start)
         .and_then(|mut d| std::io::copy(&mut d, &mut std::io::sink()))
         .map_err(|e| bad(path, format!("a deflated data set that inflates ({e})")))?;
     let mut d = inflate(&mut w.r, start).map_err(|e| VolumeError::io(path, e))?;
-    Walker { r: &mut d, pos: 0, size: inflated }.data_set(explicit, big).map_err(|e| bad(path, e))
+    Walker { r: &mut d, pos: 0, size: inflated }.data_set(explicit, big, false).map_err(|e| bad(path, e))
 }
 
 fn inflate(
@@ -64,6 +64,12 @@ fn is_long(vr: Option<[u8; 2]>) -> bool {
     vr.is_some_and(|v| {
         matches!(VR::from_binary(v).unwrap_or(UN), OB | OD | OF | OL | OV | OW | SQ | SV | UC | UN | UR | UT | UV)
     })
+}
+
+/// Item, item delimiter, sequence delimiter: headers without a VR. Other
+/// tags of group FFFE are read as elements, as dicom-rs reads them.
+fn is_item(tag: Tag) -> bool {
+    tag.0 == 0xfffe && matches!(tag.1, 0xe000 | 0xe00d | 0xe0dd)
 }
 
 struct Walker<R> {
@@ -130,7 +136,7 @@ impl<R: Read> Walker<R> {
         let u32_of = |b: [u8; 4]| if big { u32::from_be_bytes(b) } else { u32::from_le_bytes(b) };
         let t = self.bytes::<4>()?;
         let tag = Tag(u16_of([t[0], t[1]]), u16_of([t[2], t[3]]));
-        if implicit || tag.0 == 0xfffe {
+        if implicit || is_item(tag) {
             let len = self.bytes::<4>()?;
             return Some((tag, None, u32_of(len)));
         }
@@ -169,25 +175,36 @@ impl<R: Read> Walker<R> {
 
     /// Walks a data set flat: sequences and items are entered, not skipped,
     /// so every nested length is checked too; the items of encapsulated
-    /// pixel data hold fragments, which are skipped.
-    fn data_set(&mut self, explicit: bool, big: bool) -> Result<(), String> {
-        let mut fragments = false;
+    /// pixel data hold fragments, which are skipped. An undefined-length UN
+    /// holds an implicit-VR sequence (PS3.5 6.2.2): walked as such to its
+    /// delimiter, `nested`.
+    fn data_set(&mut self, explicit: bool, big: bool, nested: bool) -> Result<(), String> {
+        let (mut fragments, mut depth) = (false, 0usize);
         while let Some((tag, vr, len)) = self.header(!explicit, big) {
             if tag == Tag(0xfffe, 0xe0dd) {
-                fragments = false;
+                if fragments {
+                    fragments = false;
+                } else if depth == 0 && nested {
+                    return Ok(());
+                } else {
+                    depth = depth.saturating_sub(1);
+                }
+                continue;
             }
-            let item = tag.0 == 0xfffe;
+            let item = is_item(tag);
             let sequence = item
                 || vr == Some(*b"SQ")
                 || (vr.is_none()
                     && StandardDataDictionary.by_tag(tag).is_some_and(|e| matches!(e.vr(), VirtualVr::Exact(VR::SQ))));
             if len == UNDEFINED && !item {
                 match vr {
-                    // An undefined-length UN holds an implicit-VR sequence: left to dicom-rs.
-                    Some(v) if &v == b"UN" => return Ok(()),
-                    _ if !sequence => fragments = true,
-                    _ => {}
+                    Some(v) if explicit && VR::from_binary(v).unwrap_or(VR::UN) == VR::UN => {
+                        self.data_set(false, false, true)?
+                    }
+                    _ if sequence || (vr.is_none() && tag != Tag(0x7fe0, 0x0010)) => depth += 1,
+                    _ => fragments = true,
                 }
+                continue;
             }
             if len == UNDEFINED || (sequence && !(item && fragments)) {
                 continue;
