@@ -2,7 +2,7 @@
 //! with this binary's allocations counted so each case's heap is bounded.
 //!
 //! `cargo test -p loupe-engine --test fuzz` runs a brief pass (what
-//! `ci/test` runs: 2,000 cases per format, 500 of the slower DICOM); `LOUPE_FUZZ_CASES=100000` (what `ci/fuzz` sets) runs
+//! `ci/test` runs: 2,000 cases per format); `LOUPE_FUZZ_CASES=100000` (what `ci/fuzz` sets) runs
 //! that many cases per format, `LOUPE_FUZZ_SEED` picks the seed and
 //! `LOUPE_FUZZ_TARGET` one format. A failure names the format, the seed and
 //! the case, which replay it alone.
@@ -151,7 +151,7 @@ fn a_panic_caught_in_loupe_code_still_fails(scratch: &std::path::Path) {
 
 #[test]
 fn no_format_panics_hangs_or_overallocates_on_mutated_files() {
-    let cases = std::env::var("LOUPE_FUZZ_CASES").ok().map(|_| env_u64("LOUPE_FUZZ_CASES", 0));
+    let cases = env_u64("LOUPE_FUZZ_CASES", 2000);
     let seed = env_u64("LOUPE_FUZZ_SEED", 0x10_0e);
     let only = std::env::var("LOUPE_FUZZ_TARGET").ok();
     let scratch = std::env::temp_dir().join(format!("loupe-fuzz-{}", std::process::id()));
@@ -171,11 +171,7 @@ fn no_format_panics_hangs_or_overallocates_on_mutated_files() {
         ran += 1;
         *TARGET.lock().unwrap_or_else(|e| e.into_inner()) = target.name;
         let dir = scratch.join(target.name.replace('+', "_"));
-        // A DICOM case writes and scans a folder of files on several
-        // threads: about 2 ms, four times a case of the other formats.
-        let brief = if target.name == "dicom" { 500 } else { 2000 };
-        let r = fuzz::run(target, seed, cases.unwrap_or(brief), &dir, bounds, Some(&Meter))
-            .expect("scratch folder writable");
+        let r = fuzz::run(target, seed, cases, &dir, bounds, Some(&Meter)).expect("scratch folder writable");
         println!(
             "fuzz {:<10} {:>7} cases in {:>8.2} s ({:>6.1} µs/case), {:>6} still loaded, {} dicom-rs panics refused, \
              slowest {:?}, peak heap {} KiB",
