@@ -66,8 +66,9 @@ fn is_long(vr: Option<[u8; 2]>) -> bool {
     })
 }
 
-/// Item, item delimiter, sequence delimiter: headers without a VR. Other
-/// tags of group FFFE are read as elements, as dicom-rs reads them.
+/// Item, item delimiter, sequence delimiter: what opens and closes items.
+/// Every tag of group FFFE has a header without a VR, though (dicom-rs
+/// reads any as tag and 32-bit length), see [`Walker::header`].
 fn is_item(tag: Tag) -> bool {
     tag.0 == 0xfffe && matches!(tag.1, 0xe000 | 0xe00d | 0xe0dd)
 }
@@ -129,14 +130,14 @@ impl<R: Read> Walker<R> {
 
     /// The next element's tag, explicit VR and length; `None` at the end,
     /// or where a header is cut short (left to dicom-rs: no length to trust).
-    /// The next element's tag, explicit VR and length; `None` at the end,
-    /// or where a header is cut short (left to dicom-rs: no length to trust).
     fn header(&mut self, implicit: bool, big: bool) -> Option<(Tag, Option<[u8; 2]>, u32)> {
         let u16_of = |b: [u8; 2]| if big { u16::from_be_bytes(b) } else { u16::from_le_bytes(b) };
         let u32_of = |b: [u8; 4]| if big { u32::from_be_bytes(b) } else { u32::from_le_bytes(b) };
         let t = self.bytes::<4>()?;
         let tag = Tag(u16_of([t[0], t[1]]), u16_of([t[2], t[3]]));
-        if implicit || is_item(tag) {
+        // As dicom-rs decodes it: a mutated (FFFE,000D) read with a VR
+        // here would hide the 32-bit length dicom-rs then allocates.
+        if implicit || tag.0 == 0xfffe {
             let len = self.bytes::<4>()?;
             return Some((tag, None, u32_of(len)));
         }

@@ -169,3 +169,21 @@ fn a_file_that_is_not_dicom_is_refused_by_name() {
     let e = load_dicom(&dir).unwrap_err().to_string();
     assert!(e.contains("no DICOM images"), "{e}");
 }
+
+#[test]
+fn a_group_fffe_tag_declaring_gigabytes_is_refused_before_dicom_rs() {
+    // dicom-rs reads any (FFFE,xxxx) as tag and 32-bit length, no VR: the
+    // bytes read as VR and reserved by a walker that takes it for an
+    // element (FE FF DD E0) are a length of 3.7 GB to dicom-rs.
+    let dir = temp_dir("fffe-length");
+    let good = dir.join("GOOD");
+    save(Slice::new("1.2.3", 1, 4, 3).object(), &good);
+    let mut bytes = std::fs::read(&good).unwrap();
+    let at = 132 + bytes[132..].windows(4).position(|w| w == [0x08, 0x00, 0x16, 0x00]).expect("SOP Class UID");
+    bytes.splice(at..at, [0xfe, 0xff, 0x0d, 0x00, 0xfe, 0xff, 0xdd, 0xe0, 0, 0, 0, 0]);
+    let bad = dir.join("BAD.dcm");
+    std::fs::write(&bad, &bytes).unwrap();
+    std::fs::remove_file(&good).unwrap();
+    let e = load_dicom(&bad).unwrap_err().to_string();
+    assert!(e.contains("BAD.dcm") && e.contains("(FFFE,000D)") && e.contains("declares 3772645374 bytes"), "{e}");
+}
