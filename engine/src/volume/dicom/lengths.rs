@@ -193,6 +193,14 @@ impl<R: Read> Walker<R> {
                 continue;
             }
             let item = is_item(tag);
+            if tag.0 == 0xfffe && !item {
+                // dicom-rs reads one with no VR, and a mutated delimiter's
+                // next bytes as a length of gigabytes: none is valid DICOM.
+                return Err(format!(
+                    "element ({:04X},{:04X}) at byte {}: group FFFE holds only items and delimiters",
+                    tag.0, tag.1, self.pos
+                ));
+            }
             let sequence = item
                 || vr == Some(*b"SQ")
                 || (vr.is_none()

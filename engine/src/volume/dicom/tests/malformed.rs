@@ -185,5 +185,5 @@ fn a_group_fffe_tag_declaring_gigabytes_is_refused_before_dicom_rs() {
     std::fs::write(&bad, &bytes).unwrap();
     std::fs::remove_file(&good).unwrap();
     let e = load_dicom(&bad).unwrap_err().to_string();
-    assert!(e.contains("BAD.dcm") && e.contains("(FFFE,000D)") && e.contains("declares 3772645374 bytes"), "{e}");
+    assert!(e.contains("BAD.dcm") && e.contains("(FFFE,000D)") && e.contains("only items and delimiters"), "{e}");
 }
