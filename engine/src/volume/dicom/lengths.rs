@@ -219,8 +219,32 @@ impl<R: Read> Walker<R> {
                 continue;
             }
             self.within(tag, len)?;
+            if let Some(size) = vr.and_then(value_size) {
+                // dicom-rs reads len / size values, so a remainder puts it
+                // out of step with this walk, onto a length of gigabytes.
+                if len % size != 0 {
+                    return Err(format!(
+                        "element ({:04X},{:04X}) at byte {}: {len} bytes is no whole number of {}-byte {} values",
+                        tag.0,
+                        tag.1,
+                        self.pos,
+                        size,
+                        String::from_utf8_lossy(&vr.unwrap_or_default())
+                    ));
+                }
+            }
             self.skip(len)?;
         }
         Ok(())
+    }
+}
+
+/// The size of one value of a binary numeric VR; `None` for the others.
+fn value_size(vr: [u8; 2]) -> Option<u32> {
+    match &vr {
+        b"US" | b"SS" => Some(2),
+        b"UL" | b"SL" | b"FL" | b"AT" => Some(4),
+        b"FD" | b"SV" | b"UV" => Some(8),
+        _ => None,
     }
 }

@@ -187,3 +187,23 @@ fn a_group_fffe_tag_declaring_gigabytes_is_refused_before_dicom_rs() {
     let e = load_dicom(&bad).unwrap_err().to_string();
     assert!(e.contains("BAD.dcm") && e.contains("(FFFE,000D)") && e.contains("only items and delimiters"), "{e}");
 }
+
+#[test]
+fn a_numeric_value_of_no_whole_number_of_values_is_refused_before_dicom_rs() {
+    // Rows (0028,0010), US, declared 3 bytes long: dicom-rs reads one
+    // 2-byte value and the next header a byte early (fuzz seed 4110, case
+    // 72712, where it then reserved gigabytes).
+    let dir = temp_dir("odd-us");
+    let good = dir.join("GOOD");
+    save(Slice::new("1.2.3", 1, 4, 3).object(), &good);
+    let mut bytes = std::fs::read(&good).unwrap();
+    let rows = [0x28, 0x00, 0x10, 0x00, b'U', b'S', 0x02, 0x00];
+    let at = 132 + bytes[132..].windows(8).position(|w| w == rows).expect("Rows");
+    bytes[at + 6] = 3;
+    bytes.insert(at + 10, 0);
+    let bad = dir.join("BAD.dcm");
+    std::fs::write(&bad, &bytes).unwrap();
+    std::fs::remove_file(&good).unwrap();
+    let e = load_dicom(&bad).unwrap_err().to_string();
+    assert!(e.contains("BAD.dcm") && e.contains("(0028,0010)") && e.contains("no whole number of 2-byte US"), "{e}");
+}
