@@ -145,7 +145,7 @@ fn a_panic_caught_in_loupe_code_still_fails(scratch: &std::path::Path) {
     let r = fuzz::run(&t, 1, 2, &scratch.join("hides"), Bounds::default(), None).expect("scratch folder writable");
     assert_eq!((r.failures.len(), r.caught), (2, 0), "{:?}", r.failures);
     assert!(r.failures[0].what.contains("tests/fuzz.rs") && r.failures[0].what.contains("a bug"), "{:?}", r.failures);
-    assert!(fuzz::in_dicom_rs("/root/.cargo/registry/src/x/dicom-parser-0.10.1/src/stateful/decode.rs:482"));
+    assert!(fuzz::in_dicom_rs("CARGO_HOME/registry/src/x/dicom-parser-0.10.1/src/stateful/decode.rs:482"));
     assert!(!fuzz::in_dicom_rs("engine/src/volume/dicom/values.rs:10"));
 }
 
