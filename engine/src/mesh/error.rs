@@ -28,6 +28,12 @@ pub enum MeshError {
     #[error("{}: the mesh's {count} vertices do not fit 32-bit indices", path.display())]
     ObjTooLarge { path: PathBuf, count: usize },
 
+    #[error("{}: not a readable OFF file: {reason}", path.display())]
+    OffParse { path: PathBuf, reason: String },
+
+    #[error("voxelizer: {value}; expected {expected}")]
+    Voxelize { value: String, expected: &'static str },
+
     #[error("mesh indices: {len} entries, expected a multiple of 3 (triangles)")]
     IndicesNotTriangles { len: usize },
 

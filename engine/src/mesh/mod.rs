@@ -11,6 +11,7 @@ pub mod hull;
 pub mod lens;
 pub mod marching_cubes;
 pub mod obj;
+pub mod voxelize;
 
 use std::collections::HashMap;
 
@@ -37,6 +38,7 @@ pub use lens::{
 };
 pub use marching_cubes::{marching_cubes, ScalarGrid};
 pub use obj::{load_obj, write_obj};
+pub use voxelize::{load_off, voxelize, VoxelGrid};
 
 /// An indexed triangle mesh. Triangle `t` is `indices[3t..3t + 3]`.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -60,7 +62,7 @@ impl Mesh {
 
     /// The triangles' corner positions in f64. Out-of-range indices are
     /// skipped (`check_closed` reports them).
-    fn triangles(&self) -> impl Iterator<Item = [DVec3; 3]> + '_ {
+    pub(crate) fn triangles(&self) -> impl Iterator<Item = [DVec3; 3]> + '_ {
         self.indices.chunks_exact(3).filter_map(|t| {
             let p = |i: u32| self.positions.get(i as usize).map(|p| DVec3::from_array(p.map(f64::from)));
             Some([p(t[0])?, p(t[1])?, p(t[2])?])
