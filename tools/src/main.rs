@@ -9,6 +9,7 @@ mod edit_cmd;
 mod history;
 mod kinect_cmd;
 mod kiosk;
+mod study;
 #[cfg(test)]
 mod workflow_tests;
 
@@ -186,6 +187,9 @@ enum Command {
     },
     /// The operating-room display: full screen, gestures or mouse, adaptive quality, locked down.
     Kiosk(kiosk::KioskArgs),
+    /// The dissertation's user studies: run a participant, analyse the logs, voxelize the bunny.
+    #[command(subcommand)]
+    Study(study::StudyCmd),
 }
 
 #[derive(Subcommand)]
@@ -493,6 +497,7 @@ fn run() -> Result<()> {
         Command::Sweep(args) => bench::sweep::sweep(&args)?,
         Command::History { command } => std::process::exit(history::run(&command)),
         Command::Kiosk(args) => kiosk::run(&args)?,
+        Command::Study(cmd) => study::run(&cmd)?,
     }
     Ok(())
 }

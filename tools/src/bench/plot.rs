@@ -67,7 +67,7 @@ pub(crate) fn ensure_font() -> Result<(), PlotError> {
 const SIZE: (u32, u32) = (1000, 640);
 
 /// Draws into an RGB buffer with `draw`, then writes it as PNG.
-fn render_png(
+pub(crate) fn render_png(
     path: &Path,
     draw: impl FnOnce(&DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>) -> Result<(), String>,
 ) -> Result<(), PlotError> {

@@ -6,7 +6,7 @@
 //! only on the key chord or SIGINT/SIGTERM, after saving the editing state.
 
 mod app;
-mod display;
+pub(crate) mod display;
 mod editing;
 mod session;
 
