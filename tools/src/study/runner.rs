@@ -34,6 +34,8 @@ pub struct Runner {
     /// Test hook: stop inside this trial (after a few frames) until killed.
     pub pause_in_trial: Option<u32>,
     frames_in_trial: u32,
+    /// When the running trial began, on the caller's clock.
+    trial_origin: f64,
 }
 
 /// Where the answer boxes of an `n`-answer question lie.
@@ -103,6 +105,7 @@ impl Runner {
             logs: logs.to_path_buf(),
             pause_in_trial: None,
             frames_in_trial: 0,
+            trial_origin: 0.0,
         };
         r.next_stage(0.0)?;
         Ok(r)
@@ -119,14 +122,16 @@ impl Runner {
     fn next_stage(&mut self, now: f64) -> Result<()> {
         let n = self.log.rows.len();
         self.stage = if let Some(trial) = self.schedule.get(n) {
-            let task = Task::new(trial.clone(), &mut self.worlds, &self.screen, now)?;
+            // Each trial runs on its own clock from 0, so a resumed trial is the same trial.
+            self.trial_origin = now;
+            let task = Task::new(trial.clone(), &mut self.worlds, &self.screen, 0.0)?;
             self.sim = self.sim_seed.map(|seed| {
                 let v = self.screen.view;
                 let sl = self.screen.slider;
                 let view = (v.width as f64 * 0.5, v.height as f64 * 0.5, v.height as f64);
                 let slider = ((sl.x + sl.width / 2) as f64, sl.y as f64 + 2.0, (sl.y + sl.height) as f64 - 2.0);
                 let k = 1.0 / loupe_engine::input::MouseConfig::default().rotate_deg_per_px;
-                Participant::new(self.study.sim, seed, trial.index, trial.interface, now, view, slider, k)
+                Participant::new(self.study.sim, seed, trial.index, trial.interface, 0.0, view, slider, k)
             });
             self.frames_in_trial = 0;
             Stage::Trial(Box::new(task))
@@ -145,6 +150,11 @@ impl Runner {
         match &mut self.stage {
             Stage::Done => Ok(false),
             Stage::Trial(task) => {
+                // A simulated participant's trial time counts its frames, whatever the caller's clock.
+                let t = match self.sim {
+                    Some(_) => self.frames_in_trial as f64 * super::SIM_DT,
+                    None => now - self.trial_origin,
+                };
                 self.frames_in_trial += 1;
                 if self.pause_in_trial == Some(task.trial.index) && self.frames_in_trial == 5 {
                     let marker = self.logs.join(".paused");
@@ -154,7 +164,7 @@ impl Runner {
                     }
                 }
                 if let Some(p) = &mut self.sim {
-                    inputs.extend(p.step(now, task.aim()));
+                    inputs.extend(p.step(t, task.aim()));
                 }
                 let mut moved = false;
                 for i in inputs {
@@ -164,11 +174,11 @@ impl Runner {
                         }
                         other => other,
                     };
-                    moved |= task.handle(i, now, &screen);
+                    moved |= task.handle(i, t, &screen);
                 }
                 if task.advanced() {
                     let (error, unit) = task.error(&screen);
-                    let row = Row::of(&self.id, &task.trial, error, unit, now - task.started, &self.input_name);
+                    let row = Row::of(&self.id, &task.trial, error, unit, t - task.started, &self.input_name);
                     self.log.append(row)?;
                     self.next_stage(now)?;
                     return Ok(true);
