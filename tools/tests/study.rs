@@ -101,7 +101,7 @@ fn a_study_killed_inside_a_trial_resumes_without_losing_or_repeating_one() {
 const SMALL: &str = r#"
 [study]
 seed = 5
-participants = ["S1", "S2", "S3"]
+participants = ["S1", "S2"]
 
 [rotation]
 angles_deg = [-45, 45]
@@ -119,6 +119,11 @@ side = 32
 
 [[question]]
 text = "How easy was the Magic Lens?"
+
+# Hurried participants: short trials.
+[simulation]
+reaction_s = 0.15
+care = 0.1
 "#;
 
 /// An Xvfb server on a display it picks itself, killed when dropped.
@@ -156,7 +161,7 @@ fn a_simulated_study_of_both_experiments_runs_in_the_window_and_is_analysed() {
     let study = study_file(&dir, SMALL);
     let logs = dir.join("logs");
     let x = Xvfb::start();
-    for (id, seed) in [("S1", "1"), ("S2", "2"), ("S3", "3")] {
+    for (id, seed) in [("S1", "1"), ("S2", "2")] {
         let out = ok(loupe(&["study", "run", study.to_str().unwrap(), "--participant", id, "--logs"])
             .arg(&logs)
             .args(["--simulate", seed, "--size", "320x200"])
@@ -185,7 +190,7 @@ fn a_simulated_study_of_both_experiments_runs_in_the_window_and_is_analysed() {
         "| KS − ML |",
         "## Questionnaire",
         "## Beside the dissertation",
-        "| S3 |",
+        "| S2 |",
     ] {
         assert!(md.contains(want), "the report has no {want:?}:\n{md}");
     }
@@ -194,5 +199,5 @@ fn a_simulated_study_of_both_experiments_runs_in_the_window_and_is_analysed() {
         assert!(bytes.starts_with(b"\x89PNG") && bytes.len() > 5000, "{plot}");
         assert!(md.contains(&format!("]({plot})")), "{plot} in the report");
     }
-    assert!(std::fs::read_to_string(report_dir.join("means.csv")).unwrap().lines().count() == 1 + 3 * 5);
+    assert!(std::fs::read_to_string(report_dir.join("means.csv")).unwrap().lines().count() == 1 + 2 * 5);
 }

@@ -227,7 +227,7 @@ impl Participant {
             }
             Aim::Slice { now: s, .. } => {
                 // Sweep to the far end from wherever the slice is, then back.
-                let end = if (self.sweep_leg % 2 == 0) == (s < 0.5) { 1.0 } else { 0.0 };
+                let end = if self.sweep_leg.is_multiple_of(2) == (s < 0.5) { 1.0 } else { 0.0 };
                 self.sweep_leg += 1;
                 ((s, 0.0), (end, 0.0), (end - s).abs() * 0.3, true)
             }
@@ -238,7 +238,7 @@ impl Participant {
             Aim::Lens { now: n, .. } => {
                 // A serpentine over the volume: three rows, left to right and back.
                 let row = [0.4, 0.0, -0.4][(self.sweep_leg / 2 % 3) as usize];
-                let x = if self.sweep_leg % 2 == 0 { 0.6 } else { -0.6 };
+                let x = if self.sweep_leg.is_multiple_of(2) { 0.6 } else { -0.6 };
                 self.sweep_leg += 1;
                 (n, (x, row), 0.5, true)
             }

@@ -60,6 +60,7 @@ fn centring_errors_of_known_offsets() {
 //   ssc = n*((x.mean(0)-g)**2).sum(); sss = k*((x.mean(1)-g)**2).sum(); sse = ((x-g)**2).sum()-ssc-sss
 //   F = (ssc/(k-1))/(sse/((k-1)*(n-1))); print(repr(F), repr(stats.f.sf(F, k-1, (k-1)*(n-1))))
 //   for i, j in [(0, 1), (0, 2), (1, 2)]: r = stats.ttest_rel(x[:, i], x[:, j]); print(r.statistic, r.pvalue)
+#[allow(clippy::approx_constant)] // 0.318 is a datum, not 1/π.
 const A: [f64; 15] =
     [0.212, 0.305, 0.188, 0.251, 0.402, 0.277, 0.199, 0.318, 0.265, 0.230, 0.344, 0.210, 0.289, 0.301, 0.257];
 const B: [f64; 15] =

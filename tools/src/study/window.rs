@@ -31,9 +31,12 @@ use super::measure::{object_rotation, target_rotation};
 use super::protocol::Target;
 use super::runner::{answer_boxes, Runner};
 use super::sim::Input;
-use super::trial::{SceneKey, Stage};
+use super::trial::{SceneKey, Stage, Worlds};
 use super::RunArgs;
 use crate::kiosk::display::{FrameSpec, Gpu};
+
+/// Simulated participants' steps per presented frame.
+const SIM_STEPS_PER_FRAME: u64 = 4;
 
 struct App<'a> {
     runner: &'a mut Runner,
@@ -103,16 +106,25 @@ impl App<'_> {
         }
         self.runner.frame(now, inputs)?;
         self.frames += 1;
+        if self.simulated {
+            // A simulated participant acts on its own clock: several of its steps per presented
+            // frame keep a study short on a slow renderer without changing what it does.
+            for _ in 1..SIM_STEPS_PER_FRAME {
+                if self.runner.finished() {
+                    break;
+                }
+                self.runner.frame(self.now(), Vec::new())?;
+                self.frames += 1;
+            }
+        }
         let Some(window) = &self.window else { return Ok(()) };
         let screen = self.runner.screen;
-        let key = match &self.runner.stage {
-            Stage::Trial(t) => t.key.clone(),
-            Stage::Question { .. } => SceneKey::Rotation { training: false },
-            Stage::Done => return Ok(()),
-        };
+        // The questionnaire keeps the last scene behind it (or the first, after a resume).
         let key = match (&self.runner.stage, &self.gpu) {
+            (Stage::Trial(t), _) => t.key.clone(),
             (Stage::Question { .. }, Some((_, k, _))) => k.clone(),
-            _ => key,
+            (Stage::Question { .. }, None) => Worlds::key(&self.runner.schedule[0]),
+            (Stage::Done, _) => return Ok(()),
         };
         if self.gpu.as_ref().is_none_or(|g| g.1 != key) {
             if let Some((g, _, _)) = self.gpu.take() {
@@ -280,10 +292,12 @@ impl ApplicationHandler for App<'_> {
             return;
         }
         match event {
-            WindowEvent::KeyboardInput { event, .. } if event.state == ElementState::Pressed && !event.repeat => {
-                if event.logical_key == Key::Named(NamedKey::Space) {
-                    self.inputs.push(Input::Advance);
-                }
+            WindowEvent::KeyboardInput { event, .. }
+                if event.state == ElementState::Pressed
+                    && !event.repeat
+                    && event.logical_key == Key::Named(NamedKey::Space) =>
+            {
+                self.inputs.push(Input::Advance)
             }
             WindowEvent::CursorMoved { position, .. } => {
                 self.inputs.push(Input::Mouse(MouseEvent::Moved { x: position.x, y: position.y, pick: None }))
