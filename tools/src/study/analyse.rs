@@ -16,7 +16,7 @@ use plotters::prelude::*;
 use super::file::{Experiment, Interface};
 use super::log::{read_rows, Row};
 use super::stats::{box_stats, mean, paired_t, rm_anova, sd, TTest};
-use crate::bench::plot::render_png;
+use crate::bench::plot::{index_label, render_png};
 
 /// Per participant, per interface: (mean error, mean time).
 type Means = BTreeMap<String, BTreeMap<Interface, (f64, f64)>>;
@@ -265,14 +265,7 @@ fn boxplot(path: &Path, title: &str, labels: &[String], columns: &[Vec<f64>], x_
             .y_label_area_size(70)
             .build_cartesian_2d((lo - pad)..(hi + pad), -0.5..(n - 0.5))
             .map_err(|x| e(&x))?;
-        let label = |y: &f64| {
-            let i = y.round();
-            if (y - i).abs() < 1e-6 && i >= 0.0 {
-                labels.get(i as usize).cloned().unwrap_or_default()
-            } else {
-                String::new()
-            }
-        };
+        let label = |y: &f64| index_label(labels, *y);
         chart
             .configure_mesh()
             .y_labels(labels.len() * 2 + 1)
