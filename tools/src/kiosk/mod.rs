@@ -8,7 +8,7 @@
 mod app;
 pub(crate) mod display;
 mod editing;
-mod session;
+pub(crate) mod session;
 
 use std::path::{Path, PathBuf};
 

@@ -32,7 +32,7 @@ pub struct Gestures {
     seen: Option<u64>,
 }
 
-fn open_gestures(spec: &InputSpec) -> Result<Option<Gestures>> {
+pub(crate) fn open_gestures(spec: &InputSpec) -> Result<Option<Gestures>> {
     let source: Box<dyn loupe_engine::kinect::DepthSource> = match spec {
         InputSpec::Mouse => return Ok(None),
         InputSpec::Synthetic(g) => {

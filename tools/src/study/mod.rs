@@ -69,7 +69,8 @@ pub struct RunArgs {
     /// Window size WIDTHxHEIGHT (default 1280x720).
     #[arg(long, value_parser = crate::parse_size)]
     pub size: Option<(u32, u32)>,
-    /// mouse or kinect (a real participant's gesture source, as `loupe kiosk --input`).
+    /// The gesture source besides the mouse: mouse (none), kinect, kinect:URI, replay:FILE or
+    /// synthetic:GESTURE, as `loupe kiosk --input`.
     #[arg(long, default_value = "mouse")]
     pub input: String,
     /// Test hook: stop inside this trial (from 0) until killed.

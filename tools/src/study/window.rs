@@ -13,9 +13,10 @@ use anyhow::{anyhow, bail, Context as _, Result};
 use glam::{DQuat, DVec3};
 use loupe_engine::gpu::present::FrameOutcome;
 use loupe_engine::input::{InteractionSpace, MouseButton as LButton, MouseEvent};
+use loupe_engine::kinect::TrackingState;
 use loupe_engine::kiosk::hud::draw_text;
 use loupe_engine::kiosk::slices::{draw_slice, Plane};
-use loupe_engine::kiosk::PixelOrder;
+use loupe_engine::kiosk::{InputSpec, PixelOrder};
 use loupe_engine::render::region_descs;
 use loupe_engine::scene::{Camera, IntervalSource};
 use loupe_engine::screen::WindowRect;
@@ -34,6 +35,7 @@ use super::sim::Input;
 use super::trial::{SceneKey, Stage, Worlds};
 use super::RunArgs;
 use crate::kiosk::display::{FrameSpec, Gpu};
+use crate::kiosk::session::{open_gestures, Gestures};
 
 /// Simulated participants' steps per presented frame.
 const SIM_STEPS_PER_FRAME: u64 = 4;
@@ -52,6 +54,9 @@ struct App<'a> {
     target_for: Option<u32>,
     hands: Option<(DVec3, DVec3)>,
     error: Option<anyhow::Error>,
+    /// A person's gesture source (`--input kinect`, `replay:FILE`, …): the kiosk's ingest thread.
+    gestures: Option<Gestures>,
+    seen: Option<u64>,
 }
 
 /// The camera that shows the object turned by `r`.
@@ -97,6 +102,18 @@ impl App<'_> {
 
     fn frame(&mut self) -> Result<()> {
         let now = self.now();
+        if let Some(g) = &mut self.gestures {
+            g.reader.poll();
+            for pose in g.reader.history() {
+                if self.seen.is_some_and(|s| pose.seq <= s) {
+                    continue;
+                }
+                self.seen = Some(pose.seq);
+                if let (TrackingState::Tracking, Some(b)) = (pose.state, pose.body) {
+                    self.inputs.push(Input::Body(b));
+                }
+            }
+        }
         let inputs = std::mem::take(&mut self.inputs);
         for i in &inputs {
             if let Input::Body(b) = i {
@@ -323,9 +340,12 @@ impl ApplicationHandler for App<'_> {
 }
 
 pub fn run(runner: &mut Runner, a: &RunArgs) -> Result<()> {
-    if a.simulate.is_none() && a.input != "mouse" {
-        bail!("--input {}: the study window takes the mouse; gestures come with --simulate", a.input);
+    let spec = InputSpec::parse(&a.input).map_err(|e| anyhow!("--input {e}"))?;
+    if a.simulate.is_some() && spec != InputSpec::Mouse {
+        bail!("--input {}: a simulated participant makes its own input; expected no --input with --simulate", a.input);
     }
+    // The mouse and keyboard always work; a gesture source adds the tracked body.
+    let gestures = open_gestures(&spec).with_context(|| format!("--input {}", a.input))?;
     let el = EventLoop::new().context("connecting to the window system (is DISPLAY set?)")?;
     el.set_control_flow(ControlFlow::Poll);
     let mut app = App {
@@ -341,8 +361,13 @@ pub fn run(runner: &mut Runner, a: &RunArgs) -> Result<()> {
         target_for: None,
         hands: None,
         error: None,
+        gestures,
+        seen: None,
     };
     let ran = el.run_app(&mut app);
+    if let Some(g) = app.gestures.take() {
+        g.ingest.stop();
+    }
     if let Some((g, _, _)) = app.gpu.take() {
         let msgs = g.destroy();
         for m in &msgs {
