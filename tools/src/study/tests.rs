@@ -190,3 +190,25 @@ fn malformed_study_files_are_refused_with_file_line_and_key() {
     let s = parse_study(STUDY, Path::new("dir/s.toml")).unwrap();
     assert_eq!(s.experiments[0].dataset.as_deref(), Some(Path::new("dir/bunny.nrrd")), "relative to the file");
 }
+
+#[test]
+fn a_row_torn_by_a_crash_is_cut_and_its_trial_done_again() {
+    use super::log::{TrialLog, HEADER};
+    let dir = std::env::temp_dir().join(format!("loupe-study-torn-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let study = parse_study(STUDY, Path::new("s.toml")).unwrap();
+    let s = schedule(&study, "P01").unwrap();
+    let mut log = TrialLog::open(&dir, "P01").unwrap();
+    log.append(super::log::Row::of("P01", &s[0], 0.25, "quaternion", 1.5, "mouse")).unwrap();
+    let whole = std::fs::read_to_string(&log.path).unwrap();
+    // A crash inside the second row's write leaves part of it.
+    std::fs::write(&log.path, format!("{whole}P01,rotation,TM")).unwrap();
+    let again = TrialLog::open(&dir, "P01").unwrap();
+    assert_eq!(again.rows.len(), 1);
+    assert_eq!(std::fs::read_to_string(&again.path).unwrap(), whole);
+    assert!(whole.starts_with(HEADER));
+    again.check(&s, "P01").unwrap();
+    assert!(again.check(&s[1..], "P01").is_err(), "a log from another schedule is refused");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
