@@ -126,10 +126,12 @@ impl Worlds {
                         .with_context(|| format!("writing {}", path.display()))?;
                 }
                 let c = l.side as f64 * 0.5;
+                // A cylinder along the view, longer than the volume is deep: it cuts through
+                // the shell in front, as the dissertation's lens did (figure 3.12).
                 let region = if *lens {
-                    let r = l.side as f64 * 0.2;
+                    let (r, h) = (l.side as f64 * 0.16, l.side as f64 * 1.8);
                     format!(
-                        "[[region]]\nname = \"lens\"\nlens = {{ shape = \"sphere\", radius = {r}, center = [{c}, {c}, {c}] }}\ntransfer = {LENS_TF}\nshading = true\n"
+                        "[[region]]\nname = \"lens\"\nlens = {{ shape = \"cylinder\", radius = {r}, height = {h}, center = [{c}, {c}, {c}] }}\ntransfer = {LENS_TF}\nshading = true\n"
                     )
                 } else {
                     String::new()
