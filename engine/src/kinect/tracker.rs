@@ -62,6 +62,9 @@ pub struct TrackerConfig {
     pub min_limb_area_mm2: f64,
     /// A head above the shoulders covers at least this much (m²), unless it leaves the image.
     pub min_head_area_m2: f64,
+    /// The farthest a hand's centre gets from its shoulder joint, in shoulder-joint distances
+    /// (arm length is about 0.36 H and biacromial breadth 0.21-0.24 H, so about 1.6, up to 2.1).
+    pub max_reach: f64,
 }
 
 impl Default for TrackerConfig {
@@ -86,6 +89,7 @@ impl Default for TrackerConfig {
             min_reach_mm: 180.0,
             min_limb_area_mm2: 5000.0,
             min_head_area_m2: 0.004,
+            max_reach: 2.3,
         }
     }
 }
@@ -436,7 +440,7 @@ impl Tracker {
         };
         // A head (or a neck running out of the image) above the shoulders'
         // middle, and nothing as wide as the shoulders just above them.
-        let (mut head_area, mut head_edge, mut above_wide) = (0.0, false, 0usize);
+        let (mut head_area, mut head_edge, mut above_wide, mut head_x) = (0.0, false, 0usize, 0.0);
         // The head is of one piece with the shoulders.
         let own = |i: usize| inp[i] && labels[i] == person as u32;
         for i in (0..n).filter(|&i| own(i) && q[i].y > top + 20.0 && q[i].y < top + 0.6 * outer) {
@@ -444,6 +448,7 @@ impl Tracker {
             if dx < 0.3 * outer {
                 let s = g.cell_mm(k, g.z[i]);
                 head_area += s * s * 1e-6;
+                head_x += s * s * 1e-6 * q[i].x;
                 head_edge |= i / w == 0;
             } else if dx < 0.45 * outer && q[i].y < top + 0.25 * outer {
                 above_wide += 1;
@@ -452,6 +457,9 @@ impl Tracker {
         if head_area < c.min_head_area_m2 && !head_edge {
             return self.refuse("no head");
         }
+        // The head's own middle, not the torso's: on a turned person the
+        // torso's visible part shifts to its near side while the head stays.
+        let head_x = if head_area > 0.0 { head_x / head_area } else { mid_x };
         let head_cells = head_area / (cell_mm * cell_mm * 1e-6);
         if above_wide as f64 > head_cells {
             return self.refuse("as wide above the shoulders as below");
@@ -486,7 +494,7 @@ impl Tracker {
         self.mask.clear();
         for i in 0..n {
             let p = q[i];
-            let head = (p.x - torso.x).abs() < 0.32 * sw && p.y > top - 40.0;
+            let head = ((p.x - torso.x).abs() < 0.32 * sw || (p.x - head_x).abs() < 0.32 * sw) && p.y > top - 40.0;
             self.mask.push(inp[i] && !self.tmp[i] && !head);
         }
         let limb_sizes = grid::components(w, h, &self.mask, &g.z, c.continuity_mm, &mut self.labels, &mut self.stack);
@@ -498,6 +506,7 @@ impl Tracker {
             }
         }
         let floor_level = plane.map(|(nrm, d)| (level * nrm, d));
+        let torso_bottom = (0..n).filter(|&i| self.torso[i]).map(|i| q[i].y).fold(f64::INFINITY, f64::min);
         let mut limbs: Vec<Limb> = Vec::new();
         for cells in members {
             if (cells.len() as f64) * cell_mm * cell_mm < c.min_limb_area_mm2 {
@@ -505,8 +514,16 @@ impl Tracker {
             }
             // Legs run out of the image or down to the floor below the torso.
             let grounded = |i: usize| i / w == h - 1 || floor_level.is_some_and(|(nrm, d)| nrm.dot(q[i]) + d < 150.0);
-            let leg = cells.iter().any(|&i| grounded(i)) && cells.iter().all(|&i| q[i].y < torso.y);
+            let grounded_limb = cells.iter().any(|&i| grounded(i));
+            let leg = grounded_limb && cells.iter().all(|&i| q[i].y < torso.y);
             if leg {
+                continue;
+            }
+            // An arm whose hand touches a leg: the leg is the part below the
+            // torso standing over the limb's lowest cells (a leg is upright),
+            // a hand hangs beside it.
+            let cells = if grounded_limb { cut_leg(&cells, q, torso_bottom, cell_mm) } else { cells };
+            if (cells.len() as f64) * cell_mm * cell_mm < c.min_limb_area_mm2 {
                 continue;
             }
             let root = |s: DVec3| cells.iter().map(|&i| (q[i] - s).length()).fold(f64::INFINITY, f64::min);
@@ -560,13 +577,16 @@ impl Tracker {
             }
         }
         let hand = |cells: &[usize], s: DVec3| -> Option<Hand> {
-            let far = cells.iter().map(|&i| (q[i] - s).length()).fold(0.0, f64::max);
+            // Nothing farther from the shoulder than the longest arms reach is arm.
+            let reach = c.max_reach * sw;
+            let far = cells.iter().map(|&i| (q[i] - s).length()).filter(|&d| d <= reach).fold(0.0, f64::max);
             if far < c.min_reach_mm {
                 return None;
             }
             let (mut sum, mut cnt) = (DVec3::ZERO, 0usize);
             for &i in cells {
-                if (q[i] - s).length() > far - c.hand_cap_mm {
+                let d = (q[i] - s).length();
+                if d > far - c.hand_cap_mm && d <= reach {
                     sum += q[i];
                     cnt += 1;
                 }
@@ -595,6 +615,20 @@ impl Tracker {
             right: to_camera(hand(&right_cells, right_shoulder)),
         })
     }
+}
+
+/// A limb's cells less the leg it touches: below the torso's bottom, the
+/// cells within the x range of the limb's lowest part (a leg runs upright
+/// from the floor or the image's edge; a hand beside it hangs outside that range).
+fn cut_leg(cells: &[usize], q: &[DVec3], torso_bottom: f64, cell_mm: f64) -> Vec<usize> {
+    let lowest = cells.iter().map(|&i| q[i].y).fold(f64::INFINITY, f64::min);
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for &i in cells.iter().filter(|&&i| q[i].y < lowest + 100.0) {
+        lo = lo.min(q[i].x);
+        hi = hi.max(q[i].x);
+    }
+    let (lo, hi) = (lo - cell_mm, hi + cell_mm);
+    cells.iter().copied().filter(|&i| !(q[i].y < torso_bottom && q[i].x >= lo && q[i].x <= hi)).collect()
 }
 
 /// The rotation taking camera coordinates to a frame whose y is `up`
