@@ -356,12 +356,38 @@ impl Tracker {
         // Keep the opened pieces of some size (the torso may be cut by an arm held before it).
         let torso_sizes = grid::components(w, h, &self.torso, &g.z, c.continuity_mm, &mut self.labels, &mut self.stack);
         let Some(largest) = torso_sizes.iter().copied().max() else { return self.refuse("no torso") };
+        // A cabinet or a wall's edge touching the person survives the opening as
+        // a piece of its own: the torso is the piece with a head above it, and
+        // the pieces beside it that an arm cut from it.
+        let own = |i: usize| labels[i] == person as u32;
+        let keep = torso_pieces(
+            w,
+            &self.labels,
+            &torso_sizes,
+            largest,
+            q,
+            own,
+            c.min_head_area_m2 / (cell_mm * cell_mm * 1e-6),
+        );
         let mut tcount = 0;
+        // What was refused is no part of the person (nor its edges, a few cells wide).
+        let mut refused = Vec::with_capacity(n);
         for i in 0..n {
             let l = self.labels[i];
-            self.torso[i] = l != u32::MAX && torso_sizes[l as usize] * 5 >= largest;
+            self.torso[i] = l != u32::MAX && keep[l as usize];
             tcount += self.torso[i] as usize;
+            refused.push(l != u32::MAX && !keep[l as usize] && torso_sizes[l as usize] * 5 >= largest);
         }
+        if refused.iter().any(|&b| b) {
+            let mut grown = Vec::new();
+            grid::dilate(w, h, &refused, 2, &mut self.table, &mut grown);
+            for i in 0..n {
+                self.in_person[i] &= !grown[i];
+                self.mask[i] &= !grown[i];
+                self.tmp[i] &= !grown[i];
+            }
+        }
+        let inp = &self.in_person;
         let torso_area = tcount as f64 * cell_mm * cell_mm * 1e-6;
         if torso_area < c.min_person_area_m2 * 0.5 {
             return self.refuse("torso too small");
@@ -615,6 +641,53 @@ impl Tracker {
             right: to_camera(hand(&right_cells, right_shoulder)),
         })
     }
+}
+
+/// Which opened pieces (labels, sizes) are the torso: the pieces at least a
+/// fifth of the largest that has something of the person above it (a head,
+/// or the chest over a hip cut off by an arm, at least `head_cells` of the
+/// person's own cells over its middle, or cells leaving the image). A
+/// cabinet or a wall's edge touching the person survives the opening as a
+/// piece of its own with nothing of them above it. Without any such piece,
+/// every big one (the caller then refuses a headless person).
+fn torso_pieces(
+    w: usize,
+    labels: &[u32],
+    sizes: &[usize],
+    largest: usize,
+    q: &[DVec3],
+    own: impl Fn(usize) -> bool,
+    head_cells: f64,
+) -> Vec<bool> {
+    let big: Vec<bool> = sizes.iter().map(|&s| s * 5 >= largest).collect();
+    let m = sizes.len();
+    let (mut lo, mut hi) = (vec![f64::INFINITY; m], vec![f64::NEG_INFINITY; m]);
+    for (i, &l) in labels.iter().enumerate() {
+        if l != u32::MAX && big[l as usize] {
+            lo[l as usize] = lo[l as usize].min(q[i].x);
+            hi[l as usize] = hi[l as usize].max(q[i].x);
+        }
+    }
+    let mut headed = vec![false; m];
+    for l in (0..m).filter(|&l| big[l]) {
+        let (width, mid) = (hi[l] - lo[l], (lo[l] + hi[l]) * 0.5);
+        let top = labels
+            .iter()
+            .enumerate()
+            .filter(|&(i, &x)| x == l as u32 && (q[i].x - mid).abs() <= width / 6.0)
+            .map(|(i, _)| q[i].y)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let (mut above, mut edge) = (0usize, false);
+        for i in (0..q.len()).filter(|&i| own(i) && labels[i] != l as u32) {
+            if q[i].y > top + 20.0 && q[i].y < top + 0.6 * width && (q[i].x - mid).abs() < 0.3 * width {
+                above += 1;
+                edge |= i / w == 0;
+            }
+        }
+        headed[l] = above as f64 >= head_cells || edge;
+    }
+    let Some(largest) = (0..m).filter(|&l| headed[l]).map(|l| sizes[l]).max() else { return big };
+    (0..m).map(|l| headed[l] && sizes[l] * 5 >= largest).collect()
 }
 
 /// A limb's cells less the leg it touches: below the torso's bottom, the
