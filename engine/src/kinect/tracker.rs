@@ -65,6 +65,10 @@ pub struct TrackerConfig {
     /// The farthest a hand's centre gets from its shoulder joint, in shoulder-joint distances
     /// (arm length is about 0.36 H and biacromial breadth 0.21-0.24 H, so about 1.6, up to 2.1).
     pub max_reach: f64,
+    /// How far a hand may have moved since the last frame, where both hands share one piece.
+    pub hand_follow_mm: f64,
+    /// Weight of the depth before the torso's front in a limb point's distance along the arm.
+    pub ahead_weight: f64,
 }
 
 impl Default for TrackerConfig {
@@ -90,6 +94,8 @@ impl Default for TrackerConfig {
             min_limb_area_mm2: 5000.0,
             min_head_area_m2: 0.004,
             max_reach: 2.3,
+            hand_follow_mm: 200.0,
+            ahead_weight: 1.0,
         }
     }
 }
@@ -584,6 +590,23 @@ impl Tracker {
                     continue;
                 }
             }
+            // Both hands of the last frame in one piece (hands crossing, a hand
+            // touching the other arm): each hand is the part of it about
+            // where that hand was, nearer it than the other.
+            if let Some((Some(pr), Some(pl))) = previous {
+                let near = |p: DVec3| limb.cells.iter().any(|&i| (q[i] - p).length() < c.hand_follow_mm * 0.6);
+                if (pr - pl).length() > 80.0 && near(pr) && near(pl) {
+                    for &i in &limb.cells {
+                        let (dr, dl) = ((q[i] - pr).length(), (q[i] - pl).length());
+                        if dr < dl && dr < c.hand_follow_mm {
+                            right_cells.push(i);
+                        } else if dl <= dr && dl < c.hand_follow_mm {
+                            left_cells.push(i);
+                        }
+                    }
+                    continue;
+                }
+            }
             let right = if !free {
                 attached_right
             } else {
@@ -605,14 +628,18 @@ impl Tracker {
         let hand = |cells: &[usize], s: DVec3| -> Option<Hand> {
             // Nothing farther from the shoulder than the longest arms reach is arm.
             let reach = c.max_reach * sw;
-            let far = cells.iter().map(|&i| (q[i] - s).length()).filter(|&d| d <= reach).fold(0.0, f64::max);
+            // An arm folded towards the camera brings its hand nearer the
+            // shoulder than its elbow: what stands before the body counts
+            // as farther along the arm.
+            let along = |i: usize| (q[i] - s).length() + c.ahead_weight * (surface(q[i]) - q[i].z).max(0.0);
+            let within = |i: &&usize| (q[**i] - s).length() <= reach;
+            let far = cells.iter().filter(within).map(|&i| along(i)).fold(0.0, f64::max);
             if far < c.min_reach_mm {
                 return None;
             }
             let (mut sum, mut cnt) = (DVec3::ZERO, 0usize);
-            for &i in cells {
-                let d = (q[i] - s).length();
-                if d > far - c.hand_cap_mm && d <= reach {
+            for &i in cells.iter().filter(within) {
+                if along(i) > far - c.hand_cap_mm {
                     sum += q[i];
                     cnt += 1;
                 }
