@@ -69,6 +69,10 @@ pub struct TrackerConfig {
     pub hand_follow_mm: f64,
     /// Weight of the depth before the torso's front in a limb point's distance along the arm.
     pub ahead_weight: f64,
+    /// A piece free of both shoulders is a forearm when it begins within this many
+    /// shoulder-joint distances of one (an upper arm hanging against the torso
+    /// merges with it, far away, and the forearm begins at the elbow, about 0.8 of them down).
+    pub free_forearm: f64,
 }
 
 impl Default for TrackerConfig {
@@ -96,6 +100,7 @@ impl Default for TrackerConfig {
             max_reach: 2.3,
             hand_follow_mm: 200.0,
             ahead_weight: 1.0,
+            free_forearm: 1.3,
         }
     }
 }
@@ -585,7 +590,7 @@ impl Tracker {
                 let before = limb.cells.iter().filter(|&&i| q[i].z < surface(q[i]) - c.plane_band_mm).count();
                 let near_hand = previous
                     .is_some_and(|(r, l)| [r, l].into_iter().flatten().any(|h| (limb.centroid - h).length() < 250.0));
-                let near_shoulder = limb.root_right.min(limb.root_left) < sw;
+                let near_shoulder = limb.root_right.min(limb.root_left) < c.free_forearm * sw;
                 if before * 3 < limb.cells.len() && !near_hand && !near_shoulder {
                     continue;
                 }
