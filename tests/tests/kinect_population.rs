@@ -123,7 +123,7 @@ fn heldout(g: Gesture) -> population::Row {
     r.by_gesture.into_iter().next().unwrap()
 }
 
-/// Today's held-out figures (`loupe kinect accuracy --set heldout --seeds 10
+/// The held-out figures (`loupe kinect accuracy --set heldout --seeds 10
 /// --fps 5`) with a quarter's margin, so that no change makes them worse; the issue's bounds (mean 40 mm, p95 90 mm, 5 % lost) are asserted
 /// by `heldout_meets_the_issue_bounds`, which this tracker does not meet yet.
 fn assert_no_worse(g: Gesture, mean: f64, p95: f64, lost: f64) {
@@ -136,37 +136,37 @@ fn assert_no_worse(g: Gesture, mean: f64, p95: f64, lost: f64) {
 
 #[test]
 fn heldout_right_sweep() {
-    assert_no_worse(Gesture::RightSweep, 65.0, 100.0, 0.11);
+    assert_no_worse(Gesture::RightSweep, 28.3, 45.0, 0.096);
 }
 
 #[test]
 fn heldout_left_raise() {
-    assert_no_worse(Gesture::LeftRaise, 40.0, 137.0, 0.03);
+    assert_no_worse(Gesture::LeftRaise, 32.0, 111.5, 0.018);
 }
 
 #[test]
 fn heldout_two_hand_rotate() {
-    assert_no_worse(Gesture::TwoHandRotate, 61.0, 375.0, 0.24);
+    assert_no_worse(Gesture::TwoHandRotate, 24.8, 36.0, 0.24);
 }
 
 #[test]
 fn heldout_leave_box() {
-    assert_no_worse(Gesture::LeaveBox, 35.0, 45.0, 0.16);
+    assert_no_worse(Gesture::LeaveBox, 25.5, 40.4, 0.137);
 }
 
 #[test]
 fn heldout_rest_thigh() {
-    assert_no_worse(Gesture::RestThigh, 68.0, 385.0, 0.18);
+    assert_no_worse(Gesture::RestThigh, 44.9, 61.1, 0.172);
 }
 
 #[test]
 fn heldout_hands_cross() {
-    assert_no_worse(Gesture::HandsCross, 72.0, 477.0, 0.34);
+    assert_no_worse(Gesture::HandsCross, 72.0, 475.6, 0.207);
 }
 
 #[test]
 fn heldout_front_torso() {
-    assert_no_worse(Gesture::FrontTorso, 49.0, 42.0, 0.05);
+    assert_no_worse(Gesture::FrontTorso, 25.9, 37.4, 0.042);
 }
 
 #[test]
@@ -186,8 +186,9 @@ fn a_resting_hand_keeps_its_label_through_the_clip() {
     let mut clips = 0;
     for seed in SeedSet::HeldOut.seeds(40) {
         let (cfg, cond) = population::draw(seed, Gesture::RestThigh, 10.0);
-        // Within the interaction zone (beyond 2.6 m a resting hand is often lost: see the note).
-        if cond.prop != "none" || cond.yaw_deg.abs() > 25.0 || cond.distance_mm > 2600.0 {
+        // Up to 3.1 m, turned up to 25 degrees, alone or with a second person
+        // behind (beyond, or beside a cabinet, a resting hand is still lost at times: see the note).
+        if cond.prop == "cabinet" || cond.yaw_deg.abs() > 25.0 || cond.distance_mm > 3100.0 {
             continue;
         }
         let s = Subject::new(Gesture::RestThigh, cfg).unwrap();
@@ -220,11 +221,11 @@ fn a_resting_hand_keeps_its_label_through_the_clip() {
         assert!(seen >= 20, "seed {seed}: the resting hand is in view");
         assert!(kept as f64 >= 0.9 * seen as f64, "seed {seed}: the resting hand kept in {kept}/{seen} frames");
         clips += 1;
-        if clips == 4 {
+        if clips == 7 {
             break;
         }
     }
-    assert_eq!(clips, 4, "four clips tried");
+    assert_eq!(clips, 7, "seven clips tried");
 }
 
 #[test]

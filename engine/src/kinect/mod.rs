@@ -20,6 +20,7 @@ pub mod pose;
 pub mod recording;
 pub mod replay;
 pub mod ring;
+mod segment;
 mod sensor;
 mod shapes;
 pub mod synthetic;

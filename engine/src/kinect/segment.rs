@@ -1,0 +1,67 @@
+//! The tracker's segmentation helpers: which opened torso-depth pieces are
+//! the person's torso (not a cabinet or a wall's edge touching them), and a
+//! leg cut away from an arm whose hand touches it. Pure functions over the
+//! tracker's grid (levelled points and labels); no state, no I/O.
+
+use glam::DVec3;
+
+/// Which opened pieces (labels, sizes) are the torso: the pieces at least a
+/// fifth of the largest that has something of the person above it (a head,
+/// or the chest over a hip cut off by an arm, at least `head_cells` of the
+/// person's own cells over its middle, or cells leaving the image). A
+/// cabinet or a wall's edge touching the person survives the opening as a
+/// piece of its own with nothing of them above it. Without any such piece,
+/// every big one (the caller then refuses a headless person).
+pub(super) fn torso_pieces(
+    w: usize,
+    labels: &[u32],
+    sizes: &[usize],
+    largest: usize,
+    q: &[DVec3],
+    own: impl Fn(usize) -> bool,
+    head_cells: f64,
+) -> Vec<bool> {
+    let big: Vec<bool> = sizes.iter().map(|&s| s * 5 >= largest).collect();
+    let m = sizes.len();
+    let (mut lo, mut hi) = (vec![f64::INFINITY; m], vec![f64::NEG_INFINITY; m]);
+    for (i, &l) in labels.iter().enumerate() {
+        if l != u32::MAX && big[l as usize] {
+            lo[l as usize] = lo[l as usize].min(q[i].x);
+            hi[l as usize] = hi[l as usize].max(q[i].x);
+        }
+    }
+    let mut headed = vec![false; m];
+    for l in (0..m).filter(|&l| big[l]) {
+        let (width, mid) = (hi[l] - lo[l], (lo[l] + hi[l]) * 0.5);
+        let top = labels
+            .iter()
+            .enumerate()
+            .filter(|&(i, &x)| x == l as u32 && (q[i].x - mid).abs() <= width / 6.0)
+            .map(|(i, _)| q[i].y)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let (mut above, mut edge) = (0usize, false);
+        for i in (0..q.len()).filter(|&i| own(i) && labels[i] != l as u32) {
+            if q[i].y > top + 20.0 && q[i].y < top + 0.6 * width && (q[i].x - mid).abs() < 0.3 * width {
+                above += 1;
+                edge |= i / w == 0;
+            }
+        }
+        headed[l] = above as f64 >= head_cells || edge;
+    }
+    let Some(largest) = (0..m).filter(|&l| headed[l]).map(|l| sizes[l]).max() else { return big };
+    (0..m).map(|l| headed[l] && sizes[l] * 5 >= largest).collect()
+}
+
+/// A limb's cells less the leg it touches: below the torso's bottom, the
+/// cells within the x range of the limb's lowest part (a leg runs upright
+/// from the floor or the image's edge; a hand beside it hangs outside that range).
+pub(super) fn cut_leg(cells: &[usize], q: &[DVec3], torso_bottom: f64, cell_mm: f64) -> Vec<usize> {
+    let lowest = cells.iter().map(|&i| q[i].y).fold(f64::INFINITY, f64::min);
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for &i in cells.iter().filter(|&&i| q[i].y < lowest + 100.0) {
+        lo = lo.min(q[i].x);
+        hi = hi.max(q[i].x);
+    }
+    let (lo, hi) = (lo - cell_mm, hi + cell_mm);
+    cells.iter().copied().filter(|&i| !(q[i].y < torso_bottom && q[i].x >= lo && q[i].x <= hi)).collect()
+}
