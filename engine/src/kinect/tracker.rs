@@ -74,6 +74,9 @@ pub struct TrackerConfig {
     /// shoulder-joint distances of one (an upper arm hanging against the torso
     /// merges with it, far away, and the forearm begins at the elbow, about 0.8 of them down).
     pub free_forearm: f64,
+    /// A surface is no person when the band beside its head holds more than
+    /// this share of the cells over its middle.
+    pub wide_top: f64,
 }
 
 impl Default for TrackerConfig {
@@ -102,6 +105,7 @@ impl Default for TrackerConfig {
             hand_follow_mm: 200.0,
             ahead_weight: 1.0,
             free_forearm: 1.3,
+            wide_top: 0.3,
         }
     }
 }
@@ -499,7 +503,10 @@ impl Tracker {
         // torso's visible part shifts to its near side while the head stays.
         let head_x = if head_area > 0.0 { head_x / head_area } else { mid_x };
         let head_cells = head_area / (cell_mm * cell_mm * 1e-6);
-        if above_wide as f64 > head_cells {
+        // A box's top face seen from above fills the band beside the head as
+        // densely as above the middle (half as many cells, the band being half
+        // as wide); a head leaves it empty.
+        if above_wide as f64 > c.wide_top * head_cells {
             return self.refuse("as wide above the shoulders as below");
         }
         let (mut sum, mut cnt, mut ahead) = (0.0, 0usize, Vec::new());
