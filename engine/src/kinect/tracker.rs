@@ -624,7 +624,13 @@ impl Tracker {
                 attached_right
             } else {
                 match previous {
-                    Some((Some(pr), Some(pl))) => (limb.centroid - pr).length() < (limb.centroid - pl).length(),
+                    // By the piece's nearest point, not its middle: a forearm
+                    // reaching across the body has its middle nearer the other hand.
+                    Some((Some(pr), Some(pl))) => {
+                        let nearest =
+                            |p: DVec3| limb.cells.iter().map(|&i| (q[i] - p).length()).fold(f64::INFINITY, f64::min);
+                        nearest(pr) < nearest(pl)
+                    }
                     Some((Some(pr), None)) => (limb.centroid - pr).length() < 250.0 || limb.root_right < limb.root_left,
                     Some((None, Some(pl))) => {
                         (limb.centroid - pl).length() >= 250.0 && limb.root_right < limb.root_left
