@@ -10,6 +10,7 @@
 pub mod accuracy;
 pub mod calibration;
 pub mod fakenect;
+mod fit;
 pub mod frame;
 mod grid;
 pub mod ingest;

@@ -14,6 +14,7 @@
 
 use glam::{DMat3, DVec3};
 
+use super::fit::{fit_plane, fit_quadric, levelling, quadric_z};
 use super::frame::{DepthFrame, Intrinsics};
 use super::grid::{self, Grid};
 use super::pose::{Body, Hand};
@@ -77,6 +78,8 @@ pub struct TrackerConfig {
     /// A surface is no person when the band beside its head holds more than
     /// this share of the cells over its middle.
     pub wide_top: f64,
+    /// Torso cells this far (plus 1 % of depth) before the quadric through the torso are a limb held against it.
+    pub against_chest_mm: f64,
 }
 
 impl Default for TrackerConfig {
@@ -106,6 +109,7 @@ impl Default for TrackerConfig {
             ahead_weight: 1.0,
             free_forearm: 1.3,
             wide_top: 0.3,
+            against_chest_mm: 50.0,
         }
     }
 }
@@ -403,6 +407,17 @@ impl Tracker {
                 self.tmp[i] &= !gone;
             }
         }
+        // A hand or forearm held against the chest lies within the plane's
+        // band; the chest is curved, so a quadric through the torso tells
+        // what stands before it, and that is limb.
+        if let Some(fit) = fit_quadric((0..n).filter(|&i| self.torso[i]).map(|i| q[i])) {
+            for i in 0..n {
+                if self.torso[i] && quadric_z(&fit, q[i]) - q[i].z > c.against_chest_mm + 0.01 * q[i].z {
+                    self.torso[i] = false;
+                    tcount -= 1;
+                }
+            }
+        }
         let inp = &self.in_person;
         let torso_area = tcount as f64 * cell_mm * cell_mm * 1e-6;
         if torso_area < c.min_person_area_m2 * 0.5 {
@@ -687,43 +702,6 @@ impl Tracker {
             right: to_camera(hand(&right_cells, right_shoulder)),
         })
     }
-}
-
-/// The rotation taking camera coordinates to a frame whose y is `up`
-/// (the camera's x kept as level as it can be).
-fn levelling(up: DVec3) -> DMat3 {
-    let y = up.normalize_or_zero();
-    if y.length_squared() < 0.5 {
-        return DMat3::IDENTITY;
-    }
-    let x = (DVec3::X - y * y.x).normalize_or_zero();
-    let z = x.cross(y);
-    DMat3::from_cols(x, y, z).transpose()
-}
-
-/// Least-squares plane z = a + b x + c y through points; `None` for fewer than 10.
-fn fit_plane(points: impl Iterator<Item = DVec3>) -> Option<(f64, f64, f64)> {
-    let (mut sxx, mut syy, mut sxy, mut sxz, mut syz) = (0.0, 0.0, 0.0, 0.0, 0.0);
-    let pts: Vec<DVec3> = points.collect();
-    if pts.len() < 10 {
-        return None;
-    }
-    let m = pts.iter().fold(DVec3::ZERO, |a, &p| a + p) / pts.len() as f64;
-    for p in &pts {
-        let d = *p - m;
-        sxx += d.x * d.x;
-        syy += d.y * d.y;
-        sxy += d.x * d.y;
-        sxz += d.x * d.z;
-        syz += d.y * d.z;
-    }
-    let det = sxx * syy - sxy * sxy;
-    if det.abs() < 1e-9 {
-        return None;
-    }
-    let b = (sxz * syy - syz * sxy) / det;
-    let c = (syz * sxx - sxz * sxy) / det;
-    Some((m.z - b * m.x - c * m.y, b, c))
 }
 
 /// Opens the torso-depth `mask` with a (2r+1)² square into `out`. Cells
