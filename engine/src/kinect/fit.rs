@@ -71,11 +71,12 @@ pub(super) fn fit_quadric(points: impl Iterator<Item = DVec3>) -> Option<([f64; 
             return None;
         }
         a.swap(col, piv);
-        for r in 0..6 {
+        let pivot_row = a[col];
+        for (r, row) in a.iter_mut().enumerate() {
             if r != col {
-                let f = a[r][col] / a[col][col];
-                for k in col..7 {
-                    a[r][k] -= f * a[col][k];
+                let f = row[col] / pivot_row[col];
+                for (x, &p) in row.iter_mut().zip(pivot_row.iter()).skip(col) {
+                    *x -= f * p;
                 }
             }
         }

@@ -12,7 +12,7 @@
 //! anthropometry gives it, so that no constant belongs to one build.
 //! What cannot be seen is reported as lost (`None`), never predicted.
 
-use glam::{DMat3, DVec3};
+use glam::DVec3;
 
 use super::fit::{fit_plane, fit_quadric, levelling, quadric_z};
 use super::frame::{DepthFrame, Intrinsics};
@@ -411,9 +411,9 @@ impl Tracker {
         // band; the chest is curved, so a quadric through the torso tells
         // what stands before it, and that is limb.
         if let Some(fit) = fit_quadric((0..n).filter(|&i| self.torso[i]).map(|i| q[i])) {
-            for i in 0..n {
-                if self.torso[i] && quadric_z(&fit, q[i]) - q[i].z > c.against_chest_mm + 0.01 * q[i].z {
-                    self.torso[i] = false;
+            for (t, &p) in self.torso.iter_mut().zip(q.iter()) {
+                if *t && quadric_z(&fit, p) - p.z > c.against_chest_mm + 0.01 * p.z {
+                    *t = false;
                     tcount -= 1;
                 }
             }
