@@ -102,7 +102,7 @@ impl Default for TrackerConfig {
             hand_centre_mm: 33.0,
             hand_depth_mm: 30.0,
             min_reach_mm: 180.0,
-            min_limb_area_mm2: 5000.0,
+            min_limb_area_mm2: 3500.0,
             min_head_area_m2: 0.004,
             max_reach: 2.3,
             hand_follow_mm: 200.0,
