@@ -5,13 +5,16 @@
 
 use glam::DVec3;
 
-/// Which opened pieces (labels, sizes) are the torso: the pieces at least a
-/// fifth of the largest that has something of the person above it (a head,
-/// or the chest over a hip cut off by an arm, at least `head_cells` of the
-/// person's own cells over its middle, or cells leaving the image). A
-/// cabinet or a wall's edge touching the person survives the opening as a
-/// piece of its own with nothing of them above it. Without any such piece,
-/// every big one (the caller then refuses a headless person).
+/// Which opened pieces (labels, sizes) are the torso. A cabinet or a wall's
+/// edge touching the person survives the opening as a piece of its own,
+/// with nothing of them above it, or a top face as wide as itself. The
+/// torso is the largest piece (of those at least a fifth of the largest)
+/// with a head above it (at least `head_cells` of the person's own cells
+/// over its middle, or cells leaving the image, and the band beside them
+/// holding at most `wide_top` of their count), with the pieces beneath or
+/// beside it that have something of the person above them; without a head
+/// anywhere, the pieces with something above them; without those, every
+/// big one (the caller then refuses a headless person).
 pub(super) fn torso_pieces(
     w: usize,
     labels: &[u32],
@@ -20,6 +23,7 @@ pub(super) fn torso_pieces(
     q: &[DVec3],
     own: impl Fn(usize) -> bool,
     head_cells: f64,
+    wide_top: f64,
 ) -> Vec<bool> {
     let big: Vec<bool> = sizes.iter().map(|&s| s * 5 >= largest).collect();
     let m = sizes.len();
@@ -30,7 +34,11 @@ pub(super) fn torso_pieces(
             hi[l as usize] = hi[l as usize].max(q[i].x);
         }
     }
-    let mut headed = vec![false; m];
+    // Something above (`loose`): a head, or the chest over a hip cut off by
+    // an arm. A head (`narrow`) leaves the band beside it empty, where a box's
+    // top face or a chest fills it as densely (half as many cells, the band
+    // being half as wide).
+    let (mut loose, mut narrow) = (vec![false; m], vec![false; m]);
     for l in (0..m).filter(|&l| big[l]) {
         let (width, mid) = (hi[l] - lo[l], (lo[l] + hi[l]) * 0.5);
         let top = labels
@@ -39,17 +47,34 @@ pub(super) fn torso_pieces(
             .filter(|&(i, &x)| x == l as u32 && (q[i].x - mid).abs() <= width / 6.0)
             .map(|(i, _)| q[i].y)
             .fold(f64::NEG_INFINITY, f64::max);
-        let (mut above, mut edge) = (0usize, false);
+        let (mut above, mut beside, mut edge) = (0usize, 0usize, false);
         for i in (0..q.len()).filter(|&i| own(i) && labels[i] != l as u32) {
-            if q[i].y > top + 20.0 && q[i].y < top + 0.6 * width && (q[i].x - mid).abs() < 0.3 * width {
+            let dx = (q[i].x - mid).abs();
+            if q[i].y > top + 20.0 && q[i].y < top + 0.6 * width && dx < 0.3 * width {
                 above += 1;
                 edge |= i / w == 0;
+            } else if q[i].y > top + 20.0 && q[i].y < top + 0.25 * width && dx < 0.45 * width {
+                beside += 1;
             }
         }
-        headed[l] = above as f64 >= head_cells || edge;
+        loose[l] = above as f64 >= head_cells || edge;
+        narrow[l] = loose[l] && beside as f64 <= wide_top * above as f64;
     }
-    let Some(largest) = (0..m).filter(|&l| headed[l]).map(|l| sizes[l]).max() else { return big };
-    (0..m).map(|l| headed[l] && sizes[l] * 5 >= largest).collect()
+    if let Some(main) = (0..m).filter(|&l| narrow[l]).max_by_key(|&l| sizes[l]) {
+        // The torso under that head, and what an arm cut from it beneath or beside it.
+        let margin = 0.25 * (hi[main] - lo[main]);
+        return (0..m)
+            .map(|l| {
+                l == main
+                    || (loose[l]
+                        && sizes[l] * 5 >= sizes[main]
+                        && lo[l] < hi[main] + margin
+                        && hi[l] > lo[main] - margin)
+            })
+            .collect();
+    }
+    let Some(largest) = (0..m).filter(|&l| loose[l]).map(|l| sizes[l]).max() else { return big };
+    (0..m).map(|l| loose[l] && sizes[l] * 5 >= largest).collect()
 }
 
 /// A limb's cells less the leg it touches: below the torso's bottom, the

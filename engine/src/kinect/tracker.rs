@@ -282,7 +282,12 @@ impl Tracker {
         let labels = &self.person_labels;
         let mut depths: Vec<f64> = (0..n).filter(|&i| labels[i] == person as u32).map(|i| g.z[i]).collect();
         depths.sort_unstable_by(f64::total_cmp);
-        let z_person = depths[depths.len() / 2];
+        // The surface's middle depth, unless the person seen lately stands
+        // elsewhere on it (a cabinet they touch would set it).
+        let z_person = match self.last_torso {
+            Some((t, age)) if age <= MEMORY_FRAMES && (t.z - depths[depths.len() / 2]).abs() > c.torso_band_mm => t.z,
+            _ => depths[depths.len() / 2],
+        };
         let centre = blobs[person].sum / blobs[person].count as f64;
 
         // 2. The person: their own surface and the limb-sized pieces before
@@ -388,6 +393,7 @@ impl Tracker {
             q,
             own,
             c.min_head_area_m2 / (cell_mm * cell_mm * 1e-6),
+            c.wide_top,
         );
         let mut tcount = 0;
         // What was refused is no part of the person (nor its edges, a few cells wide).
