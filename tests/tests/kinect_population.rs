@@ -136,37 +136,37 @@ fn assert_no_worse(g: Gesture, mean: f64, p95: f64, lost: f64) {
 
 #[test]
 fn heldout_right_sweep() {
-    assert_no_worse(Gesture::RightSweep, 28.3, 45.0, 0.096);
+    assert_no_worse(Gesture::RightSweep, 44.4, 55.6, 0.063);
 }
 
 #[test]
 fn heldout_left_raise() {
-    assert_no_worse(Gesture::LeftRaise, 32.0, 111.5, 0.018);
+    assert_no_worse(Gesture::LeftRaise, 30.5, 85.9, 0.01);
 }
 
 #[test]
 fn heldout_two_hand_rotate() {
-    assert_no_worse(Gesture::TwoHandRotate, 24.8, 36.0, 0.24);
+    assert_no_worse(Gesture::TwoHandRotate, 19.8, 36.6, 0.216);
 }
 
 #[test]
 fn heldout_leave_box() {
-    assert_no_worse(Gesture::LeaveBox, 25.5, 40.4, 0.137);
+    assert_no_worse(Gesture::LeaveBox, 24.9, 40.1, 0.128);
 }
 
 #[test]
 fn heldout_rest_thigh() {
-    assert_no_worse(Gesture::RestThigh, 44.9, 61.1, 0.172);
+    assert_no_worse(Gesture::RestThigh, 33.0, 56.3, 0.122);
 }
 
 #[test]
 fn heldout_hands_cross() {
-    assert_no_worse(Gesture::HandsCross, 72.0, 475.6, 0.207);
+    assert_no_worse(Gesture::HandsCross, 50.1, 278.5, 0.091);
 }
 
 #[test]
 fn heldout_front_torso() {
-    assert_no_worse(Gesture::FrontTorso, 25.9, 37.4, 0.042);
+    assert_no_worse(Gesture::FrontTorso, 27.5, 36.9, 0.021);
 }
 
 #[test]

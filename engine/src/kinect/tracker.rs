@@ -1,12 +1,18 @@
 //! Torso and hand tracking from one depth frame, without NiTE: find the
-//! person (a person-sized surface with a head above its shoulders, the one
-//! tracked before if it is still there), take the part at torso depth and
-//! open it with a square wider than an arm and a head (what survives is the
-//! torso), fit the torso's front plane (its turn and the camera's tilt), and
-//! treat every other part of the person (arms beside the body, arms and
-//! hands in front of it) as limbs: each limb goes to the shoulder it is
-//! attached to, or, when it floats free of both, to the hand it continues
-//! from the frame before, and its hand is the end farthest from that shoulder.
+//! person (a person-sized surface with a narrow head above its shoulders,
+//! the one tracked before if it is still there), take the part at torso
+//! depth and open it with a square wider than an arm and a head (what
+//! survives is the torso; a piece with nothing of the person above it, or a
+//! top as wide as itself, is a cabinet they touch and is dropped), fit the
+//! torso's front plane (its turn and the camera's tilt) and a quadric
+//! through it (what stands before the curved chest is a hand held against
+//! it), and treat every other part of the person (arms beside the body,
+//! arms and hands in front of it) as limbs, less the legs they touch: each
+//! limb goes to the shoulder it is attached to, or, when it floats free of
+//! both, to the hand of the frame before that its nearest point is nearer
+//! (a piece holding both of them is split between them), and its hand is
+//! the end farthest along the arm from that shoulder (what stands before the
+//! body counting as farther), within the longest reach.
 //!
 //! Every body measure is a ratio of the person's own shoulder breadth, as
 //! anthropometry gives it, so that no constant belongs to one build.
