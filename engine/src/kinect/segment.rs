@@ -19,12 +19,12 @@ pub(super) fn torso_pieces(
     w: usize,
     labels: &[u32],
     sizes: &[usize],
-    largest: usize,
     q: &[DVec3],
     own: impl Fn(usize) -> bool,
     head_cells: f64,
     wide_top: f64,
 ) -> Vec<bool> {
+    let largest = sizes.iter().copied().max().unwrap_or(0);
     let big: Vec<bool> = sizes.iter().map(|&s| s * 5 >= largest).collect();
     let m = sizes.len();
     let (mut lo, mut hi) = (vec![f64::INFINITY; m], vec![f64::NEG_INFINITY; m]);

@@ -395,7 +395,6 @@ impl Tracker {
             w,
             &self.labels,
             &torso_sizes,
-            largest,
             q,
             own,
             c.min_head_area_m2 / (cell_mm * cell_mm * 1e-6),
