@@ -10,6 +10,7 @@
 pub mod accuracy;
 pub mod calibration;
 pub mod fakenect;
+mod fit;
 pub mod frame;
 mod grid;
 pub mod ingest;
@@ -20,6 +21,7 @@ pub mod pose;
 pub mod recording;
 pub mod replay;
 pub mod ring;
+mod segment;
 mod sensor;
 mod shapes;
 pub mod synthetic;

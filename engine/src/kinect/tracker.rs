@@ -1,22 +1,30 @@
 //! Torso and hand tracking from one depth frame, without NiTE: find the
-//! person (a person-sized surface with a head above its shoulders, the one
-//! tracked before if it is still there), take the part at torso depth and
-//! open it with a square wider than an arm and a head (what survives is the
-//! torso), fit the torso's front plane (its turn and the camera's tilt), and
-//! treat every other part of the person (arms beside the body, arms and
-//! hands in front of it) as limbs: each limb goes to the shoulder it is
-//! attached to, or, when it floats free of both, to the hand it continues
-//! from the frame before, and its hand is the end farthest from that shoulder.
+//! person (a person-sized surface with a narrow head above its shoulders,
+//! the one tracked before if it is still there), take the part at torso
+//! depth and open it with a square wider than an arm and a head (what
+//! survives is the torso; a piece with nothing of the person above it, or a
+//! top as wide as itself, is a cabinet they touch and is dropped), fit the
+//! torso's front plane (its turn and the camera's tilt) and a quadric
+//! through it (what stands before the curved chest is a hand held against
+//! it), and treat every other part of the person (arms beside the body,
+//! arms and hands in front of it) as limbs, less the legs they touch: each
+//! limb goes to the shoulder it is attached to, or, when it floats free of
+//! both, to the hand of the frame before that its nearest point is nearer
+//! (a piece holding both of them is split between them), and its hand is
+//! the end farthest along the arm from that shoulder (what stands before the
+//! body counting as farther), within the longest reach.
 //!
 //! Every body measure is a ratio of the person's own shoulder breadth, as
 //! anthropometry gives it, so that no constant belongs to one build.
 //! What cannot be seen is reported as lost (`None`), never predicted.
 
-use glam::{DMat3, DVec3};
+use glam::DVec3;
 
+use super::fit::{fit_plane, fit_quadric, levelling, quadric_z};
 use super::frame::{DepthFrame, Intrinsics};
 use super::grid::{self, Grid};
 use super::pose::{Body, Hand};
+use super::segment::{cut_leg, torso_pieces};
 
 /// Tuning of the tracker; the defaults are adults 1-3.5 m from a Kinect v1.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -62,6 +70,22 @@ pub struct TrackerConfig {
     pub min_limb_area_mm2: f64,
     /// A head above the shoulders covers at least this much (m²), unless it leaves the image.
     pub min_head_area_m2: f64,
+    /// The farthest a hand's centre gets from its shoulder joint, in shoulder-joint distances
+    /// (arm length is about 0.36 H and biacromial breadth 0.21-0.24 H, so about 1.6, up to 2.1).
+    pub max_reach: f64,
+    /// How far a hand may have moved since the last frame, where both hands share one piece.
+    pub hand_follow_mm: f64,
+    /// Weight of the depth before the torso's front in a limb point's distance along the arm.
+    pub ahead_weight: f64,
+    /// A piece free of both shoulders is a forearm when it begins within this many
+    /// shoulder-joint distances of one (an upper arm hanging against the torso
+    /// merges with it, far away, and the forearm begins at the elbow, about 0.8 of them down).
+    pub free_forearm: f64,
+    /// A surface is no person when the band beside its head holds more than
+    /// this share of the cells over its middle.
+    pub wide_top: f64,
+    /// Torso cells this far (plus 1 % of depth) before the quadric through the torso are a limb held against it.
+    pub against_chest_mm: f64,
 }
 
 impl Default for TrackerConfig {
@@ -84,8 +108,14 @@ impl Default for TrackerConfig {
             hand_centre_mm: 33.0,
             hand_depth_mm: 30.0,
             min_reach_mm: 180.0,
-            min_limb_area_mm2: 5000.0,
+            min_limb_area_mm2: 3500.0,
             min_head_area_m2: 0.004,
+            max_reach: 2.3,
+            hand_follow_mm: 200.0,
+            ahead_weight: 1.0,
+            free_forearm: 1.3,
+            wide_top: 0.3,
+            against_chest_mm: 50.0,
         }
     }
 }
@@ -258,7 +288,12 @@ impl Tracker {
         let labels = &self.person_labels;
         let mut depths: Vec<f64> = (0..n).filter(|&i| labels[i] == person as u32).map(|i| g.z[i]).collect();
         depths.sort_unstable_by(f64::total_cmp);
-        let z_person = depths[depths.len() / 2];
+        // The surface's middle depth, unless the person seen lately stands
+        // elsewhere on it (a cabinet they touch would set it).
+        let z_person = match self.last_torso {
+            Some((t, age)) if age <= MEMORY_FRAMES && (t.z - depths[depths.len() / 2]).abs() > c.torso_band_mm => t.z,
+            _ => depths[depths.len() / 2],
+        };
         let centre = blobs[person].sum / blobs[person].count as f64;
 
         // 2. The person: their own surface and the limb-sized pieces before
@@ -352,12 +387,49 @@ impl Tracker {
         // Keep the opened pieces of some size (the torso may be cut by an arm held before it).
         let torso_sizes = grid::components(w, h, &self.torso, &g.z, c.continuity_mm, &mut self.labels, &mut self.stack);
         let Some(largest) = torso_sizes.iter().copied().max() else { return self.refuse("no torso") };
+        // A cabinet or a wall's edge touching the person survives the opening as
+        // a piece of its own: the torso is the piece with a head above it, and
+        // the pieces beside it that an arm cut from it.
+        let own = |i: usize| labels[i] == person as u32;
+        let keep = torso_pieces(
+            w,
+            &self.labels,
+            &torso_sizes,
+            q,
+            own,
+            c.min_head_area_m2 / (cell_mm * cell_mm * 1e-6),
+            c.wide_top,
+        );
         let mut tcount = 0;
+        // What was refused is no part of the person (nor its edges, a few cells wide).
+        let mut refused = Vec::with_capacity(n);
         for i in 0..n {
             let l = self.labels[i];
-            self.torso[i] = l != u32::MAX && torso_sizes[l as usize] * 5 >= largest;
+            self.torso[i] = l != u32::MAX && keep[l as usize];
             tcount += self.torso[i] as usize;
+            refused.push(l != u32::MAX && !keep[l as usize] && torso_sizes[l as usize] * 5 >= largest);
         }
+        if refused.iter().any(|&b| b) {
+            let mut grown = Vec::new();
+            grid::dilate(w, h, &refused, 2, &mut self.table, &mut grown);
+            for (i, &gone) in grown.iter().enumerate() {
+                self.in_person[i] &= !gone;
+                self.mask[i] &= !gone;
+                self.tmp[i] &= !gone;
+            }
+        }
+        // A hand or forearm held against the chest lies within the plane's
+        // band; the chest is curved, so a quadric through the torso tells
+        // what stands before it, and that is limb.
+        if let Some(fit) = fit_quadric((0..n).filter(|&i| self.torso[i]).map(|i| q[i])) {
+            for (t, &p) in self.torso.iter_mut().zip(q.iter()) {
+                if *t && quadric_z(&fit, p) - p.z > c.against_chest_mm + 0.01 * p.z {
+                    *t = false;
+                    tcount -= 1;
+                }
+            }
+        }
+        let inp = &self.in_person;
         let torso_area = tcount as f64 * cell_mm * cell_mm * 1e-6;
         if torso_area < c.min_person_area_m2 * 0.5 {
             return self.refuse("torso too small");
@@ -436,7 +508,7 @@ impl Tracker {
         };
         // A head (or a neck running out of the image) above the shoulders'
         // middle, and nothing as wide as the shoulders just above them.
-        let (mut head_area, mut head_edge, mut above_wide) = (0.0, false, 0usize);
+        let (mut head_area, mut head_edge, mut above_wide, mut head_x) = (0.0, false, 0usize, 0.0);
         // The head is of one piece with the shoulders.
         let own = |i: usize| inp[i] && labels[i] == person as u32;
         for i in (0..n).filter(|&i| own(i) && q[i].y > top + 20.0 && q[i].y < top + 0.6 * outer) {
@@ -444,6 +516,7 @@ impl Tracker {
             if dx < 0.3 * outer {
                 let s = g.cell_mm(k, g.z[i]);
                 head_area += s * s * 1e-6;
+                head_x += s * s * 1e-6 * q[i].x;
                 head_edge |= i / w == 0;
             } else if dx < 0.45 * outer && q[i].y < top + 0.25 * outer {
                 above_wide += 1;
@@ -452,8 +525,14 @@ impl Tracker {
         if head_area < c.min_head_area_m2 && !head_edge {
             return self.refuse("no head");
         }
+        // The head's own middle, not the torso's: on a turned person the
+        // torso's visible part shifts to its near side while the head stays.
+        let head_x = if head_area > 0.0 { head_x / head_area } else { mid_x };
         let head_cells = head_area / (cell_mm * cell_mm * 1e-6);
-        if above_wide as f64 > head_cells {
+        // A box's top face seen from above fills the band beside the head as
+        // densely as above the middle (half as many cells, the band being half
+        // as wide); a head leaves it empty.
+        if above_wide as f64 > c.wide_top * head_cells {
             return self.refuse("as wide above the shoulders as below");
         }
         let (mut sum, mut cnt, mut ahead) = (0.0, 0usize, Vec::new());
@@ -486,7 +565,7 @@ impl Tracker {
         self.mask.clear();
         for i in 0..n {
             let p = q[i];
-            let head = (p.x - torso.x).abs() < 0.32 * sw && p.y > top - 40.0;
+            let head = ((p.x - torso.x).abs() < 0.32 * sw || (p.x - head_x).abs() < 0.32 * sw) && p.y > top - 40.0;
             self.mask.push(inp[i] && !self.tmp[i] && !head);
         }
         let limb_sizes = grid::components(w, h, &self.mask, &g.z, c.continuity_mm, &mut self.labels, &mut self.stack);
@@ -498,6 +577,7 @@ impl Tracker {
             }
         }
         let floor_level = plane.map(|(nrm, d)| (level * nrm, d));
+        let torso_bottom = (0..n).filter(|&i| self.torso[i]).map(|i| q[i].y).fold(f64::INFINITY, f64::min);
         let mut limbs: Vec<Limb> = Vec::new();
         for cells in members {
             if (cells.len() as f64) * cell_mm * cell_mm < c.min_limb_area_mm2 {
@@ -505,8 +585,16 @@ impl Tracker {
             }
             // Legs run out of the image or down to the floor below the torso.
             let grounded = |i: usize| i / w == h - 1 || floor_level.is_some_and(|(nrm, d)| nrm.dot(q[i]) + d < 150.0);
-            let leg = cells.iter().any(|&i| grounded(i)) && cells.iter().all(|&i| q[i].y < torso.y);
+            let grounded_limb = cells.iter().any(|&i| grounded(i));
+            let leg = grounded_limb && cells.iter().all(|&i| q[i].y < torso.y);
             if leg {
+                continue;
+            }
+            // An arm whose hand touches a leg: the leg is the part below the
+            // torso standing over the limb's lowest cells (a leg is upright),
+            // a hand hangs beside it.
+            let cells = if grounded_limb { cut_leg(&cells, q, torso_bottom, cell_mm) } else { cells };
+            if (cells.len() as f64) * cell_mm * cell_mm < c.min_limb_area_mm2 {
                 continue;
             }
             let root = |s: DVec3| cells.iter().map(|&i| (q[i] - s).length()).fold(f64::INFINITY, f64::min);
@@ -536,8 +624,25 @@ impl Tracker {
                 let before = limb.cells.iter().filter(|&&i| q[i].z < surface(q[i]) - c.plane_band_mm).count();
                 let near_hand = previous
                     .is_some_and(|(r, l)| [r, l].into_iter().flatten().any(|h| (limb.centroid - h).length() < 250.0));
-                let near_shoulder = limb.root_right.min(limb.root_left) < sw;
+                let near_shoulder = limb.root_right.min(limb.root_left) < c.free_forearm * sw;
                 if before * 3 < limb.cells.len() && !near_hand && !near_shoulder {
+                    continue;
+                }
+            }
+            // Both hands of the last frame in one piece (hands crossing, a hand
+            // touching the other arm): each hand is the part of it about
+            // where that hand was, nearer it than the other.
+            if let Some((Some(pr), Some(pl))) = previous {
+                let near = |p: DVec3| limb.cells.iter().any(|&i| (q[i] - p).length() < c.hand_follow_mm * 0.6);
+                if (pr - pl).length() > 80.0 && near(pr) && near(pl) {
+                    for &i in &limb.cells {
+                        let (dr, dl) = ((q[i] - pr).length(), (q[i] - pl).length());
+                        if dr < dl && dr < c.hand_follow_mm {
+                            right_cells.push(i);
+                        } else if dl <= dr && dl < c.hand_follow_mm {
+                            left_cells.push(i);
+                        }
+                    }
                     continue;
                 }
             }
@@ -545,7 +650,13 @@ impl Tracker {
                 attached_right
             } else {
                 match previous {
-                    Some((Some(pr), Some(pl))) => (limb.centroid - pr).length() < (limb.centroid - pl).length(),
+                    // By the piece's nearest point, not its middle: a forearm
+                    // reaching across the body has its middle nearer the other hand.
+                    Some((Some(pr), Some(pl))) => {
+                        let nearest =
+                            |p: DVec3| limb.cells.iter().map(|&i| (q[i] - p).length()).fold(f64::INFINITY, f64::min);
+                        nearest(pr) < nearest(pl)
+                    }
                     Some((Some(pr), None)) => (limb.centroid - pr).length() < 250.0 || limb.root_right < limb.root_left,
                     Some((None, Some(pl))) => {
                         (limb.centroid - pl).length() >= 250.0 && limb.root_right < limb.root_left
@@ -560,13 +671,20 @@ impl Tracker {
             }
         }
         let hand = |cells: &[usize], s: DVec3| -> Option<Hand> {
-            let far = cells.iter().map(|&i| (q[i] - s).length()).fold(0.0, f64::max);
+            // Nothing farther from the shoulder than the longest arms reach is arm.
+            let reach = c.max_reach * sw;
+            // An arm folded towards the camera brings its hand nearer the
+            // shoulder than its elbow: what stands before the body counts
+            // as farther along the arm.
+            let along = |i: usize| (q[i] - s).length() + c.ahead_weight * (surface(q[i]) - q[i].z).max(0.0);
+            let within = |i: &&usize| (q[**i] - s).length() <= reach;
+            let far = cells.iter().filter(within).map(|&i| along(i)).fold(0.0, f64::max);
             if far < c.min_reach_mm {
                 return None;
             }
             let (mut sum, mut cnt) = (DVec3::ZERO, 0usize);
-            for &i in cells {
-                if (q[i] - s).length() > far - c.hand_cap_mm {
+            for &i in cells.iter().filter(within) {
+                if along(i) > far - c.hand_cap_mm {
                     sum += q[i];
                     cnt += 1;
                 }
@@ -595,43 +713,6 @@ impl Tracker {
             right: to_camera(hand(&right_cells, right_shoulder)),
         })
     }
-}
-
-/// The rotation taking camera coordinates to a frame whose y is `up`
-/// (the camera's x kept as level as it can be).
-fn levelling(up: DVec3) -> DMat3 {
-    let y = up.normalize_or_zero();
-    if y.length_squared() < 0.5 {
-        return DMat3::IDENTITY;
-    }
-    let x = (DVec3::X - y * y.x).normalize_or_zero();
-    let z = x.cross(y);
-    DMat3::from_cols(x, y, z).transpose()
-}
-
-/// Least-squares plane z = a + b x + c y through points; `None` for fewer than 10.
-fn fit_plane(points: impl Iterator<Item = DVec3>) -> Option<(f64, f64, f64)> {
-    let (mut sxx, mut syy, mut sxy, mut sxz, mut syz) = (0.0, 0.0, 0.0, 0.0, 0.0);
-    let pts: Vec<DVec3> = points.collect();
-    if pts.len() < 10 {
-        return None;
-    }
-    let m = pts.iter().fold(DVec3::ZERO, |a, &p| a + p) / pts.len() as f64;
-    for p in &pts {
-        let d = *p - m;
-        sxx += d.x * d.x;
-        syy += d.y * d.y;
-        sxy += d.x * d.y;
-        sxz += d.x * d.z;
-        syz += d.y * d.z;
-    }
-    let det = sxx * syy - sxy * sxy;
-    if det.abs() < 1e-9 {
-        return None;
-    }
-    let b = (sxz * syy - syz * sxy) / det;
-    let c = (syz * sxx - sxz * sxy) / det;
-    Some((m.z - b * m.x - c * m.y, b, c))
 }
 
 /// Opens the torso-depth `mask` with a (2r+1)² square into `out`. Cells
