@@ -25,6 +25,8 @@ layout(constant_id = 4) const int DATASETS = 1;      // 1..MAX_DATASETS
 layout(constant_id = 5) const int MODE = MODE_SEGMENTED;
 // REGIONS (3), FIRST (6), the layers and each selection's interval.
 #include "raycast_intervals.glsl"
+// SKIP (7), the bricks and the regions' visible entries.
+#include "raycast_skip.glsl"
 
 // lavapipe has no descriptor indexing, so the datasets are separate
 // bindings chosen by a branch on the (per-segment uniform) dataset index;
@@ -61,6 +63,13 @@ float fetch(int d, vec3 p) {
     return textureLod(volume3, p, 0.0).r;
 }
 
+ivec3 voxels(int d) {
+    if (DATASETS == 1 || d == 0) return textureSize(volume0, 0);
+    if (DATASETS == 2 || d == 1) return textureSize(volume1, 0);
+    if (DATASETS == 3 || d == 2) return textureSize(volume2, 0);
+    return textureSize(volume3, 0);
+}
+
 // Ray/box in texture space; a zero direction component must not make NaN.
 vec2 box_interval(vec3 o, vec3 d) {
     vec3 safe = mix(d, vec3(1e-30), lessThan(abs(d), vec3(1e-30)));
@@ -86,6 +95,8 @@ struct Style {
     vec4 mip;         // texel value -> TF domain, for MIP
     vec3 texel;       // one voxel, for the gradient
     mat3 grad;        // texel differences -> view-space gradient
+    int region;
+    Bricks bricks;    // SKIP only
 };
 
 Style style_of(int r) {
@@ -101,6 +112,10 @@ Style style_of(int r) {
     st.mip = frame.region_mip[r];
     st.texel = frame.texel[st.d].xyz;
     st.grad = mat3(frame.grad_to_view[st.d]);
+    st.region = r;
+    if (SKIP) {
+        st.bricks = bricks_of(voxels(st.d), st.d);
+    }
     return st;
 }
 
@@ -190,21 +205,48 @@ float grid_cut(Grid g, int i, float s) {
     return hi - lo;
 }
 
-// Marches [t0, t1] with region r on the global grid.
+// The last sample of g at or before the ray leaves sample i's brick, and
+// whether region st shows that brick. The exit is pulled in by a margin
+// above f32 rounding, so a leap never passes a sample of the next brick;
+// a sample the margin keeps is tested again from its own position.
+int brick_run(Style st, Grid g, int i, out bool shown) {
+    vec3 p = st.o + grid_sample(g, i) * st.dir;
+    ivec3 c;
+    float exit = brick_exit(st.bricks, st.o, st.dir, p, c);
+    shown = brick_shown(st.bricks, c, st.lut, st.region, textureSize(luts, 0).x);
+    float margin = 1e-3 * g.h + 1e-5 * abs(exit);
+    float last = floor((exit - margin) / g.h - g.j - g.k0);
+    return max(i, int(clamp(last, -1.0, float(g.n))));
+}
+
+// Marches [t0, t1] with region r on the global grid; with SKIP, brick by
+// brick, leaping over the bricks the region shows nothing of.
 bool march(int r, float t0, float t1, float h, float j, inout vec4 acc, inout float gmax) {
     Grid g = grid(t0, t1, h, j);
     Style st = style_of(r);
-    for (int i = 0; i <= g.n; i++) {
-        float s = grid_sample(g, i);
-        float len = h;
-        if (grid_end(g, i)) {
-            len = grid_cut(g, i, s);
-            if (!(len > 0.0)) {
+    int i = 0;
+    while (i <= g.n) {
+        int last = g.n;
+        if (SKIP) {
+            bool shown;
+            last = brick_run(st, g, i, shown);
+            if (!shown) {
+                i = last + 1;
                 continue;
             }
         }
-        if (piece(st, s, len, acc, gmax)) {
-            return true;
+        for (; i <= last; i++) {
+            float s = grid_sample(g, i);
+            float len = h;
+            if (grid_end(g, i)) {
+                len = grid_cut(g, i, s);
+                if (!(len > 0.0)) {
+                    continue;
+                }
+            }
+            if (piece(st, s, len, acc, gmax)) {
+                return true;
+            }
         }
     }
     return false;

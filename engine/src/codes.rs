@@ -98,6 +98,9 @@ pub const MAX_REGIONS: usize = 8;
 pub const MAX_DATASETS: usize = 4;
 /// Invocations per workgroup of the edit pass (glsl/brush.comp).
 pub const BRUSH_GROUP: u32 = 64;
+/// Voxels along each side of a brick of the empty-space skipping grid
+/// (`volume::bricks`, glsl/raycast_skip.glsl).
+pub const BRICK_SIZE: u32 = 8;
 /// Vertices each edit-pass invocation takes: on lavapipe an invocation costs
 /// more than the test of a vertex.
 pub const BRUSH_PER_INVOCATION: u32 = 32;
@@ -121,6 +124,7 @@ pub fn glsl() -> String {
         ("MAX_DATASETS", MAX_DATASETS as u32),
         ("BRUSH_GROUP", BRUSH_GROUP),
         ("BRUSH_PER_INVOCATION", BRUSH_PER_INVOCATION),
+        ("BRICK_SIZE", BRICK_SIZE),
     ];
     for (name, value) in limits {
         s.push_str(&format!("const int {name} = {value};\n"));

@@ -17,6 +17,7 @@
 
 #[cfg(test)]
 mod block_layouts;
+mod bricks;
 pub mod brush;
 mod editing;
 mod mask;
@@ -34,6 +35,7 @@ mod targets;
 pub mod textures;
 pub mod uniforms;
 
+pub use bricks::visible_before;
 pub use brush::InsideTest;
 pub use editing::{EditError, OldPositions, Repeat, StrokeReport};
 pub use proxy::{hull_for, proxy_mesh, region_descs, scene_datasets, LENS_TESSELLATION};

@@ -5,7 +5,8 @@
 //! Reads: the frame uniforms, up to four dataset textures, the transfer
 //! functions (one LUT layer per region), the interval layers
 //! (sampled), and for the baselines a label volume or the convex lenses'
-//! planes (for the roofline: each pixel's sample budget). Writes: `output`
+//! planes (for the roofline: each pixel's sample budget), and the
+//! empty-space skipping buffers (render/bricks.rs). Writes: `output`
 //! (RGBA32F, premultiplied colour and opacity; the sample-count variant
 //! writes its samples to R, the roofline the sums of its lookups to RGB and
 //! its samples to A), as a colour attachment. [`RaycastIo::images`] names
@@ -46,6 +47,8 @@ pub struct RaycastInputs<'a> {
     pub layers: &'a Image,
     pub mask: &'a Image,
     pub planes: &'a Buffer,
+    pub bricks: &'a Buffer,
+    pub visible: &'a Buffer,
 }
 
 impl RaycastInputs<'_> {
@@ -141,6 +144,8 @@ impl RaycastPass {
             binding(6, sampled),
             binding(7, sampled),
             binding(8, vk::DescriptorType::STORAGE_BUFFER),
+            binding(9, vk::DescriptorType::STORAGE_BUFFER),
+            binding(10, vk::DescriptorType::STORAGE_BUFFER),
         ];
         let info = vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings);
         let set_layout = check("vkCreateDescriptorSetLayout", unsafe { d.create_descriptor_set_layout(&info, None) })?;
@@ -152,7 +157,7 @@ impl RaycastPass {
         let sizes = [
             vk::DescriptorPoolSize { ty: vk::DescriptorType::UNIFORM_BUFFER, descriptor_count: 1 },
             vk::DescriptorPoolSize { ty: vk::DescriptorType::COMBINED_IMAGE_SAMPLER, descriptor_count: 7 },
-            vk::DescriptorPoolSize { ty: vk::DescriptorType::STORAGE_BUFFER, descriptor_count: 1 },
+            vk::DescriptorPoolSize { ty: vk::DescriptorType::STORAGE_BUFFER, descriptor_count: 3 },
         ];
         let pinfo = vk::DescriptorPoolCreateInfo::default().max_sets(1).pool_sizes(&sizes);
         let pool = check("vkCreateDescriptorPool", unsafe { d.create_descriptor_pool(&pinfo, None) })?;
@@ -187,7 +192,8 @@ impl RaycastPass {
         let luts = img(inputs.luts.view, self.linear);
         let lay = img(inputs.layers.view, self.nearest);
         let mask = img(inputs.mask.view, self.nearest);
-        let planes = [vk::DescriptorBufferInfo::default().buffer(inputs.planes.raw).range(vk::WHOLE_SIZE)];
+        let storage = |b: &Buffer| [vk::DescriptorBufferInfo::default().buffer(b.raw).range(vk::WHOLE_SIZE)];
+        let (planes, bricks, visible) = (storage(inputs.planes), storage(inputs.bricks), storage(inputs.visible));
         let write = |b: u32| vk::WriteDescriptorSet::default().dst_set(self.set).dst_binding(b).descriptor_count(1);
         let sampled = vk::DescriptorType::COMBINED_IMAGE_SAMPLER;
         let writes = [
@@ -200,6 +206,8 @@ impl RaycastPass {
             write(6).descriptor_type(sampled).image_info(&lay),
             write(7).descriptor_type(sampled).image_info(&mask),
             write(8).descriptor_type(vk::DescriptorType::STORAGE_BUFFER).buffer_info(&planes),
+            write(9).descriptor_type(vk::DescriptorType::STORAGE_BUFFER).buffer_info(&bricks),
+            write(10).descriptor_type(vk::DescriptorType::STORAGE_BUFFER).buffer_info(&visible),
         ];
         unsafe { ctx.device.update_descriptor_sets(&writes, &[]) };
     }

@@ -84,6 +84,8 @@ pub struct Renderer {
     pub(super) method: Method,
     /// Whether edited frames route their raycast by the stencil.
     pub(super) routing: bool,
+    /// The last rebuild of a region's skipping mask (ms), see `skip_times`.
+    skip_update_ms: Option<f64>,
     width: u32,
     height: u32,
 }
@@ -182,6 +184,7 @@ impl Renderer {
             timestamps,
             method,
             routing: true,
+            skip_update_ms: None,
             width,
             height,
         };
@@ -222,8 +225,9 @@ impl Renderer {
         self.set_region_transfer_function(ctx, last, tf)
     }
 
-    /// Changes a region's transfer function: one LUT layer is rewritten; no
-    /// pipeline or descriptor changes.
+    /// Changes a region's transfer function: one LUT layer and its visible
+    /// entries for empty-space skipping are rewritten; no pipeline or
+    /// descriptor changes.
     pub fn set_region_transfer_function(
         &mut self,
         ctx: &Context,
@@ -234,6 +238,7 @@ impl Renderer {
             return Err(GpuError::Limit(format!("no region {region}")));
         };
         write_lut(ctx, &self.scene.luts, region as u32, tf, "regions.luts")?;
+        self.skip_update_ms = Some(self.scene.skip.set_region(ctx, region, tf)?);
         r.desc.tf = tf.clone();
         Ok(())
     }
@@ -268,6 +273,13 @@ impl Renderer {
     /// and the cost it saves.
     pub fn set_routing(&mut self, on: bool) {
         self.routing = on;
+    }
+
+    /// Empty-space skipping's costs (ms): building the brick ranges at
+    /// upload, and the last transfer-function change's mask rebuild (once
+    /// one happened).
+    pub fn skip_times(&self) -> (f64, Option<f64>) {
+        (self.scene.skip.build_ms, self.skip_update_ms)
     }
 
     /// The raycast's RGBA32F output image (premultiplied, row 0 at the top).

@@ -1,8 +1,9 @@
 //! What the raycast samples of the scene, built together and freed
 //! together: each dataset's texture (with its geometry on the host), a
 //! placeholder for unused dataset slots, the regions' transfer-function
-//! tables, the baselines' label mask, and the planes buffer (convex lenses'
-//! planes, or the roofline's sample budgets).
+//! tables, the baselines' label mask, the planes buffer (convex lenses'
+//! planes, or the roofline's sample budgets) and the empty-space skipping
+//! buffers.
 
 use ash::vk;
 
@@ -10,6 +11,7 @@ use crate::gpu::{Buffer, Context, Destroy, GpuError, Guard, Image};
 use crate::scene::{Lens, Shape, TransferFunction};
 use crate::volume::Volume;
 
+use super::bricks::SkipBuffers;
 use super::mask::build_mask;
 use super::raycast::{roofline_budget, RaycastInputs};
 use super::regions::RegionDesc;
@@ -26,6 +28,7 @@ pub(super) struct SceneTextures {
     pub(super) planes: Buffer,
     /// Per region: its convex lens's planes in `planes` (first, count).
     pub(super) plane_ranges: Vec<(i32, i32)>,
+    pub(super) skip: SkipBuffers,
 }
 
 impl SceneTextures {
@@ -57,7 +60,11 @@ impl SceneTextures {
         };
         let planes = if planes.is_empty() { vec![[0.0; 4]] } else { planes };
         let plane_bytes: Vec<u8> = planes.iter().flat_map(|p| p.iter().flat_map(|c| c.to_le_bytes())).collect();
-        let planes = Buffer::with_data(ctx, "raycast.planes", &plane_bytes, vk::BufferUsageFlags::STORAGE_BUFFER)?;
+        let planes = Guard::new(
+            ctx,
+            Buffer::with_data(ctx, "raycast.planes", &plane_bytes, vk::BufferUsageFlags::STORAGE_BUFFER)?,
+        );
+        let skip = SkipBuffers::new(ctx, datasets, &tfs)?;
         let datasets = datasets.iter().map(|v| v.clone_geometry()).zip(textures.done()).collect();
         Ok(SceneTextures {
             datasets,
@@ -65,8 +72,9 @@ impl SceneTextures {
             luts: luts.done(),
             mask: mask.done(),
             mask_bytes: mask_data.len() as u64,
-            planes,
+            planes: planes.done(),
             plane_ranges,
+            skip,
         })
     }
 
@@ -81,6 +89,8 @@ impl SceneTextures {
             layers,
             mask: &self.mask,
             planes: &self.planes,
+            bricks: &self.skip.bricks,
+            visible: &self.skip.visible,
         }
     }
 
@@ -98,6 +108,7 @@ impl Destroy for SceneTextures {
         self.luts.destroy(ctx);
         self.mask.destroy(ctx);
         self.planes.destroy(ctx);
+        self.skip.destroy(ctx);
     }
 }
 

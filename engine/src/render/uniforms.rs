@@ -239,6 +239,8 @@ pub struct Variant {
     pub first: u32,
     /// Which of its rectangle's pixels the draw takes.
     pub route: Route,
+    /// Empty-space skipping (SKIP in glsl/raycast_skip.glsl).
+    pub skip: bool,
 }
 
 /// How an edited frame's raycast splits the pixels between its variants:
@@ -260,7 +262,7 @@ pub enum Route {
 }
 
 impl Variant {
-    pub fn constants(&self) -> [u32; 7] {
+    pub fn constants(&self) -> [u32; 8] {
         [
             self.ortho as u32,
             self.shading as u32,
@@ -269,14 +271,16 @@ impl Variant {
             self.datasets,
             self.mode.code(),
             self.first,
+            self.skip as u32,
         ]
     }
 
     pub fn name(&self) -> String {
         format!(
-            "raycast.{}{}{}.r{}{}.d{}.{}{}",
+            "raycast.{}{}{}{}.r{}{}.d{}.{}{}",
             if self.ortho { "ortho" } else { "perspective" },
             if self.shading { ".shaded" } else { "" },
+            if self.skip { ".skip" } else { "" },
             if self.mip { ".mip" } else { "" },
             self.regions,
             if self.first > 0 { format!("from{}", self.first) } else { String::new() },
@@ -315,6 +319,10 @@ pub fn variant(
         mode,
         first: 0,
         route: Route::All,
+        // Every sample counts in MIP; the baselines keep their own march.
+        skip: quality.skip
+            && quality.mode == Mode::Composite
+            && matches!(mode, RaycastMode::Segmented | RaycastMode::Samples),
     }
 }
 

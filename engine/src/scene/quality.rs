@@ -40,6 +40,10 @@ pub struct Quality {
     pub mode: Mode,
     /// Ray length (mm) over which a transfer-function opacity applies as is.
     pub opacity_unit_mm: f64,
+    /// Leap over the bricks (`volume::bricks`) the transfer function shows
+    /// nothing of. The samples kept stay on the same grid, so the image is
+    /// the same either way: only the cost differs.
+    pub skip: bool,
 }
 
 impl Default for Quality {
@@ -51,6 +55,7 @@ impl Default for Quality {
             shading: None,
             mode: Mode::Composite,
             opacity_unit_mm: 1.0,
+            skip: true,
         }
     }
 }

@@ -19,6 +19,7 @@
 //! the header's folder unless [`LoadOptions`] allow otherwise. Writers
 //! replace files atomically.
 
+pub mod bricks;
 mod common;
 pub mod dicom;
 mod error;

@@ -1,5 +1,5 @@
 //! The `[quality]` table: sampling, early termination, shading, the mode,
-//! and the proxy that bounds the rays; also the `shading` value regions and
+//! empty-space skipping, and the proxy that bounds the rays; also the `shading` value regions and
 //! selections share, and hull vertex budgets.
 
 use toml::Spanned;
@@ -61,6 +61,7 @@ pub(super) fn quality(
         None => defaults.opacity_unit_mm,
         Some(v) => cx.positive(v, "quality.opacity_unit_mm")?,
     };
+    let skip = raw.skip.map_or(defaults.skip, Spanned::into_inner);
     let is_box = match &raw.proxy {
         None => false,
         Some(p) => cx.choice(p, "quality.proxy", &["hull", "box"])? == "box",
@@ -73,7 +74,7 @@ pub(super) fn quality(
         (None, false) => Proxy::Hull { vertices: DEFAULT_HULL_VERTICES },
         (Some(v), false) => Proxy::Hull { vertices: hull_vertices(cx, v, "quality.hull_vertices")? },
     };
-    let quality = Quality { step_voxels, ert_threshold, jitter, shading, mode, opacity_unit_mm };
+    let quality = Quality { step_voxels, ert_threshold, jitter, shading, mode, opacity_unit_mm, skip };
     Ok((quality, proxy))
 }
 

@@ -171,6 +171,7 @@ pub struct RawQuality {
     pub opacity_unit_mm: Field<f64>,
     pub proxy: Field<String>,
     pub hull_vertices: Field<i64>,
+    pub skip: Field<bool>,
 }
 
 /// `shading = true | false | { ambient, diffuse, specular, shininess }`.

@@ -80,6 +80,7 @@ fn full_scene_is_read_field_by_field() {
         opacity_unit_mm = 2.0
         proxy = "hull"
         hull_vertices = 59042
+        skip = false
     "#;
     let s = parse_scene_spec(text, "full.toml").unwrap();
     assert_eq!((s.width, s.height), (320, 200));
@@ -107,6 +108,7 @@ fn full_scene_is_read_field_by_field() {
             shading: Some(Shading { specular: 0.5, shininess: 20.0, ..d }),
             mode: Mode::Mip,
             opacity_unit_mm: 2.0,
+            skip: false,
         }
     );
     assert_eq!(s.proxy, Proxy::Hull { vertices: 59042 });
