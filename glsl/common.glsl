@@ -13,7 +13,7 @@ layout(std140, set = 0, binding = 0) uniform Frame {
     vec4 texel[MAX_DATASETS];         // xyz: one voxel in texture coordinates
     vec4 extent;                      // xy: half extents (tangents or mm), w: near (mm)
     vec4 march;                       // x: step (mm), y: ERT threshold, z: jitter on (1) / off (0), w: opacity unit (mm)
-    vec4 region_lut[MAX_REGIONS];     // x, y: texel value -> LUT coordinate; z: gradient threshold (value/mm)
+    vec4 region_lut[MAX_REGIONS];     // x, y: texel value -> LUT coordinate; z: gradient threshold (value/mm); w: shading floor (image weight)
     vec4 region_mip[MAX_REGIONS];     // x, y: texel value -> physical; z: TF domain low; w: 1 / domain width
     vec4 region_light[MAX_REGIONS];   // ambient, diffuse, specular, shininess
     ivec4 region_info[MAX_REGIONS];   // x: dataset, y: shaded (1) or not (0), z: SELECTION_* kind

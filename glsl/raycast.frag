@@ -23,6 +23,7 @@ layout(constant_id = 1) const bool SHADING = false;  // any region shaded
 layout(constant_id = 2) const bool MIP = false;
 layout(constant_id = 4) const int DATASETS = 1;      // 1..MAX_DATASETS
 layout(constant_id = 5) const int MODE = MODE_SEGMENTED;
+layout(constant_id = 8) const bool FORWARD = false;  // forward differences (Gradient::Forward)
 // REGIONS (3), FIRST (6), the layers and each selection's interval.
 #include "raycast_intervals.glsl"
 // SKIP (7), the bricks and the regions' visible entries.
@@ -91,6 +92,7 @@ struct Style {
     float layer;      // its LUT layer
     bool shaded;
     float threshold;  // gradient magnitude below which a sample is unshaded
+    float floor;      // image weight below which a sample is unshaded
     vec4 light;       // ambient, diffuse, specular, shininess
     vec4 mip;         // texel value -> TF domain, for MIP
     vec3 texel;       // one voxel, for the gradient
@@ -108,6 +110,7 @@ Style style_of(int r) {
     st.layer = float(r);
     st.shaded = SHADING && frame.region_info[r].y != 0;
     st.threshold = frame.region_lut[r].z;
+    st.floor = frame.region_lut[r].w;
     st.light = frame.region_light[r];
     st.mip = frame.region_mip[r];
     st.texel = frame.texel[st.d].xyz;
@@ -119,12 +122,19 @@ Style style_of(int r) {
     return st;
 }
 
-vec3 shade(Style st, vec3 c, vec3 p) {
+// v: the sample's own value at p, which forward differences reuse (twice
+// the difference: grad_to_view is for central differences, 2 voxels apart).
+vec3 shade(Style st, vec3 c, vec3 p, float v) {
     vec3 tx = st.texel;
     int d = st.d;
-    vec3 g = vec3(fetch(d, p + vec3(tx.x, 0, 0)) - fetch(d, p - vec3(tx.x, 0, 0)),
-                  fetch(d, p + vec3(0, tx.y, 0)) - fetch(d, p - vec3(0, tx.y, 0)),
-                  fetch(d, p + vec3(0, 0, tx.z)) - fetch(d, p - vec3(0, 0, tx.z)));
+    vec3 g;
+    if (FORWARD) {
+        g = 2.0 * (vec3(fetch(d, p + vec3(tx.x, 0, 0)), fetch(d, p + vec3(0, tx.y, 0)), fetch(d, p + vec3(0, 0, tx.z))) - v);
+    } else {
+        g = vec3(fetch(d, p + vec3(tx.x, 0, 0)) - fetch(d, p - vec3(tx.x, 0, 0)),
+                 fetch(d, p + vec3(0, tx.y, 0)) - fetch(d, p - vec3(0, tx.y, 0)),
+                 fetch(d, p + vec3(0, 0, tx.z)) - fetch(d, p - vec3(0, 0, tx.z)));
+    }
     vec3 gv = st.grad * g;
     float len = length(gv);
     if (!(len >= st.threshold)) {
@@ -154,7 +164,8 @@ bool piece(Style st, float s, float len, inout vec4 acc, inout float gmax) {
     }
     float transmit = 1.0 - tf.a;
     float alpha = transmit <= 0.0 ? 1.0 : 1.0 - exp2(log2(transmit) * (len / frame.march.w));
-    vec3 c = st.shaded ? shade(st, tf.rgb, p) : tf.rgb;
+    bool lit = st.shaded && (1.0 - acc.a) * alpha >= st.floor;
+    vec3 c = lit ? shade(st, tf.rgb, p, v) : tf.rgb;
     acc.rgb += (1.0 - acc.a) * alpha * c;
     acc.a += (1.0 - acc.a) * alpha;
     return acc.a >= frame.march.y;

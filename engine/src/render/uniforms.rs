@@ -6,8 +6,8 @@ use glam::{DMat3, DMat4, DVec3, DVec4, Mat4};
 
 use crate::codes::{RaycastMode, SelectionKind, ShapeKind};
 use crate::scene::{
-    Camera, Lens, Mode, Projection, Quality, Shading, Shape, TransferFunction, LUT_SIZE, MAX_DATASETS, MAX_REGIONS,
-    STEP_LIMITS,
+    Camera, Gradient, Lens, Mode, Projection, Quality, Shading, Shape, TransferFunction, LUT_SIZE, MAX_DATASETS,
+    MAX_REGIONS, STEP_LIMITS,
 };
 use crate::volume::Volume;
 
@@ -194,7 +194,7 @@ pub fn frame_uniforms(
         // LUT coordinate of a physical value x: ((x - lo) / w * (n - 1) + 0.5) / n.
         let lut_scale = map.scale / w * (n - 1.0) / n;
         let lut_offset = (map.offset - lo) / w * (n - 1.0) / n + 0.5 / n;
-        u.region_lut[r] = [lut_scale as f32, lut_offset as f32, (1e-3 * w) as f32, 0.0];
+        u.region_lut[r] = [lut_scale as f32, lut_offset as f32, (1e-3 * w) as f32, quality.shade_floor as f32];
         u.region_mip[r] = [map.scale as f32, map.offset as f32, lo as f32, (1.0 / w) as f32];
         let light = reg.shading.unwrap_or_default();
         u.region_light[r] = [light.ambient as f32, light.diffuse as f32, light.specular as f32, light.shininess as f32];
@@ -241,6 +241,8 @@ pub struct Variant {
     pub route: Route,
     /// Empty-space skipping (SKIP in glsl/raycast_skip.glsl).
     pub skip: bool,
+    /// Forward differences for the gradient ([`Gradient::Forward`]).
+    pub forward: bool,
 }
 
 /// How an edited frame's raycast splits the pixels between its variants:
@@ -262,7 +264,7 @@ pub enum Route {
 }
 
 impl Variant {
-    pub fn constants(&self) -> [u32; 8] {
+    pub fn constants(&self) -> [u32; 9] {
         [
             self.ortho as u32,
             self.shading as u32,
@@ -272,14 +274,16 @@ impl Variant {
             self.mode.code(),
             self.first,
             self.skip as u32,
+            self.forward as u32,
         ]
     }
 
     pub fn name(&self) -> String {
         format!(
-            "raycast.{}{}{}{}.r{}{}.d{}.{}{}",
+            "raycast.{}{}{}{}{}.r{}{}.d{}.{}{}",
             if self.ortho { "ortho" } else { "perspective" },
             if self.shading { ".shaded" } else { "" },
+            if self.forward { ".forward" } else { "" },
             if self.skip { ".skip" } else { "" },
             if self.mip { ".mip" } else { "" },
             self.regions,
@@ -323,6 +327,7 @@ pub fn variant(
         skip: quality.skip
             && quality.mode == Mode::Composite
             && matches!(mode, RaycastMode::Segmented | RaycastMode::Samples),
+        forward: quality.gradient == Gradient::Forward,
     }
 }
 

@@ -27,7 +27,7 @@ pub use file::{
 pub(crate) use file::{lens_shape, lens_table, one_of, Checker, Field, LensKeys};
 pub use paraview::{load_color_map, parse_color_map};
 pub use presets::{preset, preset_info, Interpolation, Preset, PRESET_NAMES};
-pub use quality::{corrected_opacity, Mode, Quality, Shading};
+pub use quality::{corrected_opacity, Gradient, Mode, Quality, Shading};
 pub use region::{transparent, IntervalSource, Lens, Region, Selection, Shape, MAX_DATASETS, MAX_REGIONS};
 pub use slicer_vp::{load_slicer_vp, parse_slicer_vp, VolumeProperty};
 pub use transfer::{ColorPoint, OpacityPoint, TransferFunction, LUT_SIZE};

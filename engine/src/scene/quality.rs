@@ -27,6 +27,16 @@ impl Default for Shading {
     }
 }
 
+/// How a shaded sample's gradient is found.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Gradient {
+    /// Central differences at ±1 voxel on each axis: six more fetches.
+    #[default]
+    Central,
+    /// Forward differences, reusing the sample's own fetch: three more.
+    Forward,
+}
+
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Quality {
     /// Sample step in voxels of the volume's smallest spacing.
@@ -44,6 +54,12 @@ pub struct Quality {
     /// nothing of. The samples kept stay on the same grid, so the image is
     /// the same either way: only the cost differs.
     pub skip: bool,
+    /// The gradient of shaded samples.
+    pub gradient: Gradient,
+    /// A sample whose weight in the image, (1 - accumulated opacity) ×
+    /// its opacity, is below this is left unshaded: no gradient is
+    /// fetched for what hardly shows. 0 shades every visible sample.
+    pub shade_floor: f64,
 }
 
 impl Default for Quality {
@@ -56,6 +72,8 @@ impl Default for Quality {
             mode: Mode::Composite,
             opacity_unit_mm: 1.0,
             skip: true,
+            gradient: Gradient::Central,
+            shade_floor: 0.0,
         }
     }
 }

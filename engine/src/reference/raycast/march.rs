@@ -125,10 +125,10 @@ pub(super) fn trace(setup: &Setup, o: DVec3, d: DVec3) -> ([f64; 4], bool) {
                     return true;
                 }
                 let mut rgb = [r, g, b];
-                if let Some(sh) = &layer.shading {
-                    rgb = shade(rgb, sampler.gradient(q), d, sh, layer.gradient_floor);
-                }
                 let w = (1.0 - alpha) * a_step;
+                if let Some(sh) = layer.shading.as_ref().filter(|_| w >= setup.shade_floor) {
+                    rgb = shade(rgb, sampler.gradient(q, value, setup.gradient), d, sh, layer.gradient_floor);
+                }
                 for (c, s) in color.iter_mut().zip(rgb) {
                     *c += w * s;
                 }

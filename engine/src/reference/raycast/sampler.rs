@@ -6,6 +6,7 @@
 
 use glam::{DMat3, DMat4, DVec3};
 
+use crate::scene::Gradient;
 use crate::volume::{Volume, Voxels};
 
 /// One dataset, ready to sample.
@@ -57,9 +58,13 @@ impl<'a> Sampler<'a> {
     }
 
     /// Central differences at ±1 voxel along each index axis (value per
-    /// voxel), then D^{-T} to value per mm in patient space.
-    pub(super) fn gradient(&self, q: DVec3) -> DVec3 {
-        let diff = |e: DVec3| (self.grid.value(q + e) - self.grid.value(q - e)) * 0.5;
+    /// voxel), or forward ones from `q` (whose value is `v`), then D^{-T}
+    /// to value per mm in patient space.
+    pub(super) fn gradient(&self, q: DVec3, v: f64, kind: Gradient) -> DVec3 {
+        let diff = |e: DVec3| match kind {
+            Gradient::Central => (self.grid.value(q + e) - self.grid.value(q - e)) * 0.5,
+            Gradient::Forward => self.grid.value(q + e) - v,
+        };
         self.gradient_to_patient * DVec3::new(diff(DVec3::X), diff(DVec3::Y), diff(DVec3::Z))
     }
 }

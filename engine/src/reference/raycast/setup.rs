@@ -5,7 +5,7 @@
 
 use super::sampler::Sampler;
 use super::{Layer, Owner, STEP_VOXELS_LIMITS};
-use crate::scene::{Mode, Quality, Shading, TransferFunction};
+use crate::scene::{Gradient, Mode, Quality, Shading, TransferFunction};
 use crate::volume::Volume;
 
 /// Everything per image that the rays share, already sanitized.
@@ -22,6 +22,9 @@ pub(super) struct Setup<'a> {
     pub(super) ert: f64,
     pub(super) opacity_unit: f64,
     pub(super) mode: Mode,
+    pub(super) gradient: Gradient,
+    /// The image weight below which a sample is left unshaded.
+    pub(super) shade_floor: f64,
 }
 
 pub(super) struct LayerSetup<'a> {
@@ -91,6 +94,8 @@ impl<'a> Setup<'a> {
             ert: quality.ert_threshold,
             opacity_unit: quality.opacity_unit_mm,
             mode: quality.mode,
+            gradient: quality.gradient,
+            shade_floor: if quality.shade_floor.is_finite() { quality.shade_floor } else { 0.0 },
         })
     }
 

@@ -1,12 +1,12 @@
 //! The `[quality]` table: sampling, early termination, shading, the mode,
-//! empty-space skipping, and the proxy that bounds the rays; also the `shading` value regions and
+//! empty-space skipping, the gradient and the shading floor, and the proxy that bounds the rays; also the `shading` value regions and
 //! selections share, and hull vertex budgets.
 
 use toml::Spanned;
 
 use super::check::{Checker, FieldError};
 use super::raw::{Field, RawQuality, RawShading};
-use crate::scene::quality::{Mode, Quality, Shading};
+use crate::scene::quality::{Gradient, Mode, Quality, Shading};
 
 /// Sample steps (voxels) the scene file accepts.
 pub const STEP_LIMITS: (f64, f64) = (1e-4, 100.0);
@@ -62,6 +62,17 @@ pub(super) fn quality(
         Some(v) => cx.positive(v, "quality.opacity_unit_mm")?,
     };
     let skip = raw.skip.map_or(defaults.skip, Spanned::into_inner);
+    let gradient = match &raw.gradient {
+        None => defaults.gradient,
+        Some(g) => match cx.choice(g, "quality.gradient", &["central", "forward"])? {
+            "forward" => Gradient::Forward,
+            _ => Gradient::Central,
+        },
+    };
+    let shade_floor = match &raw.shade_floor {
+        None => defaults.shade_floor,
+        Some(v) => cx.number(v, "quality.shade_floor", "a number in [0, 1)", |x| (0.0..1.0).contains(&x))?,
+    };
     let is_box = match &raw.proxy {
         None => false,
         Some(p) => cx.choice(p, "quality.proxy", &["hull", "box"])? == "box",
@@ -74,7 +85,8 @@ pub(super) fn quality(
         (None, false) => Proxy::Hull { vertices: DEFAULT_HULL_VERTICES },
         (Some(v), false) => Proxy::Hull { vertices: hull_vertices(cx, v, "quality.hull_vertices")? },
     };
-    let quality = Quality { step_voxels, ert_threshold, jitter, shading, mode, opacity_unit_mm, skip };
+    let quality =
+        Quality { step_voxels, ert_threshold, jitter, shading, mode, opacity_unit_mm, skip, gradient, shade_floor };
     Ok((quality, proxy))
 }
 

@@ -172,6 +172,8 @@ pub struct RawQuality {
     pub proxy: Field<String>,
     pub hull_vertices: Field<i64>,
     pub skip: Field<bool>,
+    pub gradient: Field<String>,
+    pub shade_floor: Field<f64>,
 }
 
 /// `shading = true | false | { ambient, diffuse, specular, shininess }`.

@@ -9,7 +9,7 @@ use glam::DVec3;
 use super::*;
 use crate::scene::camera::Projection;
 use crate::scene::presets::preset_info;
-use crate::scene::quality::{Mode, Quality, Shading};
+use crate::scene::quality::{Gradient, Mode, Quality, Shading};
 use crate::scene::transfer::{ColorPoint, OpacityPoint, TransferFunction};
 use crate::volume::Volume;
 
@@ -81,6 +81,8 @@ fn full_scene_is_read_field_by_field() {
         proxy = "hull"
         hull_vertices = 59042
         skip = false
+        gradient = "forward"
+        shade_floor = 0.004
     "#;
     let s = parse_scene_spec(text, "full.toml").unwrap();
     assert_eq!((s.width, s.height), (320, 200));
@@ -109,6 +111,8 @@ fn full_scene_is_read_field_by_field() {
             mode: Mode::Mip,
             opacity_unit_mm: 2.0,
             skip: false,
+            gradient: Gradient::Forward,
+            shade_floor: 0.004,
         }
     );
     assert_eq!(s.proxy, Proxy::Hull { vertices: 59042 });
