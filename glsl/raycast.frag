@@ -146,8 +146,10 @@ vec3 shade(Style st, vec3 c, vec3 p, float v) {
 }
 
 // One piece of length `len` in the region of style st, sampled at ray
-// distance s. Returns true when the ray is finished (early termination).
-bool piece(Style st, float s, float len, inout vec4 acc, inout float gmax) {
+// distance s. Returns true when the ray is finished (early termination);
+// `clear`: the sample was transparent.
+bool piece(Style st, float s, float len, inout vec4 acc, inout float gmax, out bool clear) {
+    clear = false;
     vec3 p = st.o + s * st.dir;
     float v = fetch(st.d, p);
     if (MODE == MODE_SAMPLES) {
@@ -160,6 +162,7 @@ bool piece(Style st, float s, float len, inout vec4 acc, inout float gmax) {
     }
     vec4 tf = textureLod(luts, vec3(v * st.lut.x + st.lut.y, 0.5, st.layer), 0.0);
     if (tf.a <= 0.0) {
+        clear = true;
         return false;
     }
     float transmit = 1.0 - tf.a;
@@ -230,33 +233,34 @@ int brick_run(Style st, Grid g, int i, out bool shown) {
     return max(i, int(clamp(last, -1.0, float(g.n))));
 }
 
-// Marches [t0, t1] with region r on the global grid; with SKIP, brick by
-// brick, leaping over the bricks the region shows nothing of.
+// Marches [t0, t1] with region r on the global grid. With SKIP, a
+// transparent sample in a brick not yet tested tests it: a hidden brick's
+// remaining samples are leapt over, a shown one is not tested again, so
+// visible samples cost nothing more.
 bool march(int r, float t0, float t1, float h, float j, inout vec4 acc, inout float gmax) {
     Grid g = grid(t0, t1, h, j);
     Style st = style_of(r);
-    int i = 0;
-    while (i <= g.n) {
-        int last = g.n;
-        if (SKIP) {
-            bool shown;
-            last = brick_run(st, g, i, shown);
-            if (!shown) {
-                i = last + 1;
+    int shown_until = -1;  // the samples up to this one lie in a shown brick
+    for (int i = 0; i <= g.n; i++) {
+        float s = grid_sample(g, i);
+        float len = h;
+        if (grid_end(g, i)) {
+            len = grid_cut(g, i, s);
+            if (!(len > 0.0)) {
                 continue;
             }
         }
-        for (; i <= last; i++) {
-            float s = grid_sample(g, i);
-            float len = h;
-            if (grid_end(g, i)) {
-                len = grid_cut(g, i, s);
-                if (!(len > 0.0)) {
-                    continue;
-                }
-            }
-            if (piece(st, s, len, acc, gmax)) {
-                return true;
+        bool clear;
+        if (piece(st, s, len, acc, gmax, clear)) {
+            return true;
+        }
+        if (SKIP && clear && i > shown_until) {
+            bool shown;
+            int last = brick_run(st, g, i, shown);
+            if (shown) {
+                shown_until = last;
+            } else {
+                i = last;
             }
         }
     }
@@ -399,7 +403,8 @@ void march_union(float h, float j, inout vec4 acc, inout float gmax) {
             continue;
         }
         int owner = MODE == MODE_BRANCHING ? owner_by_shape(s) : owner_by_label(s);
-        if (owner >= 0 && piece(style_of(owner), s, len, acc, gmax)) {
+        bool clear;
+        if (owner >= 0 && piece(style_of(owner), s, len, acc, gmax, clear)) {
             break;
         }
     }

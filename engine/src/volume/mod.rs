@@ -47,8 +47,8 @@ pub use nifti::{load_nifti, load_nifti_with};
 pub use nrrd::{load_nrrd, load_nrrd_with, save_nrrd, NrrdEncoding};
 pub use options::LoadOptions;
 pub use phantom::{
-    density_at, ellipsoids, shepp_logan, shepp_logan_with, Contrast, Ellipsoid, KAK_SLANEY_DENSITY, MODIFIED_DENSITY,
-    PHANTOM_SLOPE,
+    density_at, ellipsoids, shepp_logan, shepp_logan_smooth, shepp_logan_with, Contrast, Ellipsoid,
+    DEFAULT_SUPERSAMPLING, KAK_SLANEY_DENSITY, MAX_SUPERSAMPLING, MODIFIED_DENSITY, PHANTOM_SLOPE,
 };
 pub use raw_json::{load_raw_json, load_raw_json_with, save_raw_json};
 

@@ -27,6 +27,12 @@
 //!
 //! Storage: `U16` with slope 1/1000 (`PHANTOM_SLOPE`), so the physical value
 //! is the density, to 0.001.
+//!
+//! Two rasterizers: point sampling at the voxel centres ([`shepp_logan`],
+//! whose surfaces are voxel staircases), and partial-volume anti-aliasing
+//! ([`shepp_logan_smooth`]): each voxel holds the densities weighted by the
+//! fraction of it each ellipsoid covers, exact along x and supersampled
+//! `s` × `s` in y and z, so a surface's value falls smoothly across it.
 
 use glam::DVec3;
 
@@ -109,6 +115,29 @@ pub fn shepp_logan(dims: [u32; 3], spacing: [f64; 3]) -> Volume {
 /// The phantom with the chosen densities. Voxel `(i, j, k)` samples the
 /// normalized point `((2i - (nx-1)) / nx, ...)`, the centre of its cell.
 pub fn shepp_logan_with(dims: [u32; 3], spacing: [f64; 3], contrast: Contrast) -> Volume {
+    rasterize(dims, spacing, contrast, rasterize_slice)
+}
+
+/// Supersampling of the built-in demo's and scene files' phantom.
+pub const DEFAULT_SUPERSAMPLING: u32 = 4;
+/// Most sub-rows per voxel side [`shepp_logan_smooth`] takes.
+pub const MAX_SUPERSAMPLING: u32 = 32;
+
+/// The anti-aliased phantom: each voxel the covered fraction of each
+/// ellipsoid times its density, summed; exact along x, `supersampling`²
+/// rows per voxel in y and z (clamped to 1..=[`MAX_SUPERSAMPLING`]).
+pub fn shepp_logan_smooth(dims: [u32; 3], spacing: [f64; 3], contrast: Contrast, supersampling: u32) -> Volume {
+    let s = supersampling.clamp(1, MAX_SUPERSAMPLING) as usize;
+    rasterize(dims, spacing, contrast, move |es, dims, k, acc| covered_slice(es, dims, k, s, acc))
+}
+
+/// Fills the volume slice by slice on every core with `slice`.
+fn rasterize(
+    dims: [u32; 3],
+    spacing: [f64; 3],
+    contrast: Contrast,
+    slice: impl Fn(&[Ellipsoid; 10], [u32; 3], usize, &mut [f64]) + Sync,
+) -> Volume {
     let [nx, ny, nz] = dims.map(|d| d as usize);
     let mut raw = vec![0u16; nx * ny * nz];
     let slice_len = nx * ny;
@@ -118,12 +147,12 @@ pub fn shepp_logan_with(dims: [u32; 3], spacing: [f64; 3], contrast: Contrast) -
         let es = ellipsoids(contrast);
         std::thread::scope(|scope| {
             for (chunk_index, chunk) in raw.chunks_mut(slice_len * per_thread).enumerate() {
-                let es = &es;
+                let (es, slice) = (&es, &slice);
                 scope.spawn(move || {
                     let mut acc = vec![0.0f64; slice_len];
                     for (local, out) in chunk.chunks_mut(slice_len).enumerate() {
                         let k = chunk_index * per_thread + local;
-                        rasterize_slice(es, dims, k, &mut acc);
+                        slice(es, dims, k, &mut acc);
                         for (o, &a) in out.iter_mut().zip(&acc) {
                             *o = (a / PHANTOM_SLOPE).round().clamp(0.0, u16::MAX as f64) as u16;
                         }
@@ -189,5 +218,127 @@ fn rasterize_slice(es: &[Ellipsoid; 10], dims: [u32; 3], k: usize, acc: &mut [f6
                 *v += e.density;
             }
         }
+    }
+}
+
+/// The quadratic of ellipsoid `e` along x on the row at normalized (y, z):
+/// where the row enters and leaves it, if it crosses it.
+fn row_crossing(e: &Ellipsoid, y: f64, z: f64) -> Option<(f64, f64)> {
+    let dz = z - e.center[2];
+    let [a, b, c] = e.semi_axes;
+    let (s, co) = e.angle_deg.to_radians().sin_cos();
+    let qa = co * co / (a * a) + s * s / (b * b);
+    let dy = y - e.center[1];
+    let qb = 2.0 * co * s * (1.0 / (a * a) - 1.0 / (b * b)) * dy;
+    let qc = (s * s / (a * a) + co * co / (b * b)) * dy * dy + dz * dz / (c * c) - 1.0;
+    let disc = qb * qb - 4.0 * qa * qc;
+    if disc <= 0.0 {
+        return None;
+    }
+    let root = disc.sqrt();
+    Some((e.center[0] + (-qb - root) / (2.0 * qa), e.center[0] + (-qb + root) / (2.0 * qa)))
+}
+
+/// Slice `k` with partial-volume coverage: `s` × `s` rows per voxel, each
+/// row's cover of a voxel exact along x. Whole voxels go to a difference
+/// row (one add per crossing), the two cut ones directly.
+fn covered_slice(es: &[Ellipsoid; 10], dims: [u32; 3], k: usize, s: usize, acc: &mut [f64]) {
+    let [nx, ny, nz] = dims.map(|d| d as usize);
+    acc.fill(0.0);
+    let mut diff = vec![0.0f64; nx + 1];
+    let w = 1.0 / (s * s) as f64;
+    // Sub-row m of voxel i along an axis of n: its centre, normalized.
+    let sub = |i: usize, n: usize, m: usize| norm(i, n) + ((2 * m + 1) as f64 / s as f64 - 1.0) / n as f64;
+    for j in 0..ny {
+        let row = &mut acc[j * nx..(j + 1) * nx];
+        diff.fill(0.0);
+        for sz in 0..s {
+            let z = sub(k, nz, sz);
+            for sy in 0..s {
+                let y = sub(j, ny, sy);
+                for e in es.iter().filter(|e| (z - e.center[2]).abs() < e.semi_axes[2]) {
+                    let Some((x0, x1)) = row_crossing(e, y, z) else { continue };
+                    // Voxel i spans [i, i + 1] in u = (x + 1) n / 2.
+                    let u0 = ((x0 + 1.0) * nx as f64 * 0.5).clamp(0.0, nx as f64);
+                    let u1 = ((x1 + 1.0) * nx as f64 * 0.5).clamp(0.0, nx as f64);
+                    if u1 <= u0 {
+                        continue;
+                    }
+                    let d = e.density * w;
+                    let (i0, i1) = (u0.floor() as usize, (u1.floor() as usize).min(nx - 1));
+                    if i0 >= i1 {
+                        row[i0.min(nx - 1)] += d * (u1 - u0);
+                        continue;
+                    }
+                    row[i0] += d * (i0 as f64 + 1.0 - u0);
+                    row[i1] += d * (u1 - i1 as f64);
+                    diff[i0 + 1] += d;
+                    diff[i1] -= d;
+                }
+            }
+        }
+        let mut run = 0.0;
+        for (v, dv) in row.iter_mut().zip(&diff) {
+            run += dv;
+            *v += run;
+        }
+    }
+}
+
+#[cfg(test)]
+mod smooth_tests {
+    use super::*;
+
+    fn values(v: &Volume) -> Vec<f64> {
+        match &v.voxels {
+            Voxels::U16(x) => x.iter().map(|&r| r as f64 * PHANTOM_SLOPE).collect(),
+            _ => unreachable!("the phantom is U16"),
+        }
+    }
+
+    /// Each ellipsoid's density times its volume, in the normalized cube.
+    fn analytic_mass() -> f64 {
+        ellipsoids(Contrast::Modified)
+            .iter()
+            .map(|e| e.density * 4.0 / 3.0 * std::f64::consts::PI * e.semi_axes.iter().product::<f64>())
+            .sum()
+    }
+
+    #[test]
+    fn surfaces_converge_as_supersampling_grows() {
+        let dims = [40u32, 36, 32];
+        let cell = 8.0 / (dims.iter().map(|&d| d as f64).product::<f64>());
+        let fine = values(&shepp_logan_smooth(dims, [1.0; 3], Contrast::Modified, 32));
+        let mut last = (f64::INFINITY, f64::INFINITY);
+        for s in [1, 2, 4, 8] {
+            let v = values(&shepp_logan_smooth(dims, [1.0; 3], Contrast::Modified, s));
+            let d: Vec<f64> = v.iter().zip(&fine).map(|(a, b)| (a - b).abs()).collect();
+            let mean = d.iter().sum::<f64>() / d.len() as f64;
+            let mass = (v.iter().sum::<f64>() * cell - analytic_mass()).abs();
+            println!(
+                "supersampling {s}: mean |v - v32| {mean:.2e}, max {:.3}, mass error {mass:.2e}",
+                d.iter().fold(0.0f64, |m, &x| m.max(x))
+            );
+            assert!(mean < last.0 * 0.75, "supersampling {s}: {mean} after {}", last.0);
+            last = (mean, mass);
+        }
+        // The covered fractions add up to the ellipsoids' volumes (to the
+        // 0.001 storage step and the 32² rows).
+        let mass = (fine.iter().sum::<f64>() * cell - analytic_mass()).abs();
+        assert!(mass < 2e-3 * analytic_mass(), "mass off by {mass}");
+    }
+
+    #[test]
+    fn covered_voxels_are_between_the_point_sampled_levels() {
+        let dims = [24u32; 3];
+        let point = values(&shepp_logan(dims, [1.0; 3]));
+        let smooth = values(&shepp_logan_smooth(dims, [1.0; 3], Contrast::Modified, 4));
+        // Deep inside the brain both read 0.2; at the skull's outer surface
+        // the smooth one takes fractions the staircase never does.
+        let centre = (12 + 24 * (12 + 24 * 16)) as usize;
+        assert!((point[centre] - 0.2).abs() < 1e-9 && (smooth[centre] - 0.2).abs() < 1e-3);
+        let partial = smooth.iter().filter(|&&v| v > 0.005 && v < 0.195).count();
+        let staircase = point.iter().filter(|&&v| v > 0.005 && v < 0.195).count();
+        assert!(partial > 200 && staircase == 0, "{partial} partial voxels, {staircase} in the staircase");
     }
 }

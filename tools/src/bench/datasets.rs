@@ -70,7 +70,7 @@ pub fn load_dataset(d: &Dataset, o: &DatasetOptions) -> Result<Scene, ScenarioEr
     let file = scenes_dir().join(d.scene_file);
     let mut spec = parse_scene_spec(d.scene_text, &file.display().to_string()).map_err(wrap)?;
     match &mut spec.dataset {
-        DatasetSpec::Phantom { dims, spacing } => {
+        DatasetSpec::Phantom { dims, spacing, .. } => {
             if let Some(n) = o.phantom_dims {
                 *spacing =
                     std::array::from_fn(|a| DISSERTATION_SPACING[a] * DISSERTATION_DIMS[a] as f64 / n[a].max(1) as f64);

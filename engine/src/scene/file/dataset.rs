@@ -10,7 +10,7 @@ use toml::Spanned;
 use super::check::{fmt_list, Checker, FieldError};
 use super::raw::{Field, RawDataset, RawPhantom, RawSeries};
 use crate::scene::region::MAX_DATASETS;
-use crate::volume::{DicomOptions, SeriesPick};
+use crate::volume::{DicomOptions, SeriesPick, DEFAULT_SUPERSAMPLING, MAX_SUPERSAMPLING};
 
 /// Largest phantom side, and most phantom voxels in all (2 GiB of u16).
 pub const PHANTOM_SIDE_MAX: u32 = 4096;
@@ -24,8 +24,9 @@ pub const CONTEXT_DATASET_NAME: &str = "context";
 pub enum DatasetSpec {
     /// A volume file, as written in the scene (relative to the scene file's folder).
     Path(PathBuf),
-    /// The built-in Shepp–Logan phantom.
-    Phantom { dims: [u32; 3], spacing: [f64; 3] },
+    /// The built-in Shepp–Logan phantom, anti-aliased with `supersampling`
+    /// rows per voxel side (0: point sampled at the voxel centres).
+    Phantom { dims: [u32; 3], spacing: [f64; 3], supersampling: u32 },
     /// DICOM data (a folder, DICOMDIR or file) with `series` or
     /// `allow_irregular` given; a plain `path` to DICOM data is a `Path`.
     Dicom { path: PathBuf, options: DicomOptions },
@@ -163,7 +164,21 @@ fn dataset_source(
                     }
                 },
             };
-            Ok(DatasetSpec::Phantom { dims, spacing })
+            let supersampling = match &p.supersampling {
+                None => DEFAULT_SUPERSAMPLING,
+                Some(v) => match *v.get_ref() {
+                    n if (0..=MAX_SUPERSAMPLING as i64).contains(&n) => n as u32,
+                    n => {
+                        return Err(cx.at(
+                            v,
+                            &format!("{key}.phantom.supersampling"),
+                            format!("an integer in 0..={MAX_SUPERSAMPLING} (0: no anti-aliasing)"),
+                            n,
+                        ))
+                    }
+                },
+            };
+            Ok(DatasetSpec::Phantom { dims, spacing, supersampling })
         }
     }
 }

@@ -7,20 +7,25 @@ use super::quality::{Proxy, DEFAULT_HULL_VERTICES};
 use super::resolve::Scene;
 use crate::scene::quality::{Quality, Shading};
 use crate::scene::transfer::{ColorPoint, OpacityPoint, TransferFunction};
-use crate::volume;
+use crate::volume::{self, Contrast, DEFAULT_SUPERSAMPLING};
 
 /// The built-in demo: the modified Shepp–Logan phantom (160³ voxels of
-/// 1.2 mm) seen from the front, with a transfer function that shows its
-/// densities apart: brain (0.2) as a faint haze, the small structures (0.3
-/// and 0.4) green and orange, the skull shell (1.0) as a thin bone-white
-/// veil, the ventricles (0) clear. Shading is on, with Slicer's defaults.
+/// 1.2 mm, anti-aliased: smooth surfaces, no voxel terraces) seen from the
+/// front, with [`demo_transfer_function`] made brighter to read at a glance
+/// ([`DEMO_OPACITY_GAIN`]): brain (0.2) as a haze, the small structures (0.3
+/// and 0.4) green and orange, the skull shell (1.0) as a bone-white veil,
+/// the ventricles (0) clear. Shading is on, with Slicer's defaults.
 pub fn default_demo_scene() -> Scene {
-    let volume = volume::shepp_logan([160; 3], [1.2; 3]);
+    let volume = volume::shepp_logan_smooth([160; 3], [1.2; 3], Contrast::Modified, DEFAULT_SUPERSAMPLING);
+    let mut tf = demo_transfer_function();
+    for p in &mut tf.opacity {
+        p.a = (p.a * DEMO_OPACITY_GAIN).min(1.0);
+    }
     let spec = CameraSpec::default();
     let camera = camera_for(&volume, &spec);
     Scene {
         volume,
-        tf: demo_transfer_function(),
+        tf,
         camera,
         camera_spec: spec,
         quality: Quality { shading: Some(Shading::default()), ..Quality::default() },
@@ -35,10 +40,16 @@ pub fn default_demo_scene() -> Scene {
     }
 }
 
+/// How much more opaque the demo scene is than [`demo_transfer_function`]
+/// (which the tests' bounds were measured with): at 1 its frame is a dim
+/// haze.
+pub const DEMO_OPACITY_GAIN: f64 = 3.0;
+
 /// The demo's transfer function over the phantom's densities. Its bands
 /// are narrow so that the jumps between densities (skull to brain, brain to
-/// structure) cross them in a sliver of a voxel and leave little shell; what
-/// is left shows the phantom's voxel terraces as faint rings.
+/// structure) cross them in a sliver of a voxel and leave little shell; on
+/// the point-sampled phantom what is left shows its voxel terraces as faint
+/// rings, on the anti-aliased one smooth surfaces.
 pub fn demo_transfer_function() -> TransferFunction {
     let c = |x, rgb| ColorPoint { x, rgb };
     let o = |x, a| OpacityPoint { x, a };

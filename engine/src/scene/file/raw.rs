@@ -131,6 +131,7 @@ lens_table! {
 pub struct RawPhantom {
     pub dims: Field<Vec<i64>>,
     pub spacing: Field<Vec<f64>>,
+    pub supersampling: Field<i64>,
 }
 
 #[derive(Deserialize)]

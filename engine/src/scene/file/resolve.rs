@@ -95,7 +95,10 @@ impl SceneSpec {
                                 source: Box::new(e),
                             })?
                     }
-                    DatasetSpec::Phantom { dims, spacing } => volume::shepp_logan(*dims, *spacing),
+                    DatasetSpec::Phantom { dims, spacing, supersampling: 0 } => volume::shepp_logan(*dims, *spacing),
+                    DatasetSpec::Phantom { dims, spacing, supersampling } => {
+                        volume::shepp_logan_smooth(*dims, *spacing, volume::Contrast::Modified, *supersampling)
+                    }
                 };
             if let Some(r) = registration {
                 volume.index_to_patient = r * volume.index_to_patient;

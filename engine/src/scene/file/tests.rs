@@ -40,7 +40,10 @@ fn assert_has(message: &str, parts: &[&str]) {
 fn minimal_scene_gets_the_documented_defaults() {
     let s = parse_scene_spec(MINIMAL, "head.toml").unwrap();
     assert_eq!((s.width, s.height), (512, 512));
-    assert_eq!(s.dataset, DatasetSpec::Phantom { dims: [8; 3], spacing: [1.0; 3] });
+    assert_eq!(
+        s.dataset,
+        DatasetSpec::Phantom { dims: [8; 3], spacing: [1.0; 3], supersampling: crate::volume::DEFAULT_SUPERSAMPLING }
+    );
     assert_eq!(s.tf, preset_info("CT-Bone").unwrap().transfer_function());
     assert_eq!(s.camera, CameraSpec::default());
     assert_eq!(s.quality, Quality::default());
@@ -164,6 +167,8 @@ fn dataset_needs_exactly_one_source() {
     assert_has(&err(huge), &["dataset.phantom.dims: expected at most 1073741824 voxels"]);
     let bad_spacing = "[dataset]\nphantom = { spacing = [1, -1, 1] }\n[transfer]\npreset = \"CT-Bone\"\n";
     assert_has(&err(bad_spacing), &["dataset.phantom.spacing: expected three positive numbers (mm), found [1, -1, 1]"]);
+    let bad_ss = "[dataset]\nphantom = { supersampling = 33 }\n[transfer]\npreset = \"CT-Bone\"\n";
+    assert_has(&err(bad_ss), &["dataset.phantom.supersampling: expected an integer in 0..=32", "found 33"]);
 }
 
 #[test]

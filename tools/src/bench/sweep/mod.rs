@@ -6,6 +6,9 @@
 //! reported as a ratio to the base's with a bootstrap interval; its last
 //! frame is compared with the f64 CPU reference rendered with a fine step
 //! and no early termination: RMSE, PSNR, max error, and SSIM on luminance.
+//! The shading's gradient (central or forward differences, and the image
+//! weight below which a sample takes none) is varied alone, judged against
+//! the exact central-difference reference.
 //! The brush's inside test (depth image or analytic) is the editing knob:
 //! its settings run erase strokes and are judged against the same strokes
 //! applied exactly (see [`brush_knob`]), by brush time.
@@ -35,7 +38,7 @@ use loupe_engine::scene::{Proxy, Quality, Scene, STEP_LIMITS};
 use brush_knob::parse_inside_test;
 use members::{Measured, Member};
 pub use schema::{ReferenceInfo, SettingResult, SweepFile, ORDER, SCHEMA};
-pub use settings::{on_off, parse_on_off, settings, Knobs, Setting};
+pub use settings::{on_off, parse_gradient, parse_on_off, settings, Knobs, Setting};
 
 use super::datasets;
 use super::json::{self, SceneInfo};
@@ -74,6 +77,14 @@ pub struct SweepArgs {
     /// Brush inside tests to try (erase strokes on a selection): depth, analytic. Not crossed by --grid.
     #[arg(long, value_delimiter = ',', value_parser = parse_inside_test)]
     pub brush: Vec<InsideTest>,
+    /// Shading gradients to try: central or forward, each optionally @FLOOR (no gradient below that image
+    /// weight), e.g. central,central@0.002,forward. Not crossed by --grid.
+    #[arg(long, value_delimiter = ',', value_parser = parse_gradient)]
+    pub gradient: Vec<(loupe_engine::scene::Gradient, f64)>,
+    /// Empty-space skipping settings to try: on, off (the image is the same; only the time differs). Not
+    /// crossed by --grid.
+    #[arg(long, value_delimiter = ',', value_parser = parse_on_off)]
+    pub skip: Vec<bool>,
     /// Every combination of the knobs instead of one knob at a time.
     #[arg(long)]
     pub grid: bool,
@@ -123,6 +134,8 @@ pub fn sweep(a: &SweepArgs) -> Result<()> {
         jitter: scene.quality.jitter,
         size: (scene.width, scene.height),
         brush: None,
+        gradient: (scene.quality.gradient, scene.quality.shade_floor),
+        skip: scene.quality.skip,
     };
     let list = settings(&base, &knobs, a.grid);
     let finest = list.iter().map(|s| s.step_voxels).fold(f64::INFINITY, f64::min);
@@ -191,6 +204,8 @@ fn write_plots(file: &SweepFile, base: &Setting, out: &Path) {
         };
         proxy
             && r.brush.is_none()
+            && r.knob != "gradient"
+            && r.knob != "skip"
             && r.step_voxels == base.step_voxels
             && r.ert_threshold == base.ert_threshold
             && r.jitter == base.jitter
@@ -261,8 +276,15 @@ struct Run {
 /// The scene of setting `s`: `scene` with its knob values.
 fn scene_of(scene: &Scene, s: &Setting) -> Scene {
     let mut sc = scene.clone();
-    sc.quality =
-        Quality { step_voxels: s.step_voxels, ert_threshold: s.ert_threshold, jitter: s.jitter, ..scene.quality };
+    sc.quality = Quality {
+        step_voxels: s.step_voxels,
+        ert_threshold: s.ert_threshold,
+        jitter: s.jitter,
+        gradient: s.gradient.0,
+        shade_floor: s.gradient.1,
+        skip: s.skip,
+        ..scene.quality
+    };
     sc.proxy = s.proxy;
     (sc.width, sc.height) = s.size;
     sc
@@ -293,7 +315,15 @@ fn run_settings(
             continue;
         }
         let sc = scene_of(scene, s);
-        let rq = Quality { step_voxels: ref_step, ert_threshold: 1.0, jitter: false, ..scene.quality };
+        // Exact shading: each gradient setting's error is its own cost.
+        let rq = Quality {
+            step_voxels: ref_step,
+            ert_threshold: 1.0,
+            jitter: false,
+            gradient: Default::default(),
+            shade_floor: 0.0,
+            ..scene.quality
+        };
         let t = Instant::now();
         let r = reference::render(&sc.volume, &sc.tf, &sc.camera, &rq, s.size.0, s.size.1, 0.0);
         truncated += r.truncated_rays;

@@ -1,10 +1,11 @@
 //! The sweep's settings: the knobs' values as given and checked, and the
 //! settings they make (the base changed one knob at a time, or every
-//! combination); the brush's inside test is always varied alone.
+//! combination); the brush's inside test, the shading's gradient and
+//! empty-space skipping are always varied alone.
 
 use anyhow::{bail, Result};
 use loupe_engine::render::InsideTest;
-use loupe_engine::scene::{Proxy, STEP_LIMITS};
+use loupe_engine::scene::{Gradient, Proxy, STEP_LIMITS};
 
 use super::brush_knob::test_name;
 use super::SweepArgs;
@@ -33,6 +34,39 @@ pub struct Setting {
     pub size: (u32, u32),
     /// Brush settings: the inside test of the erase strokes.
     pub brush: Option<InsideTest>,
+    /// The shaded samples' gradient and shading floor
+    /// (`Quality::gradient`, `Quality::shade_floor`).
+    pub gradient: (Gradient, f64),
+    /// Empty-space skipping (`Quality::skip`).
+    pub skip: bool,
+}
+
+/// A `--gradient` value: `central` or `forward`, optionally `@FLOOR`, the
+/// image weight below which a sample takes no gradient (default 0).
+pub fn parse_gradient(s: &str) -> Result<(Gradient, f64), String> {
+    let (kind, floor) = s.trim().split_once('@').unwrap_or((s.trim(), "0"));
+    let g = match kind {
+        "central" => Gradient::Central,
+        "forward" => Gradient::Forward,
+        _ => return Err(format!("expected central or forward, optionally @FLOOR, found {s:?}")),
+    };
+    match floor.parse::<f64>() {
+        Ok(f) if (0.0..1.0).contains(&f) => Ok((g, f)),
+        _ => Err(format!("expected a shading floor in [0, 1) after @, found {s:?}")),
+    }
+}
+
+/// The label of a `--gradient` value, as it parses.
+pub fn gradient_label((g, floor): (Gradient, f64)) -> String {
+    let kind = match g {
+        Gradient::Central => "central",
+        Gradient::Forward => "forward",
+    };
+    if floor > 0.0 {
+        format!("{kind}@{floor}")
+    } else {
+        kind.into()
+    }
 }
 
 fn proxy_label(p: Proxy) -> String {
@@ -51,6 +85,8 @@ pub struct Knobs {
     pub sizes: Vec<(u32, u32)>,
     pub jitter: Vec<bool>,
     pub brush: Vec<InsideTest>,
+    pub gradient: Vec<(Gradient, f64)>,
+    pub skip: Vec<bool>,
 }
 
 impl Knobs {
@@ -88,9 +124,11 @@ impl Knobs {
             sizes: a.sizes.clone(),
             jitter: a.jitter.clone(),
             brush: a.brush.clone(),
+            gradient: a.gradient.clone(),
+            skip: a.skip.clone(),
         };
         let none = k.steps.is_empty() && k.proxies.is_empty() && k.ert.is_empty() && k.sizes.is_empty();
-        if none && k.jitter.is_empty() && k.brush.is_empty() {
+        if none && k.jitter.is_empty() && k.brush.is_empty() && k.gradient.is_empty() && k.skip.is_empty() {
             k.steps = DEFAULT_STEPS.to_vec();
         }
         Ok(k)
@@ -104,6 +142,12 @@ pub fn settings(base: &Setting, k: &Knobs, grid: bool) -> Vec<Setting> {
     let mut out = rendering_settings(base, k, grid);
     for &t in &k.brush {
         out.push(Setting { knob: "brush".into(), value: test_name(t).into(), brush: Some(t), ..base.clone() });
+    }
+    for &g in &k.gradient {
+        out.push(Setting { knob: "gradient".into(), value: gradient_label(g), gradient: g, ..base.clone() });
+    }
+    for &skip in &k.skip {
+        out.push(Setting { knob: "skip".into(), value: on_off(skip).into(), skip, ..base.clone() });
     }
     out
 }
@@ -140,6 +184,8 @@ fn rendering_settings(base: &Setting, k: &Knobs, grid: bool) -> Vec<Setting> {
                                 jitter,
                                 size,
                                 brush: None,
+                                gradient: base.gradient,
+                                skip: base.skip,
                             });
                         }
                     }
@@ -183,6 +229,8 @@ pub(super) fn test_base() -> Setting {
         jitter: true,
         size: (128, 128),
         brush: None,
+        gradient: (Gradient::Central, 0.0),
+        skip: true,
     }
 }
 
@@ -235,5 +283,17 @@ mod tests {
         a.vertices.clear();
         a.ert = vec![1.5];
         assert!(Knobs::from_args(&a).unwrap_err().to_string().contains("--ert"));
+    }
+
+    #[test]
+    fn gradient_values_parse_and_are_varied_alone() {
+        assert_eq!(parse_gradient("forward@0.002"), Ok((Gradient::Forward, 0.002)));
+        assert_eq!(parse_gradient("central"), Ok((Gradient::Central, 0.0)));
+        assert!(parse_gradient("sobel").is_err() && parse_gradient("central@1.5").is_err());
+        assert_eq!(gradient_label((Gradient::Forward, 0.002)), "forward@0.002");
+        let k = Knobs { steps: vec![1.0], gradient: vec![(Gradient::Forward, 0.0)], ..Default::default() };
+        let s = settings(&base(), &k, true);
+        assert_eq!(s.len(), 2);
+        assert_eq!((s[1].knob.as_str(), s[1].step_voxels, s[1].gradient), ("gradient", 0.5, (Gradient::Forward, 0.0)));
     }
 }

@@ -88,7 +88,10 @@ fn datasets_and_regions_are_read_field_by_field() {
     let mr_reg = s.datasets[0].registration.unwrap();
     assert!((mr_reg.transform_point3(DVec3::X) - DVec3::new(0.0, -2.0, 2.5)).length() < 1e-12);
     assert_eq!(s.datasets[1].registration, None);
-    assert_eq!(s.datasets[1].source, DatasetSpec::Phantom { dims: [8; 3], spacing: [4.0; 3] });
+    assert_eq!(
+        s.datasets[1].source,
+        DatasetSpec::Phantom { dims: [8; 3], spacing: [4.0; 3], supersampling: crate::volume::DEFAULT_SUPERSAMPLING }
+    );
 
     assert_eq!(s.regions.len(), 6);
     let soft = preset_info("CT-Soft-Tissue").unwrap().shading;
