@@ -17,6 +17,7 @@ use loupe_tests::{scene_of, Validated};
 fn render(ctx: &loupe_engine::gpu::Context, scene: &Scene, method: Method, skip: bool) -> Frame {
     let mut r = Renderer::for_scene_with(ctx, scene, method, &|_, _| {}).expect("renderer");
     let f = r.render(ctx, &scene.camera, &Quality { skip, ..scene.quality }).expect("frame");
+    println!("  {}: brick ranges built in {:.2} ms", scene.source, r.skip_times().0);
     r.destroy(ctx);
     f
 }
