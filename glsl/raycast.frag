@@ -23,8 +23,11 @@ layout(constant_id = 1) const bool SHADING = false;  // any region shaded
 layout(constant_id = 2) const bool MIP = false;
 layout(constant_id = 4) const int DATASETS = 1;      // 1..MAX_DATASETS
 layout(constant_id = 5) const int MODE = MODE_SEGMENTED;
+layout(constant_id = 8) const bool FORWARD = false;  // forward differences (Gradient::Forward)
 // REGIONS (3), FIRST (6), the layers and each selection's interval.
 #include "raycast_intervals.glsl"
+// SKIP (7), the bricks and the regions' visible entries.
+#include "raycast_skip.glsl"
 
 // lavapipe has no descriptor indexing, so the datasets are separate
 // bindings chosen by a branch on the (per-segment uniform) dataset index;
@@ -61,6 +64,13 @@ float fetch(int d, vec3 p) {
     return textureLod(volume3, p, 0.0).r;
 }
 
+ivec3 voxels(int d) {
+    if (DATASETS == 1 || d == 0) return textureSize(volume0, 0);
+    if (DATASETS == 2 || d == 1) return textureSize(volume1, 0);
+    if (DATASETS == 3 || d == 2) return textureSize(volume2, 0);
+    return textureSize(volume3, 0);
+}
+
 // Ray/box in texture space; a zero direction component must not make NaN.
 vec2 box_interval(vec3 o, vec3 d) {
     vec3 safe = mix(d, vec3(1e-30), lessThan(abs(d), vec3(1e-30)));
@@ -82,10 +92,13 @@ struct Style {
     float layer;      // its LUT layer
     bool shaded;
     float threshold;  // gradient magnitude below which a sample is unshaded
+    float floor;      // image weight below which a sample is unshaded
     vec4 light;       // ambient, diffuse, specular, shininess
     vec4 mip;         // texel value -> TF domain, for MIP
     vec3 texel;       // one voxel, for the gradient
     mat3 grad;        // texel differences -> view-space gradient
+    int region;
+    Bricks bricks;    // SKIP only
 };
 
 Style style_of(int r) {
@@ -97,19 +110,31 @@ Style style_of(int r) {
     st.layer = float(r);
     st.shaded = SHADING && frame.region_info[r].y != 0;
     st.threshold = frame.region_lut[r].z;
+    st.floor = frame.region_lut[r].w;
     st.light = frame.region_light[r];
     st.mip = frame.region_mip[r];
     st.texel = frame.texel[st.d].xyz;
     st.grad = mat3(frame.grad_to_view[st.d]);
+    st.region = r;
+    if (SKIP) {
+        st.bricks = bricks_of(voxels(st.d), st.d);
+    }
     return st;
 }
 
-vec3 shade(Style st, vec3 c, vec3 p) {
+// v: the sample's own value at p, which forward differences reuse (twice
+// the difference: grad_to_view is for central differences, 2 voxels apart).
+vec3 shade(Style st, vec3 c, vec3 p, float v) {
     vec3 tx = st.texel;
     int d = st.d;
-    vec3 g = vec3(fetch(d, p + vec3(tx.x, 0, 0)) - fetch(d, p - vec3(tx.x, 0, 0)),
-                  fetch(d, p + vec3(0, tx.y, 0)) - fetch(d, p - vec3(0, tx.y, 0)),
-                  fetch(d, p + vec3(0, 0, tx.z)) - fetch(d, p - vec3(0, 0, tx.z)));
+    vec3 g;
+    if (FORWARD) {
+        g = 2.0 * (vec3(fetch(d, p + vec3(tx.x, 0, 0)), fetch(d, p + vec3(0, tx.y, 0)), fetch(d, p + vec3(0, 0, tx.z))) - v);
+    } else {
+        g = vec3(fetch(d, p + vec3(tx.x, 0, 0)) - fetch(d, p - vec3(tx.x, 0, 0)),
+                 fetch(d, p + vec3(0, tx.y, 0)) - fetch(d, p - vec3(0, tx.y, 0)),
+                 fetch(d, p + vec3(0, 0, tx.z)) - fetch(d, p - vec3(0, 0, tx.z)));
+    }
     vec3 gv = st.grad * g;
     float len = length(gv);
     if (!(len >= st.threshold)) {
@@ -121,8 +146,10 @@ vec3 shade(Style st, vec3 c, vec3 p) {
 }
 
 // One piece of length `len` in the region of style st, sampled at ray
-// distance s. Returns true when the ray is finished (early termination).
-bool piece(Style st, float s, float len, inout vec4 acc, inout float gmax) {
+// distance s. Returns true when the ray is finished (early termination);
+// `clear`: the sample was transparent.
+bool piece(Style st, float s, float len, inout vec4 acc, inout float gmax, out bool clear) {
+    clear = false;
     vec3 p = st.o + s * st.dir;
     float v = fetch(st.d, p);
     if (MODE == MODE_SAMPLES) {
@@ -135,11 +162,13 @@ bool piece(Style st, float s, float len, inout vec4 acc, inout float gmax) {
     }
     vec4 tf = textureLod(luts, vec3(v * st.lut.x + st.lut.y, 0.5, st.layer), 0.0);
     if (tf.a <= 0.0) {
+        clear = true;
         return false;
     }
     float transmit = 1.0 - tf.a;
     float alpha = transmit <= 0.0 ? 1.0 : 1.0 - exp2(log2(transmit) * (len / frame.march.w));
-    vec3 c = st.shaded ? shade(st, tf.rgb, p) : tf.rgb;
+    bool lit = st.shaded && (1.0 - acc.a) * alpha >= st.floor;
+    vec3 c = lit ? shade(st, tf.rgb, p, v) : tf.rgb;
     acc.rgb += (1.0 - acc.a) * alpha * c;
     acc.a += (1.0 - acc.a) * alpha;
     return acc.a >= frame.march.y;
@@ -190,10 +219,28 @@ float grid_cut(Grid g, int i, float s) {
     return hi - lo;
 }
 
-// Marches [t0, t1] with region r on the global grid.
+// The last sample of g at or before the ray leaves sample i's brick, and
+// whether region st shows that brick. The exit is pulled in by a margin
+// above f32 rounding, so a leap never passes a sample of the next brick;
+// a sample the margin keeps is tested again from its own position.
+int brick_run(Style st, Grid g, int i, out bool shown) {
+    vec3 p = st.o + grid_sample(g, i) * st.dir;
+    ivec3 c;
+    float exit = brick_exit(st.bricks, st.o, st.dir, p, c);
+    shown = brick_shown(st.bricks, c, st.lut, st.region, textureSize(luts, 0).x);
+    float margin = 1e-3 * g.h + 1e-5 * abs(exit);
+    float last = floor((exit - margin) / g.h - g.j - g.k0);
+    return max(i, int(clamp(last, -1.0, float(g.n))));
+}
+
+// Marches [t0, t1] with region r on the global grid. With SKIP, a
+// transparent sample in a brick not yet tested tests it: a hidden brick's
+// remaining samples are leapt over, a shown one is not tested again, so
+// visible samples cost nothing more.
 bool march(int r, float t0, float t1, float h, float j, inout vec4 acc, inout float gmax) {
     Grid g = grid(t0, t1, h, j);
     Style st = style_of(r);
+    int shown_until = -1;  // the samples up to this one lie in a shown brick
     for (int i = 0; i <= g.n; i++) {
         float s = grid_sample(g, i);
         float len = h;
@@ -203,8 +250,18 @@ bool march(int r, float t0, float t1, float h, float j, inout vec4 acc, inout fl
                 continue;
             }
         }
-        if (piece(st, s, len, acc, gmax)) {
+        bool clear;
+        if (piece(st, s, len, acc, gmax, clear)) {
             return true;
+        }
+        if (SKIP && clear && i > shown_until) {
+            bool shown;
+            int last = brick_run(st, g, i, shown);
+            if (shown) {
+                shown_until = last;
+            } else {
+                i = last;
+            }
         }
     }
     return false;
@@ -346,7 +403,8 @@ void march_union(float h, float j, inout vec4 acc, inout float gmax) {
             continue;
         }
         int owner = MODE == MODE_BRANCHING ? owner_by_shape(s) : owner_by_label(s);
-        if (owner >= 0 && piece(style_of(owner), s, len, acc, gmax)) {
+        bool clear;
+        if (owner >= 0 && piece(style_of(owner), s, len, acc, gmax, clear)) {
             break;
         }
     }

@@ -131,6 +131,7 @@ lens_table! {
 pub struct RawPhantom {
     pub dims: Field<Vec<i64>>,
     pub spacing: Field<Vec<f64>>,
+    pub supersampling: Field<i64>,
 }
 
 #[derive(Deserialize)]
@@ -171,6 +172,9 @@ pub struct RawQuality {
     pub opacity_unit_mm: Field<f64>,
     pub proxy: Field<String>,
     pub hull_vertices: Field<i64>,
+    pub skip: Field<bool>,
+    pub gradient: Field<String>,
+    pub shade_floor: Field<f64>,
 }
 
 /// `shading = true | false | { ambient, diffuse, specular, shininess }`.
