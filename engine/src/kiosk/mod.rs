@@ -7,6 +7,7 @@
 
 pub mod chord;
 pub mod controller;
+pub mod controls;
 pub mod hud;
 pub mod input;
 pub mod layout;

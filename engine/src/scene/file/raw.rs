@@ -72,6 +72,31 @@ pub struct RawKiosk {
     pub floor_step: Field<f64>,
     pub exit_chord: Field<String>,
     pub save_chord: Field<String>,
+    pub chords: Option<RawKioskActions>,
+    pub gestures: Option<RawKioskActions>,
+    pub lens_presets: Option<Vec<Spanned<RawTransfer>>>,
+    pub states: Field<Vec<Spanned<String>>>,
+    pub lens_step: Field<f64>,
+    pub undo_budget_mb: Field<f64>,
+}
+
+/// `[kiosk.chords]` and `[kiosk.gestures]`: one entry per control.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawKioskActions {
+    pub undo: Field<String>,
+    pub redo: Field<String>,
+    pub next_preset: Field<String>,
+    pub grow_lens: Field<String>,
+    pub shrink_lens: Field<String>,
+    pub next_state: Field<String>,
+}
+
+impl RawKioskActions {
+    /// The entries in `kiosk::controls::Action::ALL`'s order.
+    pub fn entries(&self) -> [&Field<String>; 6] {
+        [&self.undo, &self.redo, &self.next_preset, &self.grow_lens, &self.shrink_lens, &self.next_state]
+    }
 }
 
 #[derive(Deserialize)]

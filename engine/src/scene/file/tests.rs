@@ -379,6 +379,45 @@ fn the_kiosk_table_is_checked_as_its_flags_are() {
 }
 
 #[test]
+fn the_kiosk_controls_are_checked_strictly() {
+    use crate::kiosk::controls::{Action, Trigger};
+    let ok = with(
+        "[kiosk]\nstates = [\"approach\", \"resection\"]\nlens_step = 1.25\nundo_budget_mb = 32\n\
+         lens_presets = [{ preset = \"CT-Bone\", shift = 150 }, { color = [[0, 1, 1, 1], [1, 1, 1, 1]], opacity = [[0, 0], [1, 1]] }]\n\
+         [kiosk.chords]\nundo = \"ctrl+alt+u\"\n[kiosk.gestures]\nredo = \"none\"\nnext_state = \"left-forward\"\nnext_preset = \"right-forward\"",
+    );
+    let c = parse_scene_spec(&ok, "head.toml").unwrap().kiosk.controls;
+    assert_eq!(c.states, ["approach", "resection"]);
+    assert_eq!((c.lens_step, c.undo_budget_mb), (Some(1.25), Some(32.0)));
+    assert_eq!(c.presets.iter().map(|p| p.name.as_str()).collect::<Vec<_>>(), ["CT-Bone +150", "preset 2"]);
+    assert_eq!(c.chords, vec![(Action::Undo, crate::kiosk::Chord::parse("ctrl+alt+u").unwrap())]);
+    assert_eq!(c.gestures[0], (Action::Redo, None));
+    assert_eq!(c.gestures[1].1, Trigger::parse("right-forward").unwrap());
+    let cases: &[(&str, &[&str])] = &[
+        ("[kiosk]\nlens_step = 0.5", &["head.toml:6: kiosk.lens_step: expected a number above 1"]),
+        ("[kiosk]\nundo_budget_mb = 0", &["head.toml:6: kiosk.undo_budget_mb: expected"]),
+        ("[kiosk]\nstates = [\"a/b\"]", &["head.toml:6: kiosk.states[0]: expected a name", "\"a/b\""]),
+        ("[kiosk]\nstates = [\"a\", \"a\"]", &["kiosk.states[1]: expected a name not listed before"]),
+        ("[kiosk]\nlens_presets = [{ preset = \"CT-Nothing\" }]", &["head.toml:6: kiosk.lens_presets[0].preset"]),
+        ("[kiosk.chords]\nundo = \"z\"", &["head.toml:6: kiosk.chords.undo: ", "modifier"]),
+        (
+            "[kiosk.chords]\nundo = \"ctrl+q\"\nredo = \"ctrl+q\"",
+            &["head.toml:7: kiosk.chords.redo: expected a chord other than kiosk.chords.undo"],
+        ),
+        ("[kiosk.chords]\nundoo = \"ctrl+q\"", &["unknown field `undoo`", "line 6"]),
+        ("[kiosk.gestures]\nundo = \"wave\"", &["head.toml:6: kiosk.gestures.undo: expected one of left-out"]),
+        (
+            "[kiosk]\nexit_chord = \"ctrl+z\"",
+            &["head.toml:6: kiosk.exit_chord: expected a chord that undo does not use"],
+        ),
+        ("[kiosk]\nstages = []", &["unknown field `stages`"]),
+    ];
+    for (extra, parts) in cases {
+        assert_has(&err(&with(extra)), parts);
+    }
+}
+
+#[test]
 fn scenes_in_tools_parse() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tools/scenes");
     let mut names = Vec::new();
