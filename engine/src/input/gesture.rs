@@ -1,8 +1,9 @@
 //! Gestures to commands, as the dissertation mapped them: the virtual
 //! origin is a fixed offset in front of the torso and the scale is the
 //! shoulder width; the right hand moves the lens (or brush), or the slice
-//! by its height relative to the torso; raising the left hand above the
-//! shoulder toggles editing; both hands in the box rotate the volume from
+//! by its height relative to the torso; editing is on only while the left
+//! hand is raised above the shoulder (a dead man's switch: lowering it, or
+//! losing it, stops the brush at once); both hands in the box rotate the volume from
 //! the hand-to-hand vector, as if holding it by its sides (its azimuth
 //! turns it about the view's vertical axis, its elevation about the
 //! horizontal axis). Every joint is smoothed by a One Euro filter first.
@@ -66,6 +67,20 @@ pub struct GestureView {
     pub radius_mm: f64,
 }
 
+/// The hands, as the mapping last saw them (smoothed), for the controls
+/// and the on-screen markers.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct HandPose {
+    /// Interaction coordinates of each hand (None: not tracked).
+    pub left: Option<DVec3>,
+    pub right: Option<DVec3>,
+    /// Whether each hand is in the interaction box.
+    pub left_engaged: bool,
+    pub right_engaged: bool,
+    /// Both hands are turning the volume.
+    pub rotating: bool,
+}
+
 /// Turns a stream of poses into commands.
 pub struct GestureMapper {
     pub config: GestureConfig,
@@ -81,6 +96,7 @@ pub struct GestureMapper {
     editing: bool,
     rotating: Option<(f64, f64)>,
     state: Option<TrackingState>,
+    hands: HandPose,
 }
 
 /// Azimuth and elevation (degrees) of the left-to-right hand vector in
@@ -109,11 +125,16 @@ impl GestureMapper {
             editing: false,
             rotating: None,
             state: None,
+            hands: HandPose::default(),
         }
     }
 
     pub fn editing(&self) -> bool {
         self.editing
+    }
+
+    pub fn hands(&self) -> HandPose {
+        self.hands
     }
 
     /// The commands one pose yields, in the order the renderer should apply them.
@@ -156,18 +177,24 @@ impl GestureMapper {
         }
         self.engaged = engaged;
 
-        // Editing: the left hand raised above its shoulder, once per raise.
-        if let Some(b) = &smoothed {
-            if let Some(h) = b.left {
-                let above = (h.position.y - b.left_shoulder.y) / b.shoulder_width_mm.max(1.0);
-                if !self.raised && above > c.raise_at {
-                    self.raised = true;
-                    self.editing = !self.editing;
-                    out.push(Command::SetEditing(self.editing));
-                } else if self.raised && above < c.lower_at {
-                    self.raised = false;
+        // Editing: on while the left hand is above its shoulder (with
+        // hysteresis), off the moment it comes down or is lost.
+        let left = smoothed
+            .as_ref()
+            .and_then(|b| b.left.map(|h| (h.position.y - b.left_shoulder.y) / b.shoulder_width_mm.max(1.0)));
+        self.raised = match left {
+            Some(above) => {
+                if self.raised {
+                    above >= c.lower_at
+                } else {
+                    above > c.raise_at
                 }
             }
+            None => false,
+        };
+        if self.raised != self.editing {
+            self.editing = self.raised;
+            out.push(Command::SetEditing(self.editing));
         }
 
         // Both hands: rotation, relative to the angles when the grab began.
@@ -190,6 +217,13 @@ impl GestureMapper {
         if disengaged {
             out.push(Command::Engaged(false));
         }
+        self.hands = HandPose {
+            left: nl,
+            right: nr,
+            left_engaged: left_in,
+            right_engaged: right_in,
+            rotating: self.rotating.is_some(),
+        };
         if self.rotating.is_some() {
             return out;
         }
@@ -240,5 +274,70 @@ mod tests {
         assert!(y.abs() < 1e-12 && (p - 26.565051177).abs() < 1e-6);
         assert_eq!(wrap_deg(190.0), -170.0);
         assert_eq!(wrap_deg(-180.0), 180.0);
+    }
+
+    /// Poses at 30 a second: the right hand in front of the chest, the
+    /// left by the thigh except in frames `raised` (above the shoulder).
+    fn left_raise_poses(raised: std::ops::Range<u64>, frames: u64) -> Vec<Pose> {
+        use crate::kinect::Hand;
+        let t0 = std::time::Instant::now();
+        (0..frames)
+            .map(|i| {
+                let left_y = if raised.contains(&i) { 80.0 + 0.6 * 380.0 } else { -450.0 };
+                let body = Body {
+                    torso: DVec3::new(100.0, -150.0, 2000.0),
+                    left_shoulder: DVec3::new(290.0, 80.0, 2000.0),
+                    right_shoulder: DVec3::new(-90.0, 80.0, 2000.0),
+                    shoulder_width_mm: 380.0,
+                    torso_confidence: 1.0,
+                    left: Some(Hand { position: DVec3::new(330.0, left_y, 1950.0), confidence: 1.0 }),
+                    right: Some(Hand { position: DVec3::new(0.0, -100.0, 1600.0), confidence: 1.0 }),
+                };
+                Pose { seq: i, timestamp_us: i * 33_333, arrived: t0, state: TrackingState::Tracking, body: Some(body) }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_brush_is_on_exactly_while_the_left_hand_is_raised() {
+        let view = GestureView {
+            camera: Camera::looking_at(DVec3::ZERO, DVec3::Y, DVec3::Z, 500.0, 30.0),
+            target: DVec3::ZERO,
+            radius_mm: 100.0,
+        };
+        let mut m = GestureMapper::new(GestureConfig::default());
+        let mut editing = Vec::new();
+        let mut moved_lens = 0;
+        for pose in left_raise_poses(20..50, 80) {
+            for c in m.update(&pose, &view) {
+                match c {
+                    Command::SetEditing(on) => editing.push((pose.seq, on)),
+                    Command::MoveLens { .. } => moved_lens += 1,
+                    _ => {}
+                }
+            }
+            assert_eq!(m.editing(), m.hands().left.is_some() && m.raised, "frame {}", pose.seq);
+        }
+        assert!(moved_lens > 60, "the right hand keeps the lens: {moved_lens}");
+        // One switch on shortly after the raise (the filter lags a frame or
+        // two) and one off shortly after the hand comes down: never a toggle.
+        assert_eq!(editing.len(), 2, "{editing:?}");
+        let (on_at, off_at) = (editing[0], editing[1]);
+        assert!(on_at.1 && (20..24).contains(&on_at.0), "{editing:?}");
+        assert!(!off_at.1 && (50..54).contains(&off_at.0), "{editing:?}");
+        // Losing the person mid-raise stops the brush at once.
+        let mut m = GestureMapper::new(GestureConfig::default());
+        let mut poses = left_raise_poses(0..40, 30);
+        poses[25].state = TrackingState::Lost;
+        poses[25].body = None;
+        let mut last = None;
+        for p in &poses[..26] {
+            for c in m.update(p, &view) {
+                if let Command::SetEditing(on) = c {
+                    last = Some((p.seq, on));
+                }
+            }
+        }
+        assert_eq!(last, Some((25, false)), "tracking lost: editing off in that frame");
     }
 }

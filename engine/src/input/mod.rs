@@ -11,6 +11,6 @@ pub mod one_euro;
 
 pub use command::Command;
 pub use engage::{Engagement, InteractionSpace};
-pub use gesture::{hand_angles, GestureConfig, GestureMapper, GestureView, RightHand};
+pub use gesture::{hand_angles, GestureConfig, GestureMapper, GestureView, HandPose, RightHand};
 pub use mouse::{LensAxis, MouseButton, MouseConfig, MouseEvent, MouseMapper, Pick};
 pub use one_euro::{OneEuro, OneEuro3, OneEuroConfig};

@@ -2,7 +2,8 @@
 //! lens goes to the depth picked under the cursor (the renderer supplies
 //! the pick, from its depth or interval image), the scroll wheel moves it
 //! along its axis, its axis follows the surface normal or the view; a left
-//! drag rotates, the right button toggles editing.
+//! drag rotates; editing is on while the right button is held (the same
+//! dead man's switch as the raised left hand).
 
 use glam::DVec3;
 
@@ -122,11 +123,12 @@ impl MouseMapper {
                 }
                 _ => {}
             },
-            MouseEvent::Button { button: MouseButton::Right, pressed: true } => {
-                self.editing = !self.editing;
-                out.push(Command::SetEditing(self.editing));
+            MouseEvent::Button { button: MouseButton::Right, pressed } => {
+                if self.editing != pressed {
+                    self.editing = pressed;
+                    out.push(Command::SetEditing(pressed));
+                }
             }
-            MouseEvent::Button { button: MouseButton::Right, pressed: false } => {}
         }
         out
     }
@@ -165,7 +167,7 @@ mod tests {
     }
 
     #[test]
-    fn drag_rotates_and_right_click_toggles_editing() {
+    fn drag_rotates_and_editing_lasts_while_the_right_button_is_held() {
         let cam = camera();
         let mut m = MouseMapper::new(MouseConfig::default(), 64, 64);
         m.handle(MouseEvent::Moved { x: 10.0, y: 10.0, pick: None }, &cam);
@@ -179,8 +181,9 @@ mod tests {
             m.handle(MouseEvent::Button { button: MouseButton::Left, pressed: false }, &cam),
             vec![Command::RotateEnd]
         );
-        let right = MouseEvent::Button { button: MouseButton::Right, pressed: true };
-        assert_eq!(m.handle(right, &cam), vec![Command::SetEditing(true)]);
-        assert_eq!(m.handle(right, &cam), vec![Command::SetEditing(false)]);
+        let right = |pressed| MouseEvent::Button { button: MouseButton::Right, pressed };
+        assert_eq!(m.handle(right(true), &cam), vec![Command::SetEditing(true)]);
+        assert!(m.handle(right(true), &cam).is_empty(), "held: no repeat");
+        assert_eq!(m.handle(right(false), &cam), vec![Command::SetEditing(false)]);
     }
 }

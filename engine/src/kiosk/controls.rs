@@ -10,6 +10,7 @@
 use glam::DVec3;
 
 use super::chord::{Chord, Modifiers};
+pub use crate::input::HandPose;
 use crate::scene::TransferFunction;
 
 /// What a control does.
@@ -204,17 +205,6 @@ pub enum Effect {
 pub enum StrokeEdge {
     Begin,
     End,
-}
-
-/// The hands, as the gesture mapping last saw them.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct HandPose {
-    /// Interaction coordinates of each hand (None: not tracked).
-    pub left: Option<DVec3>,
-    pub right: Option<DVec3>,
-    /// Whether each hand is in the interaction box.
-    pub left_engaged: bool,
-    pub right_engaged: bool,
 }
 
 #[derive(Clone, Debug)]
