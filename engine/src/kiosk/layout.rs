@@ -1,16 +1,20 @@
-//! Where things go on the screen: the 3D view alone, or the clinical
+//! Where things go on the screen: the 3D view alone, the clinical
 //! four-quadrant layout (3D view top left, axial top right, coronal bottom
-//! left, sagittal bottom right), above the heads-up strip.
+//! left, sagittal bottom right), or the dissertation's Kinect slice (the 3D
+//! view on the left half, one axial slice on the right), above the
+//! heads-up strip of one or more lines.
 
 pub use crate::screen::WindowRect;
 
-use super::hud::bar_height;
+use super::hud::bar_height_lines;
 use super::slices::Plane;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Arrangement {
     Single,
     Quadrants,
+    /// The 3D view beside one axial slice the right hand's height moves.
+    Slice,
 }
 
 impl Arrangement {
@@ -18,7 +22,8 @@ impl Arrangement {
         match text {
             "single" => Ok(Arrangement::Single),
             "quadrants" => Ok(Arrangement::Quadrants),
-            _ => Err(format!("{text:?}: expected single or quadrants")),
+            "slice" => Ok(Arrangement::Slice),
+            _ => Err(format!("{text:?}: expected single, quadrants or slice")),
         }
     }
 }
@@ -30,10 +35,16 @@ pub struct Layout {
     pub hud: WindowRect,
 }
 
-/// The layout of a `width`×`height` window; every rectangle is at least 1×1.
+/// The layout of a `width`×`height` window with a one-line HUD; every
+/// rectangle is at least 1×1.
 pub fn layout(arrangement: Arrangement, width: u32, height: u32) -> Layout {
+    layout_lines(arrangement, width, height, 1)
+}
+
+/// The layout with a HUD of `hud_lines` lines.
+pub fn layout_lines(arrangement: Arrangement, width: u32, height: u32, hud_lines: u32) -> Layout {
     let (w, h) = (width.max(2), height.max(2));
-    let hud_h = bar_height(h).min(h - 1);
+    let hud_h = bar_height_lines(h, hud_lines).min(h - 1);
     let hud = WindowRect::new(0, h - hud_h, w, hud_h);
     let area_h = h - hud_h;
     match arrangement {
@@ -48,6 +59,14 @@ pub fn layout(arrangement: Arrangement, width: u32, height: u32) -> Layout {
                     (Plane::Coronal, WindowRect::new(0, th, lw, bh)),
                     (Plane::Sagittal, WindowRect::new(lw, th, rw, bh)),
                 ],
+                hud,
+            }
+        }
+        Arrangement::Slice => {
+            let lw = (w / 2).max(1);
+            Layout {
+                view: WindowRect::new(0, 0, lw, area_h),
+                slices: vec![(Plane::Axial, WindowRect::new(lw, 0, (w - lw).max(1), area_h))],
                 hud,
             }
         }
@@ -70,6 +89,10 @@ mod tests {
         let single = layout(Arrangement::Single, 160, 120);
         assert_eq!(single.view, WindowRect::new(0, 0, 160, 120 - single.hud.height));
         assert!(single.view.contains(0.0, 0.0) && !single.view.contains(160.0, 0.0));
-        assert!(Arrangement::parse("grid").is_err());
+        assert!(Arrangement::parse("grid").unwrap_err().contains("single, quadrants or slice"));
+        let slice = layout_lines(Arrangement::parse("slice").unwrap(), 801, 600, 2);
+        assert_eq!(slice.hud, WindowRect::new(0, 600 - 2 * 16 - 4 - 4, 801, 2 * 16 + 4 + 4));
+        assert_eq!(slice.view, WindowRect::new(0, 0, 400, slice.hud.y));
+        assert_eq!(slice.slices, vec![(Plane::Axial, WindowRect::new(400, 0, 401, slice.hud.y))]);
     }
 }

@@ -1,8 +1,9 @@
-//! The clinical four-quadrant layout: axial, coronal and sagittal slices
-//! through the lens centre (the volume's centre without a lens, the slice
-//! position along z for the axial one), drawn on the CPU from the scene's
-//! voxels in radiological orientation, greyscale over a window, with the
-//! lens's outline where it cuts the plane and a cross at its centre.
+//! The slice images: the four-quadrant layout's axial, coronal and sagittal
+//! slices through the lens centre (the volume's centre without a lens),
+//! and the slice layout's axial slice at the height the right hand sets
+//! ([`axial_point`]), drawn on the CPU from the scene's voxels in
+//! radiological orientation, greyscale over a window, with the lens's
+//! outline where it cuts the plane and a cross at its centre.
 
 use glam::DVec3;
 
@@ -68,6 +69,17 @@ pub fn slice_frame(volume: &Volume, plane: Plane, through: DVec3, w: u32, h: u32
     let centre = centre_uv + normal * through.dot(normal);
     let origin = centre - right * (w as f64 * 0.5 - 0.5) * mm - down * (h as f64 * 0.5 - 0.5) * mm;
     SliceFrame { origin, right, down, mm_per_px: mm }
+}
+
+/// The patient point at height `slice` (0: the volume's lowest corner, 1:
+/// its highest) on the volume's centre line: where the slice layout's
+/// axial plane passes.
+pub fn axial_point(volume: &Volume, slice: f64) -> DVec3 {
+    let z = volume.corners().map(|c| c.z);
+    let (lo, hi) =
+        (z.iter().copied().fold(f64::INFINITY, f64::min), z.iter().copied().fold(f64::NEG_INFINITY, f64::max));
+    let c = volume.center();
+    DVec3::new(c.x, c.y, lo + (hi - lo) * slice.clamp(0.0, 1.0))
 }
 
 fn sample(volume: &Volume, to_index: &glam::DMat4, p: DVec3) -> Option<f64> {
@@ -210,5 +222,62 @@ mod tests {
         let mut plain = vec![0u8; (w * h * 4) as usize];
         draw_slice(&v, Plane::Sagittal, v.center(), (0.0, 39.0), None, &mut plain, w, rect, PixelOrder::Rgba);
         assert_eq!(plain.chunks_exact(4).filter(|c| c[..3] == [255, 210, 0]).count(), 0);
+    }
+
+    #[test]
+    fn the_slice_layouts_slice_is_the_volume_resampled_at_its_plane() {
+        // Values that differ along every axis, an origin off zero and unequal spacing.
+        let d = [24u32, 20, 16];
+        let mut v = Vec::new();
+        for k in 0..d[2] {
+            for j in 0..d[1] {
+                for i in 0..d[0] {
+                    v.push(((i * 7 + j * 3 + k * 11) % 251) as u8);
+                }
+            }
+        }
+        let vol = Volume::axis_aligned(d, [1.5, 2.0, 2.5], [-10.0, 5.0, 30.0], Voxels::U8(v));
+        let layout = crate::kiosk::layout_lines(crate::kiosk::Arrangement::Slice, 200, 110, 1);
+        let (plane, rect) = layout.slices[0];
+        assert_eq!(plane, Plane::Axial);
+        let stride = 200u32;
+        let mut px = vec![0u8; (stride * 110 * 4) as usize];
+        let through = axial_point(&vol, 0.4);
+        draw_slice(&vol, plane, through, (0.0, 250.0), None, &mut px, stride, rect, PixelOrder::Rgba);
+        // Independently: the volume's x extent [-10.75, 25.25] and y extent
+        // [4, 44] (voxel centres ± half a voxel) fit into the rectangle at one
+        // scale; z at 40 % of [28.75, 68.75]; nearest voxel, the window 0..250.
+        let z = 28.75 + 0.4 * 40.0;
+        assert!((through.z - z).abs() < 1e-9, "{through}");
+        let mm = (36.0 / rect.width as f64).max(40.0 / rect.height as f64);
+        let (cx, cy) = (7.25, 24.0);
+        let mut checked = 0;
+        for y in 20..rect.height {
+            for x in 0..rect.width {
+                let (px_x, px_y) = (
+                    cx + (x as f64 + 0.5 - rect.width as f64 / 2.0) * mm,
+                    cy + (y as f64 + 0.5 - rect.height as f64 / 2.0) * mm,
+                );
+                let (i, j, k) =
+                    (((px_x + 10.0) / 1.5).round(), ((px_y - 5.0) / 2.0).round(), ((z - 30.0) / 2.5).round());
+                let o = (((rect.y + y) * stride + rect.x + x) * 4) as usize;
+                let got = px[o];
+                if i < 0.0 || j < 0.0 || i >= 24.0 || j >= 20.0 {
+                    assert_eq!(&px[o..o + 3], &[0, 0, 0], "outside the volume at ({x}, {y})");
+                    continue;
+                }
+                // Pixels on a voxel boundary may round either way: skip those.
+                let fi = (px_x + 10.0) / 1.5;
+                let fj = (px_y - 5.0) / 2.0;
+                if (fi - fi.floor() - 0.5).abs() < 0.02 || (fj - fj.floor() - 0.5).abs() < 0.02 {
+                    continue;
+                }
+                let value = ((i as u32 * 7 + j as u32 * 3 + k as u32 * 11) % 251) as f64;
+                let want = (value * 255.0 / 250.0).clamp(0.0, 255.0) as u8;
+                assert_eq!(got, want, "pixel ({x}, {y}) at voxel ({i}, {j}, {k})");
+                checked += 1;
+            }
+        }
+        assert!(checked > 4000, "{checked} pixels compared");
     }
 }
