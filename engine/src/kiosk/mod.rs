@@ -9,6 +9,7 @@
 pub mod chord;
 pub mod controller;
 pub mod controls;
+pub mod feedback;
 pub mod hud;
 pub mod input;
 pub mod layout;
