@@ -251,10 +251,20 @@ impl Renderer {
     }
 
     /// Moves a lens region: its mesh is redrawn at the new pose next frame.
+    /// A lens whose shape is the last one's scaled uniformly (the kiosk's
+    /// grow and shrink) scales the mesh with it.
     pub fn set_lens(&mut self, region: usize, lens: &Lens) -> Result<(), GpuError> {
         match self.regions.get_mut(region) {
             Some(r) if r.desc.lens.is_some() => {
-                r.desc.mesh_to_patient = lens.to_patient();
+                let last = r.desc.lens.as_ref().expect("a lens");
+                let k = lens.shape.scale_from(&last.shape).unwrap_or(1.0);
+                let scale = r.desc.mesh_to_patient.x_axis.truncate().length() * k;
+                // Rigid (to the bit) unless scaled: the headless renders compare exactly.
+                r.desc.mesh_to_patient = if (scale - 1.0).abs() < 1e-9 {
+                    lens.to_patient()
+                } else {
+                    lens.to_patient() * glam::DMat4::from_scale(glam::DVec3::splat(scale))
+                };
                 r.desc.lens = Some(lens.clone());
                 Ok(())
             }

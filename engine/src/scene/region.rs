@@ -64,6 +64,46 @@ impl Shape {
             Shape::Convex { planes, .. } => planes.iter().map(|(_, d)| d.abs()).fold(0.0, f64::max),
         }
     }
+
+    /// The shape grown `k` times about its local origin (the kiosk's lens size control).
+    pub fn scaled(&self, k: f64) -> Shape {
+        match self {
+            Shape::Sphere { radius } => Shape::Sphere { radius: radius * k },
+            Shape::Box { half_size } => Shape::Box { half_size: *half_size * k },
+            Shape::Cylinder { radius, half_height } => {
+                Shape::Cylinder { radius: radius * k, half_height: half_height * k }
+            }
+            Shape::Ellipsoid { semi_axes } => Shape::Ellipsoid { semi_axes: *semi_axes * k },
+            Shape::Convex { planes, source } => {
+                Shape::Convex { planes: planes.iter().map(|&(n, d)| (n, d * k)).collect(), source: source.clone() }
+            }
+        }
+    }
+
+    /// `k` where `self` is `base.scaled(k)` (within 1e-9 relative), else `None`.
+    pub fn scale_from(&self, base: &Shape) -> Option<f64> {
+        let (a, b) = (self.bounding_radius(), base.bounding_radius());
+        if !(a > 0.0 && b > 0.0) {
+            return None;
+        }
+        let k = a / b;
+        let same = |x: f64, y: f64| (x - y).abs() <= 1e-9 * x.abs().max(y.abs()).max(1e-12);
+        let ok = match (self, &base.scaled(k)) {
+            (Shape::Sphere { radius: x }, Shape::Sphere { radius: y }) => same(*x, *y),
+            (Shape::Box { half_size: x }, Shape::Box { half_size: y })
+            | (Shape::Ellipsoid { semi_axes: x }, Shape::Ellipsoid { semi_axes: y }) => {
+                (0..3).all(|i| same(x[i], y[i]))
+            }
+            (Shape::Cylinder { radius: r, half_height: h }, Shape::Cylinder { radius: r2, half_height: h2 }) => {
+                same(*r, *r2) && same(*h, *h2)
+            }
+            (Shape::Convex { planes: p, .. }, Shape::Convex { planes: q, .. }) => {
+                p.len() == q.len() && p.iter().zip(q).all(|(a, b)| a.0 == b.0 && same(a.1, b.1))
+            }
+            _ => false,
+        };
+        ok.then_some(k)
+    }
 }
 
 /// A lens: a convex shape placed in patient space.
@@ -278,5 +318,23 @@ mod tests {
             }
             assert!(hits > 30, "{:?}: only {hits} rays hit", lens.shape);
         }
+    }
+
+    #[test]
+    fn a_scaled_shape_knows_its_scale() {
+        let shapes = [
+            Shape::Sphere { radius: 10.0 },
+            Shape::Box { half_size: DVec3::new(1.0, 2.0, 3.0) },
+            Shape::Cylinder { radius: 4.0, half_height: 9.0 },
+            Shape::Ellipsoid { semi_axes: DVec3::new(3.0, 5.0, 7.0) },
+        ];
+        for s in &shapes {
+            let k = s.scaled(1.15).scale_from(s).unwrap();
+            assert!((k - 1.15).abs() < 1e-12, "{s:?}");
+            assert!(s.scaled(0.5).contains_local(DVec3::ZERO));
+        }
+        let cyl = Shape::Cylinder { radius: 4.0, half_height: 9.0 };
+        assert_eq!(Shape::Cylinder { radius: 5.0, half_height: 9.0 }.scale_from(&cyl), None, "not uniform");
+        assert_eq!(Shape::Sphere { radius: 5.0 }.scale_from(&cyl), None, "another kind");
     }
 }
