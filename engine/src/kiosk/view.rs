@@ -30,6 +30,11 @@ impl ViewState {
         ViewState { camera, lens, slice: 0.5, editing: false, tracking: None, grab: None }
     }
 
+    /// Whether a rotation is under way (its principal axes are shown).
+    pub fn rotating(&self) -> bool {
+        self.grab.is_some()
+    }
+
     /// Applies one command; returns whether the picture changed (the lens
     /// or the camera moved, or the slice did).
     pub fn apply(&mut self, c: &Command) -> bool {
@@ -106,6 +111,7 @@ mod tests {
         // right is forward × up = y × z = +x.
         assert!(!v.apply(&Command::Rotate { about_up_deg: 10.0, about_right_deg: 0.0 }), "no grab, no turn");
         v.apply(&Command::RotateBegin);
+        assert!(v.rotating());
         assert!(v.apply(&Command::Rotate { about_up_deg: 90.0, about_right_deg: 0.0 }));
         // The object turned 90° to the right: the camera now sees what was on the object's left (-x side).
         assert!((v.camera.eye - DVec3::new(-100.0, 0.0, 0.0)).length() < 1e-9, "{}", v.camera.eye);

@@ -113,6 +113,9 @@ impl App<'_> {
         if let Err(e) = self.session.editing.restore(&mut gpu.renderer) {
             self.session.log.event(&format!("editing state not restored: {e:#}"));
         }
+        if let Err(e) = self.session.reapply_controls(&mut gpu) {
+            self.session.log.event(&format!("lens preset not restored: {e:#}"));
+        }
         self.session.order = match gpu.presenter.format {
             ash::vk::Format::R8G8B8A8_UNORM => PixelOrder::Rgba,
             _ => PixelOrder::Bgra,
@@ -164,21 +167,13 @@ impl App<'_> {
         self.session.draw_overlay(level, self.session.controller.levels().len());
         let mut overlays = vec![self.session.layout.hud];
         overlays.extend(self.session.layout.slices.iter().map(|s| s.1));
-        let camera = self.session.view.camera;
-        if self.session.view.editing && !self.session.editing.is_empty() {
-            if let Some(lens) = self.session.view.lens.clone() {
-                // The brush writes positions the frames in flight draw from.
-                if let Err(e) = gpu.wait_idle() {
-                    return self.gpu_error(e);
-                }
-                if let Err(e) = self.session.editing.brush(&gpu.ctx, &mut gpu.renderer, &lens, &camera) {
-                    match e.downcast::<GpuError>() {
-                        Ok(g) => return self.gpu_error(g),
-                        Err(e) => self.session.log.event(&format!("brush: {e:#}")),
-                    }
-                }
-            }
+        overlays.extend(self.session.feedback_runs.iter().copied());
+        // The controls' actions and the brush (behind its dead man's switch).
+        match self.session.run_controls(gpu, &self.settings.state_path) {
+            Ok(changed) => moved |= changed,
+            Err(e) => return self.gpu_error(e),
         }
+        let camera = self.session.view.camera;
         let spec = FrameSpec {
             camera: &camera,
             quality: &quality,
@@ -276,6 +271,9 @@ impl App<'_> {
                 if let Err(e) = self.session.editing.restore(&mut g.renderer) {
                     self.exit = Some(Exit::Error(format!("restoring the editing state after {why}: {e:#}")));
                 }
+                if let Err(e) = self.session.reapply_controls(&mut g) {
+                    self.exit = Some(Exit::Error(format!("restoring the lens preset after {why}: {e:#}")));
+                }
                 self.recoveries += 1;
                 self.session.log.event(&format!(
                     "recovered from {why} in {:.0} ms (renderer {}x{}); the view and the editing state are intact",
@@ -302,6 +300,7 @@ impl App<'_> {
             "up": [c.up.x, c.up.y, c.up.z], "lens": lens, "lens_region": self.session.lens_region,
             "view": [v.x, v.y, v.width, v.height], "render_size": [render_size.0, render_size.1],
             "hud_height": self.session.layout.hud.height, "frames": self.presented, "recoveries": self.recoveries,
+            "hud": self.session.hud_text, "window": [self.session.layout.hud.width, self.session.layout.hud.y + self.session.layout.hud.height],
         });
         write_atomic(path, serde_json::to_string_pretty(&value)?.as_bytes())
     }
@@ -311,7 +310,7 @@ impl App<'_> {
         if self.session.editing.is_empty() {
             return;
         }
-        let path = &self.settings.state_path;
+        let path = &self.session.state_path(&self.settings.state_path);
         let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
         match self.session.editing.save(path) {
             Ok(Some(bytes)) => {
@@ -419,6 +418,8 @@ impl ApplicationHandler for App<'_> {
                         self.exit = Some(Exit::Chord);
                     } else if self.settings.save_chord.matches(&name, self.modifiers) {
                         self.save_editing("the save chord");
+                    } else if let Some(a) = self.session.controls.controls.on_key(&name, self.modifiers) {
+                        self.session.controls.queued.push(a);
                     }
                 }
             }

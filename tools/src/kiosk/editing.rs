@@ -1,13 +1,15 @@
 //! The kiosk's editing: while the left hand is raised (or the mouse's edit
 //! button held) the lens is a brush on the scene's first selection; the
 //! state of every selection is mirrored on the CPU after each application,
-//! so a lost device loses nothing; it is saved atomically (edit::save_state)
-//! on the save chord and at exit, and reloaded at the next start.
+//! so a lost device loses nothing (and the mouse pick sees the edited
+//! surface); it is saved atomically (edit::save_state) on the save chord
+//! and at exit, into the current stage's file, and reloaded at the next
+//! start.
 
 use std::path::Path;
 
 use anyhow::Result;
-use loupe_engine::edit::{load_state, mesh_hash, save_state, EditMode, ExpectedSelection, State};
+use loupe_engine::edit::{load_state, mesh_hash, save_state, EditMode, ExpectedSelection, State, StrokeRecord};
 use loupe_engine::gpu::Context;
 use loupe_engine::render::{InsideTest, RegionDesc, Renderer};
 use loupe_engine::scene::{Camera, Lens};
@@ -20,6 +22,8 @@ pub struct Editing {
     /// Brush applications since the start, and vertices they moved.
     pub applications: u64,
     pub moved: u64,
+    /// Each selection's deformed positions as last captured (`None`: unedited).
+    deformed: Vec<Option<Vec<[f32; 3]>>>,
 }
 
 impl Editing {
@@ -38,7 +42,7 @@ impl Editing {
                 (mode, e)
             })
             .collect();
-        Editing { selections, state: None, applications: 0, moved: 0 }
+        Editing { selections, state: None, applications: 0, moved: 0, deformed: Vec::new() }
     }
 
     pub fn is_empty(&self) -> bool {
@@ -53,9 +57,16 @@ impl Editing {
     /// One brush application at `lens` on the first selection, mirrored.
     /// The analytic inside test: the lens's layer of a frame still in
     /// flight is not this pose's. The caller has waited for its frames.
-    pub fn brush(&mut self, ctx: &Context, renderer: &mut Renderer, lens: &Lens, camera: &Camera) -> Result<usize> {
+    /// Returns what it moved, for the stroke's undo record.
+    pub fn brush(
+        &mut self,
+        ctx: &Context,
+        renderer: &mut Renderer,
+        lens: &Lens,
+        camera: &Camera,
+    ) -> Result<Option<StrokeRecord>> {
         if self.is_empty() {
-            return Ok(0);
+            return Ok(None);
         }
         let report = renderer.apply_stroke(ctx, 0, std::slice::from_ref(lens), camera, InsideTest::Analytic)?;
         self.applications += 1;
@@ -63,15 +74,24 @@ impl Editing {
         if !report.record.is_empty() {
             self.capture(renderer)?;
         }
-        Ok(report.record.len())
+        Ok(Some(report.record))
     }
 
     /// Copies the renderer's current positions to the CPU mirror.
     pub fn capture(&mut self, renderer: &Renderer) -> Result<()> {
         if !self.is_empty() {
             self.state = Some(renderer.editing_state()?);
+            self.deformed = (0..self.selections.len()).map(|i| renderer.selection_positions(i)).collect();
         }
         Ok(())
+    }
+
+    /// The erase selections' deformed positions, by selection index, as last captured.
+    pub fn erased(&self) -> impl Iterator<Item = (usize, &[[f32; 3]])> {
+        self.deformed.iter().enumerate().filter_map(|(i, d)| match (d, self.selections.get(i)) {
+            (Some(d), Some((EditMode::Erase, _))) => Some((i, d.as_slice())),
+            _ => None,
+        })
     }
 
     /// Puts the CPU mirror on the GPU (a rebuilt renderer, a loaded state).

@@ -6,6 +6,7 @@
 //! only on the key chord or SIGINT/SIGTERM, after saving the editing state.
 
 mod app;
+mod controls;
 mod display;
 mod editing;
 mod session;
@@ -30,8 +31,8 @@ pub struct KioskArgs {
     /// Exit cleanly (status 0, state saved) after this many presented frames.
     #[arg(long)]
     pub frames: Option<u64>,
-    /// single (the 3D view) or quadrants (3D view with axial, coronal and sagittal slices)
-    /// [default: the scene's, else single].
+    /// single (the 3D view), quadrants (3D view with axial, coronal and sagittal slices) or
+    /// slice (3D view beside an axial slice the right hand's height moves) [default: the scene's, else single].
     #[arg(long)]
     pub layout: Option<String>,
     /// Frame-time budget of the adaptive quality controller, ms [default: the scene's, else 33].

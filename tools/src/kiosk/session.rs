@@ -1,25 +1,31 @@
 //! The kiosk's CPU side, kept across device losses: the scene and its
 //! region meshes, the view the commands move, the input sources (the
 //! ingest thread's pose ring, the gesture and mouse mappings, fail-over),
-//! the quality controller, the log and the overlay image.
+//! the controls, the quality controller, the log and the overlay image
+//! (HUD, slices, and the feedback marks over the 3D view).
 
 use std::time::{Duration, Instant};
 
 use anyhow::{Context as _, Result};
 use glam::DVec3;
-use loupe_engine::input::{Command, GestureConfig, GestureMapper, GestureView, MouseConfig, MouseEvent, MouseMapper};
+use loupe_engine::input::{
+    Command, GestureConfig, GestureMapper, GestureView, MouseConfig, MouseEvent, MouseMapper, RightHand,
+};
 use loupe_engine::kinect::{
     DepthFrame, DepthSource, FakenectSource, Gesture, Ingest, IngestConfig, OpenNi, OpenNiSource, Pace, Paced,
     PoseReader, RecordingSource, SourceError, Subject, SubjectConfig, SubjectSource,
 };
-use loupe_engine::kiosk::hud::{self, bar_height};
-use loupe_engine::kiosk::slices::draw_slice;
+use loupe_engine::kiosk::feedback::{self, Feedback};
+use loupe_engine::kiosk::hud::{self, bar_height_lines};
+use loupe_engine::kiosk::slices::{axial_point, draw_slice};
 use loupe_engine::kiosk::{
-    layout, pick, Controller, Failover, HudState, InputSpec, KioskLog, Layout, Level, Mode, PixelOrder, ViewState,
+    layout, layout_lines, pick, Arrangement, Controller, Failover, HudState, InputSpec, KioskLog, Layout, Level, Mode,
+    PixelOrder, ViewState, WindowRect,
 };
 use loupe_engine::render::{region_descs, RegionDesc};
 use loupe_engine::scene::{IntervalSource, Lens, Quality, Scene};
 
+use super::controls::KioskControls;
 use super::editing::Editing;
 use super::Settings;
 
@@ -32,7 +38,7 @@ pub struct Gestures {
     seen: Option<u64>,
 }
 
-fn open_gestures(spec: &InputSpec) -> Result<Option<Gestures>> {
+fn open_gestures(spec: &InputSpec, right_hand: RightHand) -> Result<Option<Gestures>> {
     let source: Box<dyn loupe_engine::kinect::DepthSource> = match spec {
         InputSpec::Mouse => return Ok(None),
         InputSpec::Synthetic(g) => {
@@ -57,7 +63,8 @@ fn open_gestures(spec: &InputSpec) -> Result<Option<Gestures>> {
         }
     };
     let (ingest, reader) = Ingest::spawn(source, IngestConfig::default());
-    Ok(Some(Gestures { ingest, reader, mapper: GestureMapper::new(GestureConfig::default()), seen: None }))
+    let mapper = GestureMapper::new(GestureConfig { right_hand, ..GestureConfig::default() });
+    Ok(Some(Gestures { ingest, reader, mapper, seen: None }))
 }
 
 /// A synthetic subject performing its gesture over and over, on one clock:
@@ -126,9 +133,19 @@ pub struct Session {
     pub overlay: Vec<u8>,
     pub order: PixelOrder,
     /// Slice pixels are redrawn only when the lens or the layout changed.
-    slices_for: Option<(Layout, Option<DVec3>)>,
+    slices_for: Option<(Layout, Option<DVec3>, Option<f64>)>,
     pub last_frame_ms: f64,
     pub editing: Editing,
+    pub controls: KioskControls,
+    pub arrangement: Arrangement,
+    /// HUD lines the layout makes room for: grown when the line needs more, never shrunk.
+    hud_lines: u32,
+    /// The HUD's lines as last drawn, for the test hook's view file.
+    pub hud_text: Vec<String>,
+    /// The feedback marks' pixel runs over the 3D view, copied with the overlays.
+    pub feedback_runs: Vec<WindowRect>,
+    /// Input is frozen (test hook): the held picture has no feedback marks.
+    frozen: bool,
 }
 
 impl Session {
@@ -147,12 +164,30 @@ impl Session {
         }
         // The renderer's regions are the selections, then the scene's regions.
         let first_lens = scene.regions.iter().position(|r| matches!(r.source, IntervalSource::Lens(_)));
+        let lens_tf = first_lens.map(|i| &scene.regions[i].tf);
         let lens_region = first_lens.map(|i| i + scene.selections.len());
         let lens = first_lens.and_then(|i| match &scene.regions[i].source {
             IntervalSource::Lens(l) => Some(l.clone()),
             IntervalSource::Hull { .. } => None,
         });
-        let gestures = open_gestures(&settings.input).with_context(|| format!("--input {}", settings.input))?;
+        let controls = KioskControls::new(
+            &scene.kiosk.controls,
+            lens.as_ref().zip(lens_tf),
+            &settings.exit_chord,
+            &settings.save_chord,
+        )?;
+        // The first stage's file is where editing starts.
+        let state_path = super::controls::stage_path(&settings.state_path, controls.controls.state_name());
+        let state_name = state_path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        if !editing.is_empty() && state_path != settings.state_path && state_path.exists() {
+            match editing.load(&state_path) {
+                Ok(()) => log.event(&format!("editing state reloaded from {state_name}")),
+                Err(e) => log.event(&format!("editing state {state_name} refused: {e:#}")),
+            }
+        }
+        let right_hand = if settings.arrangement == Arrangement::Slice { RightHand::Slice } else { RightHand::Lens };
+        let gestures =
+            open_gestures(&settings.input, right_hand).with_context(|| format!("--input {}", settings.input))?;
         let view = ViewState::new(scene.camera, lens);
         Ok(Session {
             regions,
@@ -173,6 +208,12 @@ impl Session {
             slices_for: None,
             last_frame_ms: 0.0,
             editing,
+            controls,
+            arrangement: settings.arrangement,
+            hud_lines: 1,
+            hud_text: Vec::new(),
+            feedback_runs: Vec::new(),
+            frozen: false,
             scene,
         })
     }
@@ -189,6 +230,7 @@ impl Session {
     /// Drains the pose ring and the queued mouse events into commands;
     /// returns whether the picture moved. `frozen` drops the commands.
     pub fn poll_input(&mut self, frozen: bool) -> bool {
+        self.frozen = frozen;
         let mut moved = false;
         let gview = self.gesture_view();
         if let Some(g) = &mut self.gestures {
@@ -223,7 +265,18 @@ impl Session {
                     let v = self.layout.view;
                     let (lx, ly) = (x - v.x as f64, y - v.y as f64);
                     let hit = if v.contains(x, y) {
-                        pick::pick(&self.scene.volume, &self.scene.tf, &self.view.camera, lx, ly, v.width, v.height)
+                        // The surface as edited: the renderer's regions start with the selections.
+                        let cuts: Vec<pick::Cut> = self
+                            .editing
+                            .erased()
+                            .map(|(i, deformed)| pick::Cut {
+                                mesh: &self.regions[i].mesh,
+                                deformed,
+                                to_patient: self.regions[i].mesh_to_patient,
+                            })
+                            .collect();
+                        let (vol, tf, cam) = (&self.scene.volume, &self.scene.tf, &self.view.camera);
+                        pick::pick_edited(vol, tf, cam, lx, ly, v.width, v.height, &cuts)
                     } else {
                         None
                     };
@@ -254,8 +307,8 @@ impl Session {
     }
 
     /// Lays the window out for a swapchain of `width`×`height`, growing the overlay.
-    pub fn set_extent(&mut self, arrangement: loupe_engine::kiosk::Arrangement, width: u32, height: u32) {
-        let l = layout(arrangement, width, height);
+    pub fn set_extent(&mut self, arrangement: Arrangement, width: u32, height: u32) {
+        let l = layout_lines(arrangement, width, height, self.hud_lines);
         if l != self.layout {
             self.layout = l;
             self.mouse.width = self.layout.view.width;
@@ -265,12 +318,18 @@ impl Session {
         }
     }
 
-    /// Draws the HUD (every frame) and the slices (when the lens moved) into the overlay.
+    /// Draws the HUD (every frame), the slices (when the lens or the slice
+    /// moved) and the feedback marks into the overlay.
     pub fn draw_overlay(&mut self, level: Level, levels: usize) {
         let (w, h) = (self.layout.hud.width, self.layout.hud.y + self.layout.hud.height);
-        let key = (self.layout.clone(), self.view.lens.as_ref().map(|l| l.center));
+        let slice_layout = self.arrangement == Arrangement::Slice;
+        let through = match (&self.view.lens, slice_layout) {
+            (_, true) => axial_point(&self.scene.volume, self.view.slice),
+            (Some(l), false) => l.center,
+            (None, false) => self.scene.volume.center(),
+        };
+        let key = (self.layout.clone(), Some(through), self.view.lens.as_ref().map(|l| l.shape.bounding_radius()));
         if !self.layout.slices.is_empty() && self.slices_for.as_ref() != Some(&key) {
-            let through = self.view.lens.as_ref().map_or(self.scene.volume.center(), |l| l.center);
             let window = match self.scene.tf.transparent_below() {
                 Some(lo) if lo.is_finite() => (lo, self.scene.tf.domain().1),
                 _ => self.scene.tf.domain(),
@@ -290,6 +349,10 @@ impl Session {
             }
             self.slices_for = Some(key);
         }
+        self.feedback_runs.clear();
+        if !self.frozen {
+            self.draw_feedback(slice_layout.then_some(through.z));
+        }
         let (tracking, warning) = self.failover.hud();
         let state = HudState {
             mode: match (self.view.editing, self.editing.mode()) {
@@ -305,12 +368,41 @@ impl Session {
             levels,
             scale: level.scale,
             step_factor: level.step_factor,
+            stage: self.controls.controls.state_name().map(str::to_string),
+            message: self.controls.message(),
         };
         let start = self.layout.hud.y as usize * w as usize * 4;
+        let lines = hud::fit(&state, w, h);
+        self.hud_text = lines.iter().map(|l| l.iter().map(|t| t.0.as_str()).collect::<Vec<_>>().join(" | ")).collect();
+        // A longer line makes room for itself from the next frame on.
+        self.hud_lines = self.hud_lines.max(lines.len() as u32);
         if start < self.overlay.len() {
             hud::draw(&state, &mut self.overlay[start..], w, h, self.order);
         }
-        debug_assert_eq!(bar_height(h), self.layout.hud.height);
+        debug_assert!(bar_height_lines(h, 1) <= self.layout.hud.height);
+    }
+
+    /// The marks over the 3D view: the lens outline, the principal axes
+    /// while rotating, the slice plane at height `slice_z`, the hands.
+    fn draw_feedback(&mut self, slice_z: Option<f64>) {
+        let v = &self.scene.volume;
+        let lens = self.lens_region.zip(self.view.lens.as_ref()).map(|(i, l)| {
+            let k = self.controls.controls.lens_scale();
+            (&self.regions[i].mesh, l.to_patient() * glam::DMat4::from_scale(DVec3::splat(k)))
+        });
+        let axes = self.view.rotating().then(|| {
+            let m = v.patient_to_index().inverse();
+            (v.center(), v.diagonal() * 0.5, [m.x_axis.truncate(), m.y_axis.truncate(), m.z_axis.truncate()])
+        });
+        let slice_plane = slice_z.map(|z| {
+            let c = v.corners();
+            let (x0, x1) = c.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, p| (a.0.min(p.x), a.1.max(p.x)));
+            let (y0, y1) = c.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, p| (a.0.min(p.y), a.1.max(p.y)));
+            [DVec3::new(x0, y0, z), DVec3::new(x1, y0, z), DVec3::new(x1, y1, z), DVec3::new(x0, y1, z)]
+        });
+        let hands = self.gestures.as_ref().map(|g| (g.mapper.hands(), &g.mapper.config.space));
+        let f = Feedback { camera: &self.view.camera, view: self.layout.view, lens, axes, slice_plane, hands };
+        self.feedback_runs = feedback::draw(&f, &mut self.overlay, self.layout.hud.width, self.order);
     }
 
     /// The lens region and pose, for the renderer.
