@@ -3,7 +3,10 @@
 //! runs the `loupe` binary on it, screenshots the root window with
 //! ImageMagick's `import` and compares the 3D view with a headless render
 //! of the same view (the HUD strip excluded), injects a device loss, resizes
-//! the window and ends the kiosk with its key chord (xdotool) and SIGTERM.
+//! the window and ends the kiosk with its key chord (xdotool) and SIGTERM;
+//! undoes and redoes a stroke and cycles the lens preset by key chord
+//! against the headless renders of those states, and checks the HUD fits
+//! an 800-pixel window.
 //!
 //! It lives in the tools crate because it needs the `loupe` binary
 //! (`CARGO_BIN_EXE_loupe`); the headless side uses the engine directly.
@@ -202,7 +205,15 @@ fn headless(scene_path: &Path, view: &serde_json::Value) -> (u32, u32, Vec<u8>) 
 
 /// As [`headless`], with a saved editing state loaded onto the selections.
 fn headless_with_state(scene_path: &Path, view: &serde_json::Value, state: Option<&Path>) -> (u32, u32, Vec<u8>) {
-    let mut scene = load_scene(scene_path).unwrap();
+    headless_scene(load_scene(scene_path).unwrap(), view, state)
+}
+
+/// As [`headless_with_state`], for a scene already loaded (and changed).
+fn headless_scene(
+    mut scene: loupe_engine::scene::Scene,
+    view: &serde_json::Value,
+    state: Option<&Path>,
+) -> (u32, u32, Vec<u8>) {
     scene.camera = Camera { eye: v3(&view["eye"]), target: v3(&view["target"]), up: v3(&view["up"]), ..scene.camera };
     if let (Some(i), Some(l)) = (view["lens_region"].as_u64(), view["lens"].as_object()) {
         // The renderer's regions are the selections, then the scene's regions.
@@ -453,4 +464,120 @@ fn editing_survives_a_device_loss_and_the_exit_chord_saves_it_for_the_next_start
     let (status, err, log) = k.finish();
     assert!(status.success() && !err.contains("validation:"), "{status}:\n{err}");
     assert!(log.contains("editing state reloaded from kiosk.state"), "{log}");
+}
+
+/// Deletes the view file, runs `act`, and waits for the kiosk to write it
+/// again (a held picture a control changed, back at full quality).
+fn after_view_rewrite(k: &mut Kiosk, dir: &Path, label: &str, act: impl FnOnce()) -> serde_json::Value {
+    std::fs::remove_file(dir.join("view.json")).unwrap();
+    act();
+    k.wait_for(|k| k.dir.join("view.json").exists(), label);
+    read_view(dir)
+}
+
+/// Presses the save chord and waits for the `n`th save; returns the state file's bytes.
+fn save_by_chord(x: &Xvfb, k: &mut Kiosk, n: usize) -> Vec<u8> {
+    x.xdotool(&["key", "ctrl+alt+s"]);
+    k.wait_for(|k| k.log().matches("on the save chord").count() >= n, "the save");
+    std::fs::read(k.dir.join("kiosk.state")).unwrap()
+}
+
+#[test]
+fn undo_then_redo_by_key_chord_returns_the_screen_to_the_headless_renders_of_those_states() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let x = Xvfb::start(160, 120);
+    let dir = scratch("undo");
+    let scene = edit_scene(&dir);
+    // The left hand is raised (and the brush carves) within the first 60 frames; then the picture holds.
+    let mut k = Kiosk::start(&x, &dir, &scene, &["--size", "160x120", "--freeze-after", "60"]);
+    k.wait_for(|k| k.dir.join("view.json").exists(), "the held view");
+    x.xdotool(&["search", "--name", "^Loupe$", "windowfocus", "--sync"]);
+    let edited = save_by_chord(&x, &mut k, 1);
+    let state = dir.join("kiosk.state");
+    let mut shots = Vec::new();
+    for (chord, word, n) in [("ctrl+z", "undo", 2), ("ctrl+y", "redo", 3)] {
+        let view = after_view_rewrite(&mut k, &dir, word, || x.xdotool(&["key", chord]));
+        assert!(k.log().contains(&format!("control {word}: {word}: ")), "{word} moved vertices:\n{}", k.log());
+        let bytes = save_by_chord(&x, &mut k, n);
+        let shot = held_screenshot(&x, &dir.join(format!("{word}.png")), &view);
+        let (max, mean) = compare_view(&shot, &view, &headless_with_state(&scene, &view, Some(&state)));
+        assert!(max <= 1 && mean < 0.05, "after {word}: screen vs headless of its state: max {max}, mean {mean}");
+        shots.push((bytes, compare_view(&shot, &view, &headless(&scene, &view)).1));
+    }
+    let (undone, redone) = (&shots[0], &shots[1]);
+    assert_ne!(undone.0, edited, "the undo changed the state");
+    assert_eq!(redone.0, edited, "the redo brought the edited state back, bit for bit");
+    assert!(redone.1 > undone.1, "the redone picture is further from the unedited one ({} vs {})", redone.1, undone.1);
+    x.xdotool(&["key", "ctrl+alt+x"]);
+    let (status, err, _) = k.finish();
+    assert!(status.success() && !err.contains("validation:"), "{status}:\n{err}");
+}
+
+#[test]
+fn preset_cycling_shows_the_headless_render_with_the_next_preset() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let x = Xvfb::start(160, 120);
+    let dir = scratch("preset");
+    let scene = dir.join("presets.toml");
+    let red = "{ color = [[0, 1, 0.1, 0.1], [1, 1, 0.2, 0.1]], opacity = [[0, 0], [0.15, 0], [0.2, 0.4], [1, 0.4]] }";
+    let text = std::fs::read_to_string(lens_scene()).unwrap();
+    std::fs::write(&scene, format!("{text}\n[kiosk]\nlens_presets = [{red}]\n")).unwrap();
+    let mut k = Kiosk::start(
+        &x,
+        &dir,
+        &scene,
+        &["--input", "synthetic:right-sweep", "--size", "160x120", "--freeze-after", "6"],
+    );
+    k.wait_for(|k| k.dir.join("view.json").exists(), "the held view");
+    x.xdotool(&["search", "--name", "^Loupe$", "windowfocus", "--sync"]);
+    let view = after_view_rewrite(&mut k, &dir, "the next preset", || x.xdotool(&["key", "ctrl+p"]));
+    assert!(k.log().contains("control next_preset: lens: preset 1"), "{}", k.log());
+    let shot = held_screenshot(&x, &dir.join("shot.png"), &view);
+    // Headless: the scene with the lens region's transfer function replaced by the preset.
+    let mut with_preset = load_scene(&scene).unwrap();
+    let preset = with_preset.kiosk.controls.presets[0].tf.clone();
+    let lens = with_preset.regions.iter_mut().find(|r| matches!(r.source, IntervalSource::Lens(_))).unwrap();
+    lens.tf = preset;
+    let (max, mean) = compare_view(&shot, &view, &headless_scene(with_preset, &view, None));
+    assert!(max <= 1 && mean < 0.05, "screen vs headless with the preset: max {max}, mean {mean}");
+    let (_, apart) = compare_view(&shot, &view, &headless(&scene, &view));
+    assert!(apart > 0.5, "the preset shows: mean {apart} from the scene's own lens");
+    k.signal("-TERM");
+    let (status, err, _) = k.finish();
+    assert!(status.success() && !err.contains("validation:"), "{status}:\n{err}");
+}
+
+#[test]
+fn the_heads_up_line_fits_an_800_pixel_window() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let x = Xvfb::start(800, 600);
+    let dir = scratch("hud");
+    let args = ["--input", "synthetic:right-sweep", "--size", "800x600", "--freeze-after", "4", "--floor-scale", "0.1"];
+    let mut k = Kiosk::start(&x, &dir, &lens_scene(), &args);
+    k.wait_for(|k| k.dir.join("view.json").exists(), "the held view");
+    let view = read_view(&dir);
+    let lines: Vec<String> = view["hud"].as_array().unwrap().iter().map(|l| l.as_str().unwrap().to_string()).collect();
+    let text = lines.join(" ");
+    for part in ["EXPLORE", "right-sweep", "ms", "full"] {
+        assert!(text.contains(part), "{part:?} missing from {lines:?}");
+    }
+    // 16-pixel glyphs from x = 8: every line ends inside the window.
+    for l in &lines {
+        assert!(8 + 16 * l.chars().count() as u32 <= 800, "{l:?} runs past 800 pixels");
+    }
+    let hud_h = view["hud_height"].as_u64().unwrap() as u32;
+    assert!(hud_h >= 16 * lines.len() as u32, "the strip holds {} lines: {hud_h} rows", lines.len());
+    // On screen: text in every line's band of the strip, none in its last 4 columns.
+    let shot = x.screenshot(&dir.join("shot.png"));
+    let bright = |x0: u32, x1: u32, y0: u32, y1: u32| {
+        (y0..y1).any(|y| (x0..x1).any(|x| shot.2[((y * 800 + x) * 3) as usize..][..3].iter().any(|&c| c > 100)))
+    };
+    let top = 600 - hud_h;
+    for i in 0..lines.len() as u32 {
+        assert!(bright(0, 800, top + 2 + 20 * i, top + 18 + 20 * i), "line {i} drawn");
+    }
+    assert!(!bright(796, 800, top, 600), "nothing at the right edge");
+    k.signal("-TERM");
+    let (status, err, _) = k.finish();
+    assert!(status.success() && !err.contains("validation:"), "{status}:\n{err}");
 }

@@ -182,14 +182,13 @@ pub enum PixelOrder {
     Rgba,
 }
 
-/// Draws the line into `pixels`, a `width`×`bar_height_lines(window_height,
-/// n)` strip of 4-byte pixels, over a dark background, `n` being how many
-/// lines [`fit`] gives; returns `n`. A strip too short for them (the caller
-/// laid it out for fewer) shows the first lines only.
+/// Draws the line into `pixels`, the HUD strip (`width` 4-byte pixels a
+/// row, as many whole rows as it holds), over a dark background that fills
+/// the strip, `n` being how many lines [`fit`] gives; returns `n`. A strip
+/// laid out for fewer lines (`bar_height_lines`) shows the first ones only.
 pub fn draw(state: &HudState, pixels: &mut [u8], width: u32, window_height: u32, order: PixelOrder) -> u32 {
     let lines = fit(state, width, window_height);
-    let rows = pixels.len() / (width as usize * 4).max(1);
-    let h = bar_height_lines(window_height, lines.len() as u32).min(rows as u32);
+    let h = (pixels.len() / (width as usize * 4).max(1)) as u32;
     let n = (width as usize * h as usize * 4).min(pixels.len());
     for px in pixels[..n].chunks_exact_mut(4) {
         px.copy_from_slice(&[16, 16, 16, 255]);

@@ -170,7 +170,11 @@ impl App<'_> {
         overlays.extend(self.session.feedback_runs.iter().copied());
         // The controls' actions and the brush (behind its dead man's switch).
         match self.session.run_controls(gpu, &self.settings.state_path) {
-            Ok(changed) => moved |= changed,
+            Ok(changed) => {
+                moved |= changed;
+                // A held picture a control changed is written again once back at full quality.
+                self.view_written &= !(changed && frozen);
+            }
             Err(e) => return self.gpu_error(e),
         }
         let camera = self.session.view.camera;
