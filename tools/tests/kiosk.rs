@@ -340,10 +340,12 @@ fn after_an_injected_device_loss_the_quadrant_layout_is_rebuilt_and_the_picture_
     assert_eq!(view["view"][2], 80, "the 3D view takes the top-left quadrant");
     // The slices mark the lens: its outline in yellow in each of the other quadrants.
     let shot = x.screenshot(&dir.join("quadrants.png"));
+    // The quadrants share the rows above the HUD strip (as tall as its lines need).
+    let th = (120 - view["hud_height"].as_u64().unwrap() as u32) / 2;
     let yellow_in = |x0: u32, y0: u32| {
-        (y0..y0 + 50).any(|y| (x0..x0 + 80).any(|x| shot.2[((y * 160 + x) * 3) as usize..][..3] == [255, 210, 0]))
+        (y0..y0 + th).any(|y| (x0..x0 + 80).any(|x| shot.2[((y * 160 + x) * 3) as usize..][..3] == [255, 210, 0]))
     };
-    assert!(yellow_in(80, 0) && yellow_in(0, 54) && yellow_in(80, 54), "lens outline in axial, coronal, sagittal");
+    assert!(yellow_in(80, 0) && yellow_in(0, th) && yellow_in(80, th), "lens outline in axial, coronal, sagittal");
     assert_eq!(view["recoveries"], 1, "one rebuild");
     let log = k.log();
     assert!(log.contains("device lost during vkQueuePresentKHR (injected)"), "{log}");
@@ -522,12 +524,8 @@ fn preset_cycling_shows_the_headless_render_with_the_next_preset() {
     let red = "{ color = [[0, 1, 0.1, 0.1], [1, 1, 0.2, 0.1]], opacity = [[0, 0], [0.15, 0], [0.2, 0.4], [1, 0.4]] }";
     let text = std::fs::read_to_string(lens_scene()).unwrap();
     std::fs::write(&scene, format!("{text}\n[kiosk]\nlens_presets = [{red}]\n")).unwrap();
-    let mut k = Kiosk::start(
-        &x,
-        &dir,
-        &scene,
-        &["--input", "synthetic:right-sweep", "--size", "160x120", "--freeze-after", "6"],
-    );
+    // With the mouse, the lens stays where the scene puts it: a window through the forehead.
+    let mut k = Kiosk::start(&x, &dir, &scene, &["--input", "mouse", "--size", "160x120", "--freeze-after", "3"]);
     k.wait_for(|k| k.dir.join("view.json").exists(), "the held view");
     x.xdotool(&["search", "--name", "^Loupe$", "windowfocus", "--sync"]);
     let view = after_view_rewrite(&mut k, &dir, "the next preset", || x.xdotool(&["key", "ctrl+p"]));
@@ -540,8 +538,9 @@ fn preset_cycling_shows_the_headless_render_with_the_next_preset() {
     lens.tf = preset;
     let (max, mean) = compare_view(&shot, &view, &headless_scene(with_preset, &view, None));
     assert!(max <= 1 && mean < 0.05, "screen vs headless with the preset: max {max}, mean {mean}");
-    let (_, apart) = compare_view(&shot, &view, &headless(&scene, &view));
-    assert!(apart > 0.5, "the preset shows: mean {apart} from the scene's own lens");
+    // The lens covers part of the view: there the picture differs a lot, elsewhere not at all.
+    let (most, apart) = compare_view(&shot, &view, &headless(&scene, &view));
+    assert!(most > 50 && apart > 0.15, "the preset shows: max {most}, mean {apart} from the scene's own lens");
     k.signal("-TERM");
     let (status, err, _) = k.finish();
     assert!(status.success() && !err.contains("validation:"), "{status}:\n{err}");

@@ -176,8 +176,12 @@ pub struct ControlsSpec {
 pub const LENS_SCALE_RANGE: (f64, f64) = (0.25, 4.0);
 pub const DEFAULT_LENS_STEP: f64 = 1.15;
 pub const DEFAULT_UNDO_BUDGET_MB: f64 = 64.0;
-/// A trigger fires after the hand has been held in its zone this long.
-pub const DWELL_S: f64 = 0.3;
+/// A trigger fires after the hand has been held still in its zone this
+/// long: a hand passing through (raising the left hand sweeps through the
+/// zones at its side) fires nothing.
+pub const DWELL_S: f64 = 0.4;
+/// Still: within this many shoulder widths of where the hold began.
+pub const STILL: f64 = 0.12;
 /// How long the HUD shows what fired.
 pub const MESSAGE_S: f64 = 3.0;
 
@@ -212,8 +216,10 @@ struct Binding {
     action: Action,
     chord: Chord,
     trigger: Option<Trigger>,
-    /// Since when the hand has been in the zone (s), and whether it fired there.
+    /// Since when the hand has been held still in the zone (s), where, and
+    /// whether it fired there.
     held_since: Option<f64>,
+    anchor: DVec3,
     fired: bool,
 }
 
@@ -247,7 +253,7 @@ impl Controls {
                 Some((_, t)) => *t,
                 None => Some(action.default_trigger()),
             };
-            bindings.push(Binding { action, chord, trigger, held_since: None, fired: false });
+            bindings.push(Binding { action, chord, trigger, held_since: None, anchor: DVec3::ZERO, fired: false });
         }
         for (i, a) in bindings.iter().enumerate() {
             for b in &bindings[i + 1..] {
@@ -326,7 +332,7 @@ impl Controls {
     }
 
     /// The actions the hands fire at `t` seconds: each once its hand has
-    /// stayed `DWELL_S` in its zone, and again only after it left it.
+    /// stayed still `DWELL_S` in its zone, and again only after it left it.
     pub fn on_hands(&mut self, hands: &HandPose, t: f64) -> Vec<Action> {
         let mut out = Vec::new();
         for b in &mut self.bindings {
@@ -334,8 +340,11 @@ impl Controls {
             let hand = if trigger.side == Side::Left { hands.left } else { hands.right };
             let release = if b.held_since.is_some() { ZONE_RELEASE } else { 0.0 };
             match hand.filter(|n| trigger.holds(*n, release)) {
-                Some(_) => {
-                    let since = *b.held_since.get_or_insert(t);
+                Some(n) => {
+                    if b.held_since.is_none() || (n - b.anchor).length() > STILL {
+                        (b.held_since, b.anchor) = (Some(t), n);
+                    }
+                    let since = b.held_since.unwrap_or(t);
                     if !b.fired && t - since >= DWELL_S {
                         b.fired = true;
                         out.push(b.action);
@@ -467,8 +476,8 @@ mod tests {
         // The left hand out to its side (the person's left is -x), at shoulder height.
         let out = HandPose { left: Some(DVec3::new(-1.5, 0.1, 0.0)), ..Default::default() };
         assert!(c.on_hands(&out, 0.0).is_empty(), "not before the dwell");
-        assert!(c.on_hands(&out, 0.2).is_empty());
-        assert_eq!(c.on_hands(&out, 0.31), vec![Action::Undo]);
+        assert!(c.on_hands(&out, 0.3).is_empty());
+        assert_eq!(c.on_hands(&out, 0.41), vec![Action::Undo]);
         assert!(c.on_hands(&out, 1.0).is_empty(), "once per hold");
         // Back a little, still within the release margin: no second fire.
         let edge = HandPose { left: Some(DVec3::new(-1.25, 0.1, 0.0)), ..Default::default() };
@@ -477,14 +486,20 @@ mod tests {
         let home = HandPose { left: Some(DVec3::new(-0.5, 0.0, 0.0)), ..Default::default() };
         c.on_hands(&home, 2.0);
         c.on_hands(&out, 2.1);
-        assert_eq!(c.on_hands(&out, 2.5), vec![Action::Undo]);
+        assert_eq!(c.on_hands(&out, 2.6), vec![Action::Undo]);
+        // A hand sweeping through the zone at 1.5 shoulder widths a second fires nothing.
+        c.on_hands(&home, 3.0);
+        for i in 0..60 {
+            let swept = HandPose { left: Some(DVec3::new(-1.4 - 0.05 * i as f64, 0.1, 0.0)), ..Default::default() };
+            assert!(c.on_hands(&swept, 3.0 + i as f64 / 30.0).is_empty(), "frame {i}");
+        }
         // The right hand out low shrinks; pushed forward switches the state.
         let low = HandPose { right: Some(DVec3::new(1.5, -0.7, 0.0)), ..Default::default() };
-        c.on_hands(&low, 3.0);
-        assert_eq!(c.on_hands(&low, 3.4), vec![Action::ShrinkLens]);
+        c.on_hands(&low, 5.0);
+        assert_eq!(c.on_hands(&low, 5.5), vec![Action::ShrinkLens]);
         let fwd = HandPose { right: Some(DVec3::new(0.3, 0.0, 1.1)), ..Default::default() };
-        c.on_hands(&fwd, 4.0);
-        assert_eq!(c.on_hands(&fwd, 4.4), vec![Action::NextState]);
+        c.on_hands(&fwd, 6.0);
+        assert_eq!(c.on_hands(&fwd, 6.5), vec![Action::NextState]);
         // A gesture the scene turned off never fires.
         let spec = ControlsSpec { gestures: vec![(Action::Undo, None)], ..Default::default() };
         let mut c = controls(&spec);

@@ -374,8 +374,12 @@ impl Session {
         let start = self.layout.hud.y as usize * w as usize * 4;
         let lines = hud::fit(&state, w, h);
         self.hud_text = lines.iter().map(|l| l.iter().map(|t| t.0.as_str()).collect::<Vec<_>>().join(" | ")).collect();
-        // A longer line makes room for itself from the next frame on.
-        self.hud_lines = self.hud_lines.max(lines.len() as u32);
+        // Room for the widest figures and a message of 40 letters from the
+        // start, so a message coming and going does not move the view; a
+        // longer line still makes room for itself from the next frame on.
+        let widest = HudState { frame_ms: 9999.9, message: Some("M".repeat(40)), ..state.clone() };
+        let room = hud::fit(&widest, w, h).len().max(lines.len()) as u32;
+        self.hud_lines = self.hud_lines.max(room);
         if start < self.overlay.len() {
             hud::draw(&state, &mut self.overlay[start..], w, h, self.order);
         }
