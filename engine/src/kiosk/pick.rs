@@ -77,23 +77,10 @@ impl Cut<'_> {
 }
 
 /// Where the ray through pixel (`x`, `y`) of a `width`×`height` view first
-/// meets the visible volume; `None` over the background.
-pub fn pick(
-    volume: &Volume,
-    tf: &TransferFunction,
-    camera: &Camera,
-    x: f64,
-    y: f64,
-    width: u32,
-    height: u32,
-) -> Option<Pick> {
-    pick_edited(volume, tf, camera, x, y, width, height, &[])
-}
-
-/// [`pick`] on the edited volume: samples inside what `cuts` erased are
-/// skipped.
+/// meets the visible volume, samples inside what `cuts` erased skipped;
+/// `None` over the background.
 #[allow(clippy::too_many_arguments)]
-pub fn pick_edited(
+pub fn pick(
     volume: &Volume,
     tf: &TransferFunction,
     camera: &Camera,
@@ -166,11 +153,11 @@ mod tests {
         let v = ball();
         let tf = TransferFunction::ramp(50.0, 200.0);
         let cam = Camera::looking_at(DVec3::ZERO, DVec3::NEG_Z, DVec3::Y, 100.0, 30.0);
-        let p = pick(&v, &tf, &cam, 31.5, 31.5, 64, 64).expect("hit");
+        let p = pick(&v, &tf, &cam, 31.5, 31.5, 64, 64, &[]).expect("hit");
         assert!((p.t_mm - 90.0).abs() < 1.5, "surface about 90 mm from the eye: {}", p.t_mm);
         let n = p.normal.expect("normal");
         assert!(n.dot(DVec3::Z) > 0.9, "facing the eye: {n}");
-        assert!(pick(&v, &tf, &cam, 0.0, 0.0, 64, 64).is_none(), "the corner ray misses");
+        assert!(pick(&v, &tf, &cam, 0.0, 0.0, 64, 64, &[]).is_none(), "the corner ray misses");
     }
 
     #[test]
@@ -202,13 +189,13 @@ mod tests {
             p[2] = 2.0;
         }
         let cut = Cut { mesh: &kept, deformed: &deformed, to_patient: DMat4::IDENTITY };
-        let before = pick(&v, &tf, &cam, 31.5, 31.5, 64, 64).unwrap();
-        let after = pick_edited(&v, &tf, &cam, 31.5, 31.5, 64, 64, &[cut]).unwrap();
+        let before = pick(&v, &tf, &cam, 31.5, 31.5, 64, 64, &[]).unwrap();
+        let after = pick(&v, &tf, &cam, 31.5, 31.5, 64, 64, &[cut]).unwrap();
         assert!((before.t_mm - 90.0).abs() < 1.5, "the skin: {}", before.t_mm);
         // The ball is solid: past the erased stretch it is visible at once, at z = 2.
         assert!((after.t_mm - 98.0).abs() < 1.0, "the erased surface: {}", after.t_mm);
         // An unedited selection (deformed = kept) changes nothing.
         let same = Cut { mesh: &kept, deformed: &kept.positions, to_patient: DMat4::IDENTITY };
-        assert_eq!(pick_edited(&v, &tf, &cam, 31.5, 31.5, 64, 64, &[same]), Some(before));
+        assert_eq!(pick(&v, &tf, &cam, 31.5, 31.5, 64, 64, &[same]), Some(before));
     }
 }

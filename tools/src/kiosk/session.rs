@@ -276,7 +276,7 @@ impl Session {
                             })
                             .collect();
                         let (vol, tf, cam) = (&self.scene.volume, &self.scene.tf, &self.view.camera);
-                        pick::pick_edited(vol, tf, cam, lx, ly, v.width, v.height, &cuts)
+                        pick::pick(vol, tf, cam, lx, ly, v.width, v.height, &cuts)
                     } else {
                         None
                     };
