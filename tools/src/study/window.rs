@@ -12,7 +12,7 @@ use std::time::Instant;
 use anyhow::{anyhow, bail, Context as _, Result};
 use glam::{DQuat, DVec3};
 use loupe_engine::gpu::present::FrameOutcome;
-use loupe_engine::input::{InteractionSpace, MouseButton as LButton, MouseEvent};
+use loupe_engine::input::{InteractionSpace, MouseButton as LButton, MouseEvent, RightHand};
 use loupe_engine::kinect::TrackingState;
 use loupe_engine::kiosk::hud::draw_text;
 use loupe_engine::kiosk::slices::{draw_slice, Plane};
@@ -345,7 +345,8 @@ pub fn run(runner: &mut Runner, a: &RunArgs) -> Result<()> {
         bail!("--input {}: a simulated participant makes its own input; expected no --input with --simulate", a.input);
     }
     // The mouse and keyboard always work; a gesture source adds the tracked body.
-    let gestures = open_gestures(&spec).with_context(|| format!("--input {}", a.input))?;
+    // Only the raw poses are read here; each trial maps them with its own interface's mapper.
+    let gestures = open_gestures(&spec, RightHand::Lens).with_context(|| format!("--input {}", a.input))?;
     let el = EventLoop::new().context("connecting to the window system (is DISPLAY set?)")?;
     el.set_control_flow(ControlFlow::Poll);
     let mut app = App {
