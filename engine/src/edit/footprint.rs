@@ -125,6 +125,17 @@ impl ScreenProjection {
         let lim = 4.0 * (self.width.max(self.height) as f64 + 1.0);
         Some([x.clamp(-lim, lim) as f32, y.clamp(-lim, lim) as f32])
     }
+
+    /// The pixels the projections of `points` may cover (the whole
+    /// viewport when one is at or behind the eye plane), with a pixel of
+    /// margin: a conservative screen footprint of their convex hull.
+    pub fn pixels_of(&self, points: impl IntoIterator<Item = [f32; 3]>) -> PixelRect {
+        let mut b = Bounds::NONE;
+        for p in points {
+            b.add(self.project(p));
+        }
+        b.pixels(self.width, self.height)
+    }
 }
 
 /// Screen bounds of a set of projected points: min x, min y, max x, max y;

@@ -91,6 +91,9 @@ impl DirectDisplay {
 /// image at 4 bytes a pixel in the swapchain's format.
 pub struct FrameIo<'a> {
     pub cmd: vk::CommandBuffer,
+    /// The frame-in-flight slot (0..FRAMES_IN_FLIGHT): its previous
+    /// recording, `FRAMES_IN_FLIGHT` frames ago, has finished on the GPU.
+    pub slot: usize,
     pub image: vk::Image,
     pub extent: vk::Extent2D,
     pub format: vk::Format,
@@ -410,8 +413,14 @@ impl Presenter {
             (transfer, vk::AccessFlags2::NONE, vk::ImageLayout::UNDEFINED),
             (transfer, vk::AccessFlags2::TRANSFER_WRITE, vk::ImageLayout::TRANSFER_DST_OPTIMAL),
         );
-        let mut io =
-            FrameIo { cmd: slot.cmd, image, extent: self.extent, format: self.format, overlay: &mut slot.overlay };
+        let mut io = FrameIo {
+            cmd: slot.cmd,
+            slot: self.next_slot,
+            image,
+            extent: self.extent,
+            format: self.format,
+            overlay: &mut slot.overlay,
+        };
         let recorded = record(&mut io);
         image_barrier(
             ctx,

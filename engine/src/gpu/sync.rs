@@ -85,6 +85,12 @@ impl ImageState {
         access: vk::AccessFlags2::TRANSFER_WRITE,
         layout: vk::ImageLayout::TRANSFER_DST_OPTIMAL,
     };
+    /// The destination of a blit.
+    pub const BLIT_DESTINATION: ImageState = ImageState {
+        stage: vk::PipelineStageFlags2::BLIT,
+        access: vk::AccessFlags2::TRANSFER_WRITE,
+        layout: vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+    };
     /// The source of a blit.
     pub const BLIT_SOURCE: ImageState = ImageState {
         stage: vk::PipelineStageFlags2::BLIT,

@@ -1,13 +1,18 @@
-//! The adaptive quality controller: keeps the frame time within a budget
-//! while the lens or the view moves by rendering fewer pixels (a smaller
-//! render resolution, scaled up on screen) and fewer samples (a longer
-//! step), and goes back to full quality once the scene has been at rest
-//! for a short settle time, well within a second.
+//! The adaptive quality controller: keeps the GPU time of a frame within a
+//! budget by drawing the pixels that changed (the renderer's kept view
+//! draws only those) at a level: fewer pixels (a smaller resolution,
+//! scaled up) and fewer samples (a longer step). With what is left of the
+//! budget the kept view refines its coarse tiles at full quality.
 //!
-//! Levels run from 0 (full resolution, the scene's step) to the floor; a
-//! level's cost is modelled as pixels × samples, `scale² / step_factor`, so
-//! one measured frame predicts every other level and a single frame over
-//! budget jumps straight to the level that fits instead of creeping down.
+//! It steers on the GPU's own timestamps of each frame, which arrive when
+//! that frame's fence signals, two frames after its level was chosen, and
+//! tagged with the level and the pixels it drew ([`FrameCost`]). Its model
+//! is `fixed + per_pixel(level) × pixels`: each level's cost per pixel is a
+//! running average of what the GPU measured at that level, and a level
+//! not yet measured is predicted from the nearest measured one by
+//! `scale² / step_factor`. A frame over budget drops to the finest level
+//! predicted to fit; a finer level is taken again only when predicted to
+//! fit within `refine_margin` of the budget (hysteresis against flicker).
 
 /// What the controller may do.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -20,11 +25,15 @@ pub struct ControllerConfig {
     pub max_step_factor: f64,
     /// Levels between full quality and the floor (inclusive of both).
     pub levels: usize,
-    /// Rest this long (seconds) before refining back to full quality.
-    pub settle_s: f64,
-    /// Only step one level finer while moving when the prediction there
-    /// stays below this share of the budget (hysteresis against flicker).
+    /// Only go to a finer level when the prediction there stays below
+    /// this share of the budget (hysteresis against flicker); refinement
+    /// fills a frame up to it.
     pub refine_margin: f64,
+    /// Weight of the newest measurement in the running averages, (0, 1].
+    pub smoothing: f64,
+    /// Full-quality pixels a frame with nothing else to draw refines at
+    /// least, so that the view always reaches full quality.
+    pub min_refine_px: u64,
 }
 
 impl Default for ControllerConfig {
@@ -34,8 +43,9 @@ impl Default for ControllerConfig {
             min_scale: 0.25,
             max_step_factor: 4.0,
             levels: 8,
-            settle_s: 0.25,
             refine_margin: 0.7,
+            smoothing: 0.25,
+            min_refine_px: 64 * 64,
         }
     }
 }
@@ -55,8 +65,11 @@ impl ControllerConfig {
         if !(2..=64).contains(&self.levels) {
             return Err(format!("levels: expected 2 to 64, found {}", self.levels));
         }
-        if !(self.settle_s.is_finite() && (0.0..=0.9).contains(&self.settle_s)) {
-            return Err(format!("settle time: expected 0 to 0.9 s, found {}", self.settle_s));
+        if !(self.refine_margin > 0.0 && self.refine_margin <= 1.0) {
+            return Err(format!("refine margin: expected a share in (0, 1], found {}", self.refine_margin));
+        }
+        if !(self.smoothing > 0.0 && self.smoothing <= 1.0) {
+            return Err(format!("smoothing: expected a weight in (0, 1], found {}", self.smoothing));
         }
         Ok(())
     }
@@ -83,16 +96,44 @@ impl Level {
     }
 }
 
+/// One finished frame as its GPU timestamps measured it, tagged with what
+/// it drew: the level of its change and the view pixels that covers, the
+/// full-quality pixels it refined, and the GPU time of each part.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FrameCost {
+    pub level: usize,
+    pub level_px: u64,
+    pub level_ms: f64,
+    pub full_px: u64,
+    pub full_ms: f64,
+    /// The whole frame on the GPU, from its first pass to its last.
+    pub total_ms: f64,
+}
+
+/// What the next frame draws: the level of its change and how many
+/// full-quality pixels it may refine besides.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Choice {
+    pub level: Level,
+    pub refine_px: u64,
+}
+
 /// The controller's state.
 #[derive(Clone, Debug)]
 pub struct Controller {
     pub config: ControllerConfig,
     levels: Vec<Level>,
     current: usize,
-    /// Seconds (on the caller's clock) of the last frame that moved.
-    last_motion: Option<f64>,
-    /// The level each frame used, counted, for the report.
+    /// Running average of the GPU time per view pixel, per level.
+    per_px_ms: Vec<Option<f64>>,
+    /// Running average of the part of a frame no pixel count explains.
+    fixed_ms: Option<f64>,
+    /// Frames whose change was drawn at each level, for the report.
     used: Vec<u64>,
+}
+
+fn blend(old: Option<f64>, new: f64, weight: f64) -> Option<f64> {
+    Some(old.map_or(new, |o| o + weight * (new - o)))
 }
 
 impl Controller {
@@ -100,65 +141,98 @@ impl Controller {
         let n = config.levels.max(2);
         // Geometric from full quality to the floor in both knobs, so each
         // level costs the same factor less than the one before.
-        let levels = (0..n)
+        let levels: Vec<Level> = (0..n)
             .map(|i| {
                 let f = i as f64 / (n - 1) as f64;
                 Level { index: i, scale: config.min_scale.powf(f), step_factor: config.max_step_factor.powf(f) }
             })
             .collect();
-        Controller { config, levels, current: 0, last_motion: None, used: vec![0; n] }
+        // Nothing measured yet: the first change is drawn at the floor.
+        Controller { config, current: n - 1, per_px_ms: vec![None; n], fixed_ms: None, used: vec![0; n], levels }
     }
 
     pub fn levels(&self) -> &[Level] {
         &self.levels
     }
 
-    /// The level the next frame renders at.
+    /// The level the last choice drew its change at.
     pub fn level(&self) -> Level {
         self.levels[self.current]
     }
 
-    /// Frames rendered at each level so far.
+    /// Frames whose change was drawn at each level so far.
     pub fn usage(&self) -> &[u64] {
         &self.used
     }
 
-    /// Feeds one finished frame: the level it used (`level()` when it was
-    /// recorded), its measured time, whether the lens or view moved in it,
-    /// and the time it ended (seconds, any monotonic origin). Returns the
-    /// level for the next frame.
-    pub fn update(&mut self, used: Level, frame_ms: f64, moving: bool, now_s: f64) -> Level {
-        if let Some(n) = self.used.get_mut(used.index) {
-            *n += 1;
+    /// The model's GPU time per view pixel at `level`: measured there, or
+    /// predicted from the nearest measured level by the cost ratio.
+    pub fn per_px_ms(&self, level: usize) -> Option<f64> {
+        if let Some(v) = self.per_px_ms[level] {
+            return Some(v);
         }
-        if moving {
-            self.last_motion = Some(now_s);
-        }
-        let resting = self.last_motion.is_none_or(|t| now_s - t >= self.config.settle_s);
-        if resting {
-            self.current = 0;
-            return self.level();
-        }
-        if !(frame_ms.is_finite() && frame_ms > 0.0) {
-            return self.level();
-        }
-        // Predicted time of level l from this frame: frame_ms scaled by cost.
-        let per_cost = frame_ms / used.cost().max(1e-12);
-        let predict = |l: &Level| per_cost * l.cost();
+        let n = self.levels.len();
+        let nearest = (0..n).filter(|&m| self.per_px_ms[m].is_some()).min_by_key(|&m| m.abs_diff(level))?;
+        Some(self.per_px_ms[nearest]? * self.levels[level].cost() / self.levels[nearest].cost())
+    }
+
+    /// Predicted GPU time of a frame drawing `px` view pixels at `level`.
+    pub fn predict_ms(&self, level: usize, px: u64) -> Option<f64> {
+        let per = if px == 0 { 0.0 } else { self.per_px_ms(level)? };
+        Some(self.fixed_ms.unwrap_or(0.0) + per * px as f64)
+    }
+
+    /// Chooses the next frame's level for a change of `change_px` view
+    /// pixels, and its refinement.
+    pub fn choose(&mut self, change_px: u64) -> Choice {
         let budget = self.config.budget_ms;
-        if frame_ms > budget {
-            // The finest level predicted to fit; the floor when none does.
-            let fit = self.levels.iter().find(|l| l.index > used.index && predict(l) <= budget);
-            self.current = fit.map_or(self.levels.len() - 1, |l| l.index);
-        } else if used.index > 0 {
-            let finer = self.levels[used.index - 1];
-            if predict(&finer) <= budget * self.config.refine_margin {
-                self.current = used.index - 1;
+        let floor = self.levels.len() - 1;
+        if change_px > 0 {
+            let predict = |l: usize| self.predict_ms(l, change_px);
+            let fits = |l: usize, share: f64| predict(l).is_some_and(|ms| ms <= budget * share);
+            let cur = self.current;
+            self.current = if predict(cur).is_none() {
+                floor
+            } else if let Some(finer) = (0..cur).find(|&l| fits(l, self.config.refine_margin)) {
+                finer
+            } else if fits(cur, 1.0) {
+                cur
             } else {
-                self.current = used.index;
-            }
+                (cur + 1..=floor).find(|&l| fits(l, 1.0)).unwrap_or(floor)
+            };
+            self.used[self.current] += 1;
         }
-        self.level()
+        let spent = self.predict_ms(self.current, change_px);
+        let refine_px = match (spent, self.per_px_ms(0)) {
+            // Up to the margin: noise on a frame filled to the budget
+            // would put every other one over it.
+            (Some(spent), Some(per)) if per > 0.0 => {
+                ((budget * self.config.refine_margin - spent).max(0.0) / per) as u64
+            }
+            // Nothing known about full quality yet: one piece, to learn it.
+            _ => self.config.min_refine_px,
+        };
+        let refine_px = if change_px == 0 { refine_px.max(self.config.min_refine_px) } else { refine_px };
+        Choice { level: self.level(), refine_px }
+    }
+
+    /// Feeds one finished frame's GPU times, whenever its fence signalled
+    /// (the frames chosen since then do not matter: it is tagged).
+    pub fn observe(&mut self, c: &FrameCost) {
+        let w = self.config.smoothing;
+        let ok = |ms: f64| ms.is_finite() && ms >= 0.0;
+        if !(ok(c.level_ms) && ok(c.full_ms) && ok(c.total_ms)) || c.level >= self.levels.len() {
+            return;
+        }
+        // Too few pixels say more about a pass's own overhead than about a pixel.
+        let enough = self.config.min_refine_px / 4;
+        if c.level_px >= enough {
+            self.per_px_ms[c.level] = blend(self.per_px_ms[c.level], c.level_ms / c.level_px as f64, w);
+        }
+        if c.full_px >= enough {
+            self.per_px_ms[0] = blend(self.per_px_ms[0], c.full_ms / c.full_px as f64, w);
+        }
+        self.fixed_ms = blend(self.fixed_ms, (c.total_ms - c.level_ms - c.full_ms).max(0.0), w);
     }
 }
 
@@ -166,10 +240,39 @@ impl Controller {
 mod tests {
     use super::*;
 
-    /// A renderer whose frame time is proportional to the level's cost,
-    /// with a fixed overhead that no level removes.
-    fn frame_ms(level: Level, full_ms: f64) -> f64 {
-        2.0 + (full_ms - 2.0) * level.cost()
+    /// A simulated GPU whose cost is not the controller's model: a fixed
+    /// part, a per-pixel part whose dependence on the level is not
+    /// `scale² / step_factor`, and noise, fed back two frames late.
+    struct Gpu {
+        seed: u64,
+        in_flight: std::collections::VecDeque<FrameCost>,
+    }
+
+    impl Gpu {
+        fn new() -> Gpu {
+            Gpu { seed: 0x9e37_79b9_7f4a_7c15, in_flight: Default::default() }
+        }
+
+        /// Uniform noise in [-1, 1] (a fixed LCG: the test is the same every run).
+        fn noise(&mut self) -> f64 {
+            self.seed = self.seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+            (self.seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        }
+
+        /// Runs a frame; returns its GPU time and the frame whose fence
+        /// signals now (the one submitted two frames earlier).
+        fn run(&mut self, l: Level, level_px: u64, full_px: u64) -> (f64, Option<FrameCost>) {
+            // Per view pixel: the pixels raycast (not quite scale²), their
+            // samples (not quite 1 / step) plus a per-ray part, and the
+            // upscale.
+            let per_px = l.scale.powf(2.2) * (0.001 / l.step_factor.powf(0.7) + 0.0001) + 0.000_005;
+            let level_ms = level_px as f64 * per_px * (1.0 + 0.15 * self.noise());
+            let full_ms = full_px as f64 * 0.0011 * (1.0 + 0.15 * self.noise());
+            let total_ms = 4.0 + 1.5 * self.noise() + level_ms + full_ms;
+            self.in_flight.push_back(FrameCost { level: l.index, level_px, level_ms, full_px, full_ms, total_ms });
+            let done = if self.in_flight.len() > 2 { self.in_flight.pop_front() } else { None };
+            (total_ms, done)
+        }
     }
 
     #[test]
@@ -189,73 +292,83 @@ mod tests {
         assert_eq!(l[4].render_size(2, 2), (1, 1), "never a zero-sized image");
     }
 
-    #[test]
-    fn holds_the_budget_while_moving_and_refines_to_full_quality_at_rest() {
-        let config = ControllerConfig { budget_ms: 33.0, ..Default::default() };
-        let mut c = Controller::new(config);
-        let full_ms = 250.0; // lavapipe at 1280x720: far over budget at full quality
-        let mut t = 0.0;
-        let mut over_budget_after_settling = 0;
-        // Two seconds of scripted motion.
-        for frame in 0..200 {
-            let level = c.level();
-            let ms = frame_ms(level, full_ms);
-            t += ms * 1e-3;
-            if t > 2.0 {
-                break;
-            }
-            if frame >= 3 && ms > config.budget_ms {
-                over_budget_after_settling += 1;
-            }
-            c.update(level, ms, true, t);
-        }
-        assert_eq!(over_budget_after_settling, 0, "every frame after the first few fits the budget");
-        assert!(c.level().index > 0, "moving: below full quality");
-        // At rest: back to full within a second.
-        let rest_start = t;
-        let mut full_at = None;
-        while t - rest_start < 2.0 {
-            let level = c.level();
-            let ms = frame_ms(level, full_ms);
-            t += ms * 1e-3;
-            if c.update(level, ms, false, t).index == 0 && full_at.is_none() {
-                full_at = Some(t - rest_start);
-            }
-        }
-        let full_at = full_at.expect("refined to full quality");
-        assert!(full_at < 1.0, "full quality {full_at} s after rest");
-        assert_eq!(c.level().index, 0);
-        assert!(c.usage().iter().sum::<u64>() > 10);
+    /// Runs `frames` frames of a change of `px` pixels; returns each
+    /// frame's level and GPU time.
+    fn drive(c: &mut Controller, gpu: &mut Gpu, px: u64, frames: usize) -> Vec<(usize, f64, u64)> {
+        (0..frames)
+            .map(|_| {
+                let choice = c.choose(px);
+                let (ms, done) = gpu.run(choice.level, px, choice.refine_px);
+                if let Some(d) = done {
+                    c.observe(&d);
+                }
+                (choice.level.index, ms, choice.refine_px)
+            })
+            .collect()
+    }
+
+    fn changes(levels: &[usize]) -> usize {
+        levels.windows(2).filter(|w| w[0] != w[1]).count()
     }
 
     #[test]
-    fn refines_while_moving_when_the_budget_allows_without_flicker() {
-        let mut c = Controller::new(ControllerConfig { budget_ms: 33.0, ..Default::default() });
-        // A cheap scene: full quality fits, so motion never lowers it.
-        for i in 0..50 {
-            let l = c.level();
-            c.update(l, frame_ms(l, 20.0), true, i as f64 * 0.02);
-            assert_eq!(c.level().index, 0);
+    fn delayed_noisy_feedback_holds_the_budget_without_oscillating() {
+        let budget = 33.0;
+        for (px, what) in [(921_600, "whole view (rotation)"), (40_000, "lens footprint")] {
+            let mut c = Controller::new(ControllerConfig { budget_ms: budget, ..Default::default() });
+            let mut gpu = Gpu::new();
+            let run = drive(&mut c, &mut gpu, px, 300);
+            let tail = &run[30..];
+            let levels: Vec<usize> = tail.iter().map(|r| r.0).collect();
+            let over = tail.iter().filter(|r| r.1 > budget).count();
+            assert!(over * 20 <= tail.len(), "{what}: {over} of {} frames over budget: {run:?}", tail.len());
+            assert!(changes(&levels) <= 2, "{what}: the level oscillates: {levels:?}");
+            // It uses the budget rather than hiding at the floor: the
+            // next finer level would not fit.
+            let l = levels[levels.len() - 1];
+            if l > 0 {
+                let finer = c.levels()[l - 1];
+                let mut probe = Gpu::new();
+                let mean: f64 = (0..50).map(|_| probe.run(finer, px, 0).0).sum::<f64>() / 50.0;
+                assert!(mean > budget * 0.7, "{what}: level {l} chosen, but level {} takes {mean:.1} ms", l - 1);
+            }
         }
-        // A scene twice the budget: the level settles and stays.
-        let mut c = Controller::new(ControllerConfig { budget_ms: 33.0, ..Default::default() });
-        let mut seen = Vec::new();
-        for i in 0..60 {
-            let l = c.level();
-            c.update(l, frame_ms(l, 66.0), true, i as f64 * 0.03);
-            seen.push(c.level().index);
-        }
-        let tail = &seen[10..];
-        assert!(tail.iter().all(|&l| l == tail[0]), "no oscillation: {seen:?}");
-        assert!(tail[0] > 0);
     }
 
     #[test]
-    fn the_floor_holds_when_nothing_fits() {
+    fn at_rest_refinement_comes_in_pieces_within_the_budget_and_moving_stays_responsive() {
+        let budget = 33.0;
+        let mut c = Controller::new(ControllerConfig { budget_ms: budget, ..Default::default() });
+        let mut gpu = Gpu::new();
+        // A rotation, then rest: the kept view refines 921600 pixels.
+        drive(&mut c, &mut gpu, 921_600, 40);
+        let mut left: i64 = 921_600;
+        let mut frames = 0;
+        while left > 0 {
+            let run = drive(&mut c, &mut gpu, 0, 1);
+            let (_, ms, px) = run[0];
+            assert!(px > 0, "every resting frame refines");
+            if frames > 3 {
+                assert!(ms <= budget * 1.25, "a refinement piece of {px} px took {ms:.1} ms");
+            }
+            left -= px as i64;
+            frames += 1;
+            assert!(frames < 400, "refinement never finishes");
+        }
+        // A hand moving again at any moment: the first moving frame is
+        // chosen from what is known, not after a full-quality frame.
+        let run = drive(&mut c, &mut gpu, 40_000, 1);
+        assert!(run[0].1 <= budget * 1.25, "first moving frame after rest: {:.1} ms", run[0].1);
+    }
+
+    #[test]
+    fn the_first_change_goes_to_the_floor_and_the_floor_holds_when_nothing_fits() {
         let mut c = Controller::new(ControllerConfig { budget_ms: 1.0, ..Default::default() });
-        let l = c.level();
-        let next = c.update(l, 500.0, true, 0.1);
-        assert_eq!(next.index, c.levels().len() - 1);
+        let floor = c.levels().len() - 1;
+        assert_eq!(c.choose(1000).level.index, floor, "nothing measured yet: the floor");
+        c.observe(&FrameCost { level: floor, level_px: 1000, level_ms: 50.0, total_ms: 60.0, ..Default::default() });
+        assert_eq!(c.choose(1000).level.index, floor);
+        assert_eq!(c.choose(0).refine_px, c.config.min_refine_px, "at rest, always some refinement");
     }
 
     #[test]
@@ -266,6 +379,8 @@ mod tests {
         assert!(bad.validate().unwrap_err().starts_with("floor scale"));
         let bad = ControllerConfig { max_step_factor: 0.5, ..Default::default() };
         assert!(bad.validate().unwrap_err().starts_with("floor step"));
+        let bad = ControllerConfig { smoothing: 0.0, ..Default::default() };
+        assert!(bad.validate().unwrap_err().starts_with("smoothing"));
         assert!(ControllerConfig::default().validate().is_ok());
     }
 }

@@ -19,6 +19,7 @@
 mod block_layouts;
 pub mod brush;
 mod editing;
+mod incremental;
 mod mask;
 mod plan;
 pub mod prepass;
@@ -36,6 +37,7 @@ pub mod uniforms;
 
 pub use brush::InsideTest;
 pub use editing::{EditError, OldPositions, Repeat, StrokeReport};
+pub use incremental::{ViewChange, ViewLevel, ViewRequest, ViewWork, TILE};
 pub use proxy::{hull_for, proxy_mesh, region_descs, scene_datasets, LENS_TESSELLATION};
 pub use readback::{write_png_rgb8, Frame};
 pub use regions::{Deformable, RegionDesc, RegionMemory};

@@ -32,6 +32,13 @@ pub(super) struct FramePlan {
     pub(super) regions: Vec<RegionDraw>,
     /// The raycast's part; `None` for a pre-pass alone.
     pub(super) raycast: Option<RaycastPlan>,
+    /// Only these pixels are drawn (a kept view's changed part): the
+    /// regions' layers are cleared and drawn only there, and the raycast
+    /// pieces are clipped to [`FramePlan::clip`]'s rectangles.
+    pub(super) bounds: Option<vk::Rect2D>,
+    /// The raycast draws into the kept view (keeping its other pixels)
+    /// instead of the output.
+    pub(super) into_kept: bool,
 }
 
 pub(super) struct RaycastPlan {
@@ -46,11 +53,11 @@ pub(super) struct RaycastPlan {
 pub(super) struct RegionDraw {
     push: PrepassPush,
     reflected: bool,
-    redraw: Option<Redraw>,
+    pub(super) redraw: Option<Redraw>,
     contents: Option<LayerContents>,
 }
 
-fn vk_rect(r: PixelRect) -> vk::Rect2D {
+pub(super) fn vk_rect(r: PixelRect) -> vk::Rect2D {
     vk::Rect2D {
         offset: vk::Offset2D { x: r.x0 as i32, y: r.y0 as i32 },
         extent: vk::Extent2D { width: r.x1.saturating_sub(r.x0), height: r.y1.saturating_sub(r.y0) },
@@ -80,7 +87,14 @@ impl Renderer {
             Some(q) => Some(self.plan_raycast(ctx, camera, q, &regions, width, height)?),
             None => None,
         };
-        Ok(FramePlan { area: vk::Extent2D { width, height }, orthographic, regions, raycast })
+        Ok(FramePlan {
+            area: vk::Extent2D { width, height },
+            orthographic,
+            regions,
+            raycast,
+            bounds: None,
+            into_kept: false,
+        })
     }
 
     /// The plan's draws have run: the selections' layers hold what it drew.
@@ -199,7 +213,7 @@ impl Renderer {
     }
 
     /// Farthest distance the pre-pass must keep (orthographic depth range).
-    fn far_distance(&self, camera: &Camera) -> f64 {
+    pub(super) fn far_distance(&self, camera: &Camera) -> f64 {
         let mut far: f64 = 1.0;
         for (v, _) in &self.scene.datasets {
             far = far.max(far_distance(v, camera));
@@ -249,4 +263,33 @@ pub(super) fn prepass_draws<'a>(
         }
     }
     draws
+}
+
+impl FramePlan {
+    /// Draws only the pixels of `rects` (which may be none): each raycast
+    /// piece is cut to each rectangle, in the rectangles' order, so a
+    /// routed frame still marks before it draws.
+    pub(super) fn clip(&mut self, rects: &[PixelRect]) {
+        let whole = PixelRect::full(self.area.width, self.area.height);
+        let rects: Vec<PixelRect> = rects.iter().map(|r| r.intersect(&whole)).filter(|r| !r.is_empty()).collect();
+        let bounds = rects.iter().fold(PixelRect::EMPTY, |u, r| u.union(r));
+        self.bounds = Some(vk_rect(bounds));
+        if let Some(r) = &mut self.raycast {
+            let pieces = std::mem::take(&mut r.pieces);
+            for c in &rects {
+                for &(v, p) in &pieces {
+                    let p = PixelRect {
+                        x0: p.offset.x as u32,
+                        y0: p.offset.y as u32,
+                        x1: p.offset.x as u32 + p.extent.width,
+                        y1: p.offset.y as u32 + p.extent.height,
+                    };
+                    let cut = p.intersect(c);
+                    if !cut.is_empty() {
+                        r.pieces.push((v, vk_rect(cut)));
+                    }
+                }
+            }
+        }
+    }
 }

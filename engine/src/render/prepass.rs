@@ -98,6 +98,9 @@ pub struct PrepassIo<'a> {
     pub layers: &'a Image,
     /// The pixels drawn: the top-left part of each layer.
     pub area: vk::Extent2D,
+    /// Whole-mesh draws clear and draw only this part of `area` (a kept
+    /// view's changed pixels; the raycast reads no others this frame).
+    pub bounds: Option<vk::Rect2D>,
 }
 
 impl PrepassIo<'_> {
@@ -205,7 +208,10 @@ impl PrePass {
                 extent: vk::Extent2D { width: e.width, height: e.height },
             };
             // A partial draw clears and draws only its rectangle.
-            let area = draw.partial.as_ref().map_or(full, |p| p.rect);
+            let area = draw.partial.as_ref().map_or(io.bounds.unwrap_or(full), |p| p.rect);
+            if area.extent.width == 0 || area.extent.height == 0 {
+                continue;
+            }
             let (index_buffer, index_offset, index_count) = match &draw.partial {
                 Some(p) => (p.buffer, p.offset, p.indices.len() as u32),
                 None => (draw.mesh.indices.raw, 0, draw.mesh.index_count),

@@ -66,6 +66,10 @@ pub struct RaycastIo<'a> {
     pub stencil: Option<&'a Image>,
     /// The pixels drawn: the top-left part of `output`.
     pub area: vk::Extent2D,
+    /// Keep the output's pixels that no piece draws (a kept view), and
+    /// render only inside `bounds` (the pieces' bounds) when given.
+    pub keep: bool,
+    pub bounds: Option<vk::Rect2D>,
 }
 
 impl RaycastIo<'_> {
@@ -81,7 +85,11 @@ impl RaycastIo<'_> {
         for image in self.inputs.sampled() {
             images = images.read(image, ImageState::FRAGMENT_SAMPLED);
         }
-        images = images.overwrite(self.output, ImageState::COLOR_WRITE);
+        images = if self.keep {
+            images.write(self.output, ImageState::COLOR_READ_WRITE)
+        } else {
+            images.overwrite(self.output, ImageState::COLOR_WRITE)
+        };
         match self.stencil {
             Some(s) if self.routed() => images.overwrite(s, ImageState::DEPTH_STENCIL),
             _ => images,
@@ -272,15 +280,15 @@ impl RaycastPass {
         let attachments = [vk::RenderingAttachmentInfo::default()
             .image_view(output.view)
             .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
-            .load_op(vk::AttachmentLoadOp::DONT_CARE)
+            .load_op(if io.keep { vk::AttachmentLoadOp::LOAD } else { vk::AttachmentLoadOp::DONT_CARE })
             .store_op(vk::AttachmentStoreOp::STORE)];
-        let mut info = vk::RenderingInfo::default()
-            .render_area(vk::Rect2D {
-                offset: vk::Offset2D::default(),
-                extent: vk::Extent2D { width: e.width, height: e.height },
-            })
-            .layer_count(1)
-            .color_attachments(&attachments);
+        let full =
+            vk::Rect2D { offset: vk::Offset2D::default(), extent: vk::Extent2D { width: e.width, height: e.height } };
+        let area = io.bounds.unwrap_or(full);
+        if area.extent.width == 0 || area.extent.height == 0 {
+            return;
+        }
+        let mut info = vk::RenderingInfo::default().render_area(area).layer_count(1).color_attachments(&attachments);
         if let Some(s) = &stencil_attachment {
             info = info.stencil_attachment(s);
         }

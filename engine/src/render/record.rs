@@ -8,7 +8,7 @@
 use ash::vk;
 
 use crate::gpu::pipeline::buffer_barrier;
-use crate::gpu::{Buffer, Context};
+use crate::gpu::{Buffer, Context, Timestamps};
 
 use super::plan::{prepass_draws, FramePlan};
 use super::prepass::PrepassIo;
@@ -20,13 +20,17 @@ use super::uniforms::FrameUniforms;
 impl Renderer {
     /// Records `plan` into `cmd`: the pre-pass, then (if planned) the
     /// uniforms and the raycast, then (if `readback`) the copy of the
-    /// output to the host; `timed` puts the renderer's timestamps around
-    /// each pass.
-    pub(super) fn record(&self, ctx: &Context, cmd: vk::CommandBuffer, plan: &FramePlan, readback: bool, timed: bool) {
-        let timestamps = timed.then_some(&self.timestamps);
-        if let Some(t) = timestamps {
-            t.reset(ctx, cmd);
-        }
+    /// output to the host; `timestamps` (reset by the caller) get a pair
+    /// around each pass, the raycast's labelled `raycast_label`.
+    pub(super) fn record(
+        &self,
+        ctx: &Context,
+        cmd: vk::CommandBuffer,
+        plan: &FramePlan,
+        readback: bool,
+        timestamps: Option<&Timestamps>,
+        raycast_label: &'static str,
+    ) {
         let pass = |name: &'static str, record: &dyn Fn()| {
             if let Some(t) = timestamps {
                 t.begin(ctx, cmd, name);
@@ -41,18 +45,27 @@ impl Renderer {
             write_uniforms(ctx, cmd, &t.uniforms, &r.uniforms);
         }
         let draws = prepass_draws(&self.regions, &t.layer_views.0, &plan.regions);
-        let io = PrepassIo { draws: &draws, orthographic: plan.orthographic, layers: &t.layers, area: plan.area };
+        let io = PrepassIo {
+            draws: &draws,
+            orthographic: plan.orthographic,
+            layers: &t.layers,
+            area: plan.area,
+            bounds: plan.bounds,
+        };
         pass("prepass", &|| self.prepass.record(ctx, cmd, &io));
         let Some(r) = &plan.raycast else { return };
         let inputs = self.scene.raycast_inputs(&t.uniforms, &t.layers);
+        let kept = self.kept.as_ref().filter(|_| plan.into_kept);
         let io = RaycastIo {
             inputs: &inputs,
             pieces: &r.pieces,
-            output: &t.output,
+            output: kept.map_or(&t.output, |k| &k.image),
             stencil: t.stencil.as_ref(),
             area: plan.area,
+            keep: kept.is_some(),
+            bounds: plan.bounds,
         };
-        pass("raycast", &|| self.raycast.record(ctx, cmd, &io));
+        pass(raycast_label, &|| self.raycast.record(ctx, cmd, &io));
         if readback {
             pass("readback", &|| record_copy_to_host(ctx, cmd, &t.output, &t.readback));
         }

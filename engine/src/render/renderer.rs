@@ -66,8 +66,11 @@ impl Method {
 /// whether it submitted it ([`Renderer::view_submitted`]).
 #[must_use = "tell the renderer whether the recording was submitted"]
 pub struct RecordedView {
-    saved: SavedStates,
-    plan: FramePlan,
+    pub(super) saved: SavedStates,
+    /// In the order they were recorded.
+    pub(super) plans: Vec<FramePlan>,
+    /// What the kept view holds once the recording ran.
+    pub(super) kept: Option<super::incremental::KeptState>,
 }
 
 pub struct Renderer {
@@ -84,6 +87,11 @@ pub struct Renderer {
     pub(super) method: Method,
     /// Whether edited frames route their raycast by the stencil.
     pub(super) routing: bool,
+    /// The kiosk's kept full-size view, once asked for ([`Renderer::keep_view`]).
+    pub(super) kept: Option<super::incremental::Kept>,
+    /// Per region: its transfer function or dataset changed since the
+    /// kept view last drew it.
+    pub(super) changed: Vec<bool>,
     width: u32,
     height: u32,
 }
@@ -171,6 +179,7 @@ impl Renderer {
         let prepass = Guard::new(ctx, PrePass::new(ctx)?);
         let raycast = Guard::new(ctx, RaycastPass::new(ctx)?);
         let timestamps = Timestamps::new(ctx, "frame.timestamps", 4)?;
+        let n_regions = regions.len();
         let r = Renderer {
             scene: scene.done(),
             targets: targets.done(),
@@ -182,6 +191,8 @@ impl Renderer {
             timestamps,
             method,
             routing: true,
+            kept: None,
+            changed: vec![false; n_regions],
             width,
             height,
         };
@@ -195,8 +206,8 @@ impl Renderer {
 
     /// Every image the renderer holds, whose recorded states a recording
     /// that never runs puts back.
-    fn images(&self) -> Vec<&Image> {
-        self.scene.images().chain(self.targets.images()).collect()
+    pub(super) fn images(&self) -> Vec<&Image> {
+        self.scene.images().chain(self.targets.images()).chain(self.kept.as_ref().map(|k| &k.image)).collect()
     }
 
     pub fn size(&self) -> (u32, u32) {
@@ -235,6 +246,7 @@ impl Renderer {
         };
         write_lut(ctx, &self.scene.luts, region as u32, tf, "regions.luts")?;
         r.desc.tf = tf.clone();
+        self.changed[region] = true;
         Ok(())
     }
 
@@ -244,6 +256,7 @@ impl Renderer {
         match self.regions.get_mut(region) {
             Some(r) if dataset < n => {
                 r.desc.dataset = dataset;
+                self.changed[region] = true;
                 Ok(())
             }
             _ => Err(GpuError::Limit(format!("no region {region} or no dataset {dataset} (the scene has {n})"))),
@@ -277,7 +290,10 @@ impl Renderer {
 
     /// Records `plan` (timed) into a submit of its own, waits, and commits it.
     fn submit(&mut self, ctx: &Context, name: &str, plan: FramePlan, readback: bool) -> Result<(), GpuError> {
-        ctx.submit_tracked(name, &self.images(), |cmd| self.record(ctx, cmd, &plan, readback, true))?;
+        ctx.submit_tracked(name, &self.images(), |cmd| {
+            self.timestamps.reset(ctx, cmd);
+            self.record(ctx, cmd, &plan, readback, Some(&self.timestamps), "raycast")
+        })?;
         self.commit(plan);
         Ok(())
     }
@@ -312,8 +328,8 @@ impl Renderer {
     ) -> Result<RecordedView, GpuError> {
         let plan = self.plan(ctx, camera, Some(quality), size)?;
         let saved = SavedStates::of(&self.images());
-        self.record(ctx, cmd, &plan, false, false);
-        Ok(RecordedView { saved, plan })
+        self.record(ctx, cmd, &plan, false, None, "raycast");
+        Ok(RecordedView { saved, plans: vec![plan], kept: None })
     }
 
     /// Whether the command buffer `record_view` recorded into was
@@ -321,7 +337,13 @@ impl Renderer {
     /// the images' recorded states go back to what they were before it.
     pub fn view_submitted(&mut self, view: RecordedView, submitted: bool) {
         if submitted {
-            self.commit(view.plan);
+            for plan in view.plans {
+                self.commit(plan);
+            }
+            if let (Some(k), Some(state)) = (self.kept.as_mut(), view.kept) {
+                k.state = Some(state);
+                self.changed.iter_mut().for_each(|c| *c = false);
+            }
         } else {
             view.saved.restore(&self.images());
         }
@@ -384,6 +406,9 @@ impl Renderer {
             b.destroy(ctx);
         }
         self.timestamps.destroy(ctx);
+        if let Some(k) = self.kept {
+            k.image.destroy(ctx);
+        }
         self.regions.destroy(ctx);
         self.scene.destroy(ctx);
         self.targets.destroy(ctx);

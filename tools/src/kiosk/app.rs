@@ -26,6 +26,9 @@ use winit::window::{Window, WindowId, WindowLevel};
 use super::display::{FrameSpec, Gpu};
 use super::session::{scripted_lens, Session};
 use super::{KioskArgs, Settings};
+use loupe_engine::gpu::PassTime;
+use loupe_engine::kiosk::controller::Choice;
+use loupe_engine::render::{ViewLevel, ViewWork};
 
 /// Why the kiosk ends.
 #[derive(Clone, Debug, PartialEq)]
@@ -51,6 +54,10 @@ struct App<'a> {
     recoveries: u32,
     view_written: bool,
     bench: Bench,
+    /// When a frame last drew a change, and whether the last frame left
+    /// every pixel at full quality.
+    last_change: Option<Instant>,
+    was_complete: bool,
 }
 
 /// The benchmark's record: frame times by case, levels, pose latency.
@@ -62,6 +69,12 @@ struct Bench {
     /// Pose-to-present latency of the poses each case's frames showed.
     adaptive_latency_ms: Vec<f64>,
     fixed_latency_ms: Vec<f64>,
+    /// Each finished frame's GPU passes: whether it was a fixed block's,
+    /// what it drew, the passes.
+    gpu: Vec<(bool, ViewWork, Vec<PassTime>)>,
+    /// Milliseconds from the last frame with a change to the first frame
+    /// after it with every pixel at full quality.
+    back_to_full_ms: Vec<f64>,
 }
 
 /// Frames per block when the benchmark alternates the two cases.
@@ -132,13 +145,13 @@ impl App<'_> {
         }
         let Some(gpu) = &mut self.gpu else { return };
         let frozen = self.args.freeze_after.is_some_and(|n| self.presented >= n);
-        let mut moved = self.session.poll_input(frozen);
+        // What moved is worked out by the renderer from the poses themselves.
+        self.session.poll_input(frozen);
         let bench = self.args.bench_report.is_some();
-        let fixed_block = bench && (self.presented / BENCH_BLOCK) % 2 == 1;
-        if bench {
+        let fixed_block = bench && !self.args.bench_adaptive_only && (self.presented / BENCH_BLOCK) % 2 == 1;
+        if bench && !self.args.bench_input_lens {
             if let Some(l) = self.session.view.lens.clone() {
                 self.session.view.lens = Some(scripted_lens(&self.session.scene, &l, self.started.elapsed()));
-                moved = true;
             }
         }
         match gpu.presenter.ensure(&gpu.ctx) {
@@ -158,12 +171,6 @@ impl App<'_> {
             self.session.log.event(&format!("view grew to {}x{}: rebuilding the renderer", view.width, view.height));
             return self.rebuild("resize");
         }
-        let level = if fixed_block { self.session.controller.levels()[0] } else { self.session.level() };
-        let render_size = level.render_size(view.width, view.height);
-        let quality = self.session.quality(level);
-        self.session.draw_overlay(level, self.session.controller.levels().len());
-        let mut overlays = vec![self.session.layout.hud];
-        overlays.extend(self.session.layout.slices.iter().map(|s| s.1));
         let camera = self.session.view.camera;
         if self.session.view.editing && !self.session.editing.is_empty() {
             if let Some(lens) = self.session.view.lens.clone() {
@@ -179,28 +186,59 @@ impl App<'_> {
                 }
             }
         }
+        if let Err(e) = gpu.set_lens(self.session.lens()) {
+            return self.gpu_error(e);
+        }
+        // What changed decides what is drawn, and the controller its level.
+        let full = self.session.scene.quality;
+        let size = (view.width, view.height);
+        let change = gpu.renderer.view_change(&camera, size, &full);
+        let steering = self.session.adaptive && !fixed_block;
+        let choice = if steering {
+            self.session.controller.choose(change.rect.area())
+        } else {
+            Choice { level: self.session.controller.levels()[0], refine_px: u64::MAX }
+        };
+        let level = choice.level;
+        self.session.draw_overlay(level, self.session.controller.levels().len());
+        let mut overlays = vec![self.session.layout.hud];
+        overlays.extend(self.session.layout.slices.iter().map(|s| s.1));
         let spec = FrameSpec {
             camera: &camera,
-            quality: &quality,
-            lens: self.session.lens(),
+            quality: &full,
             view,
-            render_size,
+            level: (level.index, ViewLevel { scale: level.scale, quality: self.session.quality(level) }),
+            refine_px: choice.refine_px,
             overlays: &overlays,
             overlay: &self.session.overlay,
         };
-        match gpu.frame(&spec) {
-            Ok(FrameOutcome::Presented { suboptimal }) => {
+        let (outcome, work, finished) = match gpu.frame(&spec) {
+            Ok(r) => r,
+            Err(e) => return self.gpu_error(e),
+        };
+        if let Some(f) = &finished {
+            // The GPU's own times of a frame two slots back, tagged with its level.
+            if self.session.adaptive {
+                self.session.controller.observe(&f.cost);
+            }
+            if bench {
+                self.bench.gpu.push((fixed_block, f.work, f.passes.clone()));
+            }
+        }
+        match outcome {
+            FrameOutcome::Presented { suboptimal } => {
                 if suboptimal {
                     self.session.log.event("swapchain suboptimal: rebuilt");
                 }
             }
-            Ok(FrameOutcome::Rebuilt) => {
+            FrameOutcome::Rebuilt => {
                 self.session.log.event("swapchain out of date: rebuilt");
                 return;
             }
-            Ok(FrameOutcome::Minimised) => return,
-            Err(e) => return self.gpu_error(e),
+            FrameOutcome::Minimised => return,
         }
+        let work = work.unwrap_or_default();
+        self.track_refinement(&work);
         let now = Instant::now();
         let ms = self.last_present.map_or(0.0, |t| (now - t).as_secs_f64() * 1e3);
         self.last_present = Some(now);
@@ -224,18 +262,17 @@ impl App<'_> {
                     self.bench.fixed_ms.push(ms);
                 } else {
                     self.bench.adaptive_ms.push(ms);
-                    self.bench.levels.push(level.index);
+                    if work.level_px > 0 {
+                        self.bench.levels.push(level.index);
+                    }
                 }
-            }
-            if !fixed_block && self.session.adaptive {
-                self.session.controller.update(level, ms, moved, self.started.elapsed().as_secs_f64());
             }
         }
         // Written once the held picture is back at full quality, so that a
         // headless render of the same view is the same image.
-        if frozen && !self.view_written && level.index == 0 {
+        if frozen && !self.view_written && work.complete {
             self.view_written = true;
-            if let Err(e) = self.write_view(render_size) {
+            if let Err(e) = self.write_view(size) {
                 self.exit = Some(Exit::Error(format!("{e:#}")));
             }
         }
@@ -245,6 +282,23 @@ impl App<'_> {
         if self.args.frames.is_some_and(|n| self.presented >= n) {
             self.exit = Some(Exit::Frames);
         }
+    }
+
+    /// Logs (and for the benchmark records) how long after the last change
+    /// the view was back at full quality.
+    fn track_refinement(&mut self, work: &ViewWork) {
+        let now = Instant::now();
+        if work.level_px > 0 || work.whole {
+            self.last_change = Some(now);
+        }
+        if work.complete && !self.was_complete {
+            if let Some(t) = self.last_change {
+                let ms = (now - t).as_secs_f64() * 1e3;
+                self.bench.back_to_full_ms.push(ms);
+                self.session.log.event(&format!("view at full quality {ms:.0} ms after its last change"));
+            }
+        }
+        self.was_complete = work.complete;
     }
 
     fn gpu_error(&mut self, e: GpuError) {
@@ -353,7 +407,8 @@ impl App<'_> {
     fn write_bench(&self, path: &Path) -> Result<()> {
         let p = Session::percentile;
         let stats = |v: &[f64]| {
-            serde_json::json!({"frames": v.len(), "p50_ms": p(v, 50.0), "p90_ms": p(v, 90.0), "p99_ms": p(v, 99.0),
+            serde_json::json!({"frames": v.len(), "p50_ms": p(v, 50.0), "p90_ms": p(v, 90.0), "p95_ms": p(v, 95.0),
+                "p99_ms": p(v, 99.0),
                 "max_ms": v.iter().copied().fold(0.0, f64::max)})
         };
         let levels = self.session.controller.levels();
@@ -379,6 +434,12 @@ impl App<'_> {
                 "step_factor": l.step_factor, "frames": n})).collect::<Vec<_>>(),
             "pose_to_present_ms": {"adaptive": lat(&self.bench.adaptive_latency_ms),
                 "fixed_full_quality": lat(&self.bench.fixed_latency_ms)},
+            "gpu_passes": {
+                "adaptive_changing": super::bench::passes(&self.bench.gpu, |f, w| !f && w.level_px > 0),
+                "adaptive_at_rest": super::bench::passes(&self.bench.gpu, |f, w| !f && w.level_px == 0),
+                "fixed_full_quality": super::bench::passes(&self.bench.gpu, |f, _| f),
+            },
+            "back_to_full_quality_ms": self.bench.back_to_full_ms,
         });
         write_atomic(path, serde_json::to_string_pretty(&value)?.as_bytes())
     }
@@ -489,6 +550,8 @@ pub fn run(args: &KioskArgs, settings: Settings, scene: Scene) -> Result<()> {
         recoveries: 0,
         view_written: false,
         bench: Bench::default(),
+        last_change: None,
+        was_complete: false,
     };
     let ran = el.run_app(&mut app);
     let finished = app.finish();

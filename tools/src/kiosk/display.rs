@@ -2,14 +2,19 @@
 //! renderer, built together and rebuilt together after a device loss from
 //! what the CPU keeps (the scene's datasets, the region meshes computed at
 //! start, the lens pose, the editing state). One frame: record the 3D view
-//! at the controller's resolution, compose it with the overlay (HUD, slices)
-//! onto the swapchain image, present.
+//! into the renderer's kept view (only what changed, at the controller's
+//! level, plus refinement), compose it with the overlay (HUD, slices) onto
+//! the swapchain image, present. Each frame-in-flight slot has its own
+//! timestamp query pool around every pass, read when that slot's fence
+//! has signalled and handed back tagged with what the frame drew.
 
 use anyhow::{Context as _, Result};
+use loupe_engine::gpu::present::FRAMES_IN_FLIGHT;
 use loupe_engine::gpu::present::{compose, surface_extensions, Compose, DirectDisplay, FrameOutcome, Presenter};
-use loupe_engine::gpu::{Context, ContextOptions, GpuError};
+use loupe_engine::gpu::{Context, ContextOptions, GpuError, PassTime, Timestamps};
+use loupe_engine::kiosk::controller::FrameCost;
 use loupe_engine::kiosk::WindowRect;
-use loupe_engine::render::{scene_datasets, Method, RegionDesc, Renderer};
+use loupe_engine::render::{scene_datasets, Method, RegionDesc, Renderer, ViewLevel, ViewRequest, ViewWork};
 use loupe_engine::scene::{Camera, Lens, Quality, Scene};
 use raw_window_handle::{HasDisplayHandle, HasWindowHandle};
 use winit::window::Window;
@@ -23,17 +28,46 @@ pub struct Gpu {
     /// The largest view the renderer was built for.
     pub capacity: (u32, u32),
     pub direct_display: DirectDisplay,
+    /// One query pool per frame-in-flight slot.
+    timestamps: Vec<Timestamps>,
+    /// Per slot: what its last submitted frame drew, until it is read.
+    in_flight: Vec<Option<(usize, ViewWork)>>,
+}
+
+/// A frame the GPU has finished: what it drew and each pass's GPU time.
+pub struct Finished {
+    pub work: ViewWork,
+    pub passes: Vec<PassTime>,
+    pub cost: FrameCost,
+}
+
+/// Passes that draw the change at its level, and those that refine.
+fn frame_cost(level: usize, work: &ViewWork, passes: &[PassTime]) -> FrameCost {
+    let mut c = FrameCost { level, level_px: work.level_px, full_px: work.full_px, ..Default::default() };
+    // A pre-pass belongs to the raycast after it.
+    let mut prepass = 0.0;
+    for p in passes {
+        c.total_ms += p.ms;
+        match p.pass {
+            "prepass" => prepass += p.ms,
+            "refine" => c.full_ms += std::mem::take(&mut prepass) + p.ms,
+            "raycast" | "upscale" => c.level_ms += std::mem::take(&mut prepass) + p.ms,
+            _ => {}
+        }
+    }
+    c
 }
 
 /// What one frame draws.
 pub struct FrameSpec<'a> {
     pub camera: &'a Camera,
     pub quality: &'a Quality,
-    /// The lens region's index and pose.
-    pub lens: Option<(usize, &'a Lens)>,
     /// The 3D view on the window, and the size it is rendered at.
     pub view: WindowRect,
-    pub render_size: (u32, u32),
+    /// The level of the change (its index, for the controller) and the
+    /// full-quality pixels the frame may refine.
+    pub level: (usize, ViewLevel),
+    pub refine_px: u64,
     /// Overlay rectangles and the full-window overlay image (4 bytes a pixel, swapchain order).
     pub overlays: &'a [WindowRect],
     pub overlay: &'a [u8],
@@ -65,6 +99,16 @@ impl Gpu {
         };
         presenter.inject_device_loss_at = inject_device_loss_at;
         let datasets = scene_datasets(scene);
+        let timestamps = match (0..FRAMES_IN_FLIGHT)
+            .map(|i| Timestamps::new(&ctx, &format!("kiosk.frame.{i}.timestamps"), 8))
+            .collect::<Result<Vec<_>, _>>()
+        {
+            Ok(t) => t,
+            Err(e) => {
+                presenter.destroy(&ctx);
+                return Err(anyhow::Error::new(e).context("creating the frame timestamps"));
+            }
+        };
         let renderer = match Renderer::with_regions(
             &ctx,
             &datasets,
@@ -76,41 +120,91 @@ impl Gpu {
             Ok(r) => r,
             Err(e) => {
                 presenter.destroy(&ctx);
+                timestamps.into_iter().for_each(|t| t.destroy(&ctx));
                 return Err(anyhow::Error::new(e).context("uploading the scene"));
             }
         };
-        Ok(Gpu { renderer, presenter, ctx, capacity, direct_display })
+        let mut gpu = Gpu {
+            renderer,
+            presenter,
+            ctx,
+            capacity,
+            direct_display,
+            timestamps,
+            in_flight: vec![None; FRAMES_IN_FLIGHT],
+        };
+        if let Err(e) = gpu.renderer.keep_view(&gpu.ctx) {
+            gpu.destroy();
+            return Err(anyhow::Error::new(e).context("creating the kept view"));
+        }
+        Ok(gpu)
     }
 
-    /// Records, composes and presents one frame.
-    pub fn frame(&mut self, f: &FrameSpec) -> Result<FrameOutcome, GpuError> {
-        if let Some((region, lens)) = f.lens {
-            self.renderer.set_lens(region, lens)?;
-        }
-        let (renderer, ctx) = (&mut self.renderer, &self.ctx);
-        let (before, mut recorded) = (self.presenter.frames(), None);
-        let outcome = self.presenter.frame(ctx, |io| {
-            recorded = Some(renderer.record_view(ctx, io.cmd, f.camera, f.quality, f.render_size)?);
-            let n = f.overlay.len().min(io.overlay.size as usize);
-            io.overlay.write(0, &f.overlay[..n])?;
+    /// Records, composes and presents one frame; returns how it went,
+    /// what it draws, and the frame whose slot it reused, if that one's
+    /// times were not read yet (it has finished: its fence signalled).
+    pub fn frame(&mut self, f: &FrameSpec) -> Result<(FrameOutcome, Option<ViewWork>, Option<Finished>), GpuError> {
+        let Gpu { renderer, presenter, ctx, timestamps, in_flight, .. } = self;
+        let (before, mut recorded, mut finished, mut slot) = (presenter.frames(), None, None, 0);
+        let request = ViewRequest {
+            camera: f.camera,
+            quality: f.quality,
+            size: (f.view.width, f.view.height),
+            level: f.level.1,
+            refine_px: f.refine_px,
+        };
+        let outcome = presenter.frame(ctx, |io| {
+            slot = io.slot;
+            let t = &timestamps[slot];
+            if let Some((level, work)) = in_flight[slot].take() {
+                let passes = t.read(ctx)?;
+                finished = Some(Finished { cost: frame_cost(level, &work, &passes), work, passes });
+            }
+            t.reset(ctx, io.cmd);
+            let (view, work) = renderer.record_kept_view(ctx, io.cmd, &request, Some(t))?;
+            recorded = Some((view, work));
+            // Only the rows the overlays cover: the rest of the window image is not shown.
+            for r in f.overlays {
+                let row = io.extent.width as usize * 4;
+                let (a, b) = (r.y as usize * row, ((r.y + r.height) as usize * row).min(f.overlay.len()));
+                if a < b && b as u64 <= io.overlay.size {
+                    io.overlay.write(a, &f.overlay[a..b])?;
+                }
+            }
+            let Some(kept) = renderer.kept_image() else { return Ok(()) };
+            t.begin(ctx, io.cmd, "compose");
             compose(
                 ctx,
                 io,
                 &Compose {
                     background: [0.0, 0.0, 0.0, 1.0],
-                    source: renderer.output(),
-                    source_area: f.render_size,
+                    source: kept,
+                    source_area: request.size,
                     view: f.view,
                     overlays: f.overlays,
                 },
             );
+            t.end(ctx, io.cmd);
             Ok(())
         });
         // A frame that failed may have been recorded but not submitted.
-        if let Some(view) = recorded {
-            renderer.view_submitted(view, self.presenter.frames() > before);
+        let submitted = presenter.frames() > before;
+        let work = recorded.map(|(view, work)| {
+            renderer.view_submitted(view, submitted);
+            work
+        });
+        if let (true, Some(w)) = (submitted, work) {
+            in_flight[slot] = Some((f.level.0, w));
         }
-        outcome
+        Ok((outcome?, work, finished))
+    }
+
+    /// Moves the lens region before its frame's change is worked out.
+    pub fn set_lens(&mut self, lens: Option<(usize, &Lens)>) -> Result<(), GpuError> {
+        match lens {
+            Some((region, lens)) => self.renderer.set_lens(region, lens),
+            None => Ok(()),
+        }
     }
 
     /// Waits until the frames in flight are done (before the brush moves
@@ -121,9 +215,12 @@ impl Gpu {
 
     /// Frees everything; returns the validation messages of the device's life.
     pub fn destroy(self) -> Vec<String> {
-        let Gpu { renderer, presenter, ctx, .. } = self;
+        let Gpu { renderer, presenter, ctx, timestamps, .. } = self;
         renderer.destroy(&ctx);
         presenter.destroy(&ctx);
+        for t in timestamps {
+            t.destroy(&ctx);
+        }
         let store = ctx.message_store();
         drop(ctx);
         let msgs = store.lock().map(|m| m.clone()).unwrap_or_default();

@@ -6,6 +6,7 @@
 //! only on the key chord or SIGINT/SIGTERM, after saving the editing state.
 
 mod app;
+mod bench;
 mod display;
 mod editing;
 mod session;
@@ -76,6 +77,12 @@ pub struct KioskArgs {
     /// without the controller, and write frame-time percentiles, levels and pose latency as JSON.
     #[arg(long, hide = true)]
     pub bench_report: Option<PathBuf>,
+    /// Benchmark: the input moves the lens (or turns the view), not the script.
+    #[arg(long, hide = true)]
+    pub bench_input_lens: bool,
+    /// Benchmark: no blocks without the controller.
+    #[arg(long, hide = true)]
+    pub bench_adaptive_only: bool,
 }
 
 /// The checked settings.

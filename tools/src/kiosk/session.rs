@@ -239,15 +239,6 @@ impl Session {
         moved
     }
 
-    /// The quality level of the next frame.
-    pub fn level(&self) -> Level {
-        if self.adaptive {
-            self.controller.level()
-        } else {
-            self.controller.levels()[0]
-        }
-    }
-
     /// The scene's quality at a level's step factor.
     pub fn quality(&self, level: Level) -> Quality {
         Quality { step_voxels: self.scene.quality.step_voxels * level.step_factor, ..self.scene.quality }

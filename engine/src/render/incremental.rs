@@ -1,0 +1,379 @@
+//! The kept view (the kiosk's 3D view, the incremental half of
+//! `Renderer`): a full-size RGBA32F image that holds the picture on
+//! screen, so that a frame raycasts only the pixels that changed since the
+//! last one and keeps every other.
+//!
+//! What changes a pixel: a lens's move (the union of its mesh's bounding
+//! box projected with the old pose and with the new one: a conservative
+//! footprint), a region's transfer function or dataset (its hull's
+//! footprint), a brush stroke (the selection's redrawn rectangle, which
+//! `edit::Footprint` already bounds). A camera, size or quality change
+//! changes every pixel. The change is drawn at the controller's level
+//! (fewer samples, and outside editing scenes a lower resolution blitted
+//! up into the kept image); the kept image is then refined back to full
+//! quality [`TILE`]-pixel tiles at a time, as many as the caller's pixel
+//! budget allows, so no frame ever waits for a whole full-quality image.
+//! At rest, once every tile is refined, nothing is raycast.
+//!
+//! Reads and writes only the renderer's own images (the kept image, the
+//! output, the layers); the caller composes [`Renderer::kept_image`].
+
+use ash::vk;
+use glam::DMat4;
+
+use crate::edit::{PixelRect, ScreenProjection};
+use crate::gpu::{Context, GpuError, Image, ImageDesc, ImageState, PassImages, SavedStates, Timestamps};
+use crate::scene::{Camera, Quality};
+
+use super::plan::FramePlan;
+use super::raycast::OUTPUT_FORMAT;
+use super::readback::{decode_rgba32f, record_copy_to_host};
+use super::renderer::{RecordedView, Renderer};
+use super::uniforms::prepass_push;
+
+/// Side of the square tiles the kept view is refined in, in pixels.
+pub const TILE: u32 = 64;
+
+/// One plan of a kept-view frame: the plan, the blit from the output into
+/// the kept image that follows it (source, destination), its raycast's label.
+type Part = (FramePlan, Option<(PixelRect, PixelRect)>, &'static str);
+
+/// The kept image and what it holds.
+pub(super) struct Kept {
+    pub(super) image: Image,
+    pub(super) state: Option<KeptState>,
+}
+
+/// What the kept image holds: the view it was drawn for, each region's
+/// pose then, and which tiles are at full quality.
+#[derive(Clone, Debug)]
+pub(super) struct KeptState {
+    camera: Camera,
+    size: (u32, u32),
+    quality: Quality,
+    poses: Vec<DMat4>,
+    /// Per tile, row-major: every pixel of it is at full quality.
+    fine: Vec<bool>,
+}
+
+/// What the next view frame must draw again, before its level is chosen.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ViewChange {
+    /// The camera, the view's size or the quality changed, or nothing is
+    /// kept yet: every pixel.
+    pub whole: bool,
+    /// The pixels to draw again (every pixel when `whole`).
+    pub rect: PixelRect,
+    /// Pixels of the view in tiles not yet at full quality.
+    pub coarse_px: u64,
+}
+
+/// The level the changed pixels are drawn at: a resolution scale per side
+/// and the quality (the scene's, with a longer step).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ViewLevel {
+    pub scale: f64,
+    pub quality: Quality,
+}
+
+/// One view frame: the camera, the full quality the kept view converges
+/// to, the view's size, the level of the changed pixels, and how many
+/// full-quality pixels of refinement the frame may draw besides.
+pub struct ViewRequest<'a> {
+    pub camera: &'a Camera,
+    pub quality: &'a Quality,
+    pub size: (u32, u32),
+    pub level: ViewLevel,
+    pub refine_px: u64,
+}
+
+/// What a recorded view frame raycasts, for the quality controller.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ViewWork {
+    pub whole: bool,
+    /// View pixels drawn at the level (the change's area).
+    pub level_px: u64,
+    /// Pixels raycast for them (fewer at a lower resolution).
+    pub level_render_px: u64,
+    /// Full-quality pixels drawn besides: refined tiles, brush strokes.
+    pub full_px: u64,
+    /// Once it ran, every pixel of the view is at full quality.
+    pub complete: bool,
+}
+
+fn tiles_of((w, h): (u32, u32)) -> (u32, u32) {
+    (w.div_ceil(TILE), h.div_ceil(TILE))
+}
+
+fn tile_rect(i: usize, (w, h): (u32, u32)) -> PixelRect {
+    let cols = tiles_of((w, h)).0 as usize;
+    let (x, y) = ((i % cols) as u32 * TILE, (i / cols) as u32 * TILE);
+    PixelRect { x0: x, y0: y, x1: (x + TILE).min(w), y1: (y + TILE).min(h) }
+}
+
+/// `r` scaled from a `from`-sized image to a `to`-sized one, rounded
+/// outward, within `to`.
+fn scale_rect(r: PixelRect, from: (u32, u32), to: (u32, u32)) -> PixelRect {
+    let (sx, sy) = (to.0 as f64 / from.0 as f64, to.1 as f64 / from.1 as f64);
+    let lo = |v: u32, s: f64| (v as f64 * s).floor() as u32;
+    let hi = |v: u32, s: f64, n: u32| ((v as f64 * s).ceil() as u32).min(n);
+    PixelRect { x0: lo(r.x0, sx), y0: lo(r.y0, sy), x1: hi(r.x1, sx, to.0), y1: hi(r.y1, sy, to.1) }
+}
+
+impl Renderer {
+    /// Gives the renderer a kept view (for the kiosk): from then on
+    /// [`Renderer::record_kept_view`] draws only what changed.
+    pub fn keep_view(&mut self, ctx: &Context) -> Result<(), GpuError> {
+        if self.kept.is_some() {
+            return Ok(());
+        }
+        let (width, height) = self.size();
+        let usage = vk::ImageUsageFlags::COLOR_ATTACHMENT
+            | vk::ImageUsageFlags::TRANSFER_SRC
+            | vk::ImageUsageFlags::TRANSFER_DST;
+        let desc = ImageDesc {
+            kind: vk::ImageType::TYPE_2D,
+            view: vk::ImageViewType::TYPE_2D,
+            extent: vk::Extent3D { width, height, depth: 1 },
+            layers: 1,
+            format: OUTPUT_FORMAT,
+            usage,
+        };
+        self.kept = Some(Kept { image: Image::new(ctx, "view.kept", desc)?, state: None });
+        Ok(())
+    }
+
+    /// The kept view's image (RGBA32F, premultiplied, row 0 at the top):
+    /// its top-left view-sized part is the picture.
+    pub fn kept_image(&self) -> Option<&Image> {
+        self.kept.as_ref().map(|k| &k.image)
+    }
+
+    /// Region `i`'s conservative footprint with mesh-to-patient `pose`.
+    fn region_footprint(&self, i: usize, pose: DMat4, camera: &Camera, (w, h): (u32, u32)) -> PixelRect {
+        let far = self.far_distance(camera);
+        let clip = prepass_push(pose, camera, w, h, far).index_to_clip;
+        let corners = self.regions[i].corners.map(|c| c.as_vec3().to_array());
+        ScreenProjection { clip, width: w, height: h }.pixels_of(corners)
+    }
+
+    /// What the next kept-view frame with this camera, size and full
+    /// quality must draw again. Changes nothing.
+    pub fn view_change(&self, camera: &Camera, size: (u32, u32), quality: &Quality) -> ViewChange {
+        let whole = PixelRect::full(size.0, size.1);
+        let kept = self.kept.as_ref().and_then(|k| k.state.as_ref());
+        let Some(k) = kept.filter(|k| k.camera == *camera && k.size == size && k.quality == *quality) else {
+            return ViewChange { whole: true, rect: whole, coarse_px: whole.area() };
+        };
+        let mut rect = PixelRect::EMPTY;
+        for (i, r) in self.regions.iter().enumerate() {
+            let pose = r.desc.mesh_to_patient;
+            if k.poses.get(i) != Some(&pose) {
+                let old = k.poses.get(i).copied().unwrap_or(pose);
+                rect = rect.union(&self.region_footprint(i, old, camera, size));
+                rect = rect.union(&self.region_footprint(i, pose, camera, size));
+            } else if self.changed[i] {
+                rect = rect.union(&self.region_footprint(i, pose, camera, size));
+            }
+        }
+        let coarse_px = k.fine.iter().enumerate().filter(|(_, f)| !**f).map(|(i, _)| tile_rect(i, size).area()).sum();
+        ViewChange { whole: false, rect, coarse_px }
+    }
+
+    /// Records one kept-view frame into `cmd` (see the module's notes):
+    /// the refined tiles and brush strokes at full quality, then the
+    /// change at its level, into the kept image; `timestamps` (reset by
+    /// the caller) time each pass. Hand the view to
+    /// [`Renderer::view_submitted`].
+    pub fn record_kept_view(
+        &mut self,
+        ctx: &Context,
+        cmd: vk::CommandBuffer,
+        req: &ViewRequest,
+        timestamps: Option<&Timestamps>,
+    ) -> Result<(RecordedView, ViewWork), GpuError> {
+        let Some(kept) = &self.kept else {
+            return Err(GpuError::Limit("record_kept_view needs Renderer::keep_view first".into()));
+        };
+        let (w, h) = req.size;
+        let (rw, rh) = self.size();
+        if w == 0 || h == 0 || w > rw || h > rh {
+            return Err(GpuError::Limit(format!("a view of {w}×{h} pixels does not fit this renderer's {rw}×{rh}")));
+        }
+        let change = self.view_change(req.camera, req.size, req.quality);
+        let mut state = match &kept.state {
+            Some(s) if !change.whole => s.clone(),
+            _ => {
+                let (cols, rows) = tiles_of(req.size);
+                KeptState {
+                    camera: *req.camera,
+                    size: req.size,
+                    quality: *req.quality,
+                    poses: Vec::new(),
+                    fine: vec![false; (cols * rows) as usize],
+                }
+            }
+        };
+        state.poses = self.regions.iter().map(|r| r.desc.mesh_to_patient).collect();
+        let level = req.level;
+        let full_level = level.scale >= 1.0 && level.quality == *req.quality;
+        // An editing scene draws its change at full resolution: a second
+        // projection would make every selection's layer start afresh.
+        let selections = self.selection_count() > 0;
+        let scale = if change.whole || !selections { level.scale.clamp(1e-3, 1.0) } else { 1.0 };
+        let change_rect = change.rect;
+
+        let mut full_rects: Vec<PixelRect> = Vec::new();
+        if full_level && !change_rect.is_empty() {
+            full_rects.push(change_rect);
+        }
+        // Refinement: the coarse tiles the change does not draw, row by
+        // row, as many as the budget allows; a row's consecutive tiles are
+        // one rectangle.
+        let mut refined: Vec<usize> = Vec::new();
+        let mut runs: Vec<PixelRect> = Vec::new();
+        if !change.whole || full_level {
+            let mut budget = req.refine_px;
+            for (i, fine) in state.fine.iter().enumerate() {
+                let t = tile_rect(i, req.size);
+                let drawn_anyway =
+                    if full_level { change_rect.contains(&t) } else { !t.intersect(&change_rect).is_empty() };
+                if *fine || budget == 0 || drawn_anyway {
+                    continue;
+                }
+                budget = budget.saturating_sub(t.area());
+                match (refined.last(), runs.last_mut()) {
+                    (Some(&j), Some(run)) if j + 1 == i && run.y0 == t.y0 => run.x1 = t.x1,
+                    _ => runs.push(t),
+                }
+                refined.push(i);
+            }
+        }
+        full_rects.extend(runs);
+
+        let mut plans: Vec<Part> = Vec::new();
+        let mut full_px = 0;
+        if !full_rects.is_empty() || (selections && !change.whole) {
+            let mut plan = self.plan(ctx, req.camera, Some(req.quality), req.size)?;
+            if selections && !change.whole {
+                full_rects.extend(plan.regions.iter().filter_map(|d| d.redraw.as_ref()).map(|d| d.rect));
+            }
+            plan.clip(&full_rects);
+            plan.into_kept = true;
+            full_px = full_rects.iter().map(|r| r.intersect(&PixelRect::full(w, h)).area()).sum();
+            plans.push((plan, None, "refine"));
+        }
+        let mut level_render_px = 0;
+        if !change_rect.is_empty() && !full_level {
+            let small = (
+                (w as f64 * scale).round().clamp(1.0, w as f64) as u32,
+                (h as f64 * scale).round().clamp(1.0, h as f64) as u32,
+            );
+            let mut plan = self.plan(ctx, req.camera, Some(&level.quality), small)?;
+            if small == req.size {
+                plan.clip(&[change_rect]);
+                plan.into_kept = true;
+                level_render_px = change_rect.area();
+                plans.push((plan, None, "raycast"));
+            } else {
+                let src = scale_rect(change_rect, req.size, small);
+                let dst = scale_rect(src, small, req.size);
+                plan.clip(&[src]);
+                level_render_px = src.area();
+                plans.push((plan, Some((src, dst)), "raycast"));
+            }
+        }
+
+        // Tiles the change drew at a lower level are coarse again; those
+        // drawn (refined, or wholly inside a full-quality change) are fine.
+        for (i, fine) in state.fine.iter_mut().enumerate() {
+            let t = tile_rect(i, req.size);
+            if refined.contains(&i) || (full_level && change_rect.contains(&t)) {
+                *fine = true;
+            } else if !full_level && !t.intersect(&change_rect).is_empty() {
+                *fine = false;
+            }
+        }
+        let work = ViewWork {
+            whole: change.whole,
+            level_px: change_rect.area(),
+            level_render_px,
+            full_px,
+            complete: state.fine.iter().all(|f| *f),
+        };
+
+        let saved = SavedStates::of(&self.images());
+        for (plan, blit, label) in &plans {
+            self.record(ctx, cmd, plan, false, timestamps, label);
+            if let (Some((src, dst)), Some(k)) = (blit, &self.kept) {
+                if let Some(t) = timestamps {
+                    t.begin(ctx, cmd, "upscale");
+                }
+                record_upscale(ctx, cmd, &self.targets.output, &k.image, *src, *dst);
+                if let Some(t) = timestamps {
+                    t.end(ctx, cmd);
+                }
+            }
+        }
+        let plans = plans.into_iter().map(|(p, _, _)| p).collect();
+        Ok((RecordedView { saved, plans, kept: Some(state) }, work))
+    }
+
+    /// A kept-view frame submitted and waited for here (tests, and the
+    /// headless equivalent of a kiosk frame).
+    pub fn render_kept(&mut self, ctx: &Context, req: &ViewRequest) -> Result<ViewWork, GpuError> {
+        let saved = SavedStates::of(&self.images());
+        match ctx.submit_and_wait("kept_view", |cmd| self.record_kept_view(ctx, cmd, req, None)) {
+            Ok(Ok((view, work))) => {
+                self.view_submitted(view, true);
+                Ok(work)
+            }
+            Ok(Err(e)) | Err(e) => {
+                saved.restore(&self.images());
+                Err(e)
+            }
+        }
+    }
+
+    /// The kept view's pixels (the renderer's size, row-major), for tests.
+    pub fn read_kept(&self, ctx: &Context) -> Result<Vec<[f32; 4]>, GpuError> {
+        let Some(k) = &self.kept else {
+            return Err(GpuError::Limit("read_kept needs Renderer::keep_view first".into()));
+        };
+        let readback = &self.targets.readback;
+        ctx.submit_tracked("read_kept", &[&k.image], |cmd| record_copy_to_host(ctx, cmd, &k.image, readback))?;
+        readback.mapped().map(decode_rgba32f).ok_or_else(|| GpuError::Unsupported("readback is not mapped".into()))
+    }
+}
+
+/// Blits `src` of `from` (scaled, linear) onto `dst` of `to`, keeping the
+/// rest of `to`.
+fn record_upscale(ctx: &Context, cmd: vk::CommandBuffer, from: &Image, to: &Image, src: PixelRect, dst: PixelRect) {
+    if src.is_empty() || dst.is_empty() {
+        return;
+    }
+    PassImages::new("upscale")
+        .read(from, ImageState::BLIT_SOURCE)
+        .write(to, ImageState::BLIT_DESTINATION)
+        .require(ctx, cmd);
+    let layers = vk::ImageSubresourceLayers::default().aspect_mask(vk::ImageAspectFlags::COLOR).layer_count(1);
+    let corners = |r: PixelRect| {
+        [vk::Offset3D { x: r.x0 as i32, y: r.y0 as i32, z: 0 }, vk::Offset3D { x: r.x1 as i32, y: r.y1 as i32, z: 1 }]
+    };
+    let blit = vk::ImageBlit::default()
+        .src_subresource(layers)
+        .src_offsets(corners(src))
+        .dst_subresource(layers)
+        .dst_offsets(corners(dst));
+    unsafe {
+        ctx.device.cmd_blit_image(
+            cmd,
+            from.raw,
+            vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+            to.raw,
+            vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+            &[blit],
+            vk::Filter::LINEAR,
+        )
+    };
+}
