@@ -99,6 +99,9 @@ pub struct ViewWork {
     pub full_px: u64,
     /// Once it ran, every pixel of the view is at full quality.
     pub complete: bool,
+    /// Once it ran, pixels in tiles not at full quality that the change
+    /// does not reach (0: everything but the change is at full quality).
+    pub coarse_outside_px: u64,
 }
 
 fn tiles_of((w, h): (u32, u32)) -> (u32, u32) {
@@ -300,6 +303,11 @@ impl Renderer {
             level_render_px,
             full_px,
             complete: state.fine.iter().all(|f| *f),
+            coarse_outside_px: (state.fine.iter().enumerate())
+                .map(|(i, f)| (f, tile_rect(i, req.size)))
+                .filter(|(f, t)| !**f && t.intersect(&change_rect).is_empty())
+                .map(|(_, t)| t.area())
+                .sum(),
         };
 
         let saved = SavedStates::of(&self.images());

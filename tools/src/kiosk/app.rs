@@ -75,6 +75,9 @@ struct Bench {
     /// Milliseconds from the last frame with a change to the first frame
     /// after it with every pixel at full quality.
     back_to_full_ms: Vec<f64>,
+    /// Adaptive frames that drew a change and left every pixel outside it
+    /// at full quality: present to present.
+    changing_rest_full_ms: Vec<f64>,
 }
 
 /// Frames per block when the benchmark alternates the two cases.
@@ -264,6 +267,9 @@ impl App<'_> {
                     self.bench.adaptive_ms.push(ms);
                     if work.level_px > 0 {
                         self.bench.levels.push(level.index);
+                        if work.coarse_outside_px == 0 {
+                            self.bench.changing_rest_full_ms.push(ms);
+                        }
                     }
                 }
             }
@@ -429,6 +435,7 @@ impl App<'_> {
             "budget_ms": self.settings.controller.budget_ms,
             "block_frames": BENCH_BLOCK,
             "adaptive": stats(&self.bench.adaptive_ms),
+            "adaptive_changing_rest_at_full_quality": stats(&self.bench.changing_rest_full_ms),
             "fixed_full_quality": stats(&self.bench.fixed_ms),
             "levels": levels.iter().zip(&used).map(|(l, n)| serde_json::json!({"index": l.index, "scale": l.scale,
                 "step_factor": l.step_factor, "frames": n})).collect::<Vec<_>>(),
