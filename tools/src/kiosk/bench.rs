@@ -32,6 +32,15 @@ pub fn passes(frames: &[(bool, ViewWork, Vec<PassTime>)], keep: impl Fn(bool, &V
     out.insert("gpu_total".into(), spread(&total));
     let fixed: Vec<f64> = chosen.iter().map(|p| sum(p, &["compose", "upscale"])).collect();
     out.insert("fixed_compose_upscale".into(), spread(&fixed));
+    let works: Vec<&ViewWork> = frames.iter().filter(|(f, w, _)| keep(*f, w)).map(|(_, w, _)| w).collect();
+    let px = |f: fn(&ViewWork) -> u64| {
+        let v: Vec<f64> = works.iter().map(|w| f(w) as f64).collect();
+        serde_json::json!({"p50": percentile(&v, 50.0), "p95": percentile(&v, 95.0)})
+    };
+    out.insert("whole_frames".into(), works.iter().filter(|w| w.whole).count().into());
+    out.insert("change_px".into(), px(|w| w.level_px));
+    out.insert("raycast_px".into(), px(|w| w.level_render_px));
+    out.insert("refined_px".into(), px(|w| w.full_px));
     serde_json::Value::Object(out)
 }
 
