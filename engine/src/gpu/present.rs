@@ -508,21 +508,28 @@ pub struct Compose<'a> {
 pub fn compose(ctx: &Context, io: &FrameIo, c: &Compose) {
     let d = &ctx.device;
     let range = [Image::full_range(1)];
-    let clear = vk::ClearColorValue { float32: c.background };
-    unsafe { d.cmd_clear_color_image(io.cmd, io.image, vk::ImageLayout::TRANSFER_DST_OPTIMAL, &clear, &range) };
     // Clear, then blit and copies into the same image: writes after writes.
     let ww = [vk::MemoryBarrier2::default()
         .src_stage_mask(vk::PipelineStageFlags2::ALL_TRANSFER)
         .src_access_mask(vk::AccessFlags2::TRANSFER_WRITE)
         .dst_stage_mask(vk::PipelineStageFlags2::ALL_TRANSFER)
         .dst_access_mask(vk::AccessFlags2::TRANSFER_WRITE)];
-    unsafe { d.cmd_pipeline_barrier2(io.cmd, &vk::DependencyInfo::default().memory_barriers(&ww)) };
+    // Only what the view and the overlays leave uncovered needs the background.
+    if !tiles_extent(io.extent, &c.view, c.overlays) {
+        let clear = vk::ClearColorValue { float32: c.background };
+        unsafe { d.cmd_clear_color_image(io.cmd, io.image, vk::ImageLayout::TRANSFER_DST_OPTIMAL, &clear, &range) };
+        unsafe { d.cmd_pipeline_barrier2(io.cmd, &vk::DependencyInfo::default().memory_barriers(&ww)) };
+    }
     let src = c.source;
+    let (sw, sh) = c.source_area;
+    // A source in the swapchain's own format at the view's size is copied,
+    // byte for byte, instead of converted.
+    let copy = src.desc.format == io.format && (sw, sh) == (c.view.width, c.view.height);
     // From whatever its renderer left; the renderer's next frame asks for
     // its own state from this one.
-    PassImages::new("compose").read(src, ImageState::BLIT_SOURCE).require(ctx, io.cmd);
+    let state = if copy { ImageState::COPY_SOURCE } else { ImageState::BLIT_SOURCE };
+    PassImages::new("compose").read(src, state).require(ctx, io.cmd);
     let layers = vk::ImageSubresourceLayers::default().aspect_mask(vk::ImageAspectFlags::COLOR).layer_count(1);
-    let (sw, sh) = c.source_area;
     // Never past the image, whatever the caller laid out.
     let mut v = c.view;
     v.x = v.x.min(io.extent.width - 1);
@@ -540,17 +547,27 @@ pub fn compose(ctx: &Context, io: &FrameIo, c: &Compose) {
         ]);
     // One to one, NEAREST copies each pixel exactly; scaled up, LINEAR hides the blocks.
     let filter = if same_size { vk::Filter::NEAREST } else { vk::Filter::LINEAR };
-    unsafe {
-        d.cmd_blit_image(
-            io.cmd,
-            src.raw,
-            vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-            io.image,
-            vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-            &[blit],
-            filter,
-        )
-    };
+    if copy && same_size {
+        let region = vk::ImageCopy::default()
+            .src_subresource(layers)
+            .dst_subresource(layers)
+            .dst_offset(vk::Offset3D { x: v.x as i32, y: v.y as i32, z: 0 })
+            .extent(vk::Extent3D { width: v.width, height: v.height, depth: 1 });
+        let (s, t) = (vk::ImageLayout::TRANSFER_SRC_OPTIMAL, vk::ImageLayout::TRANSFER_DST_OPTIMAL);
+        unsafe { d.cmd_copy_image(io.cmd, src.raw, s, io.image, t, &[region]) };
+    } else {
+        unsafe {
+            d.cmd_blit_image(
+                io.cmd,
+                src.raw,
+                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                io.image,
+                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                &[blit],
+                filter,
+            )
+        };
+    }
     // The overlays may cover part of the view: write after write again.
     unsafe { d.cmd_pipeline_barrier2(io.cmd, &vk::DependencyInfo::default().memory_barriers(&ww)) };
     let width = io.extent.width;
@@ -580,4 +597,18 @@ pub fn compose(ctx: &Context, io: &FrameIo, c: &Compose) {
             )
         };
     }
+}
+
+/// Whether `view` and `overlays` together cover every pixel of `extent`,
+/// none overlapping another (the kiosk's layouts tile the window).
+fn tiles_extent(extent: vk::Extent2D, view: &WindowRect, overlays: &[WindowRect]) -> bool {
+    let rects: Vec<&WindowRect> = std::iter::once(view).chain(overlays).collect();
+    let inside = |r: &WindowRect| r.x + r.width <= extent.width && r.y + r.height <= extent.height;
+    let apart = |a: &WindowRect, b: &WindowRect| {
+        a.x + a.width <= b.x || b.x + b.width <= a.x || a.y + a.height <= b.y || b.y + b.height <= a.y
+    };
+    let area: u64 = rects.iter().map(|r| r.width as u64 * r.height as u64).sum();
+    rects.iter().all(|r| inside(r))
+        && rects.iter().enumerate().all(|(i, a)| rects[i + 1..].iter().all(|b| apart(a, b)))
+        && area == extent.width as u64 * extent.height as u64
 }

@@ -54,6 +54,11 @@ pub(super) struct KeptState {
     poses: Vec<DMat4>,
     /// Per tile, row-major: every pixel of it is at full quality.
     fine: Vec<bool>,
+    /// A whole-view change drawn at a lower resolution and not yet blitted
+    /// into the kept image (source in the output, destination): the next
+    /// frame that does not redraw everything does it first, so a rotation
+    /// never pays for it.
+    pending: Option<(PixelRect, PixelRect)>,
 }
 
 /// What the next view frame must draw again, before its level is chosen.
@@ -102,6 +107,12 @@ pub struct ViewWork {
     /// Once it ran, pixels in tiles not at full quality that the change
     /// does not reach (0: everything but the change is at full quality).
     pub coarse_outside_px: u64,
+    /// The picture is the top-left part of this size of the renderer's
+    /// output (a whole-view change at a lower resolution, to be scaled
+    /// up), not the kept image.
+    pub in_output: Option<(u32, u32)>,
+    /// The bounds of the kept image's pixels it wrote.
+    pub drawn: PixelRect,
 }
 
 fn tiles_of((w, h): (u32, u32)) -> (u32, u32) {
@@ -204,8 +215,9 @@ impl Renderer {
             return Err(GpuError::Limit(format!("a view of {w}×{h} pixels does not fit this renderer's {rw}×{rh}")));
         }
         let change = self.view_change(req.camera, req.size, req.quality);
+        let pending = kept.state.as_ref().and_then(|s| s.pending).filter(|_| !change.whole);
         let mut state = match &kept.state {
-            Some(s) if !change.whole => s.clone(),
+            Some(s) if !change.whole => KeptState { pending: None, ..s.clone() },
             _ => {
                 let (cols, rows) = tiles_of(req.size);
                 KeptState {
@@ -214,6 +226,7 @@ impl Renderer {
                     quality: *req.quality,
                     poses: Vec::new(),
                     fine: vec![false; (cols * rows) as usize],
+                    pending: None,
                 }
             }
         };
@@ -283,7 +296,12 @@ impl Renderer {
                 let dst = scale_rect(src, small, req.size);
                 plan.clip(&[src]);
                 level_render_px = src.area();
-                plans.push((plan, Some((src, dst)), "raycast"));
+                if change.whole {
+                    state.pending = Some((src, dst));
+                    plans.push((plan, None, "raycast"));
+                } else {
+                    plans.push((plan, Some((src, dst)), "raycast"));
+                }
             }
         }
 
@@ -303,6 +321,12 @@ impl Renderer {
             level_render_px,
             full_px,
             complete: state.fine.iter().all(|f| *f),
+            in_output: state.pending.map(|(src, _)| (src.x1, src.y1)),
+            drawn: {
+                let blits = plans.iter().filter_map(|p| p.1.map(|b| b.1)).chain(pending.map(|p| p.1));
+                let kept = plans.iter().filter(|p| p.0.into_kept).filter_map(|p| p.0.bounds).map(rect_of);
+                blits.chain(kept).fold(PixelRect::EMPTY, |u, r| u.union(&r))
+            },
             coarse_outside_px: (state.fine.iter().enumerate())
                 .map(|(i, f)| (f, tile_rect(i, req.size)))
                 .filter(|(f, t)| !**f && t.intersect(&change_rect).is_empty())
@@ -311,16 +335,25 @@ impl Renderer {
         };
 
         let saved = SavedStates::of(&self.images());
-        for (plan, blit, label) in &plans {
-            self.record(ctx, cmd, plan, false, timestamps, label);
-            if let (Some((src, dst)), Some(k)) = (blit, &self.kept) {
+        let upscale = |(src, dst): (PixelRect, PixelRect)| {
+            if let Some(k) = &self.kept {
                 if let Some(t) = timestamps {
                     t.begin(ctx, cmd, "upscale");
                 }
-                record_upscale(ctx, cmd, &self.targets.output, &k.image, *src, *dst);
+                blit_rect(ctx, cmd, (&self.targets.output, src), (&k.image, dst), vk::Filter::LINEAR);
                 if let Some(t) = timestamps {
                     t.end(ctx, cmd);
                 }
+            }
+        };
+        // The last whole-view change, before anything draws over the output.
+        if let Some(p) = pending {
+            upscale(p);
+        }
+        for (plan, blit, label) in &plans {
+            self.record(ctx, cmd, plan, false, timestamps, label);
+            if let Some(b) = blit {
+                upscale(*b);
             }
         }
         let plans = plans.into_iter().map(|(p, _, _)| p).collect();
@@ -354,13 +387,25 @@ impl Renderer {
     }
 }
 
-/// Blits `src` of `from` (scaled, linear) onto `dst` of `to`, keeping the
-/// rest of `to`.
-fn record_upscale(ctx: &Context, cmd: vk::CommandBuffer, from: &Image, to: &Image, src: PixelRect, dst: PixelRect) {
+fn rect_of(r: vk::Rect2D) -> PixelRect {
+    let (x, y) = (r.offset.x.max(0) as u32, r.offset.y.max(0) as u32);
+    PixelRect { x0: x, y0: y, x1: x + r.extent.width, y1: y + r.extent.height }
+}
+
+/// Blits `src` of one image onto `dst` of another (scaled with `filter`),
+/// keeping the rest of the destination; each image goes from the state its
+/// last user left.
+pub fn blit_rect(
+    ctx: &Context,
+    cmd: vk::CommandBuffer,
+    (from, src): (&Image, PixelRect),
+    (to, dst): (&Image, PixelRect),
+    filter: vk::Filter,
+) {
     if src.is_empty() || dst.is_empty() {
         return;
     }
-    PassImages::new("upscale")
+    PassImages::new("blit")
         .read(from, ImageState::BLIT_SOURCE)
         .write(to, ImageState::BLIT_DESTINATION)
         .require(ctx, cmd);
@@ -381,7 +426,7 @@ fn record_upscale(ctx: &Context, cmd: vk::CommandBuffer, from: &Image, to: &Imag
             to.raw,
             vk::ImageLayout::TRANSFER_DST_OPTIMAL,
             &[blit],
-            vk::Filter::LINEAR,
+            filter,
         )
     };
 }

@@ -37,7 +37,7 @@ pub mod uniforms;
 
 pub use brush::InsideTest;
 pub use editing::{EditError, OldPositions, Repeat, StrokeReport};
-pub use incremental::{ViewChange, ViewLevel, ViewRequest, ViewWork, TILE};
+pub use incremental::{blit_rect, ViewChange, ViewLevel, ViewRequest, ViewWork, TILE};
 pub use proxy::{hull_for, proxy_mesh, region_descs, scene_datasets, LENS_TESSELLATION};
 pub use readback::{write_png_rgb8, Frame};
 pub use regions::{Deformable, RegionDesc, RegionMemory};

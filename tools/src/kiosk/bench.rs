@@ -1,8 +1,8 @@
 //! The kiosk benchmark's GPU side: the finished frames' timestamps broken
 //! into their passes (pre-pass, refinement, the change's raycast, its
-//! upscale, the composition), as percentiles per pass, and the fixed part
-//! of a frame (what does not scale with the pixels raycast: composition
-//! and upscale). Plain numbers in, JSON out.
+//! upscale, the conversion to the display image, the composition), as
+//! percentiles per pass, and the fixed part of a frame (what does not
+//! scale with the pixels raycast: composition, conversion, upscale). Plain numbers in, JSON out.
 
 use loupe_engine::gpu::PassTime;
 use loupe_engine::render::ViewWork;
@@ -20,7 +20,7 @@ fn spread(v: &[f64]) -> serde_json::Value {
 
 /// Per pass and in total, over the frames `keep` selects.
 pub fn passes(frames: &[(bool, ViewWork, Vec<PassTime>)], keep: impl Fn(bool, &ViewWork) -> bool) -> serde_json::Value {
-    let names = ["prepass", "refine", "raycast", "upscale", "compose"];
+    let names = ["prepass", "refine", "raycast", "upscale", "convert", "compose"];
     let chosen: Vec<&Vec<PassTime>> = frames.iter().filter(|(f, w, _)| keep(*f, w)).map(|(_, _, p)| p).collect();
     let sum = |p: &[PassTime], names: &[&str]| p.iter().filter(|t| names.contains(&t.pass)).map(|t| t.ms).sum::<f64>();
     let mut out = serde_json::Map::new();
@@ -30,8 +30,8 @@ pub fn passes(frames: &[(bool, ViewWork, Vec<PassTime>)], keep: impl Fn(bool, &V
     }
     let total: Vec<f64> = chosen.iter().map(|p| p.iter().map(|t| t.ms).sum()).collect();
     out.insert("gpu_total".into(), spread(&total));
-    let fixed: Vec<f64> = chosen.iter().map(|p| sum(p, &["compose", "upscale"])).collect();
-    out.insert("fixed_compose_upscale".into(), spread(&fixed));
+    let fixed: Vec<f64> = chosen.iter().map(|p| sum(p, &["compose", "convert", "upscale"])).collect();
+    out.insert("fixed_compose_convert_upscale".into(), spread(&fixed));
     let works: Vec<&ViewWork> = frames.iter().filter(|(f, w, _)| keep(*f, w)).map(|(_, w, _)| w).collect();
     let px = |f: fn(&ViewWork) -> u64| {
         let v: Vec<f64> = works.iter().map(|w| f(w) as f64).collect();
@@ -59,7 +59,7 @@ mod tests {
         let v = passes(&frames, |fixed, _| !fixed);
         assert_eq!(v["prepass"]["p50_ms"], 3.0);
         assert_eq!(v["gpu_total"]["p50_ms"], 16.0);
-        assert_eq!(v["fixed_compose_upscale"]["p95_ms"], 3.0);
+        assert_eq!(v["fixed_compose_convert_upscale"]["p95_ms"], 3.0);
         assert_eq!(v["raycast"]["frames"], 1);
         assert_eq!(percentile(&[], 50.0), 0.0);
     }

@@ -9,12 +9,14 @@
 //! has signalled and handed back tagged with what the frame drew.
 
 use anyhow::{Context as _, Result};
+use ash::vk;
+use loupe_engine::edit::PixelRect;
 use loupe_engine::gpu::present::FRAMES_IN_FLIGHT;
 use loupe_engine::gpu::present::{compose, surface_extensions, Compose, DirectDisplay, FrameOutcome, Presenter};
-use loupe_engine::gpu::{Context, ContextOptions, GpuError, PassTime, Timestamps};
+use loupe_engine::gpu::{Context, ContextOptions, GpuError, Image, ImageDesc, PassTime, Timestamps};
 use loupe_engine::kiosk::controller::FrameCost;
 use loupe_engine::kiosk::WindowRect;
-use loupe_engine::render::{scene_datasets, Method, RegionDesc, Renderer, ViewLevel, ViewRequest, ViewWork};
+use loupe_engine::render::{blit_rect, scene_datasets, Method, RegionDesc, Renderer, ViewLevel, ViewRequest, ViewWork};
 use loupe_engine::scene::{Camera, Lens, Quality, Scene};
 use raw_window_handle::{HasDisplayHandle, HasWindowHandle};
 use winit::window::Window;
@@ -32,6 +34,29 @@ pub struct Gpu {
     timestamps: Vec<Timestamps>,
     /// Per slot: what its last submitted frame drew, until it is read.
     in_flight: Vec<Option<(usize, ViewWork)>>,
+    /// The kept view converted to the swapchain's format, brought up to
+    /// date only where a frame drew, and copied onto the swapchain image.
+    display: Option<Display>,
+}
+
+struct Display {
+    image: Image,
+    /// It holds the kept view of this size.
+    valid: Option<(u32, u32)>,
+}
+
+/// An image the size of the renderer in the swapchain's format.
+fn display_image(ctx: &Context, (width, height): (u32, u32), format: vk::Format) -> Result<Image, GpuError> {
+    let usage = vk::ImageUsageFlags::TRANSFER_SRC | vk::ImageUsageFlags::TRANSFER_DST | vk::ImageUsageFlags::SAMPLED;
+    let desc = ImageDesc {
+        kind: vk::ImageType::TYPE_2D,
+        view: vk::ImageViewType::TYPE_2D,
+        extent: vk::Extent3D { width, height, depth: 1 },
+        layers: 1,
+        format,
+        usage,
+    };
+    Image::new(ctx, "kiosk.display", desc)
 }
 
 /// A frame the GPU has finished: what it drew and each pass's GPU time.
@@ -100,7 +125,7 @@ impl Gpu {
         presenter.inject_device_loss_at = inject_device_loss_at;
         let datasets = scene_datasets(scene);
         let timestamps = match (0..FRAMES_IN_FLIGHT)
-            .map(|i| Timestamps::new(&ctx, &format!("kiosk.frame.{i}.timestamps"), 8))
+            .map(|i| Timestamps::new(&ctx, &format!("kiosk.frame.{i}.timestamps"), 10))
             .collect::<Result<Vec<_>, _>>()
         {
             Ok(t) => t,
@@ -132,6 +157,7 @@ impl Gpu {
             direct_display,
             timestamps,
             in_flight: vec![None; FRAMES_IN_FLIGHT],
+            display: None,
         };
         if let Err(e) = gpu.renderer.keep_view(&gpu.ctx) {
             gpu.destroy();
@@ -144,7 +170,17 @@ impl Gpu {
     /// what it draws, and the frame whose slot it reused, if that one's
     /// times were not read yet (it has finished: its fence signalled).
     pub fn frame(&mut self, f: &FrameSpec) -> Result<(FrameOutcome, Option<ViewWork>, Option<Finished>), GpuError> {
-        let Gpu { renderer, presenter, ctx, timestamps, in_flight, .. } = self;
+        if self.display.as_ref().is_none_or(|d| d.image.desc.format != self.presenter.format) {
+            // The swapchain's format changed (or the first frame): the old image may be in flight.
+            if let Some(d) = self.display.take() {
+                self.wait_idle()?;
+                d.image.destroy(&self.ctx);
+            }
+            let image = display_image(&self.ctx, self.capacity, self.presenter.format)?;
+            self.display = Some(Display { image, valid: None });
+        }
+        let Gpu { renderer, presenter, ctx, timestamps, in_flight, display, .. } = self;
+        let Some(display) = display.as_mut() else { return Err(GpuError::Limit("no display image".into())) };
         let (before, mut recorded, mut finished, mut slot) = (presenter.frames(), None, None, 0);
         let request = ViewRequest {
             camera: f.camera,
@@ -171,24 +207,39 @@ impl Gpu {
                     io.overlay.write(a, &f.overlay[a..b])?;
                 }
             }
-            let Some(kept) = renderer.kept_image() else { return Ok(()) };
+            // A rotation's frame is scaled up straight from the output;
+            // otherwise the display image catches up with what was drawn.
+            let (source, source_area) = match (work.in_output, renderer.kept_image()) {
+                (Some(size), _) => {
+                    display.valid = None;
+                    (renderer.output(), size)
+                }
+                (None, Some(kept)) => {
+                    let size = request.size;
+                    let all = PixelRect::full(size.0, size.1);
+                    let rect = if display.valid == Some(size) { work.drawn.intersect(&all) } else { all };
+                    t.begin(ctx, io.cmd, "convert");
+                    blit_rect(ctx, io.cmd, (kept, rect), (&display.image, rect), vk::Filter::NEAREST);
+                    t.end(ctx, io.cmd);
+                    display.valid = Some(size);
+                    (&display.image, size)
+                }
+                (None, None) => return Ok(()),
+            };
             t.begin(ctx, io.cmd, "compose");
             compose(
                 ctx,
                 io,
-                &Compose {
-                    background: [0.0, 0.0, 0.0, 1.0],
-                    source: kept,
-                    source_area: request.size,
-                    view: f.view,
-                    overlays: f.overlays,
-                },
+                &Compose { background: [0.0, 0.0, 0.0, 1.0], source, source_area, view: f.view, overlays: f.overlays },
             );
             t.end(ctx, io.cmd);
             Ok(())
         });
         // A frame that failed may have been recorded but not submitted.
         let submitted = presenter.frames() > before;
+        if !submitted {
+            display.valid = None;
+        }
         let work = recorded.map(|(view, work)| {
             renderer.view_submitted(view, submitted);
             work
@@ -215,7 +266,13 @@ impl Gpu {
 
     /// Frees everything; returns the validation messages of the device's life.
     pub fn destroy(self) -> Vec<String> {
-        let Gpu { renderer, presenter, ctx, timestamps, .. } = self;
+        let Gpu { renderer, presenter, ctx, timestamps, display, .. } = self;
+        unsafe {
+            let _ = ctx.device.device_wait_idle();
+        }
+        if let Some(d) = display {
+            d.image.destroy(&ctx);
+        }
         renderer.destroy(&ctx);
         presenter.destroy(&ctx);
         for t in timestamps {
