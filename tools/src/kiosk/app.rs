@@ -196,7 +196,11 @@ impl App<'_> {
         let full = self.session.scene.quality;
         let size = (view.width, view.height);
         let change = gpu.renderer.view_change(&camera, size, &full);
-        let steering = self.session.adaptive && !fixed_block;
+        // The first picture is drawn whole at full quality (start-up, no
+        // hand is waiting yet), so everything outside what later changes
+        // is at full quality from the start.
+        let first = change.whole && self.presented == 0;
+        let steering = self.session.adaptive && !fixed_block && !first;
         let choice = if steering {
             self.session.controller.choose(change.rect.area())
         } else {
