@@ -100,8 +100,12 @@ fn lens_moves_and_a_transfer_function_change_redraw_their_footprint_and_refine_t
     for step in 1..=4 {
         lens.center = base.center + DVec3::new(6.0 * step as f64, 0.0, -4.0 * step as f64);
         r.set_lens(0, &lens).unwrap();
-        let w = frame(ctx, &mut r, &scene, 500);
+        let change = r.view_change(&scene.camera, (W, H), &scene.quality);
+        let w = frame(ctx, &mut r, &scene, 0);
         assert!(!w.whole && w.level_px > 0 && w.level_px < (W * H) as u64, "move {step}: {w:?}");
+        // The trail it leaves is drawn at full quality: nothing outside its footprint is coarse.
+        assert!(w.full_px > 0 && w.level_px == change.level_rect.area(), "move {step}: {w:?} {change:?}");
+        assert_eq!(w.coarse_outside_px, 0, "move {step}: {w:?}");
     }
     settle(ctx, &mut r, &scene);
     let moved = fresh(ctx, &scene, |f| f.set_lens(0, &lens).unwrap());

@@ -183,12 +183,14 @@ impl Controller {
     }
 
     /// Chooses the next frame's level for a change of `change_px` view
-    /// pixels, and its refinement.
-    pub fn choose(&mut self, change_px: u64) -> Choice {
+    /// pixels, besides `full_px` pixels it must draw at full quality (a
+    /// moving lens's trail), and its refinement.
+    pub fn choose(&mut self, change_px: u64, full_px: u64) -> Choice {
         let budget = self.config.budget_ms;
         let floor = self.levels.len() - 1;
+        let full_ms = if full_px == 0 { 0.0 } else { self.per_px_ms(0).unwrap_or(0.0) * full_px as f64 };
         if change_px > 0 {
-            let predict = |l: usize| self.predict_ms(l, change_px);
+            let predict = |l: usize| self.predict_ms(l, change_px).map(|ms| ms + full_ms);
             let fits = |l: usize, share: f64| predict(l).is_some_and(|ms| ms <= budget * share);
             let cur = self.current;
             self.current = if predict(cur).is_none() {
@@ -202,7 +204,7 @@ impl Controller {
             };
             self.used[self.current] += 1;
         }
-        let spent = self.predict_ms(self.current, change_px);
+        let spent = self.predict_ms(self.current, change_px).map(|ms| ms + full_ms);
         let refine_px = match (spent, self.per_px_ms(0)) {
             // Up to the margin: noise on a frame filled to the budget
             // would put every other one over it.
@@ -297,7 +299,7 @@ mod tests {
     fn drive(c: &mut Controller, gpu: &mut Gpu, px: u64, frames: usize) -> Vec<(usize, f64, u64)> {
         (0..frames)
             .map(|_| {
-                let choice = c.choose(px);
+                let choice = c.choose(px, 0);
                 let (ms, done) = gpu.run(choice.level, px, choice.refine_px);
                 if let Some(d) = done {
                     c.observe(&d);
@@ -365,10 +367,10 @@ mod tests {
     fn the_first_change_goes_to_the_floor_and_the_floor_holds_when_nothing_fits() {
         let mut c = Controller::new(ControllerConfig { budget_ms: 1.0, ..Default::default() });
         let floor = c.levels().len() - 1;
-        assert_eq!(c.choose(1000).level.index, floor, "nothing measured yet: the floor");
+        assert_eq!(c.choose(1000, 0).level.index, floor, "nothing measured yet: the floor");
         c.observe(&FrameCost { level: floor, level_px: 1000, level_ms: 50.0, total_ms: 60.0, ..Default::default() });
-        assert_eq!(c.choose(1000).level.index, floor);
-        assert_eq!(c.choose(0).refine_px, c.config.min_refine_px, "at rest, always some refinement");
+        assert_eq!(c.choose(1000, 0).level.index, floor);
+        assert_eq!(c.choose(0, 0).refine_px, c.config.min_refine_px, "at rest, always some refinement");
     }
 
     #[test]

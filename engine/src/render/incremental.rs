@@ -54,6 +54,9 @@ pub(super) struct KeptState {
     poses: Vec<DMat4>,
     /// Per tile, row-major: every pixel of it is at full quality.
     fine: Vec<bool>,
+    /// Every pixel not at full quality lies in this rectangle (empty: none
+    /// does), where that is known to the pixel.
+    coarse_within: Option<PixelRect>,
     /// A whole-view change drawn at a lower resolution and not yet blitted
     /// into the kept image (source in the output, destination): the next
     /// frame that does not redraw everything does it first, so a rotation
@@ -69,6 +72,14 @@ pub struct ViewChange {
     pub whole: bool,
     /// The pixels to draw again (every pixel when `whole`).
     pub rect: PixelRect,
+    /// The part of `rect` drawn at the controller's level: the lenses'
+    /// new footprints when every pixel not at full quality lies within
+    /// `rect` (then the rest of `rect`, the trail a moving lens leaves, is
+    /// drawn at full quality, so the picture outside the footprint stays
+    /// at full quality while it moves), else all of `rect`.
+    pub level_rect: PixelRect,
+    /// `rect` outside `level_rect`, as up to four strips, at full quality.
+    pub trail: [PixelRect; 4],
     /// Pixels of the view in tiles not yet at full quality.
     pub coarse_px: u64,
 }
@@ -177,21 +188,27 @@ impl Renderer {
         let whole = PixelRect::full(size.0, size.1);
         let kept = self.kept.as_ref().and_then(|k| k.state.as_ref());
         let Some(k) = kept.filter(|k| k.camera == *camera && k.size == size && k.quality == *quality) else {
-            return ViewChange { whole: true, rect: whole, coarse_px: whole.area() };
+            let none = [PixelRect::EMPTY; 4];
+            return ViewChange { whole: true, rect: whole, level_rect: whole, trail: none, coarse_px: whole.area() };
         };
-        let mut rect = PixelRect::EMPTY;
+        let (mut rect, mut new) = (PixelRect::EMPTY, PixelRect::EMPTY);
         for (i, r) in self.regions.iter().enumerate() {
             let pose = r.desc.mesh_to_patient;
             if k.poses.get(i) != Some(&pose) {
                 let old = k.poses.get(i).copied().unwrap_or(pose);
-                rect = rect.union(&self.region_footprint(i, old, camera, size));
-                rect = rect.union(&self.region_footprint(i, pose, camera, size));
+                let now = self.region_footprint(i, pose, camera, size);
+                rect = rect.union(&self.region_footprint(i, old, camera, size)).union(&now);
+                new = new.union(&now);
             } else if self.changed[i] {
-                rect = rect.union(&self.region_footprint(i, pose, camera, size));
+                let now = self.region_footprint(i, pose, camera, size);
+                rect = rect.union(&now);
+                new = new.union(&now);
             }
         }
         let coarse_px = k.fine.iter().enumerate().filter(|(_, f)| !**f).map(|(i, _)| tile_rect(i, size).area()).sum();
-        ViewChange { whole: false, rect, coarse_px }
+        let split = k.coarse_within.is_some_and(|r| rect.contains(&r)) && !rect.is_empty();
+        let (level_rect, trail) = if split { (new, strips(rect, new)) } else { (rect, [PixelRect::EMPTY; 4]) };
+        ViewChange { whole: false, rect, level_rect, trail, coarse_px }
     }
 
     /// Records one kept-view frame into `cmd` (see the module's notes):
@@ -227,6 +244,7 @@ impl Renderer {
                     poses: Vec::new(),
                     fine: vec![false; (cols * rows) as usize],
                     pending: None,
+                    coarse_within: None,
                 }
             }
         };
@@ -237,9 +255,10 @@ impl Renderer {
         // projection would make every selection's layer start afresh.
         let selections = self.selection_count() > 0;
         let scale = if change.whole || !selections { level.scale.clamp(1e-3, 1.0) } else { 1.0 };
-        let change_rect = change.rect;
+        let change_rect = change.level_rect;
+        let split = change.level_rect != change.rect;
 
-        let mut full_rects: Vec<PixelRect> = Vec::new();
+        let mut full_rects: Vec<PixelRect> = change.trail.iter().copied().filter(|r| !r.is_empty()).collect();
         if full_level && !change_rect.is_empty() {
             full_rects.push(change_rect);
         }
@@ -307,14 +326,31 @@ impl Renderer {
 
         // Tiles the change drew at a lower level are coarse again; those
         // drawn (refined, or wholly inside a full-quality change) are fine.
+        // After a split every coarse pixel is in the new footprint: the
+        // tiles it does not reach are at full quality.
         for (i, fine) in state.fine.iter_mut().enumerate() {
             let t = tile_rect(i, req.size);
-            if refined.contains(&i) || (full_level && change_rect.contains(&t)) {
+            let touched = !t.intersect(&change_rect).is_empty();
+            if refined.contains(&i) || (full_level && change_rect.contains(&t)) || (split && !touched) {
                 *fine = true;
-            } else if !full_level && !t.intersect(&change_rect).is_empty() {
+            } else if !full_level && touched {
                 *fine = false;
             }
         }
+        let all = PixelRect::full(w, h);
+        state.coarse_within = if change.whole {
+            Some(if full_level { PixelRect::EMPTY } else { all })
+        } else if split {
+            Some(if full_level { PixelRect::EMPTY } else { change_rect })
+        } else if full_level {
+            state.coarse_within
+        } else {
+            state.coarse_within.map(|r| r.union(&change_rect))
+        };
+        // The coarse tiles bound it too.
+        let tiles = (state.fine.iter().enumerate().filter(|(_, f)| !**f))
+            .fold(PixelRect::EMPTY, |u, (i, _)| u.union(&tile_rect(i, req.size)));
+        state.coarse_within = Some(state.coarse_within.map_or(tiles, |r| r.intersect(&tiles)));
         let work = ViewWork {
             whole: change.whole,
             level_px: change_rect.area(),
@@ -429,4 +465,40 @@ pub fn blit_rect(
             filter,
         )
     };
+}
+
+/// `outer` outside `inner` (which lies within it) as up to four strips:
+/// left and right full height, top and bottom between them.
+fn strips(outer: PixelRect, inner: PixelRect) -> [PixelRect; 4] {
+    if inner.is_empty() {
+        return [outer, PixelRect::EMPTY, PixelRect::EMPTY, PixelRect::EMPTY];
+    }
+    let i = inner.intersect(&outer);
+    let keep = |r: PixelRect| if r.is_empty() { PixelRect::EMPTY } else { r };
+    [
+        keep(PixelRect { x1: i.x0, ..outer }),
+        keep(PixelRect { x0: i.x1, ..outer }),
+        keep(PixelRect { x0: i.x0, x1: i.x1, y1: i.y0, ..outer }),
+        keep(PixelRect { x0: i.x0, x1: i.x1, y0: i.y1, ..outer }),
+    ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn strips_cover_the_outer_rectangle_outside_the_inner_once() {
+        let outer = PixelRect { x0: 10, y0: 20, x1: 50, y1: 60 };
+        let inner = PixelRect { x0: 15, y0: 30, x1: 40, y1: 55 };
+        let s = strips(outer, inner);
+        let area: u64 = s.iter().map(|r| r.area()).sum();
+        assert_eq!(area, outer.area() - inner.area());
+        for (a, r) in s.iter().enumerate() {
+            assert!(r.intersect(&inner).is_empty() && outer.contains(r));
+            assert!(s[a + 1..].iter().all(|o| o.intersect(r).is_empty()), "{s:?}");
+        }
+        assert_eq!(strips(outer, PixelRect::EMPTY)[0], outer);
+        assert!(strips(outer, outer).iter().all(|r| r.is_empty()));
+    }
 }

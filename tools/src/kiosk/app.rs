@@ -202,7 +202,8 @@ impl App<'_> {
         let first = change.whole && self.presented == 0;
         let steering = self.session.adaptive && !fixed_block && !first;
         let choice = if steering {
-            self.session.controller.choose(change.rect.area())
+            let trail = change.trail.iter().map(|r| r.area()).sum();
+            self.session.controller.choose(change.level_rect.area(), trail)
         } else {
             Choice { level: self.session.controller.levels()[0], refine_px: u64::MAX }
         };
