@@ -34,7 +34,14 @@ fn frame(ctx: &Context, r: &mut Renderer, scene: &Scene, refine_px: u64) -> View
         scale: 0.5,
         quality: loupe_engine::scene::Quality { step_voxels: scene.quality.step_voxels * 2.0, ..scene.quality },
     };
-    let req = ViewRequest { camera: &scene.camera, quality: &scene.quality, size: (W, H), level: coarse, refine_px };
+    let req = ViewRequest {
+        camera: &scene.camera,
+        quality: &scene.quality,
+        size: (W, H),
+        level: coarse,
+        refine_px,
+        trail: true,
+    };
     r.render_kept(ctx, &req).unwrap()
 }
 

@@ -218,6 +218,13 @@ impl Controller {
         Choice { level: self.level(), refine_px }
     }
 
+    /// Whether `px` pixels at full quality (a moving lens's trail) fit in
+    /// half of what the refinement may fill; unknown, they do not.
+    pub fn affords_full(&self, px: u64) -> bool {
+        let limit = self.config.budget_ms * self.config.refine_margin * 0.5;
+        px == 0 || self.per_px_ms(0).is_some_and(|per| per * px as f64 <= limit)
+    }
+
     /// Feeds one finished frame's GPU times, whenever its fence signalled
     /// (the frames chosen since then do not matter: it is tagged).
     pub fn observe(&mut self, c: &FrameCost) {

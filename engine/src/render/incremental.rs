@@ -101,6 +101,9 @@ pub struct ViewRequest<'a> {
     pub size: (u32, u32),
     pub level: ViewLevel,
     pub refine_px: u64,
+    /// Draw a moving lens's trail at full quality ([`ViewChange::trail`]);
+    /// if not, all of the change at the level.
+    pub trail: bool,
 }
 
 /// What a recorded view frame raycasts, for the quality controller.
@@ -191,13 +194,15 @@ impl Renderer {
             let none = [PixelRect::EMPTY; 4];
             return ViewChange { whole: true, rect: whole, level_rect: whole, trail: none, coarse_px: whole.area() };
         };
-        let (mut rect, mut new) = (PixelRect::EMPTY, PixelRect::EMPTY);
+        let (mut rect, mut new, mut old_rect) = (PixelRect::EMPTY, PixelRect::EMPTY, PixelRect::EMPTY);
         for (i, r) in self.regions.iter().enumerate() {
             let pose = r.desc.mesh_to_patient;
             if k.poses.get(i) != Some(&pose) {
                 let old = k.poses.get(i).copied().unwrap_or(pose);
                 let now = self.region_footprint(i, pose, camera, size);
-                rect = rect.union(&self.region_footprint(i, old, camera, size)).union(&now);
+                let before = self.region_footprint(i, old, camera, size);
+                rect = rect.union(&before).union(&now);
+                old_rect = old_rect.union(&before);
                 new = new.union(&now);
             } else if self.changed[i] {
                 let now = self.region_footprint(i, pose, camera, size);
@@ -206,8 +211,10 @@ impl Renderer {
             }
         }
         let coarse_px = k.fine.iter().enumerate().filter(|(_, f)| !**f).map(|(i, _)| tile_rect(i, size).area()).sum();
-        let split = k.coarse_within.is_some_and(|r| rect.contains(&r)) && !rect.is_empty();
-        let (level_rect, trail) = if split { (new, strips(rect, new)) } else { (rect, [PixelRect::EMPTY; 4]) };
+        // The trail: the old footprints outside the new ones.
+        let split = k.coarse_within.is_some_and(|r| old_rect.contains(&r)) && !rect.is_empty();
+        let (level_rect, trail) =
+            if split { (new, strips(old_rect, old_rect.intersect(&new))) } else { (rect, [PixelRect::EMPTY; 4]) };
         ViewChange { whole: false, rect, level_rect, trail, coarse_px }
     }
 
@@ -231,7 +238,10 @@ impl Renderer {
         if w == 0 || h == 0 || w > rw || h > rh {
             return Err(GpuError::Limit(format!("a view of {w}×{h} pixels does not fit this renderer's {rw}×{rh}")));
         }
-        let change = self.view_change(req.camera, req.size, req.quality);
+        let mut change = self.view_change(req.camera, req.size, req.quality);
+        if !req.trail {
+            (change.level_rect, change.trail) = (change.rect, [PixelRect::EMPTY; 4]);
+        }
         let pending = kept.state.as_ref().and_then(|s| s.pending).filter(|_| !change.whole);
         let mut state = match &kept.state {
             Some(s) if !change.whole => KeptState { pending: None, ..s.clone() },

@@ -201,9 +201,13 @@ impl App<'_> {
         // is at full quality from the start.
         let first = change.whole && self.presented == 0;
         let steering = self.session.adaptive && !fixed_block && !first;
+        // A lens's trail at full quality, unless it alone would break the budget.
+        let trail_px: u64 = change.trail.iter().map(|r| r.area()).sum();
+        let trail = !steering || self.session.controller.affords_full(trail_px);
         let choice = if steering {
-            let trail = change.trail.iter().map(|r| r.area()).sum();
-            self.session.controller.choose(change.level_rect.area(), trail)
+            let (level_px, full_px) =
+                if trail { (change.level_rect.area(), trail_px) } else { (change.rect.area(), 0) };
+            self.session.controller.choose(level_px, full_px)
         } else {
             Choice { level: self.session.controller.levels()[0], refine_px: u64::MAX }
         };
@@ -217,6 +221,7 @@ impl App<'_> {
             view,
             level: (level.index, ViewLevel { scale: level.scale, quality: self.session.quality(level) }),
             refine_px: choice.refine_px,
+            trail,
             overlays: &overlays,
             overlay: &self.session.overlay,
         };

@@ -93,6 +93,8 @@ pub struct FrameSpec<'a> {
     /// full-quality pixels the frame may refine.
     pub level: (usize, ViewLevel),
     pub refine_px: u64,
+    /// Draw a moving lens's trail at full quality.
+    pub trail: bool,
     /// Overlay rectangles and the full-window overlay image (4 bytes a pixel, swapchain order).
     pub overlays: &'a [WindowRect],
     pub overlay: &'a [u8],
@@ -188,6 +190,7 @@ impl Gpu {
             size: (f.view.width, f.view.height),
             level: f.level.1,
             refine_px: f.refine_px,
+            trail: f.trail,
         };
         let outcome = presenter.frame(ctx, |io| {
             slot = io.slot;
