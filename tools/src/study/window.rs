@@ -18,6 +18,7 @@ use loupe_engine::kiosk::hud::draw_text;
 use loupe_engine::kiosk::slices::{draw_slice, Plane};
 use loupe_engine::kiosk::{InputSpec, PixelOrder};
 use loupe_engine::render::region_descs;
+use loupe_engine::render::ViewLevel;
 use loupe_engine::scene::{Camera, IntervalSource};
 use loupe_engine::screen::WindowRect;
 use winit::application::ApplicationHandler;
@@ -269,16 +270,19 @@ impl App<'_> {
             Stage::Done => return Ok(()),
         };
         draw_text(px, w, screen.height, 8, screen.hud.y + 4, &text, [230, 230, 230], 1, order);
+        gpu.set_lens(lens_region.zip(lens.as_ref())).map_err(|e| anyhow!("{e}"))?;
+        // A trial is judged on what the participant sees: always full quality.
         let spec = FrameSpec {
             camera: &camera,
             quality: &scene.quality,
-            lens: lens_region.zip(lens.as_ref()),
             view: screen.view,
-            render_size: (screen.view.width, screen.view.height),
+            level: (0, ViewLevel { scale: 1.0, quality: scene.quality }),
+            refine_px: u64::MAX,
+            trail: true,
             overlays: &overlays,
             overlay: &self.overlay,
         };
-        match gpu.frame(&spec).map_err(|e| anyhow!("{e}"))? {
+        match gpu.frame(&spec).map_err(|e| anyhow!("{e}"))?.0 {
             FrameOutcome::Presented { .. } | FrameOutcome::Rebuilt | FrameOutcome::Minimised => Ok(()),
         }
     }
