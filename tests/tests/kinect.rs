@@ -458,15 +458,31 @@ fn scripted(g: Gesture, fps: f64) -> Vec<(Pose, loupe_engine::kinect::Truth)> {
         .collect()
 }
 
+/// Editing is a dead man's switch: on while the left hand is raised, off
+/// the moment it comes down. The synthetic subject raises it twice (up over
+/// 0.5–1 s and 2.5–3 s, down over 1.5–2 s and 3.5–4 s).
 #[test]
-fn raising_the_left_hand_toggles_editing_once_per_raise() {
+fn editing_is_on_only_while_the_left_hand_is_raised() {
+    let on_off = vec![
+        Command::SetEditing(true),
+        Command::SetEditing(false),
+        Command::SetEditing(true),
+        Command::SetEditing(false),
+    ];
     let mut m = GestureMapper::new(GestureConfig::default());
-    let edits: Vec<Command> = scripted(Gesture::LeftRaise, 30.0)
+    let edits: Vec<(f64, Command)> = scripted(Gesture::LeftRaise, 30.0)
         .iter()
-        .flat_map(|(p, _)| m.update(p, &view()))
-        .filter(|c| matches!(c, Command::SetEditing(_)))
+        .flat_map(|(p, _)| {
+            let t = p.timestamp_us as f64 * 1e-6;
+            m.update(p, &view()).into_iter().map(move |c| (t, c))
+        })
+        .filter(|(_, c)| matches!(c, Command::SetEditing(_)))
         .collect();
-    assert_eq!(edits, vec![Command::SetEditing(true), Command::SetEditing(false)], "two raises, two toggles");
+    assert_eq!(edits.iter().map(|e| e.1).collect::<Vec<_>>(), on_off, "two raises: on, off, on, off");
+    // Each switch falls while the hand goes up or comes down.
+    for ((t, _), (lo, hi)) in edits.iter().zip([(0.5, 1.5), (1.5, 2.2), (2.5, 3.5), (3.5, 4.2)]) {
+        assert!((lo..=hi).contains(t), "a switch at {t:.2} s, expected within {lo}–{hi} s");
+    }
 
     // The whole path: rendered frames, the tracker, the mapper.
     let mut m = GestureMapper::new(GestureConfig::default());
@@ -483,7 +499,7 @@ fn raising_the_left_hand_toggles_editing_once_per_raise() {
         };
         edits.extend(m.update(&pose, &view()).into_iter().filter(|c| matches!(c, Command::SetEditing(_))));
     }
-    assert_eq!(edits, vec![Command::SetEditing(true), Command::SetEditing(false)], "from depth frames too");
+    assert_eq!(edits, on_off, "from depth frames too");
 }
 
 #[test]
