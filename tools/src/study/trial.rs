@@ -174,6 +174,11 @@ pub struct Task {
 }
 
 impl Task {
+    /// The hands as the trial's gesture mapping last saw them (the markers).
+    pub fn hand_pose(&self) -> loupe_engine::input::HandPose {
+        self.gestures.hands()
+    }
+
     pub fn new(trial: Trial, worlds: &mut Worlds, screen: &Screen, now: f64) -> Result<Task> {
         let key = Worlds::key(&trial);
         let scene = worlds.scene(&key)?;

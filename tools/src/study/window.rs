@@ -1,8 +1,8 @@
 //! The study's window: the kiosk's display code (`kiosk::display::Gpu`) in
 //! a window of its own. The user's view on the left; on the right the
 //! target view (Experiment I, rendered once per trial), the slice with its
-//! slider (MS, KS) or nothing (ML); an inset in the view's lower right
-//! corner with the object's principal axes and the hand markers L and R
+//! slider (MS, KS) or nothing (ML); the object's principal axes drawn
+//! through it and the hand markers L and R in their interaction box
 //! (figure 3.9); the instructions in the bottom strip; the questionnaire
 //! over the whole window at the end. The GPU side is rebuilt when a trial
 //! shows another scene.
@@ -14,6 +14,7 @@ use glam::{DQuat, DVec3};
 use loupe_engine::gpu::present::FrameOutcome;
 use loupe_engine::input::{InteractionSpace, MouseButton as LButton, MouseEvent, RightHand};
 use loupe_engine::kinect::TrackingState;
+use loupe_engine::kiosk::feedback::{self, Feedback};
 use loupe_engine::kiosk::hud::draw_text;
 use loupe_engine::kiosk::slices::{draw_slice, Plane};
 use loupe_engine::kiosk::{InputSpec, PixelOrder};
@@ -29,7 +30,7 @@ use winit::keyboard::{Key, NamedKey};
 use winit::window::{Window, WindowId};
 
 use super::file::{Experiment, Interface};
-use super::measure::{object_rotation, target_rotation};
+use super::measure::target_rotation;
 use super::protocol::Target;
 use super::runner::{answer_boxes, Runner};
 use super::sim::Input;
@@ -53,7 +54,6 @@ struct App<'a> {
     frames: u64,
     /// The trial whose target view is in the panel.
     target_for: Option<u32>,
-    hands: Option<(DVec3, DVec3)>,
     error: Option<anyhow::Error>,
     /// A person's gesture source (`--input kinect`, `replay:FILE`, …): the kiosk's ingest thread.
     gestures: Option<Gestures>,
@@ -77,17 +77,6 @@ fn fill(px: &mut [u8], stride: u32, r: WindowRect, rgb: [u8; 3], order: PixelOrd
             if let Some(p) = px.get_mut(i..i + 4) {
                 p.copy_from_slice(&c);
             }
-        }
-    }
-}
-
-fn line(px: &mut [u8], stride: u32, clip: WindowRect, a: (f64, f64), b: (f64, f64), rgb: [u8; 3], order: PixelOrder) {
-    let n = ((b.0 - a.0).abs().max((b.1 - a.1).abs()).ceil() as usize).max(1);
-    for k in 0..=n {
-        let t = k as f64 / n as f64;
-        let (x, y) = (a.0 + (b.0 - a.0) * t, a.1 + (b.1 - a.1) * t);
-        if clip.contains(x, y) {
-            fill(px, stride, WindowRect::new(x as u32, y as u32, 2, 2), rgb, order);
         }
     }
 }
@@ -116,12 +105,6 @@ impl App<'_> {
             }
         }
         let inputs = std::mem::take(&mut self.inputs);
-        for i in &inputs {
-            if let Input::Body(b) = i {
-                let s = InteractionSpace::default();
-                self.hands = b.left.zip(b.right).map(|(l, r)| (s.normalize(b, l.position), s.normalize(b, r.position)));
-            }
-        }
         self.runner.frame(now, inputs)?;
         self.frames += 1;
         if self.simulated {
@@ -172,19 +155,31 @@ impl App<'_> {
             Stage::Trial(task) => {
                 let t = &task.trial;
                 let exp = if t.experiment == Experiment::Rotation { "Experiment I" } else { "Experiment II" };
-                let what = match (t.experiment, t.interface.gestures()) {
-                    (Experiment::Rotation, true) => "turn it with both hands to match the right; raise your left hand",
-                    (Experiment::Rotation, false) => "drag to match the right; press space",
-                    (_, true) => "find the largest sphere and centre it; raise your left hand",
-                    (_, false) => "find the largest sphere and centre it; press space",
+                // The instruction in full, or in short words where the strip is narrow.
+                let (what, short) = match (t.experiment, t.interface.gestures()) {
+                    (Experiment::Rotation, true) => (
+                        "turn it with both hands to match the right; raise your left hand",
+                        "both hands: match the right; left hand up: done",
+                    ),
+                    (Experiment::Rotation, false) => {
+                        ("drag to match the right; press space", "drag to match; space: done")
+                    }
+                    (_, true) => (
+                        "find the largest sphere and centre it; raise your left hand",
+                        "centre the largest sphere; left hand up: done",
+                    ),
+                    (_, false) => {
+                        ("find the largest sphere and centre it; press space", "centre the largest sphere; space: done")
+                    }
                 };
-                let text = format!(
-                    "{exp} {} {} {}/{}: {what}",
-                    t.interface.name(),
-                    if t.training { "training" } else { "trial" },
-                    t.index + 1,
-                    self.runner.schedule.len()
-                );
+                let kind = if t.training { "training" } else { "trial" };
+                let (i, n) = (t.index + 1, self.runner.schedule.len());
+                let text = format!("{exp} {} {kind} {i}/{n}: {what}", t.interface.name());
+                let text = if (text.len() as u32 + 2) * 8 <= w {
+                    text
+                } else {
+                    format!("{} {i}/{n}: {short}", t.interface.name())
+                };
                 match t.target {
                     Target::Rotation { x_deg, y_deg } if self.target_for != Some(t.index) => {
                         // The target view, rendered once per trial into the panel.
@@ -221,31 +216,25 @@ impl App<'_> {
                     Target::Location { .. } => fill(px, w, screen.panel, [0, 0, 0], order),
                     _ => {}
                 }
-                // The inset: principal axes as the object is turned, and the hands.
-                let v = screen.view;
-                let side = (v.width.min(v.height) / 4).max(24);
-                let inset = WindowRect::new(v.x + v.width - side, v.y + v.height - side, side, side);
-                fill(px, w, inset, [10, 10, 10], order);
-                let r = object_rotation(&task.base, &task.view.camera);
-                let c = ((inset.x + side / 2) as f64, (inset.y + side / 2) as f64);
-                let b = task.base.basis();
-                for (axis, rgb) in [(DVec3::X, [230, 60, 60]), (DVec3::Y, [60, 220, 60]), (DVec3::Z, [80, 120, 250])] {
-                    let a = r * axis;
-                    let tip = (c.0 + a.dot(b.right) * side as f64 * 0.4, c.1 - a.dot(b.up) * side as f64 * 0.4);
-                    line(px, w, inset, c, tip, rgb, order);
-                }
-                if let Some((l, rh)) = self.hands {
-                    for (h, label) in [(l, "L"), (rh, "R")] {
-                        let at = (c.0 + h.x * side as f64 * 0.3, c.1 - h.y * side as f64 * 0.3);
-                        if inset.contains(at.0, at.1) {
-                            let x = (at.0 as u32).min(inset.x + side - 9);
-                            let y = (at.1 as u32).min(inset.y + side - 9);
-                            fill(px, w, WindowRect::new(x, y, 9, 9), [240, 220, 40], order);
-                            draw_text(px, w, screen.height, x, y.saturating_sub(9), label, [240, 220, 40], 1, order);
-                        }
-                    }
-                }
-                overlays.push(inset);
+                // Figure 3.9: the object's principal axes through it as it
+                // is turned, and the hands in their interaction box, drawn
+                // over the view as the kiosk draws its feedback.
+                let v = &scene.volume;
+                let m = v.patient_to_index().inverse();
+                let axes = (t.experiment == Experiment::Rotation).then(|| {
+                    (v.center(), v.diagonal() * 0.5, [m.x_axis.truncate(), m.y_axis.truncate(), m.z_axis.truncate()])
+                });
+                let space = InteractionSpace::default();
+                let hands = t.interface.gestures().then(|| (task.hand_pose(), &space));
+                let marks = Feedback {
+                    camera: &task.view.camera,
+                    view: screen.view,
+                    lens: None,
+                    axes,
+                    slice_plane: None,
+                    hands,
+                };
+                overlays.extend(feedback::draw(&marks, px, w, order));
                 let lens = if t.interface == Interface::Ml { task.view.lens.clone() } else { None };
                 (task.view.camera, lens, text)
             }
@@ -364,7 +353,6 @@ pub fn run(runner: &mut Runner, a: &RunArgs) -> Result<()> {
         started: Instant::now(),
         frames: 0,
         target_for: None,
-        hands: None,
         error: None,
         gestures,
         seen: None,
