@@ -171,6 +171,15 @@ impl Renderer {
         Ok(())
     }
 
+    /// Forgets what the kept view holds, so the next frame draws every
+    /// pixel again (at the controller's level, then refined): for changes
+    /// whose pixels it cannot bound, such as an undo or a loaded state.
+    pub fn invalidate_kept_view(&mut self) {
+        if let Some(k) = &mut self.kept {
+            k.state = None;
+        }
+    }
+
     /// The kept view's image (RGBA32F, premultiplied, row 0 at the top):
     /// its top-left view-sized part is the picture.
     pub fn kept_image(&self) -> Option<&Image> {

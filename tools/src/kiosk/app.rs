@@ -83,6 +83,11 @@ struct Bench {
 /// Frames per block when the benchmark alternates the two cases.
 const BENCH_BLOCK: u64 = 20;
 
+/// The shortest frame period while nothing is drawn: a kiosk at rest
+/// leaves the cores to the tracker instead of presenting the same picture
+/// as fast as the swapchain takes it.
+const IDLE_PERIOD: Duration = Duration::from_millis(16);
+
 fn key_name(key: &Key) -> Option<String> {
     match key {
         Key::Character(s) => Some(s.to_lowercase()),
@@ -207,7 +212,11 @@ impl App<'_> {
             Choice { level: self.session.controller.levels()[0], refine_px: u64::MAX }
         };
         let level = choice.level;
-        self.session.draw_overlay(level, self.session.controller.levels().len());
+        // The heads-up line tells the quality of what this frame leaves on
+        // screen: full once nothing changed and the refinement ends here.
+        let complete_after = !change.whole && change.rect.is_empty() && change.coarse_px <= choice.refine_px;
+        let shown = if complete_after { self.session.controller.levels()[0] } else { level };
+        self.session.draw_overlay(shown, self.session.controller.levels().len());
         let mut overlays = vec![self.session.layout.hud];
         overlays.extend(self.session.layout.slices.iter().map(|s| s.1));
         overlays.extend(self.session.feedback_runs.iter().copied());
@@ -248,6 +257,12 @@ impl App<'_> {
         }
         let work = work.unwrap_or_default();
         self.track_refinement(&work);
+        if work.level_px == 0 && work.full_px == 0 {
+            let since = self.last_present.map_or(Duration::ZERO, |t| t.elapsed());
+            if let Some(rest) = IDLE_PERIOD.checked_sub(since) {
+                std::thread::sleep(rest);
+            }
+        }
         let now = Instant::now();
         let ms = self.last_present.map_or(0.0, |t| (now - t).as_secs_f64() * 1e3);
         self.last_present = Some(now);

@@ -177,6 +177,7 @@ impl Session {
                 let moved = if redo { r.redo(&mut self.controls.undo)? } else { r.undo(&mut self.controls.undo)? };
                 let word = if redo { "redo" } else { "undo" };
                 let Some(n) = moved else { return Ok((format!("nothing to {word}"), false)) };
+                gpu.renderer.invalidate_kept_view();
                 self.editing.capture(&gpu.renderer)?;
                 let left = if redo { self.controls.undo.redo_depth() } else { self.controls.undo.undo_depth() };
                 Ok((format!("{word}: {n} vertices ({left} more)"), true))
@@ -208,6 +209,7 @@ impl Session {
                     self.editing.load(&to_path)?;
                     self.editing.restore(&mut gpu.renderer)?;
                     self.editing.capture(&gpu.renderer)?;
+                    gpu.renderer.invalidate_kept_view();
                     true
                 } else {
                     false
