@@ -299,6 +299,9 @@ impl App<'_> {
         // headless render of the same view is the same image.
         if frozen && !self.view_written && work.complete {
             self.view_written = true;
+            // The picture is whole at full quality now, whatever level the
+            // frame's change was chosen at: so says the heads-up line.
+            self.session.draw_overlay(self.session.controller.levels()[0], self.session.controller.levels().len());
             if let Err(e) = self.write_view(size) {
                 self.exit = Some(Exit::Error(format!("{e:#}")));
             }
