@@ -458,9 +458,10 @@ fn editing_survives_a_device_loss_and_the_exit_chord_saves_it_for_the_next_start
     let (_, apart) = compare_view(&shot, &view, &unedited);
     // How much the brush carved depends on how many frames ran while the
     // synthetic hand was raised (its poses come at 30 a second, whatever
-    // the kiosk's frame rate): on a loaded machine fewer. Any edit is far
-    // above the 0.05 the screen may differ from its own state.
-    assert!(apart > 0.25, "the picture shows no edit (mean {apart} from the unedited render)");
+    // the kiosk's frame rate): on a loaded machine fewer (0.246 seen on a
+    // fresh CI machine). Any edit is far above the 0.05 the screen may
+    // differ from its own state, and an unedited picture is at 0.
+    assert!(apart > 0.15, "the picture shows no edit (mean {apart} from the unedited render)");
     // The next start of the same scene reloads it.
     let k = Kiosk::start(&x, &dir, &scene, &["--input", "mouse", "--size", "160x120", "--frames", "3"]);
     let (status, err, log) = k.finish();
