@@ -40,6 +40,16 @@ pub enum Gesture {
     HandsCross,
     /// The right hand moves close in front of the chest; the left rests.
     FrontTorso,
+    /// The kiosk's dead man's switch, once: the right hand strokes at its
+    /// own side (spot B), crosses to the other side of the chest (spot A),
+    /// the left hand goes up, the right strokes at A, the left comes down,
+    /// and the right goes back to B and strokes there until the end. One of
+    /// [`Gesture::SCRIPTS`], not of the tracker's accuracy sets.
+    RaiseThenLower,
+    /// The right hand rises and falls in front of the chest (the slice
+    /// layout's slice follows its height); the left rests. One of
+    /// [`Gesture::SCRIPTS`].
+    RightLift,
 }
 
 impl Gesture {
@@ -53,6 +63,10 @@ impl Gesture {
         Gesture::FrontTorso,
     ];
 
+    /// Scripts for the kiosk's controls (its tests drive it with them);
+    /// not in [`Gesture::ALL`], the tracker's accuracy sets.
+    pub const SCRIPTS: [Gesture; 2] = [Gesture::RaiseThenLower, Gesture::RightLift];
+
     pub fn name(self) -> &'static str {
         match self {
             Gesture::RightSweep => "right-sweep",
@@ -62,12 +76,15 @@ impl Gesture {
             Gesture::RestThigh => "rest-thigh",
             Gesture::HandsCross => "hands-cross",
             Gesture::FrontTorso => "front-torso",
+            Gesture::RaiseThenLower => "raise-then-lower",
+            Gesture::RightLift => "right-lift",
         }
     }
 
     pub fn parse(name: &str) -> Result<Gesture, SyntheticError> {
         Gesture::ALL
             .into_iter()
+            .chain(Gesture::SCRIPTS)
             .find(|g| g.name() == name)
             .ok_or_else(|| SyntheticError::UnknownGesture { found: name.to_string() })
     }
@@ -76,7 +93,12 @@ impl Gesture {
     pub fn duration_s(self) -> f64 {
         match self {
             Gesture::RightSweep | Gesture::LeaveBox | Gesture::FrontTorso => 3.0,
-            Gesture::LeftRaise | Gesture::TwoHandRotate | Gesture::RestThigh | Gesture::HandsCross => 4.0,
+            Gesture::LeftRaise
+            | Gesture::TwoHandRotate
+            | Gesture::RestThigh
+            | Gesture::HandsCross
+            | Gesture::RightLift => 4.0,
+            Gesture::RaiseThenLower => 8.0,
         }
     }
 }
@@ -84,7 +106,7 @@ impl Gesture {
 #[derive(Debug, Error)]
 pub enum SyntheticError {
     #[error(
-        "unknown gesture {found:?}; expected one of right-sweep, left-raise, two-hand-rotate, leave-box, rest-thigh, hands-cross, front-torso"
+        "unknown gesture {found:?}; expected one of right-sweep, left-raise, two-hand-rotate, leave-box, rest-thigh, hands-cross, front-torso, raise-then-lower, right-lift"
     )]
     UnknownGesture { found: String },
     #[error("synthetic frame size {width}x{height} is out of range; expected 16..4096 each")]
@@ -338,6 +360,15 @@ fn local_pose(gesture: Gesture, t: f64, p: &Physique) -> Truth {
         s + DVec3::new(sign * out, -0.89 * p.reach(side), -40.0 * k)
     };
     let front = DVec3::new(0.0, 30.0 * k, -420.0 * k);
+    // The left hand `up` of the way (0: by the thigh, 1: raised), out to
+    // the side and up on an arc about the shoulder, as people raise a hand.
+    let raised_left = |up: f64| {
+        let (from, to) = (rest(1) - ls, DVec3::new(120.0, 330.0, -80.0) * k);
+        let angle = from.angle_between(to) * up;
+        let axis = from.cross(to).normalize();
+        let dir = glam::DQuat::from_axis_angle(axis, angle) * from.normalize();
+        ls + dir * (from.length() + (to.length() - from.length()) * up)
+    };
     let (mut yaw, mut pitch) = (0.0, 0.0);
     let (rh, lh) = match gesture {
         Gesture::RightSweep => {
@@ -347,13 +378,23 @@ fn local_pose(gesture: Gesture, t: f64, p: &Physique) -> Truth {
         Gesture::LeftRaise => {
             let up =
                 smoothstep(0.5, 1.0, t) - smoothstep(1.5, 2.0, t) + smoothstep(2.5, 3.0, t) - smoothstep(3.5, 4.0, t);
-            // Out to the side and up, on an arc about the shoulder, as people raise a hand.
-            let (from, to) = (rest(1) - ls, DVec3::new(120.0, 330.0, -80.0) * k);
-            let angle = from.angle_between(to) * up;
-            let axis = from.cross(to).normalize();
-            let dir = glam::DQuat::from_axis_angle(axis, angle) * from.normalize();
-            let lh = ls + dir * (from.length() + (to.length() - from.length()) * up);
-            (DVec3::new(-150.0 * k + 60.0 * k * (TAU * t / 4.0).sin(), 20.0 * k, -420.0 * k), lh)
+            (DVec3::new(-150.0 * k + 60.0 * k * (TAU * t / 4.0).sin(), 20.0 * k, -420.0 * k), raised_left(up))
+        }
+        Gesture::RaiseThenLower => {
+            // In shoulder widths from the front of the chest, as the
+            // interaction space measures the hands: A a third to the left, B
+            // half to the right, both within where the right sweep goes.
+            let sw = 2.0 * p.shoulder_half;
+            let a = front + DVec3::new(0.35, 0.05, 0.05) * sw;
+            let b = front + DVec3::new(-0.5, 0.05, 0.05) * sw;
+            let at_a = smoothstep(1.0, 1.5, t) - smoothstep(4.5, 5.0, t);
+            let up = smoothstep(1.5, 2.0, t) - smoothstep(3.5, 4.0, t);
+            let stroke = DVec3::new((TAU * t).sin(), (TAU * t).cos(), 0.0) * 15.0 * k;
+            (b.lerp(a, at_a) + stroke, raised_left(up))
+        }
+        Gesture::RightLift => {
+            let sw = 2.0 * p.shoulder_half;
+            (front + DVec3::new(-150.0 * k, 0.5 * sw * (TAU * t / 4.0).sin(), 0.0), rest(1))
         }
         Gesture::TwoHandRotate => {
             yaw = 35.0 * (TAU * t / 4.0).sin();
@@ -733,7 +774,7 @@ mod tests {
     #[test]
     fn arms_keep_their_length_in_every_gesture() {
         let p = Physique::REFERENCE;
-        for g in Gesture::ALL {
+        for g in Gesture::ALL.into_iter().chain(Gesture::SCRIPTS) {
             for i in 0..40 {
                 let j = truth_at(g, i as f64 * 0.1, 2000.0);
                 for (side, (s, e, h)) in
@@ -756,6 +797,38 @@ mod tests {
         // The crossing gesture really crosses.
         let mid = truth_at(Gesture::HandsCross, 2.0, 2000.0);
         assert!(mid.right_hand.x > mid.left_hand.x + 200.0, "{mid:?}");
+    }
+
+    #[test]
+    fn raise_then_lower_strokes_at_a_only_while_the_left_hand_is_up() {
+        let sw = 2.0 * Physique::REFERENCE.shoulder_half;
+        let (mut raised, mut at_b) = (0, 0);
+        for i in 0..240 {
+            let t = i as f64 / 30.0;
+            let j = truth_at(Gesture::RaiseThenLower, t, 2000.0);
+            let above = (j.left_hand.y - j.left_shoulder.y) / sw;
+            // The right hand's place across the body, in shoulder widths from the torso.
+            let across = (j.right_hand.x - j.torso.x) / sw;
+            if above > 0.0 {
+                raised += 1;
+                assert!((1.5..4.0).contains(&t), "raised at {t} s");
+                assert!((across - 0.35).abs() < 0.1, "the right hand at A while raised ({t} s): {across}");
+            }
+            if !(1.0..5.0).contains(&t) {
+                at_b += 1;
+                assert!(across < -0.4 && above < -0.5, "at B with the left hand down ({t} s): {across}, {above}");
+            }
+        }
+        assert!(raised > 45 && at_b > 100, "{raised} raised, {at_b} at B");
+        // The lift's right hand goes from half a shoulder width below the chest to above it.
+        let ys: Vec<f64> = (0..120)
+            .map(|i| truth_at(Gesture::RightLift, i as f64 / 30.0, 2000.0))
+            .map(|j| j.right_hand.y - j.torso.y)
+            .collect();
+        let (lo, hi) = ys.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, &y| (a.0.min(y), a.1.max(y)));
+        assert!(lo < -0.4 * sw && hi > 0.4 * sw, "{lo} {hi}");
+        assert_eq!(Gesture::parse("raise-then-lower").unwrap(), Gesture::RaiseThenLower);
+        assert!(!Gesture::ALL.contains(&Gesture::RightLift), "not in the tracker's sets");
     }
 
     #[test]

@@ -389,7 +389,7 @@ impl App<'_> {
             "up": [c.up.x, c.up.y, c.up.z], "lens": lens, "lens_region": self.session.lens_region,
             "view": [v.x, v.y, v.width, v.height], "render_size": [render_size.0, render_size.1],
             "hud_height": self.session.layout.hud.height, "frames": self.presented, "recoveries": self.recoveries,
-            "hud": self.session.hud_text, "window": [self.session.layout.hud.width, self.session.layout.hud.y + self.session.layout.hud.height],
+            "hud": self.session.hud_text, "slice": self.session.view.slice, "window": [self.session.layout.hud.width, self.session.layout.hud.y + self.session.layout.hud.height],
         });
         write_atomic(path, serde_json::to_string_pretty(&value)?.as_bytes())
     }

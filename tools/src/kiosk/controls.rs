@@ -142,10 +142,16 @@ impl Session {
         }
         let editing = self.view.editing && !self.editing.is_empty();
         let on = self.controls.controls.brush_on(editing);
-        if self.controls.controls.stroke(on) == Some(StrokeEdge::End) {
-            if let Some(m) = self.controls.end_stroke() {
-                self.log.event(&m);
+        match self.controls.controls.stroke(on) {
+            Some(StrokeEdge::Begin) => self.log.event("brush on: a stroke begins"),
+            Some(StrokeEdge::End) => {
+                let moves = self.controls.stroke.len();
+                self.log.event(&format!("brush off: the stroke ends ({moves} vertex moves)"));
+                if let Some(m) = self.controls.end_stroke() {
+                    self.log.event(&m);
+                }
             }
+            None => {}
         }
         if let (true, Some(lens)) = (on, self.view.lens.clone()) {
             // The brush writes positions the frames in flight draw from.
