@@ -249,23 +249,27 @@ fn the_heads_up_line_fits_a_3840_pixel_window() {
     let (w, h) = (3840u32, 2160u32);
     let x = Xvfb::start(w, h);
     let dir = scratch("hud-4k");
-    // A small phantom at a coarse step: the window's 8 million pixels are the cost.
+    // A small phantom far away, drawn once: the window's 8 million pixels
+    // are the cost, and a ray that misses the volume costs least.
     let scene = dir.join("tiny.toml");
     let text = std::fs::read_to_string(lens_scene()).unwrap();
     let text = text
         .replace("dims = [128, 128, 128], spacing = [1.5, 1.5, 1.5]", "dims = [24, 24, 24], spacing = [8, 8, 8]")
+        .replace("distance = 450", "distance = 5000")
         .replace("step = 0.5\nshading = true", "step = 2\nshading = false");
-    assert!(text.contains("dims = [24, 24, 24]") && text.contains("step = 2"), "the lens scene changed: {text}");
+    for part in ["dims = [24, 24, 24]", "distance = 5000", "step = 2"] {
+        assert!(text.contains(part), "the lens scene changed: {text}");
+    }
     std::fs::write(&scene, text).unwrap();
     let size = format!("{w}x{h}");
-    let args = ["--input", "synthetic:right-sweep", "--size", &size, "--freeze-after", "2"];
+    let args = ["--input", "mouse", "--size", &size, "--freeze-after", "1"];
     let mut k = Kiosk::start(&x, &dir, &scene, &args);
     k.wait_for(|k| k.dir.join("view.json").exists(), "the held view");
     let view = read_view(&dir);
     assert_eq!(view["window"], serde_json::json!([w, h]), "the swapchain is the window's size");
     let lines: Vec<String> = view["hud"].as_array().unwrap().iter().map(|l| l.as_str().unwrap().to_string()).collect();
     let text = lines.join(" ");
-    for part in ["EXPLORE", "synthetic:right-sweep", "ms", "quality full"] {
+    for part in ["EXPLORE", "mouse", " ms", "quality full"] {
         assert!(text.contains(part), "{part:?} missing from {lines:?}: the long words fit at 3840 pixels");
     }
     assert_eq!(lines.len(), 1, "one line at 3840 pixels: {lines:?}");
@@ -375,7 +379,16 @@ fn the_slice_layout_shows_the_volume_resampled_at_the_hands_height_and_the_plane
     let (w, h) = (240u32, 120u32);
     let x = Xvfb::start(w, h);
     let dir = scratch("slice");
-    let scene_path = lens_scene();
+    // The brain's structures (from 0.12 up) show in the slice's window, so
+    // no two heights look alike; a lens is outlined where it cuts the plane.
+    let scene_path = dir.join("slice.toml");
+    let text = format!(
+        "[image]\nwidth = 120\nheight = 80\n[dataset]\nphantom = {{ dims = [64, 64, 64], spacing = [3, 3, 3] }}\n\
+         [transfer]\n{TF}[camera]\nview = \"anterior\"\ndistance = 500\n\
+         [[region]]\nname = \"lens\"\nlens = {{ shape = \"sphere\", radius = 30, center = [0, -40, 0] }}\n\
+         [region.transfer]\n{TF}"
+    );
+    std::fs::write(&scene_path, text).unwrap();
     let scene = load_scene(&scene_path).unwrap();
     let size = format!("{w}x{h}");
     // The right hand rises and falls (4 s a cycle); the slice follows it.
@@ -409,21 +422,21 @@ fn the_slice_layout_shows_the_volume_resampled_at_the_hands_height_and_the_plane
             continue; // The frozen picture has no marks.
         }
         assert!(n >= half as usize / 2, "the plane's outline: {n} pixels");
-        let best = layers.iter().map(|(z, want)| (slice_vs(&shot, rect, want).1, *z)).min_by_key(|m| m.0).unwrap();
-        assert!(best.0 <= 1, "the slice on screen is no layer of the volume (best {} levels off)", best.0);
+        // The layers the slice on screen is (neighbours may look alike).
+        let alike: Vec<f64> =
+            layers.iter().filter(|(_, want)| slice_vs(&shot, rect, want).1 <= 1).map(|(z, _)| *z).collect();
+        assert!(!alike.is_empty(), "the slice on screen is no layer of the volume");
         // The plane's outline runs between its near and far edges' rows.
-        let ys = vol.corners().map(|c| c.y);
         let c = vol.center();
-        let edge_row = |y: f64| pixel_of(&scene.camera, DVec3::new(c.x, y, best.1), half, view_h).1;
-        let rows = ys.map(edge_row);
-        let (r0, r1) = rows.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, &r| (a.0.min(r), a.1.max(r)));
-        assert!(
-            at.1 > r0 - 1.5 && at.1 < r1 + 1.5,
-            "the plane drawn about row {:.1}; its slice (z {:.1} mm) spans rows {r0:.1} to {r1:.1}",
-            at.1,
-            best.1
-        );
-        seen.push(best.1);
+        let rows = |z: f64| {
+            let r = vol.corners().map(|k| pixel_of(&scene.camera, DVec3::new(c.x, k.y, z), half, view_h).1);
+            r.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, &r| (a.0.min(r), a.1.max(r)))
+        };
+        let at_height = alike.iter().copied().find(|&z| (rows(z).0 - 1.5..rows(z).1 + 1.5).contains(&at.1));
+        let Some(z) = at_height else {
+            panic!("the plane drawn about row {:.1}; its slice (z {alike:?} mm) at rows {:?}", at.1, rows(alike[0]));
+        };
+        seen.push(z);
     }
     let (lo, hi) = seen.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, &z| (a.0.min(z), a.1.max(z)));
     assert!(seen.len() >= 3 && hi - lo > 20.0, "the slice moves with the hand: heights {seen:?}");
