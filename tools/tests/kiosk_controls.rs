@@ -164,7 +164,7 @@ fn a_raised_then_lowered_left_hand_edits_only_while_raised() {
     let dir = scratch("switch");
     let scene_path = switch_scene(&dir);
     let scene = load_scene(&scene_path).unwrap();
-    // The script (8 s, looping): the right hand strokes at B, goes to A, the
+    // The script (10 s, looping): the right hand strokes at B, goes to A, the
     // left hand goes up (1.5-2 s), the right strokes at A, the left comes
     // down (3.5-4 s), the right goes back to B (4.5-5 s) and strokes there.
     let mut k = Kiosk::start(&x, &dir, &scene_path, &["--size", "240x160"]);
@@ -174,12 +174,12 @@ fn a_raised_then_lowered_left_hand_edits_only_while_raised() {
     let at_lowering = save_now(&x, &mut k, 1);
     let ons = k.log().matches("brush on").count();
     // 2.8 s after the lowering the right hand has been stroking at B for a
-    // second; the next raise comes 5.5 s after the lowering.
+    // second; the next raise comes 7.5 s after the lowering.
     std::thread::sleep(Duration::from_millis(2800).saturating_sub(lowered.elapsed()));
     let shot = x.screenshot(&dir.join("at-b.png"));
     let later = save_now(&x, &mut k, 2);
     let log = k.log();
-    assert!(lowered.elapsed() < Duration::from_millis(5000), "the checks took too long: the next raise may have come");
+    assert!(lowered.elapsed() < Duration::from_millis(7000), "the checks took too long: the next raise may have come");
     assert_eq!(log.matches("brush on").count(), ons, "the brush came on again with the left hand down:\n{log}");
     // The state stopped changing when the hand came down.
     assert!(at_lowering == later, "the brush edited with the left hand down (the state changed after the lowering)");
@@ -395,26 +395,32 @@ fn the_slice_layout_shows_the_volume_resampled_at_the_hands_height_and_the_plane
     let args = ["--input", "synthetic:right-lift", "--layout", "slice", "--size", &size, "--freeze-after", "90"];
     let mut k = Kiosk::start(&x, &dir, &scene_path, &args);
     k.wait_for(|k| k.log().contains("first frame presented"), "the window");
-    // The strip grows to the lines the heads-up line takes within the first frames.
-    std::thread::sleep(Duration::from_millis(500));
-    let view_h = hud_top(&x.screenshot(&dir.join("first.png")));
     let half = w / 2;
-    let rect = (half, 0, w - half, view_h);
     let slice_rgb = loupe_engine::kiosk::feedback::SLICE_RGB;
-    // Each voxel layer's slice, to find the height a moving slice is at.
+    // Each voxel layer's slice, to find the height a moving slice is at, for
+    // a view `view_h` rows tall (the strip below grows to the lines the
+    // heads-up line takes in the first frames).
     let vol = &scene.volume;
-    let layers: Vec<(f64, Vec<Option<u8>>)> = (0..vol.dims[2])
-        .map(|k| {
-            let c = vol.patient_to_index().inverse().transform_point3(DVec3::new(0.0, 0.0, k as f64));
-            (c.z, cpu_axial_slice(&scene, c.z, rect.2, rect.3))
-        })
-        .collect();
+    let layers_for = |view_h: u32| -> Vec<(f64, Vec<Option<u8>>)> {
+        (0..vol.dims[2])
+            .map(|k| {
+                let c = vol.index_to_patient.transform_point3(DVec3::new(0.0, 0.0, k as f64));
+                (c.z, cpu_axial_slice(&scene, c.z, w - half, view_h))
+            })
+            .collect()
+    };
+    let mut layers = (0, Vec::new());
     // While the hand moves: the slice shown is one of the volume's layers,
     // and the plane's mark in the 3D view (left half) is at its height.
     let mut seen = Vec::new();
     let t = Instant::now();
     while !dir.join("view.json").exists() && t.elapsed() < Duration::from_secs(60) {
         let shot = x.screenshot(&dir.join("moving.png"));
+        let view_h = hud_top(&shot);
+        if layers.0 != view_h {
+            layers = (view_h, layers_for(view_h));
+        }
+        let rect = (half, 0, w - half, view_h);
         let (n, at) = pixels_of(&shot, (0, 0, half, view_h), slice_rgb);
         let (in_slice, _) = pixels_of(&shot, rect, slice_rgb);
         assert!(in_slice < 10, "the plane's colour is the 3D view's mark, not the slice's: {in_slice}");
@@ -424,7 +430,7 @@ fn the_slice_layout_shows_the_volume_resampled_at_the_hands_height_and_the_plane
         assert!(n >= half as usize / 2, "the plane's outline: {n} pixels");
         // The layers the slice on screen is (neighbours may look alike).
         let alike: Vec<f64> =
-            layers.iter().filter(|(_, want)| slice_vs(&shot, rect, want).1 <= 1).map(|(z, _)| *z).collect();
+            layers.1.iter().filter(|(_, want)| slice_vs(&shot, rect, want).1 <= 1).map(|(z, _)| *z).collect();
         assert!(!alike.is_empty(), "the slice on screen is no layer of the volume");
         // The plane's outline runs between its near and far edges' rows.
         let c = vol.center();
@@ -444,6 +450,8 @@ fn the_slice_layout_shows_the_volume_resampled_at_the_hands_height_and_the_plane
     let view = read_view(&dir);
     let slice = view["slice"].as_f64().expect("the view file names the slice");
     let shot = held_screenshot(&x, &dir.join("held.png"), &view);
+    let view_h = view["view"][3].as_u64().unwrap() as u32;
+    let rect = (half, 0, w - half, view_h);
     let z = slice_z(&scene, slice);
     // On a boundary between two voxel layers the plane may take either.
     let fz = vol.patient_to_index().transform_point3(DVec3::new(0.0, 0.0, z)).z;
@@ -475,9 +483,11 @@ fn after_cycling_the_lens_presets_the_kept_view_equals_a_fresh_render_everywhere
     let green = "{ color = [[0, 0.1, 1, 0.2], [1, 0.2, 1, 0.3]], opacity = [[0, 0], [0.25, 0], [0.3, 0.2], [1, 0.6]] }";
     let text = std::fs::read_to_string(lens_scene()).unwrap();
     std::fs::write(&scene_path, format!("{text}\n[kiosk]\nlens_presets = [{red}, {green}]\n")).unwrap();
-    // The lens sweeps for a few frames, then the picture holds: each preset
-    // then redraws the lens's pixels only, into the kept view.
-    let args = ["--input", "synthetic:right-sweep", "--size", "160x120", "--freeze-after", "6"];
+    // With the mouse the lens stays where the scene puts it, a window
+    // through the forehead, where the presets differ most; the picture
+    // holds after a few frames, and each preset then redraws the lens
+    // region's pixels only, into the kept view.
+    let args = ["--input", "mouse", "--size", "160x120", "--freeze-after", "3"];
     let mut k = Kiosk::start(&x, &dir, &scene_path, &args);
     k.wait_for(|k| k.dir.join("view.json").exists(), "the held view");
     x.focus_kiosk();
@@ -508,6 +518,7 @@ fn after_cycling_the_lens_presets_the_kept_view_equals_a_fresh_render_everywhere
                 view_part(&previous, &view),
             ),
         );
+        eprintln!("preset {want}: kept vs fresh max {max} mean {mean:.4}; {most} levels at most from the last picture");
         assert!(most > 30, "press {press}: the preset changed the picture (max {most} levels from the last)");
         previous = shot;
     }

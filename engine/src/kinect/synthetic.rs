@@ -98,7 +98,7 @@ impl Gesture {
             | Gesture::RestThigh
             | Gesture::HandsCross
             | Gesture::RightLift => 4.0,
-            Gesture::RaiseThenLower => 8.0,
+            Gesture::RaiseThenLower => 10.0,
         }
     }
 }
@@ -803,7 +803,7 @@ mod tests {
     fn raise_then_lower_strokes_at_a_only_while_the_left_hand_is_up() {
         let sw = 2.0 * Physique::REFERENCE.shoulder_half;
         let (mut raised, mut at_b) = (0, 0);
-        for i in 0..240 {
+        for i in 0..300 {
             let t = i as f64 / 30.0;
             let j = truth_at(Gesture::RaiseThenLower, t, 2000.0);
             let above = (j.left_hand.y - j.left_shoulder.y) / sw;
@@ -819,7 +819,7 @@ mod tests {
                 assert!(across < -0.4 && above < -0.5, "at B with the left hand down ({t} s): {across}, {above}");
             }
         }
-        assert!(raised > 45 && at_b > 100, "{raised} raised, {at_b} at B");
+        assert!(raised > 45 && at_b > 150, "{raised} raised, {at_b} at B");
         // The lift's right hand goes from half a shoulder width below the chest to above it.
         let ys: Vec<f64> = (0..120)
             .map(|i| truth_at(Gesture::RightLift, i as f64 / 30.0, 2000.0))
