@@ -85,7 +85,7 @@ fn moved_vertices(scene: &Scene, state: &Path) -> Vec<DVec3> {
     let after = r.selection_positions(0).unwrap();
     r.destroy(v.ctx());
     v.finish();
-    let to_patient = r_mesh_to_patient(scene);
+    let to_patient = selection_to_patient(scene);
     before
         .iter()
         .zip(&after)
@@ -95,7 +95,7 @@ fn moved_vertices(scene: &Scene, state: &Path) -> Vec<DVec3> {
 }
 
 /// The selection mesh's transform to patient space.
-fn r_mesh_to_patient(scene: &Scene) -> glam::DMat4 {
+fn selection_to_patient(scene: &Scene) -> glam::DMat4 {
     let regions = loupe_engine::render::region_descs(scene, &|_, _| {});
     regions[0].mesh_to_patient
 }
