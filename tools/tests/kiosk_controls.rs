@@ -159,7 +159,7 @@ fn wait_brush_off(k: &mut Kiosk, settle: Duration, limit: Duration) -> Instant {
 #[test]
 fn a_raised_then_lowered_left_hand_edits_only_while_raised() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let (w, h) = (240u32, 160u32);
+    let (w, h) = (192u32, 128u32);
     let x = Xvfb::start(w, h);
     let dir = scratch("switch");
     let scene_path = switch_scene(&dir);
@@ -167,7 +167,7 @@ fn a_raised_then_lowered_left_hand_edits_only_while_raised() {
     // The script (10 s, looping): the right hand strokes at B, goes to A, the
     // left hand goes up (1.5-2 s), the right strokes at A, the left comes
     // down (3.5-4 s), the right goes back to B (4.5-5 s) and strokes there.
-    let mut k = Kiosk::start(&x, &dir, &scene_path, &["--size", "240x160"]);
+    let mut k = Kiosk::start(&x, &dir, &scene_path, &["--size", "192x128"]);
     // The kiosk may come up after the first raise: then it is the next one.
     let lowered = wait_brush_off(&mut k, Duration::from_millis(700), Duration::from_secs(60));
     x.focus_kiosk();
@@ -187,7 +187,7 @@ fn a_raised_then_lowered_left_hand_edits_only_while_raised() {
     let view = (w, hud_top(&shot));
     let lens_rgb = loupe_engine::kiosk::feedback::LENS_RGB;
     // Left out: the hand map at the bottom left, its left-hand marker in the same yellow.
-    let map = |x: u32, y: u32| x < 80 && y + 66 >= view.1;
+    let map = |x: u32, y: u32| x < 76 && y + 66 >= view.1;
     let (mut n, mut sum) = (0, (0.0, 0.0));
     for y in 0..view.1 {
         for x in 0..view.0 {
