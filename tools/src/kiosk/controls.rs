@@ -123,7 +123,9 @@ impl Session {
     /// changed; a GPU error is the caller's to recover from.
     pub fn run_controls(&mut self, gpu: &mut Gpu, state_base: &Path) -> Result<bool, GpuError> {
         let mut actions = std::mem::take(&mut self.controls.queued);
-        if let (Some(g), true) = (&self.gestures, self.failover.accepts_gestures()) {
+        // Frozen input (the test hook) holds the last hands still: they must
+        // not fire a gesture's control by dwelling there.
+        if let (Some(g), true) = (&self.gestures, self.failover.accepts_gestures() && !self.frozen) {
             let now = self.controls.now();
             actions.extend(self.controls.controls.on_hands(&g.mapper.hands(), now));
         }

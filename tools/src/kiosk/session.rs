@@ -145,7 +145,7 @@ pub struct Session {
     /// The feedback marks' pixel runs over the 3D view, copied with the overlays.
     pub feedback_runs: Vec<WindowRect>,
     /// Input is frozen (test hook): the held picture has no feedback marks.
-    frozen: bool,
+    pub frozen: bool,
 }
 
 impl Session {
