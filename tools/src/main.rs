@@ -218,7 +218,7 @@ enum KinectArgs {
         #[arg(long)]
         csv: Option<PathBuf>,
     },
-    /// Track a synthetic gesture of the original subject (right-sweep, left-raise, two-hand-rotate, leave-box, rest-thigh, hands-cross, front-torso, all) and print accuracy.
+    /// Track a synthetic gesture of the original subject (right-sweep, left-raise, two-hand-rotate, leave-box, rest-thigh, hands-cross, front-torso, all; the kiosk's scripts raise-then-lower and right-lift) and print accuracy.
     Track {
         #[arg(long)]
         synthetic: String,

@@ -37,10 +37,13 @@ impl InputSpec {
             ("kinect", Some(u)) if !u.is_empty() => Ok(InputSpec::Kinect { uri: Some(u.to_string()) }),
             ("replay", Some(f)) if !f.is_empty() => Ok(InputSpec::Replay(PathBuf::from(f))),
             ("synthetic", Some(g)) => Gesture::parse(g).map(InputSpec::Synthetic).map_err(|e| format!("{text:?}: {e}")),
-            _ => Err(format!(
-                "{text:?}: expected mouse, kinect, kinect:URI, replay:FILE or synthetic:GESTURE \
-                 (right-sweep, left-raise, two-hand-rotate, leave-box)"
-            )),
+            _ => {
+                let names: Vec<&str> = Gesture::ALL.into_iter().chain(Gesture::SCRIPTS).map(Gesture::name).collect();
+                Err(format!(
+                    "{text:?}: expected mouse, kinect, kinect:URI, replay:FILE or synthetic:GESTURE ({})",
+                    names.join(", ")
+                ))
+            }
         }
     }
 
