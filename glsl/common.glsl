@@ -10,7 +10,7 @@
 layout(std140, set = 0, binding = 0) uniform Frame {
     mat4 view_to_tex[MAX_DATASETS];   // view space -> dataset texture coordinates [0,1]^3
     mat4 grad_to_view[MAX_DATASETS];  // texel differences (x+ - x-) -> view-space gradient, value units per mm
-    vec4 texel[MAX_DATASETS];         // xyz: one voxel in texture coordinates
+    vec4 texel[MAX_DATASETS];         // xyz: one voxel in texture coordinates; w: the gradient volume's scale
     vec4 extent;                      // xy: half extents (tangents or mm), w: near (mm)
     vec4 march;                       // x: step (mm), y: ERT threshold, z: jitter on (1) / off (0), w: opacity unit (mm)
     vec4 region_lut[MAX_REGIONS];     // x, y: texel value -> LUT coordinate; z: gradient threshold (value/mm); w: shading floor (image weight)

@@ -24,6 +24,7 @@ layout(constant_id = 2) const bool MIP = false;
 layout(constant_id = 4) const int DATASETS = 1;      // 1..MAX_DATASETS
 layout(constant_id = 5) const int MODE = MODE_SEGMENTED;
 layout(constant_id = 8) const bool FORWARD = false;  // forward differences (Gradient::Forward)
+layout(constant_id = 9) const bool GRADIENT_VOLUME = false;  // the gradient volume (Gradient::Volume)
 // REGIONS (3), FIRST (6), the layers and each selection's interval.
 #include "raycast_intervals.glsl"
 // SKIP (7), the bricks and the regions' visible entries.
@@ -39,6 +40,12 @@ layout(set = 0, binding = 3) uniform sampler3D volume2;
 layout(set = 0, binding = 4) uniform sampler3D volume3;
 layout(set = 0, binding = 5) uniform sampler2DArray luts;
 layout(set = 0, binding = 7) uniform usampler3D mask;
+// Each dataset's gradient volume (render/gradient.rs, glsl/gradient.comp):
+// central differences coded in 10 bits, a placeholder where none is built.
+layout(set = 0, binding = 11) uniform sampler3D gradient0;
+layout(set = 0, binding = 12) uniform sampler3D gradient1;
+layout(set = 0, binding = 13) uniform sampler3D gradient2;
+layout(set = 0, binding = 14) uniform sampler3D gradient3;
 // The branching baseline's convex-lens planes; for the roofline, each
 // pixel's sample budget (4 per vec4, row-major pixels).
 layout(std430, set = 0, binding = 8) readonly buffer Planes { vec4 planes[]; };
@@ -62,6 +69,17 @@ float fetch(int d, vec3 p) {
     if (DATASETS == 2 || d == 1) return textureLod(volume1, p, 0.0).r;
     if (DATASETS == 3 || d == 2) return textureLod(volume2, p, 0.0).r;
     return textureLod(volume3, p, 0.0).r;
+}
+
+// The gradient volume's central differences at p, texel units (x+ - x-):
+// the codes c = (511 s + 512) / 1023 filtered, then decoded.
+vec3 stored_gradient(int d, vec3 p, float scale) {
+    vec3 c;
+    if (DATASETS == 1 || d == 0) c = textureLod(gradient0, p, 0.0).rgb;
+    else if (DATASETS == 2 || d == 1) c = textureLod(gradient1, p, 0.0).rgb;
+    else if (DATASETS == 3 || d == 2) c = textureLod(gradient2, p, 0.0).rgb;
+    else c = textureLod(gradient3, p, 0.0).rgb;
+    return (c * 1023.0 - 512.0) * (scale / 511.0);
 }
 
 ivec3 voxels(int d) {
@@ -96,6 +114,7 @@ struct Style {
     vec4 light;       // ambient, diffuse, specular, shininess
     vec4 mip;         // texel value -> TF domain, for MIP
     vec3 texel;       // one voxel, for the gradient
+    float gscale;     // the gradient volume's scale (GRADIENT_VOLUME)
     mat3 grad;        // texel differences -> view-space gradient
     int region;
     Bricks bricks;    // SKIP only
@@ -114,6 +133,7 @@ Style style_of(int r) {
     st.light = frame.region_light[r];
     st.mip = frame.region_mip[r];
     st.texel = frame.texel[st.d].xyz;
+    st.gscale = frame.texel[st.d].w;
     st.grad = mat3(frame.grad_to_view[st.d]);
     st.region = r;
     if (SKIP) {
@@ -128,7 +148,9 @@ vec3 shade(Style st, vec3 c, vec3 p, float v) {
     vec3 tx = st.texel;
     int d = st.d;
     vec3 g;
-    if (FORWARD) {
+    if (GRADIENT_VOLUME) {
+        g = stored_gradient(d, p, st.gscale);
+    } else if (FORWARD) {
         g = 2.0 * (vec3(fetch(d, p + vec3(tx.x, 0, 0)), fetch(d, p + vec3(0, tx.y, 0)), fetch(d, p + vec3(0, 0, tx.z))) - v);
     } else {
         g = vec3(fetch(d, p + vec3(tx.x, 0, 0)) - fetch(d, p - vec3(tx.x, 0, 0)),

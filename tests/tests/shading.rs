@@ -3,6 +3,7 @@
 //! central-difference test (reference.rs), and each one's own error against
 //! the exact central-difference reference printed beside it, bounded.
 
+use loupe_engine::render::Renderer;
 use loupe_engine::scene::{camera_for, demo_transfer_function, CameraSpec, Gradient, Quality, Shading};
 use loupe_engine::volume::shepp_logan;
 use loupe_tests::{against_reference, gpu_frame, hull, Bounds, Validated};
@@ -26,6 +27,8 @@ fn every_shading_option_stays_within_its_bound_of_the_reference() {
         (Gradient::Central, 0.004, b(3e-3, 5e-2, [0.12, 8e-2, 7e-2, 1e-3])),
         (Gradient::Forward, 0.0, b(7e-3, 0.14, [1.0, 1.0, 1.0, 1e-3])),
         (Gradient::Forward, 0.004, b(7e-3, 0.14, [1.0, 1.0, 1.0, 1e-3])),
+        (Gradient::Volume, 0.0, b(1.0, 1.0, [1.0, 1.0, 1.0, 1.0])),
+        (Gradient::Volume, 0.004, b(1.0, 1.0, [1.0, 1.0, 1.0, 1.0])),
     ];
     for (gradient, shade_floor, own) in options {
         let q = Quality { gradient, shade_floor, ..exact };
@@ -39,5 +42,34 @@ fn every_shading_option_stays_within_its_bound_of_the_reference() {
         let e = against_reference(&f, &vol, &tf, &cam, &exact, q.step_voxels);
         own.check(&e, &format!("{what} vs exact"));
     }
+    v.finish();
+}
+
+/// The gradient volume is built once, at the first frame that needs it,
+/// holds 4 bytes a voxel, and is freed with the renderer (the validated
+/// run fails on a leak).
+#[test]
+fn the_gradient_volume_is_built_once_and_its_memory_reported() {
+    let v = Validated::new();
+    let vol = shepp_logan([40, 36, 30], [3.0, 3.0, 3.0]);
+    let tf = demo_transfer_function();
+    let cam = camera_for(&vol, &CameraSpec::default());
+    let mesh = hull(&vol, &tf, 4000);
+    let shaded = Quality { jitter: false, shading: Some(Shading::default()), ..Quality::default() };
+    let mut r = Renderer::new(v.ctx(), &vol, &tf, &mesh.positions, &mesh.indices, 32, 32).expect("renderer");
+    r.render(v.ctx(), &cam, &shaded).expect("frame");
+    assert_eq!(r.gradient_info(), (0, None), "central differences need no gradient volume");
+    let q = Quality { gradient: Gradient::Volume, ..shaded };
+    let unshaded = Quality { shading: None, ..q };
+    r.render(v.ctx(), &cam, &unshaded).expect("frame");
+    assert_eq!(r.gradient_info().0, 0, "an unshaded frame needs no gradient volume");
+    let first = r.render(v.ctx(), &cam, &q).expect("frame");
+    let (bytes, ms) = r.gradient_info();
+    assert_eq!(bytes, 40 * 36 * 30 * 4);
+    assert!(ms.is_some());
+    let again = r.render(v.ctx(), &cam, &q).expect("frame");
+    assert_eq!(r.gradient_info(), (bytes, ms), "built once");
+    assert_eq!(first.pixels, again.pixels);
+    r.destroy(v.ctx());
     v.finish();
 }

@@ -78,6 +78,13 @@
 //!     at ±1 voxel along each index axis, divided by 2 (value per voxel), then
 //!     `g = D^{-T} g_index` with `D` the 3×3 linear part of `index_to_patient`
 //!     (value per mm);
+//!     with `quality.gradient = forward`, `g_index` is the forward difference
+//!     `value(q + e) - value(q)` instead; with `volume`, the gradient volume's
+//!     (`raycast::gradient_volume`): at every voxel centre the differences
+//!     `v(i+1) - v(i-1)` (indices clamped), divided by the dataset's largest
+//!     |difference| `m`, coded `round(511 s) + 512` (10 bits), the codes
+//!     interpolated trilinearly at `q` (clamped as values are), decoded
+//!     `(c - 512) / 511 · m` and divided by 2;
 //!   - if `|g| < 1e-3 · (hi - lo)` per mm, with `(lo, hi) = tf.domain()`, `c`
 //!     stays unshaded; otherwise `n = g / |g|`, `ndl = |n · d|` (two-sided
 //!     headlight: light and view along `-d`) and

@@ -20,6 +20,7 @@ mod block_layouts;
 mod bricks;
 pub mod brush;
 mod editing;
+pub mod gradient;
 mod incremental;
 mod mask;
 mod plan;

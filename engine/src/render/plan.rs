@@ -75,6 +75,9 @@ impl Renderer {
         quality: Option<&Quality>,
         (width, height): (u32, u32),
     ) -> Result<FramePlan, GpuError> {
+        if let Some(q) = quality {
+            self.ensure_gradients(ctx, q)?;
+        }
         let (w, h) = self.size();
         if width == 0 || height == 0 || width > w || height > h {
             return Err(GpuError::Limit(format!(
@@ -138,8 +141,12 @@ impl Renderer {
             })
             .collect();
         let datasets = &self.scene.datasets;
-        let dparams: Vec<DatasetParams> =
-            datasets.iter().map(|(v, t)| DatasetParams { volume: v, map: t.map }).collect();
+        let scales = self.scene.gradient_scales();
+        let dparams: Vec<DatasetParams> = datasets
+            .iter()
+            .zip(scales)
+            .map(|((v, t), gradient_scale)| DatasetParams { volume: v, map: t.map, gradient_scale })
+            .collect();
         let full = variant(camera, quality, &params, datasets.len(), self.method.mode());
         let uniforms = frame_uniforms(&dparams, &params, camera, quality, width, height);
         drop(params);

@@ -6,7 +6,8 @@
 //! functions (one LUT layer per region), the interval layers
 //! (sampled), and for the baselines a label volume or the convex lenses'
 //! planes (for the roofline: each pixel's sample budget), and the
-//! empty-space skipping buffers (render/bricks.rs). Writes: `output`
+//! empty-space skipping buffers (render/bricks.rs), and the gradient
+//! volumes (render/gradient.rs; placeholders unless built). Writes: `output`
 //! (RGBA32F, premultiplied colour and opacity; the sample-count variant
 //! writes its samples to R, the roofline the sums of its lookups to RGB and
 //! its samples to A), as a colour attachment. [`RaycastIo::images`] names
@@ -43,6 +44,8 @@ pub fn roofline_budget(counts: &[u32]) -> Vec<[f32; 4]> {
 pub struct RaycastInputs<'a> {
     pub uniforms: &'a Buffer,
     pub volumes: [&'a Image; 4],
+    /// Each dataset's gradient volume (`Gradient::Volume`).
+    pub gradients: [&'a Image; 4],
     pub luts: &'a Image,
     pub layers: &'a Image,
     pub mask: &'a Image,
@@ -54,7 +57,7 @@ pub struct RaycastInputs<'a> {
 impl RaycastInputs<'_> {
     /// The images the raycast samples.
     fn sampled(&self) -> impl Iterator<Item = &Image> {
-        self.volumes.into_iter().chain([self.luts, self.layers, self.mask])
+        self.volumes.into_iter().chain([self.luts, self.layers, self.mask]).chain(self.gradients)
     }
 }
 
@@ -113,8 +116,9 @@ pub struct RaycastPass {
     sampled: Cell<[(vk::Image, vk::ImageLayout); SAMPLED]>,
 }
 
-/// Images the descriptor set samples: four datasets, the LUTs, the layers, the mask.
-const SAMPLED: usize = 7;
+/// Images the descriptor set samples: four datasets, the LUTs, the layers,
+/// the mask, four gradient volumes.
+const SAMPLED: usize = 11;
 
 fn sampler(ctx: &Context, name: &str, filter: vk::Filter) -> Result<vk::Sampler, GpuError> {
     let info = vk::SamplerCreateInfo::default()
@@ -154,6 +158,10 @@ impl RaycastPass {
             binding(8, vk::DescriptorType::STORAGE_BUFFER),
             binding(9, vk::DescriptorType::STORAGE_BUFFER),
             binding(10, vk::DescriptorType::STORAGE_BUFFER),
+            binding(11, sampled),
+            binding(12, sampled),
+            binding(13, sampled),
+            binding(14, sampled),
         ];
         let info = vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings);
         let set_layout = check("vkCreateDescriptorSetLayout", unsafe { d.create_descriptor_set_layout(&info, None) })?;
@@ -164,7 +172,7 @@ impl RaycastPass {
         ctx.name(layout, "raycast.layout");
         let sizes = [
             vk::DescriptorPoolSize { ty: vk::DescriptorType::UNIFORM_BUFFER, descriptor_count: 1 },
-            vk::DescriptorPoolSize { ty: vk::DescriptorType::COMBINED_IMAGE_SAMPLER, descriptor_count: 7 },
+            vk::DescriptorPoolSize { ty: vk::DescriptorType::COMBINED_IMAGE_SAMPLER, descriptor_count: SAMPLED as u32 },
             vk::DescriptorPoolSize { ty: vk::DescriptorType::STORAGE_BUFFER, descriptor_count: 3 },
         ];
         let pinfo = vk::DescriptorPoolCreateInfo::default().max_sets(1).pool_sizes(&sizes);
@@ -197,6 +205,7 @@ impl RaycastPass {
             [vk::DescriptorImageInfo::default().image_view(view).sampler(sampler).image_layout(layout)]
         };
         let vols = inputs.volumes.map(|v| img(v.view, self.linear));
+        let grads = inputs.gradients.map(|v| img(v.view, self.linear));
         let luts = img(inputs.luts.view, self.linear);
         let lay = img(inputs.layers.view, self.nearest);
         let mask = img(inputs.mask.view, self.nearest);
@@ -216,6 +225,10 @@ impl RaycastPass {
             write(8).descriptor_type(vk::DescriptorType::STORAGE_BUFFER).buffer_info(&planes),
             write(9).descriptor_type(vk::DescriptorType::STORAGE_BUFFER).buffer_info(&bricks),
             write(10).descriptor_type(vk::DescriptorType::STORAGE_BUFFER).buffer_info(&visible),
+            write(11).descriptor_type(sampled).image_info(&grads[0]),
+            write(12).descriptor_type(sampled).image_info(&grads[1]),
+            write(13).descriptor_type(sampled).image_info(&grads[2]),
+            write(14).descriptor_type(sampled).image_info(&grads[3]),
         ];
         unsafe { ctx.device.update_descriptor_sets(&writes, &[]) };
     }

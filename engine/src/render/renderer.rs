@@ -16,7 +16,7 @@ use gpu_allocator::MemoryLocation;
 
 use crate::gpu::{Buffer, Context, Destroy, GpuError, Guard, Image, SavedStates, Timestamps};
 use crate::mesh::Mesh;
-use crate::scene::{Camera, Lens, Quality, Scene, TransferFunction, MAX_DATASETS, MAX_REGIONS};
+use crate::scene::{Camera, Gradient, Lens, Mode, Quality, Scene, TransferFunction, MAX_DATASETS, MAX_REGIONS};
 use crate::volume::Volume;
 
 use super::brush::BrushPass;
@@ -136,7 +136,13 @@ impl Renderer {
         progress: &dyn Fn(u64, u64),
     ) -> Result<Renderer, GpuError> {
         let regions = region_descs(scene, progress);
-        Renderer::with_regions(ctx, &scene_datasets(scene), regions, scene.width, scene.height, method)
+        let mut r = Renderer::with_regions(ctx, &scene_datasets(scene), regions, scene.width, scene.height, method)?;
+        // The scene's gradient volumes are built at upload, not at its first frame.
+        if let Err(e) = r.ensure_gradients(ctx, &scene.quality) {
+            r.destroy(ctx);
+            return Err(e);
+        }
+        Ok(r)
     }
 
     /// Regions in priority order, the context last; `datasets[0]` is the
@@ -296,6 +302,39 @@ impl Renderer {
     /// and the cost it saves.
     pub fn set_routing(&mut self, on: bool) {
         self.routing = on;
+    }
+
+    /// For a frame with `Gradient::Volume`: builds the gradient volumes of
+    /// the datasets its shaded regions read that have none yet (once
+    /// each), and points the raycast's descriptors at them.
+    /// Called by every frame's plan; a scene's are built at upload
+    /// ([`Renderer::for_scene`]), so a display never rebinds mid-recording.
+    pub fn ensure_gradients(&mut self, ctx: &Context, quality: &Quality) -> Result<(), GpuError> {
+        if quality.gradient != Gradient::Volume || quality.mode != Mode::Composite {
+            return Ok(());
+        }
+        let last = self.regions.len() - 1;
+        let mut needed = vec![false; self.scene.datasets.len()];
+        for (i, r) in self.regions.iter().enumerate() {
+            let shaded = if i == last { quality.shading.is_some() } else { r.desc.shading.is_some() };
+            if shaded && r.desc.dataset < needed.len() {
+                needed[r.desc.dataset] = true;
+            }
+        }
+        if self.scene.ensure_gradients(ctx, &needed)? {
+            // Frames still in flight (a display's) may use the descriptor set.
+            unsafe {
+                let _ = ctx.device.device_wait_idle();
+            }
+            self.bind(ctx);
+        }
+        Ok(())
+    }
+
+    /// The gradient volumes' GPU memory (bytes) and the wall time (ms) of
+    /// their last build (`None` before any was built).
+    pub fn gradient_info(&self) -> (u64, Option<f64>) {
+        (self.scene.gradient_bytes(), self.scene.gradient_ms)
     }
 
     /// Empty-space skipping's costs (ms): building the brick ranges at

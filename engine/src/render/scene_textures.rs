@@ -2,8 +2,9 @@
 //! together: each dataset's texture (with its geometry on the host), a
 //! placeholder for unused dataset slots, the regions' transfer-function
 //! tables, the baselines' label mask, the planes buffer (convex lenses'
-//! planes, or the roofline's sample budgets) and the empty-space skipping
-//! buffers.
+//! planes, or the roofline's sample budgets), the empty-space skipping
+//! buffers and, once a frame asks for them, the datasets' gradient volumes
+//! (render/gradient.rs).
 
 use ash::vk;
 
@@ -12,6 +13,7 @@ use crate::scene::{Lens, Shape, TransferFunction};
 use crate::volume::Volume;
 
 use super::bricks::SkipBuffers;
+use super::gradient::{build_all, GradientVolume};
 use super::mask::build_mask;
 use super::raycast::{roofline_budget, RaycastInputs};
 use super::regions::RegionDesc;
@@ -29,6 +31,11 @@ pub(super) struct SceneTextures {
     /// Per region: its convex lens's planes in `planes` (first, count).
     pub(super) plane_ranges: Vec<(i32, i32)>,
     pub(super) skip: SkipBuffers,
+    /// Per dataset: its gradient volume, once a shaded frame with
+    /// `Gradient::Volume` needed it.
+    pub(super) gradients: Vec<Option<GradientVolume>>,
+    /// The wall time (ms) of the last gradient-volume build.
+    pub(super) gradient_ms: Option<f64>,
 }
 
 impl SceneTextures {
@@ -65,6 +72,7 @@ impl SceneTextures {
             Buffer::with_data(ctx, "raycast.planes", &plane_bytes, vk::BufferUsageFlags::STORAGE_BUFFER)?,
         );
         let skip = SkipBuffers::new(ctx, datasets, &tfs)?;
+        let gradients = (0..datasets.len()).map(|_| None).collect();
         let datasets = datasets.iter().map(|v| v.clone_geometry()).zip(textures.done()).collect();
         Ok(SceneTextures {
             datasets,
@@ -75,16 +83,55 @@ impl SceneTextures {
             planes: planes.done(),
             plane_ranges,
             skip,
+            gradients,
+            gradient_ms: None,
         })
+    }
+
+    /// Builds the gradient volumes of the datasets `needed` marks that have
+    /// none yet; returns whether it built any (the descriptors must then be
+    /// pointed at them).
+    pub(super) fn ensure_gradients(&mut self, ctx: &Context, needed: &[bool]) -> Result<bool, GpuError> {
+        let missing: Vec<Option<&Image>> = self
+            .datasets
+            .iter()
+            .enumerate()
+            .map(|(i, (_, t))| {
+                (needed.get(i).copied().unwrap_or(false) && self.gradients[i].is_none()).then_some(&t.image)
+            })
+            .collect();
+        if missing.iter().all(Option::is_none) {
+            return Ok(false);
+        }
+        let (built, ms) = build_all(ctx, &missing)?;
+        for (slot, g) in self.gradients.iter_mut().zip(built) {
+            if g.is_some() {
+                *slot = g;
+            }
+        }
+        self.gradient_ms = Some(ms);
+        Ok(true)
+    }
+
+    /// Each dataset's gradient-volume scale (0 where it has none).
+    pub(super) fn gradient_scales(&self) -> Vec<f32> {
+        self.gradients.iter().map(|g| g.as_ref().map_or(0.0, |g| g.scale)).collect()
+    }
+
+    /// Bytes the gradient volumes hold on the GPU.
+    pub(super) fn gradient_bytes(&self) -> u64 {
+        self.gradients.iter().flatten().map(GradientVolume::bytes).sum()
     }
 
     /// What the raycast samples: these and the frame's `uniforms` and
     /// `layers` (unused dataset slots: the placeholder).
     pub(super) fn raycast_inputs<'a>(&'a self, uniforms: &'a Buffer, layers: &'a Image) -> RaycastInputs<'a> {
         let vol = |i: usize| self.datasets.get(i).map(|d| &d.1.image).unwrap_or(&self.placeholder);
+        let grad = |i: usize| self.gradients.get(i).and_then(|g| g.as_ref()).map_or(&self.placeholder, |g| &g.image);
         RaycastInputs {
             uniforms,
             volumes: [vol(0), vol(1), vol(2), vol(3)],
+            gradients: [grad(0), grad(1), grad(2), grad(3)],
             luts: &self.luts,
             layers,
             mask: &self.mask,
@@ -95,7 +142,11 @@ impl SceneTextures {
     }
 
     pub(super) fn images(&self) -> impl Iterator<Item = &Image> {
-        self.datasets.iter().map(|(_, t)| &t.image).chain([&self.placeholder, &self.luts, &self.mask])
+        self.datasets
+            .iter()
+            .map(|(_, t)| &t.image)
+            .chain([&self.placeholder, &self.luts, &self.mask])
+            .chain(self.gradients.iter().flatten().map(|g| &g.image))
     }
 }
 
@@ -109,6 +160,7 @@ impl Destroy for SceneTextures {
         self.mask.destroy(ctx);
         self.planes.destroy(ctx);
         self.skip.destroy(ctx);
+        self.gradients.destroy(ctx);
     }
 }
 

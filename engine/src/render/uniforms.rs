@@ -129,6 +129,8 @@ pub struct DatasetParams<'a> {
     /// Geometry only (dims, affine) is read.
     pub volume: &'a Volume,
     pub map: ValueMap,
+    /// Its gradient volume's scale (render/gradient.rs; 0 without one).
+    pub gradient_scale: f32,
 }
 
 /// A region as the raycast sees it (priority order, context last).
@@ -184,7 +186,7 @@ pub fn frame_uniforms(
         let d = DMat3::from_mat4(v.index_to_patient);
         let grad = rot * d.inverse().transpose() * (ds.map.scale * 0.5);
         u.grad_to_view[i] = Mat4::from_mat3(grad.as_mat3()).to_cols_array_2d();
-        u.texel[i] = [1.0 / v.dims[0] as f32, 1.0 / v.dims[1] as f32, 1.0 / v.dims[2] as f32, 0.0];
+        u.texel[i] = [1.0 / v.dims[0] as f32, 1.0 / v.dims[1] as f32, 1.0 / v.dims[2] as f32, ds.gradient_scale];
     }
     let n = LUT_SIZE as f64;
     for (r, reg) in regions.iter().take(MAX_REGIONS).enumerate() {
@@ -243,6 +245,8 @@ pub struct Variant {
     pub skip: bool,
     /// Forward differences for the gradient ([`Gradient::Forward`]).
     pub forward: bool,
+    /// The gradient from the gradient volume ([`Gradient::Volume`]).
+    pub gradient_volume: bool,
 }
 
 /// How an edited frame's raycast splits the pixels between its variants:
@@ -264,7 +268,7 @@ pub enum Route {
 }
 
 impl Variant {
-    pub fn constants(&self) -> [u32; 9] {
+    pub fn constants(&self) -> [u32; 10] {
         [
             self.ortho as u32,
             self.shading as u32,
@@ -275,15 +279,17 @@ impl Variant {
             self.first,
             self.skip as u32,
             self.forward as u32,
+            self.gradient_volume as u32,
         ]
     }
 
     pub fn name(&self) -> String {
         format!(
-            "raycast.{}{}{}{}{}.r{}{}.d{}.{}{}",
+            "raycast.{}{}{}{}{}{}.r{}{}.d{}.{}{}",
             if self.ortho { "ortho" } else { "perspective" },
             if self.shading { ".shaded" } else { "" },
             if self.forward { ".forward" } else { "" },
+            if self.gradient_volume { ".gradvol" } else { "" },
             if self.skip { ".skip" } else { "" },
             if self.mip { ".mip" } else { "" },
             self.regions,
@@ -328,6 +334,7 @@ pub fn variant(
             && quality.mode == Mode::Composite
             && matches!(mode, RaycastMode::Segmented | RaycastMode::Samples),
         forward: quality.gradient == Gradient::Forward,
+        gradient_volume: quality.gradient == Gradient::Volume,
     }
 }
 

@@ -35,6 +35,10 @@ pub enum Gradient {
     Central,
     /// Forward differences, reusing the sample's own fetch: three more.
     Forward,
+    /// The gradient volume built on the GPU at upload (render/gradient.rs):
+    /// central differences at the voxel centres, stored at 10 bits per
+    /// component, read with one trilinear fetch.
+    Volume,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -66,10 +66,32 @@ pub fn with_hull(mut scene: Scene, vertices: u32) -> Scene {
 /// Builds the plain renderer for `scene` as it is.
 pub fn build_plain(ctx: &Context, scene: Scene, progress: &dyn Fn(u64, u64)) -> Result<Built, GpuError> {
     let mesh = proxy_mesh(&scene, progress);
-    let renderer =
+    let mut renderer =
         Renderer::new(ctx, &scene.volume, &scene.tf, &mesh.positions, &mesh.indices, scene.width, scene.height)?;
+    let mut params = BTreeMap::new();
+    if let Err(e) = gradient_volume(ctx, &mut renderer, &scene.quality, &mut params) {
+        renderer.destroy(ctx);
+        return Err(e);
+    }
     let workload = Box::new(Plain { renderer, camera: scene.camera, quality: scene.quality });
-    Ok(Built { proxy_size: (mesh.vertex_count(), mesh.triangle_count()), params: BTreeMap::new(), workload, scene })
+    Ok(Built { proxy_size: (mesh.vertex_count(), mesh.triangle_count()), params, workload, scene })
+}
+
+/// Builds the scene's gradient volumes at upload (`Gradient::Volume`,
+/// shaded), logs their memory and build time, and records their bytes as
+/// `gradient_bytes` (absent without them, so other scenes hash as before).
+fn gradient_volume(
+    ctx: &Context,
+    renderer: &mut Renderer,
+    quality: &Quality,
+    params: &mut BTreeMap<String, serde_json::Value>,
+) -> Result<(), GpuError> {
+    renderer.ensure_gradients(ctx, quality)?;
+    if let (bytes, Some(ms)) = renderer.gradient_info() {
+        eprintln!("gradient volume: {bytes} bytes ({:.1} MiB), built in {ms:.1} ms", bytes as f64 / 1048576.0);
+        params.insert("gradient_bytes".into(), serde_json::json!(bytes));
+    }
+    Ok(())
 }
 
 /// The scene with `lenses` spherical lenses over its context, rendered with
@@ -147,7 +169,12 @@ fn regions_workload(
     // The context comes last, its mesh is the proxy drawn: its size needs
     // no second marching-cubes run.
     let proxy_size = regions.last().map_or((0, 0), |c| (c.mesh.vertex_count(), c.mesh.triangle_count()));
-    let renderer = Renderer::with_regions(ctx, &scene_datasets(&scene), regions, scene.width, scene.height, method)?;
+    let mut renderer =
+        Renderer::with_regions(ctx, &scene_datasets(&scene), regions, scene.width, scene.height, method)?;
+    if let Err(e) = gradient_volume(ctx, &mut renderer, &scene.quality, &mut params) {
+        renderer.destroy(ctx);
+        return Err(e);
+    }
     let mem = renderer.region_memory();
     params.insert("mesh_bytes".into(), serde_json::json!(mem.mesh_bytes));
     params.insert("layer_bytes".into(), serde_json::json!(mem.layer_bytes));

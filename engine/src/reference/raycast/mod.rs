@@ -10,6 +10,7 @@
 //! the oracle the GPU is measured against.
 
 mod camera;
+mod gradient_volume;
 mod march;
 mod pixels;
 mod sampler;

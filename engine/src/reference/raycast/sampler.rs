@@ -1,11 +1,13 @@
 //! One dataset's value field as the image model reads it: physical values
 //! (`raw · slope + intercept`) at the voxels' native type, trilinear between
 //! voxel centres with the index clamped as the GPU's `CLAMP_TO_EDGE` does,
-//! and its gradient in patient space.
+//! and its gradient in patient space (on the fly, or from the gradient
+//! volume's model, `gradient_volume`).
 //! Plain f64 maths on the volume types; no GPU code.
 
 use glam::{DMat3, DMat4, DVec3};
 
+use super::gradient_volume::{CentralDifferences, GRADIENT_BITS};
 use crate::scene::Gradient;
 use crate::volume::{Volume, Voxels};
 
@@ -16,6 +18,9 @@ pub(super) struct Sampler<'a> {
     /// D^{-T}: turns an index-space gradient into a patient-space one.
     gradient_to_patient: DMat3,
     pub(super) box_hi: DVec3,
+    /// The gradient volume's scale (largest |central difference|), once
+    /// [`Sampler::build_gradient_volume`] ran; `None` before.
+    gradient_scale: Option<f64>,
 }
 
 impl<'a> Sampler<'a> {
@@ -43,6 +48,7 @@ impl<'a> Sampler<'a> {
             patient_to_index,
             gradient_to_patient: linear.inverse().transpose(),
             box_hi: DVec3::new(dims[0] as f64 - 0.5, dims[1] as f64 - 0.5, dims[2] as f64 - 0.5),
+            gradient_scale: None,
         })
     }
 
@@ -54,18 +60,48 @@ impl<'a> Sampler<'a> {
             patient_to_index: DMat4::IDENTITY,
             gradient_to_patient: DMat3::IDENTITY,
             box_hi: DVec3::splat(-1.0),
+            gradient_scale: None,
+        }
+    }
+
+    /// What the GPU computes at upload for `Gradient::Volume`: the scale
+    /// of the stored central differences (a scan of the whole grid).
+    pub(super) fn build_gradient_volume(&mut self) {
+        if self.gradient_scale.is_none() {
+            self.gradient_scale = Some(self.grid.central_scale());
         }
     }
 
     /// Central differences at ±1 voxel along each index axis (value per
-    /// voxel), or forward ones from `q` (whose value is `v`), then D^{-T}
-    /// to value per mm in patient space.
+    /// voxel), forward ones from `q` (whose value is `v`), or the gradient
+    /// volume's stored central differences (zero before
+    /// [`Sampler::build_gradient_volume`]), then D^{-T} to value per mm in
+    /// patient space.
     pub(super) fn gradient(&self, q: DVec3, v: f64, kind: Gradient) -> DVec3 {
         let diff = |e: DVec3| match kind {
-            Gradient::Central => (self.grid.value(q + e) - self.grid.value(q - e)) * 0.5,
+            Gradient::Central | Gradient::Volume => (self.grid.value(q + e) - self.grid.value(q - e)) * 0.5,
             Gradient::Forward => self.grid.value(q + e) - v,
         };
-        self.gradient_to_patient * DVec3::new(diff(DVec3::X), diff(DVec3::Y), diff(DVec3::Z))
+        let g = match (kind, self.gradient_scale) {
+            (Gradient::Volume, Some(scale)) => self.grid.stored_central(q, scale, GRADIENT_BITS) * 0.5,
+            (Gradient::Volume, None) => DVec3::ZERO,
+            _ => DVec3::new(diff(DVec3::X), diff(DVec3::Y), diff(DVec3::Z)),
+        };
+        self.gradient_to_patient * g
+    }
+
+    /// The gradient volume's stored central differences at `q` with `bits`
+    /// per component (index space, value per 2 voxels), and the exact ones:
+    /// for measuring what a storage format costs.
+    #[cfg(test)]
+    pub(super) fn stored_and_exact(&self, q: DVec3, scale: f64, bits: u32) -> (DVec3, DVec3) {
+        let exact = |e: DVec3| self.grid.value(q + e) - self.grid.value(q - e);
+        (self.grid.stored_central(q, scale, bits), DVec3::new(exact(DVec3::X), exact(DVec3::Y), exact(DVec3::Z)))
+    }
+
+    #[cfg(test)]
+    pub(super) fn scale(&self) -> f64 {
+        self.grid.central_scale()
     }
 }
 
@@ -117,6 +153,16 @@ pub(super) enum AnyGrid<'a> {
     F32(Grid<'a, f32>),
 }
 
+impl<T: Copy + Into<f64>> CentralDifferences for Grid<'_, T> {
+    fn dims(&self) -> [usize; 3] {
+        self.n
+    }
+
+    fn voxel(&self, i: usize, j: usize, k: usize) -> f64 {
+        self.at(i, j, k)
+    }
+}
+
 impl AnyGrid<'_> {
     #[inline]
     pub(super) fn value(&self, q: DVec3) -> f64 {
@@ -127,12 +173,30 @@ impl AnyGrid<'_> {
             AnyGrid::F32(g) => g.value(q),
         }
     }
+
+    fn central_scale(&self) -> f64 {
+        match self {
+            AnyGrid::U8(g) => g.central_scale(),
+            AnyGrid::I16(g) => g.central_scale(),
+            AnyGrid::U16(g) => g.central_scale(),
+            AnyGrid::F32(g) => g.central_scale(),
+        }
+    }
+
+    fn stored_central(&self, q: DVec3, scale: f64, bits: u32) -> DVec3 {
+        match self {
+            AnyGrid::U8(g) => g.stored_central(q, scale, bits),
+            AnyGrid::I16(g) => g.stored_central(q, scale, bits),
+            AnyGrid::U16(g) => g.stored_central(q, scale, bits),
+            AnyGrid::F32(g) => g.stored_central(q, scale, bits),
+        }
+    }
 }
 
 /// The two neighbouring voxel indices along one axis and the weight of the
 /// upper one, after clamping `q` to [0, n - 1].
 #[inline]
-fn axis(q: f64, n: usize) -> (usize, usize, f64) {
+pub(super) fn axis(q: f64, n: usize) -> (usize, usize, f64) {
     let top = (n - 1) as f64;
     // `q` is finite here (rays with non-finite origins are dropped).
     let c = q.clamp(0.0, top);

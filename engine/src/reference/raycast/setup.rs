@@ -58,6 +58,14 @@ impl<'a> Setup<'a> {
                 None => datasets.push(Sampler::unused()),
             }
         }
+        if quality.gradient == Gradient::Volume {
+            // Built at upload on the GPU for every dataset a shaded region reads.
+            for l in layers.iter().filter(|l| l.shading.is_some()) {
+                if let Some(s) = datasets.get_mut(l.dataset) {
+                    s.build_gradient_volume();
+                }
+            }
+        }
         let mut out_layers = Vec::with_capacity(layers.len());
         for l in layers {
             // `eval` and `domain` need a point of each kind; the fields are

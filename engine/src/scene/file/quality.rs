@@ -64,8 +64,9 @@ pub(super) fn quality(
     let skip = raw.skip.map_or(defaults.skip, Spanned::into_inner);
     let gradient = match &raw.gradient {
         None => defaults.gradient,
-        Some(g) => match cx.choice(g, "quality.gradient", &["central", "forward"])? {
+        Some(g) => match cx.choice(g, "quality.gradient", &["central", "forward", "volume"])? {
             "forward" => Gradient::Forward,
+            "volume" => Gradient::Volume,
             _ => Gradient::Central,
         },
     };

@@ -51,9 +51,20 @@ pub struct Measured {
 impl Member {
     /// The plain renderer of `scene` over `mesh`.
     pub fn render(ctx: &Context, label: String, scene: Scene, mesh: &Mesh) -> Result<Member> {
-        let renderer =
+        let mut renderer =
             Renderer::new(ctx, &scene.volume, &scene.tf, &mesh.positions, &mesh.indices, scene.width, scene.height)
                 .with_context(|| format!("setting {label}"))?;
+        // Built at upload, as a scene's are, not in the first frame.
+        if let Err(e) = renderer.ensure_gradients(ctx, &scene.quality) {
+            renderer.destroy(ctx);
+            return Err(e).with_context(|| format!("setting {label}: the gradient volume"));
+        }
+        if let (bytes, Some(ms)) = renderer.gradient_info() {
+            eprintln!(
+                "setting {label}: gradient volume {bytes} bytes ({:.1} MiB), built in {ms:.1} ms",
+                bytes as f64 / 1048576.0
+            );
+        }
         let work = Work::Render { renderer, scene, last: None };
         Ok(Member { label, work, series: Series::default(), proxy_vertices: mesh.vertex_count() })
     }

@@ -77,7 +77,7 @@ pub struct SweepArgs {
     /// Brush inside tests to try (erase strokes on a selection): depth, analytic. Not crossed by --grid.
     #[arg(long, value_delimiter = ',', value_parser = parse_inside_test)]
     pub brush: Vec<InsideTest>,
-    /// Shading gradients to try: central or forward, each optionally @FLOOR (no gradient below that image
+    /// Shading gradients to try: central, forward or volume (the gradient volume), each optionally @FLOOR (no gradient below that image
     /// weight), e.g. central,central@0.002,forward. Not crossed by --grid.
     #[arg(long, value_delimiter = ',', value_parser = parse_gradient)]
     pub gradient: Vec<(loupe_engine::scene::Gradient, f64)>,
@@ -85,6 +85,10 @@ pub struct SweepArgs {
     /// crossed by --grid.
     #[arg(long, value_delimiter = ',', value_parser = parse_on_off)]
     pub skip: Vec<bool>,
+    /// Shading settings to try: on, off (off is the scene unshaded: shaded/plain is the ratio of the
+    /// base to it). Not crossed by --grid.
+    #[arg(long, value_delimiter = ',', value_parser = parse_on_off)]
+    pub shading: Vec<bool>,
     /// Every combination of the knobs instead of one knob at a time.
     #[arg(long)]
     pub grid: bool,
@@ -136,6 +140,7 @@ pub fn sweep(a: &SweepArgs) -> Result<()> {
         brush: None,
         gradient: (scene.quality.gradient, scene.quality.shade_floor),
         skip: scene.quality.skip,
+        shading: scene.quality.shading.is_some(),
     };
     let list = settings(&base, &knobs, a.grid);
     let finest = list.iter().map(|s| s.step_voxels).fold(f64::INFINITY, f64::min);
@@ -206,6 +211,7 @@ fn write_plots(file: &SweepFile, base: &Setting, out: &Path) {
             && r.brush.is_none()
             && r.knob != "gradient"
             && r.knob != "skip"
+            && r.knob != "shading"
             && r.step_voxels == base.step_voxels
             && r.ert_threshold == base.ert_threshold
             && r.jitter == base.jitter
@@ -283,6 +289,7 @@ fn scene_of(scene: &Scene, s: &Setting) -> Scene {
         gradient: s.gradient.0,
         shade_floor: s.gradient.1,
         skip: s.skip,
+        shading: if s.shading { scene.quality.shading.or(Some(Default::default())) } else { None },
         ..scene.quality
     };
     sc.proxy = s.proxy;

@@ -1,7 +1,7 @@
 //! The sweep's settings: the knobs' values as given and checked, and the
 //! settings they make (the base changed one knob at a time, or every
-//! combination); the brush's inside test, the shading's gradient and
-//! empty-space skipping are always varied alone.
+//! combination); the brush's inside test, the shading's gradient, shading
+//! itself and empty-space skipping are always varied alone.
 
 use anyhow::{bail, Result};
 use loupe_engine::render::InsideTest;
@@ -39,16 +39,20 @@ pub struct Setting {
     pub gradient: (Gradient, f64),
     /// Empty-space skipping (`Quality::skip`).
     pub skip: bool,
+    /// Shading (`Quality::shading`): off renders the scene unshaded, the
+    /// denominator of shaded/plain.
+    pub shading: bool,
 }
 
-/// A `--gradient` value: `central` or `forward`, optionally `@FLOOR`, the
+/// A `--gradient` value: `central`, `forward` or `volume`, optionally `@FLOOR`, the
 /// image weight below which a sample takes no gradient (default 0).
 pub fn parse_gradient(s: &str) -> Result<(Gradient, f64), String> {
     let (kind, floor) = s.trim().split_once('@').unwrap_or((s.trim(), "0"));
     let g = match kind {
         "central" => Gradient::Central,
         "forward" => Gradient::Forward,
-        _ => return Err(format!("expected central or forward, optionally @FLOOR, found {s:?}")),
+        "volume" => Gradient::Volume,
+        _ => return Err(format!("expected central, forward or volume, optionally @FLOOR, found {s:?}")),
     };
     match floor.parse::<f64>() {
         Ok(f) if (0.0..1.0).contains(&f) => Ok((g, f)),
@@ -61,6 +65,7 @@ pub fn gradient_label((g, floor): (Gradient, f64)) -> String {
     let kind = match g {
         Gradient::Central => "central",
         Gradient::Forward => "forward",
+        Gradient::Volume => "volume",
     };
     if floor > 0.0 {
         format!("{kind}@{floor}")
@@ -87,6 +92,7 @@ pub struct Knobs {
     pub brush: Vec<InsideTest>,
     pub gradient: Vec<(Gradient, f64)>,
     pub skip: Vec<bool>,
+    pub shading: Vec<bool>,
 }
 
 impl Knobs {
@@ -126,9 +132,16 @@ impl Knobs {
             brush: a.brush.clone(),
             gradient: a.gradient.clone(),
             skip: a.skip.clone(),
+            shading: a.shading.clone(),
         };
         let none = k.steps.is_empty() && k.proxies.is_empty() && k.ert.is_empty() && k.sizes.is_empty();
-        if none && k.jitter.is_empty() && k.brush.is_empty() && k.gradient.is_empty() && k.skip.is_empty() {
+        if none
+            && k.jitter.is_empty()
+            && k.brush.is_empty()
+            && k.gradient.is_empty()
+            && k.skip.is_empty()
+            && k.shading.is_empty()
+        {
             k.steps = DEFAULT_STEPS.to_vec();
         }
         Ok(k)
@@ -148,6 +161,9 @@ pub fn settings(base: &Setting, k: &Knobs, grid: bool) -> Vec<Setting> {
     }
     for &skip in &k.skip {
         out.push(Setting { knob: "skip".into(), value: on_off(skip).into(), skip, ..base.clone() });
+    }
+    for &shading in &k.shading {
+        out.push(Setting { knob: "shading".into(), value: on_off(shading).into(), shading, ..base.clone() });
     }
     out
 }
@@ -186,6 +202,7 @@ fn rendering_settings(base: &Setting, k: &Knobs, grid: bool) -> Vec<Setting> {
                                 brush: None,
                                 gradient: base.gradient,
                                 skip: base.skip,
+                                shading: base.shading,
                             });
                         }
                     }
@@ -231,6 +248,7 @@ pub(super) fn test_base() -> Setting {
         brush: None,
         gradient: (Gradient::Central, 0.0),
         skip: true,
+        shading: true,
     }
 }
 
@@ -290,6 +308,8 @@ mod tests {
         assert_eq!(parse_gradient("forward@0.002"), Ok((Gradient::Forward, 0.002)));
         assert_eq!(parse_gradient("central"), Ok((Gradient::Central, 0.0)));
         assert!(parse_gradient("sobel").is_err() && parse_gradient("central@1.5").is_err());
+        assert_eq!(parse_gradient("volume"), Ok((Gradient::Volume, 0.0)));
+        assert_eq!(gradient_label((Gradient::Volume, 0.0)), "volume");
         assert_eq!(gradient_label((Gradient::Forward, 0.002)), "forward@0.002");
         let k = Knobs { steps: vec![1.0], gradient: vec![(Gradient::Forward, 0.0)], ..Default::default() };
         let s = settings(&base(), &k, true);
