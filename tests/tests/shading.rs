@@ -27,15 +27,18 @@ fn every_shading_option_stays_within_its_bound_of_the_reference() {
         (Gradient::Central, 0.004, b(3e-3, 5e-2, [0.12, 8e-2, 7e-2, 1e-3])),
         (Gradient::Forward, 0.0, b(7e-3, 0.14, [1.0, 1.0, 1.0, 1e-3])),
         (Gradient::Forward, 0.004, b(7e-3, 0.14, [1.0, 1.0, 1.0, 1e-3])),
-        (Gradient::Volume, 0.0, b(1.0, 1.0, [1.0, 1.0, 1.0, 1.0])),
-        (Gradient::Volume, 0.004, b(1.0, 1.0, [1.0, 1.0, 1.0, 1.0])),
+        // The gradient volume's 10-bit codes: measured 1.16e-5, 1.21e-4,
+        // worst pixel 2.9e-2 2.0e-2 5.2e-3; with the floor as central's.
+        (Gradient::Volume, 0.0, b(2.4e-5, 2.5e-4, [5.8e-2, 4e-2, 1.1e-2, 1e-3])),
+        (Gradient::Volume, 0.004, b(2.1e-3, 4.7e-2, [0.12, 8e-2, 7e-2, 1e-3])),
     ];
     for (gradient, shade_floor, own) in options {
         let q = Quality { gradient, shade_floor, ..exact };
         let f = gpu_frame(v.ctx(), &vol, &tf, &mesh, &cam, &q, 64, 64);
         let what = format!("{gradient:?}, floor {shade_floor}");
         // Against the reference with the same option: the GPU's own error,
-        // 2x the worst measured over the four (5.2e-4 4.5e-4 2.3e-4 4.7e-4).
+        // 2x the worst measured over the six (5.2e-4 4.5e-4 2.3e-4 4.7e-4;
+        // the gradient volume's 4.6e-4 3.9e-4 2.2e-4 4.7e-4).
         let e = against_reference(&f, &vol, &tf, &cam, &q, q.step_voxels);
         Bounds { mean: 5e-3, p99: 5e-2, max: [1.1e-3, 1e-3, 5e-4, 1e-3] }.check(&e, &format!("{what} vs its model"));
         // Against the exact (central, every sample shaded) reference.
