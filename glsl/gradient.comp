@@ -24,8 +24,9 @@ layout(set = 0, binding = 0) uniform sampler3D volume;
 layout(std430, set = 0, binding = 1) buffer Scale { uint scale_bits; };
 layout(std430, set = 0, binding = 2) writeonly buffer Codes { uint codes[]; };
 
-// x: the slab's first z, y: its slices (PASS 1).
-layout(push_constant) uniform Push { ivec4 slab; } push;
+// x: the slab's first z, y: its slices (PASS 1). render/gradient.rs's
+// GradientPush (checked by render/block_layouts.rs).
+layout(push_constant) uniform GradientPush { ivec4 slab; } push;
 
 shared float group_max[64];
 

@@ -15,7 +15,8 @@ fn every_shading_option_stays_within_its_bound_of_the_reference() {
     let tf = demo_transfer_function();
     let cam = camera_for(&vol, &CameraSpec::default());
     let mesh = hull(&vol, &tf, 8000);
-    let exact = Quality { jitter: false, shading: Some(Shading::default()), ..Quality::default() };
+    let exact =
+        Quality { jitter: false, shading: Some(Shading::default()), gradient: Gradient::Central, ..Quality::default() };
     // (gradient, floor, bound on the error against the exact reference: the
     // option's own approximation, 2x what was measured on lavapipe with
     // `--nocapture`, rounded up). On this staircase phantom one-sided
@@ -58,7 +59,8 @@ fn the_gradient_volume_is_built_once_and_its_memory_reported() {
     let tf = demo_transfer_function();
     let cam = camera_for(&vol, &CameraSpec::default());
     let mesh = hull(&vol, &tf, 4000);
-    let shaded = Quality { jitter: false, shading: Some(Shading::default()), ..Quality::default() };
+    let shaded =
+        Quality { jitter: false, shading: Some(Shading::default()), gradient: Gradient::Central, ..Quality::default() };
     let mut r = Renderer::new(v.ctx(), &vol, &tf, &mesh.positions, &mesh.indices, 32, 32).expect("renderer");
     r.render(v.ctx(), &cam, &shaded).expect("frame");
     assert_eq!(r.gradient_info(), (0, None), "central differences need no gradient volume");

@@ -10,6 +10,7 @@ use std::collections::HashMap;
 use std::mem::{offset_of, size_of};
 
 use super::brush::BrushUniforms;
+use super::gradient::GradientPush;
 use super::shaders;
 use super::uniforms::{FrameUniforms, PrepassPush};
 
@@ -193,6 +194,7 @@ fn rust_layouts() -> Vec<RustLayout> {
         layout!("Brush" => BrushUniforms {
             mesh_to_view, view_to_mesh, view_to_local, local_to_view, shape, extent, counts, layer, bound,
         }),
+        layout!("GradientPush" => GradientPush { slab }),
     ]
 }
 

@@ -26,6 +26,14 @@ const GROUP: u32 = 8;
 /// Voxels a slab of the code buffer holds at most (64 MiB).
 const SLAB_VOXELS: u64 = 16 << 20;
 
+/// Push constants of glsl/gradient.comp (`GradientPush`, checked by
+/// render/block_layouts.rs): x the slab's first z, y its slices.
+#[repr(C)]
+#[derive(Clone, Copy, Default)]
+pub(super) struct GradientPush {
+    pub(super) slab: [i32; 4],
+}
+
 /// One dataset's gradient volume.
 pub struct GradientVolume {
     pub image: Image,
@@ -105,7 +113,9 @@ impl Builder {
         })?;
         ctx.name(b.set_layout, "gradient.set_layout");
         let layouts = [b.set_layout];
-        let push = [vk::PushConstantRange::default().stage_flags(vk::ShaderStageFlags::COMPUTE).size(16)];
+        let push = [vk::PushConstantRange::default()
+            .stage_flags(vk::ShaderStageFlags::COMPUTE)
+            .size(std::mem::size_of::<GradientPush>() as u32)];
         b.layout = check("vkCreatePipelineLayout", unsafe {
             d.create_pipeline_layout(
                 &vk::PipelineLayoutCreateInfo::default().set_layouts(&layouts).push_constant_ranges(&push),
@@ -252,7 +262,8 @@ impl Builder {
                         (compute, vk::AccessFlags2::SHADER_STORAGE_WRITE),
                     );
                 }
-                let push: Vec<u8> = [z as i32, n as i32, 0, 0].iter().flat_map(|v| v.to_ne_bytes()).collect();
+                let push = GradientPush { slab: [z as i32, n as i32, 0, 0] };
+                let push: Vec<u8> = push.slab.iter().flat_map(|v| v.to_ne_bytes()).collect();
                 unsafe {
                     d.cmd_push_constants(cmd, self.layout, vk::ShaderStageFlags::COMPUTE, 0, &push);
                     d.cmd_dispatch(cmd, groups(e.width), groups(e.height), n);

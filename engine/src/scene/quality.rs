@@ -31,13 +31,17 @@ impl Default for Shading {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum Gradient {
     /// Central differences at ±1 voxel on each axis: six more fetches.
-    #[default]
     Central,
     /// Forward differences, reusing the sample's own fetch: three more.
     Forward,
     /// The gradient volume built on the GPU at upload (render/gradient.rs):
     /// central differences at the voxel centres, stored at 10 bits per
-    /// component, read with one trilinear fetch.
+    /// component, read with one trilinear fetch. The default: on the
+    /// shaded head CT at 512² it made shading cost 1.54× the unshaded
+    /// frame against central differences' 2.8×, at an RMSE against the f64
+    /// reference of 4.73e-3 against their 4.70e-3 (`loupe sweep`), for 4
+    /// bytes a voxel of GPU memory.
+    #[default]
     Volume,
 }
 
@@ -76,7 +80,7 @@ impl Default for Quality {
             mode: Mode::Composite,
             opacity_unit_mm: 1.0,
             skip: true,
-            gradient: Gradient::Central,
+            gradient: Gradient::Volume,
             shade_floor: 0.0,
         }
     }

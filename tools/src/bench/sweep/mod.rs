@@ -327,7 +327,7 @@ fn run_settings(
             step_voxels: ref_step,
             ert_threshold: 1.0,
             jitter: false,
-            gradient: Default::default(),
+            gradient: loupe_engine::scene::Gradient::Central,
             shade_floor: 0.0,
             ..scene.quality
         };
