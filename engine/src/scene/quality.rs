@@ -37,9 +37,11 @@ pub enum Gradient {
     /// The gradient volume built on the GPU at upload (render/gradient.rs):
     /// central differences at the voxel centres, stored at 10 bits per
     /// component, read with one trilinear fetch. The default: on the
-    /// shaded head CT at 512² it made shading cost 1.54× the unshaded
-    /// frame against central differences' 2.8×, at an RMSE against the f64
-    /// reference of 4.73e-3 against their 4.70e-3 (`loupe sweep`), for 4
+    /// shaded head CT at 512² on lavapipe it made the shaded frame 1.56 and
+    /// 1.59× the unshaded one in two interleaved `loupe sweep` runs (median
+    /// of the per-round ratios; 1.68 and 1.58 as ratios of the median
+    /// frames) against central differences' 2.74 and 2.86×, at an RMSE
+    /// against the f64 reference of 4.73e-3 against their 4.70e-3, for 4
     /// bytes a voxel of GPU memory.
     #[default]
     Volume,
