@@ -31,10 +31,20 @@ impl Default for Shading {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum Gradient {
     /// Central differences at ±1 voxel on each axis: six more fetches.
-    #[default]
     Central,
     /// Forward differences, reusing the sample's own fetch: three more.
     Forward,
+    /// The gradient volume built on the GPU at upload (render/gradient.rs):
+    /// central differences at the voxel centres, stored at 10 bits per
+    /// component, read with one trilinear fetch. The default: on the
+    /// shaded head CT at 512² on lavapipe it made the shaded frame 1.56 and
+    /// 1.59× the unshaded one in two interleaved `loupe sweep` runs (median
+    /// of the per-round ratios; 1.68 and 1.58 as ratios of the median
+    /// frames) against central differences' 2.74 and 2.86×, at an RMSE
+    /// against the f64 reference of 4.73e-3 against their 4.70e-3, for 4
+    /// bytes a voxel of GPU memory.
+    #[default]
+    Volume,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -72,7 +82,7 @@ impl Default for Quality {
             mode: Mode::Composite,
             opacity_unit_mm: 1.0,
             skip: true,
-            gradient: Gradient::Central,
+            gradient: Gradient::Volume,
             shade_floor: 0.0,
         }
     }
