@@ -27,7 +27,7 @@ pub struct ControllerConfig {
     pub levels: usize,
     /// Only go to a finer level when the prediction there stays below
     /// this share of the budget (hysteresis against flicker); refinement
-    /// fills a frame up to it.
+    /// fills a moving frame up to it (a frame at rest, up to the budget).
     pub refine_margin: f64,
     /// Weight of the newest measurement in the running averages, (0, 1].
     pub smoothing: f64,
@@ -205,12 +205,13 @@ impl Controller {
             self.used[self.current] += 1;
         }
         let spent = self.predict_ms(self.current, change_px).map(|ms| ms + full_ms);
+        // While moving, up to the margin: noise on a frame filled to the
+        // budget would put every other one over it. At rest no change is
+        // waiting to be drawn: up to the budget, so that the picture is
+        // whole again sooner.
+        let fill = if change_px == 0 { budget } else { budget * self.config.refine_margin };
         let refine_px = match (spent, self.per_px_ms(0)) {
-            // Up to the margin: noise on a frame filled to the budget
-            // would put every other one over it.
-            (Some(spent), Some(per)) if per > 0.0 => {
-                ((budget * self.config.refine_margin - spent).max(0.0) / per) as u64
-            }
+            (Some(spent), Some(per)) if per > 0.0 => ((fill - spent).max(0.0) / per) as u64,
             // Nothing known about full quality yet: one piece, to learn it.
             _ => self.config.min_refine_px,
         };
@@ -219,10 +220,14 @@ impl Controller {
     }
 
     /// Whether `px` pixels at full quality (a moving lens's trail) fit in
-    /// half of what the refinement may fill; unknown, they do not.
-    pub fn affords_full(&self, px: u64) -> bool {
-        let limit = self.config.budget_ms * self.config.refine_margin * 0.5;
-        px == 0 || self.per_px_ms(0).is_some_and(|per| per * px as f64 <= limit)
+    /// the budget beside a change of `change_px` pixels at the floor (so
+    /// that every pixel outside the change stays at full quality while it
+    /// moves); unknown, they do not.
+    pub fn affords_full(&self, px: u64, change_px: u64) -> bool {
+        let floor = self.levels.len() - 1;
+        let Some(per) = self.per_px_ms(0) else { return px == 0 };
+        let base = self.predict_ms(floor, change_px).unwrap_or(0.0);
+        px == 0 || base + per * px as f64 <= self.config.budget_ms
     }
 
     /// Feeds one finished frame's GPU times, whenever its fence signalled

@@ -73,13 +73,17 @@ pub struct ViewChange {
     /// The pixels to draw again (every pixel when `whole`).
     pub rect: PixelRect,
     /// The part of `rect` drawn at the controller's level: the lenses'
-    /// new footprints when every pixel not at full quality lies within
-    /// `rect` (then the rest of `rect`, the trail a moving lens leaves, is
-    /// drawn at full quality, so the picture outside the footprint stays
-    /// at full quality while it moves), else all of `rect`.
+    /// new footprints (then the trail is drawn at full quality, so the
+    /// picture outside the footprint is at full quality while it moves).
     pub level_rect: PixelRect,
-    /// `rect` outside `level_rect`, as up to four strips, at full quality.
+    /// At full quality, as up to four strips: the bounds of the old
+    /// footprints and of every pixel not yet at full quality, outside
+    /// `level_rect` (the trail a moving lens leaves, and what an earlier
+    /// frame left coarse around it).
     pub trail: [PixelRect; 4],
+    /// `level_rect` and `trail` are split so: once drawn, every pixel not
+    /// at full quality lies in `level_rect`.
+    pub split: bool,
     /// Pixels of the view in tiles not yet at full quality.
     pub coarse_px: u64,
 }
@@ -118,8 +122,9 @@ pub struct ViewWork {
     pub full_px: u64,
     /// Once it ran, every pixel of the view is at full quality.
     pub complete: bool,
-    /// Once it ran, pixels in tiles not at full quality that the change
-    /// does not reach (0: everything but the change is at full quality).
+    /// Once it ran, at most this many pixels outside the change as drawn
+    /// at its level are not at full quality (0: every pixel outside it is
+    /// at full quality, to the pixel).
     pub coarse_outside_px: u64,
     /// The picture is the top-left part of this size of the renderer's
     /// output (a whole-view change at a lower resolution, to be scaled
@@ -201,7 +206,8 @@ impl Renderer {
         let kept = self.kept.as_ref().and_then(|k| k.state.as_ref());
         let Some(k) = kept.filter(|k| k.camera == *camera && k.size == size && k.quality == *quality) else {
             let none = [PixelRect::EMPTY; 4];
-            return ViewChange { whole: true, rect: whole, level_rect: whole, trail: none, coarse_px: whole.area() };
+            let coarse_px = whole.area();
+            return ViewChange { whole: true, rect: whole, level_rect: whole, trail: none, split: false, coarse_px };
         };
         let (mut rect, mut new, mut old_rect) = (PixelRect::EMPTY, PixelRect::EMPTY, PixelRect::EMPTY);
         for (i, r) in self.regions.iter().enumerate() {
@@ -220,11 +226,16 @@ impl Renderer {
             }
         }
         let coarse_px = k.fine.iter().enumerate().filter(|(_, f)| !**f).map(|(i, _)| tile_rect(i, size).area()).sum();
-        // The trail: the old footprints outside the new ones.
-        let split = k.coarse_within.is_some_and(|r| old_rect.contains(&r)) && !rect.is_empty();
-        let (level_rect, trail) =
-            if split { (new, strips(old_rect, old_rect.intersect(&new))) } else { (rect, [PixelRect::EMPTY; 4]) };
-        ViewChange { whole: false, rect, level_rect, trail, coarse_px }
+        // The trail: the old footprints and the coarse pixels, outside the
+        // new footprints. Afterwards every coarse pixel is in those.
+        let (level_rect, trail, split) = match k.coarse_within {
+            Some(coarse) if !rect.is_empty() => {
+                let outer = old_rect.union(&coarse);
+                (new, strips(outer, outer.intersect(&new)), true)
+            }
+            _ => (rect, [PixelRect::EMPTY; 4], false),
+        };
+        ViewChange { whole: false, rect, level_rect, trail, split, coarse_px }
     }
 
     /// Records one kept-view frame into `cmd` (see the module's notes):
@@ -249,7 +260,7 @@ impl Renderer {
         }
         let mut change = self.view_change(req.camera, req.size, req.quality);
         if !req.trail {
-            (change.level_rect, change.trail) = (change.rect, [PixelRect::EMPTY; 4]);
+            (change.level_rect, change.trail, change.split) = (change.rect, [PixelRect::EMPTY; 4], false);
         }
         let pending = kept.state.as_ref().and_then(|s| s.pending).filter(|_| !change.whole);
         let mut state = match &kept.state {
@@ -275,7 +286,20 @@ impl Renderer {
         let selections = self.selection_count() > 0;
         let scale = if change.whole || !selections { level.scale.clamp(1e-3, 1.0) } else { 1.0 };
         let change_rect = change.level_rect;
-        let split = change.level_rect != change.rect;
+        let split = change.split;
+        let small = (
+            (w as f64 * scale).round().clamp(1.0, w as f64) as u32,
+            (h as f64 * scale).round().clamp(1.0, h as f64) as u32,
+        );
+        // The kept pixels the change at its level writes: scaled up from a
+        // smaller image, its rectangle rounded outward.
+        let level_dst = if change_rect.is_empty() || full_level {
+            PixelRect::EMPTY
+        } else if small == req.size {
+            change_rect
+        } else {
+            scale_rect(scale_rect(change_rect, req.size, small), small, req.size)
+        };
 
         let mut full_rects: Vec<PixelRect> = change.trail.iter().copied().filter(|r| !r.is_empty()).collect();
         if full_level && !change_rect.is_empty() {
@@ -291,9 +315,14 @@ impl Renderer {
             for (i, fine) in state.fine.iter().enumerate() {
                 let t = tile_rect(i, req.size);
                 let drawn_anyway =
-                    if full_level { change_rect.contains(&t) } else { !t.intersect(&change_rect).is_empty() };
+                    if full_level { change_rect.contains(&t) } else { !t.intersect(&level_dst).is_empty() };
                 if *fine || budget == 0 || drawn_anyway {
                     continue;
+                }
+                // Within the budget: a tile past it waits for the next
+                // frame, unless it would be the frame's only one.
+                if t.area() > budget && !refined.is_empty() {
+                    break;
                 }
                 budget = budget.saturating_sub(t.area());
                 match (refined.last(), runs.last_mut()) {
@@ -319,10 +348,6 @@ impl Renderer {
         }
         let mut level_render_px = 0;
         if !change_rect.is_empty() && !full_level {
-            let small = (
-                (w as f64 * scale).round().clamp(1.0, w as f64) as u32,
-                (h as f64 * scale).round().clamp(1.0, h as f64) as u32,
-            );
             let mut plan = self.plan(ctx, req.camera, Some(&level.quality), small)?;
             if small == req.size {
                 plan.clip(&[change_rect]);
@@ -345,11 +370,11 @@ impl Renderer {
 
         // Tiles the change drew at a lower level are coarse again; those
         // drawn (refined, or wholly inside a full-quality change) are fine.
-        // After a split every coarse pixel is in the new footprint: the
-        // tiles it does not reach are at full quality.
+        // After a split every coarse pixel is in the new footprint as
+        // drawn: the tiles it does not reach are at full quality.
         for (i, fine) in state.fine.iter_mut().enumerate() {
             let t = tile_rect(i, req.size);
-            let touched = !t.intersect(&change_rect).is_empty();
+            let touched = !t.intersect(&level_dst).is_empty();
             if refined.contains(&i) || (full_level && change_rect.contains(&t)) || (split && !touched) {
                 *fine = true;
             } else if !full_level && touched {
@@ -360,11 +385,11 @@ impl Renderer {
         state.coarse_within = if change.whole {
             Some(if full_level { PixelRect::EMPTY } else { all })
         } else if split {
-            Some(if full_level { PixelRect::EMPTY } else { change_rect })
+            Some(level_dst)
         } else if full_level {
             state.coarse_within
         } else {
-            state.coarse_within.map(|r| r.union(&change_rect))
+            state.coarse_within.map(|r| r.union(&level_dst))
         };
         // The coarse tiles bound it too.
         let tiles = (state.fine.iter().enumerate().filter(|(_, f)| !**f))
@@ -382,11 +407,18 @@ impl Renderer {
                 let kept = plans.iter().filter(|p| p.0.into_kept).filter_map(|p| p.0.bounds).map(rect_of);
                 blits.chain(kept).fold(PixelRect::EMPTY, |u, r| u.union(&r))
             },
-            coarse_outside_px: (state.fine.iter().enumerate())
-                .map(|(i, f)| (f, tile_rect(i, req.size)))
-                .filter(|(f, t)| !**f && t.intersect(&change_rect).is_empty())
-                .map(|(_, t)| t.area())
-                .sum(),
+            coarse_outside_px: match state.coarse_within {
+                Some(r) if level_dst.contains(&r) => 0,
+                within => {
+                    let tiles: u64 = (state.fine.iter().enumerate())
+                        .map(|(i, f)| (f, tile_rect(i, req.size)))
+                        .filter(|(f, t)| !**f && t.intersect(&level_dst).is_empty())
+                        .map(|(_, t)| t.area())
+                        .sum();
+                    let near = within.map_or(0, |r| r.area() - r.intersect(&level_dst).area());
+                    tiles.max(near)
+                }
+            },
         };
 
         let saved = SavedStates::of(&self.images());

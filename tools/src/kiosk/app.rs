@@ -23,10 +23,10 @@ use winit::keyboard::{Key, ModifiersState};
 use winit::platform::modifier_supplement::KeyEventExtModifierSupplement;
 use winit::window::{Window, WindowId, WindowLevel};
 
+use super::bench::{Bench, FrameRecord, Phase, BENCH_BLOCK};
 use super::display::{FrameSpec, Gpu};
-use super::session::{scripted_lens, Session};
+use super::session::{scripted_camera, scripted_lens, Session};
 use super::{KioskArgs, Settings};
-use loupe_engine::gpu::PassTime;
 use loupe_engine::kiosk::controller::Choice;
 use loupe_engine::render::{ViewLevel, ViewWork};
 
@@ -50,7 +50,6 @@ struct App<'a> {
     exit: Option<Exit>,
     presented: u64,
     last_present: Option<Instant>,
-    started: Instant,
     recoveries: u32,
     view_written: bool,
     bench: Bench,
@@ -59,29 +58,6 @@ struct App<'a> {
     last_change: Option<Instant>,
     was_complete: bool,
 }
-
-/// The benchmark's record: frame times by case, levels, pose latency.
-#[derive(Default)]
-struct Bench {
-    adaptive_ms: Vec<f64>,
-    fixed_ms: Vec<f64>,
-    levels: Vec<usize>,
-    /// Pose-to-present latency of the poses each case's frames showed.
-    adaptive_latency_ms: Vec<f64>,
-    fixed_latency_ms: Vec<f64>,
-    /// Each finished frame's GPU passes: whether it was a fixed block's,
-    /// what it drew, the passes.
-    gpu: Vec<(bool, ViewWork, Vec<PassTime>)>,
-    /// Milliseconds from the last frame with a change to the first frame
-    /// after it with every pixel at full quality.
-    back_to_full_ms: Vec<f64>,
-    /// Adaptive frames that drew a change and left every pixel outside it
-    /// at full quality: present to present.
-    changing_rest_full_ms: Vec<f64>,
-}
-
-/// Frames per block when the benchmark alternates the two cases.
-const BENCH_BLOCK: u64 = 20;
 
 /// The shortest frame period while nothing is drawn: a kiosk at rest
 /// leaves the cores to the tracker instead of presenting the same picture
@@ -155,14 +131,22 @@ impl App<'_> {
             return;
         }
         let Some(gpu) = &mut self.gpu else { return };
+        let t_start = Instant::now();
         let frozen = self.args.freeze_after.is_some_and(|n| self.presented >= n);
-        // What moved is worked out by the renderer from the poses themselves.
-        self.session.poll_input(frozen);
         let bench = self.args.bench_report.is_some();
-        let fixed_block = bench && !self.args.bench_adaptive_only && (self.presented / BENCH_BLOCK) % 2 == 1;
+        // What moved is worked out by the renderer from the poses themselves.
+        // The benchmark holds the input while the view settles and at rest.
+        self.session.poll_input(frozen || (bench && self.bench.holds_input()));
+        let fixed_block = bench
+            && !self.args.bench_adaptive_only
+            && self.bench.phase == Phase::Moving
+            && (self.bench.moving_frames() / BENCH_BLOCK) % 2 == 1;
         if bench && !self.args.bench_input_lens {
-            if let Some(l) = self.session.view.lens.clone() {
-                self.session.view.lens = Some(scripted_lens(&self.session.scene, &l, self.started.elapsed()));
+            let t = Duration::from_secs_f64(self.bench.motion_s(t_start));
+            if self.args.bench_rotate {
+                self.session.view.camera = scripted_camera(&self.session.scene.camera, t);
+            } else if let Some(l) = self.session.view.lens.clone() {
+                self.session.view.lens = Some(scripted_lens(&self.session.scene, &l, t));
             }
         }
         match gpu.presenter.ensure(&gpu.ctx) {
@@ -203,7 +187,7 @@ impl App<'_> {
         let steering = self.session.adaptive && !fixed_block && !first;
         // A lens's trail at full quality, unless it alone would break the budget.
         let trail_px: u64 = change.trail.iter().map(|r| r.area()).sum();
-        let trail = !steering || self.session.controller.affords_full(trail_px);
+        let trail = !steering || self.session.controller.affords_full(trail_px, change.level_rect.area());
         let choice = if steering {
             let (level_px, full_px) =
                 if trail { (change.level_rect.area(), trail_px) } else { (change.rect.area(), 0) };
@@ -221,6 +205,7 @@ impl App<'_> {
         overlays.extend(self.session.layout.slices.iter().map(|s| s.1));
         overlays.extend(self.session.feedback_runs.iter().copied());
         let spec = FrameSpec {
+            id: self.presented,
             camera: &camera,
             quality: &full,
             view,
@@ -230,17 +215,19 @@ impl App<'_> {
             overlays: &overlays,
             overlay: &self.session.overlay,
         };
+        let t_gpu = Instant::now();
         let (outcome, work, finished) = match gpu.frame(&spec) {
             Ok(r) => r,
             Err(e) => return self.gpu_error(e),
         };
+        let gpu_call_ms = t_gpu.elapsed().as_secs_f64() * 1e3;
         if let Some(f) = &finished {
             // The GPU's own times of a frame two slots back, tagged with its level.
             if self.session.adaptive {
                 self.session.controller.observe(&f.cost);
             }
             if bench {
-                self.bench.gpu.push((fixed_block, f.work, f.passes.clone()));
+                self.bench.finished(f.id, &f.passes);
             }
         }
         match outcome {
@@ -266,12 +253,26 @@ impl App<'_> {
         let now = Instant::now();
         let ms = self.last_present.map_or(0.0, |t| (now - t).as_secs_f64() * 1e3);
         self.last_present = Some(now);
-        if let Some(t) = self.session.latency.pending.take() {
-            let ms = (now - t).as_secs_f64() * 1e3;
+        let latency = self.session.latency.pending.take().map(|t| (now - t).as_secs_f64() * 1e3);
+        if let Some(ms) = latency {
             self.session.latency.ms.push(ms);
-            if bench {
-                if fixed_block { &mut self.bench.fixed_latency_ms } else { &mut self.bench.adaptive_latency_ms }
-                    .push(ms);
+        }
+        if bench {
+            let record = FrameRecord {
+                phase: self.bench.phase,
+                fixed: fixed_block,
+                ms,
+                level: (work.level_px > 0).then_some(level),
+                trail_px: if trail { trail_px } else { 0 },
+                work,
+                hud_full: shown.index == 0,
+                pose_to_present_ms: latency,
+                cpu_ms: (t_gpu - t_start).as_secs_f64() * 1e3,
+                gpu_call_ms,
+                passes: None,
+            };
+            if self.bench.presented(record, now, self.args.bench_moving_frames) {
+                self.exit = Some(Exit::Frames);
             }
         }
         self.presented += 1;
@@ -281,19 +282,6 @@ impl App<'_> {
         if self.presented > 1 {
             self.session.last_frame_ms = ms;
             self.session.log.frame(ms);
-            if bench {
-                if fixed_block {
-                    self.bench.fixed_ms.push(ms);
-                } else {
-                    self.bench.adaptive_ms.push(ms);
-                    if work.level_px > 0 {
-                        self.bench.levels.push(level.index);
-                        if work.coarse_outside_px == 0 {
-                            self.bench.changing_rest_full_ms.push(ms);
-                        }
-                    }
-                }
-            }
         }
         // Written once the held picture is back at full quality, so that a
         // headless render of the same view is the same image.
@@ -324,7 +312,7 @@ impl App<'_> {
         if work.complete && !self.was_complete {
             if let Some(t) = self.last_change {
                 let ms = (now - t).as_secs_f64() * 1e3;
-                self.bench.back_to_full_ms.push(ms);
+                self.bench.back_to_full_log.push(ms);
                 self.session.log.event(&format!("view at full quality {ms:.0} ms after its last change"));
             }
         }
@@ -439,43 +427,23 @@ impl App<'_> {
     }
 
     fn write_bench(&self, path: &Path) -> Result<()> {
-        let p = Session::percentile;
-        let stats = |v: &[f64]| {
-            serde_json::json!({"frames": v.len(), "p50_ms": p(v, 50.0), "p90_ms": p(v, 90.0), "p95_ms": p(v, 95.0),
-                "p99_ms": p(v, 99.0),
-                "max_ms": v.iter().copied().fold(0.0, f64::max)})
+        let script = match (self.args.bench_input_lens, self.args.bench_rotate) {
+            (true, _) => "input",
+            (false, true) => "rotate",
+            (false, false) => "lens",
         };
-        let levels = self.session.controller.levels();
-        let mut used = vec![0u64; levels.len()];
-        for &l in &self.bench.levels {
-            used[l] += 1;
-        }
-        let lat = |v: &[f64]| {
-            serde_json::json!({"poses": v.len(), "p50": p(v, 50.0), "p90": p(v, 90.0),
-                "max": v.iter().copied().fold(0.0, f64::max)})
-        };
-        let value = serde_json::json!({
-            "schema": "loupe-kiosk-bench/1",
-            "profile": if cfg!(debug_assertions) { "debug" } else { "release" },
+        let mut value = self.bench.report(self.session.controller.levels(), script);
+        let extra = serde_json::json!({
+            "schema": "loupe-kiosk-bench/2",
             "device": self.gpu.as_ref().map(|g| g.ctx.caps.device_name.clone()),
             "window": [self.session.layout.hud.width, self.session.layout.hud.y + self.session.layout.hud.height],
             "view": [self.session.layout.view.width, self.session.layout.view.height],
             "budget_ms": self.settings.controller.budget_ms,
-            "block_frames": BENCH_BLOCK,
-            "adaptive": stats(&self.bench.adaptive_ms),
-            "adaptive_changing_rest_at_full_quality": stats(&self.bench.changing_rest_full_ms),
-            "fixed_full_quality": stats(&self.bench.fixed_ms),
-            "levels": levels.iter().zip(&used).map(|(l, n)| serde_json::json!({"index": l.index, "scale": l.scale,
-                "step_factor": l.step_factor, "frames": n})).collect::<Vec<_>>(),
-            "pose_to_present_ms": {"adaptive": lat(&self.bench.adaptive_latency_ms),
-                "fixed_full_quality": lat(&self.bench.fixed_latency_ms)},
-            "gpu_passes": {
-                "adaptive_changing": super::bench::passes(&self.bench.gpu, |f, w| !f && w.level_px > 0),
-                "adaptive_at_rest": super::bench::passes(&self.bench.gpu, |f, w| !f && w.level_px == 0),
-                "fixed_full_quality": super::bench::passes(&self.bench.gpu, |f, _| f),
-            },
-            "back_to_full_quality_ms": self.bench.back_to_full_ms,
+            "input": self.session.input_name,
         });
+        if let (Some(v), serde_json::Value::Object(e)) = (value.as_object_mut(), extra) {
+            v.extend(e);
+        }
         write_atomic(path, serde_json::to_string_pretty(&value)?.as_bytes())
     }
 }
@@ -583,10 +551,9 @@ pub fn run(args: &KioskArgs, settings: Settings, scene: Scene) -> Result<()> {
         exit: None,
         presented: 0,
         last_present: None,
-        started: Instant::now(),
         recoveries: 0,
         view_written: false,
-        bench: Bench::default(),
+        bench: Bench::new(),
         last_change: None,
         was_complete: false,
     };

@@ -32,8 +32,8 @@ pub struct Gpu {
     pub direct_display: DirectDisplay,
     /// One query pool per frame-in-flight slot.
     timestamps: Vec<Timestamps>,
-    /// Per slot: what its last submitted frame drew, until it is read.
-    in_flight: Vec<Option<(usize, ViewWork)>>,
+    /// Per slot: its last submitted frame's id, level and what it drew, until it is read.
+    in_flight: Vec<Option<(u64, usize, ViewWork)>>,
     /// The kept view converted to the swapchain's format, brought up to
     /// date only where a frame drew, and copied onto the swapchain image.
     display: Option<Display>,
@@ -61,7 +61,8 @@ fn display_image(ctx: &Context, (width, height): (u32, u32), format: vk::Format)
 
 /// A frame the GPU has finished: what it drew and each pass's GPU time.
 pub struct Finished {
-    pub work: ViewWork,
+    /// The id its [`FrameSpec`] gave it.
+    pub id: u64,
     pub passes: Vec<PassTime>,
     pub cost: FrameCost,
 }
@@ -85,6 +86,8 @@ fn frame_cost(level: usize, work: &ViewWork, passes: &[PassTime]) -> FrameCost {
 
 /// What one frame draws.
 pub struct FrameSpec<'a> {
+    /// The caller's name for the frame, handed back with its GPU times.
+    pub id: u64,
     pub camera: &'a Camera,
     pub quality: &'a Quality,
     /// The 3D view on the window, and the size it is rendered at.
@@ -195,9 +198,9 @@ impl Gpu {
         let outcome = presenter.frame(ctx, |io| {
             slot = io.slot;
             let t = &timestamps[slot];
-            if let Some((level, work)) = in_flight[slot].take() {
+            if let Some((id, level, work)) = in_flight[slot].take() {
                 let passes = t.read(ctx)?;
-                finished = Some(Finished { cost: frame_cost(level, &work, &passes), work, passes });
+                finished = Some(Finished { id, cost: frame_cost(level, &work, &passes), passes });
             }
             t.reset(ctx, io.cmd);
             let (view, work) = renderer.record_kept_view(ctx, io.cmd, &request, Some(t))?;
@@ -248,7 +251,7 @@ impl Gpu {
             work
         });
         if let (true, Some(w)) = (submitted, work) {
-            in_flight[slot] = Some((f.level.0, w));
+            in_flight[slot] = Some((f.id, f.level.0, w));
         }
         Ok((outcome?, work, finished))
     }

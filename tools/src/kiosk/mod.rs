@@ -74,16 +74,24 @@ pub struct KioskArgs {
     /// Test hook: the view (camera, lens, render size) of the frame shown, as JSON.
     #[arg(long, hide = true)]
     pub view_out: Option<PathBuf>,
-    /// Benchmark: drive the lens on a scripted path, alternate blocks of frames with and
-    /// without the controller, and write frame-time percentiles, levels and pose latency as JSON.
+    /// Benchmark: hold the input until the view is at full quality, then drive the lens on a
+    /// scripted path, alternate blocks of frames with and without the controller, and write
+    /// frame-time percentiles, levels, pose latency and every frame's record as JSON.
     #[arg(long, hide = true)]
     pub bench_report: Option<PathBuf>,
     /// Benchmark: the input moves the lens (or turns the view), not the script.
     #[arg(long, hide = true)]
     pub bench_input_lens: bool,
+    /// Benchmark: the script turns the view as the two-hand rotation does (no tracker needed).
+    #[arg(long, hide = true)]
+    pub bench_rotate: bool,
     /// Benchmark: no blocks without the controller.
     #[arg(long, hide = true)]
     pub bench_adaptive_only: bool,
+    /// Benchmark: after this many moving frames the input holds, and the kiosk exits once the
+    /// view is back at full quality (the report times it) [default: move until --frames].
+    #[arg(long, hide = true)]
+    pub bench_moving_frames: Option<u64>,
 }
 
 /// The checked settings.

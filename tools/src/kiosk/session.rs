@@ -4,6 +4,7 @@
 //! the controls, the quality controller, the log and the overlay image
 //! (HUD, slices, and the feedback marks over the 3D view).
 
+use std::f64::consts::TAU;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context as _, Result};
@@ -23,7 +24,7 @@ use loupe_engine::kiosk::{
     PixelOrder, ViewState, WindowRect,
 };
 use loupe_engine::render::{region_descs, RegionDesc};
-use loupe_engine::scene::{IntervalSource, Lens, Quality, Scene};
+use loupe_engine::scene::{Camera, IntervalSource, Lens, Quality, Scene};
 
 use super::controls::KioskControls;
 use super::editing::Editing;
@@ -299,6 +300,14 @@ impl Session {
 
     /// Lays the window out for a swapchain of `width`×`height`, growing the overlay.
     pub fn set_extent(&mut self, arrangement: Arrangement, width: u32, height: u32) {
+        // The heads-up line's room for its widest figures from the first
+        // frame on: a bar that grows later makes the kept view start afresh.
+        let widest = HudState {
+            frame_ms: 9999.9,
+            message: Some("M".repeat(40)),
+            ..self.hud_state(self.controller.levels()[0], self.controller.levels().len())
+        };
+        self.hud_lines = self.hud_lines.max(hud::fit(&widest, width, height).len() as u32);
         let l = layout_lines(arrangement, width, height, self.hud_lines);
         if l != self.layout {
             self.layout = l;
@@ -306,6 +315,28 @@ impl Session {
             self.mouse.height = self.layout.view.height;
             self.overlay = vec![0; width as usize * height as usize * 4];
             self.slices_for = None;
+        }
+    }
+
+    /// What the heads-up line shows for a frame at `level`.
+    fn hud_state(&self, level: Level, levels: usize) -> HudState {
+        let (tracking, warning) = self.failover.hud();
+        HudState {
+            mode: match (self.view.editing, self.editing.mode()) {
+                (true, Some(loupe_engine::edit::EditMode::Erase)) => Mode::Erase,
+                (true, Some(loupe_engine::edit::EditMode::Select)) => Mode::Select,
+                _ => Mode::Explore,
+            },
+            tracking,
+            warning,
+            input: self.input_name.clone(),
+            frame_ms: self.last_frame_ms,
+            level: level.index,
+            levels,
+            scale: level.scale,
+            step_factor: level.step_factor,
+            stage: self.controls.controls.state_name().map(str::to_string),
+            message: self.controls.message(),
         }
     }
 
@@ -344,24 +375,7 @@ impl Session {
         if !self.frozen {
             self.draw_feedback(slice_layout.then_some(through.z));
         }
-        let (tracking, warning) = self.failover.hud();
-        let state = HudState {
-            mode: match (self.view.editing, self.editing.mode()) {
-                (true, Some(loupe_engine::edit::EditMode::Erase)) => Mode::Erase,
-                (true, Some(loupe_engine::edit::EditMode::Select)) => Mode::Select,
-                _ => Mode::Explore,
-            },
-            tracking,
-            warning,
-            input: self.input_name.clone(),
-            frame_ms: self.last_frame_ms,
-            level: level.index,
-            levels,
-            scale: level.scale,
-            step_factor: level.step_factor,
-            stage: self.controls.controls.state_name().map(str::to_string),
-            message: self.controls.message(),
-        };
+        let state = self.hud_state(level, levels);
         let start = self.layout.hud.y as usize * w as usize * 4;
         let lines = hud::fit(&state, w, h);
         self.hud_text = lines.iter().map(|l| l.iter().map(|t| t.0.as_str()).collect::<Vec<_>>().join(" | ")).collect();
@@ -420,6 +434,19 @@ impl Session {
         s.sort_by(f64::total_cmp);
         s[((p / 100.0 * s.len() as f64).ceil() as usize).clamp(1, s.len()) - 1]
     }
+}
+
+/// A view turn for the benchmark, without a tracker: the two-hand
+/// rotation's script (35° about the view's up every 4 s, 25° about its
+/// right every 2 s, sinusoidal) about the target, from `base` at t = 0.
+pub fn scripted_camera(base: &Camera, t: Duration) -> Camera {
+    let t = t.as_secs_f64();
+    let (yaw, pitch) = (35.0 * (TAU * t / 4.0).sin(), 25.0 * (TAU * t / 2.0).sin());
+    let b = base.basis();
+    let r = glam::DQuat::from_axis_angle(b.up, f64::to_radians(yaw))
+        * glam::DQuat::from_axis_angle(b.right, f64::to_radians(pitch));
+    let inv = r.inverse();
+    Camera { eye: base.target + inv * (base.eye - base.target), up: inv * b.up, ..*base }
 }
 
 /// A lens path for the benchmark: a circle of a third of the volume's

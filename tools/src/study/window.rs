@@ -262,6 +262,7 @@ impl App<'_> {
         gpu.set_lens(lens_region.zip(lens.as_ref())).map_err(|e| anyhow!("{e}"))?;
         // A trial is judged on what the participant sees: always full quality.
         let spec = FrameSpec {
+            id: 0,
             camera: &camera,
             quality: &scene.quality,
             view: screen.view,
