@@ -185,9 +185,13 @@ impl App<'_> {
         // is at full quality from the start.
         let first = change.whole && self.presented == 0;
         let steering = self.session.adaptive && !fixed_block && !first;
-        // A lens's trail at full quality, unless it alone would break the budget.
+        // A lens's trail at full quality, so that every pixel outside its
+        // footprint stays at full quality while it moves: always for a
+        // trail no larger than the footprint (a move, not a jump), else
+        // where the budget holds it.
         let trail_px: u64 = change.trail.iter().map(|r| r.area()).sum();
-        let trail = !steering || self.session.controller.affords_full(trail_px, change.level_rect.area());
+        let level_px = change.level_rect.area();
+        let trail = !steering || trail_px <= level_px || self.session.controller.affords_full(trail_px, level_px);
         let choice = if steering {
             let (level_px, full_px) =
                 if trail { (change.level_rect.area(), trail_px) } else { (change.rect.area(), 0) };
