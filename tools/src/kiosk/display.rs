@@ -164,11 +164,30 @@ impl Gpu {
             in_flight: vec![None; FRAMES_IN_FLIGHT],
             display: None,
         };
-        if let Err(e) = gpu.renderer.keep_view(&gpu.ctx) {
+        if let Err(e) = gpu.renderer.keep_view(&gpu.ctx).and_then(|_| gpu.warm_up()) {
             gpu.destroy();
             return Err(anyhow::Error::new(e).context("creating the kept view"));
         }
         Ok(gpu)
+    }
+
+    /// The display image, and one run of each blit a frame uses (the
+    /// upscale into the kept view, the conversion to the display image,
+    /// the scaled conversion a rotation's frame composes): a CPU device
+    /// builds each blit's code the first time it runs, which would
+    /// otherwise fall on the first frames a hand moves.
+    fn warm_up(&mut self) -> Result<(), GpuError> {
+        let image = display_image(&self.ctx, self.capacity, self.presenter.format)?;
+        let display = self.display.insert(Display { image, valid: None });
+        let (Some(kept), output) = (self.renderer.kept_image(), self.renderer.output()) else { return Ok(()) };
+        let one = PixelRect { x0: 0, y0: 0, x1: 1, y1: 1 };
+        let two = PixelRect { x0: 0, y0: 0, x1: 2, y1: 2 };
+        let ctx = &self.ctx;
+        ctx.submit_tracked("kiosk.warm_up", &[output, kept, &display.image], |cmd| {
+            blit_rect(ctx, cmd, (output, one), (kept, two), vk::Filter::LINEAR);
+            blit_rect(ctx, cmd, (kept, two), (&display.image, two), vk::Filter::NEAREST);
+            blit_rect(ctx, cmd, (output, one), (&display.image, two), vk::Filter::LINEAR);
+        })
     }
 
     /// Records, composes and presents one frame; returns how it went,
