@@ -32,8 +32,8 @@ pub struct Gpu {
     pub direct_display: DirectDisplay,
     /// One query pool per frame-in-flight slot.
     timestamps: Vec<Timestamps>,
-    /// Per slot: what its last submitted frame drew, until it is read.
-    in_flight: Vec<Option<(usize, ViewWork)>>,
+    /// Per slot: its last submitted frame's id, level and what it drew, until it is read.
+    in_flight: Vec<Option<(u64, usize, ViewWork)>>,
     /// The kept view converted to the swapchain's format, brought up to
     /// date only where a frame drew, and copied onto the swapchain image.
     display: Option<Display>,
@@ -61,7 +61,8 @@ fn display_image(ctx: &Context, (width, height): (u32, u32), format: vk::Format)
 
 /// A frame the GPU has finished: what it drew and each pass's GPU time.
 pub struct Finished {
-    pub work: ViewWork,
+    /// The id its [`FrameSpec`] gave it.
+    pub id: u64,
     pub passes: Vec<PassTime>,
     pub cost: FrameCost,
 }
@@ -85,6 +86,8 @@ fn frame_cost(level: usize, work: &ViewWork, passes: &[PassTime]) -> FrameCost {
 
 /// What one frame draws.
 pub struct FrameSpec<'a> {
+    /// The caller's name for the frame, handed back with its GPU times.
+    pub id: u64,
     pub camera: &'a Camera,
     pub quality: &'a Quality,
     /// The 3D view on the window, and the size it is rendered at.
@@ -161,11 +164,30 @@ impl Gpu {
             in_flight: vec![None; FRAMES_IN_FLIGHT],
             display: None,
         };
-        if let Err(e) = gpu.renderer.keep_view(&gpu.ctx) {
+        if let Err(e) = gpu.renderer.keep_view(&gpu.ctx).and_then(|_| gpu.warm_up()) {
             gpu.destroy();
             return Err(anyhow::Error::new(e).context("creating the kept view"));
         }
         Ok(gpu)
+    }
+
+    /// The display image, and one run of each blit a frame uses (the
+    /// upscale into the kept view, the conversion to the display image,
+    /// the scaled conversion a rotation's frame composes): a CPU device
+    /// builds each blit's code the first time it runs, which would
+    /// otherwise fall on the first frames a hand moves.
+    fn warm_up(&mut self) -> Result<(), GpuError> {
+        let image = display_image(&self.ctx, self.capacity, self.presenter.format)?;
+        let display = self.display.insert(Display { image, valid: None });
+        let (Some(kept), output) = (self.renderer.kept_image(), self.renderer.output()) else { return Ok(()) };
+        let one = PixelRect { x0: 0, y0: 0, x1: 1, y1: 1 };
+        let two = PixelRect { x0: 0, y0: 0, x1: 2, y1: 2 };
+        let ctx = &self.ctx;
+        ctx.submit_tracked("kiosk.warm_up", &[output, kept, &display.image], |cmd| {
+            blit_rect(ctx, cmd, (output, one), (kept, two), vk::Filter::LINEAR);
+            blit_rect(ctx, cmd, (kept, two), (&display.image, two), vk::Filter::NEAREST);
+            blit_rect(ctx, cmd, (output, one), (&display.image, two), vk::Filter::LINEAR);
+        })
     }
 
     /// Records, composes and presents one frame; returns how it went,
@@ -195,9 +217,9 @@ impl Gpu {
         let outcome = presenter.frame(ctx, |io| {
             slot = io.slot;
             let t = &timestamps[slot];
-            if let Some((level, work)) = in_flight[slot].take() {
+            if let Some((id, level, work)) = in_flight[slot].take() {
                 let passes = t.read(ctx)?;
-                finished = Some(Finished { cost: frame_cost(level, &work, &passes), work, passes });
+                finished = Some(Finished { id, cost: frame_cost(level, &work, &passes), passes });
             }
             t.reset(ctx, io.cmd);
             let (view, work) = renderer.record_kept_view(ctx, io.cmd, &request, Some(t))?;
@@ -248,7 +270,7 @@ impl Gpu {
             work
         });
         if let (true, Some(w)) = (submitted, work) {
-            in_flight[slot] = Some((f.level.0, w));
+            in_flight[slot] = Some((f.id, f.level.0, w));
         }
         Ok((outcome?, work, finished))
     }
