@@ -98,6 +98,8 @@ struct Style {
     vec3 texel;       // one voxel, for the gradient
     mat3 grad;        // texel differences -> view-space gradient
     int region;
+    float unit;       // a whole cell's length in opacity units (h / frame.march.w)
+    float ert;        // the early-termination opacity
     Bricks bricks;    // SKIP only
 };
 
@@ -116,8 +118,10 @@ Style style_of(int r) {
     st.texel = frame.texel[st.d].xyz;
     st.grad = mat3(frame.grad_to_view[st.d]);
     st.region = r;
+    st.unit = frame.march.x / frame.march.w;
+    st.ert = frame.march.y;
     if (SKIP) {
-        st.bricks = bricks_of(voxels(st.d), st.d);
+        st.bricks = bricks_of(voxels(st.d), st.d, st.o, st.dir);
     }
     return st;
 }
@@ -145,10 +149,11 @@ vec3 shade(Style st, vec3 c, vec3 p, float v) {
     return clamp(c * (l.x + l.y * ndl) + l.z * pow(ndl, l.w), 0.0, 1.0);
 }
 
-// One piece of length `len` in the region of style st, sampled at ray
-// distance s. Returns true when the ray is finished (early termination);
+// One piece in the region of style st, sampled at ray distance s, its
+// length in opacity units `expo` (len / frame.march.w: st.unit for a whole
+// cell). Returns true when the ray is finished (early termination);
 // `clear`: the sample was transparent.
-bool piece(Style st, float s, float len, inout vec4 acc, inout float gmax, out bool clear) {
+bool piece(Style st, float s, float expo, inout vec4 acc, inout float gmax, out bool clear) {
     clear = false;
     vec3 p = st.o + s * st.dir;
     float v = fetch(st.d, p);
@@ -166,12 +171,12 @@ bool piece(Style st, float s, float len, inout vec4 acc, inout float gmax, out b
         return false;
     }
     float transmit = 1.0 - tf.a;
-    float alpha = transmit <= 0.0 ? 1.0 : 1.0 - exp2(log2(transmit) * (len / frame.march.w));
+    float alpha = transmit <= 0.0 ? 1.0 : 1.0 - exp2(log2(transmit) * expo);
     bool lit = st.shaded && (1.0 - acc.a) * alpha >= st.floor;
     vec3 c = lit ? shade(st, tf.rgb, p, v) : tf.rgb;
     acc.rgb += (1.0 - acc.a) * alpha * c;
     acc.a += (1.0 - acc.a) * alpha;
-    return acc.a >= frame.march.y;
+    return acc.a >= st.ert;
 }
 
 // The global grid over [t0, t1]: the samples k0 .. k0 + n of
@@ -226,11 +231,24 @@ float grid_cut(Grid g, int i, float s) {
 int brick_run(Style st, Grid g, int i, out bool shown) {
     vec3 p = st.o + grid_sample(g, i) * st.dir;
     ivec3 c;
-    float exit = brick_exit(st.bricks, st.o, st.dir, p, c);
+    float exit = brick_exit(st.bricks, p, c);
     shown = brick_shown(st.bricks, c, st.lut, st.region, textureSize(luts, 0).x);
     float margin = 1e-3 * g.h + 1e-5 * abs(exit);
     float last = floor((exit - margin) / g.h - g.j - g.k0);
     return max(i, int(clamp(last, -1.0, float(g.n))));
+}
+
+// After a transparent sample i in a brick not yet tested: a hidden
+// brick's remaining samples are leapt over (i moves to its last), a
+// shown one is not tested again (shown_until).
+void skip_from(Style st, Grid g, inout int i, inout int shown_until) {
+    bool shown;
+    int last = brick_run(st, g, i, shown);
+    if (shown) {
+        shown_until = last;
+    } else {
+        i = last;
+    }
 }
 
 // Marches [t0, t1] with region r on the global grid. With SKIP, a
@@ -243,25 +261,20 @@ bool march(int r, float t0, float t1, float h, float j, inout vec4 acc, inout fl
     int shown_until = -1;  // the samples up to this one lie in a shown brick
     for (int i = 0; i <= g.n; i++) {
         float s = grid_sample(g, i);
-        float len = h;
+        float expo = st.unit;
         if (grid_end(g, i)) {
-            len = grid_cut(g, i, s);
+            float len = grid_cut(g, i, s);
             if (!(len > 0.0)) {
                 continue;
             }
+            expo = len / frame.march.w;
         }
         bool clear;
-        if (piece(st, s, len, acc, gmax, clear)) {
+        if (piece(st, s, expo, acc, gmax, clear)) {
             return true;
         }
         if (SKIP && clear && i > shown_until) {
-            bool shown;
-            int last = brick_run(st, g, i, shown);
-            if (shown) {
-                shown_until = last;
-            } else {
-                i = last;
-            }
+            skip_from(st, g, i, shown_until);
         }
     }
     return false;
@@ -404,7 +417,7 @@ void march_union(float h, float j, inout vec4 acc, inout float gmax) {
         }
         int owner = MODE == MODE_BRANCHING ? owner_by_shape(s) : owner_by_label(s);
         bool clear;
-        if (owner >= 0 && piece(style_of(owner), s, len, acc, gmax, clear)) {
+        if (owner >= 0 && piece(style_of(owner), s, len / frame.march.w, acc, gmax, clear)) {
             break;
         }
     }
@@ -415,7 +428,9 @@ void march_union(float h, float j, inout vec4 acc, inout float gmax) {
 // transfer function, summed so no fetch can be optimized away, stopping
 // after the pixel's budget (the samples MODE_SAMPLES counted, so early
 // termination stops it where it stops the raycast), each sample only a
-// fetch and a transfer-function lookup. Sums to RGB, samples to A.
+// fetch and a transfer-function lookup. With SKIP it leaps where march()
+// leaps (after a transparent sample, in a brick not yet tested), so both
+// take the same samples, not only as many. Sums to RGB, samples to A.
 vec4 roofline(ivec2 px, float h, float j) {
     uint idx = uint(px.y) * uint(frame.viewport.x) + uint(px.x);
     int budget = int(planes[idx >> 2u][idx & 3u]);
@@ -423,6 +438,8 @@ vec4 roofline(ivec2 px, float h, float j) {
     int d = frame.region_info[r].x;
     vec2 lut = frame.region_lut[r].xy;
     Grid g = grid(ends[0], ends[count - 1], h, j);
+    Style st = style_of(r);
+    int shown_until = -1;
     vec4 sum = vec4(0.0);
     int marched = 0;
     for (int i = 0; i <= g.n && marched < budget; i++) {
@@ -431,8 +448,12 @@ vec4 roofline(ivec2 px, float h, float j) {
             continue;
         }
         float v = fetch(d, ot[d] + s * dt[d]);
-        sum += textureLod(luts, vec3(v * lut.x + lut.y, 0.5, float(r)), 0.0);
+        vec4 tf = textureLod(luts, vec3(v * lut.x + lut.y, 0.5, float(r)), 0.0);
+        sum += tf;
         marched++;
+        if (SKIP && tf.a <= 0.0 && i > shown_until) {
+            skip_from(st, g, i, shown_until);
+        }
     }
     return vec4(sum.r + sum.a, sum.g, sum.b, float(marched));
 }

@@ -21,18 +21,27 @@ layout(std430, set = 0, binding = 9) readonly buffer BrickRanges {
 // lookup table's entries below i are not transparent.
 layout(std430, set = 0, binding = 10) readonly buffer Visible { uint visible_before[]; };
 
-// A dataset's bricks, as the march walks them.
+// A dataset's bricks, as a ray o + t dir (texture space) walks them: what
+// does not change along the ray is worked out once per segment.
 struct Bricks {
     ivec3 dims;
     vec3 scale;  // texture coordinates -> brick coordinates
     uint base;   // its first brick in brick_range
+    vec3 ob;     // the ray in brick coordinates
+    vec3 inv;    // 1 / its direction (no zero component)
+    vec3 ahead;  // 1 where the direction is positive: the wall it leaves by
 };
 
-Bricks bricks_of(ivec3 voxels, int d) {
+Bricks bricks_of(ivec3 voxels, int d, vec3 o, vec3 dir) {
     Bricks b;
     b.dims = (voxels + (BRICK_SIZE - 1)) / BRICK_SIZE;
     b.scale = vec3(voxels) / float(BRICK_SIZE);
     b.base = brick_base[d];
+    b.ob = o * b.scale;
+    vec3 db = dir * b.scale;
+    vec3 safe = mix(db, vec3(1e-30), lessThan(abs(db), vec3(1e-30)));
+    b.inv = 1.0 / safe;
+    b.ahead = step(vec3(0.0), safe);
     return b;
 }
 
@@ -54,15 +63,12 @@ bool brick_shown(Bricks b, ivec3 c, vec2 lut, int r, int lut_size) {
 }
 
 // The brick holding texture point p (clamped to the grid) and the ray
-// distance where the ray o + t dir (texture space) leaves it.
-float brick_exit(Bricks b, vec3 o, vec3 dir, vec3 p, out ivec3 c) {
+// distance where b's ray leaves it (within f32 rounding: the march's
+// margin, see brick_run, is far above it).
+float brick_exit(Bricks b, vec3 p, out ivec3 c) {
     vec3 q = p * b.scale;
     c = clamp(ivec3(floor(q)), ivec3(0), b.dims - 1);
-    vec3 ob = o * b.scale;
-    vec3 db = dir * b.scale;
-    vec3 safe = mix(db, vec3(1e-30), lessThan(abs(db), vec3(1e-30)));
-    vec3 wall = vec3(c) + step(vec3(0.0), safe);
-    vec3 t = (wall - ob) / safe;
+    vec3 t = (vec3(c) + b.ahead - b.ob) * b.inv;
     return min(min(t.x, t.y), t.z);
 }
 

@@ -23,6 +23,8 @@ pub struct DatasetOptions {
     pub hull_vertices: Option<u32>,
     pub jitter: Option<bool>,
     pub ert_threshold: Option<f64>,
+    /// Empty-space skipping on or off (the scene's `quality.skip`).
+    pub skip: Option<bool>,
 }
 
 #[derive(Debug)]
@@ -118,6 +120,9 @@ fn apply_options(mut scene: Scene, o: &DatasetOptions) -> Scene {
     }
     if let Some(t) = o.ert_threshold {
         scene.quality.ert_threshold = t;
+    }
+    if let Some(k) = o.skip {
+        scene.quality.skip = k;
     }
     scene
 }

@@ -104,7 +104,7 @@ fn dataset_options(
             bail!("--hull-vertices: expected {}..={}, found {v}", HULL_VERTEX_LIMITS.0, HULL_VERTEX_LIMITS.1);
         }
     }
-    Ok(DatasetOptions { phantom_dims, size, step_voxels: step, hull_vertices, jitter, ert_threshold: None })
+    Ok(DatasetOptions { phantom_dims, size, step_voxels: step, hull_vertices, jitter, ert_threshold: None, skip: None })
 }
 
 pub fn device_info(ctx: &Context) -> DeviceInfo {

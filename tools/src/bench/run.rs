@@ -63,6 +63,9 @@ pub struct BenchArgs {
     /// Turn the per-pixel jitter of the first sample off.
     #[arg(long)]
     pub no_jitter: bool,
+    /// Turn empty-space skipping off (the scene's `quality.skip`).
+    #[arg(long)]
+    pub no_skip: bool,
     /// Write the result (schema loupe-bench/1) to this file.
     #[arg(long, value_name = "FILE")]
     pub json: Option<PathBuf>,
@@ -235,8 +238,9 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
     let on_datasets = args.scene_files.is_empty() || !args.datasets.is_empty() || args.builtin.is_some();
     let (list, skipped) = if on_datasets { requested(args)? } else { (Vec::new(), Vec::new()) };
     let budget = Budget::new(args.frames, args.warmup, args.time)?;
-    let opts =
+    let mut opts =
         dataset_options(args.size, args.phantom_dims, args.step, args.hull_vertices, args.no_jitter.then_some(false))?;
+    opts.skip = args.no_skip.then_some(false);
     let dataset_names: Vec<String> = if !args.datasets.is_empty() {
         args.datasets.clone()
     } else if args.builtin.is_some() {
@@ -271,6 +275,9 @@ pub fn bench(args: &BenchArgs) -> Result<()> {
     }
     if args.no_jitter {
         overrides.insert("jitter".to_string(), serde_json::json!(false));
+    }
+    if args.no_skip {
+        overrides.insert("skip".to_string(), serde_json::json!(false));
     }
     let settings = Settings {
         frames: args.frames.or((args.time.is_none()).then_some(DEFAULT_FRAMES)),
