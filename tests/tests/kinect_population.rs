@@ -124,8 +124,11 @@ fn heldout(g: Gesture) -> population::Row {
 }
 
 /// The held-out figures (`loupe kinect accuracy --set heldout --seeds 10
-/// --fps 5`) with a quarter's margin, so that no change makes them worse; the issue's bounds (mean 40 mm, p95 90 mm, 5 % lost) are asserted
-/// by `heldout_meets_the_issue_bounds`, which this tracker does not meet yet.
+/// --fps 5`) with a quarter's margin (or the floor before, where that is
+/// tighter), so that no change makes them worse; the issue's bounds (mean
+/// 40 mm, p95 90 mm, 5 % lost) are asserted by `heldout_meets_the_issue_bounds`,
+/// which this tracker does not meet yet (two-hand-rotate, leave-box and
+/// rest-thigh lose too many hand-frames, hands-cross has too high a p95).
 fn assert_no_worse(g: Gesture, mean: f64, p95: f64, lost: f64) {
     let r = heldout(g);
     assert!(r.visible > 100, "{}: {} visible hand-frames", g.name(), r.visible);
@@ -136,7 +139,7 @@ fn assert_no_worse(g: Gesture, mean: f64, p95: f64, lost: f64) {
 
 #[test]
 fn heldout_right_sweep() {
-    assert_no_worse(Gesture::RightSweep, 44.4, 55.6, 0.063);
+    assert_no_worse(Gesture::RightSweep, 28.8, 39.4, 0.058);
 }
 
 #[test]
@@ -146,7 +149,7 @@ fn heldout_left_raise() {
 
 #[test]
 fn heldout_two_hand_rotate() {
-    assert_no_worse(Gesture::TwoHandRotate, 19.8, 36.6, 0.216);
+    assert_no_worse(Gesture::TwoHandRotate, 19.8, 36.6, 0.194);
 }
 
 #[test]
@@ -156,12 +159,12 @@ fn heldout_leave_box() {
 
 #[test]
 fn heldout_rest_thigh() {
-    assert_no_worse(Gesture::RestThigh, 33.0, 56.3, 0.122);
+    assert_no_worse(Gesture::RestThigh, 30.5, 56.3, 0.066);
 }
 
 #[test]
 fn heldout_hands_cross() {
-    assert_no_worse(Gesture::HandsCross, 50.1, 278.5, 0.091);
+    assert_no_worse(Gesture::HandsCross, 36.4, 177.0, 0.019);
 }
 
 #[test]

@@ -13,6 +13,7 @@ pub mod fakenect;
 mod fit;
 pub mod frame;
 mod grid;
+mod hands;
 pub mod ingest;
 pub mod openni;
 mod openni_ffi;

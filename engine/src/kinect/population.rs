@@ -206,6 +206,9 @@ struct Tally {
     visible: usize,
     lost: usize,
     torso: Vec<f64>,
+    /// In line of sight, whatever the sensor read there, and of those lost.
+    in_sight: usize,
+    lost_in_sight: usize,
 }
 
 impl Tally {
@@ -214,6 +217,8 @@ impl Tally {
         self.visible += other.visible;
         self.lost += other.lost;
         self.torso.extend_from_slice(&other.torso);
+        self.in_sight += other.in_sight;
+        self.lost_in_sight += other.lost_in_sight;
     }
 }
 
@@ -263,10 +268,14 @@ pub fn run_clip(seed: u64, gesture: Gesture, fps: f64, tracker: TrackerConfig) -
         if let Some(b) = body {
             tally.torso.push((b.torso - truth.torso).length());
         }
-        for (visible, tracked, real) in [
-            (seen.right, body.and_then(|b| b.right), truth.right_hand),
-            (seen.left, body.and_then(|b| b.left), truth.left_hand),
+        for (visible, sight, tracked, real) in [
+            (seen.right, seen.right_exact, body.and_then(|b| b.right), truth.right_hand),
+            (seen.left, seen.left_exact, body.and_then(|b| b.left), truth.left_hand),
         ] {
+            if sight {
+                tally.in_sight += 1;
+                tally.lost_in_sight += tracked.is_none() as usize;
+            }
             if !visible {
                 continue;
             }
@@ -290,6 +299,9 @@ pub struct Row {
     pub hand: ErrorStats,
     /// Share of `visible` the tracker reported lost.
     pub lost_share: f64,
+    /// The same over hand-frames in line of sight, whether the sensor read
+    /// the hand or not (the hand wholly in a projector shadow counts here).
+    pub lost_in_sight_share: f64,
     pub torso_mean_mm: f64,
 }
 
@@ -305,6 +317,7 @@ fn row(group: String, clips: &[&ClipResult]) -> Row {
         visible: t.visible,
         hand: ErrorStats::from_errors(t.visible, t.errors),
         lost_share: if t.visible == 0 { 0.0 } else { t.lost as f64 / t.visible as f64 },
+        lost_in_sight_share: if t.in_sight == 0 { 0.0 } else { t.lost_in_sight as f64 / t.in_sight as f64 },
         torso_mean_mm,
     }
 }
@@ -391,7 +404,8 @@ pub fn measure_population(
 /// The report as text tables: one per split, a row per group.
 pub fn format_report(r: &PopulationReport) -> String {
     let mut out = format!(
-        "{} seeds ({} per gesture), {} fps; hand error over visible, tracked hand-frames; lost = visible hand-frames reported lost\n",
+        "{} seeds ({} per gesture), {} fps; hand error over visible, tracked hand-frames; lost = visible hand-frames \
+(a third of the hand's disc read by the sensor) reported lost; sight = the same over hand-frames in line of sight\n",
         r.set, r.seeds, r.fps
     );
     for (title, rows) in [
@@ -404,7 +418,7 @@ pub fn format_report(r: &PopulationReport) -> String {
         ("", &vec![r.all.clone()]),
     ] {
         out.push_str(&format!(
-            "{:<18} {:>5} {:>8} {:>10} {:>9} {:>8} {:>7} {:>11}\n",
+            "{:<18} {:>5} {:>8} {:>10} {:>9} {:>8} {:>7} {:>7} {:>11}\n",
             if title.is_empty() { "total" } else { title },
             "clips",
             "visible",
@@ -412,11 +426,12 @@ pub fn format_report(r: &PopulationReport) -> String {
             "p95 mm",
             "max mm",
             "lost %",
+            "sight %",
             "torso mm"
         ));
         for row in rows {
             out.push_str(&format!(
-                "  {:<16} {:>5} {:>8} {:>10.1} {:>9.1} {:>8.0} {:>7.2} {:>11.1}\n",
+                "  {:<16} {:>5} {:>8} {:>10.1} {:>9.1} {:>8.0} {:>7.2} {:>7.2} {:>11.1}\n",
                 row.group,
                 row.clips,
                 row.visible,
@@ -424,6 +439,7 @@ pub fn format_report(r: &PopulationReport) -> String {
                 row.hand.p95_mm,
                 row.hand.max_mm,
                 row.lost_share * 100.0,
+                row.lost_in_sight_share * 100.0,
                 row.torso_mean_mm
             ));
         }

@@ -578,35 +578,53 @@ fn render_exact(scene: &Posed, at: &Placement, k: &Intrinsics, width: u32, heigh
 }
 
 /// Whether each hand (right, left) can be seen in a frame: enough of its
-/// disc shows, unhidden and inside the image, for a tracker to find it.
+/// disc shows, unhidden, inside the image and with a depth reading, for a
+/// tracker to find it. A pixel in the projector's shadow (of the other hand
+/// passing before it, say) or dropped on an edge has no reading, so the
+/// sensor does not see it; `right_exact` and `left_exact` count those too
+/// (the hand is in line of sight, whatever the sensor returns), for reports.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct HandsSeen {
     pub right: bool,
     pub left: bool,
+    pub right_exact: bool,
+    pub left_exact: bool,
 }
 
-fn hands_seen(truth: &Truth, exact: &[f64], owner: &[Owner], k: &Intrinsics, width: u32, radius: f64) -> HandsSeen {
+#[allow(clippy::too_many_arguments)]
+fn hands_seen(
+    truth: &Truth,
+    exact: &[f64],
+    depth: &[u16],
+    owner: &[Owner],
+    k: &Intrinsics,
+    width: u32,
+    radius: f64,
+) -> HandsSeen {
     let w = width as usize;
-    // The forearm's capsule ends at the hand's centre: its pixels within the hand are the hand's.
+    // The forearm's capsule ends at the hand's centre: its pixels within the
+    // hand are the hand's. Counted in line of sight, and with a reading.
     let count = |who: Owner, arm: Owner, c: DVec3| {
-        owner
-            .iter()
-            .enumerate()
-            .filter(|&(i, &o)| {
-                o == who
-                    || (o == arm && {
-                        let q = k.unproject((i % w) as f64, (i / w) as f64, exact[i]);
-                        (q - c).length() < radius * 1.2
-                    })
-            })
-            .count() as f64
+        let (mut sight, mut read) = (0usize, 0usize);
+        for (i, &o) in owner.iter().enumerate() {
+            let hand = o == who
+                || (o == arm && {
+                    let q = k.unproject((i % w) as f64, (i / w) as f64, exact[i]);
+                    (q - c).length() < radius * 1.2
+                });
+            if hand {
+                sight += 1;
+                read += (depth[i] != 0) as usize;
+            }
+        }
+        (sight as f64, read as f64)
     };
     // A third of the disc a hand shows when nothing hides it.
     let expect = |p: DVec3| std::f64::consts::PI * (radius * k.fx / p.z.max(1.0)).powi(2) / 3.0;
-    HandsSeen {
-        right: count(Owner::RightHand, Owner::RightForearm, truth.right_hand) >= expect(truth.right_hand),
-        left: count(Owner::LeftHand, Owner::LeftForearm, truth.left_hand) >= expect(truth.left_hand),
-    }
+    let (rs, rr) = count(Owner::RightHand, Owner::RightForearm, truth.right_hand);
+    let (ls, lr) = count(Owner::LeftHand, Owner::LeftForearm, truth.left_hand);
+    let (er, el) = (expect(truth.right_hand), expect(truth.left_hand));
+    HandsSeen { right: rr >= er, left: lr >= el, right_exact: rs >= er, left_exact: ls >= el }
 }
 
 /// A gesture script rendered frame by frame, with the truth of each frame.
@@ -654,10 +672,10 @@ impl Subject {
         let scene = pose_scene(self.gesture, t, c);
         let at = Placement { distance: c.distance_mm, ..c.placement };
         let (exact, owner) = render_exact(&scene, &at, &self.intrinsics, c.width, c.height);
-        let seen = hands_seen(&scene.truth, &exact, &owner, &self.intrinsics, c.width, c.physique.hand_radius);
         let mut rng = Rng(c.seed.wrapping_mul(0x2545_F491_4F6C_DD1D) ^ (i as u64 + 1).wrapping_mul(0x9E37_79B9));
         let plane = c.zero_plane.unwrap_or(ZeroPlane::KINECT_V1_DEFAULT);
         let depth = degrade(&exact, c.width, c.height, &self.intrinsics, &plane, &c.sensor, &mut rng);
+        let seen = hands_seen(&scene.truth, &exact, &depth, &owner, &self.intrinsics, c.width, c.physique.hand_radius);
         let frame = DepthFrame {
             width: c.width,
             height: c.height,

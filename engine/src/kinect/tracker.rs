@@ -8,21 +8,24 @@
 //! through it (what stands before the curved chest is a hand held against
 //! it), and treat every other part of the person (arms beside the body,
 //! arms and hands in front of it) as limbs, less the legs they touch: each
-//! limb goes to the shoulder it is attached to, or, when it floats free of
-//! both, to the hand of the frame before that its nearest point is nearer
-//! (a piece holding both of them is split between them), and its hand is
-//! the end farthest along the arm from that shoulder (what stands before the
-//! body counting as farther), within the longest reach.
+//! limb goes to an arm and each arm's hand is its far end (`hands`: by the
+//! shoulder a limb is attached to, else by where each hand's track expects
+//! it, else to the arm that shows no hand of its own).
 //!
 //! Every body measure is a ratio of the person's own shoulder breadth, as
-//! anthropometry gives it, so that no constant belongs to one build.
-//! What cannot be seen is reported as lost (`None`), never predicted.
+//! anthropometry gives it, so that no constant belongs to one build. The
+//! body found in the last few frames vouches for the person: their breadth
+//! is kept through a frame that cannot measure it, and a frame whose head is
+//! hidden (hands raised before it) does not lose them while the torso is
+//! where theirs was. What cannot be seen is reported as lost (`None`),
+//! never predicted: hands' tracks only decide which arm a piece is.
 
 use glam::DVec3;
 
 use super::fit::{fit_plane, fit_quadric, levelling, quadric_z};
 use super::frame::{DepthFrame, Intrinsics};
 use super::grid::{self, Grid};
+use super::hands::{Arms, HandTrack, Limb};
 use super::pose::{Body, Hand};
 use super::segment::{cut_leg, torso_pieces};
 
@@ -140,7 +143,10 @@ pub struct Tracker {
     in_person: Vec<bool>,
     /// The vertical in camera coordinates, smoothed over frames.
     up: Option<DVec3>,
-    previous: Option<Body>,
+    /// The last body found, and how many frames ago.
+    previous: Option<(Body, u32)>,
+    /// Each hand's track (right, left), camera mm.
+    tracks: [Option<HandTrack>; 2],
     /// Where the person's torso was last seen, and how many frames ago.
     last_torso: Option<(DVec3, u32)>,
     refusals: Vec<&'static str>,
@@ -149,12 +155,10 @@ pub struct Tracker {
 /// Frames (about a second) a person's place is kept for them while they are not found.
 const MEMORY_FRAMES: u32 = 30;
 
-struct Limb {
-    cells: Vec<usize>,
-    root_right: f64,
-    root_left: f64,
-    centroid: DVec3,
-}
+/// Frames a body found before still vouches for a person at its place: their
+/// breadth is kept, and a frame that hides their head or the top of their
+/// shoulders (hands raised before them) does not lose them.
+const BODY_MEMORY: u32 = 3;
 
 /// Per-component sums for choosing the person.
 #[derive(Clone, Copy, Default)]
@@ -182,6 +186,7 @@ impl Tracker {
             in_person: Vec::new(),
             up: None,
             previous: None,
+            tracks: [None, None],
             last_torso: None,
             refusals: Vec::new(),
         }
@@ -205,7 +210,13 @@ impl Tracker {
 
     pub fn track_with(&mut self, frame: &DepthFrame, k: &Intrinsics) -> Option<Body> {
         let body = self.track_inner(frame, k);
-        self.previous = body;
+        self.previous = match (body, self.previous) {
+            (Some(b), _) => Some((b, 0)),
+            (None, Some((b, age))) if age < BODY_MEMORY => Some((b, age + 1)),
+            _ => None,
+        };
+        let seen = [body.and_then(|b| b.right), body.and_then(|b| b.left)].map(|h| h.map(|h| h.position));
+        self.tracks = [HandTrack::update(self.tracks[0], seen[0]), HandTrack::update(self.tracks[1], seen[1])];
         self.last_torso = match (body, self.last_torso) {
             (Some(b), _) => Some((b.torso, 0)),
             (None, Some((t, age))) => Some((t, age.saturating_add(1))),
@@ -491,40 +502,55 @@ impl Tracker {
                 out.push((q[last + w * gy].x - mid_x).abs() * stretch + cell_mm * 0.5);
             }
         }
-        if left_half.is_empty() || right_half.is_empty() {
-            return self.refuse("no shoulder rows");
-        }
-        left_half.sort_unstable_by(f64::total_cmp);
-        right_half.sort_unstable_by(f64::total_cmp);
-        let measured = 2.0 * left_half[left_half.len() / 2].min(right_half[right_half.len() / 2]);
-        if measured < c.shoulder_span_mm.0 || measured > c.shoulder_span_mm.1 {
-            return self.refuse("shoulder span out of range");
-        }
+        // The person found lately vouches for their own breadth; a first
+        // sight must measure one.
+        let known = self.previous.map(|(b, _)| b);
+        let measured = if left_half.is_empty() || right_half.is_empty() {
+            Err("no shoulder rows")
+        } else {
+            left_half.sort_unstable_by(f64::total_cmp);
+            right_half.sort_unstable_by(f64::total_cmp);
+            let m = 2.0 * left_half[left_half.len() / 2].min(right_half[right_half.len() / 2]);
+            if m < c.shoulder_span_mm.0 || m > c.shoulder_span_mm.1 {
+                Err("shoulder span out of range")
+            } else {
+                Ok(m)
+            }
+        };
         // A person's breadth does not change from frame to frame; arms and
-        // noise at the shoulders' edge do: follow it slowly.
-        let outer = match self.previous {
-            Some(b) => 0.85 * b.shoulder_width_mm / c.shoulder_joint_ratio + 0.15 * measured,
-            None => measured,
+        // noise at the shoulders' edge do: follow it slowly, and keep it
+        // through a frame that cannot measure it.
+        let outer = match (known, measured) {
+            (Some(b), Ok(m)) => 0.85 * b.shoulder_width_mm / c.shoulder_joint_ratio + 0.15 * m,
+            (Some(b), Err(_)) => b.shoulder_width_mm / c.shoulder_joint_ratio,
+            (None, Ok(m)) => m,
+            (None, Err(why)) => return self.refuse(why),
         };
         // A head (or a neck running out of the image) above the shoulders'
         // middle, and nothing as wide as the shoulders just above them.
         let (mut head_area, mut head_edge, mut above_wide, mut head_x) = (0.0, false, 0usize, 0.0);
-        // The head is of one piece with the shoulders.
-        let own = |i: usize| inp[i] && labels[i] == person as u32;
-        for i in (0..n).filter(|&i| own(i) && q[i].y > top + 20.0 && q[i].y < top + 0.6 * outer) {
+        // The head is of one piece with the shoulders. Hands held before the
+        // body are no box's top face; before the face, they hide the head
+        // behind them, and count for it.
+        let mut hidden_area = 0.0;
+        for i in (0..n).filter(|&i| inp[i] && q[i].y > top + 20.0 && q[i].y < top + 0.6 * outer) {
+            let own_cell = labels[i] == person as u32;
+            let ahead = q[i].z < surface(q[i]) - c.plane_band_mm;
             let dx = (q[i].x - mid_x).abs();
             if dx < 0.3 * outer {
                 let s = g.cell_mm(k, g.z[i]);
-                head_area += s * s * 1e-6;
-                head_x += s * s * 1e-6 * q[i].x;
-                head_edge |= i / w == 0;
-            } else if dx < 0.45 * outer && q[i].y < top + 0.25 * outer {
+                if own_cell {
+                    head_area += s * s * 1e-6;
+                    head_x += s * s * 1e-6 * q[i].x;
+                    head_edge |= i / w == 0;
+                } else if ahead {
+                    hidden_area += s * s * 1e-6;
+                }
+            } else if own_cell && !ahead && dx < 0.45 * outer && q[i].y < top + 0.25 * outer {
                 above_wide += 1;
             }
         }
-        if head_area < c.min_head_area_m2 && !head_edge {
-            return self.refuse("no head");
-        }
+        let headless = if head_area + hidden_area < c.min_head_area_m2 && !head_edge { Some("no head") } else { None };
         // The head's own middle, not the torso's: on a turned person the
         // torso's visible part shifts to its near side while the head stays.
         let head_x = if head_area > 0.0 { head_x / head_area } else { mid_x };
@@ -532,9 +558,8 @@ impl Tracker {
         // A box's top face seen from above fills the band beside the head as
         // densely as above the middle (half as many cells, the band being half
         // as wide); a head leaves it empty.
-        if above_wide as f64 > c.wide_top * head_cells {
-            return self.refuse("as wide above the shoulders as below");
-        }
+        let headless = headless
+            .or((above_wide as f64 > c.wide_top * head_cells).then_some("as wide above the shoulders as below"));
         let (mut sum, mut cnt, mut ahead) = (0.0, 0usize, Vec::new());
         for i in (0..n).filter(|&i| self.torso[i] && q[i].y > top - c.torso_window * outer) {
             sum += q[i].x;
@@ -553,6 +578,15 @@ impl Tracker {
         let inward = DVec3::new(-slope, 0.0, 1.0).normalize();
         let front_z = surface(DVec3::new(tx, ty, 0.0)) + ahead[ahead.len() / 2];
         let torso = DVec3::new(tx, ty, front_z) + inward * c.torso_depth * outer;
+        // No head seen above the shoulders (hands raised before the face, the
+        // head turned into a projector shadow): still the person found lately,
+        // if this torso is where theirs was.
+        if let Some(why) = headless {
+            let vouched = known.is_some_and(|b| (level * b.torso - torso).length() < 0.5 * b.shoulder_width_mm);
+            if !vouched {
+                return self.refuse(why);
+            }
+        }
         let sw = outer * c.shoulder_joint_ratio;
         let sy = top - c.shoulder_drop * outer;
         let joint_line = torso + DVec3::Y * (sy - ty);
@@ -602,105 +636,17 @@ impl Tracker {
             limbs.push(Limb { root_right: root(right_shoulder), root_left: root(left_shoulder), cells, centroid });
         }
 
-        // 5. Each limb to a side: by the shoulder it is attached to; when it is
-        //    free of both, by the hand it continues from; the hand is the far
-        //    end of that side's limbs.
-        let previous = self.previous.map(|b| {
-            let hand = |x: Option<Hand>| x.map(|x| level * x.position);
-            (hand(b.right), hand(b.left))
-        });
-        let attach = 0.25 * sw;
-        let mut right_cells = Vec::new();
-        let mut left_cells = Vec::new();
-        for limb in &limbs {
-            let attached_right = limb.root_right < attach && limb.root_right + 40.0 < limb.root_left;
-            let attached_left = limb.root_left < attach && limb.root_left + 40.0 < limb.root_right;
-            // A piece attached to neither shoulder is an arm only where arms
-            // are: before the body, near a hand of the last frame, or within
-            // an upper arm of a shoulder (a forearm hanging at the side);
-            // slivers at the hips and legs are not.
-            let free = !(attached_right || attached_left);
-            if free {
-                let before = limb.cells.iter().filter(|&&i| q[i].z < surface(q[i]) - c.plane_band_mm).count();
-                let near_hand = previous
-                    .is_some_and(|(r, l)| [r, l].into_iter().flatten().any(|h| (limb.centroid - h).length() < 250.0));
-                let near_shoulder = limb.root_right.min(limb.root_left) < c.free_forearm * sw;
-                if before * 3 < limb.cells.len() && !near_hand && !near_shoulder {
-                    continue;
-                }
-            }
-            // Both hands of the last frame in one piece (hands crossing, a hand
-            // touching the other arm): each hand is the part of it about
-            // where that hand was, nearer it than the other.
-            if let Some((Some(pr), Some(pl))) = previous {
-                let near = |p: DVec3| limb.cells.iter().any(|&i| (q[i] - p).length() < c.hand_follow_mm * 0.6);
-                if (pr - pl).length() > 80.0 && near(pr) && near(pl) {
-                    for &i in &limb.cells {
-                        let (dr, dl) = ((q[i] - pr).length(), (q[i] - pl).length());
-                        if dr < dl && dr < c.hand_follow_mm {
-                            right_cells.push(i);
-                        } else if dl <= dr && dl < c.hand_follow_mm {
-                            left_cells.push(i);
-                        }
-                    }
-                    continue;
-                }
-            }
-            let right = if !free {
-                attached_right
-            } else {
-                match previous {
-                    // By the piece's nearest point, not its middle: a forearm
-                    // reaching across the body has its middle nearer the other hand.
-                    Some((Some(pr), Some(pl))) => {
-                        let nearest =
-                            |p: DVec3| limb.cells.iter().map(|&i| (q[i] - p).length()).fold(f64::INFINITY, f64::min);
-                        nearest(pr) < nearest(pl)
-                    }
-                    Some((Some(pr), None)) => (limb.centroid - pr).length() < 250.0 || limb.root_right < limb.root_left,
-                    Some((None, Some(pl))) => {
-                        (limb.centroid - pl).length() >= 250.0 && limb.root_right < limb.root_left
-                    }
-                    _ => limb.root_right < limb.root_left,
-                }
-            };
-            if right {
-                right_cells.extend_from_slice(&limb.cells);
-            } else {
-                left_cells.extend_from_slice(&limb.cells);
-            }
-        }
-        let hand = |cells: &[usize], s: DVec3| -> Option<Hand> {
-            // Nothing farther from the shoulder than the longest arms reach is arm.
-            let reach = c.max_reach * sw;
-            // An arm folded towards the camera brings its hand nearer the
-            // shoulder than its elbow: what stands before the body counts
-            // as farther along the arm.
-            let along = |i: usize| (q[i] - s).length() + c.ahead_weight * (surface(q[i]) - q[i].z).max(0.0);
-            let within = |i: &&usize| (q[**i] - s).length() <= reach;
-            let far = cells.iter().filter(within).map(|&i| along(i)).fold(0.0, f64::max);
-            if far < c.min_reach_mm {
-                return None;
-            }
-            let (mut sum, mut cnt) = (DVec3::ZERO, 0usize);
-            for &i in cells.iter().filter(within) {
-                if along(i) > far - c.hand_cap_mm {
-                    sum += q[i];
-                    cnt += 1;
-                }
-            }
-            let cap = sum / cnt as f64;
-            // The cap lies on the hand's far side from the shoulder and on its
-            // visible front: step back along the limb, and into the depth across it.
-            let u = (cap - s).normalize_or_zero();
-            let v = cap.normalize_or_zero();
-            let across = (v - u * v.dot(u)).normalize_or_zero() * (1.0 - v.dot(u).abs());
-            let centre = cap - u * c.hand_centre_mm + across * c.hand_depth_mm;
-            // Expect about a hand's cross-section of cells in the cap.
-            let expected = (80.0 * 80.0) / (cell_mm * cell_mm);
-            let confidence = (cnt as f64 / expected).clamp(0.0, 1.0) * (cells.len() as f64 / (2.0 * expected)).min(1.0);
-            Some(Hand { position: centre, confidence })
+        // 5. Each limb to an arm, and each arm's hand at its far end.
+        let arms = Arms {
+            config: c,
+            q,
+            front,
+            shoulders: [right_shoulder, left_shoulder],
+            sw,
+            predicted: self.tracks.map(|t| t.map(|t| level * t.predicted())),
+            cell_mm,
         };
+        let [right_cells, left_cells] = arms.assign(&limbs);
         let back = level.transpose();
         let to_camera = |x: Option<Hand>| x.map(|x| Hand { position: back * x.position, ..x });
         Some(Body {
@@ -709,8 +655,8 @@ impl Tracker {
             right_shoulder: back * right_shoulder,
             shoulder_width_mm: sw,
             torso_confidence: (torso_area / 0.15).clamp(0.0, 1.0),
-            left: to_camera(hand(&left_cells, left_shoulder)),
-            right: to_camera(hand(&right_cells, right_shoulder)),
+            left: to_camera(arms.hand(&left_cells, left_shoulder)),
+            right: to_camera(arms.hand(&right_cells, right_shoulder)),
         })
     }
 }

@@ -1,0 +1,259 @@
+//! The tracker's hands: which limb pieces belong to which arm, and each
+//! arm's hand at its far end. A piece attached to one shoulder is that arm.
+//! A piece free of both goes to the hand predicted where it lies (each hand
+//! keeps a track, its last position and velocity, for a few frames while it
+//! is hidden or missed); failing that, to the arm that shows no hand of its
+//! own (an arm hidden behind the other, or folded into the torso, shows only
+//! its forearm and hand); failing that, to the hand or shoulder it is
+//! nearer. A piece holding both predicted hands (hands crossing, a hand
+//! touching the other arm) is split between them. Pure functions over the
+//! tracker's levelled grid points; the tracks live in the tracker.
+
+use glam::DVec3;
+
+use super::pose::Hand;
+use super::tracker::TrackerConfig;
+
+/// A connected piece of the person that is neither torso, head nor leg.
+pub(super) struct Limb {
+    pub cells: Vec<usize>,
+    pub root_right: f64,
+    pub root_left: f64,
+    pub centroid: DVec3,
+}
+
+/// Frames a hand's track is kept while the hand is not found.
+pub(super) const HAND_MEMORY: u32 = 4;
+
+/// Where a hand was last found (camera mm), how it moved per frame, and how many frames ago.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct HandTrack {
+    pub position: DVec3,
+    pub velocity: DVec3,
+    pub age: u32,
+}
+
+/// The most a prediction moves a hand from where it was last found: about
+/// the distance a working hand covers in a fifth of a second.
+const MAX_PREDICTION_MM: f64 = 150.0;
+
+impl HandTrack {
+    /// Where the hand is expected in the next frame.
+    pub fn predicted(&self) -> DVec3 {
+        let step = self.velocity * (self.age + 1) as f64;
+        self.position + step.clamp_length_max(MAX_PREDICTION_MM)
+    }
+
+    /// The track after a frame in which the hand was found at `seen` (or not).
+    pub fn update(track: Option<HandTrack>, seen: Option<DVec3>) -> Option<HandTrack> {
+        match (track, seen) {
+            (Some(t), Some(p)) => {
+                let v = (p - t.position) / (t.age + 1) as f64;
+                // Half the new motion, half the old: noise of a few cells does not throw it.
+                let velocity = (0.5 * v + 0.5 * t.velocity).clamp_length_max(MAX_PREDICTION_MM);
+                Some(HandTrack { position: p, velocity, age: 0 })
+            }
+            (None, Some(p)) => Some(HandTrack { position: p, velocity: DVec3::ZERO, age: 0 }),
+            (Some(t), None) if t.age < HAND_MEMORY => Some(HandTrack { age: t.age + 1, ..t }),
+            _ => None,
+        }
+    }
+}
+
+/// What assigning limbs to arms needs of the frame (levelled coordinates).
+pub(super) struct Arms<'a> {
+    pub config: TrackerConfig,
+    pub q: &'a [DVec3],
+    /// The torso's front plane: depth under a point's x and y.
+    pub front: (f64, f64, f64),
+    /// Shoulder joints, right then left.
+    pub shoulders: [DVec3; 2],
+    /// Shoulder-joint distance.
+    pub sw: f64,
+    /// Where each hand (right, left) is expected, when it has a track.
+    pub predicted: [Option<DVec3>; 2],
+    /// Side of a cell in mm at the person's depth.
+    pub cell_mm: f64,
+}
+
+impl Arms<'_> {
+    fn surface(&self, p: DVec3) -> f64 {
+        self.front.0 + self.front.1 * p.x + self.front.2.clamp(-0.3, 0.3) * p.y
+    }
+
+    fn nearest(&self, cells: &[usize], p: DVec3) -> f64 {
+        cells.iter().map(|&i| (self.q[i] - p).length()).fold(f64::INFINITY, f64::min)
+    }
+
+    /// A cell's distance along the arm from shoulder `s`: an arm folded
+    /// towards the camera brings its hand nearer the shoulder than its elbow,
+    /// so what stands before the body counts as farther.
+    fn along(&self, i: usize, s: DVec3) -> f64 {
+        let q = self.q[i];
+        (q - s).length() + self.config.ahead_weight * (self.surface(q) - q.z).max(0.0)
+    }
+
+    /// How far along the arm from `s` the cells within reach get.
+    fn far(&self, cells: &[usize], s: DVec3) -> f64 {
+        let reach = self.config.max_reach * self.sw;
+        cells.iter().filter(|&&i| (self.q[i] - s).length() <= reach).map(|&i| self.along(i, s)).fold(0.0, f64::max)
+    }
+
+    /// Each limb's cells to the right or the left arm.
+    pub fn assign(&self, limbs: &[Limb]) -> [Vec<usize>; 2] {
+        let c = &self.config;
+        let q = self.q;
+        let attach = 0.25 * self.sw;
+        // Each kept limb with the side it is attached to (`None`: free of both).
+        let mut kept: Vec<(&Limb, Option<usize>)> = Vec::new();
+        for limb in limbs {
+            let side = if limb.root_right < attach && limb.root_right + 40.0 < limb.root_left {
+                Some(0)
+            } else if limb.root_left < attach && limb.root_left + 40.0 < limb.root_right {
+                Some(1)
+            } else {
+                None
+            };
+            // A piece attached to neither shoulder is an arm only where arms
+            // are: before the body, near where a hand is expected, or within
+            // an upper arm of a shoulder (a forearm hanging at the side);
+            // slivers at the hips and legs are not.
+            if side.is_none() {
+                let before = limb.cells.iter().filter(|&&i| q[i].z < self.surface(q[i]) - c.plane_band_mm).count();
+                let near_hand = self.predicted.iter().flatten().any(|&h| (limb.centroid - h).length() < 250.0);
+                let near_shoulder = limb.root_right.min(limb.root_left) < c.free_forearm * self.sw;
+                if before * 3 < limb.cells.len() && !near_hand && !near_shoulder {
+                    continue;
+                }
+            }
+            kept.push((limb, side));
+        }
+        // An arm attached to its shoulder and reaching past the elbow shows its own hand.
+        let mut has_hand = [false; 2];
+        for (limb, side) in &kept {
+            if let Some(s) = *side {
+                has_hand[s] |= self.far(&limb.cells, self.shoulders[s]) > self.sw;
+            }
+        }
+        let mut out = [Vec::new(), Vec::new()];
+        for (limb, side) in kept {
+            // Both expected hands in one piece: each hand is the part of it
+            // about where that hand is expected, nearer it than the other;
+            // unless it is one arm's and the other shows its own hand
+            // elsewhere (the hands parted again, one lying over the other's arm).
+            if let [Some(pr), Some(pl)] = self.predicted {
+                let near = |p: DVec3| limb.cells.iter().any(|&i| (q[i] - p).length() < c.hand_follow_mm * 0.6);
+                let other_own = side.is_some_and(|s| has_hand[1 - s]);
+                if (pr - pl).length() > 80.0 && near(pr) && near(pl) && !other_own {
+                    for &i in &limb.cells {
+                        let (dr, dl) = ((q[i] - pr).length(), (q[i] - pl).length());
+                        if dr < dl && dr < c.hand_follow_mm {
+                            out[0].push(i);
+                        } else if dl <= dr && dl < c.hand_follow_mm {
+                            out[1].push(i);
+                        }
+                    }
+                    continue;
+                }
+            }
+            let s = side.unwrap_or_else(|| self.free_side(limb, has_hand));
+            out[s].extend_from_slice(&limb.cells);
+        }
+        out
+    }
+
+    /// The arm a piece free of both shoulders belongs to (0 right, 1 left).
+    fn free_side(&self, limb: &Limb, has_hand: [bool; 2]) -> usize {
+        let c = &self.config;
+        // By the piece's nearest point, not its middle: a forearm reaching
+        // across the body has its middle nearer the other hand.
+        let d = self.predicted.map(|p| p.map_or(f64::INFINITY, |p| self.nearest(&limb.cells, p)));
+        let by_root = if limb.root_right < limb.root_left { 0 } else { 1 };
+        let closer = if d[0] <= d[1] { 0 } else { 1 };
+        // Where a hand is expected, nearer it than the other: that hand.
+        if d[closer] < 0.6 * c.hand_follow_mm && d[1 - closer] > 2.0 * d[closer] {
+            return closer;
+        }
+        // One arm shows its hand on its own piece: this one is the other's,
+        // if that shoulder can reach it.
+        if has_hand[0] != has_hand[1] {
+            let other = if has_hand[0] { 1 } else { 0 };
+            let root = if other == 0 { limb.root_right } else { limb.root_left };
+            if root <= c.max_reach * self.sw {
+                return other;
+            }
+        }
+        match self.predicted {
+            [Some(_), Some(_)] => closer,
+            [Some(pr), None] => {
+                if (limb.centroid - pr).length() < 250.0 {
+                    0
+                } else {
+                    by_root
+                }
+            }
+            [None, Some(pl)] => {
+                if (limb.centroid - pl).length() < 250.0 {
+                    1
+                } else {
+                    by_root
+                }
+            }
+            [None, None] => by_root,
+        }
+    }
+
+    /// The hand at the far end of an arm's cells from shoulder `s`, within the longest reach.
+    pub fn hand(&self, cells: &[usize], s: DVec3) -> Option<Hand> {
+        let c = &self.config;
+        let q = self.q;
+        let reach = c.max_reach * self.sw;
+        let far = self.far(cells, s);
+        if far < c.min_reach_mm {
+            return None;
+        }
+        let (mut sum, mut cnt) = (DVec3::ZERO, 0usize);
+        for &i in cells.iter().filter(|&&i| (q[i] - s).length() <= reach) {
+            if self.along(i, s) > far - c.hand_cap_mm {
+                sum += q[i];
+                cnt += 1;
+            }
+        }
+        let cap = sum / cnt as f64;
+        // The cap lies on the hand's far side from the shoulder and on its
+        // visible front: step back along the limb, and into the depth across it.
+        let u = (cap - s).normalize_or_zero();
+        let v = cap.normalize_or_zero();
+        let across = (v - u * v.dot(u)).normalize_or_zero() * (1.0 - v.dot(u).abs());
+        let centre = cap - u * c.hand_centre_mm + across * c.hand_depth_mm;
+        // Expect about a hand's cross-section of cells in the cap.
+        let expected = (80.0 * 80.0) / (self.cell_mm * self.cell_mm);
+        let confidence = (cnt as f64 / expected).clamp(0.0, 1.0) * (cells.len() as f64 / (2.0 * expected)).min(1.0);
+        Some(Hand { position: centre, confidence })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_track_predicts_along_its_motion_and_is_forgotten_after_its_memory() {
+        let a = HandTrack::update(None, Some(DVec3::new(0.0, 0.0, 1000.0))).unwrap();
+        assert_eq!(a.predicted(), DVec3::new(0.0, 0.0, 1000.0));
+        let b = HandTrack::update(Some(a), Some(DVec3::new(40.0, 0.0, 1000.0))).unwrap();
+        // Half of the 40 mm step: the first motion is not trusted whole.
+        assert!((b.predicted() - DVec3::new(60.0, 0.0, 1000.0)).length() < 1e-9, "{b:?}");
+        // Missed for a frame: expected two steps on, never more than the cap.
+        let c = HandTrack::update(Some(b), None).unwrap();
+        assert_eq!(c.age, 1);
+        assert!((c.predicted() - DVec3::new(80.0, 0.0, 1000.0)).length() < 1e-9);
+        let fast = HandTrack { velocity: DVec3::new(500.0, 0.0, 0.0), ..c };
+        assert!((fast.predicted() - fast.position).length() <= MAX_PREDICTION_MM + 1e-9);
+        let mut t = Some(c);
+        for _ in 0..HAND_MEMORY {
+            t = HandTrack::update(t, None);
+        }
+        assert!(t.is_none(), "forgotten after {HAND_MEMORY} frames");
+    }
+}
