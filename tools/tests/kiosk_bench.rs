@@ -4,53 +4,11 @@
 //! with each other. Speed is not asserted: only what the report says
 //! about the frames it recorded.
 
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-use std::time::{Duration, Instant};
+use std::path::Path;
+use std::process::Command;
 
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
-}
-
-/// An Xvfb server, killed when dropped.
-struct Xvfb {
-    child: Child,
-    display: String,
-}
-
-impl Xvfb {
-    fn start(width: u32, height: u32) -> Xvfb {
-        // A display number with no lock file and no socket is free (the
-        // other kiosk tests start from 90).
-        let n = (400..700)
-            .find(|n| {
-                !Path::new(&format!("/tmp/.X{n}-lock")).exists() && !Path::new(&format!("/tmp/.X11-unix/X{n}")).exists()
-            })
-            .expect("a free X display number");
-        let child = Command::new("Xvfb")
-            .args([format!(":{n}"), "-screen".into(), "0".into(), format!("{width}x{height}x24")])
-            .args(["-nolisten", "tcp", "-br"])
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .expect("Xvfb (Debian: xvfb) on PATH");
-        let x = Xvfb { child, display: format!(":{n}") };
-        let socket = format!("/tmp/.X11-unix/X{n}");
-        let t = Instant::now();
-        while !Path::new(&socket).exists() {
-            assert!(t.elapsed() < Duration::from_secs(20), "Xvfb {} did not start", x.display);
-            std::thread::sleep(Duration::from_millis(50));
-        }
-        x
-    }
-}
-
-impl Drop for Xvfb {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
+mod support;
+use support::{repo, Xvfb};
 
 fn bench(x: &Xvfb, dir: &Path, extra: &[&str]) -> serde_json::Value {
     let report = dir.join("bench.json");

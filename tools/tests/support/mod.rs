@@ -5,7 +5,7 @@
 //! `import`), key presses (xdotool), and the headless renders of the view
 //! the kiosk reports, to compare the screen with.
 //!
-//! Each test binary (`kiosk.rs`, `kiosk_controls.rs`) includes it as
+//! Each test binary (`kiosk.rs`, `kiosk_controls.rs`, `kiosk_bench.rs`) includes it as
 //! `mod support;`; what one of them does not use is allowed to stay unused.
 #![allow(dead_code)]
 
