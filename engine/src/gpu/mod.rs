@@ -9,6 +9,7 @@
 //! to shut down quietly with objects alive (the validation layer then names
 //! them). Driver facts live in `Capabilities`, read by whoever needs them.
 
+pub mod compute;
 mod context;
 mod error;
 mod owned;

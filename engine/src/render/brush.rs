@@ -12,8 +12,9 @@ use glam::DMat4;
 use gpu_allocator::MemoryLocation;
 
 pub use crate::edit::InsideTest;
+use crate::gpu::compute::ComputeKit;
 use crate::gpu::pipeline::memory_barrier;
-use crate::gpu::{check, Buffer, Context, GpuError, Image, ImageState, PassImages, Timestamps};
+use crate::gpu::{Buffer, Context, Destroy, GpuError, Guard, Image, ImageState, PassImages, Timestamps};
 use crate::scene::{Camera, Lens, Projection, Shape};
 
 use super::shaders;
@@ -61,12 +62,9 @@ impl BrushIo<'_> {
 }
 
 pub struct BrushPass {
-    set_layout: vk::DescriptorSetLayout,
-    layout: vk::PipelineLayout,
-    pool: vk::DescriptorPool,
-    set: vk::DescriptorSet,
-    sampler: vk::Sampler,
-    module: vk::ShaderModule,
+    /// Binding 0 the uniforms, 1 the positions, 2 the undo entries, 3 the
+    /// lens's layers, 4 the planes.
+    kit: ComputeKit,
     /// Indexed by [`BrushPass::slot`], built on first use.
     pipelines: [vk::Pipeline; PIPELINES],
     uniforms: Buffer,
@@ -79,97 +77,30 @@ pub struct BrushPass {
 
 impl BrushPass {
     pub fn new(ctx: &Context) -> Result<Self, GpuError> {
-        let uniforms = Buffer::new(
+        let uniforms = Guard::new(
             ctx,
-            "brush.uniforms",
-            std::mem::size_of::<BrushUniforms>() as u64,
-            vk::BufferUsageFlags::UNIFORM_BUFFER,
-            MemoryLocation::CpuToGpu,
-        )?;
-        let timestamps = match Timestamps::new(ctx, "brush.timestamps", 1) {
-            Ok(t) => t,
-            Err(e) => {
-                uniforms.destroy(ctx);
-                return Err(e);
-            }
-        };
-        // Filled in step by step; on a failure, `destroy` frees what exists
-        // (destroying a null handle does nothing).
-        let mut pass = BrushPass {
-            set_layout: vk::DescriptorSetLayout::null(),
-            layout: vk::PipelineLayout::null(),
-            pool: vk::DescriptorPool::null(),
-            set: vk::DescriptorSet::null(),
-            sampler: vk::Sampler::null(),
-            module: vk::ShaderModule::null(),
+            Buffer::new(
+                ctx,
+                "brush.uniforms",
+                std::mem::size_of::<BrushUniforms>() as u64,
+                vk::BufferUsageFlags::UNIFORM_BUFFER,
+                MemoryLocation::CpuToGpu,
+            )?,
+        );
+        let timestamps = Guard::new(ctx, Timestamps::new(ctx, "brush.timestamps", 1)?);
+        let storage = vk::DescriptorType::STORAGE_BUFFER;
+        let bindings =
+            [vk::DescriptorType::UNIFORM_BUFFER, storage, storage, vk::DescriptorType::COMBINED_IMAGE_SAMPLER, storage];
+        let kit = ComputeKit::new(ctx, "brush", &bindings, 0, "brush.comp", shaders::BRUSH_COMP)?;
+        Ok(BrushPass {
+            kit,
             pipelines: [vk::Pipeline::null(); PIPELINES],
-            uniforms,
+            uniforms: uniforms.done(),
             undo: None,
             planes: None,
-            timestamps,
+            timestamps: timestamps.done(),
             last_ms: None,
-        };
-        match pass.create_objects(ctx) {
-            Ok(()) => Ok(pass),
-            Err(e) => {
-                pass.destroy(ctx);
-                Err(e)
-            }
-        }
-    }
-
-    fn create_objects(&mut self, ctx: &Context) -> Result<(), GpuError> {
-        let d = &ctx.device;
-        let comp = vk::ShaderStageFlags::COMPUTE;
-        let b = |i: u32, t: vk::DescriptorType| {
-            vk::DescriptorSetLayoutBinding::default()
-                .binding(i)
-                .descriptor_type(t)
-                .descriptor_count(1)
-                .stage_flags(comp)
-        };
-        let storage = vk::DescriptorType::STORAGE_BUFFER;
-        let bindings = [
-            b(0, vk::DescriptorType::UNIFORM_BUFFER),
-            b(1, storage),
-            b(2, storage),
-            b(3, vk::DescriptorType::COMBINED_IMAGE_SAMPLER),
-            b(4, storage),
-        ];
-        self.set_layout = check("vkCreateDescriptorSetLayout", unsafe {
-            d.create_descriptor_set_layout(&vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings), None)
-        })?;
-        ctx.name(self.set_layout, "brush.set_layout");
-        let layouts = [self.set_layout];
-        self.layout = check("vkCreatePipelineLayout", unsafe {
-            d.create_pipeline_layout(&vk::PipelineLayoutCreateInfo::default().set_layouts(&layouts), None)
-        })?;
-        ctx.name(self.layout, "brush.layout");
-        let sizes = [
-            vk::DescriptorPoolSize { ty: vk::DescriptorType::UNIFORM_BUFFER, descriptor_count: 1 },
-            vk::DescriptorPoolSize { ty: storage, descriptor_count: 3 },
-            vk::DescriptorPoolSize { ty: vk::DescriptorType::COMBINED_IMAGE_SAMPLER, descriptor_count: 1 },
-        ];
-        self.pool = check("vkCreateDescriptorPool", unsafe {
-            d.create_descriptor_pool(&vk::DescriptorPoolCreateInfo::default().max_sets(1).pool_sizes(&sizes), None)
-        })?;
-        ctx.name(self.pool, "brush.descriptors");
-        self.set = check("vkAllocateDescriptorSets", unsafe {
-            d.allocate_descriptor_sets(
-                &vk::DescriptorSetAllocateInfo::default().descriptor_pool(self.pool).set_layouts(&layouts),
-            )
-        })?[0];
-        ctx.name(self.set, "brush.set");
-        let sinfo = vk::SamplerCreateInfo::default()
-            .mag_filter(vk::Filter::NEAREST)
-            .min_filter(vk::Filter::NEAREST)
-            .address_mode_u(vk::SamplerAddressMode::CLAMP_TO_EDGE)
-            .address_mode_v(vk::SamplerAddressMode::CLAMP_TO_EDGE)
-            .address_mode_w(vk::SamplerAddressMode::CLAMP_TO_EDGE);
-        self.sampler = check("vkCreateSampler", unsafe { d.create_sampler(&sinfo, None) })?;
-        ctx.name(self.sampler, "brush.sampler");
-        self.module = super::super::gpu::pipeline::shader_module(ctx, "brush.comp", shaders::BRUSH_COMP)?;
-        Ok(())
+        })
     }
 
     /// Pipeline slot: projection, inside test and (analytic test) shape.
@@ -194,27 +125,13 @@ impl BrushPass {
         }
         let depth = test == InsideTest::Depth;
         let data: [u32; 3] = [ortho as u32, depth as u32, if depth { ShapeKind::None.code() } else { shape.code() }];
-        let bytes: Vec<u8> = data.iter().flat_map(|w| w.to_ne_bytes()).collect();
-        let entries: Vec<vk::SpecializationMapEntry> =
-            (0..3).map(|i| vk::SpecializationMapEntry::default().constant_id(i).offset(4 * i).size(4)).collect();
-        let spec = vk::SpecializationInfo::default().map_entries(&entries).data(&bytes);
-        let stage = vk::PipelineShaderStageCreateInfo::default()
-            .stage(vk::ShaderStageFlags::COMPUTE)
-            .module(self.module)
-            .name(c"main")
-            .specialization_info(&spec);
-        let info = [vk::ComputePipelineCreateInfo::default().stage(stage).layout(self.layout)];
-        let p = match unsafe { ctx.device.create_compute_pipelines(vk::PipelineCache::null(), &info, None) } {
-            Ok(p) => p[0],
-            Err((_, e)) => return Err(GpuError::Vk { what: "vkCreateComputePipelines", result: e }),
-        };
         let shape_name = if depth { "any".to_string() } else { format!("{shape:?}").to_lowercase() };
         let name = format!(
             "brush.{}.{}.{shape_name}",
             ["perspective", "ortho"][ortho as usize],
             ["analytic", "depth"][depth as usize]
         );
-        ctx.name(p, &name);
+        let p = self.kit.pipeline(ctx, &data, &name)?;
         self.pipelines[slot] = p;
         Ok(p)
     }
@@ -283,9 +200,9 @@ impl BrushPass {
         let pla = [vk::DescriptorBufferInfo::default().buffer(planes_buf.raw).range(vk::WHOLE_SIZE)];
         let img = [vk::DescriptorImageInfo::default()
             .image_view(io.layers.view)
-            .sampler(self.sampler)
+            .sampler(self.kit.sampler)
             .image_layout(vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)];
-        let w = |b: u32| vk::WriteDescriptorSet::default().dst_set(self.set).dst_binding(b).descriptor_count(1);
+        let w = |b: u32| vk::WriteDescriptorSet::default().dst_set(self.kit.set).dst_binding(b).descriptor_count(1);
         let storage = vk::DescriptorType::STORAGE_BUFFER;
         let writes = [
             w(0).descriptor_type(vk::DescriptorType::UNIFORM_BUFFER).buffer_info(&ubo),
@@ -295,7 +212,7 @@ impl BrushPass {
             w(4).descriptor_type(storage).buffer_info(&pla),
         ];
         unsafe { ctx.device.update_descriptor_sets(&writes, &[]) };
-        let (set, layout, undo_raw) = (self.set, self.layout, undo.raw);
+        let (set, layout, undo_raw) = (self.kit.set, self.kit.layout, undo.raw);
         let timestamps = &self.timestamps;
         let images = io.images();
         ctx.submit_tracked("brush", &[io.layers], |cmd| {
@@ -345,12 +262,8 @@ impl BrushPass {
                     d.destroy_pipeline(p, None);
                 }
             }
-            d.destroy_shader_module(self.module, None);
-            d.destroy_sampler(self.sampler, None);
-            d.destroy_descriptor_pool(self.pool, None);
-            d.destroy_pipeline_layout(self.layout, None);
-            d.destroy_descriptor_set_layout(self.set_layout, None);
         }
+        self.kit.destroy(ctx);
         self.uniforms.destroy(ctx);
         self.timestamps.destroy(ctx);
         if let Some(b) = self.undo {

@@ -14,8 +14,9 @@ use std::time::Instant;
 use ash::vk;
 use gpu_allocator::MemoryLocation;
 
-use crate::gpu::pipeline::{buffer_barrier, shader_module};
-use crate::gpu::{check, Buffer, Context, Destroy, GpuError, Guard, Image, ImageDesc, ImageState};
+use crate::gpu::compute::ComputeKit;
+use crate::gpu::pipeline::buffer_barrier;
+use crate::gpu::{Buffer, Context, Destroy, GpuError, Guard, Image, ImageDesc, ImageState};
 
 use super::shaders;
 
@@ -57,111 +58,32 @@ impl Destroy for GradientVolume {
 
 /// The compute objects of a build, freed when it ends.
 struct Builder {
-    set_layout: vk::DescriptorSetLayout,
-    layout: vk::PipelineLayout,
-    pool: vk::DescriptorPool,
-    set: vk::DescriptorSet,
-    sampler: vk::Sampler,
-    module: vk::ShaderModule,
+    /// Binding 0 the dataset's texture, 1 the scale, 2 the code slab.
+    kit: ComputeKit,
+    /// Pass 0 finds the scale, pass 1 writes the codes.
     pipelines: [vk::Pipeline; 2],
 }
 
 impl Destroy for Builder {
     fn destroy(self, ctx: &Context) {
-        let d = &ctx.device;
         // Destroying a null handle does nothing: a part-built builder frees what exists.
-        unsafe {
-            for p in self.pipelines {
-                d.destroy_pipeline(p, None);
-            }
-            d.destroy_shader_module(self.module, None);
-            d.destroy_sampler(self.sampler, None);
-            d.destroy_descriptor_pool(self.pool, None);
-            d.destroy_pipeline_layout(self.layout, None);
-            d.destroy_descriptor_set_layout(self.set_layout, None);
+        for p in self.pipelines {
+            unsafe { ctx.device.destroy_pipeline(p, None) };
         }
+        self.kit.destroy(ctx);
     }
 }
 
 impl Builder {
     fn new(ctx: &Context) -> Result<Guard<'_, Builder>, GpuError> {
-        let mut b = Guard::new(
-            ctx,
-            Builder {
-                set_layout: vk::DescriptorSetLayout::null(),
-                layout: vk::PipelineLayout::null(),
-                pool: vk::DescriptorPool::null(),
-                set: vk::DescriptorSet::null(),
-                sampler: vk::Sampler::null(),
-                module: vk::ShaderModule::null(),
-                pipelines: [vk::Pipeline::null(); 2],
-            },
-        );
-        let d = &ctx.device;
-        let binding = |i: u32, t: vk::DescriptorType| {
-            vk::DescriptorSetLayoutBinding::default()
-                .binding(i)
-                .descriptor_type(t)
-                .descriptor_count(1)
-                .stage_flags(vk::ShaderStageFlags::COMPUTE)
-        };
         let storage = vk::DescriptorType::STORAGE_BUFFER;
-        let bindings =
-            [binding(0, vk::DescriptorType::COMBINED_IMAGE_SAMPLER), binding(1, storage), binding(2, storage)];
-        b.set_layout = check("vkCreateDescriptorSetLayout", unsafe {
-            d.create_descriptor_set_layout(&vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings), None)
-        })?;
-        ctx.name(b.set_layout, "gradient.set_layout");
-        let layouts = [b.set_layout];
-        let push = [vk::PushConstantRange::default()
-            .stage_flags(vk::ShaderStageFlags::COMPUTE)
-            .size(std::mem::size_of::<GradientPush>() as u32)];
-        b.layout = check("vkCreatePipelineLayout", unsafe {
-            d.create_pipeline_layout(
-                &vk::PipelineLayoutCreateInfo::default().set_layouts(&layouts).push_constant_ranges(&push),
-                None,
-            )
-        })?;
-        ctx.name(b.layout, "gradient.layout");
-        let sizes = [
-            vk::DescriptorPoolSize { ty: vk::DescriptorType::COMBINED_IMAGE_SAMPLER, descriptor_count: 1 },
-            vk::DescriptorPoolSize { ty: storage, descriptor_count: 2 },
-        ];
-        b.pool = check("vkCreateDescriptorPool", unsafe {
-            d.create_descriptor_pool(&vk::DescriptorPoolCreateInfo::default().max_sets(1).pool_sizes(&sizes), None)
-        })?;
-        ctx.name(b.pool, "gradient.descriptors");
-        b.set = check("vkAllocateDescriptorSets", unsafe {
-            d.allocate_descriptor_sets(
-                &vk::DescriptorSetAllocateInfo::default().descriptor_pool(b.pool).set_layouts(&layouts),
-            )
-        })?[0];
-        ctx.name(b.set, "gradient.set");
-        let sinfo = vk::SamplerCreateInfo::default()
-            .mag_filter(vk::Filter::NEAREST)
-            .min_filter(vk::Filter::NEAREST)
-            .address_mode_u(vk::SamplerAddressMode::CLAMP_TO_EDGE)
-            .address_mode_v(vk::SamplerAddressMode::CLAMP_TO_EDGE)
-            .address_mode_w(vk::SamplerAddressMode::CLAMP_TO_EDGE);
-        b.sampler = check("vkCreateSampler", unsafe { d.create_sampler(&sinfo, None) })?;
-        ctx.name(b.sampler, "gradient.sampler");
-        b.module = shader_module(ctx, "gradient.comp", shaders::GRADIENT_COMP)?;
-        for pass in 0..2u32 {
-            let data = pass.to_ne_bytes();
-            let entries = [vk::SpecializationMapEntry::default().constant_id(0).offset(0).size(4)];
-            let spec = vk::SpecializationInfo::default().map_entries(&entries).data(&data);
-            let stage = vk::PipelineShaderStageCreateInfo::default()
-                .stage(vk::ShaderStageFlags::COMPUTE)
-                .module(b.module)
-                .name(c"main")
-                .specialization_info(&spec);
-            let info = [vk::ComputePipelineCreateInfo::default().stage(stage).layout(b.layout)];
-            let p = match unsafe { d.create_compute_pipelines(vk::PipelineCache::null(), &info, None) } {
-                Ok(p) => p[0],
-                Err((_, e)) => return Err(GpuError::Vk { what: "vkCreateComputePipelines", result: e }),
-            };
-            ctx.name(p, ["gradient.scale", "gradient.codes"][pass as usize]);
-            b.pipelines[pass as usize] = p;
+        let bindings = [vk::DescriptorType::COMBINED_IMAGE_SAMPLER, storage, storage];
+        let push = std::mem::size_of::<GradientPush>() as u32;
+        let kit = ComputeKit::new(ctx, "gradient", &bindings, push, "gradient.comp", shaders::GRADIENT_COMP)?;
+        let mut b = Guard::new(ctx, Builder { kit, pipelines: [vk::Pipeline::null(); 2] });
+        for (pass, name) in ["gradient.scale", "gradient.codes"].into_iter().enumerate() {
+            let p = b.kit.pipeline(ctx, &[pass as u32], name)?;
+            b.pipelines[pass] = p;
         }
         Ok(b)
     }
@@ -208,11 +130,11 @@ impl Builder {
         );
         let img = [vk::DescriptorImageInfo::default()
             .image_view(volume.view)
-            .sampler(self.sampler)
+            .sampler(self.kit.sampler)
             .image_layout(vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)];
         let buf = |b: &Buffer| [vk::DescriptorBufferInfo::default().buffer(b.raw).range(vk::WHOLE_SIZE)];
         let (sb, cb) = (buf(&scale), buf(&codes));
-        let w = |i: u32| vk::WriteDescriptorSet::default().dst_set(self.set).dst_binding(i).descriptor_count(1);
+        let w = |i: u32| vk::WriteDescriptorSet::default().dst_set(self.kit.set).dst_binding(i).descriptor_count(1);
         let storage = vk::DescriptorType::STORAGE_BUFFER;
         let writes = [
             w(0).descriptor_type(vk::DescriptorType::COMBINED_IMAGE_SAMPLER).image_info(&img),
@@ -234,7 +156,14 @@ impl Builder {
             buffer_barrier(ctx, cmd, scale.raw, (copy, vk::AccessFlags2::TRANSFER_WRITE), (compute, rw));
             let groups = |n: u32| n.div_ceil(GROUP);
             unsafe {
-                d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::COMPUTE, self.layout, 0, &[self.set], &[]);
+                d.cmd_bind_descriptor_sets(
+                    cmd,
+                    vk::PipelineBindPoint::COMPUTE,
+                    self.kit.layout,
+                    0,
+                    &[self.kit.set],
+                    &[],
+                );
                 d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, self.pipelines[0]);
                 d.cmd_dispatch(cmd, groups(e.width), groups(e.height), e.depth);
             }
@@ -265,7 +194,7 @@ impl Builder {
                 let push = GradientPush { slab: [z as i32, n as i32, 0, 0] };
                 let push: Vec<u8> = push.slab.iter().flat_map(|v| v.to_ne_bytes()).collect();
                 unsafe {
-                    d.cmd_push_constants(cmd, self.layout, vk::ShaderStageFlags::COMPUTE, 0, &push);
+                    d.cmd_push_constants(cmd, self.kit.layout, vk::ShaderStageFlags::COMPUTE, 0, &push);
                     d.cmd_dispatch(cmd, groups(e.width), groups(e.height), n);
                 }
                 buffer_barrier(
