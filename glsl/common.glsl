@@ -7,7 +7,12 @@
 
 // View space: eye at the origin, x right, y up, looking down -z, millimetres.
 // Region k (0 = highest priority) reads interval layer k and LUT layer k.
-layout(std140, set = 0, binding = 0) uniform Frame {
+// A storage buffer, not a uniform block: lavapipe inlines a uniform block's
+// scalars that feed a branch or a loop bound into a new llvmpipe variant
+// whenever their values change (lvp_inline_uniforms.c), and these change
+// with the camera and the lens, so every turned frame compiled the raycast
+// anew (about 0.4 s). Storage-buffer loads are never inlined.
+layout(std140, set = 0, binding = 0) readonly buffer Frame {
     mat4 view_to_tex[MAX_DATASETS];   // view space -> dataset texture coordinates [0,1]^3
     mat4 grad_to_view[MAX_DATASETS];  // texel differences (x+ - x-) -> view-space gradient, value units per mm
     vec4 texel[MAX_DATASETS];         // xyz: one voxel in texture coordinates; w: the gradient volume's scale

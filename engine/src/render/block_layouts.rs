@@ -1,7 +1,9 @@
 //! The std140 layouts the shaders declare against the Rust structs that
 //! fill them: every uniform and push-constant block of every shader in
-//! glsl/ must have a `#[repr(C)]` struct here with the same members, in the
-//! same order, at the same offsets, and the same size. The layouts are read
+//! glsl/, and the std140 storage buffers Rust fills from a struct
+//! ([`STD140_BUFFERS`]: the frame's uniforms), must have a `#[repr(C)]`
+//! struct here with the same members, in the same order, at the same
+//! offsets, and the same size. The layouts are read
 //! from the SPIR-V build.rs writes: member names from the unoptimized
 //! modules (glslc -O drops them), and the optimized modules (what the
 //! driver gets) must declare the same offsets.
@@ -35,6 +37,11 @@ const DECORATION_DESCRIPTOR_SET: u32 = 34;
 const DECORATION_OFFSET: u32 = 35;
 const STORAGE_UNIFORM: u32 = 2;
 const STORAGE_PUSH_CONSTANT: u32 = 9;
+const STORAGE_STORAGE_BUFFER: u32 = 12;
+
+/// The storage-buffer blocks (std140) that a Rust struct fills; the others
+/// (arrays the shaders index) have no struct.
+const STD140_BUFFERS: &[&str] = &["Frame"];
 
 /// One uniform or push-constant block as a shader declares it.
 #[derive(Debug, PartialEq)]
@@ -138,14 +145,21 @@ impl Module {
         self.member_decorations[&(ty, k, DECORATION_OFFSET)] + self.size_of(last, ty, k)
     }
 
-    /// Every uniform and push-constant block, in declaration order.
+    /// Every uniform and push-constant block, and the storage buffers of
+    /// [`STD140_BUFFERS`], in declaration order.
     fn blocks(&self) -> Vec<Block> {
         let mut blocks = Vec::new();
         for &(var, pointer, storage) in &self.variables {
-            if storage != STORAGE_UNIFORM && storage != STORAGE_PUSH_CONSTANT {
+            let ty = self.pointers[&pointer].1;
+            let filled = |name: &str| STD140_BUFFERS.contains(&name);
+            // Unoptimized modules keep the name; an optimized one's buffer
+            // is told by its binding (the frame's is binding 0 of set 0).
+            let frame_binding = self.decorations.get(&(var, DECORATION_BINDING)) == Some(&0)
+                && self.decorations.get(&(var, DECORATION_DESCRIPTOR_SET)) == Some(&0);
+            let buffer = storage == STORAGE_STORAGE_BUFFER && self.names.get(&ty).map_or(frame_binding, |n| filled(n));
+            if storage != STORAGE_UNIFORM && storage != STORAGE_PUSH_CONSTANT && !buffer {
                 continue;
             }
-            let ty = self.pointers[&pointer].1;
             let Some((OP_TYPE_STRUCT, members)) = self.types.get(&ty) else { continue };
             blocks.push(Block {
                 name: self.names.get(&ty).cloned(),

@@ -147,7 +147,7 @@ impl RaycastPass {
         };
         let sampled = vk::DescriptorType::COMBINED_IMAGE_SAMPLER;
         let bindings = [
-            binding(0, vk::DescriptorType::UNIFORM_BUFFER),
+            binding(0, vk::DescriptorType::STORAGE_BUFFER),
             binding(1, sampled),
             binding(2, sampled),
             binding(3, sampled),
@@ -171,9 +171,8 @@ impl RaycastPass {
         let layout = check("vkCreatePipelineLayout", unsafe { d.create_pipeline_layout(&linfo, None) })?;
         ctx.name(layout, "raycast.layout");
         let sizes = [
-            vk::DescriptorPoolSize { ty: vk::DescriptorType::UNIFORM_BUFFER, descriptor_count: 1 },
             vk::DescriptorPoolSize { ty: vk::DescriptorType::COMBINED_IMAGE_SAMPLER, descriptor_count: SAMPLED as u32 },
-            vk::DescriptorPoolSize { ty: vk::DescriptorType::STORAGE_BUFFER, descriptor_count: 3 },
+            vk::DescriptorPoolSize { ty: vk::DescriptorType::STORAGE_BUFFER, descriptor_count: 4 },
         ];
         let pinfo = vk::DescriptorPoolCreateInfo::default().max_sets(1).pool_sizes(&sizes);
         let pool = check("vkCreateDescriptorPool", unsafe { d.create_descriptor_pool(&pinfo, None) })?;
@@ -200,7 +199,7 @@ impl RaycastPass {
         let layout = vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL;
         let mut sampled = inputs.sampled();
         self.sampled.set(std::array::from_fn(|_| (sampled.next().map_or(vk::Image::null(), |i| i.raw), layout)));
-        let ubo = [vk::DescriptorBufferInfo::default().buffer(inputs.uniforms.raw).range(vk::WHOLE_SIZE)];
+        let frame = [vk::DescriptorBufferInfo::default().buffer(inputs.uniforms.raw).range(vk::WHOLE_SIZE)];
         let img = |view: vk::ImageView, sampler: vk::Sampler| {
             [vk::DescriptorImageInfo::default().image_view(view).sampler(sampler).image_layout(layout)]
         };
@@ -214,7 +213,7 @@ impl RaycastPass {
         let write = |b: u32| vk::WriteDescriptorSet::default().dst_set(self.set).dst_binding(b).descriptor_count(1);
         let sampled = vk::DescriptorType::COMBINED_IMAGE_SAMPLER;
         let writes = [
-            write(0).descriptor_type(vk::DescriptorType::UNIFORM_BUFFER).buffer_info(&ubo),
+            write(0).descriptor_type(vk::DescriptorType::STORAGE_BUFFER).buffer_info(&frame),
             write(1).descriptor_type(sampled).image_info(&vols[0]),
             write(2).descriptor_type(sampled).image_info(&vols[1]),
             write(3).descriptor_type(sampled).image_info(&vols[2]),

@@ -76,7 +76,7 @@ impl Renderer {
 /// in flight keep theirs.
 fn write_uniforms(ctx: &Context, cmd: vk::CommandBuffer, buffer: &Buffer, uniforms: &FrameUniforms) {
     let barrier = |src, dst| buffer_barrier(ctx, cmd, buffer.raw, src, dst);
-    let read = (vk::PipelineStageFlags2::FRAGMENT_SHADER, vk::AccessFlags2::UNIFORM_READ);
+    let read = (vk::PipelineStageFlags2::FRAGMENT_SHADER, vk::AccessFlags2::SHADER_STORAGE_READ);
     let write = (vk::PipelineStageFlags2::ALL_TRANSFER, vk::AccessFlags2::TRANSFER_WRITE);
     // The previous frame's raycast read these uniforms.
     barrier(read, write);

@@ -88,8 +88,9 @@ impl FrameTargets {
             ctx,
             "frame.uniforms",
             std::mem::size_of::<FrameUniforms>() as u64,
-            // TRANSFER_DST: the recording writes them in the command stream.
-            vk::BufferUsageFlags::UNIFORM_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
+            // A storage buffer (see glsl/common.glsl); TRANSFER_DST: the
+            // recording writes them in the command stream.
+            vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
             MemoryLocation::CpuToGpu,
         )?;
         Ok(FrameTargets {
