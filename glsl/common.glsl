@@ -30,6 +30,20 @@ layout(std140, set = 0, binding = 0) readonly buffer Frame {
     ivec4 region_rect[MAX_REGIONS];   // a selection's pixels (x0, y0, x1, y1, half-open) where it may be non-empty
 } frame;
 
+// The regions' looks, read from here and not from `frame` (which holds the
+// same values): they change with a region's transfer function, dataset or
+// shading, never with the camera, the view's size, the level or a lens's
+// pose (render/uniforms.rs tests it), so this may stay a uniform block,
+// whose values lavapipe inlines and folds (a variant per look, not per
+// frame). The same buffer as `frame`, at LOOKS_OFFSET (render/uniforms.rs).
+layout(std140, set = 0, binding = 15) uniform Looks {
+    vec4 texel[MAX_DATASETS];
+    vec4 region_lut[MAX_REGIONS];
+    vec4 region_mip[MAX_REGIONS];
+    vec4 region_light[MAX_REGIONS];
+    ivec4 region_info[MAX_REGIONS];
+} looks;
+
 // Integer hash of a pixel (PCG-like) -> [0, 1).
 float pixel_hash(uvec2 p) {
     uint v = p.x * 1973u + p.y * 9277u + 26699u;

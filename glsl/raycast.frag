@@ -124,18 +124,18 @@ struct Style {
 
 Style style_of(int r) {
     Style st;
-    st.d = frame.region_info[r].x;
+    st.d = looks.region_info[r].x;
     st.o = ot[st.d];
     st.dir = dt[st.d];
-    st.lut = frame.region_lut[r].xy;
+    st.lut = looks.region_lut[r].xy;
     st.layer = float(r);
-    st.shaded = SHADING && frame.region_info[r].y != 0;
-    st.threshold = frame.region_lut[r].z;
-    st.floor = frame.region_lut[r].w;
-    st.light = frame.region_light[r];
-    st.mip = frame.region_mip[r];
-    st.texel = frame.texel[st.d].xyz;
-    st.gscale = frame.texel[st.d].w;
+    st.shaded = SHADING && looks.region_info[r].y != 0;
+    st.threshold = looks.region_lut[r].z;
+    st.floor = looks.region_lut[r].w;
+    st.light = looks.region_light[r];
+    st.mip = looks.region_mip[r];
+    st.texel = looks.texel[st.d].xyz;
+    st.gscale = looks.texel[st.d].w;
     st.grad = mat3(frame.grad_to_view[st.d]);
     st.region = r;
     st.unit = frame.march.x / frame.march.w;
@@ -344,7 +344,7 @@ void gather_intervals(ivec2 px) {
         iv[r] = vec2(1.0, 0.0);
         float entry;
         float exit;
-        int kind = frame.region_info[r].z;
+        int kind = looks.region_info[r].z;
         if (is_selection(kind)) {
             if (!selection_interval(r, kind, px, context_layer, near, entry, exit)) {
                 continue;
@@ -358,7 +358,7 @@ void gather_intervals(ivec2 px) {
             entry = l.g < l.r ? near : max(l.r, near);
             exit = l.a;
         }
-        int d = frame.region_info[r].x;
+        int d = looks.region_info[r].x;
         vec2 box = box_interval(ot[d], dt[d]);
         vec2 t = vec2(max(entry, box.x), min(exit, box.y));
         if (!(t.y > t.x)) {
@@ -419,7 +419,7 @@ int owner_by_shape(float s) {
 // MODE_MASK: the label volume's region at s (it spans the context
 // dataset's box), or -1 where that region's interval is empty.
 int owner_by_label(float s) {
-    vec3 p = ot[frame.region_info[REGIONS - 1].x] + s * dt[frame.region_info[REGIONS - 1].x];
+    vec3 p = ot[looks.region_info[REGIONS - 1].x] + s * dt[looks.region_info[REGIONS - 1].x];
     uint label = textureLod(mask, p, 0.0).r;
     int owner = label == 0u ? -1 : int(label) - 1;
     if (owner >= 0 && iv[owner].x > iv[owner].y) {
@@ -457,8 +457,8 @@ vec4 roofline(ivec2 px, float h, float j) {
     uint idx = uint(px.y) * uint(frame.viewport.x) + uint(px.x);
     int budget = int(planes[idx >> 2u][idx & 3u]);
     int r = REGIONS - 1;
-    int d = frame.region_info[r].x;
-    vec2 lut = frame.region_lut[r].xy;
+    int d = looks.region_info[r].x;
+    vec2 lut = looks.region_lut[r].xy;
     Grid g = grid(ends[0], ends[count - 1], h, j);
     Style st = style_of(r);
     int shown_until = -1;

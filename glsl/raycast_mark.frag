@@ -15,7 +15,7 @@ void main() {
     vec4 context_layer = context_layer_at(px);
     bool open = false;
     for (int r = FIRST; r < REGIONS; r++) {
-        int kind = frame.region_info[r].z;
+        int kind = looks.region_info[r].z;
         float entry;
         float exit;
         // Before the raycast's box clip, so without its rounding: wherever

@@ -14,7 +14,7 @@ use std::mem::{offset_of, size_of};
 use super::brush::BrushUniforms;
 use super::gradient::GradientPush;
 use super::shaders;
-use super::uniforms::{FrameUniforms, PrepassPush};
+use super::uniforms::{FrameUniforms, LookUniforms, PrepassPush};
 
 // SPIR-V opcodes, decorations and storage classes (the SPIR-V spec, 3.x).
 const OP_NAME: u32 = 5;
@@ -209,6 +209,7 @@ fn rust_layouts() -> Vec<RustLayout> {
             mesh_to_view, view_to_mesh, view_to_local, local_to_view, shape, extent, counts, layer, bound,
         }),
         layout!("GradientPush" => GradientPush { slab }),
+        layout!("Looks" => LookUniforms { texel, region_lut, region_mip, region_light, region_info }),
     ]
 }
 

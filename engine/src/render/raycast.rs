@@ -27,7 +27,7 @@ use crate::gpu::pipeline::{graphics_pipeline, set_viewport, Blend, GraphicsDesc,
 use crate::gpu::{check, Buffer, Context, Destroy, GpuError, Image, ImageState, PassImages};
 
 use super::shaders;
-use super::uniforms::{Route, Variant};
+use super::uniforms::{FrameUniforms, LookUniforms, Route, Variant, LOOKS_OFFSET};
 use crate::codes::RaycastMode;
 
 pub const OUTPUT_FORMAT: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
@@ -162,6 +162,7 @@ impl RaycastPass {
             binding(12, sampled),
             binding(13, sampled),
             binding(14, sampled),
+            binding(15, vk::DescriptorType::UNIFORM_BUFFER),
         ];
         let info = vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings);
         let set_layout = check("vkCreateDescriptorSetLayout", unsafe { d.create_descriptor_set_layout(&info, None) })?;
@@ -173,6 +174,7 @@ impl RaycastPass {
         let sizes = [
             vk::DescriptorPoolSize { ty: vk::DescriptorType::COMBINED_IMAGE_SAMPLER, descriptor_count: SAMPLED as u32 },
             vk::DescriptorPoolSize { ty: vk::DescriptorType::STORAGE_BUFFER, descriptor_count: 4 },
+            vk::DescriptorPoolSize { ty: vk::DescriptorType::UNIFORM_BUFFER, descriptor_count: 1 },
         ];
         let pinfo = vk::DescriptorPoolCreateInfo::default().max_sets(1).pool_sizes(&sizes);
         let pool = check("vkCreateDescriptorPool", unsafe { d.create_descriptor_pool(&pinfo, None) })?;
@@ -199,7 +201,12 @@ impl RaycastPass {
         let layout = vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL;
         let mut sampled = inputs.sampled();
         self.sampled.set(std::array::from_fn(|_| (sampled.next().map_or(vk::Image::null(), |i| i.raw), layout)));
-        let frame = [vk::DescriptorBufferInfo::default().buffer(inputs.uniforms.raw).range(vk::WHOLE_SIZE)];
+        let size = std::mem::size_of::<FrameUniforms>() as u64;
+        let frame = [vk::DescriptorBufferInfo::default().buffer(inputs.uniforms.raw).range(size)];
+        let looks = [vk::DescriptorBufferInfo::default()
+            .buffer(inputs.uniforms.raw)
+            .offset(LOOKS_OFFSET)
+            .range(std::mem::size_of::<LookUniforms>() as u64)];
         let img = |view: vk::ImageView, sampler: vk::Sampler| {
             [vk::DescriptorImageInfo::default().image_view(view).sampler(sampler).image_layout(layout)]
         };
@@ -228,6 +235,7 @@ impl RaycastPass {
             write(12).descriptor_type(sampled).image_info(&grads[1]),
             write(13).descriptor_type(sampled).image_info(&grads[2]),
             write(14).descriptor_type(sampled).image_info(&grads[3]),
+            write(15).descriptor_type(vk::DescriptorType::UNIFORM_BUFFER).buffer_info(&looks),
         ];
         unsafe { ctx.device.update_descriptor_sets(&writes, &[]) };
     }

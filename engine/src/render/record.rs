@@ -15,7 +15,7 @@ use super::prepass::PrepassIo;
 use super::raycast::RaycastIo;
 use super::readback::record_copy_to_host;
 use super::renderer::Renderer;
-use super::uniforms::FrameUniforms;
+use super::uniforms::{FrameUniforms, LOOKS_OFFSET};
 
 impl Renderer {
     /// Records `plan` into `cmd`: the pre-pass, then (if planned) the
@@ -76,10 +76,16 @@ impl Renderer {
 /// in flight keep theirs.
 fn write_uniforms(ctx: &Context, cmd: vk::CommandBuffer, buffer: &Buffer, uniforms: &FrameUniforms) {
     let barrier = |src, dst| buffer_barrier(ctx, cmd, buffer.raw, src, dst);
-    let read = (vk::PipelineStageFlags2::FRAGMENT_SHADER, vk::AccessFlags2::SHADER_STORAGE_READ);
+    let read = (
+        vk::PipelineStageFlags2::FRAGMENT_SHADER,
+        vk::AccessFlags2::SHADER_STORAGE_READ | vk::AccessFlags2::UNIFORM_READ,
+    );
     let write = (vk::PipelineStageFlags2::ALL_TRANSFER, vk::AccessFlags2::TRANSFER_WRITE);
     // The previous frame's raycast read these uniforms.
     barrier(read, write);
-    unsafe { ctx.device.cmd_update_buffer(cmd, buffer.raw, 0, uniforms.as_bytes()) };
+    unsafe {
+        ctx.device.cmd_update_buffer(cmd, buffer.raw, 0, uniforms.as_bytes());
+        ctx.device.cmd_update_buffer(cmd, buffer.raw, LOOKS_OFFSET, uniforms.looks().as_bytes());
+    }
     barrier(write, read);
 }

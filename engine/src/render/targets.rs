@@ -11,7 +11,7 @@ use crate::gpu::{check, Buffer, Context, Destroy, GpuError, Guard, Image, ImageD
 
 use super::prepass::LAYER_FORMAT;
 use super::raycast::OUTPUT_FORMAT;
-use super::uniforms::FrameUniforms;
+use super::uniforms::UNIFORMS_SIZE;
 
 pub(super) struct FrameTargets {
     pub(super) layers: Image,
@@ -87,10 +87,13 @@ impl FrameTargets {
         let uniforms = Buffer::new(
             ctx,
             "frame.uniforms",
-            std::mem::size_of::<FrameUniforms>() as u64,
-            // A storage buffer (see glsl/common.glsl); TRANSFER_DST: the
-            // recording writes them in the command stream.
-            vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
+            UNIFORMS_SIZE,
+            // `Frame` a storage buffer and `Looks` a uniform block (see
+            // glsl/common.glsl); TRANSFER_DST: the recording writes them in
+            // the command stream.
+            vk::BufferUsageFlags::STORAGE_BUFFER
+                | vk::BufferUsageFlags::UNIFORM_BUFFER
+                | vk::BufferUsageFlags::TRANSFER_DST,
             MemoryLocation::CpuToGpu,
         )?;
         Ok(FrameTargets {

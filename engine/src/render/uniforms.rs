@@ -51,6 +51,53 @@ impl FrameUniforms {
     }
 }
 
+/// std140 layout of `Looks` in glsl/common.glsl: the members of
+/// [`FrameUniforms`] that only a region's look changes (transfer function,
+/// dataset, shading), never the camera, the view's size, the level or a
+/// lens's pose. The raycast reads them from a uniform block, which
+/// lavapipe may inline into a shader variant; everything that changes
+/// from frame to frame it reads from the storage buffer `Frame`, which it
+/// never inlines (inlining a per-frame value compiled a new variant, about
+/// 0.4 s, every turned frame).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LookUniforms {
+    pub texel: [[f32; 4]; MAX_DATASETS],
+    pub region_lut: [[f32; 4]; MAX_REGIONS],
+    pub region_mip: [[f32; 4]; MAX_REGIONS],
+    pub region_light: [[f32; 4]; MAX_REGIONS],
+    pub region_info: [[i32; 4]; MAX_REGIONS],
+}
+
+impl LookUniforms {
+    pub fn as_bytes(&self) -> &[u8] {
+        // SAFETY: plain 4-byte scalars, repr(C), no padding.
+        unsafe { std::slice::from_raw_parts(self as *const Self as *const u8, std::mem::size_of::<Self>()) }
+    }
+}
+
+/// Where [`LookUniforms`] start in the frame's uniform buffer, after
+/// [`FrameUniforms`]: a multiple of 256, the largest uniform-buffer offset
+/// alignment Vulkan allows.
+pub const LOOKS_OFFSET: u64 = (std::mem::size_of::<FrameUniforms>() as u64).div_ceil(256) * 256;
+
+/// The frame's uniform buffer: [`FrameUniforms`] at 0, [`LookUniforms`] at
+/// [`LOOKS_OFFSET`].
+pub const UNIFORMS_SIZE: u64 = LOOKS_OFFSET + std::mem::size_of::<LookUniforms>() as u64;
+
+impl FrameUniforms {
+    /// The members the raycast reads from its `Looks` block.
+    pub fn looks(&self) -> LookUniforms {
+        LookUniforms {
+            texel: self.texel,
+            region_lut: self.region_lut,
+            region_mip: self.region_mip,
+            region_light: self.region_light,
+            region_info: self.region_info,
+        }
+    }
+}
+
 /// Push constants of the pre-pass (`Push` in glsl/prepass.vert).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default)]
@@ -363,6 +410,42 @@ mod tests {
         let m = tex_from_index(&v);
         let p = m.transform_point3(DVec3::new(0.0, 0.0, 5.0));
         assert!((p - DVec3::new(0.125, 0.1, 11.0 / 12.0)).length() < 1e-12);
+    }
+
+    fn regions<'a>(tf: &'a TransferFunction, lens: &'a Lens, rect: [i32; 4]) -> [RegionParams<'a>; 2] {
+        let (planes, selection) = ((0, 0), SelectionKind::None);
+        let shading = Some(Shading::default());
+        [
+            RegionParams { dataset: 0, tf, shading, lens: Some(lens), planes, selection, rect },
+            RegionParams { dataset: 0, tf, shading: None, lens: None, planes, selection, rect },
+        ]
+    }
+
+    /// The looks (a uniform block lavapipe inlines) must not change with
+    /// the view: otherwise every turned frame would compile a new variant.
+    #[test]
+    fn the_looks_do_not_change_with_the_camera_size_level_or_lens_pose() {
+        let v = vol();
+        let tf = TransferFunction::ramp(0.0, 100.0);
+        let datasets = [DatasetParams { volume: &v, map: ValueMap { scale: 2.0, offset: -1.0 }, gradient_scale: 0.5 }];
+        let lens = |center: DVec3| Lens { shape: Shape::Sphere { radius: 3.0 }, center, rotation: Default::default() };
+        let (a, b) = (lens(v.center()), lens(v.center() + DVec3::new(1.0, -2.0, 0.5)));
+        let one = Camera::looking_at(v.center(), DVec3::Y, DVec3::Z, 100.0, 30.0);
+        let two = Camera::looking_at(v.center(), DVec3::new(0.3, 0.9, 0.1), DVec3::X, 80.0, 40.0);
+        let fine = Quality::default();
+        let coarse = Quality { step_voxels: fine.step_voxels * 4.0, ..fine };
+        let first = frame_uniforms(&datasets, &regions(&tf, &a, [0, 0, 8, 8]), &one, &fine, 64, 48);
+        let second = frame_uniforms(&datasets, &regions(&tf, &b, [2, 3, 40, 30]), &two, &coarse, 16, 12);
+        // What the storage buffer holds did change.
+        assert_ne!(first.view_to_tex, second.view_to_tex);
+        assert_ne!(first.region_view_to_local, second.region_view_to_local);
+        assert_ne!(first.march, second.march);
+        assert_ne!(first.viewport, second.viewport);
+        assert_eq!(first.looks(), second.looks());
+        // A look's change does reach them.
+        let other = TransferFunction::ramp(-50.0, 300.0);
+        let third = frame_uniforms(&datasets, &regions(&other, &a, [0, 0, 8, 8]), &one, &fine, 64, 48);
+        assert_ne!(first.looks(), third.looks());
     }
 
     #[test]
