@@ -7,7 +7,12 @@
 
 // View space: eye at the origin, x right, y up, looking down -z, millimetres.
 // Region k (0 = highest priority) reads interval layer k and LUT layer k.
-layout(std140, set = 0, binding = 0) uniform Frame {
+// A storage buffer, not a uniform block: lavapipe inlines a uniform block's
+// scalars that feed a branch or a loop bound into a new llvmpipe variant
+// whenever their values change (lvp_inline_uniforms.c), and these change
+// with the camera and the lens, so every turned frame compiled the raycast
+// anew (about 0.4 s). Storage-buffer loads are never inlined.
+layout(std140, set = 0, binding = 0) readonly buffer Frame {
     mat4 view_to_tex[MAX_DATASETS];   // view space -> dataset texture coordinates [0,1]^3
     mat4 grad_to_view[MAX_DATASETS];  // texel differences (x+ - x-) -> view-space gradient, value units per mm
     vec4 texel[MAX_DATASETS];         // xyz: one voxel in texture coordinates; w: the gradient volume's scale
@@ -24,6 +29,20 @@ layout(std140, set = 0, binding = 0) uniform Frame {
     vec4 viewport;                    // xy: pixels drawn this frame (the top-left part of the layers)
     ivec4 region_rect[MAX_REGIONS];   // a selection's pixels (x0, y0, x1, y1, half-open) where it may be non-empty
 } frame;
+
+// The regions' looks, read from here and not from `frame` (which holds the
+// same values): they change with a region's transfer function, dataset or
+// shading, never with the camera, the view's size, the level or a lens's
+// pose (render/uniforms.rs tests it), so this may stay a uniform block,
+// whose values lavapipe inlines and folds (a variant per look, not per
+// frame). The same buffer as `frame`, at LOOKS_OFFSET (render/uniforms.rs).
+layout(std140, set = 0, binding = 15) uniform Looks {
+    vec4 texel[MAX_DATASETS];
+    vec4 region_lut[MAX_REGIONS];
+    vec4 region_mip[MAX_REGIONS];
+    vec4 region_light[MAX_REGIONS];
+    ivec4 region_info[MAX_REGIONS];
+} looks;
 
 // Integer hash of a pixel (PCG-like) -> [0, 1).
 float pixel_hash(uvec2 p) {
