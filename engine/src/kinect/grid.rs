@@ -135,6 +135,94 @@ pub fn components(
     sizes
 }
 
+/// Joins the components that a nearer surface cuts apart: a forearm held
+/// across the chest splits the person's own surface into the part above it
+/// and the part below, though the two meet behind it. Two cells of
+/// different components, one above the other in a column with at most
+/// `max_gap_mm` between them (cells of `cell_mm_at_1m` at 1 m, growing with
+/// depth), are joined when every cell between is nearer than both (by more
+/// than the continuity jump) or unread, at least one is nearer, and their
+/// own depths differ by no more than a surface turned 35 degrees would
+/// across that gap. Only down the columns: side by side, the person and a
+/// cabinet behind their outstretched hands are not one surface. Relabels
+/// `labels` in place; returns the new sizes.
+#[allow(clippy::too_many_arguments)]
+pub fn bridge_occluders(
+    w: usize,
+    h: usize,
+    mask: &[bool],
+    z: &[f64],
+    base_mm: f64,
+    max_gap_mm: f64,
+    cell_mm_at_1m: f64,
+    labels: &mut [u32],
+    sizes: &[usize],
+) -> Vec<usize> {
+    let mut parent: Vec<u32> = (0..sizes.len() as u32).collect();
+    fn find(parent: &mut [u32], mut a: u32) -> u32 {
+        while parent[a as usize] != a {
+            parent[a as usize] = parent[parent[a as usize] as usize];
+            a = parent[a as usize];
+        }
+        a
+    }
+    let mut joined = false;
+    for a in 0..w * h {
+        let la = labels[a];
+        if la == u32::MAX {
+            continue;
+        }
+        let za = z[a];
+        let cell = cell_mm_at_1m * za * 1e-3;
+        let reach = ((max_gap_mm / cell).ceil() as usize).max(1) + 1;
+        let mut occluded = false;
+        for s in 1..=reach {
+            let j = a + w * s;
+            if j >= w * h {
+                break;
+            }
+            let zj = z[j];
+            if zj > 0.0 && zj < za - base_mm - 0.02 * zj && mask[j] {
+                occluded = true;
+                continue;
+            }
+            if zj == 0.0 {
+                continue;
+            }
+            let lj = labels[j];
+            if lj != u32::MAX && lj != la && occluded && s > 1 {
+                let gap = (s - 1) as f64 * cell;
+                if (za - zj).abs() < base_mm + 0.02 * za.min(zj) + 0.7 * gap {
+                    let (ra, rj) = (find(&mut parent, la), find(&mut parent, lj));
+                    if ra != rj {
+                        parent[ra.max(rj) as usize] = ra.min(rj);
+                        joined = true;
+                    }
+                }
+            }
+            break;
+        }
+    }
+    if !joined {
+        return sizes.to_vec();
+    }
+    let mut id = vec![u32::MAX; sizes.len()];
+    let mut out = Vec::new();
+    for l in 0..sizes.len() as u32 {
+        let r = find(&mut parent, l) as usize;
+        if id[r] == u32::MAX {
+            id[r] = out.len() as u32;
+            out.push(0);
+        }
+        id[l as usize] = id[r];
+        out[id[r] as usize] += sizes[l as usize];
+    }
+    for l in labels.iter_mut().filter(|l| **l != u32::MAX) {
+        *l = id[*l as usize];
+    }
+    out
+}
+
 /// Summed-area table of a mask, (w+1) x (h+1).
 fn sat(w: usize, h: usize, mask: &[bool], out: &mut Vec<u32>) {
     out.clear();
@@ -193,6 +281,36 @@ mod tests {
         assert!(o[8 + w * 10] && o[2 + w * 2] && o[13 + w * 17], "the block survives whole");
         assert!(!o[20 + w * 10], "the arm is gone");
         assert_eq!(o.iter().filter(|&&b| b).count(), 12 * 16);
+    }
+
+    #[test]
+    fn a_surface_cut_by_a_nearer_band_is_joined_and_one_behind_a_gap_is_not() {
+        // One column: a chest at 2000 mm, a forearm 300 mm before it over 5
+        // cells (one unread, its shadow), the chest again below.
+        let (w, h) = (1, 12);
+        let chest_below = |d: f64| [d, d + 4.0, d + 8.0, d + 12.0];
+        let column = |between: f64, below: f64| -> Vec<f64> {
+            let mut z = vec![2000.0, 2004.0, 2008.0];
+            z.extend([between, between + 2.0, 0.0, between + 4.0, between + 6.0]);
+            z.extend(chest_below(below));
+            z
+        };
+        let mask: Vec<bool> = column(1700.0, 2030.0).iter().map(|&d| d > 0.0).collect();
+        let (mut labels, mut stack) = (Vec::new(), Vec::new());
+        let mut run = |z: &[f64]| {
+            let sizes = components(w, h, &mask, z, 60.0, &mut labels, &mut stack);
+            assert_eq!(sizes.len(), 4, "chest, forearm (cut by its shadow), chest: {labels:?}");
+            // Cells of 10 mm at 1 m (20 mm at 2 m): the 5 cells between are 100 mm, within 160.
+            let joined = bridge_occluders(w, h, &mask, z, 60.0, 160.0, 10.0, &mut labels, &sizes);
+            (joined, labels.clone())
+        };
+        let (sizes, l) = run(&column(1700.0, 2030.0));
+        assert_eq!(sizes, vec![7, 2, 2], "{l:?}");
+        assert!(l[0] == l[11] && l[0] != l[3], "{l:?}");
+        // The same gap with a wall behind it instead of a forearm before: not joined.
+        assert_eq!(run(&column(3000.0, 2030.0)).0.len(), 4);
+        // Nor a surface 400 mm behind the first.
+        assert_eq!(run(&column(1700.0, 2430.0)).0.len(), 4);
     }
 
     #[test]

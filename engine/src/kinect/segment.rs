@@ -11,8 +11,10 @@ use glam::DVec3;
 /// torso is the largest piece (of those at least a fifth of the largest)
 /// with a head above it (at least `head_cells` of the person's own cells
 /// over its middle, or cells leaving the image, and the band beside them
-/// holding at most `wide_top` of their count), with the pieces beneath or
-/// beside it that have something of the person above them; without a head
+/// holding at most `wide_top` of their count), with the pieces within its
+/// breadth that have something of the person above them and are a fifth of
+/// its size or lie above its top (the chest over an arm held across it,
+/// small beside the hips and legs below the arm); without a head
 /// anywhere, the pieces with something above them; without those, every
 /// big one (the caller then refuses a headless person).
 pub(super) fn torso_pieces(
@@ -26,12 +28,17 @@ pub(super) fn torso_pieces(
 ) -> Vec<bool> {
     let largest = sizes.iter().copied().max().unwrap_or(0);
     let big: Vec<bool> = sizes.iter().map(|&s| s * 5 >= largest).collect();
+    // Pieces worth a look: the big ones, and (the legs making the piece below
+    // an arm across the chest the largest) smaller ones that may be the chest above it.
+    let some: Vec<bool> = sizes.iter().map(|&s| s * 20 >= largest).collect();
     let m = sizes.len();
     let (mut lo, mut hi) = (vec![f64::INFINITY; m], vec![f64::NEG_INFINITY; m]);
+    let mut ysum = vec![0.0; m];
     for (i, &l) in labels.iter().enumerate() {
-        if l != u32::MAX && big[l as usize] {
+        if l != u32::MAX && some[l as usize] {
             lo[l as usize] = lo[l as usize].min(q[i].x);
             hi[l as usize] = hi[l as usize].max(q[i].x);
+            ysum[l as usize] += q[i].y;
         }
     }
     // Something above (`loose`): a head, or the chest over a hip cut off by
@@ -39,7 +46,8 @@ pub(super) fn torso_pieces(
     // top face or a chest fills it as densely (half as many cells, the band
     // being half as wide).
     let (mut loose, mut narrow) = (vec![false; m], vec![false; m]);
-    for l in (0..m).filter(|&l| big[l]) {
+    let mut tops = vec![f64::NEG_INFINITY; m];
+    for l in (0..m).filter(|&l| some[l]) {
         let (width, mid) = (hi[l] - lo[l], (lo[l] + hi[l]) * 0.5);
         let top = labels
             .iter()
@@ -57,23 +65,24 @@ pub(super) fn torso_pieces(
                 beside += 1;
             }
         }
+        tops[l] = top;
         loose[l] = above as f64 >= head_cells || edge;
         narrow[l] = loose[l] && beside as f64 <= wide_top * above as f64;
     }
-    if let Some(main) = (0..m).filter(|&l| narrow[l]).max_by_key(|&l| sizes[l]) {
-        // The torso under that head, and what an arm cut from it beneath or beside it.
-        let margin = 0.25 * (hi[main] - lo[main]);
+    if let Some(main) = (0..m).filter(|&l| narrow[l] && big[l]).max_by_key(|&l| sizes[l]) {
+        // The torso under that head, and what an arm cut from it beneath it, or above it.
         return (0..m)
             .map(|l| {
-                l == main
-                    || (loose[l]
-                        && sizes[l] * 5 >= sizes[main]
-                        && lo[l] < hi[main] + margin
-                        && hi[l] > lo[main] - margin)
+                let mid = (lo[l] + hi[l]) * 0.5;
+                // Within the main piece's breadth: a cabinet's edge beside it is not.
+                let beside = mid > lo[main] && mid < hi[main];
+                // The chest above an arm held across it: over the main piece's top, with a head above.
+                let over = ysum[l] / sizes[l] as f64 > tops[main];
+                l == main || (loose[l] && (sizes[l] * 5 >= sizes[main] || over) && beside)
             })
             .collect();
     }
-    let Some(largest) = (0..m).filter(|&l| loose[l]).map(|l| sizes[l]).max() else { return big };
+    let Some(largest) = (0..m).filter(|&l| loose[l] && big[l]).map(|l| sizes[l]).max() else { return big };
     (0..m).map(|l| loose[l] && sizes[l] * 5 >= largest).collect()
 }
 

@@ -71,6 +71,11 @@ pub struct TrackerConfig {
     pub min_reach_mm: f64,
     /// Smaller pieces are noise (a hand seen end-on covers about 8000 mm²).
     pub min_limb_area_mm2: f64,
+    /// The widest part of a limb before the person across which the person's
+    /// surface behind it is still one (a forearm with its projector shadow).
+    pub bridge_mm: f64,
+    /// Larger pieces are no limb (both arms of a tall, bulky person held out cover about 0.2 m²).
+    pub max_limb_area_m2: f64,
     /// A head above the shoulders covers at least this much (m²), unless it leaves the image.
     pub min_head_area_m2: f64,
     /// The farthest a hand's centre gets from its shoulder joint, in shoulder-joint distances
@@ -112,6 +117,8 @@ impl Default for TrackerConfig {
             hand_depth_mm: 30.0,
             min_reach_mm: 180.0,
             min_limb_area_mm2: 3500.0,
+            max_limb_area_m2: 0.25,
+            bridge_mm: 160.0,
             min_head_area_m2: 0.004,
             max_reach: 2.3,
             hand_follow_mm: 200.0,
@@ -251,6 +258,19 @@ impl Tracker {
         self.mask.clear();
         self.mask.extend((0..n).map(|i| g.z[i] > 0.0 && !self.floor[i]));
         let sizes = grid::components(w, h, &self.mask, &g.z, c.continuity_mm, &mut self.labels, &mut self.stack);
+        // The person's surface cut by a forearm across it is still one surface.
+        let cell_1m = g.cell_mm(k, 1000.0);
+        let sizes = grid::bridge_occluders(
+            w,
+            h,
+            &self.mask,
+            &g.z,
+            c.continuity_mm,
+            c.bridge_mm,
+            cell_1m,
+            &mut self.labels,
+            &sizes,
+        );
         let mut blobs = vec![Blob::default(); sizes.len()];
         for i in 0..n {
             let l = self.labels[i];
@@ -327,6 +347,14 @@ impl Tracker {
                 && m.y < hi.y + margin.y
         };
         let near: Vec<bool> = (0..blobs.len()).map(|l| l == person || near_piece(l)).collect();
+        // The person's own surface: their piece, and the near pieces at its
+        // depth that a forearm held across the chest cut from it (the head
+        // and the top of the shoulders above the arm, the hips below it).
+        let same: Vec<bool> = (0..blobs.len())
+            .map(|l| {
+                l == person || (near[l] && (blobs[l].zsum / blobs[l].count as f64 - z_person).abs() < c.torso_band_mm)
+            })
+            .collect();
         let floor = &self.floor;
         self.in_person.clear();
         self.in_person.extend((0..n).map(|i| {
@@ -401,7 +429,7 @@ impl Tracker {
         // A cabinet or a wall's edge touching the person survives the opening as
         // a piece of its own: the torso is the piece with a head above it, and
         // the pieces beside it that an arm cut from it.
-        let own = |i: usize| labels[i] == person as u32;
+        let own = |i: usize| labels[i] != u32::MAX && same[labels[i] as usize];
         let keep = torso_pieces(
             w,
             &self.labels,
@@ -534,7 +562,7 @@ impl Tracker {
         // behind them, and count for it.
         let mut hidden_area = 0.0;
         for i in (0..n).filter(|&i| inp[i] && q[i].y > top + 20.0 && q[i].y < top + 0.6 * outer) {
-            let own_cell = labels[i] == person as u32;
+            let own_cell = labels[i] != u32::MAX && same[labels[i] as usize];
             let ahead = q[i].z < surface(q[i]) - c.plane_band_mm;
             let dx = (q[i].x - mid_x).abs();
             if dx < 0.3 * outer {
@@ -629,6 +657,10 @@ impl Tracker {
             // a hand hangs beside it.
             let cells = if grounded_limb { cut_leg(&cells, q, torso_bottom, cell_mm) } else { cells };
             if (cells.len() as f64) * cell_mm * cell_mm < c.min_limb_area_mm2 {
+                continue;
+            }
+            // Bigger than both arms together: a cabinet's face before the body, no limb.
+            if (cells.len() as f64) * cell_mm * cell_mm * 1e-6 > c.max_limb_area_m2 {
                 continue;
             }
             let root = |s: DVec3| cells.iter().map(|&i| (q[i] - s).length()).fold(f64::INFINITY, f64::min);
