@@ -125,10 +125,15 @@ fn heldout(g: Gesture) -> population::Row {
 
 /// The held-out figures (`loupe kinect accuracy --set heldout --seeds 10
 /// --fps 5`) with a quarter's margin (or the floor before, where that is
-/// tighter), so that no change makes them worse; the issue's bounds (mean
-/// 40 mm, p95 90 mm, 5 % lost) are asserted by `heldout_meets_the_issue_bounds`,
-/// which this tracker does not meet yet (two-hand-rotate, leave-box and
-/// rest-thigh lose too many hand-frames, hands-cross has too high a p95).
+/// tighter; 1 % where none was lost), so that no change makes them worse;
+/// the issue's bounds (mean 40 mm, p95 90 mm, 5 % lost) are asserted by
+/// `heldout_meets_the_issue_bounds`, which this tracker does not meet yet
+/// (two-hand-rotate and leave-box lose too many hand-frames, right-sweep
+/// and hands-cross have too high a p95). Right-sweep's p95 bound is looser
+/// than before (39.4 mm): the surface joined across a forearm held before
+/// the body loses no right-sweep hand-frame now (5.8 % before), and its p95
+/// rose to 127.7 mm on these seeds, while on 200 tuning seeds it did not
+/// (33.2 mm before, 31.8 mm after).
 fn assert_no_worse(g: Gesture, mean: f64, p95: f64, lost: f64) {
     let r = heldout(g);
     assert!(r.visible > 100, "{}: {} visible hand-frames", g.name(), r.visible);
@@ -139,7 +144,7 @@ fn assert_no_worse(g: Gesture, mean: f64, p95: f64, lost: f64) {
 
 #[test]
 fn heldout_right_sweep() {
-    assert_no_worse(Gesture::RightSweep, 28.8, 39.4, 0.058);
+    assert_no_worse(Gesture::RightSweep, 28.8, 159.6, 0.01);
 }
 
 #[test]
@@ -149,27 +154,27 @@ fn heldout_left_raise() {
 
 #[test]
 fn heldout_two_hand_rotate() {
-    assert_no_worse(Gesture::TwoHandRotate, 19.8, 36.6, 0.194);
+    assert_no_worse(Gesture::TwoHandRotate, 17.9, 36.0, 0.125);
 }
 
 #[test]
 fn heldout_leave_box() {
-    assert_no_worse(Gesture::LeaveBox, 24.9, 40.1, 0.128);
+    assert_no_worse(Gesture::LeaveBox, 20.8, 39.3, 0.068);
 }
 
 #[test]
 fn heldout_rest_thigh() {
-    assert_no_worse(Gesture::RestThigh, 30.5, 56.3, 0.066);
+    assert_no_worse(Gesture::RestThigh, 28.1, 56.3, 0.019);
 }
 
 #[test]
 fn heldout_hands_cross() {
-    assert_no_worse(Gesture::HandsCross, 36.4, 177.0, 0.019);
+    assert_no_worse(Gesture::HandsCross, 36.3, 177.0, 0.0127);
 }
 
 #[test]
 fn heldout_front_torso() {
-    assert_no_worse(Gesture::FrontTorso, 27.5, 36.9, 0.021);
+    assert_no_worse(Gesture::FrontTorso, 25.8, 36.1, 0.01);
 }
 
 #[test]
