@@ -1,7 +1,7 @@
 //! Empty-space skipping: the same image with and without it (on the
 //! phantom, the head CT's scene files, a lens with the context's transfer
-//! function), fewer samples with it, and a mask that follows a transfer
-//! function change.
+//! function), fewer samples with it, a mask that follows a transfer
+//! function change, and a roofline that leaps where the raycast leaps.
 
 use std::path::Path;
 
@@ -138,5 +138,38 @@ fn the_mask_follows_a_transfer_function_change() {
     assert!(changed > 0.01, "the change showed nothing ({changed})");
     assert!(update_ms.is_some_and(|t| t >= 0.0));
     assert!(d <= 1e-6, "after a transfer function change: {d}");
+    v.finish();
+}
+
+/// The roofline marches the raycast's samples: with skipping on and off,
+/// jittered, every pixel takes as many samples as the sample-count mode
+/// counted for it (the two are different shader variants, so the brick
+/// walk must make the same decisions in both).
+#[test]
+fn the_roofline_takes_the_samples_the_raycast_takes() {
+    let v = Validated::new();
+    let mut phantom = scene_of(shepp_logan([64; 3], [3.0; 3]), demo_transfer_function(), vec![], vec![], 64);
+    phantom.quality.jitter = true;
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tools/scenes/head-ct-skin.toml");
+    let mut head = load_scene(&path).unwrap_or_else(|e| panic!("{e} (run datasets-scripts/fetch first)"));
+    (head.width, head.height) = (64, 64);
+    for (what, mut scene) in [("phantom, box", phantom.clone()), ("phantom, hull", phantom), ("head CT, skin", head)] {
+        if what == "phantom, box" {
+            scene.proxy = Proxy::Box;
+        }
+        for skip in [true, false] {
+            let q = Quality { skip, ..scene.quality };
+            let counted = render(v.ctx(), &scene, Method::SampleCount, skip);
+            let mut r = Renderer::for_scene_with(v.ctx(), &scene, Method::Roofline, &|_, _| {}).expect("renderer");
+            let total = r.fit_roofline(v.ctx(), &scene.camera, &q).expect("fit");
+            let roof = r.render(v.ctx(), &scene.camera, &q).expect("frame");
+            r.destroy(v.ctx());
+            let differ = counted.pixels.iter().zip(&roof.pixels).filter(|(c, f)| c[0] != f[3]).count();
+            println!("{what}, skip {skip}: {total} samples, {differ} pixels take another count in the roofline");
+            assert!(total > 10_000, "{what}: only {total} samples");
+            assert_eq!(total as f64, samples(&counted));
+            assert_eq!(differ, 0, "{what}, skip {skip}: the roofline's samples differ from the raycast's");
+        }
+    }
     v.finish();
 }

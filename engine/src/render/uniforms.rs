@@ -376,10 +376,11 @@ pub fn variant(
         mode,
         first: 0,
         route: Route::All,
-        // Every sample counts in MIP; the baselines keep their own march.
+        // Every sample counts in MIP; the baselines keep their own march;
+        // the roofline leaps where the segmented march leaps.
         skip: quality.skip
             && quality.mode == Mode::Composite
-            && matches!(mode, RaycastMode::Segmented | RaycastMode::Samples),
+            && matches!(mode, RaycastMode::Segmented | RaycastMode::Samples | RaycastMode::Roofline),
         forward: quality.gradient == Gradient::Forward,
         gradient_volume: quality.gradient == Gradient::Volume,
     }
