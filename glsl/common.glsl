@@ -15,13 +15,8 @@
 layout(std140, set = 0, binding = 0) readonly buffer Frame {
     mat4 view_to_tex[MAX_DATASETS];   // view space -> dataset texture coordinates [0,1]^3
     mat4 grad_to_view[MAX_DATASETS];  // texel differences (x+ - x-) -> view-space gradient, value units per mm
-    vec4 texel[MAX_DATASETS];         // xyz: one voxel in texture coordinates; w: the gradient volume's scale
     vec4 extent;                      // xy: half extents (tangents or mm), w: near (mm)
     vec4 march;                       // x: step (mm), y: ERT threshold, z: jitter on (1) / off (0), w: opacity unit (mm)
-    vec4 region_lut[MAX_REGIONS];     // x, y: texel value -> LUT coordinate; z: gradient threshold (value/mm); w: shading floor (image weight)
-    vec4 region_mip[MAX_REGIONS];     // x, y: texel value -> physical; z: TF domain low; w: 1 / domain width
-    vec4 region_light[MAX_REGIONS];   // ambient, diffuse, specular, shininess
-    ivec4 region_info[MAX_REGIONS];   // x: dataset, y: shaded (1) or not (0), z: SELECTION_* kind
     // Branching baseline only: view space -> region-local frame, and the shape.
     mat4 region_view_to_local[MAX_REGIONS];
     vec4 region_shape[MAX_REGIONS];   // x: kind (SHAPE_NONE for a hull, SHAPE_SPHERE, ...); yzw: sizes
@@ -30,18 +25,17 @@ layout(std140, set = 0, binding = 0) readonly buffer Frame {
     ivec4 region_rect[MAX_REGIONS];   // a selection's pixels (x0, y0, x1, y1, half-open) where it may be non-empty
 } frame;
 
-// The regions' looks, read from here and not from `frame` (which holds the
-// same values): they change with a region's transfer function, dataset or
+// The regions' looks: they change with a region's transfer function, dataset or
 // shading, never with the camera, the view's size, the level or a lens's
 // pose (render/uniforms.rs tests it), so this may stay a uniform block,
 // whose values lavapipe inlines and folds (a variant per look, not per
 // frame). The same buffer as `frame`, at LOOKS_OFFSET (render/uniforms.rs).
 layout(std140, set = 0, binding = 15) uniform Looks {
-    vec4 texel[MAX_DATASETS];
-    vec4 region_lut[MAX_REGIONS];
-    vec4 region_mip[MAX_REGIONS];
-    vec4 region_light[MAX_REGIONS];
-    ivec4 region_info[MAX_REGIONS];
+    vec4 texel[MAX_DATASETS];         // xyz: one voxel in texture coordinates; w: the gradient volume's scale
+    vec4 region_lut[MAX_REGIONS];     // x, y: texel value -> LUT coordinate; z: gradient threshold (value/mm); w: shading floor (image weight)
+    vec4 region_mip[MAX_REGIONS];     // x, y: texel value -> physical; z: TF domain low; w: 1 / domain width
+    vec4 region_light[MAX_REGIONS];   // ambient, diffuse, specular, shininess
+    ivec4 region_info[MAX_REGIONS];   // x: dataset, y: shaded (1) or not (0), z: SELECTION_* kind
 } looks;
 
 // Integer hash of a pixel (PCG-like) -> [0, 1).

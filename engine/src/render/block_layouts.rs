@@ -201,7 +201,7 @@ macro_rules! layout {
 fn rust_layouts() -> Vec<RustLayout> {
     vec![
         layout!("Frame" => FrameUniforms {
-            view_to_tex, grad_to_view, texel, extent, march, region_lut, region_mip, region_light, region_info,
+            view_to_tex, grad_to_view, extent, march,
             region_view_to_local, region_shape, region_planes, viewport, region_rect,
         }),
         layout!("Push" => PrepassPush { index_to_clip, index_to_view }),

@@ -18,8 +18,8 @@ use super::prepass::{PartialDraw, PrepassDraw};
 use super::regions::RegionGpu;
 use super::renderer::Renderer;
 use super::uniforms::{
-    far_distance, frame_uniforms, prepass_push, variant, DatasetParams, FrameUniforms, PrepassPush, RegionParams,
-    Route, Variant,
+    far_distance, frame_uniforms, prepass_push, variant, DatasetParams, PrepassPush, RegionParams, Route, Uniforms,
+    Variant,
 };
 use crate::codes::{PrepassRole, RaycastMode, SelectionKind};
 
@@ -44,7 +44,7 @@ pub(super) struct FramePlan {
 pub(super) struct RaycastPlan {
     /// The raycast's draws: a variant and the pixels it draws.
     pub(super) pieces: Vec<(Variant, vk::Rect2D)>,
-    pub(super) uniforms: FrameUniforms,
+    pub(super) uniforms: Uniforms,
 }
 
 /// One region's pre-pass draw this frame: its push constants, whether its

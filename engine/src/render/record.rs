@@ -15,7 +15,7 @@ use super::prepass::PrepassIo;
 use super::raycast::RaycastIo;
 use super::readback::record_copy_to_host;
 use super::renderer::Renderer;
-use super::uniforms::{FrameUniforms, LOOKS_OFFSET};
+use super::uniforms::{Uniforms, LOOKS_OFFSET};
 
 impl Renderer {
     /// Records `plan` into `cmd`: the pre-pass, then (if planned) the
@@ -74,7 +74,7 @@ impl Renderer {
 
 /// Writes the frame's uniforms in the command stream, so that frames still
 /// in flight keep theirs.
-fn write_uniforms(ctx: &Context, cmd: vk::CommandBuffer, buffer: &Buffer, uniforms: &FrameUniforms) {
+fn write_uniforms(ctx: &Context, cmd: vk::CommandBuffer, buffer: &Buffer, uniforms: &Uniforms) {
     let barrier = |src, dst| buffer_barrier(ctx, cmd, buffer.raw, src, dst);
     let read = (
         vk::PipelineStageFlags2::FRAGMENT_SHADER,
@@ -84,8 +84,8 @@ fn write_uniforms(ctx: &Context, cmd: vk::CommandBuffer, buffer: &Buffer, unifor
     // The previous frame's raycast read these uniforms.
     barrier(read, write);
     unsafe {
-        ctx.device.cmd_update_buffer(cmd, buffer.raw, 0, uniforms.as_bytes());
-        ctx.device.cmd_update_buffer(cmd, buffer.raw, LOOKS_OFFSET, uniforms.looks().as_bytes());
+        ctx.device.cmd_update_buffer(cmd, buffer.raw, 0, uniforms.frame.as_bytes());
+        ctx.device.cmd_update_buffer(cmd, buffer.raw, LOOKS_OFFSET, uniforms.looks.as_bytes());
     }
     barrier(write, read);
 }

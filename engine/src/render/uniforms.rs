@@ -26,13 +26,8 @@ pub struct ValueMap {
 pub struct FrameUniforms {
     pub view_to_tex: [[[f32; 4]; 4]; MAX_DATASETS],
     pub grad_to_view: [[[f32; 4]; 4]; MAX_DATASETS],
-    pub texel: [[f32; 4]; MAX_DATASETS],
     pub extent: [f32; 4],
     pub march: [f32; 4],
-    pub region_lut: [[f32; 4]; MAX_REGIONS],
-    pub region_mip: [[f32; 4]; MAX_REGIONS],
-    pub region_light: [[f32; 4]; MAX_REGIONS],
-    pub region_info: [[i32; 4]; MAX_REGIONS],
     pub region_view_to_local: [[[f32; 4]; 4]; MAX_REGIONS],
     pub region_shape: [[f32; 4]; MAX_REGIONS],
     pub region_planes: [[i32; 4]; MAX_REGIONS],
@@ -51,8 +46,7 @@ impl FrameUniforms {
     }
 }
 
-/// std140 layout of `Looks` in glsl/common.glsl: the members of
-/// [`FrameUniforms`] that only a region's look changes (transfer function,
+/// std140 layout of `Looks` in glsl/common.glsl: what only a region's look changes (transfer function,
 /// dataset, shading), never the camera, the view's size, the level or a
 /// lens's pose. The raycast reads them from a uniform block, which
 /// lavapipe may inline into a shader variant; everything that changes
@@ -85,17 +79,11 @@ pub const LOOKS_OFFSET: u64 = (std::mem::size_of::<FrameUniforms>() as u64).div_
 /// [`LOOKS_OFFSET`].
 pub const UNIFORMS_SIZE: u64 = LOOKS_OFFSET + std::mem::size_of::<LookUniforms>() as u64;
 
-impl FrameUniforms {
-    /// The members the raycast reads from its `Looks` block.
-    pub fn looks(&self) -> LookUniforms {
-        LookUniforms {
-            texel: self.texel,
-            region_lut: self.region_lut,
-            region_mip: self.region_mip,
-            region_light: self.region_light,
-            region_info: self.region_info,
-        }
-    }
+/// One frame's values for the raycast: `Frame` and `Looks`.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Uniforms {
+    pub frame: FrameUniforms,
+    pub looks: LookUniforms,
 }
 
 /// Push constants of the pre-pass (`Push` in glsl/prepass.vert).
@@ -220,8 +208,9 @@ pub fn frame_uniforms(
     quality: &Quality,
     width: u32,
     height: u32,
-) -> FrameUniforms {
-    let mut u = FrameUniforms::default();
+) -> Uniforms {
+    let mut all = Uniforms::default();
+    let (u, looks) = (&mut all.frame, &mut all.looks);
     let view = view_from_patient(camera);
     let patient_from_view = view.inverse();
     let rot = DMat3::from_mat4(view);
@@ -233,7 +222,7 @@ pub fn frame_uniforms(
         let d = DMat3::from_mat4(v.index_to_patient);
         let grad = rot * d.inverse().transpose() * (ds.map.scale * 0.5);
         u.grad_to_view[i] = Mat4::from_mat3(grad.as_mat3()).to_cols_array_2d();
-        u.texel[i] = [1.0 / v.dims[0] as f32, 1.0 / v.dims[1] as f32, 1.0 / v.dims[2] as f32, ds.gradient_scale];
+        looks.texel[i] = [1.0 / v.dims[0] as f32, 1.0 / v.dims[1] as f32, 1.0 / v.dims[2] as f32, ds.gradient_scale];
     }
     let n = LUT_SIZE as f64;
     for (r, reg) in regions.iter().take(MAX_REGIONS).enumerate() {
@@ -243,11 +232,12 @@ pub fn frame_uniforms(
         // LUT coordinate of a physical value x: ((x - lo) / w * (n - 1) + 0.5) / n.
         let lut_scale = map.scale / w * (n - 1.0) / n;
         let lut_offset = (map.offset - lo) / w * (n - 1.0) / n + 0.5 / n;
-        u.region_lut[r] = [lut_scale as f32, lut_offset as f32, (1e-3 * w) as f32, quality.shade_floor as f32];
-        u.region_mip[r] = [map.scale as f32, map.offset as f32, lo as f32, (1.0 / w) as f32];
+        looks.region_lut[r] = [lut_scale as f32, lut_offset as f32, (1e-3 * w) as f32, quality.shade_floor as f32];
+        looks.region_mip[r] = [map.scale as f32, map.offset as f32, lo as f32, (1.0 / w) as f32];
         let light = reg.shading.unwrap_or_default();
-        u.region_light[r] = [light.ambient as f32, light.diffuse as f32, light.specular as f32, light.shininess as f32];
-        u.region_info[r] = [reg.dataset as i32, reg.shading.is_some() as i32, reg.selection.code() as i32, 0];
+        looks.region_light[r] =
+            [light.ambient as f32, light.diffuse as f32, light.specular as f32, light.shininess as f32];
+        looks.region_info[r] = [reg.dataset as i32, reg.shading.is_some() as i32, reg.selection.code() as i32, 0];
         u.region_rect[r] = reg.rect;
         if let Some(lens) = reg.lens {
             let local_from_view = lens.to_patient().inverse() * patient_from_view;
@@ -269,7 +259,7 @@ pub fn frame_uniforms(
         if quality.jitter { 1.0 } else { 0.0 },
         quality.opacity_unit_mm.max(1e-12) as f32,
     ];
-    u
+    all
 }
 
 /// Which raycast shader variant a frame needs (its specialization constants).
@@ -438,15 +428,15 @@ mod tests {
         let first = frame_uniforms(&datasets, &regions(&tf, &a, [0, 0, 8, 8]), &one, &fine, 64, 48);
         let second = frame_uniforms(&datasets, &regions(&tf, &b, [2, 3, 40, 30]), &two, &coarse, 16, 12);
         // What the storage buffer holds did change.
-        assert_ne!(first.view_to_tex, second.view_to_tex);
-        assert_ne!(first.region_view_to_local, second.region_view_to_local);
-        assert_ne!(first.march, second.march);
-        assert_ne!(first.viewport, second.viewport);
-        assert_eq!(first.looks(), second.looks());
+        assert_ne!(first.frame.view_to_tex, second.frame.view_to_tex);
+        assert_ne!(first.frame.region_view_to_local, second.frame.region_view_to_local);
+        assert_ne!(first.frame.march, second.frame.march);
+        assert_ne!(first.frame.viewport, second.frame.viewport);
+        assert_eq!(first.looks, second.looks);
         // A look's change does reach them.
         let other = TransferFunction::ramp(-50.0, 300.0);
         let third = frame_uniforms(&datasets, &regions(&other, &a, [0, 0, 8, 8]), &one, &fine, 64, 48);
-        assert_ne!(first.looks(), third.looks());
+        assert_ne!(first.looks, third.looks);
     }
 
     #[test]
