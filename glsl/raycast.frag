@@ -118,6 +118,7 @@ struct Style {
     mat3 grad;        // texel differences -> view-space gradient
     int region;
     float unit;       // a whole cell's length in opacity units (h / frame.march.w)
+    float per_mm;     // opacity units per mm (1 / frame.march.w), for a cut cell
     float ert;        // the early-termination opacity
     Bricks bricks;    // SKIP only
 };
@@ -139,6 +140,7 @@ Style style_of(int r) {
     st.grad = mat3(frame.grad_to_view[st.d]);
     st.region = r;
     st.unit = frame.march.x / frame.march.w;
+    st.per_mm = 1.0 / frame.march.w;
     st.ert = frame.march.y;
     if (SKIP) {
         st.bricks = bricks_of(voxels(st.d), st.d, st.o, st.dir);
@@ -166,7 +168,7 @@ vec3 shade(Style st, vec3 c, vec3 p, float v) {
     if (!(len >= st.threshold)) {
         return c;
     }
-    float ndl = abs(dot(gv / len, ray_d));
+    float ndl = abs(dot(gv, ray_d)) / len;
     vec4 l = st.light;
     return clamp(c * (l.x + l.y * ndl) + l.z * pow(ndl, l.w), 0.0, 1.0);
 }
@@ -187,13 +189,15 @@ bool piece(Style st, float s, float expo, inout vec4 acc, inout float gmax, out 
         gmax = max(gmax, clamp((v * m.x + m.y - m.z) * m.w, 0.0, 1.0));
         return false;
     }
+    // A: the log2 transmittance per opacity unit (render/textures.rs,
+    // lut_entry), 0 where transparent, so the correction for the cell's
+    // length is one exp2.
     vec4 tf = textureLod(luts, vec3(v * st.lut.x + st.lut.y, 0.5, st.layer), 0.0);
-    if (tf.a <= 0.0) {
+    if (tf.a >= 0.0) {
         clear = true;
         return false;
     }
-    float transmit = 1.0 - tf.a;
-    float alpha = transmit <= 0.0 ? 1.0 : 1.0 - exp2(log2(transmit) * expo);
+    float alpha = 1.0 - exp2(tf.a * expo);
     bool lit = st.shaded && (1.0 - acc.a) * alpha >= st.floor;
     vec3 c = lit ? shade(st, tf.rgb, p, v) : tf.rgb;
     acc.rgb += (1.0 - acc.a) * alpha * c;
@@ -289,7 +293,7 @@ bool march(int r, float t0, float t1, float h, float j, inout vec4 acc, inout fl
             if (!(len > 0.0)) {
                 continue;
             }
-            expo = len / frame.march.w;
+            expo = len * st.per_mm;
         }
         bool clear;
         if (piece(st, s, expo, acc, gmax, clear)) {
@@ -439,7 +443,7 @@ void march_union(float h, float j, inout vec4 acc, inout float gmax) {
         }
         int owner = MODE == MODE_BRANCHING ? owner_by_shape(s) : owner_by_label(s);
         bool clear;
-        if (owner >= 0 && piece(style_of(owner), s, len / frame.march.w, acc, gmax, clear)) {
+        if (owner >= 0 && piece(style_of(owner), s, len * (1.0 / frame.march.w), acc, gmax, clear)) {
             break;
         }
     }
@@ -473,7 +477,7 @@ vec4 roofline(ivec2 px, float h, float j) {
         vec4 tf = textureLod(luts, vec3(v * lut.x + lut.y, 0.5, float(r)), 0.0);
         sum += tf;
         marched++;
-        if (SKIP && tf.a <= 0.0 && i > shown_until) {
+        if (SKIP && tf.a >= 0.0 && i > shown_until) {
             skip_from(st, g, i, shown_until);
         }
     }

@@ -157,7 +157,8 @@ pub fn upload_volume(ctx: &Context, volume: &Volume, name: &str) -> Result<Volum
     Ok(VolumeTexture { image, map })
 }
 
-/// The regions' lookup tables: LUT_SIZE × 1 RGBA32F, one layer per region.
+/// The regions' lookup tables: LUT_SIZE × 1 RGBA32F, one layer per region,
+/// RGB the colour and A the log2 transmittance (see `lut_entry`).
 pub fn create_luts(ctx: &Context, tfs: &[&TransferFunction], name: &str) -> Result<Image, GpuError> {
     let image = Image::new(
         ctx,
@@ -180,8 +181,27 @@ pub fn create_luts(ctx: &Context, tfs: &[&TransferFunction], name: &str) -> Resu
 }
 
 fn lut_bytes(tf: &TransferFunction) -> Vec<u8> {
-    tf.bake().iter().flat_map(|e| e.iter().flat_map(|c| c.to_le_bytes())).collect()
+    tf.bake().iter().flat_map(|e| lut_entry(*e).into_iter().flat_map(|c| c.to_le_bytes())).collect()
 }
+
+/// An entry as the raycast reads it: the colour, and instead of the opacity
+/// a per opacity unit its log2 transmittance log2(1 - a), so a sample's
+/// opacity over a length of `e` units is 1 - exp2(A e) and the march pays
+/// no log2 per sample (glsl/raycast.frag, `piece`). Transparent is exactly
+/// 0; opaque (a >= 1) is OPAQUE_LOG2, whose exp2 is 0 for any length.
+fn lut_entry(e: [f32; 4]) -> [f32; 4] {
+    let a = f64::from(e[3]);
+    let log_t = if a >= 1.0 { OPAQUE_LOG2 } else { (-a.max(0.0)).ln_1p() / std::f64::consts::LN_2 };
+    [e[0], e[1], e[2], log_t as f32]
+}
+
+/// The log2 transmittance of an opaque entry: finite, so linear filtering
+/// and the roofline's sums stay finite, and far below any length's exp2
+/// range (f32 exp2 is 0 below -150; cells down to 1e-25 units stay opaque).
+/// A linear lookup between it and an entry that is not opaque is opaque
+/// over the whole cell (the opacity's own ramp reaches 1 only at its end):
+/// the one place this table's images differ from interpolating the opacity.
+const OPAQUE_LOG2: f64 = -1e27;
 
 /// Rewrites one region's lookup table in place: changing a transfer function
 /// needs no new pipeline or descriptor.
@@ -214,4 +234,29 @@ pub fn create_3d(
         return Err(e);
     }
     Ok(image)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Transparent stays exactly 0 (the skip test), an opacity's correction
+    /// over a length is 1 - exp2(A e), opaque is opaque at any length.
+    #[test]
+    fn the_lookup_table_holds_log2_transmittance() {
+        assert_eq!(lut_entry([0.1, 0.2, 0.3, 0.0]), [0.1, 0.2, 0.3, 0.0]);
+        for a in [1e-6f32, 0.02, 0.5, 0.99, 0.999_99] {
+            let l = lut_entry([0.0, 0.0, 0.0, a])[3];
+            assert!(l < 0.0, "a {a}: {l}");
+            for len in [0.01, 0.245, 1.0, 3.0] {
+                let want = 1.0 - (1.0 - f64::from(a)).powf(len);
+                let got = 1.0 - (f64::from(l) * len).exp2();
+                assert!((got - want).abs() < 1e-6 * want.max(1e-3), "a {a}, length {len}: {got} against {want}");
+            }
+        }
+        let opaque = lut_entry([1.0; 4]);
+        assert_eq!(opaque, [1.0, 1.0, 1.0, OPAQUE_LOG2 as f32]);
+        assert_eq!(1.0 - (opaque[3] * 1e-20f32).exp2(), 1.0);
+        assert!((opaque[3] * 1e6).is_finite());
+    }
 }
