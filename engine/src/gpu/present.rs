@@ -139,6 +139,21 @@ pub struct Presenter {
     frame: u64,
     /// Report ERROR_DEVICE_LOST at the submit of this frame (counted from 0).
     pub inject_device_loss_at: Option<u64>,
+    /// Where the host spent the last [`Presenter::frame`] call.
+    pub last_host: HostTimes,
+}
+
+/// The host's time in one [`Presenter::frame`] call, in milliseconds: the
+/// wait for the slot's older frame, the image acquire, the recording (the
+/// caller's), the submit and the present (on a CPU device the present
+/// waits for the frame to finish and copies it to the window).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct HostTimes {
+    pub fence_wait_ms: f64,
+    pub acquire_ms: f64,
+    pub record_ms: f64,
+    pub submit_ms: f64,
+    pub present_ms: f64,
 }
 
 impl Presenter {
@@ -180,6 +195,7 @@ impl Presenter {
             wanted: vk::Extent2D { width: size.0, height: size.1 },
             rebuild: false,
             frame: 0,
+            last_host: HostTimes::default(),
             inject_device_loss_at: None,
         };
         match p.build_slots(ctx).and_then(|_| p.build_swapchain(ctx)) {
@@ -373,6 +389,15 @@ impl Presenter {
         self.frame
     }
 
+    /// Waits until the next frame's slot is free (its frame from
+    /// `FRAMES_IN_FLIGHT` frames ago has finished), so that a caller can
+    /// sample its input after the wait rather than before it: the frame's
+    /// own wait in [`Presenter::frame`] then returns at once.
+    pub fn wait_for_slot(&self, ctx: &Context) -> Result<(), GpuError> {
+        let fence = self.slots[self.next_slot].fence;
+        check("vkWaitForFences", unsafe { ctx.device.wait_for_fences(&[fence], true, u64::MAX) })
+    }
+
     /// Records and presents one frame. `record` fills the begun command
     /// buffer; the swapchain image must end in TRANSFER_DST_OPTIMAL, written
     /// at ALL_TRANSFER (the move to PRESENT_SRC is recorded here).
@@ -386,9 +411,13 @@ impl Presenter {
         }
         let d = &ctx.device;
         let slot = &mut self.slots[self.next_slot];
+        let mut clock = Clock::start();
+        self.last_host = HostTimes::default();
         check("vkWaitForFences", unsafe { d.wait_for_fences(&[slot.fence], true, u64::MAX) })?;
+        self.last_host.fence_wait_ms = clock.lap();
         let acquired =
             unsafe { self.swapchain_fn.acquire_next_image(self.swapchain, u64::MAX, slot.acquired, vk::Fence::null()) };
+        self.last_host.acquire_ms = clock.lap();
         let index = match acquired {
             Ok((i, _)) => i,
             Err(vk::Result::ERROR_OUT_OF_DATE_KHR) => {
@@ -431,6 +460,7 @@ impl Presenter {
             (vk::PipelineStageFlags2::NONE, vk::AccessFlags2::NONE, vk::ImageLayout::PRESENT_SRC_KHR),
         );
         check("vkEndCommandBuffer", unsafe { d.end_command_buffer(slot.cmd) })?;
+        self.last_host.record_ms = clock.lap();
         // A failed recording leaves the slot's fence signalled (it was not
         // reset), so whoever handles the error can still wait for the device
         // and destroy everything.
@@ -446,6 +476,7 @@ impl Presenter {
             .signal_semaphore_infos(&signals)];
         check("vkResetFences", unsafe { d.reset_fences(&[slot.fence]) })?;
         check("vkQueueSubmit2", unsafe { d.queue_submit2(ctx.queue, &submit, slot.fence) })?;
+        self.last_host.submit_ms = clock.lap();
         self.next_slot = (self.next_slot + 1) % self.slots.len();
         self.frame += 1;
         if self.inject_device_loss_at == Some(self.frame - 1) {
@@ -457,7 +488,9 @@ impl Presenter {
         let wait = [rendered];
         let present =
             vk::PresentInfoKHR::default().wait_semaphores(&wait).swapchains(&swapchains).image_indices(&indices);
-        match unsafe { self.swapchain_fn.queue_present(ctx.queue, &present) } {
+        let presented = unsafe { self.swapchain_fn.queue_present(ctx.queue, &present) };
+        self.last_host.present_ms = clock.lap();
+        match presented {
             Ok(false) => Ok(FrameOutcome::Presented { suboptimal: false }),
             Ok(true) | Err(vk::Result::SUBOPTIMAL_KHR) => {
                 self.rebuild = true;
@@ -489,6 +522,22 @@ impl Presenter {
             }
             self.surface_fn.destroy_surface(self.surface, None);
         }
+    }
+}
+
+/// Milliseconds between laps.
+struct Clock(std::time::Instant);
+
+impl Clock {
+    fn start() -> Clock {
+        Clock(std::time::Instant::now())
+    }
+
+    fn lap(&mut self) -> f64 {
+        let now = std::time::Instant::now();
+        let ms = (now - self.0).as_secs_f64() * 1e3;
+        self.0 = now;
+        ms
     }
 }
 

@@ -36,13 +36,26 @@ pub struct ControllerConfig {
     pub min_refine_px: u64,
 }
 
+/// The default floor: an eighth of the resolution per side (a 1280×680
+/// view turns at 160×85, 13 600 rays) and four times the step. A quarter
+/// (54 400 rays) took 90–110 ms a turned frame on two lavapipe cores, an
+/// eighth about 30; the picture stays a recognisable, smoothly scaled-up
+/// head while it turns, and is refined at rest.
+pub const DEFAULT_FLOOR_SCALE: f64 = 0.125;
+/// The default floor's step factor.
+pub const DEFAULT_FLOOR_STEP: f64 = 4.0;
+/// Levels from full quality to the default floor: each about 1.85 times
+/// cheaper than the one before (`(scale² / step)` over 9 steps), about the
+/// ratio the quarter floor had over 7.
+pub const DEFAULT_LEVELS: usize = 10;
+
 impl Default for ControllerConfig {
     fn default() -> Self {
         ControllerConfig {
             budget_ms: 33.0,
-            min_scale: 0.25,
-            max_step_factor: 4.0,
-            levels: 8,
+            min_scale: DEFAULT_FLOOR_SCALE,
+            max_step_factor: DEFAULT_FLOOR_STEP,
+            levels: DEFAULT_LEVELS,
             refine_margin: 0.7,
             smoothing: 0.25,
             min_refine_px: 64 * 64,

@@ -131,6 +131,11 @@ impl App<'_> {
             return;
         }
         let Some(gpu) = &mut self.gpu else { return };
+        // The input is read after the older frame in this slot finished,
+        // not before: a pose does not age while the frame waits for it.
+        if let Err(e) = gpu.presenter.wait_for_slot(&gpu.ctx) {
+            return self.gpu_error(e);
+        }
         let t_start = Instant::now();
         let frozen = self.args.freeze_after.is_some_and(|n| self.presented >= n);
         let bench = self.args.bench_report.is_some();
@@ -225,6 +230,7 @@ impl App<'_> {
             Err(e) => return self.gpu_error(e),
         };
         let gpu_call_ms = t_gpu.elapsed().as_secs_f64() * 1e3;
+        let host = gpu.presenter.last_host;
         if let Some(f) = &finished {
             // The GPU's own times of a frame two slots back, tagged with its level.
             if self.session.adaptive {
@@ -273,6 +279,7 @@ impl App<'_> {
                 pose_to_present_ms: latency,
                 cpu_ms: (t_gpu - t_start).as_secs_f64() * 1e3,
                 gpu_call_ms,
+                host,
                 passes: None,
             };
             if self.bench.presented(record, now, self.args.bench_moving_frames) {

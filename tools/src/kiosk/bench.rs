@@ -12,6 +12,7 @@
 
 use std::time::Instant;
 
+use loupe_engine::gpu::present::HostTimes;
 use loupe_engine::gpu::PassTime;
 use loupe_engine::kiosk::Level;
 use loupe_engine::render::ViewWork;
@@ -64,6 +65,8 @@ pub struct FrameRecord {
     /// GPU call itself (fence wait, record, submit, present).
     pub cpu_ms: f64,
     pub gpu_call_ms: f64,
+    /// The GPU call's parts on the host.
+    pub host: HostTimes,
     /// Filled in when its fence signalled.
     pub passes: Option<Vec<PassTime>>,
 }
@@ -248,6 +251,8 @@ fn frame_json(i: usize, f: &FrameRecord) -> serde_json::Value {
         "outside_full": w.coarse_outside_px == 0, "coarse_outside_px": w.coarse_outside_px,
         "complete": w.complete, "hud_full": f.hud_full, "pose_to_present_ms": f.pose_to_present_ms,
         "cpu_ms": f.cpu_ms, "gpu_call_ms": f.gpu_call_ms,
+        "host_ms": {"fence_wait": f.host.fence_wait_ms, "acquire": f.host.acquire_ms, "record": f.host.record_ms,
+            "submit": f.host.submit_ms, "present": f.host.present_ms},
         "gpu_ms": f.passes.as_ref().map(|p| p.iter().map(|t| t.ms).sum::<f64>()), "passes": passes,
     })
 }
@@ -306,6 +311,7 @@ mod tests {
             pose_to_present_ms: None,
             cpu_ms: 0.0,
             gpu_call_ms: 0.0,
+            host: HostTimes::default(),
             passes: None,
         }
     }

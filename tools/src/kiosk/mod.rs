@@ -15,6 +15,7 @@ pub(crate) mod session;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Result};
+use loupe_engine::kiosk::controller::{DEFAULT_FLOOR_SCALE, DEFAULT_FLOOR_STEP};
 use loupe_engine::kiosk::{Arrangement, Chord, ControllerConfig, InputSpec};
 use loupe_engine::scene::{load_scene, KioskSpec};
 
@@ -39,7 +40,7 @@ pub struct KioskArgs {
     /// Frame-time budget of the adaptive quality controller, ms [default: the scene's, else 33].
     #[arg(long)]
     pub budget_ms: Option<f64>,
-    /// Lowest render-resolution scale the controller may use, per side [default: the scene's, else 0.25].
+    /// Lowest render-resolution scale the controller may use, per side [default: the scene's, else 0.125].
     #[arg(long)]
     pub floor_scale: Option<f64>,
     /// Largest sample-step factor the controller may use [default: the scene's, else 4].
@@ -129,8 +130,8 @@ fn settings(a: &KioskArgs, scene: &KioskSpec) -> Result<Settings> {
     let arrangement = Arrangement::parse(&layout).map_err(|e| anyhow::anyhow!("{from} {e}"))?;
     let controller = ControllerConfig {
         budget_ms: pick(&a.budget_ms, &scene.budget_ms, 33.0, "budget-ms", &file).0,
-        min_scale: pick(&a.floor_scale, &scene.floor_scale, 0.25, "floor-scale", &file).0,
-        max_step_factor: pick(&a.floor_step, &scene.floor_step, 4.0, "floor-step", &file).0,
+        min_scale: pick(&a.floor_scale, &scene.floor_scale, DEFAULT_FLOOR_SCALE, "floor-scale", &file).0,
+        max_step_factor: pick(&a.floor_step, &scene.floor_step, DEFAULT_FLOOR_STEP, "floor-step", &file).0,
         ..ControllerConfig::default()
     };
     controller
