@@ -319,6 +319,23 @@ mod tests {
         assert_eq!(l[4].render_size(2, 2), (1, 1), "never a zero-sized image");
     }
 
+    #[test]
+    fn the_default_ladder_reaches_an_eighth_in_even_steps() {
+        let c = Controller::new(ControllerConfig::default());
+        let l = c.levels();
+        assert_eq!(l.len(), DEFAULT_LEVELS);
+        let floor = l[l.len() - 1];
+        assert!((floor.scale - 0.125).abs() < 1e-12 && (floor.step_factor - 4.0).abs() < 1e-12);
+        // A 1280×680 view (the kiosk at 1280×720) turns at 160×85.
+        assert_eq!(floor.render_size(1280, 680), (160, 85));
+        // Each level about 1.85 times cheaper than the one before, as the
+        // quarter floor's 8 levels were (1.81).
+        for w in l.windows(2) {
+            let ratio = w[0].cost() / w[1].cost();
+            assert!((1.8..1.9).contains(&ratio), "levels {} and {}: {ratio:.3}", w[0].index, w[1].index);
+        }
+    }
+
     /// Runs `frames` frames of a change of `px` pixels; returns each
     /// frame's level and GPU time.
     fn drive(c: &mut Controller, gpu: &mut Gpu, px: u64, frames: usize) -> Vec<(usize, f64, u64)> {
