@@ -2,8 +2,10 @@
 //! moves, a brush stroke and a region's transfer-function change, each
 //! drawn only where it changed the picture (at a coarse level, then
 //! refined tile by tile), the kept image equals a fresh full render of the
-//! same state within one 8-bit level everywhere; at rest nothing is
-//! raycast.
+//! same state within one 8-bit level everywhere; a moving lens's trail is
+//! copied from the backdrop (the view without the lens) once that is
+//! filled, and raycast again when a change of another region empties it;
+//! at rest nothing is raycast.
 
 use std::path::{Path, PathBuf};
 
@@ -45,13 +47,18 @@ fn frame(ctx: &Context, r: &mut Renderer, scene: &Scene, refine_px: u64) -> View
     r.render_kept(ctx, &req).unwrap()
 }
 
-/// Refines until every pixel is at full quality; returns the frames it took.
+/// Refines until every pixel is at full quality and nothing is left to
+/// draw (the backdrop filled too); returns the frames it took.
 fn settle(ctx: &Context, r: &mut Renderer, scene: &Scene) -> usize {
+    let mut complete = false;
     for n in 1..100 {
         let w = frame(ctx, r, scene, 1500);
         assert_eq!(w.level_px, 0, "at rest only refinement");
         assert!(w.full_px <= 1500 + 64 * 64, "a piece of at most the budget and a tile: {w:?}");
-        if w.complete {
+        assert!(!complete || w.complete, "once complete the view stays so: {w:?}");
+        assert!(w.backdrop_px == 0 || w.complete, "the view is refined before its backdrop: {w:?}");
+        complete = w.complete;
+        if w.idle {
             return n;
         }
     }
@@ -110,8 +117,10 @@ fn lens_moves_and_a_transfer_function_change_redraw_their_footprint_and_refine_t
         let change = r.view_change(&scene.camera, (W, H), &scene.quality);
         let w = frame(ctx, &mut r, &scene, 0);
         assert!(!w.whole && w.level_px > 0 && w.level_px < (W * H) as u64, "move {step}: {w:?}");
-        // The trail it leaves is drawn at full quality: nothing outside its footprint is coarse.
-        assert!(w.full_px > 0 && w.level_px == change.level_rect.area(), "move {step}: {w:?} {change:?}");
+        // The trail it leaves is copied from the backdrop: nothing outside
+        // its footprint is coarse, and nothing besides it is raycast.
+        assert!(change.trail_copied && w.copied_px > 0 && w.full_px == 0, "move {step}: {w:?} {change:?}");
+        assert_eq!(w.level_px, change.level_rect.area(), "move {step}: {w:?} {change:?}");
         assert_eq!(w.coarse_outside_px, 0, "move {step}: {w:?}");
     }
     settle(ctx, &mut r, &scene);
@@ -132,6 +141,34 @@ fn lens_moves_and_a_transfer_function_change_redraw_their_footprint_and_refine_t
     });
     let d = max_diff(&kept_rgb8(ctx, &r), &recoloured);
     assert!(d <= 1, "after a transfer-function change: kept vs fresh differ by {d} levels");
+
+    // The context takes the lens's first transfer function: the backdrop
+    // no longer shows it, so the next move raycasts its trail, and the
+    // backdrop fills again at rest.
+    let context = r.region_count() - 1;
+    r.set_region_transfer_function(ctx, context, &scene.regions[0].tf).unwrap();
+    frame(ctx, &mut r, &scene, 0);
+    settle(ctx, &mut r, &scene);
+    let mut lens2 = lens.clone();
+    for step in 1..=2 {
+        lens2.center = lens.center + DVec3::new(-5.0 * step as f64, 0.0, 3.0 * step as f64);
+        r.set_lens(0, &lens2).unwrap();
+        let w = frame(ctx, &mut r, &scene, 0);
+        assert!(w.copied_px > 0 && w.full_px == 0, "move {step} after the backdrop refilled: {w:?}");
+    }
+    r.set_region_transfer_function(ctx, context, &scene.tf).unwrap();
+    frame(ctx, &mut r, &scene, 0);
+    lens2.center += DVec3::new(4.0, 0.0, 0.0);
+    r.set_lens(0, &lens2).unwrap();
+    let w = frame(ctx, &mut r, &scene, 0);
+    assert!(w.copied_px == 0 && w.full_px > 0, "the backdrop was emptied: the trail is raycast: {w:?}");
+    settle(ctx, &mut r, &scene);
+    let swapped = fresh(ctx, &scene, |f| {
+        f.set_lens(0, &lens2).unwrap();
+        f.set_region_transfer_function(ctx, 0, &scene.tf).unwrap();
+    });
+    let d = max_diff(&kept_rgb8(ctx, &r), &swapped);
+    assert!(d <= 1, "after moves with the backdrop refilled and emptied: kept vs fresh differ by {d} levels");
     r.destroy(ctx);
     v.finish();
 }

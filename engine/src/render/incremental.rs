@@ -13,7 +13,11 @@
 //! up into the kept image); the kept image is then refined back to full
 //! quality [`TILE`]-pixel tiles at a time, as many as the caller's pixel
 //! budget allows, so no frame ever waits for a whole full-quality image.
-//! At rest, once every tile is refined, nothing is raycast.
+//! A lens's trail is copied from the backdrop where it holds it
+//! (`backdrop.rs`: the view without its lenses, filled at rest), so a
+//! moving lens costs only its new footprint. At rest, once every tile of
+//! the kept view and of the backdrop is at full quality, nothing is
+//! raycast.
 //!
 //! Reads and writes only the renderer's own images (the kept image, the
 //! output, the layers); the caller composes [`Renderer::kept_image`].
@@ -25,7 +29,8 @@ use crate::edit::{PixelRect, ScreenProjection};
 use crate::gpu::{Context, GpuError, Image, ImageDesc, ImageState, PassImages, SavedStates, Timestamps};
 use crate::scene::{Camera, Quality};
 
-use super::plan::FramePlan;
+use super::backdrop::BackdropState;
+use super::plan::{FramePlan, Target};
 use super::raycast::OUTPUT_FORMAT;
 use super::readback::{decode_rgba32f, record_copy_to_host};
 use super::renderer::{RecordedView, Renderer};
@@ -41,6 +46,8 @@ type Part = (FramePlan, Option<(PixelRect, PixelRect)>, &'static str);
 /// The kept image and what it holds.
 pub(super) struct Kept {
     pub(super) image: Image,
+    /// The view without its lenses (`backdrop.rs`), made on first need.
+    pub(super) backdrop: Option<Image>,
     pub(super) state: Option<KeptState>,
 }
 
@@ -62,6 +69,8 @@ pub(super) struct KeptState {
     /// frame that does not redraw everything does it first, so a rotation
     /// never pays for it.
     pending: Option<(PixelRect, PixelRect)>,
+    /// What the backdrop holds, where the scene keeps one.
+    backdrop: Option<BackdropState>,
 }
 
 /// What the next view frame must draw again, before its level is chosen.
@@ -86,6 +95,9 @@ pub struct ViewChange {
     pub split: bool,
     /// Pixels of the view in tiles not yet at full quality.
     pub coarse_px: u64,
+    /// The trail is copied from the backdrop, not raycast: it costs no
+    /// raycast.
+    pub trail_copied: bool,
 }
 
 /// The level the changed pixels are drawn at: a resolution scale per side
@@ -118,10 +130,18 @@ pub struct ViewWork {
     pub level_px: u64,
     /// Pixels raycast for them (fewer at a lower resolution).
     pub level_render_px: u64,
-    /// Full-quality pixels drawn besides: refined tiles, brush strokes.
+    /// Full-quality pixels raycast besides: refined tiles, brush strokes,
+    /// the backdrop's.
     pub full_px: u64,
+    /// Of `full_px`, those raycast into the backdrop.
+    pub backdrop_px: u64,
+    /// Pixels copied from the backdrop (a moving lens's trail).
+    pub copied_px: u64,
     /// Once it ran, every pixel of the view is at full quality.
     pub complete: bool,
+    /// Once it ran, nothing is left to draw while nothing changes: the
+    /// view is complete and so is its backdrop, if it keeps one.
+    pub idle: bool,
     /// Once it ran, at most this many pixels outside the change as drawn
     /// at its level are not at full quality (0: every pixel outside it is
     /// at full quality, to the pixel).
@@ -160,19 +180,38 @@ impl Renderer {
         if self.kept.is_some() {
             return Ok(());
         }
+        let image = Image::new(ctx, "view.kept", self.kept_desc())?;
+        self.kept = Some(Kept { image, backdrop: None, state: None });
+        Ok(())
+    }
+
+    /// The kept image's (and its backdrop's) description: the renderer's
+    /// size, the output's format.
+    fn kept_desc(&self) -> ImageDesc {
         let (width, height) = self.size();
         let usage = vk::ImageUsageFlags::COLOR_ATTACHMENT
             | vk::ImageUsageFlags::TRANSFER_SRC
             | vk::ImageUsageFlags::TRANSFER_DST;
-        let desc = ImageDesc {
+        ImageDesc {
             kind: vk::ImageType::TYPE_2D,
             view: vk::ImageViewType::TYPE_2D,
             extent: vk::Extent3D { width, height, depth: 1 },
             layers: 1,
             format: OUTPUT_FORMAT,
             usage,
-        };
-        self.kept = Some(Kept { image: Image::new(ctx, "view.kept", desc)?, state: None });
+        }
+    }
+
+    /// Makes the backdrop's image where the scene keeps one and it is not
+    /// made yet (a scene without lenses never pays for it).
+    fn ensure_backdrop(&mut self, ctx: &Context) -> Result<(), GpuError> {
+        if self.backdrop_omits().is_none() || self.kept.as_ref().is_none_or(|k| k.backdrop.is_some()) {
+            return Ok(());
+        }
+        let image = Image::new(ctx, "view.backdrop", self.kept_desc())?;
+        if let Some(k) = &mut self.kept {
+            k.backdrop = Some(image);
+        }
         Ok(())
     }
 
@@ -192,7 +231,7 @@ impl Renderer {
     }
 
     /// Region `i`'s conservative footprint with mesh-to-patient `pose`.
-    fn region_footprint(&self, i: usize, pose: DMat4, camera: &Camera, (w, h): (u32, u32)) -> PixelRect {
+    pub(super) fn region_footprint(&self, i: usize, pose: DMat4, camera: &Camera, (w, h): (u32, u32)) -> PixelRect {
         let far = self.far_distance(camera);
         let clip = prepass_push(pose, camera, w, h, far).index_to_clip;
         let corners = self.regions[i].corners.map(|c| c.as_vec3().to_array());
@@ -207,7 +246,16 @@ impl Renderer {
         let Some(k) = kept.filter(|k| k.camera == *camera && k.size == size && k.quality == *quality) else {
             let none = [PixelRect::EMPTY; 4];
             let coarse_px = whole.area();
-            return ViewChange { whole: true, rect: whole, level_rect: whole, trail: none, split: false, coarse_px };
+            let trail_copied = false;
+            return ViewChange {
+                whole: true,
+                rect: whole,
+                level_rect: whole,
+                trail: none,
+                split: false,
+                coarse_px,
+                trail_copied,
+            };
         };
         let (mut rect, mut new, mut old_rect) = (PixelRect::EMPTY, PixelRect::EMPTY, PixelRect::EMPTY);
         for (i, r) in self.regions.iter().enumerate() {
@@ -235,7 +283,16 @@ impl Renderer {
             }
             _ => (rect, [PixelRect::EMPTY; 4], false),
         };
-        ViewChange { whole: false, rect, level_rect, trail, split, coarse_px }
+        let trail_copied = split && self.backdrop_holds(k, &trail);
+        ViewChange { whole: false, rect, level_rect, trail, split, coarse_px, trail_copied }
+    }
+
+    /// Whether the kept view's backdrop is current and holds every tile
+    /// `rects` touch at full quality.
+    fn backdrop_holds(&self, k: &KeptState, rects: &[PixelRect]) -> bool {
+        let Some(b) = k.backdrop.as_ref().filter(|b| self.backdrop_current(b)) else { return false };
+        (b.fine.iter().enumerate())
+            .all(|(i, f)| *f || rects.iter().all(|r| r.intersect(&tile_rect(i, k.size)).is_empty()))
     }
 
     /// Records one kept-view frame into `cmd` (see the module's notes):
@@ -250,6 +307,7 @@ impl Renderer {
         req: &ViewRequest,
         timestamps: Option<&Timestamps>,
     ) -> Result<(RecordedView, ViewWork), GpuError> {
+        self.ensure_backdrop(ctx)?;
         let Some(kept) = &self.kept else {
             return Err(GpuError::Limit("record_kept_view needs Renderer::keep_view first".into()));
         };
@@ -261,6 +319,7 @@ impl Renderer {
         let mut change = self.view_change(req.camera, req.size, req.quality);
         if !req.trail {
             (change.level_rect, change.trail, change.split) = (change.rect, [PixelRect::EMPTY; 4], false);
+            change.trail_copied = false;
         }
         let pending = kept.state.as_ref().and_then(|s| s.pending).filter(|_| !change.whole);
         let mut state = match &kept.state {
@@ -275,8 +334,15 @@ impl Renderer {
                     fine: vec![false; (cols * rows) as usize],
                     pending: None,
                     coarse_within: None,
+                    backdrop: None,
                 }
             }
+        };
+        let tiles = state.fine.len();
+        state.backdrop = match (self.backdrop_omits(), state.backdrop.take()) {
+            (None, _) => None,
+            (Some(_), Some(b)) if self.backdrop_current(&b) => Some(b),
+            (Some(omit), _) => Some(self.new_backdrop(omit, tiles)),
         };
         state.poses = self.regions.iter().map(|r| r.desc.mesh_to_patient).collect();
         let level = req.level;
@@ -301,7 +367,9 @@ impl Renderer {
             scale_rect(scale_rect(change_rect, req.size, small), small, req.size)
         };
 
-        let mut full_rects: Vec<PixelRect> = change.trail.iter().copied().filter(|r| !r.is_empty()).collect();
+        let trail: Vec<PixelRect> = change.trail.iter().copied().filter(|r| !r.is_empty()).collect();
+        // The trail copied from the backdrop, or raycast at full quality.
+        let (copies, mut full_rects) = if change.trail_copied { (trail, Vec::new()) } else { (Vec::new(), trail) };
         if full_level && !change_rect.is_empty() {
             full_rects.push(change_rect);
         }
@@ -309,9 +377,8 @@ impl Renderer {
         // row, as many as the budget allows; a row's consecutive tiles are
         // one rectangle.
         let mut refined: Vec<usize> = Vec::new();
-        let mut runs: Vec<PixelRect> = Vec::new();
+        let mut budget = req.refine_px;
         if !change.whole || full_level {
-            let mut budget = req.refine_px;
             for (i, fine) in state.fine.iter().enumerate() {
                 let t = tile_rect(i, req.size);
                 let drawn_anyway =
@@ -325,14 +392,10 @@ impl Renderer {
                     break;
                 }
                 budget = budget.saturating_sub(t.area());
-                match (refined.last(), runs.last_mut()) {
-                    (Some(&j), Some(run)) if j + 1 == i && run.y0 == t.y0 => run.x1 = t.x1,
-                    _ => runs.push(t),
-                }
                 refined.push(i);
             }
         }
-        full_rects.extend(runs);
+        full_rects.extend(runs_of(&refined, req.size));
 
         let mut plans: Vec<Part> = Vec::new();
         let mut full_px = 0;
@@ -342,7 +405,7 @@ impl Renderer {
                 full_rects.extend(plan.regions.iter().filter_map(|d| d.redraw.as_ref()).map(|d| d.rect));
             }
             plan.clip(&full_rects);
-            plan.into_kept = true;
+            plan.target = Target::Kept;
             full_px = full_rects.iter().map(|r| r.intersect(&PixelRect::full(w, h)).area()).sum();
             plans.push((plan, None, "refine"));
         }
@@ -351,7 +414,7 @@ impl Renderer {
             let mut plan = self.plan(ctx, req.camera, Some(&level.quality), small)?;
             if small == req.size {
                 plan.clip(&[change_rect]);
-                plan.into_kept = true;
+                plan.target = Target::Kept;
                 level_render_px = change_rect.area();
                 plans.push((plan, None, "raycast"));
             } else {
@@ -395,17 +458,54 @@ impl Renderer {
         let tiles = (state.fine.iter().enumerate().filter(|(_, f)| !**f))
             .fold(PixelRect::EMPTY, |u, (i, _)| u.union(&tile_rect(i, req.size)));
         state.coarse_within = Some(state.coarse_within.map_or(tiles, |r| r.intersect(&tiles)));
+
+        // The backdrop: copied from the kept view where that is at full
+        // quality and no lens reaches; under the lenses raycast without
+        // them, with what the budget leaves once the kept view is complete.
+        let (mut to_backdrop, mut backdrop_tiles) = (Vec::new(), Vec::new());
+        let complete = state.fine.iter().all(|f| *f);
+        if let Some(b) = state.backdrop.as_mut() {
+            let lenses = self.lens_footprints(&b.omitted, req.camera, req.size);
+            for (i, fine) in b.fine.iter_mut().enumerate().filter(|(_, f)| !**f) {
+                let t = tile_rect(i, req.size);
+                let first = refined.is_empty() && backdrop_tiles.is_empty();
+                if t.intersect(&lenses).is_empty() {
+                    if state.fine[i] {
+                        to_backdrop.push(i);
+                        *fine = true;
+                    }
+                } else if complete && budget > 0 && (t.area() <= budget || first) {
+                    budget = budget.saturating_sub(t.area());
+                    backdrop_tiles.push(i);
+                    *fine = true;
+                }
+            }
+        }
+        let mut backdrop_px = 0;
+        if let Some(b) = state.backdrop.as_ref().filter(|_| !backdrop_tiles.is_empty()) {
+            let runs = runs_of(&backdrop_tiles, req.size);
+            let mut plan = self.plan(ctx, req.camera, Some(req.quality), req.size)?;
+            plan.omit(&b.omitted);
+            plan.clip(&runs);
+            plan.target = Target::Backdrop;
+            backdrop_px = runs.iter().map(|r| r.area()).sum();
+            plans.push((plan, None, "backdrop"));
+        }
+        let to_backdrop = runs_of(&to_backdrop, req.size);
         let work = ViewWork {
             whole: change.whole,
             level_px: change_rect.area(),
             level_render_px,
-            full_px,
-            complete: state.fine.iter().all(|f| *f),
+            full_px: full_px + backdrop_px,
+            backdrop_px,
+            copied_px: copies.iter().map(|r| r.area()).sum(),
+            complete,
+            idle: complete && state.backdrop.as_ref().is_none_or(|b| b.complete()),
             in_output: state.pending.map(|(src, _)| (src.x1, src.y1)),
             drawn: {
                 let blits = plans.iter().filter_map(|p| p.1.map(|b| b.1)).chain(pending.map(|p| p.1));
-                let kept = plans.iter().filter(|p| p.0.into_kept).filter_map(|p| p.0.bounds).map(rect_of);
-                blits.chain(kept).fold(PixelRect::EMPTY, |u, r| u.union(&r))
+                let kept = plans.iter().filter(|p| p.0.target == Target::Kept).filter_map(|p| p.0.bounds).map(rect_of);
+                blits.chain(kept).chain(copies.iter().copied()).fold(PixelRect::EMPTY, |u, r| u.union(&r))
             },
             coarse_outside_px: match state.coarse_within {
                 Some(r) if level_dst.contains(&r) => 0,
@@ -433,16 +533,35 @@ impl Renderer {
                 }
             }
         };
+        // Copies between the kept image and its backdrop, to the pixel.
+        let copy = |to_kept: bool, rects: &[PixelRect]| {
+            let Some((k, b)) = self.kept.as_ref().and_then(|k| Some((&k.image, k.backdrop.as_ref()?))) else { return };
+            if rects.is_empty() {
+                return;
+            }
+            if let Some(t) = timestamps {
+                t.begin(ctx, cmd, "copy");
+            }
+            let (from, to) = if to_kept { (b, k) } else { (k, b) };
+            for r in rects {
+                blit_rect(ctx, cmd, (from, *r), (to, *r), vk::Filter::NEAREST);
+            }
+            if let Some(t) = timestamps {
+                t.end(ctx, cmd);
+            }
+        };
         // The last whole-view change, before anything draws over the output.
         if let Some(p) = pending {
             upscale(p);
         }
+        copy(true, &copies);
         for (plan, blit, label) in &plans {
             self.record(ctx, cmd, plan, false, timestamps, label);
             if let Some(b) = blit {
                 upscale(*b);
             }
         }
+        copy(false, &to_backdrop);
         let plans = plans.into_iter().map(|(p, _, _)| p).collect();
         Ok((RecordedView { saved, plans, kept: Some(state) }, work))
     }
@@ -472,6 +591,22 @@ impl Renderer {
         ctx.submit_tracked("read_kept", &[&k.image], |cmd| record_copy_to_host(ctx, cmd, &k.image, readback))?;
         readback.mapped().map(decode_rgba32f).ok_or_else(|| GpuError::Unsupported("readback is not mapped".into()))
     }
+}
+
+/// Tiles `tiles` (indices, ascending) as rectangles: a row's consecutive
+/// tiles are one.
+fn runs_of(tiles: &[usize], size: (u32, u32)) -> Vec<PixelRect> {
+    let mut runs: Vec<PixelRect> = Vec::new();
+    let mut last = None;
+    for &i in tiles {
+        let t = tile_rect(i, size);
+        match (last, runs.last_mut()) {
+            (Some(j), Some(run)) if j + 1 == i && run.y0 == t.y0 => run.x1 = t.x1,
+            _ => runs.push(t),
+        }
+        last = Some(i);
+    }
+    runs
 }
 
 fn rect_of(r: vk::Rect2D) -> PixelRect {

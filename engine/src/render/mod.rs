@@ -15,6 +15,7 @@
 //! Each pass declares the images it uses (`gpu::PassImages`) and asks them
 //! for the state it needs.
 
+mod backdrop;
 #[cfg(test)]
 mod block_layouts;
 mod bricks;

@@ -36,9 +36,20 @@ pub(super) struct FramePlan {
     /// regions' layers are cleared and drawn only there, and the raycast
     /// pieces are clipped to [`FramePlan::clip`]'s rectangles.
     pub(super) bounds: Option<vk::Rect2D>,
-    /// The raycast draws into the kept view (keeping its other pixels)
-    /// instead of the output.
-    pub(super) into_kept: bool,
+    /// Where the raycast draws.
+    pub(super) target: Target,
+}
+
+/// The image a plan's raycast draws into.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Target {
+    /// The frame's output.
+    Output,
+    /// The kept view, keeping its other pixels.
+    Kept,
+    /// The kept view's backdrop (the view without its lenses), keeping its
+    /// other pixels.
+    Backdrop,
 }
 
 pub(super) struct RaycastPlan {
@@ -55,6 +66,9 @@ pub(super) struct RegionDraw {
     reflected: bool,
     pub(super) redraw: Option<Redraw>,
     contents: Option<LayerContents>,
+    /// Left out of this frame: its layer is cleared and nothing drawn, so
+    /// no ray enters it (a kept view's backdrop).
+    omitted: bool,
 }
 
 pub(super) fn vk_rect(r: PixelRect) -> vk::Rect2D {
@@ -96,7 +110,7 @@ impl Renderer {
             regions,
             raycast,
             bounds: None,
-            into_kept: false,
+            target: Target::Output,
         })
     }
 
@@ -214,7 +228,7 @@ impl Renderer {
             let view = ScreenProjection { clip: push.index_to_clip, width, height };
             let planned = r.footprint.as_mut().map(|f| f.plan_draw(&r.desc.mesh, view, !r.kept_shared));
             let (redraw, contents) = planned.map_or((None, None), |(r, c)| (Some(r), Some(c)));
-            plans.push(RegionDraw { push, reflected, redraw, contents });
+            plans.push(RegionDraw { push, reflected, redraw, contents, omitted: false });
         }
         Ok(plans)
     }
@@ -252,6 +266,7 @@ pub(super) fn prepass_draws<'a>(
             role,
             vertices,
             partial,
+            empty: plan.omitted,
         };
         match (&r.deformed, &plan.redraw, &r.culled) {
             (Some(b), Some(redraw), Some(culled)) => {
@@ -273,6 +288,15 @@ pub(super) fn prepass_draws<'a>(
 }
 
 impl FramePlan {
+    /// Leaves out the regions `omit` marks (a plain mesh region's layer is
+    /// only cleared); a selection cannot be left out (its layer keeps what
+    /// earlier frames drew), so one marked is drawn.
+    pub(super) fn omit(&mut self, omit: &[bool]) {
+        for (d, &o) in self.regions.iter_mut().zip(omit) {
+            d.omitted = o && d.redraw.is_none();
+        }
+    }
+
     /// Draws only the pixels of `rects` (which may be none): each raycast
     /// piece is cut to each rectangle, in the rectangles' order, so a
     /// routed frame still marks before it draws.

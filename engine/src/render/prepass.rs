@@ -76,6 +76,8 @@ pub struct PrepassDraw<'a> {
     pub vertices: Option<vk::Buffer>,
     /// Only part of the layer; `None` draws all of it.
     pub partial: Option<PartialDraw<'a>>,
+    /// Clear the layer and draw nothing (a region left out of the frame).
+    pub empty: bool,
 }
 
 /// Clear and draw only the pixels of `rect`, with the triangles `indices`
@@ -216,6 +218,7 @@ impl PrePass {
                 Some(p) => (p.buffer, p.offset, p.indices.len() as u32),
                 None => (draw.mesh.indices.raw, 0, draw.mesh.index_count),
             };
+            let index_count = if draw.empty { 0 } else { index_count };
             let info = vk::RenderingInfo::default().render_area(area).layer_count(1).color_attachments(&attachments);
             unsafe {
                 d.cmd_begin_rendering(cmd, &info);

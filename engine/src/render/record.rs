@@ -10,7 +10,7 @@ use ash::vk;
 use crate::gpu::pipeline::buffer_barrier;
 use crate::gpu::{Buffer, Context, Timestamps};
 
-use super::plan::{prepass_draws, FramePlan};
+use super::plan::{prepass_draws, FramePlan, Target};
 use super::prepass::PrepassIo;
 use super::raycast::RaycastIo;
 use super::readback::record_copy_to_host;
@@ -55,14 +55,19 @@ impl Renderer {
         pass("prepass", &|| self.prepass.record(ctx, cmd, &io));
         let Some(r) = &plan.raycast else { return };
         let inputs = self.scene.raycast_inputs(&t.uniforms, &t.layers);
-        let kept = self.kept.as_ref().filter(|_| plan.into_kept);
+        let kept = self.kept.as_ref();
+        let output = match plan.target {
+            Target::Output => None,
+            Target::Kept => kept.map(|k| &k.image),
+            Target::Backdrop => kept.and_then(|k| k.backdrop.as_ref()),
+        };
         let io = RaycastIo {
             inputs: &inputs,
             pieces: &r.pieces,
-            output: kept.map_or(&t.output, |k| &k.image),
+            output: output.unwrap_or(&t.output),
             stencil: t.stencil.as_ref(),
             area: plan.area,
-            keep: kept.is_some(),
+            keep: output.is_some(),
             bounds: plan.bounds,
         };
         pass(raycast_label, &|| self.raycast.record(ctx, cmd, &io));

@@ -216,7 +216,8 @@ impl Renderer {
     /// Every image the renderer holds, whose recorded states a recording
     /// that never runs puts back.
     pub(super) fn images(&self) -> Vec<&Image> {
-        self.scene.images().chain(self.targets.images()).chain(self.kept.as_ref().map(|k| &k.image)).collect()
+        let kept = self.kept.as_ref().map(|k| std::iter::once(&k.image).chain(k.backdrop.as_ref()));
+        self.scene.images().chain(self.targets.images()).chain(kept.into_iter().flatten()).collect()
     }
 
     pub fn size(&self) -> (u32, u32) {
@@ -469,6 +470,9 @@ impl Renderer {
         self.timestamps.destroy(ctx);
         if let Some(k) = self.kept {
             k.image.destroy(ctx);
+            if let Some(b) = k.backdrop {
+                b.destroy(ctx);
+            }
         }
         self.regions.destroy(ctx);
         self.scene.destroy(ctx);

@@ -191,15 +191,17 @@ impl App<'_> {
         let first = change.whole && self.presented == 0;
         let steering = self.session.adaptive && !fixed_block && !first;
         // A lens's trail at full quality, so that every pixel outside its
-        // footprint stays at full quality while it moves: always for a
-        // trail no larger than the footprint (a move, not a jump), else
+        // footprint stays at full quality while it moves: copied from the
+        // backdrop where it holds it (no raycast), else raycast always for
+        // a trail no larger than the footprint (a move, not a jump), and
         // where the budget holds it.
         let trail_px: u64 = change.trail.iter().map(|r| r.area()).sum();
+        let trail_cost = if change.trail_copied { 0 } else { trail_px };
         let level_px = change.level_rect.area();
-        let trail = !steering || trail_px <= level_px || self.session.controller.affords_full(trail_px, level_px);
+        let trail = !steering || trail_cost <= level_px || self.session.controller.affords_full(trail_cost, level_px);
         let choice = if steering {
             let (level_px, full_px) =
-                if trail { (change.level_rect.area(), trail_px) } else { (change.rect.area(), 0) };
+                if trail { (change.level_rect.area(), trail_cost) } else { (change.rect.area(), 0) };
             self.session.controller.choose(level_px, full_px)
         } else {
             Choice { level: self.session.controller.levels()[0], refine_px: u64::MAX }

@@ -129,12 +129,14 @@ impl Bench {
     /// whether the benchmark is over (back at full quality after its
     /// moving frames, or a phase ran past its limit).
     pub fn presented(&mut self, record: FrameRecord, now: Instant, moving_limit: Option<u64>) -> bool {
-        let complete = record.work.complete;
+        let (complete, idle) = (record.work.complete, record.work.idle);
         self.frames.push(record);
         match self.phase {
+            // Until nothing is left to draw (the view and its backdrop
+            // complete), as a kiosk at rest for a while is.
             Phase::Settle => {
                 let s = (now - self.started).as_secs_f64();
-                if complete || s > PHASE_LIMIT_S {
+                if idle || s > PHASE_LIMIT_S {
                     self.settle = Some((self.frames.len() as u64, s * 1e3, complete));
                     self.phase = Phase::Moving;
                     self.motion_start = Some(now);
@@ -248,6 +250,7 @@ fn frame_json(i: usize, f: &FrameRecord) -> serde_json::Value {
         "i": i, "phase": f.phase.name(), "fixed": f.fixed, "ms": f.ms,
         "level": f.level.map(|l| l.index), "whole": w.whole, "change_px": w.level_px,
         "raycast_px": w.level_render_px, "full_px": w.full_px, "trail_px": f.trail_px,
+        "copied_px": w.copied_px, "backdrop_px": w.backdrop_px, "idle": w.idle,
         "outside_full": w.coarse_outside_px == 0, "coarse_outside_px": w.coarse_outside_px,
         "complete": w.complete, "hud_full": f.hud_full, "pose_to_present_ms": f.pose_to_present_ms,
         "cpu_ms": f.cpu_ms, "gpu_call_ms": f.gpu_call_ms,
@@ -273,7 +276,7 @@ fn spread(v: &[f64]) -> serde_json::Value {
 
 /// Per pass and in total, over the frames given.
 pub fn passes(frames: &[(ViewWork, &[PassTime])]) -> serde_json::Value {
-    let names = ["prepass", "refine", "raycast", "upscale", "convert", "compose"];
+    let names = ["prepass", "refine", "backdrop", "copy", "raycast", "upscale", "convert", "compose"];
     let sum = |p: &[PassTime], names: &[&str]| p.iter().filter(|t| names.contains(&t.pass)).map(|t| t.ms).sum::<f64>();
     let mut out = serde_json::Map::new();
     for name in names {
@@ -292,6 +295,7 @@ pub fn passes(frames: &[(ViewWork, &[PassTime])]) -> serde_json::Value {
     out.insert("change_px".into(), px(|w| w.level_px));
     out.insert("raycast_px".into(), px(|w| w.level_render_px));
     out.insert("refined_px".into(), px(|w| w.full_px));
+    out.insert("copied_px".into(), px(|w| w.copied_px));
     serde_json::Value::Object(out)
 }
 
@@ -334,22 +338,25 @@ mod tests {
         let mut b = Bench::new();
         let t0 = Instant::now();
         let coarse = ViewWork { level_px: 100, coarse_outside_px: 5, ..Default::default() };
-        let full = ViewWork { complete: true, ..Default::default() };
+        let full = ViewWork { complete: true, idle: true, ..Default::default() };
         assert!(b.holds_input());
         assert!(!b.presented(record(Phase::Settle, 0.0, coarse), t0, Some(2)));
         assert_eq!(b.phase, Phase::Settle, "not complete yet");
+        let filling = ViewWork { complete: true, full_px: 50, backdrop_px: 50, ..Default::default() };
+        assert!(!b.presented(record(Phase::Settle, 0.0, filling), t0, Some(2)));
+        assert_eq!(b.phase, Phase::Settle, "the backdrop is not complete yet");
         assert!(!b.presented(record(Phase::Settle, 5.0, full), t0, Some(2)));
         assert_eq!(b.phase, Phase::Moving);
         assert!(!b.holds_input());
         let moving = ViewWork { level_px: 100, ..Default::default() };
         b.presented(record(Phase::Moving, 20.0, moving), t0, Some(2));
-        b.finished(2, &[PassTime { pass: "raycast", ms: 7.0 }]);
+        b.finished(3, &[PassTime { pass: "raycast", ms: 7.0 }]);
         b.presented(record(Phase::Moving, 30.0, coarse), t0, Some(2));
         assert_eq!(b.phase, Phase::Rest);
         assert!(!b.presented(record(Phase::Rest, 10.0, coarse), t0, Some(2)));
         assert!(b.presented(record(Phase::Rest, 10.0, full), t0, Some(2)), "over once back at full quality");
         let r = b.report(&[Level { index: 0, scale: 1.0, step_factor: 1.0 }], "lens");
-        assert_eq!(r["settle"]["frames"], 2);
+        assert_eq!(r["settle"]["frames"], 3);
         assert_eq!(r["settle"]["complete_when_motion_began"], true);
         assert_eq!(r["moving_frames"], 2);
         assert_eq!(r["adaptive_changing"]["frames"], 2);
@@ -357,12 +364,12 @@ mod tests {
         assert_eq!(r["rest"]["frames"], 2);
         assert!(r["rest"]["back_to_full_quality_ms"].as_f64().is_some());
         let frames = r["frames"].as_array().unwrap();
-        assert_eq!(frames.len(), 6);
-        assert_eq!(frames[2]["gpu_ms"], 7.0);
+        assert_eq!(frames.len(), 7);
+        assert_eq!(frames[3]["gpu_ms"], 7.0);
         assert_eq!(
-            (frames[2]["outside_full"].as_bool(), frames[3]["outside_full"].as_bool()),
+            (frames[3]["outside_full"].as_bool(), frames[4]["outside_full"].as_bool()),
             (Some(true), Some(false))
         );
-        assert_eq!(frames[5]["phase"], "rest");
+        assert_eq!(frames[6]["phase"], "rest");
     }
 }

@@ -76,7 +76,7 @@ fn frame_cost(level: usize, work: &ViewWork, passes: &[PassTime]) -> FrameCost {
         c.total_ms += p.ms;
         match p.pass {
             "prepass" => prepass += p.ms,
-            "refine" => c.full_ms += std::mem::take(&mut prepass) + p.ms,
+            "refine" | "backdrop" => c.full_ms += std::mem::take(&mut prepass) + p.ms,
             "raycast" | "upscale" => c.level_ms += std::mem::take(&mut prepass) + p.ms,
             _ => {}
         }
