@@ -12,6 +12,11 @@
 //! hence within `cell + 1` of that voxel, hence inside. A coarse cell whose
 //! corners are all inside lies inside the marching-cubes surface, whose
 //! vertices sit on edges that leave the inside nodes.
+//!
+//! A coarser cell alone does not give a hull enclosing a finer one (the fine
+//! hull reaches up to `2 fine + 1` voxels from an inside voxel, the coarse
+//! one only `coarse + 1` for sure), so [`enclosing_hull`] widens each node's
+//! window by the fine hull's reach: the kiosk's coarse proxy.
 
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -30,13 +35,40 @@ use crate::volume::{Volume, Voxels};
 /// domain lies on it. `progress(done, total)` is called from the calling
 /// thread as the work advances and ends at `(total, total)`.
 pub fn proxy_hull(volume: &Volume, iso: f64, cell_voxels: u32, progress: &dyn Fn(u64, u64)) -> Mesh {
+    hull_with_margin(volume, iso, cell_voxels, 1, progress)
+}
+
+/// A hull with cells of `cell_voxels` voxels that encloses every point of
+/// the domain that `proxy_hull(volume, iso, fine_cell, …)` encloses (and so
+/// every sample `>= iso`). Each node's value is the maximum over the voxels
+/// within `cell + 2 fine + 1` of it. Why that is enough: a point the fine
+/// hull encloses lies in a fine cell with an inside corner (marching cubes
+/// puts no surface in a cell whose corners are all outside), so within
+/// `fine` of a node that has a voxel `>= iso` within `fine + 1`; every
+/// corner of the coarse cell holding the point is within `cell` of it,
+/// hence within `cell + 2 fine + 1` of that voxel, hence inside, and a
+/// coarse cell whose corners are all inside lies inside the hull. In the
+/// domain every coarse cell is a real one (the nodes span the domain).
+pub fn enclosing_hull(
+    volume: &Volume,
+    iso: f64,
+    fine_cell: u32,
+    cell_voxels: u32,
+    progress: &dyn Fn(u64, u64),
+) -> Mesh {
+    hull_with_margin(volume, iso, cell_voxels, 2 * fine_cell.max(1) as usize + 1, progress)
+}
+
+/// The hull of cells of `cell_voxels` whose nodes take the maximum over the
+/// voxels within `cell + margin` of them.
+fn hull_with_margin(volume: &Volume, iso: f64, cell_voxels: u32, margin: usize, progress: &dyn Fn(u64, u64)) -> Mesh {
     let dims = volume.dims.map(|d| d as usize);
     if dims.contains(&0) || volume.voxels.len() != volume.voxel_count() || iso.is_nan() {
         return Mesh::default();
     }
     let cell = cell_voxels.max(1) as usize;
     let axes = dims.map(|n| Axis::new(n, cell));
-    let windows = axes.map(|a| a.windows());
+    let windows = axes.map(|a| a.windows(margin));
     let [mx, my, mz] = axes.map(|a| a.nodes);
     let grid_dims = [mx + 2, my + 2, mz + 2];
     let total = (dims[2] + mz + grid_dims[2] - 1) as u64;
@@ -109,10 +141,11 @@ impl Axis {
         Axis { voxels, cell, nodes: intervals + 1, first: -0.5 - excess / 2.0 }
     }
 
-    /// For each node, the voxel range (inclusive) within `cell + 1` of it.
-    /// Never empty: the nodes lie within `cell / 2` of the domain.
-    fn windows(&self) -> Vec<(usize, usize)> {
-        let reach = (self.cell + 1) as f64;
+    /// For each node, the voxel range (inclusive) within `cell + margin` of
+    /// it. Never empty for a margin of at least 1: the nodes lie within
+    /// `cell / 2` of the domain.
+    fn windows(&self, margin: usize) -> Vec<(usize, usize)> {
+        let reach = (self.cell + margin) as f64;
         let last = (self.voxels - 1) as f64;
         (0..self.nodes)
             .map(|n| {
@@ -257,6 +290,30 @@ pub fn hull_for_vertex_target(
     target_vertices: usize,
     progress: &dyn Fn(u64, u64),
 ) -> (Mesh, u32) {
+    nearest_count(volume, target_vertices, progress, &|cell, report| proxy_hull(volume, iso, cell, report))
+}
+
+/// As [`hull_for_vertex_target`], for [`enclosing_hull`]s of the proxy hull
+/// of cells `fine_cell`: the coarse proxy of a few thousand vertices.
+pub fn enclosing_hull_for_vertex_target(
+    volume: &Volume,
+    iso: f64,
+    fine_cell: u32,
+    target_vertices: usize,
+    progress: &dyn Fn(u64, u64),
+) -> (Mesh, u32) {
+    let build = |cell, report: &dyn Fn(u64, u64)| enclosing_hull(volume, iso, fine_cell, cell, report);
+    nearest_count(volume, target_vertices, progress, &build)
+}
+
+/// The search of [`hull_for_vertex_target`], over the hulls `build(cell,
+/// progress)` gives.
+fn nearest_count(
+    volume: &Volume,
+    target_vertices: usize,
+    progress: &dyn Fn(u64, u64),
+    build: &dyn Fn(u32, &dyn Fn(u64, u64)) -> Mesh,
+) -> (Mesh, u32) {
     const TRIALS: u64 = 5;
     const UNIT: u64 = 1000;
     let target = target_vertices.max(1) as f64;
@@ -266,7 +323,7 @@ pub fn hull_for_vertex_target(
     let mut cell = (max_cell / 24).clamp(1, max_cell);
     for trial in 0..TRIALS {
         let report = |d: u64, t: u64| progress(trial * UNIT + d * UNIT / t.max(1), TRIALS * UNIT);
-        let mesh = proxy_hull(volume, iso, cell, &report);
+        let mesh = build(cell, &report);
         let v = mesh.vertex_count();
         if v == 0 {
             // Nothing reaches iso: every cell size gives the empty mesh.
@@ -601,6 +658,71 @@ mod tests {
         let (mesh, cell) = hull_for_vertex_target(&vol, 300.0, 10_000_000, &|_, _| {});
         assert_eq!(cell, 1);
         assert_eq!(mesh.vertex_count(), proxy_hull(&vol, 300.0, 1, &|_, _| {}).vertex_count());
+    }
+
+    /// The voxel centres below `iso` that the proxy hull of cells `cell`
+    /// encloses: only those within `2 cell + 1` of a voxel `>= iso` can be.
+    fn enclosed_outside_voxels(vol: &Volume, iso: f64, cell: u32, mesh: &Mesh) -> Vec<DVec3> {
+        let r = 2 * cell as i64 + 1;
+        let d = vol.dims.map(|n| n as i64);
+        let near = |i: i64, j: i64, k: i64| {
+            let range = |c: i64, a: usize| (c - r).max(0)..=(c + r).min(d[a] - 1);
+            range(k, 2)
+                .any(|z| range(j, 1).any(|y| range(i, 0).any(|x| vol.value(x as u32, y as u32, z as u32) >= iso)))
+        };
+        let mut out = Vec::new();
+        for k in 0..d[2] {
+            for j in 0..d[1] {
+                for i in 0..d[0] {
+                    let v = DVec3::new(i as f64, j as f64, k as f64);
+                    if vol.value(i as u32, j as u32, k as u32) < iso && near(i, j, k) && mesh.contains(v) {
+                        out.push(v);
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn enclosing_hull_encloses_every_voxel_of_the_fine_hull() {
+        let (balls, balls_iso) = two_balls();
+        let cases = [(balls, balls_iso, 1, 4), (head([26, 30, 24]), -500.0, 2, 6), (head([26, 30, 24]), 300.0, 1, 5)];
+        let mut plain_misses = 0;
+        for (vol, iso, fine, coarse) in cases {
+            let fine_mesh = proxy_hull(&vol, iso, fine, &|_, _| {});
+            let outer = enclosing_hull(&vol, iso, fine, coarse, &|_, _| {});
+            outer.check_closed().unwrap();
+            assert!(outer.is_outward());
+            let counts = (fine_mesh.vertex_count(), outer.vertex_count());
+            assert!(counts.1 > 0 && counts.1 < counts.0 / 2, "fine {fine}, coarse {coarse}: {counts:?}");
+            for v in inside_voxels(&vol, iso) {
+                assert!(outer.contains(v), "fine {fine}, coarse {coarse}: voxel {v} >= iso outside");
+            }
+            let enclosed = enclosed_outside_voxels(&vol, iso, fine, &fine_mesh);
+            assert!(!enclosed.is_empty());
+            for &v in &enclosed {
+                assert!(outer.contains(v), "fine {fine}, coarse {coarse}: voxel {v} in the fine hull only");
+            }
+            // The plain hull of the coarse cells, for comparison.
+            let plain = proxy_hull(&vol, iso, coarse, &|_, _| {});
+            plain_misses += enclosed.iter().filter(|&&v| !plain.contains(v)).count();
+        }
+        // Without the wider windows some voxels the fine hull holds are lost
+        // (the test can tell).
+        assert!(plain_misses > 0);
+    }
+
+    #[test]
+    fn enclosing_hull_vertex_target_lands_near_it() {
+        let vol = head([96; 3]);
+        let (fine, cell) = hull_for_vertex_target(&vol, -500.0, 12000, &|_, _| {});
+        let (outer, coarse) = enclosing_hull_for_vertex_target(&vol, -500.0, cell, 1500, &|_, _| {});
+        outer.check_closed().unwrap();
+        assert!(coarse > cell, "{coarse} > {cell}");
+        assert!((outer.vertex_count() as f64 - 1500.0).abs() < 750.0, "{} vertices", outer.vertex_count());
+        assert!(outer.vertex_count() * 4 < fine.vertex_count());
+        assert_eq!(outer, enclosing_hull(&vol, -500.0, cell, coarse, &|_, _| {}));
     }
 
     #[test]

@@ -32,7 +32,7 @@ pub(crate) mod test_rng {
         }
     }
 }
-pub use hull::{box_mesh, hull_for_vertex_target, proxy_hull};
+pub use hull::{box_mesh, enclosing_hull, enclosing_hull_for_vertex_target, hull_for_vertex_target, proxy_hull};
 pub use lens::{
     convex_lens, lens_mesh, lens_tessellation_error, lens_tessellation_for, load_convex_obj, try_lens_mesh,
 };
