@@ -30,7 +30,7 @@ use crate::gpu::{Context, GpuError, Image, ImageDesc, ImageState, PassImages, Sa
 use crate::scene::{Camera, Quality};
 
 use super::backdrop::BackdropState;
-use super::plan::{FramePlan, Target};
+use super::plan::{FramePlan, ProxyDetail, Target};
 use super::raycast::OUTPUT_FORMAT;
 use super::readback::{decode_rgba32f, record_copy_to_host};
 use super::renderer::{RecordedView, Renderer};
@@ -411,7 +411,8 @@ impl Renderer {
         }
         let mut level_render_px = 0;
         if !change_rect.is_empty() && !full_level {
-            let mut plan = self.plan(ctx, req.camera, Some(&level.quality), small)?;
+            let proxy = ProxyDetail::for_size(small, req.size);
+            let mut plan = self.plan_with(ctx, req.camera, Some(&level.quality), small, proxy)?;
             if small == req.size {
                 plan.clip(&[change_rect]);
                 plan.target = Target::Kept;

@@ -1,6 +1,7 @@
 //! Planning a frame (the planning half of `Renderer`): from the camera,
 //! the quality and the view's size, what each pass draws — each region's
-//! pre-pass draw (for a selection only what of its layer changed), the
+//! pre-pass draw (its mesh, or the context's coarse proxy for a frame at a
+//! lower resolution; for a selection only what of its layer changed), the
 //! raycast's variants and pieces, the uniforms — and what the selections'
 //! layers hold once it has run. Planning builds the pipelines the frame
 //! needs and changes nothing else: the caller commits the plan
@@ -40,6 +41,30 @@ pub(super) struct FramePlan {
     pub(super) target: Target,
 }
 
+/// Which of the context's proxies the pre-pass draws.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum ProxyDetail {
+    /// The proxy hull.
+    Fine,
+    /// Its coarse proxy, where it has one (`RegionDesc::coarse`): a frame
+    /// at a fraction of the resolution, whose pre-pass would otherwise
+    /// spend its time on the fine hull's vertices. Both enclose every
+    /// sample the transfer function shows, and rays sample the same global
+    /// grid, so the picture is the same.
+    Coarse,
+}
+
+impl ProxyDetail {
+    /// The coarse proxy for a frame of `size` smaller than the view's `full`.
+    pub(super) fn for_size(size: (u32, u32), full: (u32, u32)) -> ProxyDetail {
+        if size.0 < full.0 || size.1 < full.1 {
+            ProxyDetail::Coarse
+        } else {
+            ProxyDetail::Fine
+        }
+    }
+}
+
 /// The image a plan's raycast draws into.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(super) enum Target {
@@ -69,6 +94,8 @@ pub(super) struct RegionDraw {
     /// Left out of this frame: its layer is cleared and nothing drawn, so
     /// no ray enters it (a kept view's backdrop).
     omitted: bool,
+    /// Draws the region's coarse proxy instead of its mesh.
+    coarse: bool,
 }
 
 pub(super) fn vk_rect(r: PixelRect) -> vk::Rect2D {
@@ -87,7 +114,19 @@ impl Renderer {
         ctx: &Context,
         camera: &Camera,
         quality: Option<&Quality>,
+        size: (u32, u32),
+    ) -> Result<FramePlan, GpuError> {
+        self.plan_with(ctx, camera, quality, size, ProxyDetail::Fine)
+    }
+
+    /// As [`Renderer::plan`], drawing the context's `proxy`.
+    pub(super) fn plan_with(
+        &mut self,
+        ctx: &Context,
+        camera: &Camera,
+        quality: Option<&Quality>,
         (width, height): (u32, u32),
+        proxy: ProxyDetail,
     ) -> Result<FramePlan, GpuError> {
         if let Some(q) = quality {
             self.ensure_gradients(ctx, q)?;
@@ -99,7 +138,7 @@ impl Renderer {
             )));
         }
         let orthographic = matches!(camera.projection, Projection::Orthographic { .. });
-        let regions = self.plan_prepass(ctx, camera, orthographic, width, height)?;
+        let regions = self.plan_prepass(ctx, camera, orthographic, width, height, proxy)?;
         let raycast = match quality {
             Some(q) => Some(self.plan_raycast(ctx, camera, q, &regions, width, height)?),
             None => None,
@@ -205,8 +244,8 @@ impl Renderer {
     }
 
     /// Builds the pre-pass pipelines the regions need and plans each
-    /// region's draw: its push constants and winding, and for a selection
-    /// what of its layer to draw again.
+    /// region's draw: its push constants and winding, its mesh, and for a
+    /// selection what of its layer to draw again.
     fn plan_prepass(
         &mut self,
         ctx: &Context,
@@ -214,8 +253,13 @@ impl Renderer {
         ortho: bool,
         width: u32,
         height: u32,
+        proxy: ProxyDetail,
     ) -> Result<Vec<RegionDraw>, GpuError> {
         let far = self.far_distance(camera);
+        // A selection whose kept mesh is the context's reads that surface
+        // from the context's layer (`region_descs` gives no coarse proxy
+        // then, but a caller's own regions may).
+        let coarse = proxy == ProxyDetail::Coarse && !self.regions.iter().any(|r| r.kept_shared);
         let mut plans = Vec::new();
         for r in &mut self.regions {
             let reflected = DMat3::from_mat4(r.desc.mesh_to_patient).determinant() < 0.0;
@@ -228,7 +272,8 @@ impl Renderer {
             let view = ScreenProjection { clip: push.index_to_clip, width, height };
             let planned = r.footprint.as_mut().map(|f| f.plan_draw(&r.desc.mesh, view, !r.kept_shared));
             let (redraw, contents) = planned.map_or((None, None), |(r, c)| (Some(r), Some(c)));
-            plans.push(RegionDraw { push, reflected, redraw, contents, omitted: false });
+            let coarse = coarse && r.coarse.is_some() && r.deformed.is_none();
+            plans.push(RegionDraw { push, reflected, redraw, contents, omitted: false, coarse });
         }
         Ok(plans)
     }
@@ -258,8 +303,12 @@ pub(super) fn prepass_draws<'a>(
 ) -> Vec<PrepassDraw<'a>> {
     let mut draws: Vec<PrepassDraw> = Vec::new();
     for ((r, plan), &layer_view) in regions.iter().zip(plans).zip(layer_views) {
+        let mesh = match (&r.coarse, plan.coarse) {
+            (Some(c), true) => c,
+            _ => &r.buffers,
+        };
         let draw = |role, vertices, partial| PrepassDraw {
-            mesh: &r.buffers,
+            mesh,
             push: plan.push,
             reflected: plan.reflected,
             layer_view,

@@ -1,9 +1,9 @@
 //! The interval geometry a scene asks for (what `Renderer::for_scene`
 //! builds): lens meshes at their poses, hulls of region datasets, and the
-//! context's proxy hull (or bounding box) last.
+//! context's proxy hull (or bounding box) last, with its coarse proxy.
 
 use crate::mesh::lens::lens_mesh;
-use crate::mesh::{box_mesh, hull_for_vertex_target, Mesh};
+use crate::mesh::{box_mesh, enclosing_hull_for_vertex_target, hull_for_vertex_target, Mesh};
 use crate::scene::{IntervalSource, Proxy, Scene, TransferFunction};
 use crate::volume::Volume;
 
@@ -13,14 +13,44 @@ use super::regions::{Deformable, RegionDesc};
 /// within r·(1 - cos(π/96)) ≈ 5e-4 r of the true surface, far below a voxel.
 pub const LENS_TESSELLATION: u32 = 96;
 
+/// The coarse proxy's vertex budget: a context hull of more vertices gets
+/// one (`RegionDesc::coarse`). The kiosk's turning frames are drawn at an
+/// eighth of the resolution, where a hull of 30 000 vertices cost the
+/// pre-pass about 12 ms on lavapipe and one of 2 000 about 3.
+pub const COARSE_HULL_VERTICES: u32 = 2000;
+
 /// The hull of the voxels `tf` shows (index space), the box if it shows
 /// every value, nothing if it shows none.
 pub fn hull_for(volume: &Volume, tf: &TransferFunction, vertices: u32, progress: &dyn Fn(u64, u64)) -> Mesh {
+    hull_and_cell(volume, tf, vertices, progress).0
+}
+
+/// `hull_for`, with the iso value and cell size of a marching-cubes hull.
+fn hull_and_cell(
+    volume: &Volume,
+    tf: &TransferFunction,
+    vertices: u32,
+    progress: &dyn Fn(u64, u64),
+) -> (Mesh, Option<(f64, u32)>) {
     match tf.transparent_below() {
-        Some(iso) if iso.is_finite() => hull_for_vertex_target(volume, iso, vertices as usize, progress).0,
-        Some(_) => box_mesh(volume),
-        None => Mesh { positions: Vec::new(), indices: Vec::new() },
+        Some(iso) if iso.is_finite() => {
+            let (mesh, cell) = hull_for_vertex_target(volume, iso, vertices as usize, progress);
+            (mesh, Some((iso, cell)))
+        }
+        Some(_) => (box_mesh(volume), None),
+        None => (Mesh { positions: Vec::new(), indices: Vec::new() }, None),
     }
+}
+
+/// The coarse proxy of a hull built at `iso` with cells of `cell`, when it
+/// has more than [`COARSE_HULL_VERTICES`] vertices.
+fn coarse_proxy(volume: &Volume, hull: &Mesh, fine: Option<(f64, u32)>, progress: &dyn Fn(u64, u64)) -> Option<Mesh> {
+    let (iso, cell) = fine?;
+    if hull.vertex_count() <= COARSE_HULL_VERTICES as usize {
+        return None;
+    }
+    let (coarse, _) = enclosing_hull_for_vertex_target(volume, iso, cell, COARSE_HULL_VERTICES as usize, progress);
+    Some(coarse).filter(|c| !c.is_empty() && c.vertex_count() < hull.vertex_count())
 }
 
 /// The scene's context proxy mesh in the volume's index space.
@@ -39,22 +69,23 @@ pub fn region_descs(scene: &Scene, progress: &dyn Fn(u64, u64)) -> Vec<RegionDes
     // The context's hulls by vertex budget: selections are built on them,
     // and the context's own proxy is often one of them, so each budget's
     // marching cubes runs once.
-    let mut hulls: Vec<(u32, Mesh)> = Vec::new();
-    let mut context_hull = |vertices: u32| match hulls.iter().find(|(v, _)| *v == vertices) {
-        Some((_, m)) => m.clone(),
+    let mut hulls: Vec<(u32, Mesh, Option<(f64, u32)>)> = Vec::new();
+    let mut context_hull = |vertices: u32| match hulls.iter().find(|(v, _, _)| *v == vertices) {
+        Some((_, m, fine)) => (m.clone(), *fine),
         None => {
-            let m = hull_for(&scene.volume, &scene.tf, vertices, progress);
-            hulls.push((vertices, m.clone()));
-            m
+            let (m, fine) = hull_and_cell(&scene.volume, &scene.tf, vertices, progress);
+            hulls.push((vertices, m.clone(), fine));
+            (m, fine)
         }
     };
     let mut out: Vec<RegionDesc> = Vec::new();
     for s in &scene.selections {
-        let mesh = context_hull(s.vertices);
+        let (mesh, _) = context_hull(s.vertices);
         out.push(RegionDesc {
             name: s.name.clone(),
             deformed: Deformable::of(&mesh, s.mode),
             mesh,
+            coarse: None,
             mesh_to_patient: scene.volume.index_to_patient,
             dataset: s.dataset,
             tf: s.tf.clone(),
@@ -75,6 +106,7 @@ pub fn region_descs(scene: &Scene, progress: &dyn Fn(u64, u64)) -> Vec<RegionDes
         RegionDesc {
             name: r.name.clone(),
             mesh,
+            coarse: None,
             mesh_to_patient,
             dataset: r.dataset,
             tf: r.tf.clone(),
@@ -83,12 +115,23 @@ pub fn region_descs(scene: &Scene, progress: &dyn Fn(u64, u64)) -> Vec<RegionDes
             deformed: None,
         }
     }));
+    let (mesh, coarse) = match scene.proxy {
+        Proxy::Box => (box_mesh(&scene.volume), None),
+        // A selection on the context's own hull reads its kept surface
+        // from the context's layer, which must then hold that hull.
+        Proxy::Hull { vertices } if scene.selections.iter().any(|s| s.vertices == vertices) => {
+            (context_hull(vertices).0, None)
+        }
+        Proxy::Hull { vertices } => {
+            let (mesh, fine) = context_hull(vertices);
+            let coarse = coarse_proxy(&scene.volume, &mesh, fine, progress);
+            (mesh, coarse)
+        }
+    };
     out.push(RegionDesc {
         name: "context".into(),
-        mesh: match scene.proxy {
-            Proxy::Box => box_mesh(&scene.volume),
-            Proxy::Hull { vertices } => context_hull(vertices),
-        },
+        mesh,
+        coarse,
         mesh_to_patient: scene.volume.index_to_patient,
         dataset: 0,
         tf: scene.tf.clone(),
@@ -131,7 +174,34 @@ mod tests {
         });
         assert_eq!(descs.len(), 2);
         assert!(!descs[1].mesh.positions.is_empty());
-        runs.get()
+        // The context's coarse proxy is a search of its own.
+        runs.get() - descs[1].coarse.is_some() as u32
+    }
+
+    fn context_of(text: &str) -> RegionDesc {
+        let scene = parse_scene(text, Path::new("."), "test.toml").unwrap();
+        region_descs(&scene, &|_, _| {}).pop().unwrap()
+    }
+
+    #[test]
+    fn only_a_large_context_hull_gets_a_coarse_proxy() {
+        let scene = |quality: &str| {
+            format!(
+                "[dataset]\nphantom = {{ dims = [64, 64, 64] }}\n[transfer]\npreset = \"CT-Bone\"\n\
+                 [quality]\n{quality}\n"
+            )
+        };
+        let big = context_of(&scene("hull_vertices = 12000"));
+        let coarse = big.coarse.expect("a coarse proxy");
+        coarse.check_closed().unwrap();
+        let n = coarse.vertex_count() as f64;
+        assert!(n < 0.5 * big.mesh.vertex_count() as f64 && n < 2.0 * COARSE_HULL_VERTICES as f64, "{n}");
+        // Small already, the bounding box, or a selection on the same hull: one mesh.
+        let small = context_of(&scene(&format!("hull_vertices = {}", COARSE_HULL_VERTICES / 2)));
+        assert!(small.mesh.vertex_count() <= COARSE_HULL_VERTICES as usize && small.coarse.is_none());
+        assert!(context_of(&scene("proxy = \"box\"")).coarse.is_none());
+        let shared = "hull_vertices = 12000\n[[selection]]\nname = \"s\"\nmode = \"erase\"\nvertices = 12000";
+        assert!(context_of(&scene(shared)).coarse.is_none());
     }
 
     #[test]

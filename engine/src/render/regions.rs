@@ -1,8 +1,8 @@
 //! The regions a renderer draws, in priority order (the context last):
 //! what a caller describes ([`RegionDesc`]) and what the renderer holds for
-//! each on the GPU ([`RegionGpu`]: the mesh, a selection's deformable
-//! positions and culled index lists, and its screen bookkeeping), built
-//! and freed region by region.
+//! each on the GPU ([`RegionGpu`]: the mesh, the context's coarse proxy, a
+//! selection's deformable positions and culled index lists, and its screen
+//! bookkeeping), built and freed region by region.
 
 use ash::vk;
 use glam::{DMat4, DVec3};
@@ -21,6 +21,12 @@ pub struct RegionDesc {
     pub name: String,
     /// The interval source's mesh, in its own space.
     pub mesh: Mesh,
+    /// A mesh of far fewer vertices enclosing every voxel `mesh` encloses
+    /// (`mesh::enclosing_hull`), which the pre-pass draws instead for the
+    /// kiosk's lower-resolution frames, where `mesh`'s vertices cost more
+    /// than its pixels. Only the context has one, where its proxy is a
+    /// large hull; ignored for a selection.
+    pub coarse: Option<Mesh>,
     pub mesh_to_patient: DMat4,
     pub dataset: usize,
     pub tf: TransferFunction,
@@ -59,6 +65,8 @@ pub struct RegionMemory {
 pub(super) struct RegionGpu {
     pub(super) desc: RegionDesc,
     pub(super) buffers: MeshBuffers,
+    /// The coarse proxy's buffers (`RegionDesc::coarse`).
+    pub(super) coarse: Option<MeshBuffers>,
     /// A selection's deformable positions: vertex input to the pre-pass,
     /// storage for the brush, host-visible for undo and saved states.
     pub(super) deformed: Option<Buffer>,
@@ -106,6 +114,11 @@ impl RegionGpu {
     ) -> Result<RegionGpu, GpuError> {
         let name = format!("region.{index}.{}", desc.name);
         let buffers = Guard::new(ctx, MeshBuffers::new(ctx, &name, &desc.mesh.positions, &desc.mesh.indices)?);
+        let coarse = match (&desc.coarse, &desc.deformed) {
+            (Some(m), None) => Some(MeshBuffers::new(ctx, &format!("{name}.coarse"), &m.positions, &m.indices)?),
+            _ => None,
+        };
+        let coarse = Guard::new(ctx, coarse);
         let (deformed, culled) = match &desc.deformed {
             Some(d) if d.positions.len() == desc.mesh.positions.len() => {
                 let bytes: Vec<u8> = d.positions.iter().flat_map(|v| v.iter().flat_map(|c| c.to_le_bytes())).collect();
@@ -134,9 +147,10 @@ impl RegionGpu {
             f
         });
         Ok(RegionGpu {
-            corners: mesh_corners(&desc.mesh),
+            corners: mesh_corners(&desc.mesh, desc.coarse.as_ref().filter(|_| coarse.is_some())),
             desc,
             buffers: buffers.done(),
+            coarse: coarse.done(),
             deformed,
             kept_shared,
             kept_hash,
@@ -150,6 +164,7 @@ impl RegionGpu {
 impl Destroy for RegionGpu {
     fn destroy(self, ctx: &Context) {
         self.buffers.destroy(ctx);
+        self.coarse.destroy(ctx);
         self.deformed.destroy(ctx);
         self.culled.destroy(ctx);
     }
@@ -172,8 +187,12 @@ fn kept_shared(regions: &[RegionDesc]) -> Vec<bool> {
         .collect()
 }
 
-fn mesh_corners(mesh: &Mesh) -> [DVec3; 8] {
-    let (lo, hi) = mesh.bounds().unwrap_or((DVec3::ZERO, DVec3::ZERO));
+/// The corners of the bounds of `mesh` and of its coarse proxy, if drawn.
+fn mesh_corners(mesh: &Mesh, coarse: Option<&Mesh>) -> [DVec3; 8] {
+    let (mut lo, mut hi) = mesh.bounds().unwrap_or((DVec3::ZERO, DVec3::ZERO));
+    if let Some((l, h)) = coarse.and_then(|c| c.bounds()) {
+        (lo, hi) = (lo.min(l), hi.max(h));
+    }
     std::array::from_fn(|c| {
         DVec3::new(
             if c & 1 == 0 { lo.x } else { hi.x },

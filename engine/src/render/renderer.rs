@@ -113,6 +113,7 @@ impl Renderer {
         let context = RegionDesc {
             name: "context".into(),
             mesh: Mesh { positions: positions.to_vec(), indices: indices.to_vec() },
+            coarse: None,
             mesh_to_patient: volume.index_to_patient,
             dataset: 0,
             tf: tf.clone(),
@@ -231,7 +232,12 @@ impl Renderer {
     /// GPU memory the region machinery holds (meshes, interval layers, mask).
     pub fn region_memory(&self) -> RegionMemory {
         RegionMemory {
-            mesh_bytes: self.regions.iter().map(|r| r.buffers.vertices.size + r.buffers.indices.size).sum(),
+            mesh_bytes: self
+                .regions
+                .iter()
+                .flat_map(|r| std::iter::once(&r.buffers).chain(&r.coarse))
+                .map(|b| b.vertices.size + b.indices.size)
+                .sum(),
             layer_bytes: self.width as u64 * self.height as u64 * 16 * self.regions.len() as u64,
             mask_bytes: if matches!(self.method, Method::Mask { .. }) { self.scene.mask_bytes } else { 0 },
         }

@@ -398,6 +398,7 @@ pub fn build_roofline(ctx: &Context, scene: Scene, progress: &dyn Fn(u64, u64)) 
     let context = RegionDesc {
         name: "context".into(),
         mesh: mesh.clone(),
+        coarse: None,
         mesh_to_patient: scene.volume.index_to_patient,
         dataset: 0,
         tf: scene.tf.clone(),
