@@ -15,8 +15,8 @@
 //!
 //! A coarser cell alone does not give a hull enclosing a finer one (the fine
 //! hull reaches up to `2 fine + 1` voxels from an inside voxel, the coarse
-//! one only `coarse + 1` for sure), so [`enclosing_hull`] widens each node's
-//! window by the fine hull's reach: the kiosk's coarse proxy.
+//! one only `coarse + 1` for sure), so [`enclosing_hull`] builds its nodes
+//! from the fine hull's: the kiosk's coarse proxy.
 
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -35,40 +35,35 @@ use crate::volume::{Volume, Voxels};
 /// domain lies on it. `progress(done, total)` is called from the calling
 /// thread as the work advances and ends at `(total, total)`.
 pub fn proxy_hull(volume: &Volume, iso: f64, cell_voxels: u32, progress: &dyn Fn(u64, u64)) -> Mesh {
-    hull_with_margin(volume, iso, cell_voxels, 1, progress)
+    hull_of(volume, iso, cell_voxels, 1, progress)
 }
 
-/// A hull with cells of `cell_voxels` voxels that encloses every point of
-/// the domain that `proxy_hull(volume, iso, fine_cell, …)` encloses (and so
-/// every sample `>= iso`). Each node's value is the maximum over the voxels
-/// within `cell + 2 fine + 1` of it. Why that is enough: a point the fine
-/// hull encloses lies in a fine cell with an inside corner (marching cubes
-/// puts no surface in a cell whose corners are all outside), so within
-/// `fine` of a node that has a voxel `>= iso` within `fine + 1`; every
-/// corner of the coarse cell holding the point is within `cell` of it,
-/// hence within `cell + 2 fine + 1` of that voxel, hence inside, and a
-/// coarse cell whose corners are all inside lies inside the hull. In the
-/// domain every coarse cell is a real one (the nodes span the domain).
-pub fn enclosing_hull(
-    volume: &Volume,
-    iso: f64,
-    fine_cell: u32,
-    cell_voxels: u32,
-    progress: &dyn Fn(u64, u64),
-) -> Mesh {
-    hull_with_margin(volume, iso, cell_voxels, 2 * fine_cell.max(1) as usize + 1, progress)
+/// A hull with cells of `factor` times `fine_cell` voxels that encloses
+/// every point of the domain that `proxy_hull(volume, iso, fine_cell, …)`
+/// encloses (and so every sample `>= iso`). Its nodes are every `factor`-th
+/// node of the fine hull's grid, each the maximum of the fine nodes within
+/// `factor` of it. Why that is enough: a point the fine hull encloses lies
+/// in a fine cell with an inside corner (marching cubes puts no surface in
+/// a cell whose corners are all outside); that fine cell lies in one coarse
+/// cell, every corner of which is within `factor` fine nodes of that inside
+/// corner, hence inside; and a coarse cell whose corners are all inside lies
+/// inside the hull. The coarse nodes span the fine real nodes, which span
+/// the domain. Each coarse node sees the voxels within `cell + fine + 1`,
+/// one fine cell more than a plain hull of its cell size.
+pub fn enclosing_hull(volume: &Volume, iso: f64, fine_cell: u32, factor: u32, progress: &dyn Fn(u64, u64)) -> Mesh {
+    hull_of(volume, iso, fine_cell, factor.max(1) as usize, progress)
 }
 
-/// The hull of cells of `cell_voxels` whose nodes take the maximum over the
-/// voxels within `cell + margin` of them.
-fn hull_with_margin(volume: &Volume, iso: f64, cell_voxels: u32, margin: usize, progress: &dyn Fn(u64, u64)) -> Mesh {
+/// The proxy hull of cells of `cell_voxels`, its node grid coarsened by
+/// `factor` (1: as it is).
+fn hull_of(volume: &Volume, iso: f64, cell_voxels: u32, factor: usize, progress: &dyn Fn(u64, u64)) -> Mesh {
     let dims = volume.dims.map(|d| d as usize);
     if dims.contains(&0) || volume.voxels.len() != volume.voxel_count() || iso.is_nan() {
         return Mesh::default();
     }
     let cell = cell_voxels.max(1) as usize;
     let axes = dims.map(|n| Axis::new(n, cell));
-    let windows = axes.map(|a| a.windows(margin));
+    let windows = axes.map(|a| a.windows());
     let [mx, my, mz] = axes.map(|a| a.nodes);
     let grid_dims = [mx + 2, my + 2, mz + 2];
     let total = (dims[2] + mz + grid_dims[2] - 1) as u64;
@@ -115,8 +110,47 @@ fn hull_with_margin(volume: &Volume, iso: f64, cell_voxels: u32, margin: usize, 
 
     let origin = axes.map(|a| a.first - cell as f64);
     let grid = ScalarGrid { dims: grid_dims, values, origin, cell: [cell as f64; 3] };
+    let grid = if factor > 1 { coarsened(&grid, factor) } else { grid };
     let base = (dims[2] + mz) as u64;
-    marching_cubes_with_progress(&grid, iso, &mut |d, _| progress(base + d as u64, total))
+    let mesh = marching_cubes_with_progress(&grid, iso, &mut |d, _| progress(base + d as u64, total));
+    progress(total, total);
+    mesh
+}
+
+/// Every `factor`-th real node of a node grid padded by one outside node
+/// on every side, each the maximum of the real nodes within `factor` of it
+/// along every axis, padded again. The coarse nodes reach the last real one.
+fn coarsened(fine: &ScalarGrid, factor: usize) -> ScalarGrid {
+    let real = fine.dims.map(|n| n - 2);
+    let dims = real.map(|m| (m - 1).div_ceil(factor) + 3);
+    // Separable: maxima along x, then y, then z, each axis coarsened in turn.
+    let mut pass = fine.clone();
+    for a in 0..3 {
+        let mut d = pass.dims;
+        d[a] = dims[a];
+        let mut values = vec![f32::MIN; d[0] * d[1] * d[2]];
+        let stride = [1, pass.dims[0], pass.dims[0] * pass.dims[1]];
+        for z in 1..d[2] - 1 {
+            for y in 1..d[1] - 1 {
+                for x in 1..d[0] - 1 {
+                    let p = [x, y, z];
+                    let c = p[a] - 1;
+                    let window = (c * factor).saturating_sub(factor)..=(c * factor + factor).min(real[a] - 1);
+                    let mut at = [x, y, z];
+                    let mut best = f32::MIN;
+                    for i in window {
+                        at[a] = i + 1;
+                        best = best.max(pass.values[at[0] * stride[0] + at[1] * stride[1] + at[2] * stride[2]]);
+                    }
+                    values[x + d[0] * (y + d[1] * z)] = best;
+                }
+            }
+        }
+        pass = ScalarGrid { dims: d, values, ..pass };
+    }
+    let cell = fine.cell.map(|c| c * factor as f64);
+    let origin = std::array::from_fn(|a| fine.origin[a] + fine.cell[a] - cell[a]);
+    ScalarGrid { dims, values: pass.values, origin, cell }
 }
 
 /// How the coarse nodes sit along one axis of `voxels` voxels: `nodes`
@@ -141,11 +175,10 @@ impl Axis {
         Axis { voxels, cell, nodes: intervals + 1, first: -0.5 - excess / 2.0 }
     }
 
-    /// For each node, the voxel range (inclusive) within `cell + margin` of
-    /// it. Never empty for a margin of at least 1: the nodes lie within
-    /// `cell / 2` of the domain.
-    fn windows(&self, margin: usize) -> Vec<(usize, usize)> {
-        let reach = (self.cell + margin) as f64;
+    /// For each node, the voxel range (inclusive) within `cell + 1` of it.
+    /// Never empty: the nodes lie within `cell / 2` of the domain.
+    fn windows(&self) -> Vec<(usize, usize)> {
+        let reach = (self.cell + 1) as f64;
         let last = (self.voxels - 1) as f64;
         (0..self.nodes)
             .map(|n| {
@@ -290,11 +323,13 @@ pub fn hull_for_vertex_target(
     target_vertices: usize,
     progress: &dyn Fn(u64, u64),
 ) -> (Mesh, u32) {
-    nearest_count(volume, target_vertices, progress, &|cell, report| proxy_hull(volume, iso, cell, report))
+    let max_cell = volume.dims.iter().copied().max().unwrap_or(1).max(1);
+    nearest_count(max_cell, target_vertices, progress, &|cell, report| proxy_hull(volume, iso, cell, report))
 }
 
 /// As [`hull_for_vertex_target`], for [`enclosing_hull`]s of the proxy hull
-/// of cells `fine_cell`: the coarse proxy of a few thousand vertices.
+/// of cells `fine_cell`: the coarse proxy of a few thousand vertices, with
+/// its factor.
 pub fn enclosing_hull_for_vertex_target(
     volume: &Volume,
     iso: f64,
@@ -302,22 +337,25 @@ pub fn enclosing_hull_for_vertex_target(
     target_vertices: usize,
     progress: &dyn Fn(u64, u64),
 ) -> (Mesh, u32) {
-    let build = |cell, report: &dyn Fn(u64, u64)| enclosing_hull(volume, iso, fine_cell, cell, report);
-    nearest_count(volume, target_vertices, progress, &build)
+    let fine_cell = fine_cell.max(1);
+    let build = |factor, report: Progress| enclosing_hull(volume, iso, fine_cell, factor, report);
+    let max_factor = (volume.dims.iter().copied().max().unwrap_or(1) / fine_cell).max(1);
+    nearest_count(max_factor, target_vertices, progress, &build)
 }
 
+type Progress<'a> = &'a dyn Fn(u64, u64);
+
 /// The search of [`hull_for_vertex_target`], over the hulls `build(cell,
-/// progress)` gives.
+/// progress)` gives for cells 1 to `max_cell`.
 fn nearest_count(
-    volume: &Volume,
+    max_cell: u32,
     target_vertices: usize,
-    progress: &dyn Fn(u64, u64),
-    build: &dyn Fn(u32, &dyn Fn(u64, u64)) -> Mesh,
+    progress: Progress,
+    build: &dyn Fn(u32, Progress) -> Mesh,
 ) -> (Mesh, u32) {
     const TRIALS: u64 = 5;
     const UNIT: u64 = 1000;
     let target = target_vertices.max(1) as f64;
-    let max_cell = volume.dims.iter().copied().max().unwrap_or(1).max(1);
     let mut counts: BTreeMap<u32, usize> = BTreeMap::new();
     let mut best: Option<(u32, Mesh)> = None;
     let mut cell = (max_cell / 24).clamp(1, max_cell);
@@ -687,7 +725,8 @@ mod tests {
     #[test]
     fn enclosing_hull_encloses_every_voxel_of_the_fine_hull() {
         let (balls, balls_iso) = two_balls();
-        let cases = [(balls, balls_iso, 1, 4), (head([26, 30, 24]), -500.0, 2, 6), (head([26, 30, 24]), 300.0, 1, 5)];
+        // (fine cell, factor): coarse cells of 4, 6 and 5 voxels.
+        let cases = [(balls, balls_iso, 1, 4), (head([26, 30, 24]), -500.0, 2, 3), (head([26, 30, 24]), 300.0, 1, 5)];
         let mut plain_misses = 0;
         for (vol, iso, fine, coarse) in cases {
             let fine_mesh = proxy_hull(&vol, iso, fine, &|_, _| {});
@@ -705,7 +744,7 @@ mod tests {
                 assert!(outer.contains(v), "fine {fine}, coarse {coarse}: voxel {v} in the fine hull only");
             }
             // The plain hull of the coarse cells, for comparison.
-            let plain = proxy_hull(&vol, iso, coarse, &|_, _| {});
+            let plain = proxy_hull(&vol, iso, fine * coarse, &|_, _| {});
             plain_misses += enclosed.iter().filter(|&&v| !plain.contains(v)).count();
         }
         // Without the wider windows some voxels the fine hull holds are lost
@@ -717,12 +756,12 @@ mod tests {
     fn enclosing_hull_vertex_target_lands_near_it() {
         let vol = head([96; 3]);
         let (fine, cell) = hull_for_vertex_target(&vol, -500.0, 12000, &|_, _| {});
-        let (outer, coarse) = enclosing_hull_for_vertex_target(&vol, -500.0, cell, 1500, &|_, _| {});
+        let (outer, factor) = enclosing_hull_for_vertex_target(&vol, -500.0, cell, 1500, &|_, _| {});
         outer.check_closed().unwrap();
-        assert!(coarse > cell, "{coarse} > {cell}");
+        assert!(factor > 1, "{factor}");
         assert!((outer.vertex_count() as f64 - 1500.0).abs() < 750.0, "{} vertices", outer.vertex_count());
         assert!(outer.vertex_count() * 4 < fine.vertex_count());
-        assert_eq!(outer, enclosing_hull(&vol, -500.0, cell, coarse, &|_, _| {}));
+        assert_eq!(outer, enclosing_hull(&vol, -500.0, cell, factor, &|_, _| {}));
     }
 
     #[test]

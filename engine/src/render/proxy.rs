@@ -25,13 +25,16 @@ pub fn hull_for(volume: &Volume, tf: &TransferFunction, vertices: u32, progress:
     hull_and_cell(volume, tf, vertices, progress).0
 }
 
+/// A marching-cubes hull's iso value and cell size (`None`: the box or nothing).
+type HullCell = Option<(f64, u32)>;
+
 /// `hull_for`, with the iso value and cell size of a marching-cubes hull.
 fn hull_and_cell(
     volume: &Volume,
     tf: &TransferFunction,
     vertices: u32,
     progress: &dyn Fn(u64, u64),
-) -> (Mesh, Option<(f64, u32)>) {
+) -> (Mesh, HullCell) {
     match tf.transparent_below() {
         Some(iso) if iso.is_finite() => {
             let (mesh, cell) = hull_for_vertex_target(volume, iso, vertices as usize, progress);
@@ -44,7 +47,7 @@ fn hull_and_cell(
 
 /// The coarse proxy of a hull built at `iso` with cells of `cell`, when it
 /// has more than [`COARSE_HULL_VERTICES`] vertices.
-fn coarse_proxy(volume: &Volume, hull: &Mesh, fine: Option<(f64, u32)>, progress: &dyn Fn(u64, u64)) -> Option<Mesh> {
+fn coarse_proxy(volume: &Volume, hull: &Mesh, fine: HullCell, progress: &dyn Fn(u64, u64)) -> Option<Mesh> {
     let (iso, cell) = fine?;
     if hull.vertex_count() <= COARSE_HULL_VERTICES as usize {
         return None;
@@ -69,7 +72,7 @@ pub fn region_descs(scene: &Scene, progress: &dyn Fn(u64, u64)) -> Vec<RegionDes
     // The context's hulls by vertex budget: selections are built on them,
     // and the context's own proxy is often one of them, so each budget's
     // marching cubes runs once.
-    let mut hulls: Vec<(u32, Mesh, Option<(f64, u32)>)> = Vec::new();
+    let mut hulls: Vec<(u32, Mesh, HullCell)> = Vec::new();
     let mut context_hull = |vertices: u32| match hulls.iter().find(|(v, _, _)| *v == vertices) {
         Some((_, m, fine)) => (m.clone(), *fine),
         None => {
