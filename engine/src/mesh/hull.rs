@@ -12,6 +12,11 @@
 //! hence within `cell + 1` of that voxel, hence inside. A coarse cell whose
 //! corners are all inside lies inside the marching-cubes surface, whose
 //! vertices sit on edges that leave the inside nodes.
+//!
+//! A coarser cell alone does not give a hull enclosing a finer one (the fine
+//! hull reaches up to `2 fine + 1` voxels from an inside voxel, the coarse
+//! one only `coarse + 1` for sure), so [`enclosing_hull`] builds its nodes
+//! from the fine hull's: the kiosk's coarse proxy.
 
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -30,6 +35,28 @@ use crate::volume::{Volume, Voxels};
 /// domain lies on it. `progress(done, total)` is called from the calling
 /// thread as the work advances and ends at `(total, total)`.
 pub fn proxy_hull(volume: &Volume, iso: f64, cell_voxels: u32, progress: &dyn Fn(u64, u64)) -> Mesh {
+    hull_of(volume, iso, cell_voxels, 1, progress)
+}
+
+/// A hull with cells of `factor` times `fine_cell` voxels that encloses
+/// every point of the domain that `proxy_hull(volume, iso, fine_cell, …)`
+/// encloses (and so every sample `>= iso`). Its nodes are every `factor`-th
+/// node of the fine hull's grid, each the maximum of the fine nodes within
+/// `factor` of it. Why that is enough: a point the fine hull encloses lies
+/// in a fine cell with an inside corner (marching cubes puts no surface in
+/// a cell whose corners are all outside); that fine cell lies in one coarse
+/// cell, every corner of which is within `factor` fine nodes of that inside
+/// corner, hence inside; and a coarse cell whose corners are all inside lies
+/// inside the hull. The coarse nodes span the fine real nodes, which span
+/// the domain. Each coarse node sees the voxels within `cell + fine + 1`,
+/// one fine cell more than a plain hull of its cell size.
+pub fn enclosing_hull(volume: &Volume, iso: f64, fine_cell: u32, factor: u32, progress: &dyn Fn(u64, u64)) -> Mesh {
+    hull_of(volume, iso, fine_cell, factor.max(1) as usize, progress)
+}
+
+/// The proxy hull of cells of `cell_voxels`, its node grid coarsened by
+/// `factor` (1: as it is).
+fn hull_of(volume: &Volume, iso: f64, cell_voxels: u32, factor: usize, progress: &dyn Fn(u64, u64)) -> Mesh {
     let dims = volume.dims.map(|d| d as usize);
     if dims.contains(&0) || volume.voxels.len() != volume.voxel_count() || iso.is_nan() {
         return Mesh::default();
@@ -83,8 +110,47 @@ pub fn proxy_hull(volume: &Volume, iso: f64, cell_voxels: u32, progress: &dyn Fn
 
     let origin = axes.map(|a| a.first - cell as f64);
     let grid = ScalarGrid { dims: grid_dims, values, origin, cell: [cell as f64; 3] };
+    let grid = if factor > 1 { coarsened(&grid, factor) } else { grid };
     let base = (dims[2] + mz) as u64;
-    marching_cubes_with_progress(&grid, iso, &mut |d, _| progress(base + d as u64, total))
+    let mesh = marching_cubes_with_progress(&grid, iso, &mut |d, _| progress(base + d as u64, total));
+    progress(total, total);
+    mesh
+}
+
+/// Every `factor`-th real node of a node grid padded by one outside node
+/// on every side, each the maximum of the real nodes within `factor` of it
+/// along every axis, padded again. The coarse nodes reach the last real one.
+fn coarsened(fine: &ScalarGrid, factor: usize) -> ScalarGrid {
+    let real = fine.dims.map(|n| n - 2);
+    let dims = real.map(|m| (m - 1).div_ceil(factor) + 3);
+    // Separable: maxima along x, then y, then z, each axis coarsened in turn.
+    let mut pass = fine.clone();
+    for a in 0..3 {
+        let mut d = pass.dims;
+        d[a] = dims[a];
+        let mut values = vec![f32::MIN; d[0] * d[1] * d[2]];
+        let stride = [1, pass.dims[0], pass.dims[0] * pass.dims[1]];
+        for z in 1..d[2] - 1 {
+            for y in 1..d[1] - 1 {
+                for x in 1..d[0] - 1 {
+                    let p = [x, y, z];
+                    let c = p[a] - 1;
+                    let window = (c * factor).saturating_sub(factor)..=(c * factor + factor).min(real[a] - 1);
+                    let mut at = [x, y, z];
+                    let mut best = f32::MIN;
+                    for i in window {
+                        at[a] = i + 1;
+                        best = best.max(pass.values[at[0] * stride[0] + at[1] * stride[1] + at[2] * stride[2]]);
+                    }
+                    values[x + d[0] * (y + d[1] * z)] = best;
+                }
+            }
+        }
+        pass = ScalarGrid { dims: d, values, ..pass };
+    }
+    let cell = fine.cell.map(|c| c * factor as f64);
+    let origin = std::array::from_fn(|a| fine.origin[a] + fine.cell[a] - cell[a]);
+    ScalarGrid { dims, values: pass.values, origin, cell }
 }
 
 /// How the coarse nodes sit along one axis of `voxels` voxels: `nodes`
@@ -257,16 +323,45 @@ pub fn hull_for_vertex_target(
     target_vertices: usize,
     progress: &dyn Fn(u64, u64),
 ) -> (Mesh, u32) {
+    let max_cell = volume.dims.iter().copied().max().unwrap_or(1).max(1);
+    nearest_count(max_cell, target_vertices, progress, &|cell, report| proxy_hull(volume, iso, cell, report))
+}
+
+/// As [`hull_for_vertex_target`], for [`enclosing_hull`]s of the proxy hull
+/// of cells `fine_cell`: the coarse proxy of a few thousand vertices, with
+/// its factor.
+pub fn enclosing_hull_for_vertex_target(
+    volume: &Volume,
+    iso: f64,
+    fine_cell: u32,
+    target_vertices: usize,
+    progress: &dyn Fn(u64, u64),
+) -> (Mesh, u32) {
+    let fine_cell = fine_cell.max(1);
+    let build = |factor, report: Progress| enclosing_hull(volume, iso, fine_cell, factor, report);
+    let max_factor = (volume.dims.iter().copied().max().unwrap_or(1) / fine_cell).max(1);
+    nearest_count(max_factor, target_vertices, progress, &build)
+}
+
+type Progress<'a> = &'a dyn Fn(u64, u64);
+
+/// The search of [`hull_for_vertex_target`], over the hulls `build(cell,
+/// progress)` gives for cells 1 to `max_cell`.
+fn nearest_count(
+    max_cell: u32,
+    target_vertices: usize,
+    progress: Progress,
+    build: &dyn Fn(u32, Progress) -> Mesh,
+) -> (Mesh, u32) {
     const TRIALS: u64 = 5;
     const UNIT: u64 = 1000;
     let target = target_vertices.max(1) as f64;
-    let max_cell = volume.dims.iter().copied().max().unwrap_or(1).max(1);
     let mut counts: BTreeMap<u32, usize> = BTreeMap::new();
     let mut best: Option<(u32, Mesh)> = None;
     let mut cell = (max_cell / 24).clamp(1, max_cell);
     for trial in 0..TRIALS {
         let report = |d: u64, t: u64| progress(trial * UNIT + d * UNIT / t.max(1), TRIALS * UNIT);
-        let mesh = proxy_hull(volume, iso, cell, &report);
+        let mesh = build(cell, &report);
         let v = mesh.vertex_count();
         if v == 0 {
             // Nothing reaches iso: every cell size gives the empty mesh.
@@ -601,6 +696,72 @@ mod tests {
         let (mesh, cell) = hull_for_vertex_target(&vol, 300.0, 10_000_000, &|_, _| {});
         assert_eq!(cell, 1);
         assert_eq!(mesh.vertex_count(), proxy_hull(&vol, 300.0, 1, &|_, _| {}).vertex_count());
+    }
+
+    /// The voxel centres below `iso` that the proxy hull of cells `cell`
+    /// encloses: only those within `2 cell + 1` of a voxel `>= iso` can be.
+    fn enclosed_outside_voxels(vol: &Volume, iso: f64, cell: u32, mesh: &Mesh) -> Vec<DVec3> {
+        let r = 2 * cell as i64 + 1;
+        let d = vol.dims.map(|n| n as i64);
+        let near = |i: i64, j: i64, k: i64| {
+            let range = |c: i64, a: usize| (c - r).max(0)..=(c + r).min(d[a] - 1);
+            range(k, 2)
+                .any(|z| range(j, 1).any(|y| range(i, 0).any(|x| vol.value(x as u32, y as u32, z as u32) >= iso)))
+        };
+        let mut out = Vec::new();
+        for k in 0..d[2] {
+            for j in 0..d[1] {
+                for i in 0..d[0] {
+                    let v = DVec3::new(i as f64, j as f64, k as f64);
+                    if vol.value(i as u32, j as u32, k as u32) < iso && near(i, j, k) && mesh.contains(v) {
+                        out.push(v);
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn enclosing_hull_encloses_every_voxel_of_the_fine_hull() {
+        let (balls, balls_iso) = two_balls();
+        // (fine cell, factor): coarse cells of 4, 6 and 5 voxels.
+        let cases = [(balls, balls_iso, 1, 4), (head([26, 30, 24]), -500.0, 2, 3), (head([26, 30, 24]), 300.0, 1, 5)];
+        let mut plain_misses = 0;
+        for (vol, iso, fine, coarse) in cases {
+            let fine_mesh = proxy_hull(&vol, iso, fine, &|_, _| {});
+            let outer = enclosing_hull(&vol, iso, fine, coarse, &|_, _| {});
+            outer.check_closed().unwrap();
+            assert!(outer.is_outward());
+            let counts = (fine_mesh.vertex_count(), outer.vertex_count());
+            assert!(counts.1 > 0 && counts.1 < counts.0 / 2, "fine {fine}, coarse {coarse}: {counts:?}");
+            for v in inside_voxels(&vol, iso) {
+                assert!(outer.contains(v), "fine {fine}, coarse {coarse}: voxel {v} >= iso outside");
+            }
+            let enclosed = enclosed_outside_voxels(&vol, iso, fine, &fine_mesh);
+            assert!(!enclosed.is_empty());
+            for &v in &enclosed {
+                assert!(outer.contains(v), "fine {fine}, coarse {coarse}: voxel {v} in the fine hull only");
+            }
+            // The plain hull of the coarse cells, for comparison.
+            let plain = proxy_hull(&vol, iso, fine * coarse, &|_, _| {});
+            plain_misses += enclosed.iter().filter(|&&v| !plain.contains(v)).count();
+        }
+        // Without the wider windows some voxels the fine hull holds are lost
+        // (the test can tell).
+        assert!(plain_misses > 0);
+    }
+
+    #[test]
+    fn enclosing_hull_vertex_target_lands_near_it() {
+        let vol = head([96; 3]);
+        let (fine, cell) = hull_for_vertex_target(&vol, -500.0, 12000, &|_, _| {});
+        let (outer, factor) = enclosing_hull_for_vertex_target(&vol, -500.0, cell, 1500, &|_, _| {});
+        outer.check_closed().unwrap();
+        assert!(factor > 1, "{factor}");
+        assert!((outer.vertex_count() as f64 - 1500.0).abs() < 750.0, "{} vertices", outer.vertex_count());
+        assert!(outer.vertex_count() * 4 < fine.vertex_count());
+        assert_eq!(outer, enclosing_hull(&vol, -500.0, cell, factor, &|_, _| {}));
     }
 
     #[test]
