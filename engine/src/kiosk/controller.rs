@@ -12,7 +12,12 @@
 //! not yet measured is predicted from the nearest measured one by
 //! `scale² / step_factor`. A frame over budget drops to the finest level
 //! predicted to fit; a finer level is taken again only when predicted to
-//! fit within `refine_margin` of the budget (hysteresis against flicker).
+//! fit within `refine_margin` of the budget (hysteresis against flicker),
+//! one level at a time, and only once the present level has been measured
+//! since it was taken: with the feedback two frames late, a prediction
+//! from a coarser level must not carry the view several levels finer
+//! before the first of them has been timed (a lens starting to move went
+//! from the floor to level 1 in three frames, 260 ms each).
 
 /// What the controller may do.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -143,6 +148,8 @@ pub struct Controller {
     fixed_ms: Option<f64>,
     /// Frames whose change was drawn at each level, for the report.
     used: Vec<u64>,
+    /// A frame of the present level has been measured since it was taken.
+    measured: bool,
 }
 
 fn blend(old: Option<f64>, new: f64, weight: f64) -> Option<f64> {
@@ -161,7 +168,15 @@ impl Controller {
             })
             .collect();
         // Nothing measured yet: the first change is drawn at the floor.
-        Controller { config, current: n - 1, per_px_ms: vec![None; n], fixed_ms: None, used: vec![0; n], levels }
+        Controller {
+            config,
+            current: n - 1,
+            per_px_ms: vec![None; n],
+            fixed_ms: None,
+            used: vec![0; n],
+            levels,
+            measured: false,
+        }
     }
 
     pub fn levels(&self) -> &[Level] {
@@ -206,15 +221,19 @@ impl Controller {
             let predict = |l: usize| self.predict_ms(l, change_px).map(|ms| ms + full_ms);
             let fits = |l: usize, share: f64| predict(l).is_some_and(|ms| ms <= budget * share);
             let cur = self.current;
+            let finer = cur.checked_sub(1).filter(|&l| self.measured && fits(l, self.config.refine_margin));
             self.current = if predict(cur).is_none() {
                 floor
-            } else if let Some(finer) = (0..cur).find(|&l| fits(l, self.config.refine_margin)) {
+            } else if let Some(finer) = finer {
                 finer
             } else if fits(cur, 1.0) {
                 cur
             } else {
                 (cur + 1..=floor).find(|&l| fits(l, 1.0)).unwrap_or(floor)
             };
+            if self.current != cur {
+                self.measured = false;
+            }
             self.used[self.current] += 1;
         }
         let spent = self.predict_ms(self.current, change_px).map(|ms| ms + full_ms);
@@ -255,6 +274,7 @@ impl Controller {
         let enough = self.config.min_refine_px / 4;
         if c.level_px >= enough {
             self.per_px_ms[c.level] = blend(self.per_px_ms[c.level], c.level_ms / c.level_px as f64, w);
+            self.measured |= c.level == self.current;
         }
         if c.full_px >= enough {
             self.per_px_ms[0] = blend(self.per_px_ms[0], c.full_ms / c.full_px as f64, w);
@@ -377,6 +397,28 @@ mod tests {
                 assert!(mean > budget * 0.7, "{what}: level {l} chosen, but level {} takes {mean:.1} ms", l - 1);
             }
         }
+    }
+
+    #[test]
+    fn a_change_climbs_from_the_floor_one_measured_level_at_a_time() {
+        let budget = 33.0;
+        let mut c = Controller::new(ControllerConfig { budget_ms: budget, ..Default::default() });
+        let mut gpu = Gpu::new();
+        let run = drive(&mut c, &mut gpu, 40_000, 60);
+        let levels: Vec<usize> = run.iter().map(|r| r.0).collect();
+        assert_eq!(levels[0], c.levels().len() - 1, "the first change at the floor");
+        let finer: Vec<usize> = (1..levels.len()).filter(|&k| levels[k] < levels[k - 1]).collect();
+        assert!(finer.len() >= 2, "it climbs: {levels:?}");
+        for &k in &finer {
+            assert_eq!(levels[k - 1] - levels[k], 1, "one level at a time: {levels:?}");
+        }
+        // A level is timed two frames after it was chosen: the next step
+        // finer comes at least three frames later.
+        for w in finer.windows(2) {
+            assert!(w[1] - w[0] >= 3, "finer again before the last step was measured: {levels:?}");
+        }
+        let worst = run.iter().map(|r| r.1).fold(0.0, f64::max);
+        assert!(worst < 2.0 * budget, "the climb overshoots to {worst:.1} ms: {run:?}");
     }
 
     #[test]

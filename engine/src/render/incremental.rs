@@ -375,10 +375,12 @@ impl Renderer {
         }
         // Refinement: the coarse tiles the change does not draw, row by
         // row, as many as the budget allows; a row's consecutive tiles are
-        // one rectangle.
+        // one rectangle. Not after a split: its trail already brings every
+        // tile the change does not reach to full quality (refining them
+        // again cost a whole tile, 40-100 ms, in a moving lens's frames).
         let mut refined: Vec<usize> = Vec::new();
         let mut budget = req.refine_px;
-        if !change.whole || full_level {
+        if (!change.whole || full_level) && !split {
             for (i, fine) in state.fine.iter().enumerate() {
                 let t = tile_rect(i, req.size);
                 let drawn_anyway =
