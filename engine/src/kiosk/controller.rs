@@ -150,6 +150,10 @@ pub struct Controller {
     used: Vec<u64>,
     /// A frame of the present level has been measured since it was taken.
     measured: bool,
+    /// The part of a frame's period outside its GPU work (acquiring the
+    /// image, the copy to the window), as the display measured it: the
+    /// GPU gets the budget less this.
+    host_ms: f64,
 }
 
 fn blend(old: Option<f64>, new: f64, weight: f64) -> Option<f64> {
@@ -176,6 +180,7 @@ impl Controller {
             used: vec![0; n],
             levels,
             measured: false,
+            host_ms: 0.0,
         }
     }
 
@@ -214,7 +219,7 @@ impl Controller {
     /// pixels, besides `full_px` pixels it must draw at full quality (a
     /// moving lens's trail), and its refinement.
     pub fn choose(&mut self, change_px: u64, full_px: u64) -> Choice {
-        let budget = self.config.budget_ms;
+        let budget = self.gpu_budget_ms();
         let floor = self.levels.len() - 1;
         let full_ms = if full_px == 0 { 0.0 } else { self.per_px_ms(0).unwrap_or(0.0) * full_px as f64 };
         if change_px > 0 {
@@ -259,7 +264,22 @@ impl Controller {
         let floor = self.levels.len() - 1;
         let Some(per) = self.per_px_ms(0) else { return px == 0 };
         let base = self.predict_ms(floor, change_px).unwrap_or(0.0);
-        px == 0 || base + per * px as f64 <= self.config.budget_ms
+        px == 0 || base + per * px as f64 <= self.gpu_budget_ms()
+    }
+
+    /// Feeds one frame's period outside its GPU work (present to present
+    /// less its GPU time), averaged like the GPU's costs; NaN, infinite or
+    /// negative samples are ignored.
+    pub fn observe_host(&mut self, ms: f64) {
+        if ms.is_finite() && ms >= 0.0 {
+            self.host_ms += self.config.smoothing * (ms - self.host_ms);
+        }
+    }
+
+    /// The GPU's share of the budget: the budget less the host's part, at
+    /// least half of it.
+    pub fn gpu_budget_ms(&self) -> f64 {
+        (self.config.budget_ms - self.host_ms).max(self.config.budget_ms * 0.5)
     }
 
     /// Feeds one finished frame's GPU times, whenever its fence signalled

@@ -57,6 +57,9 @@ struct App<'a> {
     /// every pixel at full quality.
     last_change: Option<Instant>,
     was_complete: bool,
+    /// The periods (present to present, ms) of the latest frames that drew
+    /// a change, by id, until their GPU times come back.
+    periods: std::collections::VecDeque<(u64, f64)>,
 }
 
 /// The shortest frame period while nothing is drawn: a kiosk at rest
@@ -237,6 +240,10 @@ impl App<'_> {
             // The GPU's own times of a frame two slots back, tagged with its level.
             if self.session.adaptive {
                 self.session.controller.observe(&f.cost);
+                // The rest of its period is the host's: the GPU's budget is what remains.
+                if let Some(&(_, period)) = self.periods.iter().find(|(id, _)| *id == f.id) {
+                    self.session.controller.observe_host(period - f.cost.total_ms);
+                }
             }
             if bench {
                 self.bench.finished(f.id, &f.passes);
@@ -265,6 +272,12 @@ impl App<'_> {
         let now = Instant::now();
         let ms = self.last_present.map_or(0.0, |t| (now - t).as_secs_f64() * 1e3);
         self.last_present = Some(now);
+        if work.level_px > 0 && ms > 0.0 {
+            self.periods.push_back((self.presented, ms));
+            if self.periods.len() > 8 {
+                self.periods.pop_front();
+            }
+        }
         let latency = self.session.latency.pending.take().map(|t| (now - t).as_secs_f64() * 1e3);
         if let Some(ms) = latency {
             self.session.latency.ms.push(ms);
@@ -569,6 +582,7 @@ pub fn run(args: &KioskArgs, settings: Settings, scene: Scene) -> Result<()> {
         bench: Bench::new(),
         last_change: None,
         was_complete: false,
+        periods: std::collections::VecDeque::new(),
     };
     let ran = el.run_app(&mut app);
     let finished = app.finish();
