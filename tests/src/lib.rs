@@ -1,6 +1,7 @@
 //! Shared helpers for the end-to-end tests: a validated GPU context that
-//! fails the test on any validation message, small synthetic volumes, and
-//! the GPU-against-reference comparison with its bounds.
+//! fails the test on any validation message, small synthetic volumes, the
+//! repository's scene files at a test's image size, and the
+//! GPU-against-reference comparison with its bounds.
 
 use std::sync::{Arc, Mutex};
 
@@ -234,4 +235,18 @@ pub fn scene_vs_reference(frame: &Frame, scene: &Scene, ref_step: f64) -> ImageE
     let q = Quality { step_voxels: ref_step, ..scene.quality };
     let img = reference::render_scene(scene, &q, frame.width, frame.height, 0.0);
     compare(&frame.pixels, &img.pixels).expect("same size")
+}
+
+/// A path in the repository, `relative` to its root.
+pub fn repo_path(relative: &str) -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(relative)
+}
+
+/// The scene file at `path`, its image resized to `width`×`height` (small
+/// images keep GPU tests quick on two cores).
+pub fn scene_sized(path: &std::path::Path, width: u32, height: u32) -> Scene {
+    let mut s = loupe_engine::scene::load_scene(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    s.width = width;
+    s.height = height;
+    s
 }

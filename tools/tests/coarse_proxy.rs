@@ -4,27 +4,14 @@
 //! phantom and on the head CT. The intervals show the coarse proxy was
 //! drawn, and a full-resolution frame still draws the hull.
 
-use std::path::{Path, PathBuf};
-
 use glam::DQuat;
 use loupe_engine::gpu::Context;
 use loupe_engine::render::{region_descs, scene_datasets, Method, Renderer, ViewLevel, ViewRequest};
-use loupe_engine::scene::{load_scene, Camera, Quality, Scene};
-use loupe_tests::Validated;
+use loupe_engine::scene::{Camera, Quality, Scene};
+use loupe_tests::{repo_path, scene_sized, Validated};
 
 const W: u32 = 96;
 const H: u32 = 72;
-
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
-}
-
-fn small(path: &Path) -> Scene {
-    let mut s = load_scene(path).unwrap();
-    s.width = W;
-    s.height = H;
-    s
-}
 
 /// Two renderers of `scene`: the first with the context's coarse proxy,
 /// the second without it (the context's hull only).
@@ -104,10 +91,10 @@ fn coarse_frames_equal_fine_frames(scene: &Scene) {
 
 #[test]
 fn coarse_proxy_frames_equal_the_hulls_on_the_phantom() {
-    coarse_frames_equal_fine_frames(&small(&repo().join("tools/scenes/phantom-lens.toml")));
+    coarse_frames_equal_fine_frames(&scene_sized(&repo_path("tools/scenes/phantom-lens.toml"), W, H));
 }
 
 #[test]
 fn coarse_proxy_frames_equal_the_hulls_on_the_head_ct() {
-    coarse_frames_equal_fine_frames(&small(&repo().join("tools/scenes/head-ct-lens.toml")));
+    coarse_frames_equal_fine_frames(&scene_sized(&repo_path("tools/scenes/head-ct-lens.toml"), W, H));
 }

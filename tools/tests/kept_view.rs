@@ -7,27 +7,16 @@
 //! filled, and raycast again when a change of another region empties it;
 //! at rest nothing is raycast.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use glam::DVec3;
 use loupe_engine::gpu::Context;
 use loupe_engine::render::{Frame, InsideTest, Renderer, ViewLevel, ViewRequest, ViewWork};
-use loupe_engine::scene::{load_scene, Lens, Scene};
-use loupe_tests::Validated;
+use loupe_engine::scene::{Lens, Scene};
+use loupe_tests::{repo_path, scene_sized, Validated};
 
 const W: u32 = 96;
 const H: u32 = 72;
-
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
-}
-
-fn small(path: &Path) -> Scene {
-    let mut s = load_scene(path).unwrap();
-    s.width = W;
-    s.height = H;
-    s
-}
 
 /// A kept-view frame at a coarse level (half the resolution, twice the
 /// step) refining `refine_px` full-quality pixels.
@@ -94,7 +83,7 @@ fn lens_of(scene: &Scene, i: usize) -> Lens {
 fn lens_moves_and_a_transfer_function_change_redraw_their_footprint_and_refine_to_the_fresh_render() {
     let v = Validated::new();
     let ctx = v.ctx();
-    let scene = small(&repo().join("tools/scenes/phantom-lens.toml"));
+    let scene = scene_sized(&repo_path("tools/scenes/phantom-lens.toml"), W, H);
     let mut r = Renderer::for_scene(ctx, &scene, &|_, _| {}).unwrap();
     r.keep_view(ctx).unwrap();
     // The first frame draws everything, coarse; refinement is needed.
@@ -185,7 +174,7 @@ fn edit_scene(dir: &Path) -> Scene {
          [region.transfer]\n{tf}"
     );
     std::fs::write(&p, text).unwrap();
-    small(&p)
+    scene_sized(&p, W, H)
 }
 
 #[test]
