@@ -5,13 +5,14 @@
 //! same state within one 8-bit level everywhere; a moving lens's trail is
 //! copied from the backdrop (the view without the lens) once that is
 //! filled, and raycast again when a change of another region empties it;
-//! at rest nothing is raycast.
+//! rest frames after the first reuse its pre-pass; at rest nothing is
+//! raycast.
 
 use std::path::Path;
 
 use glam::DVec3;
 use loupe_engine::gpu::Context;
-use loupe_engine::render::{Frame, InsideTest, Renderer, ViewLevel, ViewRequest, ViewWork};
+use loupe_engine::render::{Frame, InsideTest, Renderer, ViewLevel, ViewRequest, ViewWork, TILE};
 use loupe_engine::scene::{Lens, Scene};
 use loupe_tests::{repo_path, scene_sized, Validated};
 
@@ -40,10 +41,18 @@ fn frame(ctx: &Context, r: &mut Renderer, scene: &Scene, refine_px: u64) -> View
 /// draw (the backdrop filled too); returns the frames it took.
 fn settle(ctx: &Context, r: &mut Renderer, scene: &Scene) -> usize {
     let mut complete = false;
+    // Whether the last frame's last pre-pass drew the whole view's layers
+    // (a rest frame refining the view, no backdrop after it; never with a
+    // selection, whose layers keep what earlier frames drew).
+    let mut held = false;
+    let selections = r.selection_count() > 0;
     for n in 1..100 {
         let w = frame(ctx, r, scene, 1500);
         assert_eq!(w.level_px, 0, "at rest only refinement");
-        assert!(w.full_px <= 1500 + 64 * 64, "a piece of at most the budget and a tile: {w:?}");
+        let refines = w.full_px > w.backdrop_px && !selections;
+        assert_eq!(w.layers_reused, refines && held, "rest frames after the first reuse its layers: {w:?}");
+        held = (held || refines) && w.backdrop_px == 0;
+        assert!(w.full_px <= 1500 + (TILE * TILE) as u64, "a piece of at most the budget and a tile: {w:?}");
         assert!(!complete || w.complete, "once complete the view stays so: {w:?}");
         assert!(w.backdrop_px == 0 || w.complete, "the view is refined before its backdrop: {w:?}");
         complete = w.complete;

@@ -63,7 +63,9 @@ impl Default for ControllerConfig {
             levels: DEFAULT_LEVELS,
             refine_margin: 0.7,
             smoothing: 0.25,
-            min_refine_px: 64 * 64,
+            // Four of the kept view's 16-pixel tiles: about 20 ms where a
+            // full-quality pixel is dearest (inside a shaded lens).
+            min_refine_px: 4 * 16 * 16,
         }
     }
 }
@@ -146,6 +148,11 @@ pub struct Controller {
     per_px_ms: Vec<Option<f64>>,
     /// Running average of the part of a frame no pixel count explains.
     fixed_ms: Option<f64>,
+    /// The last measured GPU time per full-quality pixel: a refinement
+    /// piece is sized by the dearer of it and the average, so that after a
+    /// piece over the head (several times the view's average) the next is
+    /// not planned at the average.
+    last_full_ms: Option<f64>,
     /// Frames whose change was drawn at each level, for the report.
     used: Vec<u64>,
     /// A frame of the present level has been measured since it was taken.
@@ -177,6 +184,7 @@ impl Controller {
             current: n - 1,
             per_px_ms: vec![None; n],
             fixed_ms: None,
+            last_full_ms: None,
             used: vec![0; n],
             levels,
             measured: false,
@@ -247,7 +255,11 @@ impl Controller {
         // waiting to be drawn: up to the budget, so that the picture is
         // whole again sooner.
         let fill = if change_px == 0 { budget } else { budget * self.config.refine_margin };
-        let refine_px = match (spent, self.per_px_ms(0)) {
+        let per_full = match (self.per_px_ms(0), self.last_full_ms) {
+            (Some(a), Some(b)) => Some(a.max(b)),
+            (a, b) => a.or(b),
+        };
+        let refine_px = match (spent, per_full) {
             (Some(spent), Some(per)) if per > 0.0 => ((fill - spent).max(0.0) / per) as u64,
             // Nothing known about full quality yet: one piece, to learn it.
             _ => self.config.min_refine_px,
@@ -298,6 +310,7 @@ impl Controller {
         }
         if c.full_px >= enough {
             self.per_px_ms[0] = blend(self.per_px_ms[0], c.full_ms / c.full_px as f64, w);
+            self.last_full_ms = Some(c.full_ms / c.full_px as f64);
         }
         self.fixed_ms = blend(self.fixed_ms, (c.total_ms - c.level_ms - c.full_ms).max(0.0), w);
     }
@@ -475,6 +488,27 @@ mod tests {
         c.observe(&FrameCost { level: floor, level_px: 1000, level_ms: 50.0, total_ms: 60.0, ..Default::default() });
         assert_eq!(c.choose(1000, 0).level.index, floor);
         assert_eq!(c.choose(0, 0).refine_px, c.config.min_refine_px, "at rest, always some refinement");
+    }
+
+    #[test]
+    fn after_a_dear_piece_the_next_is_planned_at_its_cost_not_the_average() {
+        let mut c = Controller::new(ControllerConfig::default());
+        let piece = |ms: f64| FrameCost { full_px: 10_000, full_ms: ms, total_ms: ms, ..Default::default() };
+        // The view's average: 2 µs a full-quality pixel.
+        for _ in 0..20 {
+            c.observe(&piece(20.0));
+        }
+        let cheap = c.choose(0, 0).refine_px;
+        // One piece inside the lens, ten times dearer: the next is sized at
+        // that cost, not at the average it barely moved.
+        c.observe(&piece(200.0));
+        let dear = c.choose(0, 0).refine_px;
+        assert!(dear * 8 < cheap, "{dear} px after a dear piece against {cheap}");
+        assert!(dear as f64 * 0.02 <= c.gpu_budget_ms() + 1e-9, "{dear} px at 20 µs fit the budget");
+        // Back over the background: the pieces grow again at once.
+        c.observe(&piece(20.0));
+        let again = c.choose(0, 0).refine_px;
+        assert!(again > dear * 3, "{again} px once pieces are cheap again, {dear} before");
     }
 
     #[test]

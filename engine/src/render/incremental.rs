@@ -30,14 +30,17 @@ use crate::gpu::{Context, GpuError, Image, ImageDesc, ImageState, PassImages, Sa
 use crate::scene::{Camera, Quality};
 
 use super::backdrop::BackdropState;
-use super::plan::{FramePlan, ProxyDetail, Target};
+use super::plan::{vk_rect, FramePlan, Layers, ProxyDetail, Target};
 use super::raycast::OUTPUT_FORMAT;
 use super::readback::{decode_rgba32f, record_copy_to_host};
 use super::renderer::{RecordedView, Renderer};
 use super::uniforms::prepass_push;
 
-/// Side of the square tiles the kept view is refined in, in pixels.
-pub const TILE: u32 = 64;
+/// Side of the square tiles the kept view is refined in, in pixels: small
+/// enough that one tile over the densest part of a head CT is a fraction
+/// of a 33 ms budget on two CPU cores (a 64-pixel tile there took
+/// 100–380 ms).
+pub const TILE: u32 = 16;
 
 /// One plan of a kept-view frame: the plan, the blit from the output into
 /// the kept image that follows it (source, destination), its raycast's label.
@@ -61,6 +64,14 @@ pub(super) struct KeptState {
     poses: Vec<DMat4>,
     /// Per tile, row-major: every pixel of it is at full quality.
     fine: Vec<bool>,
+    /// The tiles in the order they are refined ([`refine_order`]).
+    order: Vec<u32>,
+    /// The renderer's pre-pass count right after this frame's and the
+    /// pixels it drew, when that drew this view's layers over every pixel
+    /// then left to refine and was the frame's last
+    /// ([`Layers::DrawWithin`]): a later rest frame of the view reuses them
+    /// while the count is unchanged.
+    layers: Option<(u64, PixelRect)>,
     /// Every pixel not at full quality lies in this rectangle (empty: none
     /// does), where that is known to the pixel.
     coarse_within: Option<PixelRect>,
@@ -152,6 +163,9 @@ pub struct ViewWork {
     pub in_output: Option<(u32, u32)>,
     /// The bounds of the kept image's pixels it wrote.
     pub drawn: PixelRect,
+    /// Its refinement reused the layers an earlier rest frame of the view
+    /// drew (no pre-pass).
+    pub layers_reused: bool,
 }
 
 fn tiles_of((w, h): (u32, u32)) -> (u32, u32) {
@@ -332,6 +346,8 @@ impl Renderer {
                     quality: *req.quality,
                     poses: Vec::new(),
                     fine: vec![false; (cols * rows) as usize],
+                    order: refine_order((cols, rows)),
+                    layers: None,
                     pending: None,
                     coarse_within: None,
                     backdrop: None,
@@ -373,16 +389,19 @@ impl Renderer {
         if full_level && !change_rect.is_empty() {
             full_rects.push(change_rect);
         }
-        // Refinement: the coarse tiles the change does not draw, row by
-        // row, as many as the budget allows; a row's consecutive tiles are
-        // one rectangle. Not after a split: its trail already brings every
-        // tile the change does not reach to full quality (refining them
-        // again cost a whole tile, 40-100 ms, in a moving lens's frames).
+        // Refinement: the coarse tiles the change does not draw, in
+        // `refine_order` (spread over the view, so a piece of the budget's
+        // pixels costs about that share of the whole view wherever the
+        // head lies), as many as the budget allows; a row's consecutive
+        // tiles are one rectangle. Not after a split: its trail already
+        // brings every tile the change does not reach to full quality
+        // (refining them again cost a whole tile, 40-100 ms, in a moving
+        // lens's frames).
         let mut refined: Vec<usize> = Vec::new();
         let mut budget = req.refine_px;
         if (!change.whole || full_level) && !split {
-            for (i, fine) in state.fine.iter().enumerate() {
-                let t = tile_rect(i, req.size);
+            for i in state.order.iter().map(|&i| i as usize) {
+                let (t, fine) = (tile_rect(i, req.size), &state.fine[i]);
                 let drawn_anyway =
                     if full_level { change_rect.contains(&t) } else { !t.intersect(&level_dst).is_empty() };
                 if *fine || budget == 0 || drawn_anyway {
@@ -397,7 +416,29 @@ impl Renderer {
                 refined.push(i);
             }
         }
-        full_rects.extend(runs_of(&refined, req.size));
+        refined.sort_unstable();
+        let refined_rects = runs_of(&refined, req.size);
+        // A rest frame (nothing changed, no selection whose layers keep
+        // what earlier frames drew) draws the layers over every tile left
+        // to refine once, and the rest frames after it reuse them until
+        // something else draws into them.
+        let rest = !change.whole && change.rect.is_empty() && !selections;
+        let held = kept.state.as_ref().and_then(|s| s.layers);
+        let left = (state.fine.iter().enumerate().filter(|(_, f)| !**f))
+            .fold(PixelRect::EMPTY, |u, (i, _)| u.union(&tile_rect(i, req.size)));
+        let layers = match held {
+            Some((serial, within)) if rest && serial == self.prepass_serial.get() => {
+                let inside = refined_rects.iter().all(|r| within.contains(r));
+                if inside {
+                    Layers::Reuse
+                } else {
+                    Layers::DrawWithin(vk_rect(left))
+                }
+            }
+            _ if rest => Layers::DrawWithin(vk_rect(left)),
+            _ => Layers::Draw,
+        };
+        full_rects.extend(refined_rects);
 
         let mut plans: Vec<Part> = Vec::new();
         let mut full_px = 0;
@@ -408,6 +449,7 @@ impl Renderer {
             }
             plan.clip(&full_rects);
             plan.target = Target::Kept;
+            plan.layers = layers;
             full_px = full_rects.iter().map(|r| r.intersect(&PixelRect::full(w, h)).area()).sum();
             plans.push((plan, None, "refine"));
         }
@@ -441,7 +483,7 @@ impl Renderer {
         for (i, fine) in state.fine.iter_mut().enumerate() {
             let t = tile_rect(i, req.size);
             let touched = !t.intersect(&level_dst).is_empty();
-            if refined.contains(&i) || (full_level && change_rect.contains(&t)) || (split && !touched) {
+            if refined.binary_search(&i).is_ok() || (full_level && change_rect.contains(&t)) || (split && !touched) {
                 *fine = true;
             } else if !full_level && touched {
                 *fine = false;
@@ -510,6 +552,7 @@ impl Renderer {
                 let kept = plans.iter().filter(|p| p.0.target == Target::Kept).filter_map(|p| p.0.bounds).map(rect_of);
                 blits.chain(kept).chain(copies.iter().copied()).fold(PixelRect::EMPTY, |u, r| u.union(&r))
             },
+            layers_reused: layers == Layers::Reuse && !full_rects.is_empty(),
             coarse_outside_px: match state.coarse_within {
                 Some(r) if level_dst.contains(&r) => 0,
                 within => {
@@ -565,6 +608,14 @@ impl Renderer {
             }
         }
         copy(false, &to_backdrop);
+        // The layers hold a rest frame's pre-pass if it was the frame's
+        // last (or, drawing none, what they held).
+        let last = plans.iter().rev().find(|p| p.0.layers != Layers::Reuse);
+        state.layers = match last.map(|p| p.0.layers) {
+            None => held,
+            Some(Layers::DrawWithin(r)) => Some((self.prepass_serial.get(), rect_of(r))),
+            Some(_) => None,
+        };
         let plans = plans.into_iter().map(|(p, _, _)| p).collect();
         Ok((RecordedView { saved, plans, kept: Some(state) }, work))
     }
@@ -594,6 +645,25 @@ impl Renderer {
         ctx.submit_tracked("read_kept", &[&k.image], |cmd| record_copy_to_host(ctx, cmd, &k.image, readback))?;
         readback.mapped().map(decode_rgba32f).ok_or_else(|| GpuError::Unsupported("readback is not mapped".into()))
     }
+}
+
+/// The order the tiles of a `cols`×`rows` grid are refined in: by the
+/// bit-reversed interleaving of their column and row bits, so that any run
+/// of consecutive tiles is spread evenly over the view. Row by row, a run
+/// over the head cost several times its share of the view (one 64-pixel
+/// tile there 100–380 ms against 1–5 ms over the background); spread, a
+/// piece costs about its share, and llvmpipe, which rasterizes by 64-pixel
+/// screen bins, shares one frame's pieces among its threads.
+fn refine_order((cols, rows): (u32, u32)) -> Vec<u32> {
+    let bits = cols.max(rows).max(1).next_power_of_two().trailing_zeros();
+    let key = |c: u32, r: u32| {
+        let morton = (0..bits)
+            .fold(0u64, |m, b| m | (((c >> b) & 1) as u64) << (2 * b) | (((r >> b) & 1) as u64) << (2 * b + 1));
+        morton.reverse_bits().checked_shr(64 - 2 * bits).unwrap_or(0)
+    };
+    let mut order: Vec<u32> = (0..cols * rows).collect();
+    order.sort_by_key(|&i| key(i % cols, i / cols));
+    order
 }
 
 /// Tiles `tiles` (indices, ascending) as rectangles: a row's consecutive
@@ -675,6 +745,33 @@ fn strips(outer: PixelRect, inner: PixelRect) -> [PixelRect; 4] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_refine_order_takes_every_tile_once_and_spreads_each_run_over_the_view() {
+        for grid in [(1, 1), (3, 1), (6, 5), (80, 43), (240, 135)] {
+            let order = refine_order(grid);
+            let mut sorted = order.clone();
+            sorted.sort_unstable();
+            assert_eq!(sorted, (0..grid.0 * grid.1).collect::<Vec<_>>(), "{grid:?}");
+        }
+        // 1280×680 in 16-pixel tiles: any run of a sixteenth of the tiles
+        // has about its share in every quarter of the view (a row-major
+        // run lies in one or two).
+        let (cols, rows) = (80u32, 43u32);
+        let order = refine_order((cols, rows));
+        let run = order.len() / 16;
+        for chunk in order.chunks(run).filter(|c| c.len() == run) {
+            let mut quarters = [0usize; 4];
+            for &i in chunk {
+                let (c, r) = (i % cols, i / cols);
+                quarters[(c >= cols / 2) as usize + 2 * (r >= rows / 2) as usize] += 1;
+            }
+            for q in quarters {
+                let share = q as f64 / run as f64;
+                assert!((0.15..=0.35).contains(&share), "a run's quarters {quarters:?}");
+            }
+        }
+    }
 
     #[test]
     fn strips_cover_the_outer_rectangle_outside_the_inner_once() {

@@ -39,6 +39,22 @@ pub(super) struct FramePlan {
     pub(super) bounds: Option<vk::Rect2D>,
     /// Where the raycast draws.
     pub(super) target: Target,
+    /// What the pre-pass does with the layers.
+    pub(super) layers: Layers,
+}
+
+/// What a plan's pre-pass does with the interval layers.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Layers {
+    /// Clears and draws them within the plan's bounds.
+    Draw,
+    /// Clears and draws them within this rectangle, which holds the
+    /// plan's bounds (a kept view's rest frame, over every pixel left to
+    /// refine: the rest frames after it reuse them).
+    DrawWithin(vk::Rect2D),
+    /// Draws nothing: they already hold this plan's pre-pass (drawn by an
+    /// earlier frame of the same view, nothing drawn into them since).
+    Reuse,
 }
 
 /// Which of the context's proxies the pre-pass draws.
@@ -150,6 +166,7 @@ impl Renderer {
             raycast,
             bounds: None,
             target: Target::Output,
+            layers: Layers::Draw,
         })
     }
 

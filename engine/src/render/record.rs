@@ -10,7 +10,7 @@ use ash::vk;
 use crate::gpu::pipeline::buffer_barrier;
 use crate::gpu::{Buffer, Context, Timestamps};
 
-use super::plan::{prepass_draws, FramePlan, Target};
+use super::plan::{prepass_draws, FramePlan, Layers, Target};
 use super::prepass::PrepassIo;
 use super::raycast::RaycastIo;
 use super::readback::record_copy_to_host;
@@ -18,7 +18,9 @@ use super::renderer::Renderer;
 use super::uniforms::{Uniforms, LOOKS_OFFSET};
 
 impl Renderer {
-    /// Records `plan` into `cmd`: the pre-pass, then (if planned) the
+    /// Records `plan` into `cmd`: the pre-pass (unless the layers already
+    /// hold it, [`Layers::Reuse`]; every pre-pass recorded counts in
+    /// `prepass_serial`), then (if planned) the
     /// uniforms and the raycast, then (if `readback`) the copy of the
     /// output to the host; `timestamps` (reset by the caller) get a pair
     /// around each pass, the raycast's labelled `raycast_label`.
@@ -44,15 +46,21 @@ impl Renderer {
         if let Some(r) = &plan.raycast {
             write_uniforms(ctx, cmd, &t.uniforms, &r.uniforms);
         }
-        let draws = prepass_draws(&self.regions, &t.layer_views.0, &plan.regions);
-        let io = PrepassIo {
-            draws: &draws,
-            orthographic: plan.orthographic,
-            layers: &t.layers,
-            area: plan.area,
-            bounds: plan.bounds,
-        };
-        pass("prepass", &|| self.prepass.record(ctx, cmd, &io));
+        if plan.layers != Layers::Reuse {
+            let draws = prepass_draws(&self.regions, &t.layer_views.0, &plan.regions);
+            let io = PrepassIo {
+                draws: &draws,
+                orthographic: plan.orthographic,
+                layers: &t.layers,
+                area: plan.area,
+                bounds: match plan.layers {
+                    Layers::DrawWithin(r) => Some(r),
+                    _ => plan.bounds,
+                },
+            };
+            pass("prepass", &|| self.prepass.record(ctx, cmd, &io));
+            self.prepass_serial.set(self.prepass_serial.get() + 1);
+        }
         let Some(r) = &plan.raycast else { return };
         let inputs = self.scene.raycast_inputs(&t.uniforms, &t.layers);
         let kept = self.kept.as_ref();

@@ -94,6 +94,9 @@ pub struct Renderer {
     /// Per region: its transfer function or dataset changed since the
     /// kept view last drew it.
     pub(super) changed: Vec<bool>,
+    /// Pre-passes recorded so far: a kept view reuses its layers only while
+    /// no other pre-pass has been recorded since its own.
+    pub(super) prepass_serial: std::cell::Cell<u64>,
     width: u32,
     height: u32,
 }
@@ -203,6 +206,7 @@ impl Renderer {
             skip_update_ms: None,
             kept: None,
             changed: vec![false; n_regions],
+            prepass_serial: std::cell::Cell::new(0),
             width,
             height,
         };

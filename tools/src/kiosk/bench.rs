@@ -250,7 +250,7 @@ fn frame_json(i: usize, f: &FrameRecord) -> serde_json::Value {
         "i": i, "phase": f.phase.name(), "fixed": f.fixed, "ms": f.ms,
         "level": f.level.map(|l| l.index), "whole": w.whole, "change_px": w.level_px,
         "raycast_px": w.level_render_px, "full_px": w.full_px, "trail_px": f.trail_px,
-        "copied_px": w.copied_px, "backdrop_px": w.backdrop_px, "idle": w.idle,
+        "copied_px": w.copied_px, "backdrop_px": w.backdrop_px, "idle": w.idle, "layers_reused": w.layers_reused,
         "outside_full": w.coarse_outside_px == 0, "coarse_outside_px": w.coarse_outside_px,
         "complete": w.complete, "hud_full": f.hud_full, "pose_to_present_ms": f.pose_to_present_ms,
         "cpu_ms": f.cpu_ms, "gpu_call_ms": f.gpu_call_ms,
