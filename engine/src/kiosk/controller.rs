@@ -148,10 +148,11 @@ pub struct Controller {
     per_px_ms: Vec<Option<f64>>,
     /// Running average of the part of a frame no pixel count explains.
     fixed_ms: Option<f64>,
-    /// The last measured GPU time per full-quality pixel: a refinement
-    /// piece is sized by the dearer of it and the average, so that after a
-    /// piece over the head (several times the view's average) the next is
-    /// not planned at the average.
+    /// The last measured GPU time per full-quality pixel: where it is
+    /// half as dear again as the average, the next refinement piece is
+    /// sized by it, so that after a piece inside a lens (several times the
+    /// view's average) the next is not planned at the average; the noise
+    /// within that margin does not shrink every piece.
     last_full_ms: Option<f64>,
     /// Frames whose change was drawn at each level, for the report.
     used: Vec<u64>,
@@ -256,8 +257,8 @@ impl Controller {
         // whole again sooner.
         let fill = if change_px == 0 { budget } else { budget * self.config.refine_margin };
         let per_full = match (self.per_px_ms(0), self.last_full_ms) {
-            (Some(a), Some(b)) => Some(a.max(b)),
-            (a, b) => a.or(b),
+            (Some(avg), Some(last)) if last > 1.5 * avg => Some(last),
+            (avg, last) => avg.or(last),
         };
         let refine_px = match (spent, per_full) {
             (Some(spent), Some(per)) if per > 0.0 => ((fill - spent).max(0.0) / per) as u64,
