@@ -133,7 +133,11 @@ fn heldout(g: Gesture) -> population::Row {
 /// than before (39.4 mm): the surface joined across a forearm held before
 /// the body loses no right-sweep hand-frame now (5.8 % before), and its p95
 /// rose to 127.7 mm on these seeds, while on 200 tuning seeds it did not
-/// (33.2 mm before, 31.8 mm after).
+/// (33.2 mm before, 31.8 mm after). Hands found in the torso's ring and
+/// where their tracks expect them tightened leave-box's mean and p95 and
+/// the lost shares of rest-thigh and hands-cross; the bounds that got
+/// worse with it (right-sweep's p95 129.5 mm, hands-cross's mean 30.7 and
+/// p95 158.7 mm) were kept where they were, not loosened.
 fn assert_no_worse(g: Gesture, mean: f64, p95: f64, lost: f64) {
     let r = heldout(g);
     assert!(r.visible > 100, "{}: {} visible hand-frames", g.name(), r.visible);
@@ -159,17 +163,17 @@ fn heldout_two_hand_rotate() {
 
 #[test]
 fn heldout_leave_box() {
-    assert_no_worse(Gesture::LeaveBox, 20.8, 39.3, 0.068);
+    assert_no_worse(Gesture::LeaveBox, 20.6, 36.0, 0.068);
 }
 
 #[test]
 fn heldout_rest_thigh() {
-    assert_no_worse(Gesture::RestThigh, 28.1, 56.3, 0.019);
+    assert_no_worse(Gesture::RestThigh, 28.1, 56.3, 0.0063);
 }
 
 #[test]
 fn heldout_hands_cross() {
-    assert_no_worse(Gesture::HandsCross, 36.3, 177.0, 0.0127);
+    assert_no_worse(Gesture::HandsCross, 36.3, 177.0, 0.0063);
 }
 
 #[test]

@@ -233,6 +233,11 @@ pub struct ClipResult {
 }
 
 impl ClipResult {
+    /// The clip's own figures.
+    pub fn figures(&self) -> Row {
+        row(String::new(), &[self])
+    }
+
     /// One line: the seed, the conditions and the clip's own figures.
     pub fn describe(&self) -> String {
         let r = row(String::new(), &[self]);

@@ -95,6 +95,13 @@ pub struct TrackerConfig {
     pub wide_top: f64,
     /// Torso cells this far (plus 1 % of depth) before the quadric through the torso are a limb held against it.
     pub against_chest_mm: f64,
+    /// Radius about a hand's expected place, in the body's shoulder-joint
+    /// distances (0.3 is about half a hand's length: a hand is about 0.11 H
+    /// long, the shoulder joints 0.21-0.24 H apart).
+    pub expected_hand: f64,
+    /// Within that radius, this share of the step before the quadric
+    /// (`against_chest_mm` plus 1 % of depth) is enough for a limb.
+    pub against_hand: f64,
 }
 
 impl Default for TrackerConfig {
@@ -127,6 +134,8 @@ impl Default for TrackerConfig {
             free_forearm: 1.3,
             wide_top: 0.3,
             against_chest_mm: 50.0,
+            expected_hand: 0.3,
+            against_hand: 0.5,
         }
     }
 }
@@ -149,6 +158,11 @@ pub struct Tracker {
     table: Vec<u32>,
     floor: Vec<bool>,
     in_person: Vec<bool>,
+    /// Cells that may be a hand the ring about the torso cut away, and their pieces.
+    ahead: Vec<bool>,
+    /// Torso cells found to stand before the quadric through it.
+    carved: Vec<bool>,
+    ahead_labels: Vec<u32>,
     /// The vertical in camera coordinates, smoothed over frames.
     up: Option<DVec3>,
     /// The last body found, and how many frames ago.
@@ -192,6 +206,9 @@ impl Tracker {
             table: Vec::new(),
             floor: Vec::new(),
             in_person: Vec::new(),
+            ahead: Vec::new(),
+            carved: Vec::new(),
+            ahead_labels: Vec::new(),
             up: None,
             previous: None,
             tracks: [None, None],
@@ -460,11 +477,29 @@ impl Tracker {
         }
         // A hand or forearm held against the chest lies within the plane's
         // band; the chest is curved, so a quadric through the torso tells
-        // what stands before it, and that is limb.
+        // what stands before it, and that is limb. Where a hand of the body
+        // found lately is expected, half that step is enough: a hand hanging
+        // by the hip or resting on the thigh stands only a little before it,
+        // and far away the opening merges it with the hip (the hand is still
+        // only what the frame shows; its track only says where to look).
+        let expected: Vec<DVec3> = match self.previous {
+            Some(_) => self.tracks.iter().flatten().map(|t| level * t.predicted()).collect(),
+            None => Vec::new(),
+        };
+        let hand_r = self.previous.map_or(0.0, |(b, _)| c.expected_hand * b.shoulder_width_mm);
+        self.carved.clear();
+        self.carved.resize(n, false);
         if let Some(fit) = fit_quadric((0..n).filter(|&i| self.torso[i]).map(|i| q[i])) {
-            for (t, &p) in self.torso.iter_mut().zip(q.iter()) {
-                if *t && quadric_z(&fit, p) - p.z > c.against_chest_mm + 0.01 * p.z {
-                    *t = false;
+            for (i, &p) in q.iter().enumerate() {
+                if !self.torso[i] {
+                    continue;
+                }
+                let step = c.against_chest_mm + 0.01 * p.z;
+                let near_hand = expected.iter().any(|&e| (e - p).length() < hand_r);
+                let before = quadric_z(&fit, p) - p.z;
+                if before > step || (near_hand && before > c.against_hand * step) {
+                    self.torso[i] = false;
+                    self.carved[i] = true;
                     tcount -= 1;
                 }
             }
@@ -625,18 +660,51 @@ impl Tracker {
         // 4. Limbs: the rest of the person, less the torso, the head above it
         //    and the legs that run from below it out of the image or to the floor.
         grid::dilate(w, h, &self.torso, 1, &mut self.table, &mut self.tmp);
+        let head =
+            |p: DVec3| ((p.x - torso.x).abs() < 0.32 * sw || (p.x - head_x).abs() < 0.32 * sw) && p.y > top - 40.0;
         self.mask.clear();
         for i in 0..n {
-            let p = q[i];
-            let head = ((p.x - torso.x).abs() < 0.32 * sw || (p.x - head_x).abs() < 0.32 * sw) && p.y > top - 40.0;
-            self.mask.push(inp[i] && !self.tmp[i] && !head);
+            self.mask.push(inp[i] && !self.tmp[i] && !head(q[i]));
         }
         let limb_sizes = grid::components(w, h, &self.mask, &g.z, c.continuity_mm, &mut self.labels, &mut self.stack);
-        let mut members: Vec<Vec<usize>> = vec![Vec::new(); limb_sizes.len()];
+        let min_cells = c.min_limb_area_mm2 / (cell_mm * cell_mm);
+        let kept = |l: u32| l != u32::MAX && limb_sizes[l as usize] as f64 >= min_cells;
+        // The ring about the torso is its edge, but not where it stands before
+        // the torso (well before its front, or before the quadric through
+        // it): a hand held a little before the body, far away, is a few
+        // cells across, and the ring leaves too little of it for a limb. Such
+        // a hand is taken again from those ring cells and what the ring left
+        // of it, apart from every piece kept already (joined to those, the
+        // forearms crossing before the chest would become one piece).
+        self.ahead.clear();
         for i in 0..n {
-            let l = self.labels[i];
-            if l != u32::MAX {
+            let p = q[i];
+            let ring = self.tmp[i] && !self.torso[i] && (self.carved[i] || p.z <= surface(p) - c.plane_band_mm);
+            let small = self.mask[i] && !kept(self.labels[i]);
+            let (x, y) = ((i % w) as isize, (i / w) as isize);
+            let by_kept = || {
+                (-1..=1isize).any(|dy| {
+                    (-1..=1isize).any(|dx| {
+                        let (nx, ny) = (x + dx, y + dy);
+                        nx >= 0
+                            && ny >= 0
+                            && (nx as usize) < w
+                            && (ny as usize) < h
+                            && kept(self.labels[nx as usize + w * ny as usize])
+                    })
+                })
+            };
+            self.ahead.push(inp[i] && (small || ring) && !head(p) && !by_kept());
+        }
+        let ahead_sizes =
+            grid::components(w, h, &self.ahead, &g.z, c.continuity_mm, &mut self.ahead_labels, &mut self.stack);
+        let mut members: Vec<Vec<usize>> = vec![Vec::new(); limb_sizes.len() + ahead_sizes.len()];
+        for i in 0..n {
+            let (l, a) = (self.labels[i], self.ahead_labels[i]);
+            if kept(l) {
                 members[l as usize].push(i);
+            } else if a != u32::MAX {
+                members[limb_sizes.len() + a as usize].push(i);
             }
         }
         let floor_level = plane.map(|(nrm, d)| (level * nrm, d));
@@ -813,6 +881,23 @@ mod tests {
         assert!(t.track(&blank).is_none());
         let wrong = DepthFrame { depth: vec![1000; 10], ..f };
         assert!(t.track(&wrong).is_none(), "a frame whose pixels do not match its size is refused");
+    }
+
+    #[test]
+    fn hands_hanging_by_the_hips_far_away_are_found_where_their_tracks_expect_them() {
+        use crate::kinect::population::run_clip;
+        use crate::kinect::synthetic::Gesture;
+        // Tuning seed 1020 of leave-box: 3.4 m away, both hands drop from
+        // before the body to hang by the hips, where the opening merges them with it.
+        let lost = |against_hand: f64| {
+            let config = TrackerConfig { against_hand, ..TrackerConfig::default() };
+            run_clip(1020, Gesture::LeaveBox, 8.0, config).unwrap().figures().lost_share
+        };
+        let found = lost(TrackerConfig::default().against_hand);
+        assert!(found < 0.02, "lost {:.1} % of the visible hand-frames", found * 100.0);
+        // The whole step before the quadric everywhere loses them.
+        let whole = lost(1.0);
+        assert!(whole > 0.1, "lost {:.1} %", whole * 100.0);
     }
 
     #[test]
