@@ -7,11 +7,13 @@
 //! top as wide as itself, is a cabinet they touch and is dropped), fit the
 //! torso's front plane (its turn and the camera's tilt) and a quadric
 //! through it (what stands before the curved chest is a hand held against
-//! it), and treat every other part of the person (arms beside the body,
-//! arms and hands in front of it) as limbs, less the legs they touch: each
-//! limb goes to an arm and each arm's hand is its far end (`hands`: by the
-//! shoulder a limb is attached to, else by where each hand's track expects
-//! it, else to the arm that shows no hand of its own).
+//! it, and by a smaller step where a hand's track expects one), and treat
+//! every other part of the person (arms beside the body, arms and hands in
+//! front of it, what stands before the torso in the ring about it) as
+//! limbs, less the legs they touch: each limb goes to an arm and each
+//! arm's hand is its far end (`hands`: by the shoulder a limb is attached
+//! to, else by where each hand's track expects it, else to the arm that
+//! shows no hand of its own).
 //!
 //! Every body measure is a ratio of the person's own shoulder breadth, as
 //! anthropometry gives it, so that no constant belongs to one build. The
