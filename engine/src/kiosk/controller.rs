@@ -39,6 +39,12 @@ pub struct ControllerConfig {
     /// Full-quality pixels a frame with nothing else to draw refines at
     /// least, so that the view always reaches full quality.
     pub min_refine_px: u64,
+    /// After a change, the first this many frames at rest refine only
+    /// `min_refine_px`: the pixels left coarse may cost several times what
+    /// the model learned elsewhere (a stopped lens's footprint is all
+    /// inside the lens), and the first piece's time arrives only after the
+    /// frames in flight (two) have been chosen.
+    pub probe_frames: u32,
 }
 
 /// The default floor: an eighth of the resolution per side (a 1280×680
@@ -66,6 +72,7 @@ impl Default for ControllerConfig {
             // Four of the kept view's 16-pixel tiles: about 20 ms where a
             // full-quality pixel is dearest (inside a shaded lens).
             min_refine_px: 4 * 16 * 16,
+            probe_frames: 3,
         }
     }
 }
@@ -154,6 +161,8 @@ pub struct Controller {
     /// view's average) the next is not planned at the average; the noise
     /// within that margin does not shrink every piece.
     last_full_ms: Option<f64>,
+    /// Frames chosen at rest since the last change (none before the first).
+    since_change: Option<u32>,
     /// Frames whose change was drawn at each level, for the report.
     used: Vec<u64>,
     /// A frame of the present level has been measured since it was taken.
@@ -186,6 +195,7 @@ impl Controller {
             per_px_ms: vec![None; n],
             fixed_ms: None,
             last_full_ms: None,
+            since_change: None,
             used: vec![0; n],
             levels,
             measured: false,
@@ -265,7 +275,16 @@ impl Controller {
             // Nothing known about full quality yet: one piece, to learn it.
             _ => self.config.min_refine_px,
         };
-        let refine_px = if change_px == 0 { refine_px.max(self.config.min_refine_px) } else { refine_px };
+        self.since_change = match change_px {
+            0 => self.since_change.map(|n| n.saturating_add(1)),
+            _ => Some(0),
+        };
+        let probing = self.since_change.is_some_and(|n| n >= 1 && n <= self.config.probe_frames);
+        let refine_px = match change_px {
+            0 if probing => self.config.min_refine_px,
+            0 => refine_px.max(self.config.min_refine_px),
+            _ => refine_px,
+        };
         Choice { level: self.level(), refine_px }
     }
 
@@ -510,6 +529,22 @@ mod tests {
         c.observe(&piece(20.0));
         let again = c.choose(0, 0).refine_px;
         assert!(again > dear * 3, "{again} px once pieces are cheap again, {dear} before");
+    }
+
+    #[test]
+    fn the_first_frames_at_rest_after_a_change_refine_the_least_until_one_is_timed() {
+        let mut c = Controller::new(ControllerConfig::default());
+        let piece = |ms: f64| FrameCost { full_px: 10_000, full_ms: ms, total_ms: ms, ..Default::default() };
+        for _ in 0..20 {
+            c.observe(&piece(20.0));
+        }
+        let before = c.choose(0, 0).refine_px;
+        assert!(before > 4 * c.config.min_refine_px, "{before} px at rest before any change");
+        c.choose(5_000, 0);
+        for n in 1..=c.config.probe_frames {
+            assert_eq!(c.choose(0, 0).refine_px, c.config.min_refine_px, "rest frame {n} after the change");
+        }
+        assert_eq!(c.choose(0, 0).refine_px, before, "then the model's piece");
     }
 
     #[test]

@@ -22,6 +22,8 @@
 //! Reads and writes only the renderer's own images (the kept image, the
 //! output, the layers); the caller composes [`Renderer::kept_image`].
 
+use std::sync::Arc;
+
 use ash::vk;
 use glam::DMat4;
 
@@ -64,8 +66,9 @@ pub(super) struct KeptState {
     poses: Vec<DMat4>,
     /// Per tile, row-major: every pixel of it is at full quality.
     fine: Vec<bool>,
-    /// The tiles in the order they are refined ([`refine_order`]).
-    order: Vec<u32>,
+    /// The tiles in the order they are refined ([`refine_order`]), shared
+    /// by every state of the same size (a turn makes a new state a frame).
+    order: Arc<[u32]>,
     /// The renderer's pre-pass count right after this frame's and the
     /// pixels it drew, when that drew this view's layers over every pixel
     /// then left to refine and was the frame's last
@@ -346,7 +349,8 @@ impl Renderer {
                     quality: *req.quality,
                     poses: Vec::new(),
                     fine: vec![false; (cols * rows) as usize],
-                    order: refine_order((cols, rows)),
+                    order: (kept.state.as_ref().filter(|s| s.size == req.size))
+                        .map_or_else(|| refine_order((cols, rows)).into(), |s| s.order.clone()),
                     layers: None,
                     pending: None,
                     coarse_within: None,
@@ -662,7 +666,7 @@ fn refine_order((cols, rows): (u32, u32)) -> Vec<u32> {
         morton.reverse_bits().checked_shr(64 - 2 * bits).unwrap_or(0)
     };
     let mut order: Vec<u32> = (0..cols * rows).collect();
-    order.sort_by_key(|&i| key(i % cols, i / cols));
+    order.sort_by_cached_key(|&i| key(i % cols, i / cols));
     order
 }
 
