@@ -47,6 +47,7 @@ pub(super) fn torso_pieces(
     // being half as wide).
     let (mut loose, mut narrow) = (vec![false; m], vec![false; m]);
     let mut tops = vec![f64::NEG_INFINITY; m];
+    let mut heads = vec![0usize; m];
     for l in (0..m).filter(|&l| some[l]) {
         let (width, mid) = (hi[l] - lo[l], (lo[l] + hi[l]) * 0.5);
         let top = labels
@@ -66,10 +67,15 @@ pub(super) fn torso_pieces(
             }
         }
         tops[l] = top;
+        heads[l] = above;
         loose[l] = above as f64 >= head_cells || edge;
         narrow[l] = loose[l] && beside as f64 <= wide_top * above as f64;
     }
-    if let Some(main) = (0..m).filter(|&l| narrow[l] && big[l]).max_by_key(|&l| sizes[l]) {
+    // Of the pieces with a head above them, the one with the most head: a
+    // cabinet beside the person, joined to its own side face, may be larger
+    // than the torso and have a few cells of something above it (its far
+    // edge, the arm beside it), but not a head's worth.
+    if let Some(main) = (0..m).filter(|&l| narrow[l] && big[l]).max_by_key(|&l| (heads[l], sizes[l])) {
         // The torso under that head, and what an arm cut from it beneath it, or above it.
         return (0..m)
             .map(|l| {
