@@ -541,9 +541,11 @@ impl Tracker {
         let slope = front.1.clamp(-1.5, 1.5);
         let stretch = (1.0 + slope * slope).sqrt();
         let (mut left_half, mut right_half) = (Vec::new(), Vec::new());
+        // The centre line runs through the torso or an arm held before it
+        // (hands before the chest leave no torso cell at its middle).
         let centre_col = |gy: usize| {
             (0..w)
-                .filter(|&gx| self.torso[gx + w * gy])
+                .filter(|&gx| self.torso[gx + w * gy] || self.tmp[gx + w * gy])
                 .min_by(|&a, &b| (q[a + w * gy].x - mid_x).abs().total_cmp(&(q[b + w * gy].x - mid_x).abs()))
         };
         for gy in 0..h {
