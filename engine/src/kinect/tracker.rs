@@ -905,6 +905,24 @@ mod tests {
     }
 
     #[test]
+    fn a_cabinet_beside_the_person_is_not_taken_for_them() {
+        use crate::kinect::population::run_clip;
+        use crate::kinect::synthetic::Gesture;
+        let config = TrackerConfig::default();
+        // Tuning seed 1004 of two-hand-rotate: a cabinet beside the person,
+        // its front and side faces one piece larger than the torso, with a
+        // few cells above it; the torso is the piece under the head.
+        let beside = run_clip(1004, Gesture::TwoHandRotate, 5.0, config).unwrap().figures();
+        assert!(beside.lost_share < 0.01, "lost {:.1} % of the visible hand-frames", beside.lost_share * 100.0);
+        // Tuning seed 1084 of leave-box: 1.4 m away, turned 31 degrees with
+        // the hands before the chest; the person must be found at first
+        // sight, or a turned cabinet behind them is taken and kept.
+        let behind = run_clip(1084, Gesture::LeaveBox, 5.0, config).unwrap().figures();
+        assert!(behind.torso_mean_mm < 150.0, "torso off by {:.0} mm", behind.torso_mean_mm);
+        assert!(behind.lost_share < 0.02, "lost {:.1} %", behind.lost_share * 100.0);
+    }
+
+    #[test]
     fn levelling_maps_the_vertical_to_y_and_keeps_lengths() {
         let t: f64 = 0.2;
         let up = DVec3::new(0.0, t.cos(), t.sin());
