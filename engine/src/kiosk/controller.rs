@@ -510,14 +510,24 @@ mod tests {
         assert_eq!(c.choose(0, 0).refine_px, c.config.min_refine_px, "at rest, always some refinement");
     }
 
-    #[test]
-    fn after_a_dear_piece_the_next_is_planned_at_its_cost_not_the_average() {
+    /// A refinement piece of 10 000 full-quality pixels that took `ms`.
+    fn piece(ms: f64) -> FrameCost {
+        FrameCost { full_px: 10_000, full_ms: ms, total_ms: ms, ..Default::default() }
+    }
+
+    /// A controller that has learned the view's average: 2 µs a
+    /// full-quality pixel.
+    fn at_the_average() -> Controller {
         let mut c = Controller::new(ControllerConfig::default());
-        let piece = |ms: f64| FrameCost { full_px: 10_000, full_ms: ms, total_ms: ms, ..Default::default() };
-        // The view's average: 2 µs a full-quality pixel.
         for _ in 0..20 {
             c.observe(&piece(20.0));
         }
+        c
+    }
+
+    #[test]
+    fn after_a_dear_piece_the_next_is_planned_at_its_cost_not_the_average() {
+        let mut c = at_the_average();
         let cheap = c.choose(0, 0).refine_px;
         // One piece inside the lens, ten times dearer: the next is sized at
         // that cost, not at the average it barely moved.
@@ -533,11 +543,7 @@ mod tests {
 
     #[test]
     fn the_first_frames_at_rest_after_a_change_refine_the_least_until_one_is_timed() {
-        let mut c = Controller::new(ControllerConfig::default());
-        let piece = |ms: f64| FrameCost { full_px: 10_000, full_ms: ms, total_ms: ms, ..Default::default() };
-        for _ in 0..20 {
-            c.observe(&piece(20.0));
-        }
+        let mut c = at_the_average();
         let before = c.choose(0, 0).refine_px;
         assert!(before > 4 * c.config.min_refine_px, "{before} px at rest before any change");
         c.choose(5_000, 0);

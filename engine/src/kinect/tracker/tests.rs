@@ -1,0 +1,75 @@
+//! The tracker's unit tests: an empty room, levelling, and the tuning
+//! clips whose failures its steps were made for (hands hanging far away,
+//! a cabinet beside the person).
+
+use super::*;
+use crate::kinect::frame::PixelFormat;
+
+#[test]
+fn an_empty_room_has_no_person() {
+    let f = DepthFrame {
+        width: 320,
+        height: 240,
+        timestamp_us: 0,
+        index: 0,
+        format: PixelFormat::Depth1Mm,
+        depth: vec![3300; 320 * 240],
+    };
+    let mut t = Tracker::new(TrackerConfig::default());
+    // A wall beyond the range is background, not a person.
+    assert!(t.track(&f).is_none());
+    let blank = DepthFrame { depth: vec![0; 320 * 240], ..f.clone() };
+    assert!(t.track(&blank).is_none());
+    let wrong = DepthFrame { depth: vec![1000; 10], ..f };
+    assert!(t.track(&wrong).is_none(), "a frame whose pixels do not match its size is refused");
+}
+
+#[test]
+fn hands_hanging_by_the_hips_far_away_are_found_where_their_tracks_expect_them() {
+    use crate::kinect::population::run_clip;
+    use crate::kinect::synthetic::Gesture;
+    // Tuning seed 1020 of leave-box: 3.4 m away, both hands drop from
+    // before the body to hang by the hips, where the opening merges them with it.
+    let lost = |against_hand: f64| {
+        let config = TrackerConfig { against_hand, ..TrackerConfig::default() };
+        run_clip(1020, Gesture::LeaveBox, 8.0, config).unwrap().figures().lost_share
+    };
+    let found = lost(TrackerConfig::default().against_hand);
+    assert!(found < 0.02, "lost {:.1} % of the visible hand-frames", found * 100.0);
+    // The whole step before the quadric everywhere loses them.
+    let whole = lost(1.0);
+    assert!(whole > 0.1, "lost {:.1} %", whole * 100.0);
+}
+
+#[test]
+fn a_cabinet_beside_the_person_is_not_taken_for_them() {
+    use crate::kinect::population::run_clip;
+    use crate::kinect::synthetic::Gesture;
+    let config = TrackerConfig::default();
+    // Tuning seed 1004 of two-hand-rotate: a cabinet beside the person,
+    // its front and side faces one piece larger than the torso, with a
+    // few cells above it; the torso is the piece under the head.
+    let beside = run_clip(1004, Gesture::TwoHandRotate, 5.0, config).unwrap().figures();
+    assert!(beside.lost_share < 0.01, "lost {:.1} % of the visible hand-frames", beside.lost_share * 100.0);
+    // Tuning seed 1084 of leave-box: 1.4 m away, turned 31 degrees with
+    // the hands before the chest; the person must be found at first
+    // sight, or a turned cabinet behind them is taken and kept.
+    let behind = run_clip(1084, Gesture::LeaveBox, 5.0, config).unwrap().figures();
+    assert!(behind.torso_mean_mm < 150.0, "torso off by {:.0} mm", behind.torso_mean_mm);
+    assert!(behind.lost_share < 0.02, "lost {:.1} %", behind.lost_share * 100.0);
+}
+
+#[test]
+fn levelling_maps_the_vertical_to_y_and_keeps_lengths() {
+    let t: f64 = 0.2;
+    let up = DVec3::new(0.0, t.cos(), t.sin());
+    let l = levelling(up);
+    assert!((l * up - DVec3::Y).length() < 1e-12);
+    assert!(((l * DVec3::new(3.0, 4.0, 5.0)).length() - 50f64.sqrt()).abs() < 1e-12);
+    let (a, b, c) = fit_plane((0..50).map(|i| {
+        let (x, y) = ((i % 7) as f64 * 10.0, (i / 7) as f64 * 10.0);
+        DVec3::new(x, y, 2000.0 + 0.5 * x - 0.25 * y)
+    }))
+    .unwrap();
+    assert!((a - 2000.0).abs() < 1e-9 && (b - 0.5).abs() < 1e-12 && (c + 0.25).abs() < 1e-12);
+}
