@@ -223,6 +223,118 @@ pub fn bridge_occluders(
     out
 }
 
+/// Cuts a surface too large for a person where it is thin: a person whose
+/// hand rests on a cabinet, or who stands against its edge while its side
+/// meets the wall, is one surface with them. The cells of component `l`
+/// whose (2r+1)² square lies wholly in it (with `filler`, the pieces before
+/// it, counting as in it, and holes of a cell or two closed) are its cores; cores of at least `min_core` cells each take the cells
+/// within `r` steps of them, nearest first. What no core reaches (an arm,
+/// the neck, a leg: the thin parts) goes back to the one region it touches,
+/// and stays a piece of its own where it touches two (the hand between the
+/// person and the cabinet). Returns whether it cut: with fewer than two
+/// cores `labels` and `sizes` are left as they were; otherwise the first
+/// region keeps `l` and the others get new labels.
+#[allow(clippy::too_many_arguments)]
+pub fn split_thin(
+    w: usize,
+    h: usize,
+    z: &[f64],
+    base_mm: f64,
+    l: u32,
+    r: usize,
+    min_core: usize,
+    filler: &[bool],
+    labels: &mut [u32],
+    sizes: &mut Vec<usize>,
+) -> bool {
+    let n = w * h;
+    let inside: Vec<bool> = labels.iter().map(|&x| x == l).collect();
+    let solid: Vec<bool> = (0..n).map(|i| inside[i] || filler[i]).collect();
+    let (mut table, mut grown, mut closed, mut eroded) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    dilate(w, h, &solid, 1, &mut table, &mut grown);
+    erode(w, h, &grown, 1, &mut table, &mut closed);
+    erode(w, h, &closed, r, &mut table, &mut eroded);
+    let core: Vec<bool> = (0..n).map(|i| eroded[i] && inside[i]).collect();
+    let (mut cores, mut stack) = (Vec::new(), Vec::new());
+    let core_sizes = components(w, h, &core, z, base_mm, &mut cores, &mut stack);
+    let big: Vec<usize> = (0..core_sizes.len()).filter(|&c| core_sizes[c] >= min_core).collect();
+    if big.len() < 2 {
+        return false;
+    }
+    // Region of each cell: u32::MAX until a core reaches it.
+    let mut region = vec![u32::MAX; n];
+    let mut frontier = Vec::new();
+    for i in (0..n).filter(|&i| core[i]) {
+        if let Some(k) = big.iter().position(|&c| c == cores[i] as usize) {
+            region[i] = k as u32;
+            frontier.push(i);
+        }
+    }
+    let neighbours = |i: usize| {
+        let (x, y) = ((i % w) as isize, (i / w) as isize);
+        (-1..=1isize).flat_map(move |dy| (-1..=1isize).map(move |dx| (x + dx, y + dy))).filter_map(move |(nx, ny)| {
+            let inside_grid = nx >= 0 && ny >= 0 && nx < w as isize && ny < h as isize;
+            let j = inside_grid.then(|| nx as usize + w * ny as usize);
+            j.filter(|&j| j != i)
+        })
+    };
+    for _ in 0..r {
+        let mut next = Vec::new();
+        for &i in &frontier {
+            for j in neighbours(i) {
+                if inside[j] && region[j] == u32::MAX && continuous(z[i], z[j], base_mm) {
+                    region[j] = region[i];
+                    next.push(j);
+                }
+            }
+        }
+        frontier = next;
+    }
+    // The thin parts: each goes to the one region it touches, or stays apart.
+    let rest: Vec<bool> = (0..n).map(|i| inside[i] && region[i] == u32::MAX).collect();
+    let rest_sizes = components(w, h, &rest, z, base_mm, &mut cores, &mut stack);
+    const APART: u32 = u32::MAX - 1;
+    let mut touches = vec![u32::MAX; rest_sizes.len()];
+    for i in (0..n).filter(|&i| rest[i]) {
+        let p = cores[i] as usize;
+        for j in neighbours(i) {
+            let rj = region[j];
+            if rj != u32::MAX && !rest[j] && continuous(z[i], z[j], base_mm) {
+                touches[p] = match touches[p] {
+                    u32::MAX => rj,
+                    t if t == rj => t,
+                    _ => APART,
+                };
+            }
+        }
+    }
+    let first_new = sizes.len() as u32;
+    let id_of_region = |k: u32| if k == 0 { l } else { first_new + k - 1 };
+    sizes[l as usize] = 0;
+    sizes.extend(std::iter::repeat_n(0, big.len() - 1));
+    let mut piece_id = vec![u32::MAX; rest_sizes.len()];
+    for i in (0..n).filter(|&i| inside[i]) {
+        let id = if rest[i] {
+            let p = cores[i] as usize;
+            match touches[p] {
+                k if k < APART => id_of_region(k),
+                _ => {
+                    if piece_id[p] == u32::MAX {
+                        piece_id[p] = sizes.len() as u32;
+                        sizes.push(0);
+                    }
+                    piece_id[p]
+                }
+            }
+        } else {
+            id_of_region(region[i])
+        };
+        labels[i] = id;
+        sizes[id as usize] += 1;
+    }
+    true
+}
+
 /// Summed-area table of a mask, (w+1) x (h+1).
 fn sat(w: usize, h: usize, mask: &[bool], out: &mut Vec<u32>) {
     out.clear();
@@ -311,6 +423,42 @@ mod tests {
         assert_eq!(run(&column(3000.0, 2030.0)).0.len(), 4);
         // Nor a surface 400 mm behind the first.
         assert_eq!(run(&column(1700.0, 2430.0)).0.len(), 4);
+    }
+
+    #[test]
+    fn a_surface_joined_by_a_thin_contact_is_cut_there() {
+        // Two 10x10 blocks at one depth joined by a one-cell bar (a hand on
+        // a cabinet), one of them with a thin arm hanging free.
+        let (w, h) = (30, 14);
+        let mut z = vec![0.0; w * h];
+        for y in 2..12 {
+            for x in (1..11).chain(17..27) {
+                z[x + w * y] = 2000.0;
+            }
+        }
+        for x in 11..17 {
+            z[x + w * 6] = 2000.0;
+        }
+        for y in 12..14 {
+            z[3 + w * y] = 2000.0;
+        }
+        let mask: Vec<bool> = z.iter().map(|&d| d > 0.0).collect();
+        let (mut labels, mut stack) = (Vec::new(), Vec::new());
+        let mut sizes = components(w, h, &mask, &z, 60.0, &mut labels, &mut stack);
+        assert_eq!(sizes.len(), 1);
+        assert!(split_thin(w, h, &z, 60.0, 0, 2, 10, &vec![false; w * h], &mut labels, &mut sizes));
+        let (a, b, bar, arm) = (labels[5 + w * 6], labels[22 + w * 6], labels[14 + w * 6], labels[3 + w * 13]);
+        assert_ne!(a, b, "{labels:?}");
+        assert!(bar != a && bar != b, "the bar between is a piece of its own");
+        assert_eq!(arm, a, "the arm touching one block only goes back to it");
+        assert_eq!(sizes.iter().sum::<usize>(), mask.iter().filter(|&&m| m).count());
+        // One block alone is not cut.
+        let one: Vec<f64> = (0..w * h).map(|i| if i % w < 12 { z[i] } else { 0.0 }).collect();
+        let mask: Vec<bool> = one.iter().map(|&d| d > 0.0).collect();
+        let mut sizes = components(w, h, &mask, &one, 60.0, &mut labels, &mut stack);
+        let before = labels.clone();
+        assert!(!split_thin(w, h, &one, 60.0, 0, 2, 10, &vec![false; w * h], &mut labels, &mut sizes));
+        assert_eq!(labels, before);
     }
 
     #[test]

@@ -43,6 +43,14 @@ pub struct TrackerConfig {
     pub min_person_area_m2: f64,
     /// Largest: walls and floors are bigger than anyone's front.
     pub max_person_area_m2: f64,
+    /// Larger surfaces (up to this) are cut where they are thin, in case a
+    /// person is joined to a cabinet they touch.
+    pub max_split_area_m2: f64,
+    /// Parts narrower than about twice this are thin (arms, hands, a neck).
+    pub split_mm: f64,
+    /// Narrowest shoulders for a first sight on a piece cut from a larger
+    /// surface (bideltoid breadth is over 400 mm in 95 % of adult women).
+    pub min_cut_span_mm: f64,
     /// Widths across the shoulders accepted for a person.
     pub shoulder_span_mm: (f64, f64),
     /// Half-thickness of the first torso-depth band around the person's median depth.
@@ -113,6 +121,9 @@ impl Default for TrackerConfig {
             continuity_mm: 60.0,
             min_person_area_m2: 0.08,
             max_person_area_m2: 1.8,
+            max_split_area_m2: 30.0,
+            split_mm: 60.0,
+            min_cut_span_mm: 330.0,
             shoulder_span_mm: (250.0, 800.0),
             torso_band_mm: 170.0,
             plane_band_mm: 150.0,
@@ -174,6 +185,8 @@ pub struct Tracker {
     /// Where the person's torso was last seen, and how many frames ago.
     last_torso: Option<(DVec3, u32)>,
     refusals: Vec<&'static str>,
+    /// Whether the surface being tried was cut from a larger one.
+    cut_piece: bool,
 }
 
 /// Frames (about a second) a person's place is kept for them while they are not found.
@@ -183,6 +196,22 @@ const MEMORY_FRAMES: u32 = 30;
 /// breadth is kept, and a frame that hides their head or the top of their
 /// shoulders (hands raised before them) does not lose them.
 const BODY_MEMORY: u32 = 3;
+
+/// Area (m²), depth and position sums of each of `count` components.
+fn blob_sums(g: &Grid, k: &Intrinsics, labels: &[u32], count: usize) -> Vec<Blob> {
+    let mut blobs = vec![Blob::default(); count];
+    for (i, &l) in labels.iter().enumerate() {
+        if l != u32::MAX {
+            let s = g.cell_mm(k, g.z[i]);
+            let b = &mut blobs[l as usize];
+            b.area += s * s * 1e-6;
+            b.zsum += g.z[i];
+            b.sum += g.p[i];
+            b.count += 1;
+        }
+    }
+    blobs
+}
 
 /// Per-component sums for choosing the person.
 #[derive(Clone, Copy, Default)]
@@ -216,6 +245,7 @@ impl Tracker {
             tracks: [None, None],
             last_torso: None,
             refusals: Vec::new(),
+            cut_piece: false,
         }
     }
 
@@ -291,41 +321,80 @@ impl Tracker {
             &mut self.labels,
             &sizes,
         );
-        let mut blobs = vec![Blob::default(); sizes.len()];
-        for i in 0..n {
-            let l = self.labels[i];
-            if l != u32::MAX {
-                let s = g.cell_mm(k, g.z[i]);
-                let b = &mut blobs[l as usize];
-                b.area += s * s * 1e-6;
-                b.zsum += g.z[i];
-                b.sum += g.p[i];
-                b.count += 1;
-            }
-        }
-        // The person tracked before, if a surface is still where they were;
-        // otherwise the nearest person-sized surface.
-        let mut candidates: Vec<usize> = (0..blobs.len())
-            .filter(|&l| blobs[l].area >= c.min_person_area_m2 && blobs[l].area <= c.max_person_area_m2)
-            .collect();
+        let mut sizes = sizes;
+        let mut blobs = blob_sums(g, k, &self.labels, sizes.len());
         // The person seen lately: other surfaces are not taken for them until
         // they have been gone a while.
         let prev = self.last_torso.filter(|&(_, age)| age <= MEMORY_FRAMES).map(|(t, _)| t);
-        if let Some(t) = prev {
-            candidates.retain(|&l| (blobs[l].sum / blobs[l].count as f64 - t).length() < 800.0);
-        }
-        let key = |l: usize| {
-            let b = &blobs[l];
-            match prev {
-                Some(t) => (b.sum / b.count as f64 - t).length(),
-                None => b.zsum / b.count as f64,
+        let mut cut_piece = vec![false; blobs.len()];
+        for round in 0..2 {
+            if round == 1 {
+                // No person among the surfaces of a person's size: one may be
+                // joined to a cabinet they touch (or through it to the wall)
+                // into a surface too large. Cut those where they are thin.
+                std::mem::swap(&mut self.labels, &mut self.person_labels);
+                let g = &self.grid;
+                let count = blobs.len();
+                let mut cut = vec![false; count];
+                for l in 0..count {
+                    let b = blobs[l];
+                    if b.area <= c.max_person_area_m2 || b.area > c.max_split_area_m2 {
+                        continue;
+                    }
+                    let z = b.zsum / b.count as f64;
+                    let cell = g.cell_mm(k, z);
+                    let r = ((c.split_mm / cell).round() as usize).max(1);
+                    let min_core = (0.03 / (cell * cell * 1e-6)).ceil() as usize;
+                    // Limb-sized pieces before it fill it (a hand before a chest).
+                    let filler: Vec<bool> = (0..n)
+                        .map(|i| {
+                            let ob = blobs.get(self.labels[i] as usize);
+                            ob.is_some_and(|ob| ob.area < 0.12 && ob.zsum / (ob.count as f64) < z)
+                        })
+                        .collect();
+                    let labels = &mut self.labels;
+                    cut[l] = grid::split_thin(
+                        w,
+                        h,
+                        &g.z,
+                        c.continuity_mm,
+                        l as u32,
+                        r,
+                        min_core,
+                        &filler,
+                        labels,
+                        &mut sizes,
+                    );
+                }
+                if !cut.iter().any(|&x| x) {
+                    break;
+                }
+                blobs = blob_sums(g, k, &self.labels, sizes.len());
+                cut_piece = (0..blobs.len()).map(|l| l >= count || cut[l]).collect();
             }
-        };
-        candidates.sort_by(|&a, &b| key(a).total_cmp(&key(b)));
-        std::mem::swap(&mut self.labels, &mut self.person_labels);
-        for &cand in candidates.iter().take(4) {
-            if let Some(body) = self.person(k, cand, &blobs, plane) {
-                return Some(body);
+            // The person tracked before, if a surface is still where they were;
+            // otherwise the nearest person-sized surface.
+            let mut candidates: Vec<usize> = (0..blobs.len())
+                .filter(|&l| round == 0 || cut_piece[l])
+                .filter(|&l| blobs[l].area >= c.min_person_area_m2 && blobs[l].area <= c.max_person_area_m2)
+                .collect();
+            if let Some(t) = prev {
+                candidates.retain(|&l| (blobs[l].sum / blobs[l].count as f64 - t).length() < 800.0);
+            }
+            let key = |l: usize| {
+                let b = &blobs[l];
+                match prev {
+                    Some(t) => (b.sum / b.count as f64 - t).length(),
+                    None => b.zsum / b.count as f64,
+                }
+            };
+            candidates.sort_by(|&a, &b| key(a).total_cmp(&key(b)));
+            std::mem::swap(&mut self.labels, &mut self.person_labels);
+            self.cut_piece = round == 1;
+            for &cand in candidates.iter().take(4) {
+                if let Some(body) = self.person(k, cand, &blobs, plane) {
+                    return Some(body);
+                }
             }
         }
         None
@@ -591,6 +660,9 @@ impl Tracker {
         let outer = match (known, measured) {
             (Some(b), Ok(m)) => 0.85 * b.shoulder_width_mm / c.shoulder_joint_ratio + 0.15 * m,
             (Some(b), Err(_)) => b.shoulder_width_mm / c.shoulder_joint_ratio,
+            // A piece cut from a larger surface is seen first only as wide
+            // as an adult (a strip of wall between a person's arms is not).
+            (None, Ok(m)) if self.cut_piece && m < c.min_cut_span_mm => return self.refuse("a cut piece too narrow"),
             (None, Ok(m)) => m,
             (None, Err(why)) => return self.refuse(why),
         };

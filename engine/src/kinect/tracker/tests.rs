@@ -73,3 +73,27 @@ fn levelling_maps_the_vertical_to_y_and_keeps_lengths() {
     .unwrap();
     assert!((a - 2000.0).abs() < 1e-9 && (b - 0.5).abs() < 1e-12 && (c + 0.25).abs() < 1e-12);
 }
+
+#[test]
+fn a_person_joined_to_a_cabinet_or_the_wall_is_cut_from_it_where_thin() {
+    use crate::kinect::population::run_clip;
+    use crate::kinect::synthetic::Gesture;
+    let clip = |seed: u64, g: Gesture, split: bool| {
+        let mut config = TrackerConfig::default();
+        if !split {
+            config.max_split_area_m2 = 0.0;
+        }
+        run_clip(seed, g, 5.0, config).unwrap().figures()
+    };
+    // Tuning seed 1031 of right-sweep: turned 32 degrees, 2.5 m away, a
+    // cabinet beside the person, one surface with them in every frame.
+    let beside = clip(1031, Gesture::RightSweep, true);
+    assert!(beside.lost_share < 0.02, "lost {:.1} % of the visible hand-frames", beside.lost_share * 100.0);
+    assert!(beside.torso_mean_mm < 120.0, "torso off by {:.0} mm", beside.torso_mean_mm);
+    assert!(clip(1031, Gesture::RightSweep, false).lost_share > 0.9, "uncut, the person is never found");
+    // Tuning seed 1373 of leave-box: 3.4 m away, the legs joined through
+    // the floor's noisy far edge to the wall while the hands come down.
+    let wall = clip(1373, Gesture::LeaveBox, true);
+    assert!(wall.lost_share < 0.02, "lost {:.1} %", wall.lost_share * 100.0);
+    assert!(clip(1373, Gesture::LeaveBox, false).lost_share > 0.1);
+}
