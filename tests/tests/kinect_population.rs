@@ -128,8 +128,8 @@ fn heldout(g: Gesture) -> population::Row {
 /// tighter; 1 % where none was lost), so that no change makes them worse;
 /// the issue's bounds (mean 40 mm, p95 90 mm, 5 % lost) are asserted by
 /// `heldout_meets_the_issue_bounds`, which this tracker does not meet yet
-/// (two-hand-rotate and leave-box lose too many hand-frames, right-sweep
-/// and hands-cross have too high a p95). Right-sweep's p95 bound is looser
+/// (leave-box loses too many hand-frames, right-sweep and hands-cross have
+/// too high a p95). Right-sweep's p95 bound is looser
 /// than before (39.4 mm): the surface joined across a forearm held before
 /// the body loses no right-sweep hand-frame now (5.8 % before), and its p95
 /// rose to 127.7 mm on these seeds, while on 200 tuning seeds it did not
@@ -137,7 +137,11 @@ fn heldout(g: Gesture) -> population::Row {
 /// where their tracks expect them tightened leave-box's mean and p95 and
 /// the lost shares of rest-thigh and hands-cross; the bounds that got
 /// worse with it (right-sweep's p95 129.5 mm, hands-cross's mean 30.7 and
-/// p95 158.7 mm) were kept where they were, not loosened.
+/// p95 158.7 mm) were kept where they were, not loosened. Cutting a person
+/// from a cabinet joined to them took two-hand-rotate's lost share from
+/// 10 % (one clip refused whole) to none; that clip's frames, tracked now,
+/// raised its mean from 14.3 to 18.3 mm, so the mean's bound is a quarter
+/// over the new figure.
 fn assert_no_worse(g: Gesture, mean: f64, p95: f64, lost: f64) {
     let r = heldout(g);
     assert!(r.visible > 100, "{}: {} visible hand-frames", g.name(), r.visible);
@@ -158,7 +162,7 @@ fn heldout_left_raise() {
 
 #[test]
 fn heldout_two_hand_rotate() {
-    assert_no_worse(Gesture::TwoHandRotate, 17.9, 36.0, 0.125);
+    assert_no_worse(Gesture::TwoHandRotate, 22.9, 36.0, 0.01);
 }
 
 #[test]

@@ -312,6 +312,22 @@ fn bench(width: u32, frames: u32) -> Result<()> {
         pick(0.95),
         ms[ms.len() - 1]
     );
+    // The dearest frame: nobody taken for a person, so every surface larger
+    // than one is cut where thin in case a person is joined to it.
+    let nobody = TrackerConfig { min_person_area_m2: f64::INFINITY, ..TrackerConfig::default() };
+    let mut tracker = Tracker::new(nobody);
+    let mut none_ms: Vec<f64> = Vec::with_capacity(clips.len());
+    for (f, k) in &clips {
+        let start = Instant::now();
+        std::hint::black_box(tracker.track_with(f, k));
+        none_ms.push(start.elapsed().as_secs_f64() * 1e3);
+    }
+    none_ms.sort_unstable_by(f64::total_cmp);
+    println!(
+        "the same frames with nobody taken for a person (every larger surface cut where thin): mean {:.2} ms, median {:.2}",
+        none_ms.iter().sum::<f64>() / none_ms.len() as f64,
+        none_ms[none_ms.len() / 2]
+    );
     let (cfg, _) = draw(SeedSet::Tuning.seeds(1)[0], Gesture::RightSweep, 30.0);
     let latency = ingest_latency(Gesture::RightSweep, SubjectConfig { width, height, ..cfg })?;
     println!(

@@ -1,7 +1,8 @@
 //! Torso and hand tracking from one depth frame, without NiTE: find the
 //! person (a person-sized surface with a narrow head above its shoulders,
 //! the one tracked before if it is still there; one surface though a
-//! forearm held across it cuts it in two), take the part at torso
+//! forearm held across it cuts it in two; when none is, a larger surface
+//! cut where it is thin, as a person joined to a cabinet they touch), take the part at torso
 //! depth and open it with a square wider than an arm and a head (what
 //! survives is the torso; a piece with nothing of the person above it, or a
 //! top as wide as itself, is a cabinet they touch and is dropped), fit the
