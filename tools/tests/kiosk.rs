@@ -157,7 +157,9 @@ fn editing_survives_a_device_loss_and_the_exit_chord_saves_it_for_the_next_start
     // The left hand goes up (editing on) while the right hand moves the
     // brush; the device is lost mid-edit; the picture is held afterwards.
     let args = ["--size", "160x120", "--inject-device-loss-at-frame", "25"];
-    let mut k = Kiosk::start(&x, &dir, &scene, &[&args[..], &["--freeze-after", "60"]].concat());
+    // Held after 150 frames: the synthetic poses come at 30 a second on a
+    // thread of their own, and on a loaded machine the raise came after 60.
+    let mut k = Kiosk::start(&x, &dir, &scene, &[&args[..], &["--freeze-after", "150"]].concat());
     k.wait_for(|k| k.dir.join("view.json").exists(), "the held view");
     let view = read_view(&dir);
     assert_eq!(view["recoveries"], 1, "one rebuild");
@@ -204,8 +206,9 @@ fn undo_then_redo_by_key_chord_returns_the_screen_to_the_headless_renders_of_tho
     let x = Xvfb::start(160, 120);
     let dir = scratch("undo");
     let scene = edit_scene(&dir);
-    // The left hand is raised (and the brush carves) within the first 60 frames; then the picture holds.
-    let mut k = Kiosk::start(&x, &dir, &scene, &["--size", "160x120", "--freeze-after", "60"]);
+    // The left hand is raised (and the brush carves) within the first 150
+    // frames (a fresh CI machine once saw no raise within 60); then the picture holds.
+    let mut k = Kiosk::start(&x, &dir, &scene, &["--size", "160x120", "--freeze-after", "150"]);
     k.wait_for(|k| k.dir.join("view.json").exists(), "the held view");
     x.xdotool(&["search", "--name", "^Loupe$", "windowfocus", "--sync"]);
     let edited = save_by_chord(&x, &mut k, 1);

@@ -325,5 +325,7 @@ pub fn after_view_rewrite(k: &mut Kiosk, dir: &Path, label: &str, act: impl FnOn
 pub fn save_by_chord(x: &Xvfb, k: &mut Kiosk, n: usize) -> Vec<u8> {
     x.xdotool(&["key", "ctrl+alt+s"]);
     k.wait_for(|k| k.log().matches("on the save chord").count() >= n, "the save");
+    let log = k.log();
+    assert!(!log.contains("unedited: nothing saved"), "no edit before the save chord:\n{log}");
     std::fs::read(k.dir.join("kiosk.state")).unwrap()
 }
