@@ -141,7 +141,9 @@ fn heldout(g: Gesture) -> population::Row {
 /// from a cabinet joined to them took two-hand-rotate's lost share from
 /// 10 % (one clip refused whole) to none; that clip's frames, tracked now,
 /// raised its mean from 14.3 to 18.3 mm, so the mean's bound is a quarter
-/// over the new figure.
+/// over the new figure. Each hand keeping only the part of a shared piece
+/// its own shoulder reaches first took hands-cross from 30.7 / 158.7 mm to
+/// 28.0 / 140.2 mm; its bounds are a quarter over those.
 fn assert_no_worse(g: Gesture, mean: f64, p95: f64, lost: f64) {
     let r = heldout(g);
     assert!(r.visible > 100, "{}: {} visible hand-frames", g.name(), r.visible);
@@ -177,7 +179,7 @@ fn heldout_rest_thigh() {
 
 #[test]
 fn heldout_hands_cross() {
-    assert_no_worse(Gesture::HandsCross, 36.3, 177.0, 0.0063);
+    assert_no_worse(Gesture::HandsCross, 35.0, 175.3, 0.0063);
 }
 
 #[test]

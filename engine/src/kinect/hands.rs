@@ -74,6 +74,8 @@ pub(super) struct Arms<'a> {
     pub predicted: [Option<DVec3>; 2],
     /// Side of a cell in mm at the person's depth.
     pub cell_mm: f64,
+    /// Grid cells across (cells are indices into `q`, row by row).
+    pub width: usize,
 }
 
 impl Arms<'_> {
@@ -145,13 +147,20 @@ impl Arms<'_> {
                 let near = |p: DVec3| limb.cells.iter().any(|&i| (q[i] - p).length() < c.hand_follow_mm * 0.6);
                 let other_own = side.is_some_and(|s| has_hand[1 - s]);
                 if (pr - pl).length() > 80.0 && near(pr) && near(pl) && !other_own {
+                    let mut share = [Vec::new(), Vec::new()];
                     for &i in &limb.cells {
                         let (dr, dl) = ((q[i] - pr).length(), (q[i] - pl).length());
                         if dr < dl && dr < c.hand_follow_mm {
-                            out[0].push(i);
+                            share[0].push(i);
                         } else if dl <= dr && dl < c.hand_follow_mm {
-                            out[1].push(i);
+                            share[1].push(i);
                         }
+                    }
+                    // A wrong prediction's share takes in the other arm's
+                    // forearm behind its hand: of a share in parts, each arm
+                    // keeps the part its own shoulder reaches first.
+                    for (s, cells) in share.into_iter().enumerate() {
+                        out[s].extend(self.part_nearest(cells, self.shoulders[s]));
                     }
                     continue;
                 }
@@ -160,6 +169,55 @@ impl Arms<'_> {
             out[s].extend_from_slice(&limb.cells);
         }
         out
+    }
+
+    /// Of `cells` in grid-connected, depth-continuous parts, the part of
+    /// some size (a fifth of them) nearest shoulder `s`; all of them when
+    /// they are one part.
+    fn part_nearest(&self, cells: Vec<usize>, s: DVec3) -> Vec<usize> {
+        let w = self.width;
+        let index: std::collections::HashMap<usize, usize> = cells.iter().enumerate().map(|(k, &i)| (i, k)).collect();
+        let mut part = vec![usize::MAX; cells.len()];
+        let mut parts: Vec<Vec<usize>> = Vec::new();
+        for start in 0..cells.len() {
+            if part[start] != usize::MAX {
+                continue;
+            }
+            let id = parts.len();
+            part[start] = id;
+            let mut members = vec![cells[start]];
+            let mut k = 0;
+            while k < members.len() {
+                let i = members[k];
+                k += 1;
+                let (x, y) = ((i % w) as isize, (i / w) as isize);
+                for (dx, dy) in [(-1, -1), (0, -1), (1, -1), (-1, 0), (1, 0), (-1, 1), (0, 1), (1, 1)] {
+                    let (nx, ny) = (x + dx, y + dy);
+                    if nx < 0 || ny < 0 || nx >= w as isize {
+                        continue;
+                    }
+                    let j = nx as usize + w * ny as usize;
+                    if let Some(&kj) = index.get(&j) {
+                        let (zi, zj) = (self.q[i].z, self.q[j].z);
+                        if part[kj] == usize::MAX && (zi - zj).abs() < self.config.continuity_mm + 0.02 * zi.min(zj) {
+                            part[kj] = id;
+                            members.push(j);
+                        }
+                    }
+                }
+            }
+            parts.push(members);
+        }
+        if parts.len() < 2 {
+            return cells;
+        }
+        let big = cells.len() / 5;
+        let root = |p: &[usize]| p.iter().map(|&i| (self.q[i] - s).length()).fold(f64::INFINITY, f64::min);
+        parts
+            .into_iter()
+            .filter(|p| p.len() >= big.max(1))
+            .min_by(|a, b| root(a).total_cmp(&root(b)))
+            .unwrap_or_default()
     }
 
     /// The arm a piece free of both shoulders belongs to (0 right, 1 left).
@@ -236,6 +294,38 @@ impl Arms<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_share_in_parts_keeps_the_part_its_shoulder_reaches_first() {
+        // A 10x4 grid, cells 20 mm apart at 2 m: a share made of the left
+        // hand's part (columns 6-8) and the other forearm's (columns 0-2).
+        let w = 10;
+        let q: Vec<DVec3> = (0..40).map(|i| DVec3::new((i % w) as f64 * 20.0, (i / w) as f64 * 20.0, 2000.0)).collect();
+        let arms = Arms {
+            config: TrackerConfig::default(),
+            q: &q,
+            front: (2100.0, 0.0, 0.0),
+            shoulders: [DVec3::new(-300.0, 200.0, 2100.0), DVec3::new(300.0, 200.0, 2100.0)],
+            sw: 380.0,
+            predicted: [None, None],
+            cell_mm: 20.0,
+            width: w,
+        };
+        let forearm: Vec<usize> = (0..4).flat_map(|y| (0..3).map(move |x| x + w * y)).collect();
+        let hand: Vec<usize> = (0..4).flat_map(|y| (6..9).map(move |x| x + w * y)).collect();
+        let share: Vec<usize> = forearm.iter().chain(&hand).copied().collect();
+        let mut kept = arms.part_nearest(share.clone(), arms.shoulders[1]);
+        kept.sort_unstable();
+        assert_eq!(kept, hand, "the left shoulder reaches the hand's part first");
+        // One part is kept whole.
+        assert_eq!(arms.part_nearest(hand.clone(), arms.shoulders[0]), hand);
+        // A sliver nearer the shoulder than a fifth of the share is passed over.
+        let sliver: Vec<usize> = vec![9 + w * 3];
+        let with: Vec<usize> = forearm.iter().chain(&sliver).copied().collect();
+        let mut kept = arms.part_nearest(with, arms.shoulders[1]);
+        kept.sort_unstable();
+        assert_eq!(kept, forearm);
+    }
 
     #[test]
     fn a_track_predicts_along_its_motion_and_is_forgotten_after_its_memory() {

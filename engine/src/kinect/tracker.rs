@@ -823,6 +823,7 @@ impl Tracker {
             sw,
             predicted: self.tracks.map(|t| t.map(|t| level * t.predicted())),
             cell_mm,
+            width: w,
         };
         let [right_cells, left_cells] = arms.assign(&limbs);
         let back = level.transpose();
