@@ -31,7 +31,7 @@ use super::frame::{DepthFrame, Intrinsics};
 use super::grid::{self, Grid};
 use super::hands::{Arms, HandTrack, Limb};
 use super::pose::{Body, Hand};
-use super::segment::{cut_leg, torso_pieces};
+use super::segment::{cut_leg, floor_plane, open_torso, open_torso_split, torso_pieces};
 
 /// Tuning of the tracker; the defaults are adults 1-3.5 m from a Kinect v1.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -838,103 +838,6 @@ impl Tracker {
             right: to_camera(arms.hand(&right_cells, right_shoulder)),
         })
     }
-}
-
-/// Opens the torso-depth `mask` with a (2r+1)² square into `out`. Cells
-/// before the torso (`z <= before_z`, in the person) count as torso for the
-/// erosion, so arms held before it do not cut it apart; holes between
-/// person cells (projector shadows, dropped edge pixels) count too.
-#[allow(clippy::too_many_arguments)]
-fn open_torso(
-    w: usize,
-    h: usize,
-    z: &[f64],
-    in_person: &[bool],
-    mask: &[bool],
-    before_z: f64,
-    r: usize,
-    tmp: &mut Vec<bool>,
-    out: &mut Vec<bool>,
-    table: &mut Vec<u32>,
-) {
-    let before: Vec<bool> = (0..w * h).map(|i| in_person[i] && z[i] > 0.0 && z[i] <= before_z).collect();
-    open_torso_split(w, h, z, mask, &before, r, tmp, out, table);
-}
-
-/// `open_torso` with the cells before the torso given.
-#[allow(clippy::too_many_arguments)]
-fn open_torso_split(
-    w: usize,
-    h: usize,
-    z: &[f64],
-    mask: &[bool],
-    before: &[bool],
-    r: usize,
-    tmp: &mut Vec<bool>,
-    out: &mut Vec<bool>,
-    table: &mut Vec<u32>,
-) {
-    out.clear();
-    out.extend((0..w * h).map(|i| mask[i] || before[i]));
-    let body = &*out;
-    let hole_inside = |i: usize| {
-        let (x, y) = (i % w, i / w);
-        let near = |dx: isize, dy: isize| {
-            (1..=3).any(|s| {
-                let (nx, ny) = (x as isize + dx * s, y as isize + dy * s);
-                nx >= 0 && ny >= 0 && (nx as usize) < w && (ny as usize) < h && body[nx as usize + w * ny as usize]
-            })
-        };
-        z[i] == 0.0 && ((near(-1, 0) && near(1, 0)) || (near(0, -1) && near(0, 1)))
-    };
-    tmp.clear();
-    tmp.extend((0..w * h).map(|i| body[i] || hole_inside(i)));
-    grid::erode(w, h, tmp, r, table, out);
-    std::mem::swap(tmp, out);
-    grid::dilate(w, h, tmp, r, table, out);
-}
-
-/// The floor, if the bottom of the image shows one: of planes through three
-/// cells of the bottom rows and within about 35 degrees of horizontal, the
-/// one (unit normal, offset) that most cells of the lower half lie within
-/// 30 mm of (RANSAC with a fixed seed, so tracking is deterministic).
-fn floor_plane(g: &Grid) -> Option<(DVec3, f64)> {
-    let cand: Vec<usize> = (g.w * (g.h / 2)..g.w * g.h).filter(|&i| g.z[i] > 0.0).step_by(3).collect();
-    // Where a floor shows at all, it shows in the bottom rows: sample there.
-    let bottom: Vec<usize> = (g.w * (g.h - g.h / 6)..g.w * g.h).filter(|&i| g.z[i] > 0.0).collect();
-    if bottom.len() < 30 {
-        return None;
-    }
-    let mut seed = 0x2545_F491_4F6C_DD1Du64 ^ bottom.len() as u64;
-    let mut pick = || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        bottom[(seed % bottom.len() as u64) as usize]
-    };
-    let mut best: Option<(DVec3, f64)> = None;
-    let mut best_count = bottom.len() / 6;
-    for _ in 0..80 {
-        let (a, b, c) = (g.p[pick()], g.p[pick()], g.p[pick()]);
-        let nrm = (b - a).cross(c - a);
-        if nrm.length() < 1e-6 {
-            continue;
-        }
-        let mut nrm = nrm.normalize();
-        if nrm.y < 0.0 {
-            nrm = -nrm;
-        }
-        if nrm.y < 0.82 {
-            continue;
-        }
-        let d = -nrm.dot(a);
-        let count = cand.iter().filter(|&&i| (nrm.dot(g.p[i]) + d).abs() < 30.0).count();
-        if count > best_count {
-            best_count = count;
-            best = Some((nrm, d));
-        }
-    }
-    best
 }
 
 #[cfg(test)]
