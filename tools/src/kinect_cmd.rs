@@ -294,14 +294,19 @@ fn bench(width: u32, frames: u32) -> Result<()> {
         seed += 1;
     }
     clips.truncate(frames as usize);
-    let mut tracker = Tracker::new(TrackerConfig::default());
-    let mut ms: Vec<f64> = Vec::with_capacity(clips.len());
-    for (f, k) in &clips {
-        let start = Instant::now();
-        std::hint::black_box(tracker.track_with(f, k));
-        ms.push(start.elapsed().as_secs_f64() * 1e3);
-    }
-    ms.sort_unstable_by(f64::total_cmp);
+    // Each frame's time in ms with one tracker of `config`, sorted.
+    let timed = |config: TrackerConfig| {
+        let mut tracker = Tracker::new(config);
+        let mut ms: Vec<f64> = Vec::with_capacity(clips.len());
+        for (f, k) in &clips {
+            let start = Instant::now();
+            std::hint::black_box(tracker.track_with(f, k));
+            ms.push(start.elapsed().as_secs_f64() * 1e3);
+        }
+        ms.sort_unstable_by(f64::total_cmp);
+        ms
+    };
+    let ms = timed(TrackerConfig::default());
     let pick = |q: f64| ms[((ms.len() as f64 * q).ceil() as usize).clamp(1, ms.len()) - 1];
     println!(
         "tracker {width}x{height}, {} frames on one thread ({} build): mean {:.2} ms, median {:.2}, p95 {:.2}, max {:.2}",
@@ -314,15 +319,7 @@ fn bench(width: u32, frames: u32) -> Result<()> {
     );
     // The dearest frame: nobody taken for a person, so every surface larger
     // than one is cut where thin in case a person is joined to it.
-    let nobody = TrackerConfig { min_person_area_m2: f64::INFINITY, ..TrackerConfig::default() };
-    let mut tracker = Tracker::new(nobody);
-    let mut none_ms: Vec<f64> = Vec::with_capacity(clips.len());
-    for (f, k) in &clips {
-        let start = Instant::now();
-        std::hint::black_box(tracker.track_with(f, k));
-        none_ms.push(start.elapsed().as_secs_f64() * 1e3);
-    }
-    none_ms.sort_unstable_by(f64::total_cmp);
+    let none_ms = timed(TrackerConfig { min_person_area_m2: f64::INFINITY, ..TrackerConfig::default() });
     println!(
         "the same frames with nobody taken for a person (every larger surface cut where thin): mean {:.2} ms, median {:.2}",
         none_ms.iter().sum::<f64>() / none_ms.len() as f64,
