@@ -318,10 +318,10 @@ fn bench(width: u32, frames: u32) -> Result<()> {
         ms[ms.len() - 1]
     );
     // The dearest frame: nobody taken for a person, so every surface larger
-    // than one is cut where thin in case a person is joined to it.
+    // than one is searched for thin places to cut, in case a person is joined to it.
     let none_ms = timed(TrackerConfig { min_person_area_m2: f64::INFINITY, ..TrackerConfig::default() });
     println!(
-        "the same frames with nobody taken for a person (every larger surface cut where thin): mean {:.2} ms, median {:.2}",
+        "the same frames with nobody taken for a person (every larger surface searched for thin places to cut): mean {:.2} ms, median {:.2}",
         none_ms.iter().sum::<f64>() / none_ms.len() as f64,
         none_ms[none_ms.len() / 2]
     );

@@ -11,6 +11,7 @@
 
 use glam::DVec3;
 
+use super::grid;
 use super::pose::Hand;
 use super::tracker::TrackerConfig;
 
@@ -175,49 +176,29 @@ impl Arms<'_> {
     /// some size (a fifth of them) nearest shoulder `s`; all of them when
     /// they are one part.
     fn part_nearest(&self, cells: Vec<usize>, s: DVec3) -> Vec<usize> {
-        let w = self.width;
-        let index: std::collections::HashMap<usize, usize> = cells.iter().enumerate().map(|(k, &i)| (i, k)).collect();
-        let mut part = vec![usize::MAX; cells.len()];
-        let mut parts: Vec<Vec<usize>> = Vec::new();
-        for start in 0..cells.len() {
-            if part[start] != usize::MAX {
-                continue;
-            }
-            let id = parts.len();
-            part[start] = id;
-            let mut members = vec![cells[start]];
-            let mut k = 0;
-            while k < members.len() {
-                let i = members[k];
-                k += 1;
-                let (x, y) = ((i % w) as isize, (i / w) as isize);
-                for (dx, dy) in [(-1, -1), (0, -1), (1, -1), (-1, 0), (1, 0), (-1, 1), (0, 1), (1, 1)] {
-                    let (nx, ny) = (x + dx, y + dy);
-                    if nx < 0 || ny < 0 || nx >= w as isize {
-                        continue;
-                    }
-                    let j = nx as usize + w * ny as usize;
-                    if let Some(&kj) = index.get(&j) {
-                        let (zi, zj) = (self.q[i].z, self.q[j].z);
-                        if part[kj] == usize::MAX && (zi - zj).abs() < self.config.continuity_mm + 0.02 * zi.min(zj) {
-                            part[kj] = id;
-                            members.push(j);
-                        }
-                    }
-                }
-            }
-            parts.push(members);
+        let n = self.q.len();
+        let mut mask = vec![false; n];
+        for &i in &cells {
+            mask[i] = true;
         }
-        if parts.len() < 2 {
+        let z: Vec<f64> = self.q.iter().map(|p| p.z).collect();
+        let (mut labels, mut stack) = (Vec::new(), Vec::new());
+        let sizes =
+            grid::components(self.width, n / self.width, &mask, &z, self.config.continuity_mm, &mut labels, &mut stack);
+        if sizes.len() < 2 {
             return cells;
         }
-        let big = cells.len() / 5;
-        let root = |p: &[usize]| p.iter().map(|&i| (self.q[i] - s).length()).fold(f64::INFINITY, f64::min);
-        parts
-            .into_iter()
-            .filter(|p| p.len() >= big.max(1))
-            .min_by(|a, b| root(a).total_cmp(&root(b)))
-            .unwrap_or_default()
+        let mut root = vec![f64::INFINITY; sizes.len()];
+        for &i in &cells {
+            let l = labels[i] as usize;
+            root[l] = root[l].min((self.q[i] - s).length());
+        }
+        let big = (cells.len() / 5).max(1);
+        let best = (0..sizes.len()).filter(|&l| sizes[l] >= big).min_by(|&a, &b| root[a].total_cmp(&root[b]));
+        match best {
+            Some(b) => cells.into_iter().filter(|&i| labels[i] as usize == b).collect(),
+            None => Vec::new(),
+        }
     }
 
     /// The arm a piece free of both shoulders belongs to (0 right, 1 left).
