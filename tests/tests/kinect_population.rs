@@ -128,8 +128,7 @@ fn heldout(g: Gesture) -> population::Row {
 /// tighter; 1 % where none was lost), so that no change makes them worse;
 /// the issue's bounds (mean 40 mm, p95 90 mm, 5 % lost) are asserted by
 /// `heldout_meets_the_issue_bounds`, which this tracker does not meet yet
-/// (leave-box loses too many hand-frames, right-sweep and hands-cross have
-/// too high a p95). Right-sweep's p95 bound is looser
+/// (leave-box loses too many hand-frames, right-sweep has too high a p95). Right-sweep's p95 bound is looser
 /// than before (39.4 mm): the surface joined across a forearm held before
 /// the body loses no right-sweep hand-frame now (5.8 % before), and its p95
 /// rose to 127.7 mm on these seeds, while on 200 tuning seeds it did not
@@ -143,7 +142,9 @@ fn heldout(g: Gesture) -> population::Row {
 /// raised its mean from 14.3 to 18.3 mm, so the mean's bound is a quarter
 /// over the new figure. Each hand keeping only the part of a shared piece
 /// its own shoulder reaches first took hands-cross from 30.7 / 158.7 mm to
-/// 28.0 / 140.2 mm; its bounds are a quarter over those.
+/// 28.0 / 140.2 mm. Crossed forearms cut from their shoulders going to the
+/// shoulder their elbows are nearer, where the predictions cannot tell the
+/// hands apart, took it to 21.1 / 71.1 mm; its bounds are a quarter over those.
 fn assert_no_worse(g: Gesture, mean: f64, p95: f64, lost: f64) {
     let r = heldout(g);
     assert!(r.visible > 100, "{}: {} visible hand-frames", g.name(), r.visible);
@@ -179,7 +180,7 @@ fn heldout_rest_thigh() {
 
 #[test]
 fn heldout_hands_cross() {
-    assert_no_worse(Gesture::HandsCross, 35.0, 175.3, 0.0063);
+    assert_no_worse(Gesture::HandsCross, 26.4, 88.9, 0.0063);
 }
 
 #[test]

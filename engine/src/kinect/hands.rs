@@ -5,8 +5,10 @@
 //! is hidden or missed); failing that, to the arm that shows no hand of its
 //! own (an arm hidden behind the other, or folded into the torso, shows only
 //! its forearm and hand); failing that, to the hand or shoulder it is
-//! nearer. A piece holding both predicted hands (hands crossing, a hand
-//! touching the other arm) is split between them. Pure functions over the
+//! nearer. Where both hands are predicted close together (crossing), two
+//! free pieces each clearly nearer one shoulder are those arms. A piece
+//! holding both predicted hands (hands crossing, a hand touching the other
+//! arm) is split between them. Pure functions over the
 //! tracker's levelled grid points; the tracks live in the tracker.
 
 use glam::DVec3;
@@ -33,6 +35,14 @@ pub(super) struct HandTrack {
     pub velocity: DVec3,
     pub age: u32,
 }
+
+/// How much nearer one shoulder than the other (in shoulder widths) a free
+/// piece's root is to count as that arm's, when another is the other's.
+const ROOT_MARGIN: f64 = 0.2;
+
+/// How far along from its shoulder (in shoulder widths) such a piece reaches
+/// to hold a hand: an elbow showing beside the other arm reaches less.
+const ROOTED_REACH: f64 = 1.5;
 
 /// The most a prediction moves a hand from where it was last found: about
 /// the distance a working hand covers in a fifth of a second.
@@ -138,8 +148,45 @@ impl Arms<'_> {
                 has_hand[s] |= self.far(&limb.cells, self.shoulders[s]) > self.sw;
             }
         }
+        // Free pieces clearly nearer one shoulder than the other, one nearer
+        // each (forearms crossing before the body, cut from their shoulders
+        // by the torso): each is the arm its root is nearer. An arm's elbow
+        // stays on its own side; a prediction gone astray behind the other
+        // hand does not.
+        let mut owner = vec![u32::MAX; q.len()];
+        for (k, (l, _)) in kept.iter().enumerate() {
+            for &i in &l.cells {
+                owner[i] = k as u32;
+            }
+        }
+        let by_root = |k: usize, l: &Limb| {
+            let m = ROOT_MARGIN * self.sw;
+            let s = if l.root_right + m < l.root_left {
+                0
+            } else if l.root_left + m < l.root_right {
+                1
+            } else {
+                return None;
+            };
+            // Reaching as far as a hand from that shoulder, not an elbow
+            // alone, and not running on behind the other piece (the hand
+            // hidden there).
+            let far = self.far(&l.cells, self.shoulders[s]);
+            (far >= ROOTED_REACH * self.sw && !self.runs_behind(&l.cells, self.shoulders[s], far, &owner, k as u32))
+                .then_some(s)
+        };
+        let free_sides: Vec<Option<usize>> =
+            kept.iter().enumerate().map(|(k, (l, side))| if side.is_none() { by_root(k, l) } else { None }).collect();
+        // Only where the predictions cannot tell the hands apart: pieces
+        // cut off at the hands alone lie on the side their hands crossed to.
+        let confused = matches!(self.predicted, [Some(pr), Some(pl)] if (pr - pl).length() < c.hand_follow_mm);
+        let rooted = confused && free_sides.contains(&Some(0)) && free_sides.contains(&Some(1));
         let mut out = [Vec::new(), Vec::new()];
-        for (limb, side) in kept {
+        for ((limb, side), free) in kept.into_iter().zip(free_sides) {
+            if let (true, Some(s)) = (rooted, free) {
+                out[s].extend_from_slice(&limb.cells);
+                continue;
+            }
             // Both expected hands in one piece: each hand is the part of it
             // about where that hand is expected, nearer it than the other;
             // unless it is one arm's and the other shows its own hand
@@ -170,6 +217,31 @@ impl Arms<'_> {
             out[s].extend_from_slice(&limb.cells);
         }
         out
+    }
+
+    /// Whether the far end of `cells` from shoulder `s` (reaching `far`
+    /// along it) borders a cell of another piece nearer the camera: the arm
+    /// runs on behind it.
+    fn runs_behind(&self, cells: &[usize], s: DVec3, far: f64, owner: &[u32], me: u32) -> bool {
+        let (w, h) = (self.width as isize, (self.q.len() / self.width) as isize);
+        let reach = self.config.max_reach * self.sw;
+        cells.iter().any(|&i| {
+            let p = self.q[i];
+            if (p - s).length() > reach || self.along(i, s) <= far - self.config.hand_cap_mm {
+                return false;
+            }
+            let (x, y) = ((i % self.width) as isize, (i / self.width) as isize);
+            (-1..=1).any(|dy| {
+                (-1..=1).any(|dx| {
+                    let (nx, ny) = (x + dx, y + dy);
+                    if nx < 0 || ny < 0 || nx >= w || ny >= h {
+                        return false;
+                    }
+                    let j = (nx + w * ny) as usize;
+                    owner[j] != u32::MAX && owner[j] != me && self.q[j].z < p.z - self.config.continuity_mm
+                })
+            })
+        })
     }
 
     /// Of `cells` in grid-connected, depth-continuous parts, the part of
@@ -306,6 +378,57 @@ mod tests {
         let mut kept = arms.part_nearest(with, arms.shoulders[1]);
         kept.sort_unstable();
         assert_eq!(kept, forearm);
+    }
+
+    /// A limb of `cells` with its roots at `arms`' shoulders.
+    fn limb(arms: &Arms, cells: Vec<usize>) -> Limb {
+        let root = |s: DVec3| cells.iter().map(|&i| (arms.q[i] - s).length()).fold(f64::INFINITY, f64::min);
+        let centroid = cells.iter().fold(DVec3::ZERO, |a, &i| a + arms.q[i]) / cells.len() as f64;
+        Limb { root_right: root(arms.shoulders[0]), root_left: root(arms.shoulders[1]), centroid, cells }
+    }
+
+    #[test]
+    fn crossed_forearms_cut_from_their_shoulders_go_by_the_shoulder_their_elbow_is_nearer() {
+        // Two forearms crossing before the body, each cut from its shoulder
+        // (its elbow on its own side), with both hands predicted near the
+        // right one's hand: the left hand's track went astray behind it.
+        let w = 12;
+        // The right forearm in row 2, before the left one in `left_row`.
+        let build = |left_row: usize| {
+            let mut q = vec![DVec3::new(0.0, 0.0, 5000.0); w * 8];
+            let (mut right, mut left) = (vec![1 + w], vec![1 + w * 6]);
+            q[1 + w] = DVec3::new(-220.0, 100.0, 1900.0);
+            q[1 + w * 6] = DVec3::new(220.0, 100.0, 1950.0);
+            for col in 0..w {
+                q[col + w * 2] = DVec3::new(-300.0 + col as f64 * 40.0, -100.0, 1800.0);
+                q[col + w * left_row] = DVec3::new(300.0 - col as f64 * 40.0, -60.0, 1900.0);
+                right.push(col + w * 2);
+                left.push(col + w * left_row);
+            }
+            (q, right, left)
+        };
+        let assign = |q: &[DVec3], right: &[usize], left: &[usize]| -> [Vec<usize>; 2] {
+            let arms = Arms {
+                config: TrackerConfig::default(),
+                q,
+                front: (2100.0, 0.0, 0.0),
+                shoulders: [DVec3::new(-180.0, 300.0, 2100.0), DVec3::new(180.0, 300.0, 2100.0)],
+                sw: 360.0,
+                predicted: [Some(DVec3::new(80.0, -100.0, 1800.0)), Some(DVec3::new(0.0, -100.0, 1850.0))],
+                cell_mm: 40.0,
+                width: w,
+            };
+            let limbs = [limb(&arms, right.to_vec()), limb(&arms, left.to_vec())];
+            arms.assign(&limbs)
+        };
+        let (q, right, left) = build(5);
+        assert_eq!(assign(&q, &right, &left), [right, left], "each forearm is its elbow's arm");
+        // The left forearm's end borders the right one, which stands before
+        // it: the left hand may be hidden there, so the right piece is
+        // shared out by the predictions, and the left hand sought in it.
+        let (q, right, left) = build(3);
+        let out = assign(&q, &right, &left);
+        assert!(out[1].iter().any(|i| right.contains(i)), "{out:?}");
     }
 
     #[test]
