@@ -160,14 +160,7 @@ impl Arms<'_> {
             }
         }
         let by_root = |k: usize, l: &Limb| {
-            let m = ROOT_MARGIN * self.sw;
-            let s = if l.root_right + m < l.root_left {
-                0
-            } else if l.root_left + m < l.root_right {
-                1
-            } else {
-                return None;
-            };
+            let s = clear_root(l, self.sw)?;
             // Reaching as far as a hand from that shoulder, not an elbow
             // alone, and not running on behind the other piece (the hand
             // hidden there).
@@ -341,6 +334,19 @@ impl Arms<'_> {
         let expected = (80.0 * 80.0) / (self.cell_mm * self.cell_mm);
         let confidence = (cnt as f64 / expected).clamp(0.0, 1.0) * (cells.len() as f64 / (2.0 * expected)).min(1.0);
         Some(Hand { position: centre, confidence })
+    }
+}
+
+/// The shoulder (0 right, 1 left) a piece's root is clearly nearer, by
+/// `ROOT_MARGIN` shoulder widths.
+fn clear_root(l: &Limb, sw: f64) -> Option<usize> {
+    let m = ROOT_MARGIN * sw;
+    if l.root_right + m < l.root_left {
+        Some(0)
+    } else if l.root_left + m < l.root_right {
+        Some(1)
+    } else {
+        None
     }
 }
 
