@@ -98,18 +98,102 @@ impl Arms<'_> {
         cells.iter().map(|&i| (self.q[i] - p).length()).fold(f64::INFINITY, f64::min)
     }
 
-    /// A cell's distance along the arm from shoulder `s`: an arm folded
-    /// towards the camera brings its hand nearer the shoulder than its elbow,
-    /// so what stands before the body counts as farther.
-    fn along(&self, i: usize, s: DVec3) -> f64 {
-        let q = self.q[i];
-        (q - s).length() + self.config.ahead_weight * (self.surface(q) - q.z).max(0.0)
+    /// Each cell's distance along the arm from shoulder `s` (in the order of
+    /// `cells`): the straight line from the shoulder, and a share of what
+    /// the path is longer (from the shoulder to the nearest cells of each
+    /// connected part, then through the part from cell to cell), so a bent
+    /// arm's hand is farther than its elbow. An arm folded towards the
+    /// camera brings its hand nearer the shoulder than its elbow, so what
+    /// stands before the body counts as farther.
+    fn along(&self, cells: &[usize], s: DVec3) -> Vec<f64> {
+        let (q, w) = (self.q, self.width as isize);
+        let h = (q.len() / self.width) as isize;
+        let mut local = std::collections::HashMap::with_capacity(cells.len());
+        for (k, &i) in cells.iter().enumerate() {
+            local.insert(i, k);
+        }
+        let neighbours = |k: usize| {
+            let i = cells[k];
+            let (x, y) = ((i % self.width) as isize, (i / self.width) as isize);
+            let local = &local;
+            (-1..=1isize).flat_map(move |dy| (-1..=1isize).map(move |dx| (x + dx, y + dy))).filter_map(
+                move |(nx, ny)| {
+                    if nx < 0 || ny < 0 || nx >= w || ny >= h || (nx, ny) == (x, y) {
+                        return None;
+                    }
+                    let j = local.get(&((nx + w * ny) as usize)).copied()?;
+                    ((q[cells[j]].z - q[i].z).abs() < self.config.continuity_mm).then_some(j)
+                },
+            )
+        };
+        // The connected parts, and how near each comes to the shoulder.
+        let mut part = vec![u32::MAX; cells.len()];
+        let mut root = Vec::new();
+        let mut stack = Vec::new();
+        for k in 0..cells.len() {
+            if part[k] != u32::MAX {
+                continue;
+            }
+            let l = root.len() as u32;
+            let mut nearest = f64::INFINITY;
+            part[k] = l;
+            stack.push(k);
+            while let Some(a) = stack.pop() {
+                nearest = nearest.min((q[cells[a]] - s).length());
+                for b in neighbours(a) {
+                    if part[b] == u32::MAX {
+                        part[b] = l;
+                        stack.push(b);
+                    }
+                }
+            }
+            root.push(nearest);
+        }
+        // Shortest paths from each part's cells nearest the shoulder.
+        let tol = 1.5 * self.cell_mm;
+        let mut dist: Vec<f64> = (0..cells.len())
+            .map(|k| {
+                let d = (q[cells[k]] - s).length();
+                if d <= root[part[k] as usize] + tol {
+                    d
+                } else {
+                    f64::INFINITY
+                }
+            })
+            .collect();
+        let mut heap: std::collections::BinaryHeap<std::cmp::Reverse<(u64, usize)>> = (0..cells.len())
+            .filter(|&k| dist[k].is_finite())
+            .map(|k| std::cmp::Reverse((dist[k].to_bits(), k)))
+            .collect();
+        while let Some(std::cmp::Reverse((bits, a))) = heap.pop() {
+            let d = f64::from_bits(bits);
+            if d > dist[a] {
+                continue;
+            }
+            for b in neighbours(a) {
+                let nd = d + (q[cells[a]] - q[cells[b]]).length();
+                if nd < dist[b] {
+                    dist[b] = nd;
+                    heap.push(std::cmp::Reverse((nd.to_bits(), b)));
+                }
+            }
+        }
+        let c = &self.config;
+        cells
+            .iter()
+            .zip(dist)
+            .map(|(&i, path)| {
+                let straight = (q[i] - s).length();
+                straight + c.bend_weight * (path - straight) + c.ahead_weight * (self.surface(q[i]) - q[i].z).max(0.0)
+            })
+            .collect()
     }
 
     /// How far along the arm from `s` the cells within reach get.
     fn far(&self, cells: &[usize], s: DVec3) -> f64 {
         let reach = self.config.max_reach * self.sw;
-        cells.iter().filter(|&&i| (self.q[i] - s).length() <= reach).map(|&i| self.along(i, s)).fold(0.0, f64::max)
+        let along = self.along(cells, s);
+        cells.iter().zip(along).filter(|&(&i, _)| (self.q[i] - s).length() <= reach).map(|(_, a)| a).fold(0.0, f64::max)
     }
 
     /// Each limb's cells to the right or the left arm.
@@ -218,9 +302,10 @@ impl Arms<'_> {
     fn runs_behind(&self, cells: &[usize], s: DVec3, far: f64, owner: &[u32], me: u32) -> bool {
         let (w, h) = (self.width as isize, (self.q.len() / self.width) as isize);
         let reach = self.config.max_reach * self.sw;
-        cells.iter().any(|&i| {
+        let along = self.along(cells, s);
+        cells.iter().zip(along).any(|(&i, a)| {
             let p = self.q[i];
-            if (p - s).length() > reach || self.along(i, s) <= far - self.config.hand_cap_mm {
+            if (p - s).length() > reach || a <= far - self.config.hand_cap_mm {
                 return false;
             }
             let (x, y) = ((i % self.width) as isize, (i / self.width) as isize);
@@ -312,13 +397,15 @@ impl Arms<'_> {
         let c = &self.config;
         let q = self.q;
         let reach = c.max_reach * self.sw;
-        let far = self.far(cells, s);
+        let along = self.along(cells, s);
+        let within = |i: usize| (q[i] - s).length() <= reach;
+        let far = cells.iter().zip(&along).filter(|&(&i, _)| within(i)).map(|(_, &a)| a).fold(0.0, f64::max);
         if far < c.min_reach_mm {
             return None;
         }
         let (mut sum, mut cnt) = (DVec3::ZERO, 0usize);
-        for &i in cells.iter().filter(|&&i| (q[i] - s).length() <= reach) {
-            if self.along(i, s) > far - c.hand_cap_mm {
+        for (&i, &a) in cells.iter().zip(&along) {
+            if within(i) && a > far - c.hand_cap_mm {
                 sum += q[i];
                 cnt += 1;
             }
@@ -435,6 +522,33 @@ mod tests {
         let (q, right, left) = build(3);
         let out = assign(&q, &right, &left);
         assert!(out[1].iter().any(|i| right.contains(i)), "{out:?}");
+    }
+
+    #[test]
+    fn a_bent_arm_has_its_hand_at_the_end_of_the_forearm_not_at_the_elbow() {
+        // One row of cells, each the next one's grid neighbour: an upper arm
+        // out to the side, its elbow 300 mm from the shoulder, and a forearm
+        // folded back up, its hand 277 mm from the shoulder in a straight line.
+        let (elbow, hand) = (DVec3::new(300.0, 0.0, 2000.0), DVec3::new(120.0, 250.0, 2000.0));
+        let mut q: Vec<DVec3> = (3..=15).map(|k| DVec3::new(k as f64 * 20.0, 0.0, 2000.0)).collect();
+        q.extend((1..=14).map(|t| elbow.lerp(hand, t as f64 / 14.0)));
+        let cells: Vec<usize> = (0..q.len()).collect();
+        let arms = |bend_weight: f64| Arms {
+            config: TrackerConfig { bend_weight, ..TrackerConfig::default() },
+            q: &q,
+            front: (2000.0, 0.0, 0.0),
+            shoulders: [DVec3::new(0.0, 0.0, 2000.0), DVec3::new(400.0, 0.0, 2000.0)],
+            sw: 360.0,
+            predicted: [None, None],
+            cell_mm: 20.0,
+            width: q.len(),
+        };
+        let s = DVec3::new(0.0, 0.0, 2000.0);
+        let found = arms(TrackerConfig::default().bend_weight).hand(&cells, s).unwrap().position;
+        assert!((found - hand).length() < 100.0, "{found:?}");
+        // By the straight line alone, the far end is about the elbow.
+        let straight = arms(0.0).hand(&cells, s).unwrap().position;
+        assert!((straight - elbow).length() < (straight - hand).length(), "{straight:?}");
     }
 
     #[test]

@@ -97,6 +97,11 @@ pub struct TrackerConfig {
     pub hand_follow_mm: f64,
     /// Weight of the depth before the torso's front in a limb point's distance along the arm.
     pub ahead_weight: f64,
+    /// Share of the path through the limb, over the straight line from the
+    /// shoulder, in a limb point's distance along the arm: a bent arm's hand
+    /// (raised above the elbow) lies farther along it than the elbow, while
+    /// a path winding through noise does not make a far end of its own.
+    pub bend_weight: f64,
     /// A piece free of both shoulders is a forearm when it begins within this many
     /// shoulder-joint distances of one (an upper arm hanging against the torso
     /// merges with it, far away, and the forearm begins at the elbow, about 0.8 of them down).
@@ -145,6 +150,7 @@ impl Default for TrackerConfig {
             max_reach: 2.3,
             hand_follow_mm: 200.0,
             ahead_weight: 1.0,
+            bend_weight: 0.3,
             free_forearm: 1.3,
             wide_top: 0.3,
             against_chest_mm: 50.0,
