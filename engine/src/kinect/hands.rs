@@ -108,9 +108,9 @@ impl Arms<'_> {
     fn along(&self, cells: &[usize], s: DVec3) -> Vec<f64> {
         let (q, w) = (self.q, self.width as isize);
         let h = (q.len() / self.width) as isize;
-        let mut local = std::collections::HashMap::with_capacity(cells.len());
+        let mut local = vec![u32::MAX; q.len()];
         for (k, &i) in cells.iter().enumerate() {
-            local.insert(i, k);
+            local[i] = k as u32;
         }
         let neighbours = |k: usize| {
             let i = cells[k];
@@ -121,8 +121,8 @@ impl Arms<'_> {
                     if nx < 0 || ny < 0 || nx >= w || ny >= h || (nx, ny) == (x, y) {
                         return None;
                     }
-                    let j = local.get(&((nx + w * ny) as usize)).copied()?;
-                    ((q[cells[j]].z - q[i].z).abs() < self.config.continuity_mm).then_some(j)
+                    let j = local[(nx + w * ny) as usize] as usize;
+                    (j != u32::MAX as usize && (q[cells[j]].z - q[i].z).abs() < self.config.continuity_mm).then_some(j)
                 },
             )
         };
