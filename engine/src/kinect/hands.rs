@@ -189,11 +189,21 @@ impl Arms<'_> {
             .collect()
     }
 
+    /// How far along the arm from `s` the cells within reach get, given
+    /// each cell's distance `along` it.
+    fn far_of(&self, cells: &[usize], along: &[f64], s: DVec3) -> f64 {
+        let reach = self.config.max_reach * self.sw;
+        cells
+            .iter()
+            .zip(along)
+            .filter(|&(&i, _)| (self.q[i] - s).length() <= reach)
+            .map(|(_, &a)| a)
+            .fold(0.0, f64::max)
+    }
+
     /// How far along the arm from `s` the cells within reach get.
     fn far(&self, cells: &[usize], s: DVec3) -> f64 {
-        let reach = self.config.max_reach * self.sw;
-        let along = self.along(cells, s);
-        cells.iter().zip(along).filter(|&(&i, _)| (self.q[i] - s).length() <= reach).map(|(_, a)| a).fold(0.0, f64::max)
+        self.far_of(cells, &self.along(cells, s), s)
     }
 
     /// Each limb's cells to the right or the left arm.
@@ -237,27 +247,31 @@ impl Arms<'_> {
         // by the torso): each is the arm its root is nearer. An arm's elbow
         // stays on its own side; a prediction gone astray behind the other
         // hand does not.
-        let mut owner = vec![u32::MAX; q.len()];
-        for (k, (l, _)) in kept.iter().enumerate() {
-            for &i in &l.cells {
-                owner[i] = k as u32;
-            }
-        }
-        let by_root = |k: usize, l: &Limb| {
-            let s = clear_root(l, self.sw)?;
-            // Reaching as far as a hand from that shoulder, not an elbow
-            // alone, and not running on behind the other piece (the hand
-            // hidden there).
-            let far = self.far(&l.cells, self.shoulders[s]);
-            (far >= ROOTED_REACH * self.sw && !self.runs_behind(&l.cells, self.shoulders[s], far, &owner, k as u32))
-                .then_some(s)
-        };
-        let free_sides: Vec<Option<usize>> =
-            kept.iter().enumerate().map(|(k, (l, side))| if side.is_none() { by_root(k, l) } else { None }).collect();
         // Only where the predictions cannot tell the hands apart: pieces
         // cut off at the hands alone lie on the side their hands crossed to.
         let confused = matches!(self.predicted, [Some(pr), Some(pl)] if (pr - pl).length() < c.hand_follow_mm);
-        let rooted = confused && free_sides.contains(&Some(0)) && free_sides.contains(&Some(1));
+        let free_sides: Vec<Option<usize>> = if confused {
+            let mut owner = vec![u32::MAX; q.len()];
+            for (k, (l, _)) in kept.iter().enumerate() {
+                for &i in &l.cells {
+                    owner[i] = k as u32;
+                }
+            }
+            let by_root = |k: usize, l: &Limb| {
+                let s = clear_root(l, self.sw)?;
+                // Reaching as far as a hand from that shoulder, not an elbow
+                // alone, and not running on behind the other piece (the hand
+                // hidden there).
+                let along = self.along(&l.cells, self.shoulders[s]);
+                let far = self.far_of(&l.cells, &along, self.shoulders[s]);
+                let behind = self.runs_behind(&l.cells, &along, self.shoulders[s], far, &owner, k as u32);
+                (far >= ROOTED_REACH * self.sw && !behind).then_some(s)
+            };
+            kept.iter().enumerate().map(|(k, (l, side))| if side.is_none() { by_root(k, l) } else { None }).collect()
+        } else {
+            vec![None; kept.len()]
+        };
+        let rooted = free_sides.contains(&Some(0)) && free_sides.contains(&Some(1));
         let mut out = [Vec::new(), Vec::new()];
         for ((limb, side), free) in kept.into_iter().zip(free_sides) {
             if let (true, Some(s)) = (rooted, free) {
@@ -299,11 +313,10 @@ impl Arms<'_> {
     /// Whether the far end of `cells` from shoulder `s` (reaching `far`
     /// along it) borders a cell of another piece nearer the camera: the arm
     /// runs on behind it.
-    fn runs_behind(&self, cells: &[usize], s: DVec3, far: f64, owner: &[u32], me: u32) -> bool {
+    fn runs_behind(&self, cells: &[usize], along: &[f64], s: DVec3, far: f64, owner: &[u32], me: u32) -> bool {
         let (w, h) = (self.width as isize, (self.q.len() / self.width) as isize);
         let reach = self.config.max_reach * self.sw;
-        let along = self.along(cells, s);
-        cells.iter().zip(along).any(|(&i, a)| {
+        cells.iter().zip(along).any(|(&i, &a)| {
             let p = self.q[i];
             if (p - s).length() > reach || a <= far - self.config.hand_cap_mm {
                 return false;
@@ -399,7 +412,7 @@ impl Arms<'_> {
         let reach = c.max_reach * self.sw;
         let along = self.along(cells, s);
         let within = |i: usize| (q[i] - s).length() <= reach;
-        let far = cells.iter().zip(&along).filter(|&(&i, _)| within(i)).map(|(_, &a)| a).fold(0.0, f64::max);
+        let far = self.far_of(cells, &along, s);
         if far < c.min_reach_mm {
             return None;
         }
