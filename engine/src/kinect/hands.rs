@@ -8,7 +8,8 @@
 //! nearer. Where both hands are predicted close together (crossing), two
 //! free pieces each clearly nearer one shoulder are those arms. A piece
 //! holding both predicted hands (hands crossing, a hand touching the other
-//! arm) is split between them. Pure functions over the
+//! arm) is split between them. A free piece smaller than a hand, far from
+//! both hands found where expected, is no arm's. Pure functions over the
 //! tracker's levelled grid points; the tracks live in the tracker.
 
 use glam::DVec3;
@@ -273,7 +274,16 @@ impl Arms<'_> {
         };
         let rooted = free_sides.contains(&Some(0)) && free_sides.contains(&Some(1));
         let mut out = [Vec::new(), Vec::new()];
+        // Both hands found where expected: a free piece smaller than a hand,
+        // far from both (a sliver by the hip), is no arm's.
+        let near = |l: &Limb, p: Option<DVec3>| p.is_some_and(|p| self.nearest(&l.cells, p) < c.hand_follow_mm);
+        let found = self.predicted.map(|p| kept.iter().any(|(l, _)| near(l, p)));
+        let hand_cells = (80.0 * 80.0) / (self.cell_mm * self.cell_mm);
         for ((limb, side), free) in kept.into_iter().zip(free_sides) {
+            let sliver = side.is_none() && (limb.cells.len() as f64) < hand_cells;
+            if found == [true, true] && sliver && !self.predicted.iter().any(|&p| near(limb, p)) {
+                continue;
+            }
             if let (true, Some(s)) = (rooted, free) {
                 out[s].extend_from_slice(&limb.cells);
                 continue;
@@ -562,6 +572,36 @@ mod tests {
         // By the straight line alone, the far end is about the elbow.
         let straight = arms(0.0).hand(&cells, s).unwrap().position;
         assert!((straight - elbow).length() < (straight - hand).length(), "{straight:?}");
+    }
+
+    #[test]
+    fn a_sliver_far_from_both_found_hands_is_no_arms() {
+        // Each hand predicted on its own free forearm, and a sliver of two
+        // cells by the hip, far from both: it would be the far end of either.
+        let w = 10;
+        let mut q = vec![DVec3::new(0.0, 0.0, 5000.0); w * 3];
+        let (mut right, mut left) = (Vec::new(), Vec::new());
+        for col in 0..4 {
+            q[col] = DVec3::new(-400.0 + col as f64 * 20.0, 0.0, 1800.0);
+            q[col + 6] = DVec3::new(300.0 + col as f64 * 20.0, 0.0, 1800.0);
+            right.push(col);
+            left.push(col + 6);
+        }
+        let sliver = vec![w * 2, 1 + w * 2];
+        q[w * 2] = DVec3::new(-60.0, -100.0, 2000.0);
+        q[1 + w * 2] = DVec3::new(-40.0, -100.0, 2000.0);
+        let arms = Arms {
+            config: TrackerConfig::default(),
+            q: &q,
+            front: (2100.0, 0.0, 0.0),
+            shoulders: [DVec3::new(-180.0, 300.0, 2100.0), DVec3::new(180.0, 300.0, 2100.0)],
+            sw: 360.0,
+            predicted: [Some(DVec3::new(-360.0, 0.0, 1800.0)), Some(DVec3::new(320.0, 0.0, 1800.0))],
+            cell_mm: 20.0,
+            width: w,
+        };
+        let limbs = [limb(&arms, right.clone()), limb(&arms, left.clone()), limb(&arms, sliver)];
+        assert_eq!(arms.assign(&limbs), [right, left]);
     }
 
     #[test]
