@@ -1,5 +1,6 @@
 //! The tracker's segmentation helpers: the floor, the opening of the
-//! torso-depth part, which opened pieces are the person's torso (not a
+//! torso-depth part (bridging shadows within one surface, not one between
+//! the hip and an arm hanging beside it), which opened pieces are the person's torso (not a
 //! cabinet or a wall's edge touching them), and a leg cut away from an arm
 //! whose hand touches it. Pure functions over the tracker's grid (levelled
 //! points and labels); no state, no I/O.
@@ -112,7 +113,8 @@ pub(super) fn cut_leg(cells: &[usize], q: &[DVec3], torso_bottom: f64, cell_mm: 
 /// Opens the torso-depth `mask` with a (2r+1)² square into `out`. Cells
 /// before the torso (`z <= before_z`, in the person) count as torso for the
 /// erosion, so arms held before it do not cut it apart; holes between
-/// person cells (projector shadows, dropped edge pixels) count too.
+/// person cells (projector shadows, dropped edge pixels) count too, all of
+/// them (this first opening only fits the torso's plane).
 #[allow(clippy::too_many_arguments)]
 pub(super) fn open_torso(
     w: usize,
@@ -127,10 +129,12 @@ pub(super) fn open_torso(
     table: &mut Vec<u32>,
 ) {
     let before: Vec<bool> = (0..w * h).map(|i| in_person[i] && z[i] > 0.0 && z[i] <= before_z).collect();
-    open_torso_split(w, h, z, mask, &before, r, tmp, out, table);
+    open_torso_split(w, h, z, mask, &before, r, f64::INFINITY, tmp, out, table);
 }
 
-/// `open_torso` with the cells before the torso given.
+/// `open_torso` with the cells before the torso given, bridging only the
+/// holes whose sides differ in depth by less than `shadow_step_mm` (or
+/// where one side stands before the torso).
 #[allow(clippy::too_many_arguments)]
 pub(super) fn open_torso_split(
     w: usize,
@@ -139,6 +143,7 @@ pub(super) fn open_torso_split(
     mask: &[bool],
     before: &[bool],
     r: usize,
+    shadow_step_mm: f64,
     tmp: &mut Vec<bool>,
     out: &mut Vec<bool>,
     table: &mut Vec<u32>,
@@ -146,21 +151,75 @@ pub(super) fn open_torso_split(
     out.clear();
     out.extend((0..w * h).map(|i| mask[i] || before[i]));
     let body = &*out;
-    let hole_inside = |i: usize| {
+    // Whether a hole lies between body cells, and whether those are of one
+    // surface (or one stands before it: an arm casting its shadow on the
+    // chest), not the body and an arm hanging beside it at another depth.
+    let hole = |i: usize| {
         let (x, y) = (i % w, i / w);
+        // The first body cell within three steps one way.
         let near = |dx: isize, dy: isize| {
-            (1..=3).any(|s| {
+            (1..=3).find_map(|s| {
                 let (nx, ny) = (x as isize + dx * s, y as isize + dy * s);
-                nx >= 0 && ny >= 0 && (nx as usize) < w && (ny as usize) < h && body[nx as usize + w * ny as usize]
+                let inside = nx >= 0 && ny >= 0 && (nx as usize) < w && (ny as usize) < h;
+                let j = if inside { nx as usize + w * ny as usize } else { return None };
+                body[j].then_some(j)
             })
         };
-        z[i] == 0.0 && ((near(-1, 0) && near(1, 0)) || (near(0, -1) && near(0, 1)))
+        let across = |a: Option<usize>, b: Option<usize>| match (a, b) {
+            (Some(a), Some(b)) => Some(before[a] || before[b] || (z[a] - z[b]).abs() < shadow_step_mm),
+            _ => None,
+        };
+        if z[i] != 0.0 {
+            return (false, false);
+        }
+        let (row, col) = (across(near(-1, 0), near(1, 0)), across(near(0, -1), near(0, 1)));
+        (row.is_some() || col.is_some(), row == Some(true) || col == Some(true))
     };
-    tmp.clear();
-    tmp.extend((0..w * h).map(|i| body[i] || hole_inside(i)));
-    grid::erode(w, h, tmp, r, table, out);
-    std::mem::swap(tmp, out);
-    grid::dilate(w, h, tmp, r, table, out);
+    let holes: Vec<(bool, bool)> = (0..w * h).map(hole).collect();
+    let opened = |fill: &dyn Fn(usize) -> bool, tmp: &mut Vec<bool>, out: &mut Vec<bool>, table: &mut Vec<u32>| {
+        tmp.clear();
+        tmp.extend((0..w * h).map(|i| mask[i] || before[i] || fill(i)));
+        grid::erode(w, h, tmp, r, table, out);
+        std::mem::swap(tmp, out);
+        grid::dilate(w, h, tmp, r, table, out);
+    };
+    // Opened across every hole, the hips and legs stay one with the torso;
+    // across the shadows of one surface only, an arm hanging beside the
+    // hip stays apart. A piece that only bridging a shadow between depths
+    // keeps is arm where it lies beside the torso; reaching below it (the
+    // legs, one before the other, and the flanks over them), it stays torso.
+    opened(&|i| holes[i].0, tmp, out, table);
+    if !holes.iter().any(|&(any, same)| any && !same) {
+        return;
+    }
+    let mut strict = Vec::new();
+    opened(&|i| holes[i].1, tmp, &mut strict, table);
+    let Some(bottom) = (0..w * h).rev().find(|&i| strict[i] && mask[i]).map(|i| i / w) else { return };
+    let extra: Vec<bool> = (0..w * h).map(|i| out[i] && !strict[i] && mask[i]).collect();
+    let (mut labels, mut stack) = (Vec::new(), Vec::new());
+    let sizes = grid::components(w, h, &extra, z, f64::INFINITY, &mut labels, &mut stack);
+    let mut bridged = vec![false; sizes.len()];
+    for i in (0..w * h).filter(|&i| extra[i]) {
+        let (x, y) = ((i % w) as isize, (i / w) as isize);
+        let by_shadow = (-1..=1isize).any(|dy| {
+            (-1..=1isize).any(|dx| {
+                let (nx, ny) = (x + dx, y + dy);
+                nx >= 0 && ny >= 0 && (nx as usize) < w && (ny as usize) < h && {
+                    let (any, same) = holes[nx as usize + w * ny as usize];
+                    any && !same
+                }
+            })
+        });
+        bridged[labels[i] as usize] |= by_shadow;
+    }
+    // A piece reaching below the torso is the legs (or joined to them).
+    let mut lowest = vec![0usize; sizes.len()];
+    for i in (0..w * h).filter(|&i| extra[i]) {
+        lowest[labels[i] as usize] = i / w;
+    }
+    for (i, o) in out.iter_mut().enumerate() {
+        *o &= !(extra[i] && bridged[labels[i] as usize] && lowest[labels[i] as usize] <= bottom);
+    }
 }
 
 /// The floor, if the bottom of the image shows one: of planes through three
@@ -204,4 +263,51 @@ pub(super) fn floor_plane(g: &Grid) -> Option<(DVec3, f64)> {
         }
     }
     best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A torso (20 cells wide) with legs below it, one standing before the
+    /// other past a hole; beside it, past a shadow a cell wide, an arm at
+    /// depth `arm_z` whose hand touches the hip lower down. What the
+    /// opening keeps of the arm's cells, and of the legs'.
+    fn opened(arm_z: f64, shadow_step_mm: f64) -> (usize, usize) {
+        let (w, h) = (40, 46);
+        let mut z = vec![0.0; w * h];
+        let mut set = |cols: std::ops::RangeInclusive<usize>, rows: std::ops::RangeInclusive<usize>, d: f64| {
+            for y in rows {
+                for x in cols.clone() {
+                    z[x + w * y] = d;
+                }
+            }
+        };
+        set(5..=24, 3..=35, 2000.0);
+        set(26..=29, 8..=33, arm_z);
+        set(25..=25, 31..=33, 1950.0);
+        set(5..=11, 36..=45, 2000.0);
+        set(13..=19, 36..=45, 1880.0);
+        let mask: Vec<bool> = z.iter().map(|&d| d > 0.0).collect();
+        let before = vec![false; w * h];
+        let (mut tmp, mut out, mut table) = (Vec::new(), Vec::new(), Vec::new());
+        open_torso_split(w, h, &z, &mask, &before, 4, shadow_step_mm, &mut tmp, &mut out, &mut table);
+        let kept = |cols: std::ops::RangeInclusive<usize>, rows: std::ops::RangeInclusive<usize>| {
+            rows.flat_map(|y| cols.clone().map(move |x| x + w * y)).filter(|&i| out[i] && mask[i]).count()
+        };
+        (kept(26..=29, 8..=33), kept(5..=19, 36..=45))
+    }
+
+    #[test]
+    fn the_opening_bridges_a_shadow_within_one_surface_not_one_beside_an_arm() {
+        let legs = 2 * 7 * 10;
+        // The arm 100 mm before the hip: the shadow between them is no hole
+        // in one surface, and the arm is no torso; the legs still are.
+        assert_eq!(opened(1900.0, 60.0), (0, legs));
+        // Bridging every hole keeps most of the arm in the torso.
+        assert!(opened(1900.0, f64::INFINITY).0 > 60);
+        // A hole within one surface is bridged.
+        assert_eq!(opened(2010.0, 60.0).1, legs);
+        assert!(opened(2010.0, 60.0).0 > 60);
+    }
 }

@@ -60,6 +60,11 @@ pub struct TrackerConfig {
     pub plane_band_mm: f64,
     /// Half-side of the opening square; wider than an arm's and a head's half-width.
     pub opening_mm: f64,
+    /// The opening bridges a hole (a projector shadow, dropped pixels)
+    /// between torso-depth cells whose depths differ by less than this; a
+    /// shadow between the hip and an arm hanging beside it at another
+    /// depth is not bridged (infinite: every hole is).
+    pub shadow_step_mm: f64,
     /// The part averaged for the torso's centre line reaches this many shoulder breadths below its top.
     pub torso_window: f64,
     /// Mid-chest lies this many shoulder breadths below the top of the shoulders
@@ -134,6 +139,7 @@ impl Default for TrackerConfig {
             torso_band_mm: 170.0,
             plane_band_mm: 150.0,
             opening_mm: 115.0,
+            shadow_step_mm: 60.0,
             torso_window: 1.3,
             torso_drop: 0.57,
             torso_depth: 0.17,
@@ -514,7 +520,18 @@ impl Tracker {
         self.tmp.clear();
         self.tmp.extend((0..n).map(|i| inp[i] && q[i].z <= surface(q[i]) - c.plane_band_mm));
         let before = std::mem::take(&mut self.tmp);
-        open_torso_split(w, h, &g.z, &self.mask, &before, r, &mut self.tmp, &mut self.torso, &mut self.table);
+        open_torso_split(
+            w,
+            h,
+            &g.z,
+            &self.mask,
+            &before,
+            r,
+            c.shadow_step_mm,
+            &mut self.tmp,
+            &mut self.torso,
+            &mut self.table,
+        );
         self.tmp = before;
         for i in 0..n {
             self.torso[i] &= self.mask[i];

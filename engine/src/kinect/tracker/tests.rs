@@ -1,6 +1,7 @@
 //! The tracker's unit tests: an empty room, levelling, and the tuning
 //! clips whose failures its steps were made for (hands hanging far away,
-//! a cabinet beside the person).
+//! a cabinet beside the person, an arm hanging beside the hip past its
+//! shadow).
 
 use super::*;
 use crate::kinect::frame::PixelFormat;
@@ -29,16 +30,23 @@ fn hands_hanging_by_the_hips_far_away_are_found_where_their_tracks_expect_them()
     use crate::kinect::population::run_clip;
     use crate::kinect::synthetic::Gesture;
     // Tuning seed 1020 of leave-box: 3.4 m away, both hands drop from
-    // before the body to hang by the hips, where the opening merges them with it.
-    let lost = |against_hand: f64| {
-        let config = TrackerConfig { against_hand, ..TrackerConfig::default() };
+    // before the body to hang by the hips, where the opening merges them
+    // with it. Two steps part them: half the step before the quadric where
+    // a hand is expected, and the shadow between hand and hip left unbridged.
+    let lost = |against_hand: f64, shadow_step_mm: f64| {
+        let config = TrackerConfig { against_hand, shadow_step_mm, ..TrackerConfig::default() };
         run_clip(1020, Gesture::LeaveBox, 8.0, config).unwrap().figures().lost_share
     };
-    let found = lost(TrackerConfig::default().against_hand);
-    assert!(found < 0.02, "lost {:.1} % of the visible hand-frames", found * 100.0);
-    // The whole step before the quadric everywhere loses them.
-    let whole = lost(1.0);
-    assert!(whole > 0.1, "lost {:.1} %", whole * 100.0);
+    let d = TrackerConfig::default();
+    for (against, step) in
+        [(d.against_hand, d.shadow_step_mm), (d.against_hand, f64::INFINITY), (1.0, d.shadow_step_mm)]
+    {
+        let found = lost(against, step);
+        assert!(found < 0.02, "lost {:.1} % of the visible hand-frames ({against}, {step})", found * 100.0);
+    }
+    // Neither (the whole step everywhere, every hole bridged) loses them.
+    let neither = lost(1.0, f64::INFINITY);
+    assert!(neither > 0.1, "lost {:.1} %", neither * 100.0);
 }
 
 #[test]
@@ -96,4 +104,26 @@ fn a_person_joined_to_a_cabinet_or_the_wall_is_cut_from_it_where_thin() {
     let wall = clip(1373, Gesture::LeaveBox, true);
     assert!(wall.lost_share < 0.02, "lost {:.1} %", wall.lost_share * 100.0);
     assert!(clip(1373, Gesture::LeaveBox, false).lost_share > 0.1);
+}
+
+#[test]
+fn an_arm_hanging_beside_the_hip_past_its_shadow_is_no_torso() {
+    use crate::kinect::population::run_clip;
+    use crate::kinect::synthetic::Gesture;
+    let clip = |seed: u64, g: Gesture, shadow_step_mm: f64| {
+        let config = TrackerConfig { shadow_step_mm, ..TrackerConfig::default() };
+        run_clip(seed, g, 5.0, config).unwrap().figures()
+    };
+    let step = TrackerConfig::default().shadow_step_mm;
+    // Tuning seed 1316 of right-sweep: 3.5 m away at 320x240, the left hand
+    // hangs beside the hip, parted from it by the projector's shadow and
+    // touching it lower down. Bridging that shadow, the opening keeps the
+    // forearm in the torso, and the hand is found at the elbow.
+    let parted = clip(1316, Gesture::RightSweep, step);
+    assert!(parted.hand.p95_mm < 60.0, "p95 {:.0} mm", parted.hand.p95_mm);
+    let bridged = clip(1316, Gesture::RightSweep, f64::INFINITY);
+    assert!(bridged.hand.p95_mm > 150.0, "p95 {:.0} mm", bridged.hand.p95_mm);
+    // Tuning seed 1078 of front-torso: 2.9 m away, the left hand the same.
+    assert!(clip(1078, Gesture::FrontTorso, step).hand.mean_mm < 40.0);
+    assert!(clip(1078, Gesture::FrontTorso, f64::INFINITY).hand.mean_mm > 80.0);
 }
