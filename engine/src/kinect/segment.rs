@@ -1,9 +1,9 @@
 //! The tracker's segmentation helpers: the floor, the opening of the
 //! torso-depth part (bridging shadows within one surface, not one between
-//! the hip and an arm hanging beside it), which opened pieces are the person's torso (not a
-//! cabinet or a wall's edge touching them), and a leg cut away from an arm
-//! whose hand touches it. Pure functions over the tracker's grid (levelled
-//! points and labels); no state, no I/O.
+//! the hip and an arm hanging beside it), which opened pieces are the
+//! person's torso (not a cabinet or a wall's edge touching them), and a leg
+//! cut away from an arm whose hand touches it. Pure functions over the
+//! tracker's grid (levelled points and labels); no state, no I/O.
 
 use glam::DVec3;
 
