@@ -212,13 +212,26 @@ pub(super) fn open_torso_split(
         });
         bridged[labels[i] as usize] |= by_shadow;
     }
-    // A piece reaching below the torso is the legs (or joined to them).
+    // A piece reaching below the torso is the legs (or joined to them); one
+    // wider in some row than the opening's half-side is no arm but torso
+    // (an unbridged hole where the torso is barely as wide as the square).
     let mut lowest = vec![0usize; sizes.len()];
-    for i in (0..w * h).filter(|&i| extra[i]) {
-        lowest[labels[i] as usize] = i / w;
+    let mut widest = vec![0usize; sizes.len()];
+    let mut row_count = vec![0usize; sizes.len()];
+    for y in 0..h {
+        for i in (w * y..w * (y + 1)).filter(|&i| extra[i]) {
+            let l = labels[i] as usize;
+            lowest[l] = y;
+            row_count[l] += 1;
+            widest[l] = widest[l].max(row_count[l]);
+        }
+        for i in (w * y..w * (y + 1)).filter(|&i| extra[i]) {
+            row_count[labels[i] as usize] = 0;
+        }
     }
+    let arm = |l: usize| bridged[l] && lowest[l] <= bottom && widest[l] <= r;
     for (i, o) in out.iter_mut().enumerate() {
-        *o &= !(extra[i] && bridged[labels[i] as usize] && lowest[labels[i] as usize] <= bottom);
+        *o &= !(extra[i] && arm(labels[i] as usize));
     }
 }
 
@@ -291,7 +304,7 @@ mod tests {
         let mask: Vec<bool> = z.iter().map(|&d| d > 0.0).collect();
         let before = vec![false; w * h];
         let (mut tmp, mut out, mut table) = (Vec::new(), Vec::new(), Vec::new());
-        open_torso_split(w, h, &z, &mask, &before, 4, shadow_step_mm, &mut tmp, &mut out, &mut table);
+        open_torso_split(w, h, &z, &mask, &before, 5, shadow_step_mm, &mut tmp, &mut out, &mut table);
         let kept = |cols: std::ops::RangeInclusive<usize>, rows: std::ops::RangeInclusive<usize>| {
             rows.flat_map(|y| cols.clone().map(move |x| x + w * y)).filter(|&i| out[i] && mask[i]).count()
         };
