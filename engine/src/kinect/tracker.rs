@@ -60,6 +60,9 @@ pub struct TrackerConfig {
     pub plane_band_mm: f64,
     /// Half-side of the opening square; wider than an arm's and a head's half-width.
     pub opening_mm: f64,
+    /// And at most this share of the breadth across the shoulders of the
+    /// person found lately, as seen (narrower when turned).
+    pub opening_share: f64,
     /// The opening bridges a hole (a projector shadow, dropped pixels)
     /// between torso-depth cells whose depths differ by less than this; a
     /// shadow between the hip and an arm hanging beside it at another
@@ -139,6 +142,7 @@ impl Default for TrackerConfig {
             torso_band_mm: 170.0,
             plane_band_mm: 150.0,
             opening_mm: 115.0,
+            opening_share: 0.35,
             shadow_step_mm: 60.0,
             torso_window: 1.3,
             torso_drop: 0.57,
@@ -472,7 +476,13 @@ impl Tracker {
         self.mask.clear();
         self.mask.extend((0..n).map(|i| inp[i] && (g.z[i] - z_person).abs() < c.torso_band_mm));
         let cell_mm = g.cell_mm(k, z_person);
-        let r = ((c.opening_mm / cell_mm).round() as usize).max(1);
+        // A small person, or one turned far, shows a chest narrower than
+        // the square: the person found lately sets a smaller one.
+        let opening = match self.previous {
+            Some((b, _)) => c.opening_mm.min(c.opening_share * b.shoulder_width_mm / c.shoulder_joint_ratio),
+            None => c.opening_mm,
+        };
+        let r = ((opening / cell_mm).round() as usize).max(1);
         open_torso(
             w,
             h,

@@ -1,7 +1,7 @@
 //! The tracker's unit tests: an empty room, levelling, and the tuning
 //! clips whose failures its steps were made for (hands hanging far away,
 //! a cabinet beside the person, an arm hanging beside the hip past its
-//! shadow).
+//! shadow, a small person turned far).
 
 use super::*;
 use crate::kinect::frame::PixelFormat;
@@ -126,4 +126,24 @@ fn an_arm_hanging_beside_the_hip_past_its_shadow_is_no_torso() {
     // Tuning seed 1078 of front-torso: 2.9 m away, the left hand the same.
     assert!(clip(1078, Gesture::FrontTorso, step).hand.mean_mm < 40.0);
     assert!(clip(1078, Gesture::FrontTorso, f64::INFINITY).hand.mean_mm > 80.0);
+}
+
+#[test]
+fn a_small_person_turned_far_keeps_a_chest_narrower_than_the_opening() {
+    use crate::kinect::population::run_clip;
+    use crate::kinect::synthetic::Gesture;
+    let clip = |opening_share: f64| {
+        let config = TrackerConfig { opening_share, ..TrackerConfig::default() };
+        run_clip(1548, Gesture::RightSweep, 5.0, config).unwrap().figures()
+    };
+    // Tuning seed 1548 of right-sweep: 1.52 m tall, turned 34 degrees, 1.8
+    // m away at 320x240. The chest as seen is barely wider than the
+    // opening's square; with the square sized for adults it is lost from
+    // the fifth frame on, the legs taken for the torso and both hands
+    // sought from there.
+    let sized = clip(TrackerConfig::default().opening_share);
+    assert!(sized.torso_mean_mm < 120.0, "torso off by {:.0} mm", sized.torso_mean_mm);
+    assert!(sized.hand.mean_mm < 40.0, "hands off by {:.0} mm", sized.hand.mean_mm);
+    let fixed = clip(f64::INFINITY);
+    assert!(fixed.torso_mean_mm > 200.0, "torso off by {:.0} mm", fixed.torso_mean_mm);
 }
