@@ -50,20 +50,29 @@ impl Grid {
         let mut buf = [0u16; 64];
         for gy in 0..self.h {
             for gx in 0..self.w {
+                // Every sample goes in; one with no reading (or past the
+                // range) as u16::MAX, so it sorts after every valid one.
+                // Branch-free, as dropout is random and a branch mispredicts.
+                let mut j = 0;
                 let mut m = 0;
                 for y in (gy * c..gy * c + c).step_by(step) {
                     let row = &f.depth[y * fw + gx * c..y * fw + gx * c + c];
                     for &d in row.iter().step_by(step) {
-                        if d != 0 && d <= max {
-                            buf[m] = d;
-                            m += 1;
-                        }
+                        let valid = d.wrapping_sub(1) < max; // 0 < d <= max
+                        buf[j] = if valid { d } else { u16::MAX };
+                        j += 1;
+                        m += usize::from(valid);
                     }
                 }
                 if m == 0 || m * 4 < samples {
                     continue;
                 }
-                let (_, &mut z, _) = buf[..m].select_nth_unstable((m - 1) / 2);
+                let z = if j <= 16 {
+                    buf[j..16].fill(u16::MAX);
+                    lower_median16(buf[..16].try_into().expect("16 samples"), m)
+                } else {
+                    *buf[..j].select_nth_unstable((m - 1) / 2).1
+                };
                 let z = z as f64;
                 let i = gx + self.w * gy;
                 self.z[i] = z;
@@ -81,6 +90,38 @@ impl Grid {
 impl Default for Grid {
     fn default() -> Self {
         Grid::new()
+    }
+}
+
+/// The lower median of the `m` valid samples of `a`, the others being
+/// u16::MAX so that they sort last. Sorted by Batcher's odd-even merge
+/// network: 63 fixed compare-exchanges, unrolled and branch-free, where a
+/// comparison sort of 16 random depths mispredicts on every cell.
+fn lower_median16(mut a: [u16; 16], m: usize) -> u16 {
+    sort16(&mut a);
+    a[(m - 1) / 2]
+}
+
+fn sort16(a: &mut [u16; 16]) {
+    const N: usize = 16;
+    let mut p = 1;
+    while p < N {
+        let mut k = p;
+        while k >= 1 {
+            let mut j = k % p;
+            while j + k < N {
+                for i in 0..k.min(N - j - k) {
+                    if (i + j) / (2 * p) == (i + j + k) / (2 * p) {
+                        let (x, y) = (a[i + j], a[i + j + k]);
+                        a[i + j] = x.min(y);
+                        a[i + j + k] = x.max(y);
+                    }
+                }
+                j += 2 * k;
+            }
+            k /= 2;
+        }
+        p *= 2;
     }
 }
 
@@ -374,6 +415,55 @@ pub fn dilate(w: usize, h: usize, mask: &[bool], r: usize, table: &mut Vec<u32>,
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::kinect::frame::PixelFormat;
+
+    #[test]
+    fn the_median_network_sorts_every_input() {
+        // The 0-1 principle: a comparator network that sorts every input of
+        // zeros and ones sorts every input; there are 2^16 of them.
+        for bits in 0..1u32 << 16 {
+            let mut a: [u16; 16] = std::array::from_fn(|i| (bits >> i & 1) as u16);
+            sort16(&mut a);
+            assert!(a.is_sorted(), "{bits:016b} gives {a:?}");
+        }
+    }
+
+    #[test]
+    fn each_cell_holds_the_lower_median_of_its_valid_pixels() {
+        // Cells of 4x4 (16 samples, the network), 2x2 and 16x16 sampled on
+        // 8x8 (64, a selection), with a third of the pixels unread or past range.
+        let mut rng = crate::rng::SplitMix64::new(7);
+        for width in [320, 640, 2560] {
+            let height = 48;
+            let depth: Vec<u16> = (0..width * height)
+                .map(|_| match rng.below(6) {
+                    0 => 0,
+                    1 => 9000,
+                    _ => 500 + rng.below(3000) as u16,
+                })
+                .collect();
+            let f = DepthFrame { width, height, timestamp_us: 0, index: 0, format: PixelFormat::Depth1Mm, depth };
+            let k = Intrinsics::kinect_v1(width, height);
+            let mut g = Grid::new();
+            g.fill(&f, &k, 8000.0);
+            let (c, w) = (g.cell as usize, width as usize);
+            let step = c.div_ceil(8);
+            for gy in 0..g.h {
+                for gx in 0..g.w {
+                    let mut v: Vec<u16> = (0..c)
+                        .step_by(step)
+                        .flat_map(|y| (0..c).step_by(step).map(move |x| (x, y)))
+                        .map(|(x, y)| f.depth[gx * c + x + w * (gy * c + y)])
+                        .filter(|&d| d != 0 && d <= 8000)
+                        .collect();
+                    let samples = c.div_ceil(step).pow(2);
+                    v.sort_unstable();
+                    let want = if v.is_empty() || v.len() * 4 < samples { 0.0 } else { v[(v.len() - 1) / 2] as f64 };
+                    assert_eq!(g.z[gx + g.w * gy], want, "width {width}, cell ({gx}, {gy}) of {c} pixels");
+                }
+            }
+        }
+    }
 
     #[test]
     fn opening_removes_thin_parts_and_keeps_blocks() {
