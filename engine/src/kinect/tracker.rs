@@ -96,6 +96,10 @@ pub struct TrackerConfig {
     pub bridge_mm: f64,
     /// Larger pieces are no limb (both arms of a tall, bulky person held out cover about 0.2 m²).
     pub max_limb_area_m2: f64,
+    /// A piece apart from the person's surface, longer than 150 mm, narrower
+    /// than this many cells on average and reaching further in depth than
+    /// across, is a surface seen edge-on (a cabinet's side), not an arm.
+    pub strip_cells: f64,
     /// A head above the shoulders covers at least this much (m²), unless it leaves the image.
     pub min_head_area_m2: f64,
     /// The farthest a hand's centre gets from its shoulder joint, in shoulder-joint distances
@@ -155,6 +159,7 @@ impl Default for TrackerConfig {
             min_reach_mm: 180.0,
             min_limb_area_mm2: 3500.0,
             max_limb_area_m2: 0.25,
+            strip_cells: 2.5,
             bridge_mm: 160.0,
             min_head_area_m2: 0.004,
             max_reach: 2.3,
@@ -214,9 +219,10 @@ const MEMORY_FRAMES: u32 = 30;
 /// shoulders (hands raised before them) does not lose them.
 const BODY_MEMORY: u32 = 3;
 
-/// Area (m²), depth and position sums of each of `count` components.
+/// Area (m²), depth and position sums, and the box, of each of `count` components.
 fn blob_sums(g: &Grid, k: &Intrinsics, labels: &[u32], count: usize) -> Vec<Blob> {
-    let mut blobs = vec![Blob::default(); count];
+    let mut blobs =
+        vec![Blob { lo: DVec3::splat(f64::INFINITY), hi: DVec3::splat(f64::NEG_INFINITY), ..Blob::default() }; count];
     for (i, &l) in labels.iter().enumerate() {
         if l != u32::MAX {
             let s = g.cell_mm(k, g.z[i]);
@@ -225,6 +231,8 @@ fn blob_sums(g: &Grid, k: &Intrinsics, labels: &[u32], count: usize) -> Vec<Blob
             b.zsum += g.z[i];
             b.sum += g.p[i];
             b.count += 1;
+            b.lo = b.lo.min(g.p[i]);
+            b.hi = b.hi.max(g.p[i]);
         }
     }
     blobs
@@ -237,6 +245,9 @@ struct Blob {
     zsum: f64,
     sum: DVec3,
     count: usize,
+    /// The corners of its camera-space box.
+    lo: DVec3,
+    hi: DVec3,
 }
 
 impl Tracker {
@@ -442,10 +453,22 @@ impl Tracker {
             hi = hi.max(g.p[i]);
         }
         let margin = DVec3::new(300.0, 300.0, 0.0);
+        // A surface seen edge-on (a cabinet's side) breaks into strips a
+        // cell or two wide, each cell a depth step from the next, reaching
+        // further in depth than across: no arm is so narrow (one cut by the
+        // image's edge still shows its breadth, one held at the camera is
+        // broader than two cells).
+        let strip = |b: &Blob| {
+            let d = b.hi - b.lo;
+            let length = d.x.max(d.y);
+            let cell = (b.area * 1e6 / b.count as f64).sqrt();
+            length > 150.0 && b.area * 1e6 / length < c.strip_cells * cell && d.z > 1.5 * d.x.min(d.y)
+        };
         let near_piece = |l: usize| {
             let b = &blobs[l];
             let m = b.sum / b.count as f64;
             b.area < 0.12
+                && !strip(b)
                 && b.zsum / (b.count as f64) < z_person + 100.0
                 && m.x > lo.x - margin.x
                 && m.x < hi.x + margin.x

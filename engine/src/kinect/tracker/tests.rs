@@ -1,7 +1,7 @@
 //! The tracker's unit tests: an empty room, levelling, and the tuning
 //! clips whose failures its steps were made for (hands hanging far away,
-//! a cabinet beside the person, an arm hanging beside the hip past its
-//! shadow, a small person turned far).
+//! a cabinet beside the person, a cabinet's side seen edge-on, an arm
+//! hanging beside the hip past its shadow, a small person turned far).
 
 use super::*;
 use crate::kinect::frame::PixelFormat;
@@ -146,4 +146,26 @@ fn a_small_person_turned_far_keeps_a_chest_narrower_than_the_opening() {
     assert!(sized.hand.mean_mm < 40.0, "hands off by {:.0} mm", sized.hand.mean_mm);
     let fixed = clip(f64::INFINITY);
     assert!(fixed.torso_mean_mm > 200.0, "torso off by {:.0} mm", fixed.torso_mean_mm);
+}
+
+#[test]
+fn a_cabinets_side_seen_edge_on_is_no_arm() {
+    use crate::kinect::population::run_clip;
+    use crate::kinect::synthetic::Gesture;
+    let clip = |seed: u64, strip_cells: f64| {
+        let config = TrackerConfig { strip_cells, ..TrackerConfig::default() };
+        run_clip(seed, Gesture::RightSweep, 5.0, config).unwrap().figures()
+    };
+    let cells = TrackerConfig::default().strip_cells;
+    // Tuning seeds 1283 (2.7 m away, 320x240) and 1373 (3.1 m, 640x480) of
+    // right-sweep: a cabinet beside the person shows its side edge-on, as
+    // strips a cell or two wide broken by depth steps, nearer than the
+    // person and beside them. Taken for pieces of the person, a strip
+    // became an arm and its end a hand.
+    for (seed, within, without) in [(1283, 30.0, 100.0), (1373, 50.0, 200.0)] {
+        let parted = clip(seed, cells);
+        assert!(parted.hand.mean_mm < within, "seed {seed}: mean {:.0} mm", parted.hand.mean_mm);
+        let taken = clip(seed, 0.0);
+        assert!(taken.hand.mean_mm > without, "seed {seed} with every strip taken: mean {:.0} mm", taken.hand.mean_mm);
+    }
 }
