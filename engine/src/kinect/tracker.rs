@@ -63,6 +63,9 @@ pub struct TrackerConfig {
     /// And at most this share of the breadth across the shoulders of the
     /// person found lately, as seen (narrower when turned).
     pub opening_share: f64,
+    /// Where the square leaves no torso to fit (a chest narrower than it), it
+    /// shrinks a cell at a time, down to this share of its half-side.
+    pub opening_floor: f64,
     /// The opening bridges a hole (a projector shadow, dropped pixels)
     /// between torso-depth cells whose depths differ by less than this; a
     /// shadow between the hip and an arm hanging beside it at another
@@ -147,6 +150,7 @@ impl Default for TrackerConfig {
             plane_band_mm: 150.0,
             opening_mm: 115.0,
             opening_share: 0.35,
+            opening_floor: 0.66,
             shadow_step_mm: 60.0,
             torso_window: 1.3,
             torso_drop: 0.57,
@@ -505,27 +509,33 @@ impl Tracker {
             Some((b, _)) => c.opening_mm.min(c.opening_share * b.shoulder_width_mm / c.shoulder_joint_ratio),
             None => c.opening_mm,
         };
-        let r = ((opening / cell_mm).round() as usize).max(1);
-        open_torso(
-            w,
-            h,
-            &g.z,
-            inp,
-            &self.mask,
-            z_person - c.torso_band_mm,
-            r,
-            &mut self.tmp,
-            &mut self.torso,
-            &mut self.table,
-        );
-        for i in 0..n {
-            self.torso[i] &= self.mask[i];
-        }
-
         // 3. The torso's front plane (camera space) gives the camera's tilt where
-        //    no floor shows, and the person's turn.
-        let Some(fit) = fit_plane((0..n).filter(|&i| self.torso[i]).map(|i| g.p[i])) else {
-            return self.refuse("no torso to fit");
+        //    no floor shows, and the person's turn. A chest narrower than the
+        //    square (a small person far away, a turned one) leaves nothing
+        //    to fit: the square is shrunk a cell at a time.
+        let r_set = ((opening / cell_mm).round() as usize).max(1);
+        let mut r = r_set;
+        let fit = loop {
+            open_torso(
+                w,
+                h,
+                &g.z,
+                inp,
+                &self.mask,
+                z_person - c.torso_band_mm,
+                r,
+                &mut self.tmp,
+                &mut self.torso,
+                &mut self.table,
+            );
+            for i in 0..n {
+                self.torso[i] &= self.mask[i];
+            }
+            match fit_plane((0..n).filter(|&i| self.torso[i]).map(|i| g.p[i])) {
+                Some(fit) => break fit,
+                None if r > 1 && (r - 1) as f64 >= c.opening_floor * r_set as f64 => r -= 1,
+                None => return self.refuse("no torso to fit"),
+            }
         };
         if self.up.is_none() || plane.is_none() {
             // z = a + b x + c y: an upright front seen by a camera tilted down

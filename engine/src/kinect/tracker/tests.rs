@@ -1,7 +1,8 @@
 //! The tracker's unit tests: an empty room, levelling, and the tuning
 //! clips whose failures its steps were made for (hands hanging far away,
 //! a cabinet beside the person, a cabinet's side seen edge-on, an arm
-//! hanging beside the hip past its shadow, a small person turned far).
+//! hanging beside the hip past its shadow, a small person turned far, a
+//! small person far away raising a hand).
 
 use super::*;
 use crate::kinect::frame::PixelFormat;
@@ -168,4 +169,23 @@ fn a_cabinets_side_seen_edge_on_is_no_arm() {
         let taken = clip(seed, 0.0);
         assert!(taken.hand.mean_mm > without, "seed {seed} with every strip taken: mean {:.0} mm", taken.hand.mean_mm);
     }
+}
+
+#[test]
+fn a_chest_narrower_than_the_square_shrinks_the_square_not_the_person() {
+    use crate::kinect::population::run_clip;
+    use crate::kinect::synthetic::Gesture;
+    let clip = |opening_floor: f64| {
+        let config = TrackerConfig { opening_floor, ..TrackerConfig::default() };
+        run_clip(1083, Gesture::LeftRaise, 5.0, config).unwrap().figures()
+    };
+    // Tuning seed 1083 of left-raise: 1.57 m tall, turned 33 degrees, 1.24
+    // m away. With the left arm raised, the chest as seen is narrower than
+    // the opening's square, which leaves nothing of the torso to fit: the
+    // person was lost in a third of the frames.
+    let shrunk = clip(TrackerConfig::default().opening_floor);
+    assert!(shrunk.lost_share < 0.05, "lost {:.1} %", shrunk.lost_share * 100.0);
+    assert!(shrunk.hand.mean_mm < 25.0, "mean {:.0} mm", shrunk.hand.mean_mm);
+    let fixed = clip(1.0);
+    assert!(fixed.lost_share > 0.2, "lost {:.1} %", fixed.lost_share * 100.0);
 }
