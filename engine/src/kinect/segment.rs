@@ -238,7 +238,8 @@ pub(super) fn open_torso_split(
 /// The floor, if the bottom of the image shows one: of planes through three
 /// cells of the bottom rows and within about 35 degrees of horizontal, the
 /// one (unit normal, offset) that most cells of the lower half lie within
-/// 30 mm of (RANSAC with a fixed seed, so tracking is deterministic).
+/// 30 mm of, with at most a twentieth as many cells 150 mm or more below it
+/// (RANSAC with a fixed seed, so tracking is deterministic).
 pub(super) fn floor_plane(g: &Grid) -> Option<(DVec3, f64)> {
     let cand: Vec<usize> = (g.w * (g.h / 2)..g.w * g.h).filter(|&i| g.z[i] > 0.0).step_by(3).collect();
     // Where a floor shows at all, it shows in the bottom rows: sample there.
@@ -269,8 +270,16 @@ pub(super) fn floor_plane(g: &Grid) -> Option<(DVec3, f64)> {
             continue;
         }
         let d = -nrm.dot(a);
-        let count = cand.iter().filter(|&&i| (nrm.dot(g.p[i]) + d).abs() < 30.0).count();
-        if count > best_count {
+        // Nothing stands below a floor: a plane that cuts through the person
+        // (an arm held towards the camera and the legs below it, seen at a
+        // slant) has as much of the scene beneath it as on it.
+        let (mut count, mut below) = (0, 0);
+        for &i in &cand {
+            let s = nrm.dot(g.p[i]) + d;
+            count += (s.abs() < 30.0) as usize;
+            below += (s < -150.0) as usize;
+        }
+        if count > best_count && below * 20 <= count {
             best_count = count;
             best = Some((nrm, d));
         }
@@ -309,6 +318,35 @@ mod tests {
             rows.flat_map(|y| cols.clone().map(move |x| x + w * y)).filter(|&i| out[i] && mask[i]).count()
         };
         (kept(26..=29, 8..=33), kept(5..=19, 36..=45))
+    }
+
+    #[test]
+    fn a_slanted_surface_with_the_scene_below_it_is_no_floor() {
+        // The lower half: a floor at y = -1000 on the left; on the right, a
+        // surface tilted 30 degrees with more cells than the floor (an arm
+        // held towards the camera, the legs below it, seen together at a
+        // slant), and below it the shins standing on the floor.
+        let (w, h) = (60, 40);
+        let mut g = Grid { w, h, cell: 1, z: vec![0.0; w * h], p: vec![DVec3::ZERO; w * h] };
+        let slant = 30f64.to_radians().tan();
+        for y in h / 2..h {
+            for x in 0..w {
+                let px = (x as f64 - 30.0) * 20.0;
+                let p = if x < 20 {
+                    DVec3::new(px, -1000.0, 1800.0 + 40.0 * (h - 1 - y) as f64)
+                } else if y < h - 2 {
+                    let z = 1000.0 + 20.0 * (y - h / 2) as f64;
+                    DVec3::new(px, -300.0 - slant * (z - 1000.0), z)
+                } else {
+                    DVec3::new(px, -750.0 + 50.0 * (h - 1 - y) as f64, 1000.0)
+                };
+                g.p[x + w * y] = p;
+                g.z[x + w * y] = p.z;
+            }
+        }
+        let (nrm, d) = floor_plane(&g).expect("the floor shows");
+        assert!(nrm.y > 0.999, "the floor's normal is the vertical, not {nrm}");
+        assert!((d - 1000.0).abs() < 1.0, "the floor lies 1000 mm below, not {d}");
     }
 
     #[test]
