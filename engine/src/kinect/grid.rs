@@ -176,6 +176,39 @@ pub fn components(
     sizes
 }
 
+/// Of the edge of component `l`, the share that meets a nearer surface
+/// (the first read cell past its edge, across up to `reach` unread cells,
+/// nearer by more than the continuity jump) among the edge that meets any
+/// other depth. A person stands before what is around them; a piece of the
+/// wall seen between a person and a cabinet meets them, nearer, all round.
+pub fn nearer_share(w: usize, h: usize, z: &[f64], labels: &[u32], l: u32, base_mm: f64, reach: usize) -> f64 {
+    let (mut nearer, mut other) = (0usize, 0usize);
+    for i in (0..w * h).filter(|&i| labels[i] == l) {
+        let (x, y) = ((i % w) as isize, (i / w) as isize);
+        for (dx, dy) in [(1isize, 0isize), (-1, 0), (0, 1), (0, -1)] {
+            let first = (1..=reach as isize + 1).find_map(|s| {
+                let (nx, ny) = (x + dx * s, y + dy * s);
+                if nx < 0 || ny < 0 || nx >= w as isize || ny >= h as isize {
+                    return Some(None);
+                }
+                let j = nx as usize + w * ny as usize;
+                (z[j] > 0.0).then_some(Some(j))
+            });
+            let Some(Some(j)) = first else { continue };
+            if labels[j] == l || continuous(z[i], z[j], base_mm) {
+                continue;
+            }
+            other += 1;
+            nearer += (z[j] < z[i]) as usize;
+        }
+    }
+    if other == 0 {
+        0.0
+    } else {
+        nearer as f64 / other as f64
+    }
+}
+
 /// Joins the components that a nearer surface cuts apart: a forearm held
 /// across the chest splits the person's own surface into the part above it
 /// and the part below, though the two meet behind it. Two cells of
@@ -513,6 +546,37 @@ mod tests {
         assert_eq!(run(&column(3000.0, 2030.0)).0.len(), 4);
         // Nor a surface 400 mm behind the first.
         assert_eq!(run(&column(1700.0, 2430.0)).0.len(), 4);
+    }
+
+    #[test]
+    fn a_person_stands_before_what_is_around_them_and_the_wall_between_two_does_not() {
+        // A wall at 4000 mm; before it, from the image's top to its bottom,
+        // a person (3000 mm) and a cabinet (2800 mm) 6 cells apart, each
+        // casting a shadow 2 cells wide on the wall to its left.
+        let (w, h) = (30, 20);
+        let mut z = vec![4000.0; w * h];
+        for y in 0..h {
+            for x in 6..12 {
+                z[x + w * y] = 3000.0;
+            }
+            for x in 18..26 {
+                z[x + w * y] = 2800.0;
+            }
+            for x in [4, 5, 16, 17] {
+                z[x + w * y] = 0.0;
+            }
+        }
+        let mask: Vec<bool> = z.iter().map(|&d| d > 0.0).collect();
+        let (mut labels, mut stack) = (Vec::new(), Vec::new());
+        components(w, h, &mask, &z, 60.0, &mut labels, &mut stack);
+        let share = |x: usize, reach: usize| nearer_share(w, h, &z, &labels, labels[x + w * 10], 60.0, reach);
+        assert_eq!(share(8, 4), 0.0, "the person meets only the wall behind them, past its shadow");
+        assert_eq!(share(22, 4), 0.0, "so does the cabinet");
+        assert_eq!(share(14, 4), 1.0, "the wall between them meets them, nearer, on both sides");
+        assert_eq!(share(0, 4), 1.0, "the wall beside the person meets them past the shadow");
+        // Within a reach of one cell, the shadows hide what is past them.
+        assert_eq!(share(0, 1), 0.0);
+        assert_eq!(share(8, 1), 0.0);
     }
 
     #[test]

@@ -304,6 +304,11 @@ impl Tracker {
             _ => depths[depths.len() / 2],
         };
         let centre = blobs[person].sum / blobs[person].count as f64;
+        // A person stands before what is around them; the wall seen between
+        // a person and a cabinet meets them, nearer, all round.
+        if grid::nearer_share(w, h, &g.z, labels, person as u32, c.continuity_mm, 4) > c.max_nearer_share {
+            return self.refuse("nearer surfaces all round it");
+        }
 
         // 2. The person: their own surface and the limb-sized pieces before
         //    it (a hand held out is often cut off by a depth jump), not the

@@ -89,6 +89,9 @@ pub struct TrackerConfig {
     /// shoulder-joint distances of one (an upper arm hanging against the torso
     /// merges with it, far away, and the forearm begins at the elbow, about 0.8 of them down).
     pub free_forearm: f64,
+    /// A surface whose edge meets nearer surfaces (past any shadow) along
+    /// more than this share of it is background seen between them, no person.
+    pub max_nearer_share: f64,
     /// A surface is no person when the band beside its head holds more than
     /// this share of the cells over its middle.
     pub wide_top: f64,
@@ -139,6 +142,7 @@ impl Default for TrackerConfig {
             ahead_weight: 1.0,
             bend_weight: 0.3,
             free_forearm: 1.3,
+            max_nearer_share: 0.75,
             wide_top: 0.3,
             against_chest_mm: 50.0,
             expected_hand: 0.3,

@@ -2,7 +2,8 @@
 //! clips whose failures its steps were made for (hands hanging far away,
 //! a cabinet beside the person, a cabinet's side seen edge-on, an arm
 //! hanging beside the hip past its shadow, a small person turned far, a
-//! small person far away raising a hand).
+//! small person far away raising a hand, the wall seen between a person
+//! and a cabinet).
 
 use super::*;
 use crate::kinect::frame::PixelFormat;
@@ -188,4 +189,26 @@ fn a_chest_narrower_than_the_square_shrinks_the_square_not_the_person() {
     assert!(shrunk.hand.mean_mm < 25.0, "mean {:.0} mm", shrunk.hand.mean_mm);
     let fixed = clip(1.0);
     assert!(fixed.lost_share > 0.2, "lost {:.1} %", fixed.lost_share * 100.0);
+}
+
+#[test]
+fn the_wall_seen_between_the_person_and_a_cabinet_is_no_person() {
+    use crate::kinect::population::run_clip;
+    use crate::kinect::synthetic::Gesture;
+    let clip = |seed: u64, max_nearer_share: f64| {
+        let config = TrackerConfig { max_nearer_share, ..TrackerConfig::default() };
+        run_clip(seed, Gesture::LeaveBox, 5.0, config).unwrap().figures()
+    };
+    // Tuning seeds 1215 (3.2 m away) and 1467 (1.3 m) of leave-box: the
+    // person joined to a cabinet is no surface of a person's size, and a
+    // piece of the wall between them, cut out by their shadows, was taken
+    // for the person and kept through the clip.
+    let share = TrackerConfig::default().max_nearer_share;
+    for seed in [1215, 1467] {
+        let found = clip(seed, share);
+        assert!(found.hand.mean_mm < 40.0, "seed {seed}: mean {:.0} mm", found.hand.mean_mm);
+        assert!(found.lost_share < 0.15, "seed {seed}: lost {:.1} %", found.lost_share * 100.0);
+        let wall = clip(seed, 1.0);
+        assert!(wall.hand.mean_mm > 500.0, "seed {seed} with the wall taken: mean {:.0} mm", wall.hand.mean_mm);
+    }
 }
