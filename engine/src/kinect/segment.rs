@@ -110,6 +110,23 @@ pub(super) fn cut_leg(cells: &[usize], q: &[DVec3], torso_bottom: f64, cell_mm: 
     cells.iter().copied().filter(|&i| !(q[i].y < torso_bottom && q[i].x >= lo && q[i].x <= hi)).collect()
 }
 
+/// The connected pieces (8-connected, depth-continuous) of a set of cells:
+/// what cutting the legs out of a limb leaves may be several, an arm and a
+/// strip of the far hip or the other leg.
+pub(super) fn pieces(w: usize, h: usize, cells: &[usize], z: &[f64], base_mm: f64) -> Vec<Vec<usize>> {
+    let mut mask = vec![false; w * h];
+    for &i in cells {
+        mask[i] = true;
+    }
+    let (mut labels, mut stack) = (Vec::new(), Vec::new());
+    let sizes = grid::components(w, h, &mask, z, base_mm, &mut labels, &mut stack);
+    let mut out: Vec<Vec<usize>> = sizes.iter().map(|&s| Vec::with_capacity(s)).collect();
+    for &i in cells {
+        out[labels[i] as usize].push(i);
+    }
+    out
+}
+
 /// Opens the torso-depth `mask` with a (2r+1)² square into `out`. Cells
 /// before the torso (`z <= before_z`, in the person) count as torso for the
 /// erosion, so arms held before it do not cut it apart; holes between
@@ -318,6 +335,40 @@ mod tests {
             rows.flat_map(|y| cols.clone().map(move |x| x + w * y)).filter(|&i| out[i] && mask[i]).count()
         };
         (kept(26..=29, 8..=33), kept(5..=19, 36..=45))
+    }
+
+    #[test]
+    fn a_limb_cut_from_its_leg_falls_into_its_pieces() {
+        // Two legs from the image's bottom edge, which cuts the far one 150
+        // mm higher (levelled), and a hand hanging beside the near one,
+        // touching it below the torso's bottom (y = -40).
+        let (w, h) = (20, 30);
+        let mut q = vec![DVec3::ZERO; w * h];
+        let mut cells = Vec::new();
+        for y in 0..h {
+            for x in 0..w {
+                let i = x + w * y;
+                let p = DVec3::new(x as f64 * 20.0, -(y as f64) * 20.0, 2000.0);
+                q[i] = match x {
+                    1..=2 if y < 15 => p,
+                    3..=4 if y == 12 => p,
+                    5..=8 if y >= 10 => p,
+                    12..=15 if y >= 10 => p + DVec3::Y * 150.0,
+                    _ => continue,
+                };
+                cells.push(i);
+            }
+        }
+        let z = vec![2000.0; w * h];
+        let sizes = |cells: &[usize], z: &[f64]| pieces(w, h, cells, z, 60.0).iter().map(Vec::len).collect::<Vec<_>>();
+        assert_eq!(sizes(&cells, &z), vec![2 * 15 + 2 + 4 * 20, 4 * 20], "the arm joined to the near leg, the far leg");
+        // The cut takes the near leg under the limb's lowest cells.
+        let kept = cut_leg(&cells, &q, -40.0, 20.0);
+        assert_eq!(
+            sizes(&kept, &z),
+            vec![2 * 15 + 1, 4 * 20],
+            "the arm (less a contact cell in the leg's range), the far leg apart"
+        );
     }
 
     #[test]

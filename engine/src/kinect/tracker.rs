@@ -31,7 +31,7 @@ use super::frame::{DepthFrame, Intrinsics};
 use super::grid::{self, Grid};
 use super::hands::{Arms, HandTrack, Limb};
 use super::pose::{Body, Hand};
-use super::segment::{cut_leg, floor_plane, open_torso, open_torso_split, torso_pieces};
+use super::segment::{cut_leg, floor_plane, open_torso, open_torso_split, pieces, torso_pieces};
 
 mod config;
 pub use config::TrackerConfig;
@@ -728,18 +728,46 @@ impl Tracker {
             }
             // An arm whose hand touches a leg: the leg is the part below the
             // torso standing over the limb's lowest cells (a leg is upright),
-            // a hand hangs beside it.
-            let cells = if grounded_limb { cut_leg(&cells, q, torso_bottom, cell_mm) } else { cells };
-            if (cells.len() as f64) * cell_mm * cell_mm < c.min_limb_area_mm2 {
-                continue;
+            // a hand hangs beside it. What the cut leaves is as many limbs as
+            // it has pieces: an arm, and apart from it a strip of the far hip
+            // that touched the legs, or the other leg. The image's edge cuts
+            // two legs at different heights and the cut takes the lower: a
+            // piece still grounded, with cells below the torso beyond an
+            // arm's reach, holds the other leg, and is cut again.
+            let beyond = |i: usize| {
+                q[i].y < torso_bottom
+                    && (q[i] - right_shoulder).length().min((q[i] - left_shoulder).length()) > c.max_reach * sw
+            };
+            let cut = |p: &[usize]| pieces(w, h, &cut_leg(p, q, torso_bottom, cell_mm), &g.z, c.continuity_mm);
+            let mut parts = if grounded_limb { cut(&cells) } else { vec![cells] };
+            if grounded_limb {
+                parts = parts
+                    .into_iter()
+                    .flat_map(|p| {
+                        if p.iter().any(|&i| grounded(i)) && p.iter().any(|&i| beyond(i)) {
+                            cut(&p)
+                        } else {
+                            vec![p]
+                        }
+                    })
+                    .collect();
             }
-            // Bigger than both arms together: a cabinet's face before the body, no limb.
-            if (cells.len() as f64) * cell_mm * cell_mm * 1e-6 > c.max_limb_area_m2 {
-                continue;
+            for cells in parts {
+                if (cells.len() as f64) * cell_mm * cell_mm < c.min_limb_area_mm2 {
+                    continue;
+                }
+                // A piece the cut left that is all leg: the other leg.
+                if grounded_limb && cells.iter().any(|&i| grounded(i)) && cells.iter().all(|&i| q[i].y < torso.y) {
+                    continue;
+                }
+                // Bigger than both arms together: a cabinet's face before the body, no limb.
+                if (cells.len() as f64) * cell_mm * cell_mm * 1e-6 > c.max_limb_area_m2 {
+                    continue;
+                }
+                let root = |s: DVec3| cells.iter().map(|&i| (q[i] - s).length()).fold(f64::INFINITY, f64::min);
+                let centroid = cells.iter().fold(DVec3::ZERO, |a, &i| a + q[i]) / cells.len() as f64;
+                limbs.push(Limb { root_right: root(right_shoulder), root_left: root(left_shoulder), cells, centroid });
             }
-            let root = |s: DVec3| cells.iter().map(|&i| (q[i] - s).length()).fold(f64::INFINITY, f64::min);
-            let centroid = cells.iter().fold(DVec3::ZERO, |a, &i| a + q[i]) / cells.len() as f64;
-            limbs.push(Limb { root_right: root(right_shoulder), root_left: root(left_shoulder), cells, centroid });
         }
 
         // 5. Each limb to an arm, and each arm's hand at its far end.

@@ -3,7 +3,7 @@
 //! a cabinet beside the person, a cabinet's side seen edge-on, an arm
 //! hanging beside the hip past its shadow, a small person turned far, a
 //! small person far away raising a hand, the wall seen between a person
-//! and a cabinet).
+//! and a cabinet, a hand hanging against both legs).
 
 use super::*;
 use crate::kinect::frame::PixelFormat;
@@ -211,4 +211,18 @@ fn the_wall_seen_between_the_person_and_a_cabinet_is_no_person() {
         let wall = clip(seed, 1.0);
         assert!(wall.hand.mean_mm > 500.0, "seed {seed} with the wall taken: mean {:.0} mm", wall.hand.mean_mm);
     }
+}
+
+#[test]
+fn a_hand_hanging_against_both_legs_is_no_leg() {
+    use crate::kinect::population::run_clip;
+    use crate::kinect::synthetic::Gesture;
+    // Tuning seed 1150 of right-sweep: 3.3 m away, 640x480, the left hand
+    // hanging against the legs, which the image's bottom edge cuts at
+    // different heights. Cutting the lower leg left the other joined to the
+    // arm, and the hand was put at its far end, on the legs (92.5 mm mean,
+    // 10 % of the hand-frames lost).
+    let clip = run_clip(1150, Gesture::RightSweep, 5.0, TrackerConfig::default()).unwrap().figures();
+    assert!(clip.hand.mean_mm < 60.0, "mean {:.0} mm", clip.hand.mean_mm);
+    assert!(clip.lost_share < 0.02, "lost {:.1} %", clip.lost_share * 100.0);
 }
