@@ -89,8 +89,9 @@ pub struct TrackerConfig {
     /// shoulder-joint distances of one (an upper arm hanging against the torso
     /// merges with it, far away, and the forearm begins at the elbow, about 0.8 of them down).
     pub free_forearm: f64,
-    /// A surface whose edge meets nearer surfaces (past any shadow) along
-    /// more than this share of it is background seen between them, no person.
+    /// A surface whose edge meets nearer surfaces (past a shadow up to 4
+    /// cells wide) along more than this share of it is background seen
+    /// between them, no person (a person's edge meets what is behind them).
     pub max_nearer_share: f64,
     /// A surface is no person when the band beside its head holds more than
     /// this share of the cells over its middle.
