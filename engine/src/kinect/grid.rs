@@ -297,17 +297,61 @@ pub fn bridge_occluders(
     out
 }
 
+/// Cells on a surface seen at a grazing angle (a cabinet's side): the
+/// depth steps to both neighbours along a row, or along a column, go the
+/// same way and together are steeper than `ratio` cells' breadth per cell
+/// (`cell_1m` is a cell's side at 1 m; two steps together, as the sensor's
+/// depth steps make single ones uneven). Such a surface rises in depth
+/// faster than any part of a person but the outline's last cell, which
+/// has only one steep step.
+pub fn grazing(w: usize, h: usize, z: &[f64], cell_1m: f64, ratio: f64, base_mm: f64, out: &mut Vec<bool>) {
+    out.clear();
+    out.resize(w * h, false);
+    let steep = |a: f64, b: f64, c: f64| {
+        let (d0, d1) = (b - a, c - b);
+        a > 0.0
+            && c > 0.0
+            && d0 * d1 > 0.0
+            && (c - a).abs() > 2.0 * ratio * cell_1m * b * 1e-3
+            && continuous(a, b, base_mm)
+            && continuous(b, c, base_mm)
+    };
+    for y in 1..h.saturating_sub(1) {
+        for x in 1..w - 1 {
+            let i = x + w * y;
+            out[i] = z[i] > 0.0 && (steep(z[i - 1], z[i], z[i + 1]) || steep(z[i - w], z[i], z[i + w]));
+        }
+    }
+    // And the surface's last cells, a steep step from a grazing neighbour
+    // (the far edge of a cabinet's side, which has no neighbour beyond).
+    let inner = out.clone();
+    for i in (0..w * h).filter(|&i| z[i] > 0.0 && !inner[i]) {
+        let (x, y) = (i % w, i / w);
+        let limit = ratio * cell_1m * z[i] * 1e-3;
+        let next =
+            [(x > 0).then(|| i - 1), (x + 1 < w).then(|| i + 1), (y > 0).then(|| i - w), (y + 1 < h).then(|| i + w)];
+        out[i] = next
+            .into_iter()
+            .flatten()
+            .any(|j| inner[j] && (z[j] - z[i]).abs() > limit && continuous(z[i], z[j], base_mm));
+    }
+}
+
 /// Cuts a surface too large for a person where it is thin: a person whose
 /// hand rests on a cabinet, or who stands against its edge while its side
 /// meets the wall, is one surface with them. The cells of component `l`
 /// whose (2r+1)² square lies wholly in it (with `filler`, the pieces before
-/// it, counting as in it, and holes of a cell or two closed) are its cores; cores of at least `min_core` cells each take the cells
-/// within `r` steps of them, nearest first. What no core reaches (an arm,
-/// the neck, a leg: the thin parts) goes back to the one region it touches,
-/// and stays a piece of its own where it touches two (the hand between the
-/// person and the cabinet). Returns whether it cut: with fewer than two
-/// cores `labels` and `sizes` are left as they were; otherwise the first
-/// region keeps `l` and the others get new labels.
+/// it, counting as in it, and holes of a cell or two closed) are its cores;
+/// cores of at least `min_core` cells each take the cells within `r` steps
+/// of them, nearest first. What no core reaches (an arm, the neck, a leg:
+/// the thin parts) goes back to the one region it touches, and stays a
+/// piece of its own where it touches two (the hand between the person and
+/// the cabinet). Cells in `grazing` (a cabinet's side the person's arm lies
+/// against) hold no core and are reached by none: they are pieces apart,
+/// and so is a thin part beside them (it may be the side's edge). Returns
+/// whether it cut: with fewer than two cores `labels` and `sizes` are left
+/// as they were; otherwise the first region keeps `l` and the others get
+/// new labels.
 #[allow(clippy::too_many_arguments)]
 pub fn split_thin(
     w: usize,
@@ -318,17 +362,19 @@ pub fn split_thin(
     r: usize,
     min_core: usize,
     filler: &[bool],
+    grazing: &[bool],
     labels: &mut [u32],
     sizes: &mut Vec<usize>,
 ) -> bool {
     let n = w * h;
     let inside: Vec<bool> = labels.iter().map(|&x| x == l).collect();
-    let solid: Vec<bool> = (0..n).map(|i| inside[i] || filler[i]).collect();
+    let open: Vec<bool> = (0..n).map(|i| inside[i] && !grazing[i]).collect();
+    let solid: Vec<bool> = (0..n).map(|i| open[i] || filler[i]).collect();
     let (mut table, mut grown, mut closed, mut eroded) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     dilate(w, h, &solid, 1, &mut table, &mut grown);
     erode(w, h, &grown, 1, &mut table, &mut closed);
     erode(w, h, &closed, r, &mut table, &mut eroded);
-    let core: Vec<bool> = (0..n).map(|i| eroded[i] && inside[i]).collect();
+    let core: Vec<bool> = (0..n).map(|i| eroded[i] && open[i]).collect();
     let (mut cores, mut stack) = (Vec::new(), Vec::new());
     let core_sizes = components(w, h, &core, z, base_mm, &mut cores, &mut stack);
     let big: Vec<usize> = (0..core_sizes.len()).filter(|&c| core_sizes[c] >= min_core).collect();
@@ -356,7 +402,7 @@ pub fn split_thin(
         let mut next = Vec::new();
         for &i in &frontier {
             for j in neighbours(i) {
-                if inside[j] && region[j] == u32::MAX && continuous(z[i], z[j], base_mm) {
+                if open[j] && region[j] == u32::MAX && continuous(z[i], z[j], base_mm) {
                     region[j] = region[i];
                     next.push(j);
                 }
@@ -365,20 +411,38 @@ pub fn split_thin(
         frontier = next;
     }
     // The thin parts: each goes to the one region it touches, or stays apart.
+    // The thin parts and the grazing surfaces are pieces apart: an arm
+    // lying against a cabinet's side goes back to the person, the side to
+    // the cabinet (or stays apart where it touches both).
     let rest: Vec<bool> = (0..n).map(|i| inside[i] && region[i] == u32::MAX).collect();
-    let rest_sizes = components(w, h, &rest, z, base_mm, &mut cores, &mut stack);
+    let thin: Vec<bool> = (0..n).map(|i| rest[i] && !grazing[i]).collect();
+    let steep: Vec<bool> = (0..n).map(|i| rest[i] && grazing[i]).collect();
+    let mut rest_sizes = components(w, h, &thin, z, base_mm, &mut cores, &mut stack);
+    let mut steep_pieces = Vec::new();
+    let first_steep = rest_sizes.len() as u32;
+    rest_sizes.extend(components(w, h, &steep, z, base_mm, &mut steep_pieces, &mut stack));
+    for i in (0..n).filter(|&i| steep[i]) {
+        cores[i] = first_steep + steep_pieces[i];
+    }
     const APART: u32 = u32::MAX - 1;
     let mut touches = vec![u32::MAX; rest_sizes.len()];
     for i in (0..n).filter(|&i| rest[i]) {
         let p = cores[i] as usize;
         for j in neighbours(i) {
             let rj = region[j];
-            if rj != u32::MAX && !rest[j] && continuous(z[i], z[j], base_mm) {
+            if !continuous(z[i], z[j], base_mm) {
+                continue;
+            }
+            if rj != u32::MAX && !rest[j] {
                 touches[p] = match touches[p] {
                     u32::MAX => rj,
                     t if t == rj => t,
                     _ => APART,
                 };
+            } else if thin[i] && steep[j] {
+                // Beside a grazing surface, a thin part may be its edge:
+                // it stays a piece of its own, to be judged as one.
+                touches[p] = APART;
             }
         }
     }
@@ -600,7 +664,19 @@ mod tests {
         let (mut labels, mut stack) = (Vec::new(), Vec::new());
         let mut sizes = components(w, h, &mask, &z, 60.0, &mut labels, &mut stack);
         assert_eq!(sizes.len(), 1);
-        assert!(split_thin(w, h, &z, 60.0, 0, 2, 10, &vec![false; w * h], &mut labels, &mut sizes));
+        assert!(split_thin(
+            w,
+            h,
+            &z,
+            60.0,
+            0,
+            2,
+            10,
+            &vec![false; w * h],
+            &vec![false; w * h],
+            &mut labels,
+            &mut sizes
+        ));
         let (a, b, bar, arm) = (labels[5 + w * 6], labels[22 + w * 6], labels[14 + w * 6], labels[3 + w * 13]);
         assert_ne!(a, b, "{labels:?}");
         assert!(bar != a && bar != b, "the bar between is a piece of its own");
@@ -611,8 +687,58 @@ mod tests {
         let mask: Vec<bool> = one.iter().map(|&d| d > 0.0).collect();
         let mut sizes = components(w, h, &mask, &one, 60.0, &mut labels, &mut stack);
         let before = labels.clone();
-        assert!(!split_thin(w, h, &one, 60.0, 0, 2, 10, &vec![false; w * h], &mut labels, &mut sizes));
+        assert!(!split_thin(
+            w,
+            h,
+            &one,
+            60.0,
+            0,
+            2,
+            10,
+            &vec![false; w * h],
+            &vec![false; w * h],
+            &mut labels,
+            &mut sizes
+        ));
         assert_eq!(labels, before);
+    }
+
+    #[test]
+    fn an_arm_against_a_cabinets_side_is_cut_from_it() {
+        // A person (3 m away) and a cabinet's front (2.55 m), joined by the
+        // cabinet's side seen at a grazing angle, 60 mm deeper per 20 mm cell:
+        // one surface, with nothing thin to cut.
+        let (w, h, cell_1m) = (30, 14, 20.0 / 3.0);
+        let mut z = vec![0.0; w * h];
+        for y in 1..13 {
+            for x in 1..29 {
+                z[x + w * y] = match x {
+                    ..=10 => 3000.0,
+                    11..=17 => 3000.0 - 60.0 * (x - 10) as f64,
+                    _ => 2550.0,
+                };
+            }
+        }
+        let mut steep = Vec::new();
+        grazing(w, h, &z, cell_1m, 2.5, 60.0, &mut steep);
+        for x in 11..=17 {
+            assert!(steep[x + w * 6], "the side's cell {x} is grazing");
+        }
+        for x in (2..10).chain(19..28) {
+            assert!(!steep[x + w * 6], "the fronts' cell {x} is not");
+        }
+        let mask: Vec<bool> = z.iter().map(|&d| d > 0.0).collect();
+        let (mut labels, mut stack) = (Vec::new(), Vec::new());
+        let mut sizes = components(w, h, &mask, &z, 60.0, &mut labels, &mut stack);
+        assert_eq!(sizes.len(), 1, "one surface");
+        let none = vec![false; w * h];
+        let before = labels.clone();
+        assert!(!split_thin(w, h, &z, 60.0, 0, 2, 10, &none, &none, &mut labels, &mut sizes), "nothing thin");
+        assert_eq!(labels, before);
+        assert!(split_thin(w, h, &z, 60.0, 0, 2, 10, &none, &steep, &mut labels, &mut sizes));
+        let (person, cabinet, side) = (labels[5 + w * 6], labels[24 + w * 6], labels[14 + w * 6]);
+        assert_ne!(person, cabinet);
+        assert!(side != person && side != cabinet, "the side, touching both, is a piece of its own");
     }
 
     #[test]

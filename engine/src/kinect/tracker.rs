@@ -226,6 +226,8 @@ impl Tracker {
                 let g = &self.grid;
                 let count = blobs.len();
                 let mut cut = vec![false; count];
+                let mut grazing = Vec::new();
+                grid::grazing(w, h, &g.z, cell_1m, c.grazing_ratio, c.continuity_mm, &mut grazing);
                 for l in 0..count {
                     let b = blobs[l];
                     if b.area <= c.max_person_area_m2 || b.area > c.max_split_area_m2 {
@@ -252,6 +254,7 @@ impl Tracker {
                         r,
                         min_core,
                         &filler,
+                        &grazing,
                         labels,
                         &mut sizes,
                     );

@@ -17,6 +17,11 @@ pub struct TrackerConfig {
     pub max_split_area_m2: f64,
     /// Parts narrower than about twice this are thin (arms, hands, a neck).
     pub split_mm: f64,
+    /// A surface whose depth rises more than this many cells' breadth per
+    /// cell (2.5: turned more than 68° from the camera, as a cabinet's side
+    /// seen past its front) holds no part of a cut's cores: an arm lying
+    /// against it is cut from it as if it were thin.
+    pub grazing_ratio: f64,
     /// Narrowest shoulders for a first sight on a piece cut from a larger
     /// surface (bideltoid breadth is over 400 mm in 95 % of adult women).
     pub min_cut_span_mm: f64,
@@ -116,6 +121,7 @@ impl Default for TrackerConfig {
             max_person_area_m2: 1.8,
             max_split_area_m2: 30.0,
             split_mm: 60.0,
+            grazing_ratio: 2.5,
             min_cut_span_mm: 330.0,
             shoulder_span_mm: (250.0, 800.0),
             torso_band_mm: 170.0,
