@@ -3,10 +3,11 @@
 //! standing before what is around it, the one tracked before if it is still
 //! there; one surface though a forearm held across it cuts it in two; when
 //! none is, a larger surface cut where it is thin, as a person joined to a
-//! cabinet they touch), take the part at torso depth and open it with a
-//! square wider than an arm and a head (what survives is the torso; a piece
-//! with nothing of the person above it, or a top as wide as itself, is a
-//! cabinet they touch and is dropped), fit the torso's front plane (its
+//! cabinet they touch, or along a cabinet's side seen at a grazing angle),
+//! take the part at torso depth and open it with a square wider than an
+//! arm and a head (what survives is the torso; a piece with nothing of the
+//! person above it, or a top as wide as itself, is a cabinet they touch
+//! and is dropped), fit the torso's front plane (its
 //! turn and the camera's tilt) and a quadric through it (what stands before
 //! the curved chest is a hand held against it, and by a smaller step where
 //! a hand's track expects one), and treat every other part of the person
