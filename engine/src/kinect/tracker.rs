@@ -543,7 +543,6 @@ impl Tracker {
         let mid_x = xs[xs.len() / 2];
         let slope = front.1.clamp(-1.5, 1.5);
         let stretch = (1.0 + slope * slope).sqrt();
-        let (mut left_half, mut right_half) = (Vec::new(), Vec::new());
         // The centre line runs through the torso or an arm held before it
         // (hands before the chest leave no torso cell at its middle).
         let centre_col = |gy: usize| {
@@ -551,42 +550,50 @@ impl Tracker {
                 .filter(|&gx| self.torso[gx + w * gy] || self.tmp[gx + w * gy])
                 .min_by(|&a, &b| (q[a + w * gy].x - mid_x).abs().total_cmp(&(q[b + w * gy].x - mid_x).abs()))
         };
-        for gy in 0..h {
-            let Some(gcx) = centre_col(gy) else { continue };
-            let i0 = gcx + w * gy;
-            if (q[i0].x - mid_x).abs() > 2.0 * cell_mm || q[i0].y > top - 30.0 || q[i0].y < top - 110.0 {
-                continue;
-            }
-            for (dir, out) in [(1isize, &mut left_half), (-1isize, &mut right_half)] {
-                let (mut gx, mut gap, mut last) = (gcx as isize, 0, gcx);
-                while gx >= 0 && (gx as usize) < w && gap <= 2 {
-                    let j = gx as usize + w * gy;
-                    // Arms held before the chest hide it; they count as body here.
-                    if self.mask[j] || self.tmp[j] {
-                        last = gx as usize;
-                        gap = 0;
-                    } else {
-                        gap += 1;
-                    }
-                    gx += dir;
+        // The half-widths on the rows from `below.0` to `below.1` mm under the top.
+        let halves = |below: (f64, f64)| {
+            let (mut left_half, mut right_half) = (Vec::new(), Vec::new());
+            for gy in 0..h {
+                let Some(gcx) = centre_col(gy) else { continue };
+                let i0 = gcx + w * gy;
+                if (q[i0].x - mid_x).abs() > 2.0 * cell_mm || q[i0].y > top - below.0 || q[i0].y < top - below.1 {
+                    continue;
                 }
-                out.push((q[last + w * gy].x - mid_x).abs() * stretch + cell_mm * 0.5);
+                for (dir, out) in [(1isize, &mut left_half), (-1isize, &mut right_half)] {
+                    let (mut gx, mut gap, mut last) = (gcx as isize, 0, gcx);
+                    while gx >= 0 && (gx as usize) < w && gap <= 2 {
+                        let j = gx as usize + w * gy;
+                        // Arms held before the chest hide it; they count as body here.
+                        if self.mask[j] || self.tmp[j] {
+                            last = gx as usize;
+                            gap = 0;
+                        } else {
+                            gap += 1;
+                        }
+                        gx += dir;
+                    }
+                    out.push((q[last + w * gy].x - mid_x).abs() * stretch + cell_mm * 0.5);
+                }
             }
-        }
-        // The person found lately vouches for their own breadth; a first
-        // sight must measure one.
-        let known = self.previous.map(|(b, _)| b);
-        let measured = if left_half.is_empty() || right_half.is_empty() {
-            Err("no shoulder rows")
-        } else {
+            if left_half.is_empty() || right_half.is_empty() {
+                return Err("no shoulder rows");
+            }
             left_half.sort_unstable_by(f64::total_cmp);
             right_half.sort_unstable_by(f64::total_cmp);
-            let m = 2.0 * left_half[left_half.len() / 2].min(right_half[right_half.len() / 2]);
-            if m < c.shoulder_span_mm.0 || m > c.shoulder_span_mm.1 {
-                Err("shoulder span out of range")
-            } else {
-                Ok(m)
+            Ok(2.0 * left_half[left_half.len() / 2].min(right_half[right_half.len() / 2]))
+        };
+        // The person found lately vouches for their own breadth; a first
+        // sight must measure one. Shoulders slope from the neck: on a person
+        // near the camera and turned, the rows just under the top still run
+        // along the far shoulder's slope, and the rows below it measure them.
+        let known = self.previous.map(|(b, _)| b);
+        let in_range = |m: f64| m >= c.shoulder_span_mm.0 && m <= c.shoulder_span_mm.1;
+        let measured = match halves((30.0, 110.0)) {
+            Ok(m) if m < c.shoulder_span_mm.0 && known.is_none() => {
+                halves((110.0, 190.0)).ok().filter(|&m| in_range(m)).ok_or("shoulder span out of range")
             }
+            Ok(m) if !in_range(m) => Err("shoulder span out of range"),
+            other => other,
         };
         // A person's breadth does not change from frame to frame; arms and
         // noise at the shoulders' edge do: follow it slowly, and keep it

@@ -199,20 +199,18 @@ fn the_wall_seen_between_the_person_and_a_cabinet_is_no_person() {
         let config = TrackerConfig { max_nearer_share, ..TrackerConfig::default() };
         run_clip(seed, Gesture::LeaveBox, 5.0, config).unwrap().figures()
     };
-    // Tuning seeds 1215 (3.2 m away) and 1467 (1.3 m) of leave-box: the
-    // person joined to a cabinet is no surface of a person's size, and a
-    // piece of the wall between them, cut out by their shadows, was taken
-    // for the person and kept through the clip. (In the first three frames
-    // of 1215 the raised right hand touches the cabinet and goes with it
-    // when the surface is cut: the hand is put at the elbow, 350 mm off.)
-    let share = TrackerConfig::default().max_nearer_share;
-    for seed in [1215, 1467] {
-        let found = clip(seed, share);
-        assert!(found.hand.mean_mm < 60.0, "seed {seed}: mean {:.0} mm", found.hand.mean_mm);
-        assert!(found.lost_share < 0.15, "seed {seed}: lost {:.1} %", found.lost_share * 100.0);
-        let wall = clip(seed, 1.0);
-        assert!(wall.hand.mean_mm > 500.0, "seed {seed} with the wall taken: mean {:.0} mm", wall.hand.mean_mm);
-    }
+    // Tuning seed 1215 of leave-box (3.2 m away): the person joined to a
+    // cabinet is no surface of a person's size, and a piece of the wall
+    // between them, cut out by their shadows, was taken for the person and
+    // kept through the clip. (1467 and 1105 failed so too until their first
+    // sight measured the shoulders below the far one's slope. In the first
+    // three frames of 1215 the raised right hand touches the cabinet and
+    // goes with it when the surface is cut: the hand is put at the elbow.)
+    let found = clip(1215, TrackerConfig::default().max_nearer_share);
+    assert!(found.hand.mean_mm < 60.0, "mean {:.0} mm", found.hand.mean_mm);
+    assert!(found.lost_share < 0.15, "lost {:.1} %", found.lost_share * 100.0);
+    let wall = clip(1215, 1.0);
+    assert!(wall.hand.mean_mm > 500.0, "with the wall taken: mean {:.0} mm", wall.hand.mean_mm);
 }
 
 #[test]
@@ -233,6 +231,22 @@ fn an_arm_lying_against_a_cabinets_side_is_cut_from_it() {
     assert!(cut.lost_share < 0.05, "lost {:.1} %", cut.lost_share * 100.0);
     let joined = clip(f64::INFINITY);
     assert!(joined.lost_share > 0.5, "with the side not cut: lost {:.1} %", joined.lost_share * 100.0);
+}
+
+#[test]
+fn a_person_near_and_turned_is_measured_below_the_slope_of_their_far_shoulder() {
+    use crate::kinect::population::run_clip;
+    use crate::kinect::synthetic::Gesture;
+    // Tuning seeds 1144 (1.28 m away, turned 31°) and 1105 (1.35 m) of
+    // leave-box: the rows just under the top of the shoulders run along the
+    // far shoulder's slope from the neck, the breadth measured there was
+    // under any adult's, and the person was not seen until their hands came
+    // down (46.7 % and 26.1 % of hand-frames lost).
+    for seed in [1144, 1105] {
+        let clip = run_clip(seed, Gesture::LeaveBox, 5.0, TrackerConfig::default()).unwrap().figures();
+        assert!(clip.lost_share < 0.05, "seed {seed}: lost {:.1} %", clip.lost_share * 100.0);
+        assert!(clip.hand.mean_mm < 40.0, "seed {seed}: mean {:.0} mm", clip.hand.mean_mm);
+    }
 }
 
 #[test]
