@@ -317,7 +317,7 @@ pub fn grazing(w: usize, h: usize, z: &[f64], cell_1m: f64, ratio: f64, base_mm:
             && continuous(b, c, base_mm)
     };
     for y in 1..h.saturating_sub(1) {
-        for x in 1..w - 1 {
+        for x in 1..w.saturating_sub(1) {
             let i = x + w * y;
             out[i] = z[i] > 0.0 && (steep(z[i - 1], z[i], z[i + 1]) || steep(z[i - w], z[i], z[i + w]));
         }
@@ -347,8 +347,9 @@ pub fn grazing(w: usize, h: usize, z: &[f64], cell_1m: f64, ratio: f64, base_mm:
 /// the thin parts) goes back to the one region it touches, and stays a
 /// piece of its own where it touches two (the hand between the person and
 /// the cabinet). Cells in `grazing` (a cabinet's side the person's arm lies
-/// against) hold no core and are reached by none: they are pieces apart,
-/// and so is a thin part beside them (it may be the side's edge). Returns
+/// against) hold no core and are reached by none: they go back as the thin
+/// parts do, in pieces of their own, and a thin part beside them stays a
+/// piece of its own (it may be the side's edge). Returns
 /// whether it cut: with fewer than two cores `labels` and `sizes` are left
 /// as they were; otherwise the first region keeps `l` and the others get
 /// new labels.
@@ -411,9 +412,8 @@ pub fn split_thin(
         frontier = next;
     }
     // The thin parts: each goes to the one region it touches, or stays apart.
-    // The thin parts and the grazing surfaces are pieces apart: an arm
-    // lying against a cabinet's side goes back to the person, the side to
-    // the cabinet (or stays apart where it touches both).
+    // Grazing cells make pieces of their own, so that an arm lying along a
+    // cabinet's side is not one piece with the side.
     let rest: Vec<bool> = (0..n).map(|i| inside[i] && region[i] == u32::MAX).collect();
     let thin: Vec<bool> = (0..n).map(|i| rest[i] && !grazing[i]).collect();
     let steep: Vec<bool> = (0..n).map(|i| rest[i] && grazing[i]).collect();
@@ -664,19 +664,8 @@ mod tests {
         let (mut labels, mut stack) = (Vec::new(), Vec::new());
         let mut sizes = components(w, h, &mask, &z, 60.0, &mut labels, &mut stack);
         assert_eq!(sizes.len(), 1);
-        assert!(split_thin(
-            w,
-            h,
-            &z,
-            60.0,
-            0,
-            2,
-            10,
-            &vec![false; w * h],
-            &vec![false; w * h],
-            &mut labels,
-            &mut sizes
-        ));
+        let none = vec![false; w * h];
+        assert!(split_thin(w, h, &z, 60.0, 0, 2, 10, &none, &none, &mut labels, &mut sizes));
         let (a, b, bar, arm) = (labels[5 + w * 6], labels[22 + w * 6], labels[14 + w * 6], labels[3 + w * 13]);
         assert_ne!(a, b, "{labels:?}");
         assert!(bar != a && bar != b, "the bar between is a piece of its own");
@@ -687,19 +676,7 @@ mod tests {
         let mask: Vec<bool> = one.iter().map(|&d| d > 0.0).collect();
         let mut sizes = components(w, h, &mask, &one, 60.0, &mut labels, &mut stack);
         let before = labels.clone();
-        assert!(!split_thin(
-            w,
-            h,
-            &one,
-            60.0,
-            0,
-            2,
-            10,
-            &vec![false; w * h],
-            &vec![false; w * h],
-            &mut labels,
-            &mut sizes
-        ));
+        assert!(!split_thin(w, h, &one, 60.0, 0, 2, 10, &none, &none, &mut labels, &mut sizes));
         assert_eq!(labels, before);
     }
 
