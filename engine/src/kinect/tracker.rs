@@ -7,10 +7,10 @@
 //! take the part at torso depth and open it with a square wider than an
 //! arm and a head (what survives is the torso; a piece with nothing of the
 //! person above it, or a top as wide as itself, is a cabinet they touch
-//! and is dropped), fit the torso's front plane (its
-//! turn and the camera's tilt) and a quadric through it (what stands before
-//! the curved chest is a hand held against it, and by a smaller step where
-//! a hand's track expects one), and treat every other part of the person
+//! and is dropped), fit the torso's front plane (its turn and the camera's
+//! tilt) and a quadric through it (what stands before the curved chest is
+//! a hand held against it, and by a smaller step where a hand's track
+//! expects one), and treat every other part of the person
 //! (arms beside the body, arms and hands in front of it, what stands before
 //! the torso in the ring about it) as limbs, less the legs they touch, each
 //! cut limb in its pieces: each limb goes to an arm and each arm's hand is

@@ -3,7 +3,8 @@
 //! a cabinet beside the person, a cabinet's side seen edge-on, an arm
 //! hanging beside the hip past its shadow, a small person turned far, a
 //! small person far away raising a hand, the wall seen between a person
-//! and a cabinet, a hand hanging against both legs).
+//! and a cabinet, an arm lying along a cabinet's side, a person near and
+//! turned, a hand hanging against both legs).
 
 use super::*;
 use crate::kinect::frame::PixelFormat;
