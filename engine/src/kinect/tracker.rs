@@ -541,20 +541,33 @@ impl Tracker {
         }
         xs.sort_unstable_by(f64::total_cmp);
         let mid_x = xs[xs.len() / 2];
+        // The head sits over the spine. On a turned person, or one whose arm
+        // hides a side of the chest, the torso's cells shift to one side of
+        // it; the head's middle, where one shows, is the centre line.
+        let (mut head_sum, mut head_n) = (0.0, 0usize);
+        for i in (0..n).filter(|&i| inp[i] && own(i) && q[i].y > top + 20.0 && q[i].y < top + 200.0) {
+            if (q[i].x - mid_x).abs() < 150.0 && q[i].z > surface(q[i]) - c.plane_band_mm {
+                head_sum += q[i].x;
+                head_n += 1;
+            }
+        }
+        let head_mid =
+            (head_n as f64 * cell_mm * cell_mm * 1e-6 >= c.min_head_area_m2).then(|| head_sum / head_n as f64);
         let slope = front.1.clamp(-1.5, 1.5);
         let stretch = (1.0 + slope * slope).sqrt();
         // The centre line runs through the torso or an arm held before it
         // (hands before the chest leave no torso cell at its middle).
-        let centre_col = |gy: usize| {
+        let centre_col = |gy: usize, mid_x: f64| {
             (0..w)
                 .filter(|&gx| self.torso[gx + w * gy] || self.tmp[gx + w * gy])
                 .min_by(|&a, &b| (q[a + w * gy].x - mid_x).abs().total_cmp(&(q[b + w * gy].x - mid_x).abs()))
         };
-        // The half-widths on the rows from `below.0` to `below.1` mm under the top.
-        let halves = |below: (f64, f64)| {
+        // The half-widths on the rows from `below.0` to `below.1` mm under
+        // the top, about the centre line at `mid_x`.
+        let halves = |below: (f64, f64), mid_x: f64| {
             let (mut left_half, mut right_half) = (Vec::new(), Vec::new());
             for gy in 0..h {
-                let Some(gcx) = centre_col(gy) else { continue };
+                let Some(gcx) = centre_col(gy, mid_x) else { continue };
                 let i0 = gcx + w * gy;
                 if (q[i0].x - mid_x).abs() > 2.0 * cell_mm || q[i0].y > top - below.0 || q[i0].y < top - below.1 {
                     continue;
@@ -588,9 +601,15 @@ impl Tracker {
         // along the far shoulder's slope, and the rows below it measure them.
         let known = self.previous.map(|(b, _)| b);
         let in_range = |m: f64| m >= c.shoulder_span_mm.0 && m <= c.shoulder_span_mm.1;
-        let measured = match halves((30.0, 110.0)) {
+        // A box or hands held before the chest may leave nothing of the
+        // person under the head's middle: then the torso's is the centre.
+        let (mid_x, first) = match head_mid.map(|x| (x, halves((30.0, 110.0), x))) {
+            Some((x, Ok(m))) => (x, Ok(m)),
+            _ => (mid_x, halves((30.0, 110.0), mid_x)),
+        };
+        let measured = match first {
             Ok(m) if m < c.shoulder_span_mm.0 && known.is_none() => {
-                halves((110.0, 190.0)).ok().filter(|&m| in_range(m)).ok_or("shoulder span out of range")
+                halves((110.0, 190.0), mid_x).ok().filter(|&m| in_range(m)).ok_or("shoulder span out of range")
             }
             Ok(m) if !in_range(m) => Err("shoulder span out of range"),
             other => other,
@@ -613,7 +632,7 @@ impl Tracker {
         // The head is of one piece with the shoulders. Hands held before the
         // body are no box's top face; before the face, they hide the head
         // behind them, and count for it.
-        let mut hidden_area = 0.0;
+        let (mut hidden_area, mut head_zs) = (0.0, Vec::new());
         for i in (0..n).filter(|&i| inp[i] && q[i].y > top + 20.0 && q[i].y < top + 0.6 * outer) {
             let own_cell = labels[i] != u32::MAX && same[labels[i] as usize];
             let ahead = q[i].z < surface(q[i]) - c.plane_band_mm;
@@ -623,6 +642,7 @@ impl Tracker {
                 if own_cell {
                     head_area += s * s * 1e-6;
                     head_x += s * s * 1e-6 * q[i].x;
+                    head_zs.push(q[i].z);
                     head_edge |= i / w == 0;
                 } else if ahead {
                     hidden_area += s * s * 1e-6;
@@ -636,6 +656,8 @@ impl Tracker {
         // torso's visible part shifts to its near side while the head stays.
         let head_x = if head_area > 0.0 { head_x / head_area } else { mid_x };
         let head_cells = head_area / (cell_mm * cell_mm * 1e-6);
+        head_zs.sort_unstable_by(f64::total_cmp);
+        let head_z = head_zs.get(head_zs.len() * 3 / 4).copied();
         // A box's top face seen from above fills the band beside the head as
         // densely as above the middle (half as many cells, the band being half
         // as wide); a head leaves it empty.
@@ -677,8 +699,14 @@ impl Tracker {
         // 4. Limbs: the rest of the person, less the torso, the head above it
         //    and the legs that run from below it out of the image or to the floor.
         grid::dilate(w, h, &self.torso, 1, &mut self.table, &mut self.tmp);
-        let head =
-            |p: DVec3| ((p.x - torso.x).abs() < 0.32 * sw || (p.x - head_x).abs() < 0.32 * sw) && p.y > top - 40.0;
+        // A hand held well before the face is no part of the head (hands
+        // before it may hide half the face: its depth is the head's third
+        // quartile).
+        let head = |p: DVec3| {
+            ((p.x - torso.x).abs() < 0.32 * sw || (p.x - head_x).abs() < 0.32 * sw)
+                && p.y > top - 40.0
+                && head_z.is_none_or(|z| p.z > z - c.plane_band_mm)
+        };
         self.mask.clear();
         for i in 0..n {
             self.mask.push(inp[i] && !self.tmp[i] && !head(q[i]));

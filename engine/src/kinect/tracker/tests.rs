@@ -4,7 +4,8 @@
 //! hanging beside the hip past its shadow, a small person turned far, a
 //! small person far away raising a hand, the wall seen between a person
 //! and a cabinet, an arm lying along a cabinet's side, a person near and
-//! turned, a hand hanging against both legs).
+//! turned, a turned person's breadth, hands before the face, a hand
+//! hanging against both legs).
 
 use super::*;
 use crate::kinect::frame::PixelFormat;
@@ -207,11 +208,53 @@ fn the_wall_seen_between_the_person_and_a_cabinet_is_no_person() {
     // sight measured the shoulders below the far one's slope. In the first
     // three frames of 1215 the raised right hand touches the cabinet and
     // goes with it when the surface is cut: the hand is put at the elbow.)
+    // Since the breadth is measured about the head's middle, the person is
+    // found at first sight in 1215 even with the rule off (51 mm mean): the
+    // rule's own proof is `grid`'s test of the wall between two surfaces.
     let found = clip(1215, TrackerConfig::default().max_nearer_share);
     assert!(found.hand.mean_mm < 60.0, "mean {:.0} mm", found.hand.mean_mm);
     assert!(found.lost_share < 0.15, "lost {:.1} %", found.lost_share * 100.0);
-    let wall = clip(1215, 1.0);
-    assert!(wall.hand.mean_mm > 500.0, "with the wall taken: mean {:.0} mm", wall.hand.mean_mm);
+}
+
+#[test]
+fn hands_held_before_the_face_are_hands_not_head() {
+    use crate::kinect::population::run_clip;
+    use crate::kinect::synthetic::Gesture;
+    // Tuning seeds 1036 and 1017 of two-hand-rotate (1.9 and 1.5 m away):
+    // both hands held up before the face, where everything above the
+    // shoulders' middle was taken for the head and left out of the limbs;
+    // a hand was put at a fold across the belly instead (46.0 / 215.8 mm
+    // and 39.2 / 161.8 mm mean / p95). Cells well before the head's depth
+    // are limb.
+    for seed in [1036, 1017] {
+        let f = run_clip(seed, Gesture::TwoHandRotate, 5.0, TrackerConfig::default()).unwrap().figures();
+        assert!(
+            f.hand.mean_mm < 25.0 && f.hand.p95_mm < 40.0,
+            "seed {seed}: {:.1} / {:.1} mm",
+            f.hand.mean_mm,
+            f.hand.p95_mm
+        );
+    }
+}
+
+#[test]
+fn a_turned_persons_breadth_is_measured_about_the_middle_of_their_head() {
+    use crate::kinect::population::draw;
+    use crate::kinect::synthetic::{Gesture, Subject};
+    // Tuning seeds of left-raise 1.3-1.7 m away and turned 24-33°, the
+    // right hand held before the chest: its arm hides a side of the chest,
+    // and the torso's cells lean to the other. Walked out from their
+    // median, the breadth at first sight was 0.62-0.72 of the true one;
+    // from the head's middle, over the spine, it is 0.92-0.97.
+    for seed in [1023, 1052, 1061, 1120] {
+        let (config, _) = draw(seed, Gesture::LeftRaise, 5.0);
+        let s = Subject::new(Gesture::LeftRaise, config).unwrap();
+        let mut t = Tracker::new(TrackerConfig::default());
+        let (frame, truth, _) = s.render_seen(0);
+        let b = t.track_with(&frame, &s.intrinsics).expect("the person is found at first sight");
+        let ratio = b.shoulder_width_mm / truth.shoulder_width();
+        assert!((0.85..1.15).contains(&ratio), "seed {seed}: breadth {ratio:.2} of the true one");
+    }
 }
 
 #[test]
