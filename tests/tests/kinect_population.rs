@@ -150,7 +150,7 @@ fn heldout(g: Gesture) -> population::Row {
 /// 67.7 mm, its bound now a quarter over that, but one of its clips loses
 /// 2 hand-frames (1.33 %); and two-hand-rotate's mean from 19.8 to 29.9 mm,
 /// all from one clip: those bounds are a quarter over the new figures, as
-/// 700 tuning clips went from 19.8 / 33.4 mm / 0.40 % to 18.0 / 29.6 mm /
+/// 700 tuning clips went from 19.8 / 33.4 mm / 0.40 % to 18.0 / 29.7 mm /
 /// 0.31 % (two-hand-rotate 17.1 / 31.3 mm to 15.3 / 26.8 mm).
 fn assert_no_worse(g: Gesture, mean: f64, p95: f64, lost: f64) {
     let r = heldout(g);

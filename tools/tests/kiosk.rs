@@ -133,7 +133,11 @@ fn a_resized_window_rebuilds_its_swapchain_and_fills_the_new_size() {
 }
 
 /// A small phantom scene with an erase selection and a large lens; its
-/// `[kiosk]` table names the input and the exit chord.
+/// `[kiosk]` table names the input and the exit chord. The brush (110 mm
+/// over a 192 mm phantom) reaches the phantom's visible part wherever the
+/// synthetic right hand puts it: with 80 mm, moving the brush about 20 mm (the
+/// tracker putting the torso 40 mm deeper, its breadth 8 % wider) left it
+/// carving only where nothing shows.
 fn edit_scene(dir: &Path) -> PathBuf {
     let p = dir.join("edit.toml");
     let tf = "color = [[0, 0, 0, 0], [0.2, 0.85, 0.55, 0.5], [1, 0.95, 0.93, 0.88]]\n\
@@ -141,7 +145,7 @@ fn edit_scene(dir: &Path) -> PathBuf {
     let text = format!(
         "[image]\nwidth = 160\nheight = 120\n[dataset]\nphantom = {{ dims = [48, 48, 48], spacing = [4, 4, 4] }}\n\
          [transfer]\n{tf}[[selection]]\nname = \"cut\"\nmode = \"erase\"\nvertices = 8000\n\
-         [[region]]\nname = \"brush\"\nlens = {{ shape = \"sphere\", radius = 80, center = [0, -40, 0] }}\n\
+         [[region]]\nname = \"brush\"\nlens = {{ shape = \"sphere\", radius = 110, center = [0, -40, 0] }}\n\
          [region.transfer]\n{tf}[kiosk]\ninput = \"synthetic:left-raise\"\nexit_chord = \"ctrl+alt+x\"\n"
     );
     std::fs::write(&p, text).unwrap();

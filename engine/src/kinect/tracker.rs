@@ -601,18 +601,21 @@ impl Tracker {
         // along the far shoulder's slope, and the rows below it measure them.
         let known = self.previous.map(|(b, _)| b);
         let in_range = |m: f64| m >= c.shoulder_span_mm.0 && m <= c.shoulder_span_mm.1;
-        // A box or hands held before the chest may leave nothing of the
-        // person under the head's middle: then the torso's is the centre.
-        let (mid_x, first) = match head_mid.map(|x| (x, halves((30.0, 110.0), x))) {
-            Some((x, Ok(m))) => (x, Ok(m)),
-            _ => (mid_x, halves((30.0, 110.0), mid_x)),
-        };
-        let measured = match first {
+        let measure = |x: f64| match halves((30.0, 110.0), x) {
             Ok(m) if m < c.shoulder_span_mm.0 && known.is_none() => {
-                halves((110.0, 190.0), mid_x).ok().filter(|&m| in_range(m)).ok_or("shoulder span out of range")
+                halves((110.0, 190.0), x).ok().filter(|&m| in_range(m)).ok_or("shoulder span out of range")
             }
             Ok(m) if !in_range(m) => Err("shoulder span out of range"),
             other => other,
+        };
+        // A box or hands held before the chest may leave nothing of the
+        // person under the head's middle, or a head cut by the image's top
+        // may be no more than its neck: then the torso's is the centre.
+        let by_torso = || (mid_x, measure(mid_x));
+        let (mid_x, measured) = match head_mid.map(|x| (x, measure(x))) {
+            Some(by_head) if by_head.1.is_ok() => by_head,
+            Some(by_head) => Some(by_torso()).filter(|t| t.1.is_ok()).unwrap_or(by_head),
+            None => by_torso(),
         };
         // A person's breadth does not change from frame to frame; arms and
         // noise at the shoulders' edge do: follow it slowly, and keep it
