@@ -211,7 +211,7 @@ impl Arms<'_> {
     pub fn assign(&self, limbs: &[Limb]) -> [Vec<usize>; 2] {
         let c = &self.config;
         let q = self.q;
-        let attach = 0.25 * self.sw;
+        let attach = c.attach * self.sw;
         // Each kept limb with the side it is attached to (`None`: free of both).
         let mut kept: Vec<(&Limb, Option<usize>)> = Vec::new();
         for limb in limbs {

@@ -3,6 +3,7 @@
 //! plugged in and the OpenNI2 driver it needs. Debian's libopenni2-0 ships
 //! the PS1080 driver (PrimeSense, ASUS Xtion) and none for the Kinect.
 
+use rusb::UsbContext;
 use thiserror::Error;
 
 /// A camera model and the OpenNI2 driver that serves it.
@@ -121,7 +122,10 @@ pub enum UsbError {
 
 /// The known depth cameras on the USB bus, from their device descriptors.
 pub fn scan() -> Result<Vec<UsbCamera>, UsbError> {
-    let devices = rusb::devices().map_err(|e| UsbError::Enumerate(e.to_string()))?;
+    // A context of its own: rusb's global one panics where libusb cannot
+    // start (no /dev/bus/usb in a container).
+    let context = rusb::Context::new().map_err(|e| UsbError::Enumerate(e.to_string()))?;
+    let devices = context.devices().map_err(|e| UsbError::Enumerate(e.to_string()))?;
     let mut out = Vec::new();
     for d in devices.iter() {
         let Ok(desc) = d.device_descriptor() else { continue };

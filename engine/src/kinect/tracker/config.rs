@@ -90,6 +90,11 @@ pub struct TrackerConfig {
     /// (raised above the elbow) lies farther along it than the elbow, while
     /// a path winding through noise does not make a far end of its own.
     pub bend_weight: f64,
+    /// A limb piece whose nearest cell lies within this many shoulder-joint
+    /// distances of one shoulder joint (and 40 mm nearer it than the other)
+    /// is attached to that shoulder: the upper arm's root, about a deltoid's
+    /// thickness from the joint.
+    pub attach: f64,
     /// A piece free of both shoulders is a forearm when it begins within this many
     /// shoulder-joint distances of one (an upper arm hanging against the torso
     /// merges with it, far away, and the forearm begins at the elbow, about 0.8 of them down).
@@ -148,6 +153,7 @@ impl Default for TrackerConfig {
             hand_follow_mm: 200.0,
             ahead_weight: 1.0,
             bend_weight: 0.3,
+            attach: 0.3,
             free_forearm: 1.3,
             max_nearer_share: 0.75,
             wide_top: 0.3,

@@ -165,8 +165,10 @@ fn a_cabinets_side_seen_edge_on_is_no_arm() {
     // right-sweep: a cabinet beside the person shows its side edge-on, as
     // strips a cell or two wide broken by depth steps, nearer than the
     // person and beside them. Taken for pieces of the person, a strip
-    // became an arm and its end a hand.
-    for (seed, within, without) in [(1283, 30.0, 100.0), (1373, 50.0, 200.0)] {
+    // became an arm and its end a hand (160 mm mean on 1373 since a limb
+    // attaches to its shoulder up to `attach` 0.3: a strip near the
+    // shoulder then joins that arm and its end is no hand, 400 mm at 0.25).
+    for (seed, within, without) in [(1283, 30.0, 100.0), (1373, 50.0, 120.0)] {
         let parted = clip(seed, cells);
         assert!(parted.hand.mean_mm < within, "seed {seed}: mean {:.0} mm", parted.hand.mean_mm);
         let taken = clip(seed, 0.0);
@@ -305,4 +307,30 @@ fn a_hand_hanging_against_both_legs_is_no_leg() {
     let clip = run_clip(1150, Gesture::RightSweep, 5.0, TrackerConfig::default()).unwrap().figures();
     assert!(clip.hand.mean_mm < 60.0, "mean {:.0} mm", clip.hand.mean_mm);
     assert!(clip.lost_share < 0.02, "lost {:.1} %", clip.lost_share * 100.0);
+}
+
+#[test]
+fn an_arm_hanging_a_little_off_its_shoulder_is_still_that_arm() {
+    use crate::kinect::population::run_clip;
+    use crate::kinect::synthetic::Gesture;
+    let clip = |seed: u64, gesture: Gesture, attach: f64| {
+        let config = TrackerConfig { attach, ..TrackerConfig::default() };
+        run_clip(seed, gesture, 5.0, config).unwrap().figures()
+    };
+    let attach = TrackerConfig::default().attach;
+    // Tuning seed 1597 of right-sweep (1.21 m, turned 30 degrees): the
+    // hanging left arm's nearest cell lies 91 mm from its shoulder joint,
+    // 0.26 of the shoulder-joint distance (a deltoid's thickness over the
+    // joint). Free of both shoulders it showed no hand of its own, so the
+    // right forearm held out at the camera, cut from its upper arm by a
+    // depth jump, went to it at first sight, and the hands stayed swapped.
+    // Seed 1003 of left-raise (2.88 m) lost its left arm the same way.
+    for (seed, gesture, within, without) in
+        [(1597, Gesture::RightSweep, 30.0, 300.0), (1003, Gesture::LeftRaise, 40.0, 60.0)]
+    {
+        let held = clip(seed, gesture, attach);
+        assert!(held.hand.mean_mm < within, "seed {seed}: mean {:.0} mm", held.hand.mean_mm);
+        let strict = clip(seed, gesture, 0.25);
+        assert!(strict.hand.mean_mm > without, "seed {seed} attached within 0.25: mean {:.0} mm", strict.hand.mean_mm);
+    }
 }
