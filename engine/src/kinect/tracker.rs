@@ -1,13 +1,14 @@
 //! Torso and hand tracking from one depth frame, without NiTE: find the
 //! person (a person-sized surface with a narrow head above its shoulders,
 //! standing before what is around it, the one tracked before if it is still
-//! there; one surface though a forearm held across it cuts it in two; when
+//! there, by its middle or a cell at their torso's place; one surface though a forearm held across it cuts it in two; when
 //! none is, a larger surface cut where it is thin, as a person joined to a
 //! cabinet they touch, or along a cabinet's side seen at a grazing angle),
 //! take the part at torso depth and open it with a square wider than an
 //! arm and a head (what survives is the torso; a piece with nothing of the
 //! person above it, or a top as wide as itself, is a cabinet they touch
-//! and is dropped), fit the torso's front plane (its turn and the camera's
+//! and is dropped, less a forearm standing before its face where a hand is
+//! expected), fit the torso's front plane (its turn and the camera's
 //! tilt) and a quadric through it (what stands before the curved chest is
 //! a hand held against it, and by a smaller step where a hand's track
 //! expects one), and treat every other part of the person
@@ -273,7 +274,17 @@ impl Tracker {
                 .filter(|&l| blobs[l].area >= c.min_person_area_m2 && blobs[l].area <= c.max_person_area_m2)
                 .collect();
             if let Some(t) = prev {
-                candidates.retain(|&l| (blobs[l].sum / blobs[l].count as f64 - t).length() < 800.0);
+                // Still there: its middle near theirs, or (a cabinet they
+                // touch joined to them draws the middle away) its surface
+                // over the place of their torso.
+                let g = &self.grid;
+                let mut over = vec![false; blobs.len()];
+                for (i, &l) in self.labels.iter().enumerate() {
+                    if l != u32::MAX && (g.p[i] - t).length() < c.still_there_mm {
+                        over[l as usize] = true;
+                    }
+                }
+                candidates.retain(|&l| (blobs[l].sum / blobs[l].count as f64 - t).length() < 800.0 || over[l]);
             }
             let key = |l: usize| {
                 let b = &blobs[l];
@@ -463,6 +474,11 @@ impl Tracker {
             c.wide_top,
         );
         let mut tcount = 0;
+        // Where the hands of the body found lately are expected (levelled).
+        let expected: Vec<DVec3> = match self.previous {
+            Some(_) => self.tracks.iter().flatten().map(|t| level * t.predicted()).collect(),
+            None => Vec::new(),
+        };
         // What was refused is no part of the person (nor its edges, a few cells wide).
         let mut refused = Vec::with_capacity(n);
         for i in 0..n {
@@ -472,9 +488,31 @@ impl Tracker {
             refused.push(l != u32::MAX && !keep[l as usize] && torso_sizes[l as usize] * 5 >= largest);
         }
         if refused.iter().any(|&b| b) {
+            // A forearm hanging between the person and a cabinet beside them
+            // survives the opening as part of the cabinet's piece: what
+            // stands well before a refused piece's own face where a hand is
+            // expected, at the torso's depth, is not refused with it, nor as
+            // its edge (a cabinet's corner may stand before its fitted face too).
+            let faces: Vec<(f64, f64, f64)> = (0..torso_sizes.len())
+                .filter(|&l| !keep[l] && torso_sizes[l] * 5 >= largest)
+                .filter_map(|l| fit_plane((0..n).filter(|&i| self.labels[i] == l as u32).map(|i| g.p[i])))
+                .collect();
+            let spared: Vec<bool> = (0..n)
+                .map(|i| {
+                    let p = g.p[i];
+                    self.mask[i]
+                        && expected.iter().any(|&e| (e - q[i]).length() < c.hand_follow_mm)
+                        && !faces.is_empty()
+                        && faces.iter().all(|f| p.z < f.0 + f.1 * p.x + f.2 * p.y - c.before_refused_mm)
+                })
+                .collect();
+            for (r, s) in refused.iter_mut().zip(&spared) {
+                *r &= !s;
+            }
             let mut grown = Vec::new();
             grid::dilate(w, h, &refused, 2, &mut self.table, &mut grown);
-            for (i, &gone) in grown.iter().enumerate() {
+            for (i, gone) in grown.iter().enumerate() {
+                let gone = *gone && !spared[i];
                 self.in_person[i] &= !gone;
                 self.mask[i] &= !gone;
                 self.tmp[i] &= !gone;
@@ -487,10 +525,6 @@ impl Tracker {
         // by the hip or resting on the thigh stands only a little before it,
         // and far away the opening merges it with the hip (the hand is still
         // only what the frame shows; its track only says where to look).
-        let expected: Vec<DVec3> = match self.previous {
-            Some(_) => self.tracks.iter().flatten().map(|t| level * t.predicted()).collect(),
-            None => Vec::new(),
-        };
         let hand_r = self.previous.map_or(0.0, |(b, _)| c.expected_hand * b.shoulder_width_mm);
         self.carved.clear();
         self.carved.resize(n, false);

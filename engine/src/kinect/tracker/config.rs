@@ -99,6 +99,16 @@ pub struct TrackerConfig {
     /// shoulder-joint distances of one (an upper arm hanging against the torso
     /// merges with it, far away, and the forearm begins at the elbow, about 0.8 of them down).
     pub free_forearm: f64,
+    /// A surface with a cell this near the torso found lately is where the
+    /// person was, though its middle is far from theirs (a cabinet they stand
+    /// by joined to them); the torso's centre lies about 100 mm behind the chest.
+    pub still_there_mm: f64,
+    /// Cells this far before the face (a plane fitted through it) of a piece
+    /// refused as a cabinet's, at the torso's depth and within
+    /// `hand_follow_mm` of where a hand is expected, are no part of it: a
+    /// forearm hanging between the person and the cabinet, merged with it by
+    /// the opening.
+    pub before_refused_mm: f64,
     /// A surface whose edge meets nearer surfaces (past a shadow up to 4
     /// cells wide) along more than this share of it is background seen
     /// between them, no person (a person's edge meets what is behind them).
@@ -155,6 +165,8 @@ impl Default for TrackerConfig {
             bend_weight: 0.3,
             attach: 0.3,
             free_forearm: 1.3,
+            still_there_mm: 250.0,
+            before_refused_mm: 75.0,
             max_nearer_share: 0.75,
             wide_top: 0.3,
             against_chest_mm: 50.0,

@@ -334,3 +334,49 @@ fn an_arm_hanging_a_little_off_its_shoulder_is_still_that_arm() {
         assert!(strict.hand.mean_mm > without, "seed {seed} attached within 0.25: mean {:.0} mm", strict.hand.mean_mm);
     }
 }
+
+#[test]
+fn a_person_joined_to_the_cabinet_they_stand_by_is_still_where_they_were() {
+    use crate::kinect::population::draw;
+    use crate::kinect::synthetic::{Gesture, Subject};
+    // Tuning seed 1439 of leave-box: 2.78 m away, turned 33 degrees, a
+    // cabinet beside them. In frame 6 the person's surface, cut from the
+    // room, still holds the cabinet, and its middle lies 808 mm from the
+    // torso found in frame 5: taken for someone else's place, no surface
+    // was tried and the person was lost.
+    let found = |still_there_mm: f64| {
+        let (config, _) = draw(1439, Gesture::LeaveBox, 5.0);
+        let s = Subject::new(Gesture::LeaveBox, config).unwrap();
+        let mut t = Tracker::new(TrackerConfig { still_there_mm, ..TrackerConfig::default() });
+        (0..s.len()).map(|i| t.track_with(&s.render_seen(i).0, &s.intrinsics).is_some()).collect::<Vec<bool>>()
+    };
+    let frames = found(TrackerConfig::default().still_there_mm);
+    let first = frames.iter().position(|&f| f).expect("the person is found");
+    assert!(frames[first..].iter().all(|&f| f), "lost after the first sight: {frames:?}");
+    assert!(!found(0.0)[6], "frame 6 found by its middle alone");
+}
+
+#[test]
+fn a_forearm_between_the_person_and_a_cabinet_is_not_refused_with_it() {
+    use crate::kinect::population::run_clip;
+    use crate::kinect::synthetic::Gesture;
+    let clip = |before_refused_mm: f64| {
+        let config = TrackerConfig { before_refused_mm, ..TrackerConfig::default() };
+        run_clip(1477, Gesture::LeaveBox, 5.0, config).unwrap().figures()
+    };
+    // Tuning seed 1477 of leave-box: 2.76 m away, turned 26 degrees, a
+    // cabinet beside them. The left hand drops to hang between the hip and
+    // the cabinet, 150 mm before the cabinet's face; the opening joins the
+    // forearm to the cabinet's piece, which is refused as no torso, and
+    // the forearm went with it: the left hand was lost for the last four
+    // frames.
+    let kept = clip(TrackerConfig::default().before_refused_mm);
+    assert!(
+        kept.lost_share < 0.04 && kept.hand.mean_mm < 30.0,
+        "lost {:.3}, mean {:.0} mm",
+        kept.lost_share,
+        kept.hand.mean_mm
+    );
+    let refused = clip(f64::INFINITY);
+    assert!(refused.lost_share > 0.1, "with the forearm refused: lost {:.3}", refused.lost_share);
+}
