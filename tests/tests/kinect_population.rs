@@ -151,7 +151,9 @@ fn heldout(g: Gesture) -> population::Row {
 /// 2 hand-frames (1.33 %); and two-hand-rotate's mean from 19.8 to 29.9 mm,
 /// all from one clip: those bounds are a quarter over the new figures, as
 /// 700 tuning clips went from 19.8 / 33.4 mm / 0.40 % to 18.0 / 29.7 mm /
-/// 0.31 % (two-hand-rotate 17.1 / 31.3 mm to 15.3 / 26.8 mm).
+/// 0.31 % (two-hand-rotate 17.1 / 31.3 mm to 15.3 / 26.8 mm). A limb
+/// attaching to its shoulder up to 0.3 shoulder-joint distances (0.25
+/// before) took two-hand-rotate's mean to 26.3 mm, its bound a quarter over.
 fn assert_no_worse(g: Gesture, mean: f64, p95: f64, lost: f64) {
     let r = heldout(g);
     assert!(r.visible > 100, "{}: {} visible hand-frames", g.name(), r.visible);
@@ -172,7 +174,7 @@ fn heldout_left_raise() {
 
 #[test]
 fn heldout_two_hand_rotate() {
-    assert_no_worse(Gesture::TwoHandRotate, 37.4, 36.0, 0.01);
+    assert_no_worse(Gesture::TwoHandRotate, 32.9, 36.0, 0.01);
 }
 
 #[test]
