@@ -278,13 +278,19 @@ impl Tracker {
                 // touch joined to them draws the middle away) its surface
                 // over the place of their torso.
                 let g = &self.grid;
+                let by_middle = |l: usize| (blobs[l].sum / blobs[l].count as f64 - t).length() < 800.0;
                 let mut over = vec![false; blobs.len()];
-                for (i, &l) in self.labels.iter().enumerate() {
-                    if l != u32::MAX && (g.p[i] - t).length() < c.still_there_mm {
-                        over[l as usize] = true;
+                if candidates.iter().any(|&l| !by_middle(l)) {
+                    for (i, &l) in self.labels.iter().enumerate() {
+                        if l != u32::MAX
+                            && (g.z[i] - t.z).abs() < c.still_there_mm
+                            && (g.p[i] - t).length() < c.still_there_mm
+                        {
+                            over[l as usize] = true;
+                        }
                     }
                 }
-                candidates.retain(|&l| (blobs[l].sum / blobs[l].count as f64 - t).length() < 800.0 || over[l]);
+                candidates.retain(|&l| by_middle(l) || over[l]);
             }
             let key = |l: usize| {
                 let b = &blobs[l];
