@@ -1,23 +1,23 @@
 //! Torso and hand tracking from one depth frame, without NiTE: find the
 //! person (a person-sized surface with a narrow head above its shoulders,
 //! standing before what is around it, the one tracked before if it is still
-//! there, by its middle or a cell at their torso's place; one surface though a forearm held across it cuts it in two; when
-//! none is, a larger surface cut where it is thin, as a person joined to a
-//! cabinet they touch, or along a cabinet's side seen at a grazing angle),
-//! take the part at torso depth and open it with a square wider than an
-//! arm and a head (what survives is the torso; a piece with nothing of the
-//! person above it, or a top as wide as itself, is a cabinet they touch
-//! and is dropped, less a forearm standing before its face where a hand is
-//! expected), fit the torso's front plane (its turn and the camera's
-//! tilt) and a quadric through it (what stands before the curved chest is
-//! a hand held against it, and by a smaller step where a hand's track
-//! expects one), and treat every other part of the person
-//! (arms beside the body, arms and hands in front of it, what stands before
-//! the torso in the ring about it) as limbs, less the legs they touch, each
-//! cut limb in its pieces: each limb goes to an arm and each arm's hand is
-//! its far end (`hands`: by the shoulder a limb is attached to, else by
-//! where each hand's track expects it, else to the arm that shows no hand
-//! of its own).
+//! there, by its middle or a cell at their torso's place; one surface though
+//! a forearm held across it cuts it in two; when none is, a larger surface
+//! cut where it is thin, as a person joined to a cabinet they touch, or along
+//! a cabinet's side seen at a grazing angle), take the part at torso depth
+//! and open it with a square wider than an arm and a head (what survives is
+//! the torso; a piece with nothing of the person above it, or a top as wide
+//! as itself, is a cabinet they touch and is dropped, less a forearm standing
+//! before its face where a hand is expected), fit the torso's front plane
+//! (its turn and the camera's tilt) and a quadric through it (what stands
+//! before the curved chest is a hand held against it, and by a smaller step
+//! where a hand's track expects one), and treat every other part of the
+//! person (arms beside the body, arms and hands in front of it, what stands
+//! before the torso in the ring about it) as limbs, less the legs they touch,
+//! each cut limb in its pieces: each limb goes to an arm and each arm's hand
+//! is its far end (`hands`: by the shoulder a limb is attached to, else by
+//! where each hand's track expects it, else to the arm that shows no hand of
+//! its own).
 //!
 //! Every body measure is a ratio of the person's own shoulder breadth, as
 //! anthropometry gives it, so that no constant belongs to one build. The
@@ -506,9 +506,9 @@ impl Tracker {
             let spared: Vec<bool> = (0..n)
                 .map(|i| {
                     let p = g.p[i];
-                    self.mask[i]
+                    !faces.is_empty()
+                        && self.mask[i]
                         && expected.iter().any(|&e| (e - q[i]).length() < c.hand_follow_mm)
-                        && !faces.is_empty()
                         && faces.iter().all(|f| p.z < f.0 + f.1 * p.x + f.2 * p.y - c.before_refused_mm)
                 })
                 .collect();
