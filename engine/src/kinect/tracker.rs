@@ -4,11 +4,14 @@
 //! there, by its middle or a cell at their torso's place; one surface though
 //! a forearm held across it cuts it in two; when none is, a larger surface
 //! cut where it is thin, as a person joined to a cabinet they touch, or along
-//! a cabinet's side seen at a grazing angle), take the part at torso depth
-//! and open it with a square wider than an arm and a head (what survives is
-//! the torso; a piece with nothing of the person above it, or a top as wide
-//! as itself, is a cabinet they touch and is dropped, less a forearm standing
-//! before its face where a hand is expected), fit the torso's front plane
+//! a cabinet's side seen at a grazing angle; a first sight whose head only
+//! leaves the image gives way to one whose head shows), take the part at
+//! torso depth (the surface's middle depth, or, where a cabinet joined to
+//! the person holds most of it, the depth of the rest) and open it with a
+//! square wider than an arm and a head (what survives is the torso; a piece
+//! with nothing of the person above it, or a top as wide as itself, is a
+//! cabinet they touch and is dropped, less a forearm standing before its
+//! face where a hand is expected), fit the torso's front plane
 //! (its turn and the camera's tilt) and a quadric through it (what stands
 //! before the curved chest is a hand held against it, and by a smaller step
 //! where a hand's track expects one), and treat every other part of the
@@ -73,6 +76,8 @@ pub struct Tracker {
     refusals: Vec<&'static str>,
     /// Whether the surface being tried was cut from a larger one.
     cut_piece: bool,
+    /// Whether the last body found showed no head but where it leaves the image.
+    head_at_edge: bool,
 }
 
 /// Frames (about a second) a person's place is kept for them while they are not found.
@@ -138,6 +143,7 @@ impl Tracker {
             last_torso: None,
             refusals: Vec::new(),
             cut_piece: false,
+            head_at_edge: false,
         }
     }
 
@@ -302,29 +308,83 @@ impl Tracker {
             candidates.sort_by(|&a, &b| key(a).total_cmp(&key(b)));
             std::mem::swap(&mut self.labels, &mut self.person_labels);
             self.cut_piece = round == 1;
-            for &cand in candidates.iter().take(4) {
-                if let Some(body) = self.person(k, cand, &blobs, plane) {
-                    return Some(body);
+            // A first sight whose head only leaves the image (a cabinet cut
+            // by the image's top looks so) gives way to a surface whose head
+            // shows.
+            let mut by_edge = None;
+            // A cabinet nearer or further than the person, joined to them,
+            // may hold most of the surface and set its middle depth: where no
+            // surface is a person at its middle depth, the person may stand
+            // at the depth of the rest.
+            let first: Vec<usize> = candidates.iter().take(4).copied().collect();
+            let mut rest = Vec::with_capacity(first.len());
+            for step in 0..first.len() * 2 {
+                let (cand, z) = match step.checked_sub(first.len()) {
+                    None => {
+                        let (at, other) = self.depths_of(k, first[step]);
+                        rest.push(other.map(|z| (first[step], z)));
+                        (first[step], at)
+                    }
+                    Some(j) => match rest[j] {
+                        Some(t) => t,
+                        None => continue,
+                    },
+                };
+                match self.person(k, cand, &blobs, plane, z) {
+                    Some(body) if prev.is_none() && self.head_at_edge => {
+                        by_edge.get_or_insert(body);
+                    }
+                    Some(body) => return Some(body),
+                    None => {}
                 }
+            }
+            if by_edge.is_some() {
+                return by_edge;
             }
         }
         None
     }
 
-    /// The body of component `person` (labels in `person_labels`), if it is one.
-    fn person(&mut self, k: &Intrinsics, person: usize, blobs: &[Blob], plane: Option<(DVec3, f64)>) -> Option<Body> {
+    /// The depth at which to look for the person on surface `person`
+    /// (labels in `person_labels`): its middle depth, unless the person seen
+    /// lately stands elsewhere on it (a cabinet they touch would set it);
+    /// and, when the middle depth was taken, the middle depth of what lies
+    /// outside the torso band about it, on whichever side holds more of the
+    /// surface, if that is a person's worth.
+    fn depths_of(&self, k: &Intrinsics, person: usize) -> (f64, Option<f64>) {
+        let c = self.config;
+        let g = &self.grid;
+        let labels = &self.person_labels;
+        let mut depths: Vec<f64> = (0..g.w * g.h).filter(|&i| labels[i] == person as u32).map(|i| g.z[i]).collect();
+        depths.sort_unstable_by(f64::total_cmp);
+        let middle = depths[depths.len() / 2];
+        if let Some((t, age)) = self.last_torso {
+            if age <= MEMORY_FRAMES && (t.z - middle).abs() > c.torso_band_mm {
+                return (t.z, None);
+            }
+        }
+        let nearer = depths.partition_point(|&z| z < middle - c.torso_band_mm);
+        let further = depths.partition_point(|&z| z <= middle + c.torso_band_mm);
+        let rest = if nearer > depths.len() - further { &depths[..nearer] } else { &depths[further..] };
+        let cell = g.cell_mm(k, rest.get(rest.len() / 2).copied().unwrap_or(middle));
+        let enough = rest.len() as f64 * cell * cell * 1e-6 >= c.min_person_area_m2;
+        (middle, enough.then(|| rest[rest.len() / 2]))
+    }
+
+    /// The body of component `person` (labels in `person_labels`), its torso
+    /// looked for at depth `z_person`, if it is one.
+    fn person(
+        &mut self,
+        k: &Intrinsics,
+        person: usize,
+        blobs: &[Blob],
+        plane: Option<(DVec3, f64)>,
+        z_person: f64,
+    ) -> Option<Body> {
         let c = self.config;
         let g = &self.grid;
         let (w, h, n) = (g.w, g.h, g.w * g.h);
         let labels = &self.person_labels;
-        let mut depths: Vec<f64> = (0..n).filter(|&i| labels[i] == person as u32).map(|i| g.z[i]).collect();
-        depths.sort_unstable_by(f64::total_cmp);
-        // The surface's middle depth, unless the person seen lately stands
-        // elsewhere on it (a cabinet they touch would set it).
-        let z_person = match self.last_torso {
-            Some((t, age)) if age <= MEMORY_FRAMES && (t.z - depths[depths.len() / 2]).abs() > c.torso_band_mm => t.z,
-            _ => depths[depths.len() / 2],
-        };
         let centre = blobs[person].sum / blobs[person].count as f64;
         // A person stands before what is around them; the wall seen between
         // a person and a cabinet meets them, nearer, all round.
@@ -695,6 +755,7 @@ impl Tracker {
             }
         }
         let headless = if head_area + hidden_area < c.min_head_area_m2 && !head_edge { Some("no head") } else { None };
+        self.head_at_edge = head_area + hidden_area < c.min_head_area_m2;
         // The head's own middle, not the torso's: on a turned person the
         // torso's visible part shifts to its near side while the head stays.
         let head_x = if head_area > 0.0 { head_x / head_area } else { mid_x };

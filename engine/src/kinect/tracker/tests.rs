@@ -380,3 +380,37 @@ fn a_forearm_between_the_person_and_a_cabinet_is_not_refused_with_it() {
     let refused = clip(f64::INFINITY);
     assert!(refused.lost_share > 0.1, "with the forearm refused: lost {:.3}", refused.lost_share);
 }
+
+#[test]
+fn a_person_behind_the_cabinet_joined_to_them_is_looked_for_at_their_own_depth() {
+    use crate::kinect::population::run_clip;
+    use crate::kinect::synthetic::Gesture;
+    // Tuning seed 1307 of left-raise: 2.70 m away, turned 30 degrees, a
+    // cabinet 500 mm nearer beside them, joined to them through its side
+    // seen edge-on. The cabinet holds most of the surface and set the depth
+    // the torso was looked for at: the torso found was the cabinet's face,
+    // with no head, and the person was never found.
+    let clip = run_clip(1307, Gesture::LeftRaise, 5.0, TrackerConfig::default()).unwrap().figures();
+    assert!(clip.lost_share < 0.5, "lost {:.3}", clip.lost_share);
+    assert!(clip.torso_mean_mm < 80.0, "torso {:.0} mm", clip.torso_mean_mm);
+    assert!(clip.hand.mean_mm < 30.0, "hand mean {:.0} mm", clip.hand.mean_mm);
+}
+
+#[test]
+fn a_cabinet_cut_by_the_images_top_gives_way_to_a_person_whose_head_shows() {
+    use crate::kinect::population::run_clip;
+    use crate::kinect::synthetic::Gesture;
+    // Tuning seed 1377 of hands-cross: 1.72 m away, a cabinet 300 mm nearer
+    // beside them, its top out of the image. At first sight the nearer
+    // surface is tried first, and the cabinet's slanted top, cut by the
+    // image's top, passed for a neck leaving it: the cabinet was tracked
+    // for the whole clip, a metre from the person.
+    let clip = run_clip(1377, Gesture::HandsCross, 5.0, TrackerConfig::default()).unwrap().figures();
+    assert!(clip.torso_mean_mm < 100.0, "torso {:.0} mm", clip.torso_mean_mm);
+    assert!(
+        clip.lost_share < 0.05 && clip.hand.mean_mm < 30.0,
+        "lost {:.3}, mean {:.0} mm",
+        clip.lost_share,
+        clip.hand.mean_mm
+    );
+}
