@@ -1,10 +1,11 @@
 //! Torso and hand tracking from one depth frame, without NiTE: find the
 //! person (a person-sized surface with a narrow head above its shoulders,
-//! standing before what is around it, the one tracked before if it is still
-//! there, by its middle or a cell at their torso's place; one surface though
-//! a forearm held across it cuts it in two; when none is, a larger surface
-//! cut where it is thin, as a person joined to a cabinet they touch, or along
-//! a cabinet's side seen at a grazing angle; a first sight whose head only
+//! at first sight one rising well above them, standing before what is
+//! around it, the one tracked before if it is still there, by its middle or
+//! a cell at their torso's place; one surface though a forearm held across
+//! it cuts it in two; when none is, a larger surface cut where it is thin,
+//! as a person joined to a cabinet they touch, or along a cabinet's side
+//! seen at a grazing angle; a first sight whose head only
 //! leaves the image gives way to one whose head shows), take the part at
 //! torso depth (the surface's middle depth, or, where a cabinet joined to
 //! the person holds most of it, the depth of the rest) and open it with a
@@ -545,13 +546,15 @@ impl Tracker {
             Some(_) => self.tracks.iter().flatten().map(|t| level * t.predicted()).collect(),
             None => Vec::new(),
         };
-        // What was refused is no part of the person (nor its edges, a few cells wide).
+        // What was refused is no part of the person (nor its edges, a few
+        // cells wide): a piece not kept, of a fifth of the largest or more.
+        let refused_piece = |l: usize| !keep[l] && torso_sizes[l] * 5 >= largest;
         let mut refused = Vec::with_capacity(n);
         for i in 0..n {
             let l = self.labels[i];
             self.torso[i] = l != u32::MAX && keep[l as usize];
             tcount += self.torso[i] as usize;
-            refused.push(l != u32::MAX && !keep[l as usize] && torso_sizes[l as usize] * 5 >= largest);
+            refused.push(l != u32::MAX && refused_piece(l as usize));
         }
         if refused.iter().any(|&b| b) {
             // A forearm hanging between the person and a cabinet beside them
@@ -560,7 +563,7 @@ impl Tracker {
             // expected, at the torso's depth, is not refused with it, nor as
             // its edge (a cabinet's corner may stand before its fitted face too).
             let faces: Vec<(f64, f64, f64)> = (0..torso_sizes.len())
-                .filter(|&l| !keep[l] && torso_sizes[l] * 5 >= largest)
+                .filter(|&l| refused_piece(l))
                 .filter_map(|l| fit_plane((0..n).filter(|&i| self.labels[i] == l as u32).map(|i| g.p[i])))
                 .collect();
             let spared: Vec<bool> = (0..n)
@@ -735,7 +738,7 @@ impl Tracker {
         // The head is of one piece with the shoulders. Hands held before the
         // body are no box's top face; before the face, they hide the head
         // behind them, and count for it.
-        let (mut hidden_area, mut head_zs) = (0.0, Vec::new());
+        let (mut hidden_area, mut head_zs, mut head_top) = (0.0, Vec::new(), f64::NEG_INFINITY);
         for i in (0..n).filter(|&i| inp[i] && q[i].y > top + 20.0 && q[i].y < top + 0.6 * outer) {
             let own_cell = labels[i] != u32::MAX && same[labels[i] as usize];
             let ahead = q[i].z < surface(q[i]) - c.plane_band_mm;
@@ -743,6 +746,7 @@ impl Tracker {
             if dx < 0.3 * outer {
                 let s = g.cell_mm(k, g.z[i]);
                 if own_cell {
+                    head_top = head_top.max(q[i].y);
                     head_area += s * s * 1e-6;
                     head_x += s * s * 1e-6 * q[i].x;
                     head_zs.push(q[i].z);
@@ -755,6 +759,12 @@ impl Tracker {
             }
         }
         let headless = if head_area + hidden_area < c.min_head_area_m2 && !head_edge { Some("no head") } else { None };
+        // At first sight a head that shows (not hidden behind the hands, not
+        // leaving the image) rises well above the shoulders: a cabinet's top
+        // face seen from above, beside it, passes for a flat one.
+        let flat =
+            known.is_none() && !head_edge && hidden_area <= head_area && head_top - top < c.first_head_rise * outer;
+        let headless = headless.or(flat.then_some("a flat head at first sight"));
         self.head_at_edge = head_area + hidden_area < c.min_head_area_m2;
         // The head's own middle, not the torso's: on a turned person the
         // torso's visible part shifts to its near side while the head stays.

@@ -78,6 +78,10 @@ pub struct TrackerConfig {
     pub strip_cells: f64,
     /// A head above the shoulders covers at least this much (m²), unless it leaves the image.
     pub min_head_area_m2: f64,
+    /// At first sight a head that shows rises at least this far above the
+    /// shoulders' top, in their breadths (head and neck rise about 0.6; a
+    /// cabinet's top face seen from above rose 0.04-0.24 where a head would be).
+    pub first_head_rise: f64,
     /// The farthest a hand's centre gets from its shoulder joint, in shoulder-joint distances
     /// (arm length is about 0.36 H and biacromial breadth 0.21-0.24 H, so about 1.6, up to 2.1).
     pub max_reach: f64,
@@ -159,6 +163,7 @@ impl Default for TrackerConfig {
             strip_cells: 2.5,
             bridge_mm: 160.0,
             min_head_area_m2: 0.004,
+            first_head_rise: 0.3,
             max_reach: 2.45,
             hand_follow_mm: 200.0,
             ahead_weight: 1.0,

@@ -414,3 +414,31 @@ fn a_cabinet_cut_by_the_images_top_gives_way_to_a_person_whose_head_shows() {
         clip.hand.mean_mm
     );
 }
+
+#[test]
+fn a_cabinets_top_face_seen_from_above_is_no_head_at_first_sight() {
+    use crate::kinect::population::run_clip;
+    use crate::kinect::synthetic::Gesture;
+    // Tuning seeds 1566 of hands-cross (1.37 m away) and 1533 of
+    // right-sweep (1.29 m), a cabinet nearer than the person beside them:
+    // its top face, seen from above and cut by the image's side, showed
+    // 0.004-0.007 m² over its middle, rising 0.24 and 0.16 of the measured
+    // breadth above the "shoulders", and the cabinet was taken for the
+    // person for the whole clip, 0.7 m from them.
+    let clip = |seed: u64, g: Gesture, first_head_rise: f64| {
+        let config = TrackerConfig { first_head_rise, ..TrackerConfig::default() };
+        run_clip(seed, g, 5.0, config).unwrap().figures()
+    };
+    for (seed, g) in [(1566, Gesture::HandsCross), (1533, Gesture::RightSweep)] {
+        let found = clip(seed, g, TrackerConfig::default().first_head_rise);
+        assert!(found.torso_mean_mm < 100.0, "{seed}: torso {:.0} mm", found.torso_mean_mm);
+        assert!(
+            found.lost_share < 0.05 && found.hand.mean_mm < 30.0,
+            "{seed}: lost {:.3}, mean {:.0} mm",
+            found.lost_share,
+            found.hand.mean_mm
+        );
+        let cabinet = clip(seed, g, 0.0);
+        assert!(cabinet.torso_mean_mm > 300.0, "{seed}: with any rise, torso {:.0} mm", cabinet.torso_mean_mm);
+    }
+}
