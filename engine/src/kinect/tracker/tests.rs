@@ -5,7 +5,9 @@
 //! small person far away raising a hand, the wall seen between a person
 //! and a cabinet, an arm lying along a cabinet's side, a person near and
 //! turned, a turned person's breadth, hands before the face, a hand
-//! hanging against both legs).
+//! hanging against both legs, a cabinet joined to the person holding most
+//! of their surface, a cabinet's top taken for a neck or a head at first
+//! sight).
 
 use super::*;
 use crate::kinect::frame::PixelFormat;
