@@ -1,13 +1,56 @@
 //! The tracker's segmentation helpers: the floor, the opening of the
 //! torso-depth part (bridging shadows within one surface, not one between
 //! the hip and an arm hanging beside it), which opened pieces are the
-//! person's torso (not a cabinet or a wall's edge touching them), and a leg
-//! cut away from an arm whose hand touches it. Pure functions over the
+//! person's torso (not a cabinet or a wall's edge touching them), the
+//! waist an opening cut the torso at, and a leg cut away from an arm whose
+//! hand touches it. Pure functions over the
 //! tracker's grid (levelled points and labels); no state, no I/O.
 
 use glam::DVec3;
 
 use super::grid::{self, Grid};
+
+/// Gives back to the `torso` the rows where the opening cut it at a waist
+/// narrower than its square: a run of `band` cells (at the torso's depth)
+/// across the whole body, from its outline on one side to its outline on
+/// the other, holding no torso cell, with torso within `reach` rows above
+/// and below each of its cells, and at least `least` cells long. An arm
+/// or a hand beside the torso meets it or the body's other parts, and is
+/// no such run. Returns how many cells it gave back.
+pub(super) fn fill_waist(w: usize, h: usize, band: &[bool], torso: &mut [bool], reach: usize, least: usize) -> usize {
+    // Measured against the torso as the opening left it, not as given back.
+    let opened = torso.to_vec();
+    let torso_near = |x: usize, y: usize, up: bool| {
+        (1..=reach).any(|d| {
+            let yy = if up { y.checked_sub(d) } else { Some(y + d).filter(|&v| v < h) };
+            yy.is_some_and(|yy| opened[x + w * yy])
+        })
+    };
+    let mut given = 0;
+    for y in 0..h {
+        let mut x = 0;
+        while x < w {
+            if !band[x + w * y] {
+                x += 1;
+                continue;
+            }
+            let start = x;
+            while x < w && band[x + w * y] {
+                x += 1;
+            }
+            let run = start..x;
+            let bounded = start > 0 && x < w;
+            let across = run.clone().all(|x| !opened[x + w * y] && torso_near(x, y, true) && torso_near(x, y, false));
+            if bounded && across && run.len() >= least {
+                for x in run {
+                    torso[x + w * y] = true;
+                    given += 1;
+                }
+            }
+        }
+    }
+    given
+}
 
 /// Which opened pieces (labels, sizes) are the torso. A cabinet or a wall's
 /// edge touching the person survives the opening as a piece of its own,
@@ -411,5 +454,44 @@ mod tests {
         // A hole within one surface is bridged.
         assert_eq!(opened(2010.0, 60.0).1, legs);
         assert!(opened(2010.0, 60.0).0 > 60);
+    }
+
+    #[test]
+    fn a_waist_narrower_than_the_opening_is_given_back_to_the_torso_an_arm_beside_it_is_not() {
+        // A 30x30 body: the chest (rows 0-9) and the hips (rows 16-29) are
+        // torso, 20 cells wide (columns 5-24); the waist between them (rows
+        // 10-15) is at the torso's depth but was opened away. An arm hangs
+        // beside the hips (columns 26-27, rows 12-25), apart from them by a
+        // column, and a hand lies beside the waist on the left (columns 2-3,
+        // rows 12-13), touching it.
+        let (w, h) = (30, 30);
+        let mut band = vec![false; w * h];
+        let mut torso = vec![false; w * h];
+        for y in 0..h {
+            for x in 5..25 {
+                band[x + w * y] = true;
+                torso[x + w * y] = !(10..16).contains(&y);
+            }
+        }
+        for y in 12..26 {
+            band[26 + w * y] = true;
+            band[27 + w * y] = true;
+        }
+        let mut with_hand = band.clone();
+        for y in 12..14 {
+            for x in 2..5 {
+                with_hand[x + w * y] = true;
+            }
+        }
+        let mut t = torso.clone();
+        assert_eq!(fill_waist(w, h, &band, &mut t, 9, 4), 6 * 20, "the whole waist is given back");
+        assert!((12..26).all(|y| !t[26 + w * y]), "the arm stays no torso");
+        // A gap taller than the reach stays: no waist is so tall.
+        let mut t = torso.clone();
+        assert_eq!(fill_waist(w, h, &band, &mut t, 4, 4), 2 * 20, "only the rows within reach of both");
+        // The rows the hand runs into do not reach the body's outline.
+        let mut t = torso;
+        assert_eq!(fill_waist(w, h, &with_hand, &mut t, 9, 4), 4 * 20);
+        assert!(!t[2 + w * 12] && !t[10 + w * 12], "the rows the hand touches stay");
     }
 }

@@ -4,12 +4,14 @@
 //! around it, the one tracked before if it is still there, by its middle or
 //! a cell at their torso's place; one surface though a forearm held across
 //! it cuts it in two; when none is, a larger surface cut where it is thin,
-//! as a person joined to a cabinet they touch, or along a cabinet's side
-//! seen at a grazing angle; a first sight whose head only
+//! as a person joined to a cabinet they touch (also one of a person's size
+//! refused as one, and then a hand where it was cut is lost), or along a
+//! cabinet's side seen at a grazing angle; a first sight whose head only
 //! leaves the image gives way to one whose head shows), take the part at
 //! torso depth (the surface's middle depth, or, where a cabinet joined to
 //! the person holds most of it, the depth of the rest) and open it with a
-//! square wider than an arm and a head (what survives is the torso; a piece
+//! square wider than an arm and a head (what survives is the torso, with
+//! the rows across a waist narrower than the square; a piece
 //! with nothing of the person above it, or a top as wide as itself, is a
 //! cabinet they touch and is dropped, less a forearm standing before its
 //! face where a hand is expected), fit the torso's front plane
@@ -38,12 +40,12 @@ use super::frame::{DepthFrame, Intrinsics};
 use super::grid::{self, Grid};
 use super::hands::{Arms, HandTrack, Limb};
 use super::pose::{Body, Hand};
-use super::segment::{cut_leg, floor_plane, open_torso, open_torso_split, pieces, torso_pieces};
+use super::segment::{cut_leg, fill_waist, floor_plane, open_torso, open_torso_split, pieces, torso_pieces};
 
 mod config;
 mod surfaces;
 pub use config::TrackerConfig;
-use surfaces::{blob_sums, Blob};
+use surfaces::{at_cut, blob_sums, Blob};
 
 /// The tracker with its scratch buffers (reused between frames), the
 /// estimate of the vertical (the camera does not move), and the previous
@@ -77,8 +79,10 @@ pub struct Tracker {
     /// Where the person's torso was last seen, and how many frames ago.
     last_torso: Option<(DVec3, u32)>,
     refusals: Vec<&'static str>,
-    /// Whether the surface being tried was cut from a larger one.
+    /// Whether the surface being tried was cut from a larger one, and
+    /// from one of a person's size (refused as one).
     cut_piece: bool,
+    cut_alone: bool,
     /// Whether the last body found showed no head but where it leaves the image.
     head_at_edge: bool,
 }
@@ -115,6 +119,7 @@ impl Tracker {
             last_torso: None,
             refusals: Vec::new(),
             cut_piece: false,
+            cut_alone: false,
             head_at_edge: false,
         }
     }
@@ -196,59 +201,25 @@ impl Tracker {
         // The person seen lately: other surfaces are not taken for them until
         // they have been gone a while.
         let prev = self.last_torso.filter(|&(_, age)| age <= MEMORY_FRAMES).map(|(t, _)| t);
-        let mut cut_piece = vec![false; blobs.len()];
+        let mut cut_piece = vec![None; blobs.len()];
+        let mut tried = vec![false; blobs.len()];
         for round in 0..2 {
             if round == 1 {
                 // No person among the surfaces of a person's size: one may be
                 // joined to a cabinet they touch (or through it to the wall)
-                // into a surface too large. Cut those where they are thin.
+                // into a surface too large, or into one refused that is larger
+                // than a person alone. Cut those where they are thin.
                 std::mem::swap(&mut self.labels, &mut self.person_labels);
-                let g = &self.grid;
-                let count = blobs.len();
-                let mut cut = vec![false; count];
-                let mut grazing = Vec::new();
-                grid::grazing(w, h, &g.z, cell_1m, c.grazing_ratio, c.continuity_mm, &mut grazing);
-                for l in 0..count {
-                    let b = blobs[l];
-                    if b.area <= c.max_person_area_m2 || b.area > c.max_split_area_m2 {
-                        continue;
-                    }
-                    let z = b.zsum / b.count as f64;
-                    let cell = g.cell_mm(k, z);
-                    let r = ((c.split_mm / cell).round() as usize).max(1);
-                    let min_core = (0.03 / (cell * cell * 1e-6)).ceil() as usize;
-                    // Limb-sized pieces before it fill it (a hand before a chest).
-                    let filler: Vec<bool> = (0..n)
-                        .map(|i| {
-                            let ob = blobs.get(self.labels[i] as usize);
-                            ob.is_some_and(|ob| ob.area < 0.12 && ob.zsum / (ob.count as f64) < z)
-                        })
-                        .collect();
-                    let labels = &mut self.labels;
-                    cut[l] = grid::split_thin(
-                        w,
-                        h,
-                        &g.z,
-                        c.continuity_mm,
-                        l as u32,
-                        r,
-                        min_core,
-                        &filler,
-                        &grazing,
-                        labels,
-                        &mut sizes,
-                    );
-                }
-                if !cut.iter().any(|&x| x) {
+                cut_piece = self.cut_thin(k, &blobs, &tried, &mut sizes);
+                if cut_piece.iter().all(Option::is_none) {
                     break;
                 }
-                blobs = blob_sums(g, k, &self.labels, sizes.len());
-                cut_piece = (0..blobs.len()).map(|l| l >= count || cut[l]).collect();
+                blobs = blob_sums(&self.grid, k, &self.labels, sizes.len());
             }
             // The person tracked before, if a surface is still where they were;
             // otherwise the nearest person-sized surface.
             let mut candidates: Vec<usize> = (0..blobs.len())
-                .filter(|&l| round == 0 || cut_piece[l])
+                .filter(|&l| round == 0 || cut_piece[l].is_some())
                 .filter(|&l| blobs[l].area >= c.min_person_area_m2 && blobs[l].area <= c.max_person_area_m2)
                 .collect();
             if let Some(t) = prev {
@@ -289,6 +260,11 @@ impl Tracker {
             // surface is a person at its middle depth, the person may stand
             // at the depth of the rest.
             let first: Vec<usize> = candidates.iter().take(4).copied().collect();
+            if round == 0 {
+                for &l in &first {
+                    tried[l] = true;
+                }
+            }
             let mut rest = Vec::with_capacity(first.len());
             for step in 0..first.len() * 2 {
                 let (cand, z) = match step.checked_sub(first.len()) {
@@ -302,6 +278,7 @@ impl Tracker {
                         None => continue,
                     },
                 };
+                self.cut_alone = cut_piece[cand] == Some(true);
                 match self.person(k, cand, &blobs, plane, z) {
                     Some(body) if prev.is_none() && self.head_at_edge => {
                         by_edge.get_or_insert(body);
@@ -501,6 +478,8 @@ impl Tracker {
             tcount += self.torso[i] as usize;
             refused.push(l != u32::MAX && refused_piece(l as usize));
         }
+        let band: Vec<bool> = (0..n).map(|i| self.mask[i] && !refused[i]).collect();
+        tcount += fill_waist(w, h, &band, &mut self.torso, 2 * r + 1, r);
         if refused.iter().any(|&b| b) {
             // A forearm hanging between the person and a cabinet beside them
             // survives the opening as part of the cabinet's piece: what
@@ -882,15 +861,25 @@ impl Tracker {
         };
         let [right_cells, left_cells] = arms.assign(&limbs);
         let back = level.transpose();
-        let to_camera = |x: Option<Hand>| x.map(|x| Hand { position: back * x.position, ..x });
+        // A hand where a surface of a person's size was cut (the person and
+        // a cabinet they touch at their own depth) may lie beyond the cut:
+        // it is lost, not put where the cut ends its arm.
+        let cut = |cells: &[usize], x: &Hand| {
+            let hand = cells.iter().copied().filter(|&i| (q[i] - x.position).length() < 2.5 * c.hand_cap_mm);
+            let cabinet = |l: usize| l != person && blobs[l].area >= c.min_person_area_m2;
+            self.cut_alone && at_cut(g, labels, c.continuity_mm, cabinet, hand)
+        };
+        let to_camera = |x: Option<Hand>, cells: &[usize]| {
+            x.filter(|x| !cut(cells, x)).map(|x| Hand { position: back * x.position, ..x })
+        };
         Some(Body {
             torso: back * torso,
             left_shoulder: back * left_shoulder,
             right_shoulder: back * right_shoulder,
             shoulder_width_mm: sw,
             torso_confidence: (torso_area / 0.15).clamp(0.0, 1.0),
-            left: to_camera(arms.hand(&left_cells, left_shoulder)),
-            right: to_camera(arms.hand(&right_cells, right_shoulder)),
+            left: to_camera(arms.hand(&left_cells, left_shoulder), &left_cells),
+            right: to_camera(arms.hand(&right_cells, right_shoulder), &right_cells),
         })
     }
 }

@@ -15,6 +15,10 @@ pub struct TrackerConfig {
     /// Larger surfaces (up to this) are cut where they are thin, in case a
     /// person is joined to a cabinet they touch.
     pub max_split_area_m2: f64,
+    /// The most a person alone shows (1.95 m tall, arms out, a box held,
+    /// is about 0.8 m²): a surface of a person's size larger than this,
+    /// refused as one, is cut as the larger ones are.
+    pub max_alone_area_m2: f64,
     /// Parts narrower than about twice this are thin (arms, hands, a neck).
     pub split_mm: f64,
     /// A surface whose depth rises more than this many cells' breadth per
@@ -139,6 +143,7 @@ impl Default for TrackerConfig {
             min_person_area_m2: 0.08,
             max_person_area_m2: 1.8,
             max_split_area_m2: 30.0,
+            max_alone_area_m2: 1.0,
             split_mm: 60.0,
             grazing_ratio: 2.5,
             min_cut_span_mm: 330.0,

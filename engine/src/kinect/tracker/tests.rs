@@ -7,7 +7,8 @@
 //! turned, a turned person's breadth, hands before the face, a hand
 //! hanging against both legs, a cabinet joined to the person holding most
 //! of their surface, a cabinet's top taken for a neck or a head at first
-//! sight).
+//! sight, a person and a cabinet one surface of a person's size, a waist
+//! narrower than the opening).
 
 use super::*;
 use crate::kinect::frame::PixelFormat;
@@ -443,4 +444,48 @@ fn a_cabinets_top_face_seen_from_above_is_no_head_at_first_sight() {
         let cabinet = clip(seed, g, 0.0);
         assert!(cabinet.torso_mean_mm > 300.0, "{seed}: with any rise, torso {:.0} mm", cabinet.torso_mean_mm);
     }
+}
+
+#[test]
+fn a_person_joined_to_a_cabinet_into_a_surface_of_a_persons_size_is_cut_from_it() {
+    use crate::kinect::population::run_clip;
+    use crate::kinect::synthetic::Gesture;
+    // Tuning seeds 1157 of rest-thigh (2.29 m away, the left hand resting
+    // by the thigh against a cabinet's face at the person's depth) and 1407
+    // of hands-cross (2.00 m): the person and the cabinet are one surface of
+    // 1.0-1.7 m², within a person's size, and refused as one (the torso's
+    // middle third lies on the cabinet). Cut where it is thin, the person
+    // is found; the resting hand the cut takes with the cabinet is lost,
+    // not put where the cut ends its arm (that was 118 mm mean in 1157).
+    let clip = |seed: u64, g: Gesture, max_alone_area_m2: f64| {
+        let config = TrackerConfig { max_alone_area_m2, ..TrackerConfig::default() };
+        run_clip(seed, g, 5.0, config).unwrap().figures()
+    };
+    for (seed, g, most) in [(1157, Gesture::RestThigh, 0.7), (1407, Gesture::HandsCross, 0.05)] {
+        let cut = clip(seed, g, TrackerConfig::default().max_alone_area_m2);
+        assert!(
+            cut.lost_share < most && cut.hand.mean_mm < 30.0,
+            "{seed}: lost {:.3}, mean {:.0} mm",
+            cut.lost_share,
+            cut.hand.mean_mm
+        );
+        let whole = clip(seed, g, f64::INFINITY);
+        assert!(whole.lost_share > cut.lost_share + 0.1, "{seed}: uncut, lost {:.3}", whole.lost_share);
+    }
+}
+
+#[test]
+fn a_waist_narrower_than_the_opening_is_torso_not_a_limb() {
+    use crate::kinect::population::run_clip;
+    use crate::kinect::synthetic::Gesture;
+    // Tuning seed 1119 of left-raise (1.79 m away, 1.56 m tall, turned 18°,
+    // joined to a cabinet beside her): her waist as seen is narrower than
+    // the opening's square, which cut the torso in two there. The band
+    // between the pieces became a limb; where a depth step cut the raised
+    // forearm from its upper arm, the band went to the left arm for want of
+    // a hand of its own, and the left hand was put at the right hip (136 mm
+    // mean with the surface cut from the cabinet, before the waist was
+    // given back to the torso).
+    let f = run_clip(1119, Gesture::LeftRaise, 5.0, TrackerConfig::default()).unwrap().figures();
+    assert!(f.lost_share < 0.25 && f.hand.mean_mm < 20.0, "lost {:.3}, mean {:.0} mm", f.lost_share, f.hand.mean_mm);
 }
