@@ -864,10 +864,10 @@ impl Tracker {
         // A hand where a surface of a person's size was cut (the person and
         // a cabinet they touch at their own depth) may lie beyond the cut:
         // it is lost, not put where the cut ends its arm.
+        // (What lies beyond is any surface not taken as the person's.)
         let cut = |cells: &[usize], x: &Hand| {
             let hand = cells.iter().copied().filter(|&i| (q[i] - x.position).length() < 2.5 * c.hand_cap_mm);
-            let cabinet = |l: usize| l != person && blobs[l].area >= c.min_person_area_m2;
-            self.cut_alone && at_cut(g, labels, c.continuity_mm, cabinet, hand)
+            self.cut_alone && at_cut(g, labels, c.continuity_mm, |l| !near[l], hand)
         };
         let to_camera = |x: Option<Hand>, cells: &[usize]| {
             x.filter(|x| !cut(cells, x)).map(|x| Hand { position: back * x.position, ..x })

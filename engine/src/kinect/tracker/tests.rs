@@ -472,6 +472,17 @@ fn a_person_joined_to_a_cabinet_into_a_surface_of_a_persons_size_is_cut_from_it(
         let whole = clip(seed, g, f64::INFINITY);
         assert!(whole.lost_share > cut.lost_share + 0.1, "{seed}: uncut, lost {:.3}", whole.lost_share);
     }
+    // Front-torso 1577 (2.27 m): the left hand hanging by the cabinet went
+    // with a thin piece the cut left apart, and was put 150-330 mm high
+    // (56 mm mean) until a hand bordering any surface not the person's
+    // was lost too.
+    let cut = clip(1577, Gesture::FrontTorso, TrackerConfig::default().max_alone_area_m2);
+    assert!(
+        cut.lost_share < 0.25 && cut.hand.mean_mm < 35.0,
+        "1577: lost {:.3}, mean {:.0} mm",
+        cut.lost_share,
+        cut.hand.mean_mm
+    );
 }
 
 #[test]
