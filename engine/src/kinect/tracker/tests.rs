@@ -13,6 +13,17 @@
 use super::*;
 use crate::kinect::frame::PixelFormat;
 
+/// Asserts that a clip lost under `lost` of its visible hand-frames, and
+/// put its hands within `mean_mm` of the truth on average.
+fn assert_found(what: &str, f: &crate::kinect::population::Row, lost: f64, mean_mm: f64) {
+    assert!(
+        f.lost_share < lost && f.hand.mean_mm < mean_mm,
+        "{what}: lost {:.3}, mean {:.0} mm",
+        f.lost_share,
+        f.hand.mean_mm
+    );
+}
+
 #[test]
 fn an_empty_room_has_no_person() {
     let f = DepthFrame {
@@ -374,12 +385,7 @@ fn a_forearm_between_the_person_and_a_cabinet_is_not_refused_with_it() {
     // the forearm went with it: the left hand was lost for the last four
     // frames.
     let kept = clip(TrackerConfig::default().before_refused_mm);
-    assert!(
-        kept.lost_share < 0.04 && kept.hand.mean_mm < 30.0,
-        "lost {:.3}, mean {:.0} mm",
-        kept.lost_share,
-        kept.hand.mean_mm
-    );
+    assert_found("1477", &kept, 0.04, 30.0);
     let refused = clip(f64::INFINITY);
     assert!(refused.lost_share > 0.1, "with the forearm refused: lost {:.3}", refused.lost_share);
 }
@@ -410,12 +416,7 @@ fn a_cabinet_cut_by_the_images_top_gives_way_to_a_person_whose_head_shows() {
     // for the whole clip, a metre from the person.
     let clip = run_clip(1377, Gesture::HandsCross, 5.0, TrackerConfig::default()).unwrap().figures();
     assert!(clip.torso_mean_mm < 100.0, "torso {:.0} mm", clip.torso_mean_mm);
-    assert!(
-        clip.lost_share < 0.05 && clip.hand.mean_mm < 30.0,
-        "lost {:.3}, mean {:.0} mm",
-        clip.lost_share,
-        clip.hand.mean_mm
-    );
+    assert_found("1377", &clip, 0.05, 30.0);
 }
 
 #[test]
@@ -435,12 +436,7 @@ fn a_cabinets_top_face_seen_from_above_is_no_head_at_first_sight() {
     for (seed, g) in [(1566, Gesture::HandsCross), (1533, Gesture::RightSweep)] {
         let found = clip(seed, g, TrackerConfig::default().first_head_rise);
         assert!(found.torso_mean_mm < 100.0, "{seed}: torso {:.0} mm", found.torso_mean_mm);
-        assert!(
-            found.lost_share < 0.05 && found.hand.mean_mm < 30.0,
-            "{seed}: lost {:.3}, mean {:.0} mm",
-            found.lost_share,
-            found.hand.mean_mm
-        );
+        assert_found(&seed.to_string(), &found, 0.05, 30.0);
         let cabinet = clip(seed, g, 0.0);
         assert!(cabinet.torso_mean_mm > 300.0, "{seed}: with any rise, torso {:.0} mm", cabinet.torso_mean_mm);
     }
@@ -463,12 +459,7 @@ fn a_person_joined_to_a_cabinet_into_a_surface_of_a_persons_size_is_cut_from_it(
     };
     for (seed, g, most) in [(1157, Gesture::RestThigh, 0.7), (1407, Gesture::HandsCross, 0.05)] {
         let cut = clip(seed, g, TrackerConfig::default().max_alone_area_m2);
-        assert!(
-            cut.lost_share < most && cut.hand.mean_mm < 30.0,
-            "{seed}: lost {:.3}, mean {:.0} mm",
-            cut.lost_share,
-            cut.hand.mean_mm
-        );
+        assert_found(&seed.to_string(), &cut, most, 30.0);
         let whole = clip(seed, g, f64::INFINITY);
         assert!(whole.lost_share > cut.lost_share + 0.1, "{seed}: uncut, lost {:.3}", whole.lost_share);
     }
@@ -477,12 +468,7 @@ fn a_person_joined_to_a_cabinet_into_a_surface_of_a_persons_size_is_cut_from_it(
     // (56 mm mean) until a hand bordering any surface not the person's
     // was lost too.
     let cut = clip(1577, Gesture::FrontTorso, TrackerConfig::default().max_alone_area_m2);
-    assert!(
-        cut.lost_share < 0.25 && cut.hand.mean_mm < 35.0,
-        "1577: lost {:.3}, mean {:.0} mm",
-        cut.lost_share,
-        cut.hand.mean_mm
-    );
+    assert_found("1577", &cut, 0.25, 35.0);
 }
 
 #[test]
@@ -498,5 +484,5 @@ fn a_waist_narrower_than_the_opening_is_torso_not_a_limb() {
     // mean with the surface cut from the cabinet, before the waist was
     // given back to the torso).
     let f = run_clip(1119, Gesture::LeftRaise, 5.0, TrackerConfig::default()).unwrap().figures();
-    assert!(f.lost_share < 0.25 && f.hand.mean_mm < 20.0, "lost {:.3}, mean {:.0} mm", f.lost_share, f.hand.mean_mm);
+    assert_found("1119", &f, 0.25, 20.0);
 }
